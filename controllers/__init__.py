@@ -1,0 +1,1 @@
+"""controllers package (see docs/architecture.md)."""

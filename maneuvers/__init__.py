@@ -1,0 +1,1 @@
+"""maneuvers package (see docs/architecture.md)."""

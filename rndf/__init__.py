@@ -1,0 +1,1 @@
+"""rndf package (see docs/architecture.md)."""

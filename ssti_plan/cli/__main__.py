@@ -1,0 +1,5 @@
+import sys
+
+from ssti_plan.cli import main
+
+sys.exit(main())
