@@ -1,0 +1,1 @@
+"""Matplotlib figures (maps, routes, maneuvers, runs); one module per figure kind."""
