@@ -1,0 +1,198 @@
+"""Reference paths: smooth, arc-length parametrised curves through map points.
+
+A :class:`ReferencePath` is what Basic Mobility hands to Vehicle Path and the controller: dense
+samples (``ds_m`` apart) of position, heading and curvature over arc length ``s``. It is built
+by a chord-length parametrised cubic spline through the given points (lane waypoints, turn
+curves, lane-change blends), then resampled uniformly in arc length, so curvature is continuous
+along a lane. Projection of a point onto the path is a windowed nearest-segment search around a
+hint station, so a closed-loop tick costs O(window), not O(path).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.interpolate import CubicSpline
+
+FloatArray = NDArray[np.float64]
+
+
+class PathError(ValueError):
+    """A path cannot be built from the given points (too few, duplicates only, non-finite)."""
+
+
+@dataclass(frozen=True)
+class Projection:
+    """A point seen from the path: station, signed lateral offset (left +), heading error."""
+
+    s_m: float
+    lateral_m: float
+    heading_error_rad: float
+    index: int
+
+
+@dataclass(frozen=True, eq=False)
+class ReferencePath:
+    """Uniform arc-length samples of a smooth planar curve (arrays of equal length)."""
+
+    s_m: FloatArray
+    x_m: FloatArray
+    y_m: FloatArray
+    yaw_rad: FloatArray
+    kappa_1pm: FloatArray
+
+    def __post_init__(self) -> None:
+        n = len(self.s_m)
+        for name in ("x_m", "y_m", "yaw_rad", "kappa_1pm"):
+            if len(getattr(self, name)) != n:
+                raise PathError(f"ReferencePath.{name} has {len(getattr(self, name))} samples, "
+                                f"s_m has {n}")
+        if n < 2:
+            raise PathError("a reference path needs at least 2 samples")
+
+    @property
+    def length_m(self) -> float:
+        return float(self.s_m[-1])
+
+    @property
+    def xy(self) -> FloatArray:
+        return np.column_stack([self.x_m, self.y_m])
+
+    @classmethod
+    def from_points(cls, points_xy: FloatArray, ds_m: float = 0.5,
+                    spline: bool = True) -> ReferencePath:
+        """A smooth path through ``points_xy`` (N x 2), resampled every ``ds_m`` metres.
+
+        Consecutive duplicate points are dropped. With two points (or ``spline=False``) the
+        path is the polyline itself (curvature zero on straight pieces).
+        """
+        pts = np.asarray(points_xy, dtype=float)
+        if pts.ndim != 2 or pts.shape[1] != 2:
+            raise PathError(f"points must be an N x 2 array, got shape {pts.shape}")
+        if not np.all(np.isfinite(pts)):
+            raise PathError("points contain NaN or infinity")
+        if not ds_m > 0:
+            raise PathError(f"ds_m must be > 0, got {ds_m}")
+        keep = np.ones(len(pts), dtype=bool)
+        keep[1:] = np.linalg.norm(np.diff(pts, axis=0), axis=1) > 1e-6
+        pts = pts[keep]
+        if len(pts) < 2:
+            raise PathError("a path needs at least two distinct points")
+        chord = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))])
+        if len(pts) == 2 or not spline:
+            return cls._from_polyline(pts, chord, ds_m)
+        cs = CubicSpline(chord, pts, bc_type="not-a-knot")
+        # integrate the true arc length of the spline on a fine grid, then resample uniformly
+        fine = np.linspace(0.0, chord[-1], max(int(chord[-1] / (ds_m / 4.0)), 8) + 1)
+        d1 = cs(fine, 1)
+        speed = np.linalg.norm(d1, axis=1)
+        arc = np.concatenate([[0.0], np.cumsum(0.5 * (speed[1:] + speed[:-1]) * np.diff(fine))])
+        n = max(int(math.ceil(arc[-1] / ds_m)), 1) + 1
+        s = np.linspace(0.0, arc[-1], n)
+        u = np.interp(s, arc, fine)
+        p, d1, d2 = cs(u), cs(u, 1), cs(u, 2)
+        yaw = np.unwrap(np.arctan2(d1[:, 1], d1[:, 0]))
+        denom = np.maximum(np.linalg.norm(d1, axis=1) ** 3, 1e-12)
+        kappa = (d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]) / denom
+        return cls(s, p[:, 0].copy(), p[:, 1].copy(), yaw, kappa)
+
+    @classmethod
+    def _from_polyline(cls, pts: FloatArray, chord: FloatArray, ds_m: float) -> ReferencePath:
+        n = max(int(math.ceil(chord[-1] / ds_m)), 1) + 1
+        s = np.linspace(0.0, chord[-1], n)
+        x = np.interp(s, chord, pts[:, 0])
+        y = np.interp(s, chord, pts[:, 1])
+        seg_yaw = np.unwrap(np.arctan2(np.diff(pts[:, 1]), np.diff(pts[:, 0])))
+        idx = np.clip(np.searchsorted(chord, s, side="right") - 1, 0, len(seg_yaw) - 1)
+        return cls(s, x, y, seg_yaw[idx], np.zeros(n))
+
+    def concat(self, other: ReferencePath) -> ReferencePath:
+        """This path followed by ``other`` (its first sample dropped if it repeats our last)."""
+        gap = math.hypot(other.x_m[0] - self.x_m[-1], other.y_m[0] - self.y_m[-1])
+        start = 1 if gap < 1e-6 else 0
+        s_other = other.s_m[start:] - other.s_m[0] + self.s_m[-1] + (gap if start == 0 else 0.0)
+        yaw_other = other.yaw_rad[start:]
+        # keep yaw continuous (unwrapped) across the joint
+        k = round((self.yaw_rad[-1] - yaw_other[0]) / (2 * math.pi)) if len(yaw_other) else 0
+        return ReferencePath(
+            np.concatenate([self.s_m, s_other]),
+            np.concatenate([self.x_m, other.x_m[start:]]),
+            np.concatenate([self.y_m, other.y_m[start:]]),
+            np.concatenate([self.yaw_rad, yaw_other + 2 * math.pi * k]),
+            np.concatenate([self.kappa_1pm, other.kappa_1pm[start:]]),
+        )
+
+    def index_at(self, s_m: float) -> int:
+        return int(np.clip(np.searchsorted(self.s_m, s_m), 0, len(self.s_m) - 1))
+
+    def sample(self, s_m: float) -> tuple[float, float, float, float]:
+        """(x, y, yaw, kappa) at station ``s_m`` (clamped to the path), linear interpolation."""
+        s = float(np.clip(s_m, 0.0, self.s_m[-1]))
+        i = int(np.clip(np.searchsorted(self.s_m, s) - 1, 0, len(self.s_m) - 2))
+        s0, s1 = self.s_m[i], self.s_m[i + 1]
+        w = 0.0 if s1 <= s0 else (s - s0) / (s1 - s0)
+
+        def lerp(a: FloatArray) -> float:
+            return float(a[i] + w * (a[i + 1] - a[i]))
+
+        return lerp(self.x_m), lerp(self.y_m), lerp(self.yaw_rad), lerp(self.kappa_1pm)
+
+    def project(self, x_m: float, y_m: float, hint_s_m: float | None = None,
+                window_m: float = 30.0) -> Projection:
+        """Nearest point of the path to (x, y); searched within ``window_m`` of the hint."""
+        if hint_s_m is None:
+            lo, hi = 0, len(self.s_m) - 1
+        else:
+            lo = max(self.index_at(hint_s_m - window_m) - 1, 0)
+            hi = min(self.index_at(hint_s_m + window_m) + 1, len(self.s_m) - 1)
+        if hi <= lo:
+            lo, hi = max(hi - 1, 0), max(hi, 1)
+        ax, ay = self.x_m[lo:hi], self.y_m[lo:hi]
+        bx, by = self.x_m[lo + 1:hi + 1], self.y_m[lo + 1:hi + 1]
+        dx, dy = bx - ax, by - ay
+        seg2 = np.maximum(dx * dx + dy * dy, 1e-18)
+        t = np.clip(((x_m - ax) * dx + (y_m - ay) * dy) / seg2, 0.0, 1.0)
+        px, py = ax + t * dx, ay + t * dy
+        d2 = (x_m - px) ** 2 + (y_m - py) ** 2
+        j = int(np.argmin(d2))
+        i = lo + j
+        s = float(self.s_m[i] + t[j] * (self.s_m[i + 1] - self.s_m[i]))
+        yaw = float(self.yaw_rad[i] + t[j] * (self.yaw_rad[i + 1] - self.yaw_rad[i]))
+        cross = dx[j] * (y_m - ay[j]) - dy[j] * (x_m - ax[j])
+        lateral = math.copysign(math.sqrt(float(d2[j])), cross) if d2[j] > 0 else 0.0
+        return Projection(s_m=s, lateral_m=lateral, heading_error_rad=yaw, index=i)
+
+
+def wrap_angle(a: float) -> float:
+    """Wrap to [-pi, pi)."""
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+def hermite_turn(p0: tuple[float, float], yaw0_rad: float, p1: tuple[float, float],
+                 yaw1_rad: float, n: int = 24, tangent_scale: float = 0.9) -> FloatArray:
+    """Points of a cubic Hermite curve from p0 heading yaw0 to p1 heading yaw1 (N x 2).
+
+    Used for turns through intersections (exit waypoint to entry waypoint). The tangent
+    length is ``tangent_scale`` times the chord, which for a right-angle turn gives a curve
+    close to a circular arc (a scale of about 0.55 * pi/2 * sqrt(2) ~ 1.1 is the arc's; a
+    little less keeps the peak curvature away from the ends).
+    """
+    chord = math.hypot(p1[0] - p0[0], p1[1] - p0[1])
+    m = tangent_scale * chord
+    t0 = np.array([math.cos(yaw0_rad), math.sin(yaw0_rad)]) * m
+    t1 = np.array([math.cos(yaw1_rad), math.sin(yaw1_rad)]) * m
+    u = np.linspace(0.0, 1.0, n)[:, None]
+    h00 = 2 * u**3 - 3 * u**2 + 1
+    h10 = u**3 - 2 * u**2 + u
+    h01 = -2 * u**3 + 3 * u**2
+    h11 = u**3 - u**2
+    return h00 * np.asarray(p0) + h10 * t0 + h01 * np.asarray(p1) + h11 * t1
+
+
+def smoothstep5(u: FloatArray) -> FloatArray:
+    """Quintic smoothstep on [0, 1]: zero first and second derivatives at both ends."""
+    u = np.clip(u, 0.0, 1.0)
+    return u**3 * (10 - 15 * u + 6 * u**2)
