@@ -1,0 +1,121 @@
+"""Line tokenizer shared by the RNDF and MDF parsers.
+
+Turns text into ``(line_number, tokens)`` pairs, dropping blank lines and ``/* ... */``
+comments (the 2006 spec allows comments anywhere; a comment may span lines, an unterminated one is
+an error). Delimiters may be any run of tabs and spaces. Lexical deviations from the spec (which
+says tab-delimited ASCII) are reported once per kind, at their first line, with a count:
+
+``crlf_line_endings``, ``space_delimited``, ``repeated_delimiters``, ``trailing_whitespace``,
+``leading_whitespace``, ``missing_final_newline``, ``non_ascii``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+from rndf.errors import ParseError
+
+TokenLine = tuple[int, list[str]]
+
+_LEXICAL_MESSAGES = {
+    "crlf_line_endings": "CRLF line endings",
+    "space_delimited": "fields delimited by spaces instead of tabs",
+    "repeated_delimiters": "repeated delimiters between fields",
+    "trailing_whitespace": "trailing whitespace",
+    "leading_whitespace": "leading whitespace",
+    "non_ascii": "non-ASCII characters",
+}
+
+
+def tokenize(
+    text: str,
+    filename: str,
+    warn: Callable[[int, str, str], None],
+    strict: bool = False,
+) -> list[TokenLine]:
+    """Split ``text`` into token lines.
+
+    warn(line, code, message) receives one call per lexical deviation kind (first line, with the
+    number of affected lines in the message). With ``strict`` it is called at the first
+    occurrence instead (and is expected to raise).
+    """
+    out: list[TokenLine] = []
+    append = out.append
+    first: dict[str, int] = {}
+    count: dict[str, int] = {}
+
+    def note(code: str, line: int) -> None:
+        if code in count:
+            count[code] += 1
+        else:
+            count[code] = 1
+            first[code] = line
+            if strict:
+                warn(line, code, _LEXICAL_MESSAGES[code])
+
+    lines = text.split("\n")
+    in_comment = 0  # line where an open multi-line comment started, 0 when none
+    for i, raw in enumerate(lines, 1):
+        if raw and raw[-1] == "\r":
+            raw = raw[:-1]
+            note("crlf_line_endings", i)
+        if in_comment:
+            end = raw.find("*/")
+            if end < 0:
+                continue
+            raw = " " * (end + 2) + raw[end + 2 :]
+            in_comment = 0
+        had_comment = False
+        if "/*" in raw:
+            parts = []
+            pos = 0
+            while True:
+                start = raw.find("/*", pos)
+                if start < 0:
+                    parts.append(raw[pos:])
+                    break
+                parts.append(raw[pos:start])
+                end = raw.find("*/", start + 2)
+                if end < 0:
+                    in_comment = i
+                    break
+                parts.append(" ")
+                pos = end + 2
+            raw = "".join(parts)
+            had_comment = True
+        if "*/" in raw:
+            raise ParseError(
+                "'*/' without a matching '/*'",
+                file=filename, line=i, text=raw.strip(), expected="a comment opened with '/*'",
+            )
+        toks = raw.split()
+        if not toks:
+            continue
+        if not raw.isascii():
+            note("non_ascii", i)
+        c0 = raw[0]
+        if c0 == " " or c0 == "\t":
+            if not had_comment:
+                note("leading_whitespace", i)
+        c1 = raw[-1]
+        if c1 == " " or c1 == "\t":
+            if not had_comment:
+                note("trailing_whitespace", i)
+        if len(toks) > 1:
+            core = raw.strip()
+            if " " in core:
+                note("space_delimited", i)
+            if len(core) - sum(map(len, toks)) != len(toks) - 1:
+                note("repeated_delimiters", i)
+        append((i, toks))
+    if in_comment:
+        raise ParseError(
+            "unterminated comment", file=filename, line=in_comment, text="/*",
+            expected="'*/' closing the comment",
+        )
+    if text and not text.endswith("\n"):
+        warn(len(lines), "missing_final_newline", "the file does not end with a newline")
+    for code in sorted(first, key=first.__getitem__):
+        n = count[code]
+        warn(first[code], code, f"{_LEXICAL_MESSAGES[code]} on {n} line{'s' if n != 1 else ''}")
+    return out
