@@ -1,0 +1,727 @@
+"""Adaptive cruise control as a linear MPC solved with OSQP.
+
+The formulation (see docs/controllers.md for the derivation):
+
+* States per step k = 0..N: ego displacement ``s_k`` [m] (``s_0 = 0``), ego speed ``v_k`` [m/s],
+  ego acceleration ``a_k`` [m/s^2]; input: jerk ``u_k`` [m/s^3], k = 0..N-1; one slack
+  ``eps_k >= 0`` [m] per step on the safe-gap constraint.
+* Exact triple-integrator discretisation with step ``dt_s``.
+* The lead's path ``sL_k`` [m] (gap now plus its predicted displacement) is known data: it enters
+  only the bounds and the linear cost term, so the QP matrices never change per tick.
+* Following cost: ``w_gap (sL_k - s_k - d0 - h v_k)^2 + w_rel (v_k - vL_k)^2``; cruise cost:
+  ``w_speed (v_k - v_set)^2``; both add ``w_accel a_k^2 + w_jerk u_k^2`` and the slack penalty.
+  The two modes share one sparsity pattern; a mode change updates P's values only.
+* Hard limits: acceleration ``[accel_min, accel_max]`` (relaxed only as far as needed when the
+  measured acceleration starts outside), jerk ``[-j_brake(v), jerk_max]`` with the
+  speed-dependent braking jerk, speed ``<= max(v_set, lowest reachable speed)``.
+* Soft limit: ``sL_k - s_k >= safe_gap(v_k) - eps_k``.
+
+Below the QP sits an emergency layer: if the constant deceleration needed to stop behind the
+(possibly braking) lead exceeds the comfort limit, the command is the emergency deceleration,
+reported as ``source="emergency"``. Any solver status other than solved gives the fallback
+(braking at ``fallback_decel_mps2``, jerk-limited), reported as ``source="fallback"``.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import osqp
+import scipy.sparse as sp
+
+from controllers._osqp import OSQP_INFTY, QpSolver
+
+__all__ = [
+    "AccController",
+    "AccMode",
+    "AccParams",
+    "AccResult",
+    "AccSource",
+    "AccStatus",
+    "LeadState",
+    "braking_jerk_limit_mps3",
+    "required_decel_mps2",
+]
+
+TIME_GAP_RANGE_S = (0.8, 2.2)  # ISO 15622 selectable time-gap range
+
+
+class AccStatus(enum.Enum):
+    """Outcome of one ACC tick."""
+
+    SOLVED = "solved"
+    SOLVED_INACCURATE = "solved_inaccurate"
+    MAX_ITER_REACHED = "max_iter_reached"
+    PRIMAL_INFEASIBLE = "primal_infeasible"
+    DUAL_INFEASIBLE = "dual_infeasible"
+    NONFINITE_SOLUTION = "nonfinite_solution"
+    INVALID_INPUT = "invalid_input"
+    SOLVER_ERROR = "solver_error"
+
+    @property
+    def success(self) -> bool:
+        return self is AccStatus.SOLVED
+
+
+class AccSource(enum.Enum):
+    """Which layer produced the command."""
+
+    QP = "qp"
+    CRUISE = "cruise"
+    FALLBACK = "fallback"
+    EMERGENCY = "emergency"
+
+
+class AccMode(enum.Enum):
+    """Cost structure of the QP: follow a lead, or track the set speed."""
+
+    FOLLOW = "follow"
+    CRUISE = "cruise"
+
+
+_OSQP_STATUS = {
+    osqp.SolverStatus.OSQP_SOLVED: AccStatus.SOLVED,
+    osqp.SolverStatus.OSQP_SOLVED_INACCURATE: AccStatus.SOLVED_INACCURATE,
+    osqp.SolverStatus.OSQP_MAX_ITER_REACHED: AccStatus.MAX_ITER_REACHED,
+    osqp.SolverStatus.OSQP_PRIMAL_INFEASIBLE: AccStatus.PRIMAL_INFEASIBLE,
+    osqp.SolverStatus.OSQP_PRIMAL_INFEASIBLE_INACCURATE: AccStatus.PRIMAL_INFEASIBLE,
+    osqp.SolverStatus.OSQP_DUAL_INFEASIBLE: AccStatus.DUAL_INFEASIBLE,
+    osqp.SolverStatus.OSQP_DUAL_INFEASIBLE_INACCURATE: AccStatus.DUAL_INFEASIBLE,
+}
+
+
+@dataclass(frozen=True)
+class AccParams:
+    """ACC tuning and limits (SI units).
+
+    horizon_steps: MPC horizon N [steps].
+    dt_s: MPC step and controller period [s].
+    standstill_gap_m: d0, desired gap at standstill [m].
+    time_gap_s: h, desired time gap [s], selectable in [0.8, 2.2] (ISO 15622).
+    accel_min_mps2 / accel_max_mps2: comfort acceleration limits [m/s^2].
+    jerk_max_mps3: upward jerk limit [m/s^3].
+    brake_jerk_standstill_mps3 / brake_jerk_high_speed_mps3: braking-jerk limit at 0 m/s and at
+        or above ``brake_jerk_speed_mps`` [m/s^3], linear in between.
+    safe_standstill_gap_m / safe_time_gap_s: the safe gap ``d_s + h_s v`` never to be undercut
+        (soft constraint with slack).
+    far_gap_m: a lead farther than this is ignored (pure speed tracking) [m].
+    emergency_decel_mps2: deceleration of the emergency layer (positive) [m/s^2].
+    emergency_margin_m: gap kept at standstill behind the lead by the emergency layer [m].
+    fallback_decel_mps2: braking used when the QP fails (positive) [m/s^2].
+    w_*: cost weights; slack_weight is quadratic, slack_weight_linear linear (exact penalty).
+    terminal_weight: multiplier on the tracking terms of the last step.
+    max_iter, osqp_rho, eps_abs, eps_rel: OSQP settings.
+    warm_start: reuse the previous solution (False: every solve starts cold, a baseline).
+    """
+
+    horizon_steps: int = 30
+    dt_s: float = 0.1
+    standstill_gap_m: float = 5.0
+    time_gap_s: float = 1.8
+    accel_min_mps2: float = -3.5
+    accel_max_mps2: float = 2.0
+    jerk_max_mps3: float = 2.5
+    brake_jerk_standstill_mps3: float = 5.0
+    brake_jerk_high_speed_mps3: float = 2.5
+    brake_jerk_speed_mps: float = 20.0
+    safe_standstill_gap_m: float = 2.0
+    safe_time_gap_s: float = 0.6
+    far_gap_m: float = 200.0
+    emergency_decel_mps2: float = 8.0
+    emergency_margin_m: float = 1.0
+    fallback_decel_mps2: float = 3.0
+    w_gap: float = 0.2
+    w_rel_speed: float = 1.0
+    w_speed: float = 1.0
+    w_accel: float = 1.0
+    w_jerk: float = 0.5
+    slack_weight: float = 10.0
+    slack_weight_linear: float = 10.0
+    terminal_weight: float = 5.0
+    max_iter: int = 200
+    warm_start: bool = True
+    osqp_rho: float = 3.0
+    eps_abs: float = 1.0e-3
+    eps_rel: float = 1.0e-3
+
+    def __post_init__(self) -> None:
+        lo, hi = TIME_GAP_RANGE_S
+        if not (lo <= self.time_gap_s <= hi):
+            raise ValueError(
+                f"AccParams.time_gap_s = {self.time_gap_s} s is outside the selectable range "
+                f"[{lo}, {hi}] s (ISO 15622)"
+            )
+        if self.horizon_steps < 2:
+            raise ValueError(f"AccParams.horizon_steps = {self.horizon_steps} must be >= 2")
+        positive = (
+            "dt_s",
+            "accel_max_mps2",
+            "jerk_max_mps3",
+            "brake_jerk_standstill_mps3",
+            "brake_jerk_high_speed_mps3",
+            "brake_jerk_speed_mps",
+            "emergency_decel_mps2",
+            "fallback_decel_mps2",
+            "far_gap_m",
+            "w_accel",
+            "w_jerk",
+            "slack_weight",
+        )
+        for name in positive:
+            if not getattr(self, name) > 0.0:
+                raise ValueError(f"AccParams.{name} = {getattr(self, name)} must be > 0")
+        if not self.accel_min_mps2 < 0.0:
+            raise ValueError(f"AccParams.accel_min_mps2 = {self.accel_min_mps2} must be < 0")
+        if self.emergency_decel_mps2 < -self.accel_min_mps2:
+            raise ValueError(
+                f"AccParams.emergency_decel_mps2 = {self.emergency_decel_mps2} must be >= "
+                f"-accel_min_mps2 = {-self.accel_min_mps2}"
+            )
+        if self.standstill_gap_m < self.safe_standstill_gap_m:
+            raise ValueError(
+                f"AccParams.standstill_gap_m = {self.standstill_gap_m} must be >= "
+                f"safe_standstill_gap_m = {self.safe_standstill_gap_m}"
+            )
+        if self.max_iter < 1:
+            raise ValueError(f"AccParams.max_iter = {self.max_iter} must be >= 1")
+
+    def desired_gap_m(self, speed_mps: float) -> float:
+        """The gap to keep behind a lead, d0 + h v [m]."""
+        return self.standstill_gap_m + self.time_gap_s * speed_mps
+
+    def safe_gap_m(self, speed_mps: float) -> float:
+        """The gap never to undercut (soft QP constraint) [m]."""
+        return self.safe_standstill_gap_m + self.safe_time_gap_s * speed_mps
+
+
+@dataclass(frozen=True)
+class LeadState:
+    """The vehicle ahead in the ego lane.
+
+    gap_m: bumper-to-bumper distance [m]; speed_mps: its speed [m/s];
+    accel_mps2: its acceleration [m/s^2] (negative when braking).
+    """
+
+    gap_m: float
+    speed_mps: float
+    accel_mps2: float = 0.0
+
+
+@dataclass(frozen=True)
+class AccResult:
+    """One ACC tick.
+
+    accel_cmd_mps2: commanded acceleration [m/s^2].
+    status: solver outcome (``AccStatus.SOLVED`` when the QP was solved).
+    source: which layer produced the command.
+    mode: QP cost structure used this tick.
+    iterations: OSQP iterations (0 when the QP was not run).
+    solve_time_s: wall time of the QP update and solve incl. glue [s].
+    required_decel_mps2: constant deceleration needed to stop behind the lead [m/s^2].
+    predicted_gap_m / predicted_speed_mps / predicted_accel_mps2: the QP's plan over
+        k = 0..N (empty when the QP failed).
+    max_slack_m: largest safe-gap slack in the plan [m] (0 when feasible).
+    """
+
+    accel_cmd_mps2: float
+    status: AccStatus
+    source: AccSource
+    mode: AccMode
+    iterations: int
+    solve_time_s: float
+    required_decel_mps2: float = 0.0
+    predicted_gap_m: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    predicted_speed_mps: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    predicted_accel_mps2: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    max_slack_m: float = 0.0
+
+    @property
+    def success(self) -> bool:
+        """True when the command comes from a solved QP."""
+        return self.status.success
+
+
+def braking_jerk_limit_mps3(params: AccParams, speed_mps: float | np.ndarray) -> np.ndarray:
+    """Speed-dependent braking-jerk limit (positive) [m/s^3]: linear from the standstill value
+    to the high-speed value at ``brake_jerk_speed_mps``, constant above."""
+    return np.interp(
+        speed_mps,
+        (0.0, params.brake_jerk_speed_mps),
+        (params.brake_jerk_standstill_mps3, params.brake_jerk_high_speed_mps3),
+    )
+
+
+def required_decel_mps2(
+    ego_speed_mps: float, lead: LeadState, margin_m: float
+) -> float:
+    """Constant ego deceleration (positive) [m/s^2] that ends behind the lead with ``margin_m``.
+
+    The lead keeps its current acceleration if braking (until it stops) or its speed otherwise.
+    Returns ``inf`` when the gap is already below the margin and the ego is still closing.
+    """
+    v = max(ego_speed_mps, 0.0)
+    vl = max(lead.speed_mps, 0.0)
+    room = lead.gap_m - margin_m
+    al = min(lead.accel_mps2, 0.0)
+    if room <= 0.0:
+        closing = v > vl or (v > 0.0 and al < 0.0)
+        return math.inf if closing else 0.0
+    b_closing = (v - vl) ** 2 / (2.0 * room) if v > vl else 0.0
+    if al >= -1e-9:
+        return b_closing
+    # braking lead: it stops after t_l, having covered vl^2 / (2 |al|)
+    t_l = vl / -al
+    b_stop = v * v / (2.0 * (room + vl * vl / (2.0 * -al)))
+    b = b_stop
+    if v > vl:
+        # the gap is smallest when the speeds meet; if that happens before the lead stops, the
+        # relative deceleration b - |al| must absorb the closing speed within the room
+        b1 = -al + b_closing
+        t_meet = 2.0 * room / (v - vl)
+        if t_meet <= t_l:
+            b = max(b, b1)
+    return b
+
+
+class AccController:
+    """Linear-MPC ACC. Builds the OSQP problem once; each :meth:`step` updates q, l, u only."""
+
+    def __init__(self, params: AccParams | None = None) -> None:
+        self.params = params if params is not None else AccParams()
+        p = self.params
+        n_steps = p.horizon_steps
+        self._n = n_steps
+        self._build_index()
+        self._build_matrices()
+        self._mode = AccMode.FOLLOW
+        self._P_follow, self._P_cruise = self._cost_values()
+        self._precompute()
+        self._solver = QpSolver(
+            self._P,
+            np.zeros(self._nz),
+            self._A,
+            self._l,
+            self._u,
+            verbose=False,
+            warm_starting=True,
+            polishing=False,
+            max_iter=p.max_iter,
+            eps_abs=p.eps_abs,
+            eps_rel=p.eps_rel,
+            check_termination=5,
+            adaptive_rho=True,
+            rho=p.osqp_rho,
+        )
+        self._max_iter = p.max_iter
+        self._warm = p.warm_start
+        self._have_good = False
+        self._last_x = np.zeros(self._nz)
+        self._in_emergency = False
+        self._last_cmd = 0.0
+
+    # ----------------------------------------------------------------- formulation
+    def _build_index(self) -> None:
+        n = self._n
+        self._i_s = np.arange(0, n + 1)
+        self._i_v = np.arange(n + 1, 2 * (n + 1))
+        self._i_a = np.arange(2 * (n + 1), 3 * (n + 1))
+        self._i_u = np.arange(3 * (n + 1), 3 * (n + 1) + n)
+        self._i_e = np.arange(3 * (n + 1) + n, 3 * (n + 1) + 2 * n)
+        self._nz = 3 * (n + 1) + 2 * n
+
+    def _build_matrices(self) -> None:
+        p = self.params
+        n = self._n
+        dt = p.dt_s
+        rows: list[int] = []
+        cols: list[int] = []
+        vals: list[float] = []
+
+        def put(r: int, c: int, v: float) -> None:
+            rows.append(r)
+            cols.append(c)
+            vals.append(v)
+
+        r = 0
+        # initial state rows 0..2
+        put(r, self._i_s[0], 1.0)
+        put(r + 1, self._i_v[0], 1.0)
+        put(r + 2, self._i_a[0], 1.0)
+        r += 3
+        self._row_dyn = r
+        for k in range(n):
+            s0, s1 = self._i_s[k], self._i_s[k + 1]
+            v0, v1 = self._i_v[k], self._i_v[k + 1]
+            a0, a1 = self._i_a[k], self._i_a[k + 1]
+            u = self._i_u[k]
+            put(r, s1, 1.0)
+            put(r, s0, -1.0)
+            put(r, v0, -dt)
+            put(r, a0, -dt * dt / 2.0)
+            put(r, u, -dt**3 / 6.0)
+            put(r + 1, v1, 1.0)
+            put(r + 1, v0, -1.0)
+            put(r + 1, a0, -dt)
+            put(r + 1, u, -dt * dt / 2.0)
+            put(r + 2, a1, 1.0)
+            put(r + 2, a0, -1.0)
+            put(r + 2, u, -dt)
+            r += 3
+        self._row_acc = r
+        for k in range(1, n + 1):
+            put(r, self._i_a[k], 1.0)
+            r += 1
+        self._row_spd = r
+        for k in range(1, n + 1):
+            put(r, self._i_v[k], 1.0)
+            r += 1
+        self._row_jerk = r
+        for k in range(n):
+            put(r, self._i_u[k], 1.0)
+            r += 1
+        self._row_gap = r
+        for k in range(1, n + 1):
+            # s_k + h_s v_k - eps_k <= sL_k - d_s
+            put(r, self._i_s[k], 1.0)
+            put(r, self._i_v[k], p.safe_time_gap_s)
+            put(r, self._i_e[k - 1], -1.0)
+            r += 1
+        self._row_eps = r
+        for k in range(n):
+            put(r, self._i_e[k], 1.0)
+            r += 1
+        self._m = r
+        self._A = sp.csc_matrix((vals, (rows, cols)), shape=(self._m, self._nz))
+        self._A.sort_indices()
+        self._l = np.zeros(self._m)
+        self._u = np.zeros(self._m)
+        self._l[self._row_eps :] = 0.0
+        self._u[self._row_eps :] = OSQP_INFTY
+        self._l[self._row_gap : self._row_eps] = -OSQP_INFTY
+        self._u[self._row_gap : self._row_eps] = OSQP_INFTY
+
+    def _stage_weights(self) -> np.ndarray:
+        """Tracking weight per step k = 1..N (terminal step heavier)."""
+        w = np.ones(self._n)
+        w[-1] = self.params.terminal_weight
+        return w
+
+    def _cost_values(self) -> tuple[np.ndarray, np.ndarray]:
+        """Builds the fixed upper-triangular sparsity of P and its values in both modes."""
+        p = self.params
+        n = self._n
+        wk = self._stage_weights()
+        h = p.time_gap_s
+        entries_f: dict[tuple[int, int], float] = {}
+        entries_c: dict[tuple[int, int], float] = {}
+
+        def add(d: dict[tuple[int, int], float], i: int, j: int, v: float) -> None:
+            key = (min(i, j), max(i, j))
+            d[key] = d.get(key, 0.0) + v
+
+        for k in range(1, n + 1):
+            s, v, a = self._i_s[k], self._i_v[k], self._i_a[k]
+            w = wk[k - 1]
+            # follow: w_gap (sL - s - d0 - h v)^2 + w_rel (v - vL)^2 ; times 2 for OSQP's 1/2
+            add(entries_f, s, s, 2 * w * p.w_gap)
+            add(entries_f, s, v, 2 * w * p.w_gap * h)
+            add(entries_f, v, v, 2 * w * (p.w_gap * h * h + p.w_rel_speed))
+            add(entries_c, s, s, 0.0)
+            add(entries_c, s, v, 0.0)
+            add(entries_c, v, v, 2 * w * p.w_speed)
+            for d in (entries_f, entries_c):
+                add(d, a, a, 2 * p.w_accel)
+        for k in range(n):
+            for d in (entries_f, entries_c):
+                add(d, self._i_u[k], self._i_u[k], 2 * p.w_jerk)
+                add(d, self._i_e[k], self._i_e[k], 2 * p.slack_weight)
+        # a_0 and s_0, v_0 are fixed by equality rows; give them a tiny weight so P is structured
+        for i in (self._i_s[0], self._i_v[0], self._i_a[0]):
+            for d in (entries_f, entries_c):
+                add(d, i, i, 0.0)
+        keys = sorted(entries_f, key=lambda ij: (ij[1], ij[0]))  # CSC order: column, then row
+        rows = np.array([ij[0] for ij in keys])
+        cols = np.array([ij[1] for ij in keys])
+        vf = np.array([entries_f[ij] for ij in keys])
+        vc = np.array([entries_c[ij] for ij in keys])
+        indptr = np.searchsorted(cols, np.arange(self._nz + 1))
+        self._P = sp.csc_matrix((vf.copy(), rows, indptr), shape=(self._nz, self._nz))
+        return vf, vc
+
+    # ----------------------------------------------------------------- per tick
+    def _precompute(self) -> None:
+        """Constant per-tick data: time grid, slices, the fixed parts of q, l, u."""
+        p = self.params
+        n = self._n
+        self._t_k = p.dt_s * np.arange(1, n + 1)
+        self._sl_s = slice(1, n + 1)
+        self._sl_v = slice(n + 2, 2 * n + 2)
+        self._sl_a = slice(2 * n + 3, 3 * n + 3)
+        self._sl_e = slice(4 * n + 3, 5 * n + 3)
+        ra, rs, rj, rg = self._row_acc, self._row_spd, self._row_jerk, self._row_gap
+        self._r_acc = slice(ra, ra + n)
+        self._r_spd = slice(rs, rs + n)
+        self._r_jerk = slice(rj, rj + n)
+        self._r_gap = slice(rg, rg + n)
+        self._q = np.zeros(self._nz)
+        self._q[self._sl_e] = p.slack_weight_linear
+        self._u[self._r_jerk] = p.jerk_max_mps3
+        wk = self._stage_weights()
+        self._q_gap_s = -2.0 * wk * p.w_gap
+        self._q_gap_v = -2.0 * wk * p.w_gap * p.time_gap_s
+        self._q_rel_v = -2.0 * wk * p.w_rel_speed
+        self._q_set_v = -2.0 * wk * p.w_speed
+        self._zeros_x = np.zeros(self._nz)
+        self._zeros_y = np.zeros(self._m)
+        self._bounds_relaxed = True  # forces the first fill
+
+    def _lead_path(self, lead: LeadState) -> tuple[np.ndarray, np.ndarray]:
+        """Predicted lead position [m] (from the ego's current position) and speed [m/s],
+        k = 1..N: constant speed, or constant deceleration until it stops."""
+        t = self._t_k
+        vl0 = max(lead.speed_mps, 0.0)
+        al = min(lead.accel_mps2, 0.0)
+        if al < -1e-9:
+            tc = np.minimum(t, vl0 / -al)
+            vl = vl0 + al * tc
+            sl = lead.gap_m + tc * (vl0 + 0.5 * al * tc)
+        else:
+            vl = np.full(self._n, vl0)
+            sl = lead.gap_m + vl0 * t
+        return sl, vl
+
+    def _reachable_bounds(
+        self, v0: float, a0: float, jb: float
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Lowest/highest reachable speed [m/s] and acceleration [m/s^2], k = 1..N, under the
+        jerk limits: the hard bounds are relaxed to these so the QP is always feasible."""
+        p = self.params
+        dt = p.dt_s
+        t = self._t_k
+        a_lo = np.maximum(a0 - jb * t, min(p.accel_min_mps2, a0))
+        a_hi = np.minimum(a0 + p.jerk_max_mps3 * t, max(p.accel_max_mps2, a0))
+        # trapezoidal integration: v_k = v0 + dt (sum_{i<=k} a_i - a_k / 2 + a0 / 2)
+        v_lo = (v0 + 0.5 * dt * a0) + dt * (np.cumsum(a_lo) - 0.5 * a_lo)
+        v_hi = (v0 + 0.5 * dt * a0) + dt * (np.cumsum(a_hi) - 0.5 * a_hi)
+        return v_lo, v_hi, a_lo, a_hi
+
+    def _braking_jerk(self, speed_mps: float) -> float:
+        """Braking-jerk limit (positive) [m/s^3] at ``speed_mps`` (scalar fast path)."""
+        p = self.params
+        f = min(max(speed_mps / p.brake_jerk_speed_mps, 0.0), 1.0)
+        return p.brake_jerk_standstill_mps3 + f * (
+            p.brake_jerk_high_speed_mps3 - p.brake_jerk_standstill_mps3
+        )
+
+    def _set_state_bounds(self, v0: float, a0: float, v_set: float) -> None:
+        """Acceleration, speed and jerk bounds of this tick into l/u.
+
+        The comfort bounds are relaxed only where the measured state makes them unreachable
+        (acceleration outside the limits, overspeed that braking cannot remove at once, a
+        standstill the jerk limit cannot hold), which keeps the QP feasible by construction.
+        Scalar checks decide whether the relaxation is needed; the common case costs three
+        slice fills.
+        """
+        p = self.params
+        lo, up = self._l, self._u
+        jb = self._braking_jerk(v0)
+        self._jb_now = jb
+        # the jerk bound of the first step is the one applied; later steps use it too, which is
+        # conservative while braking (the limit grows as the speed falls)
+        lo[self._r_jerk] = -jb
+        ju = p.jerk_max_mps3
+        relax = not (p.accel_min_mps2 <= a0 <= p.accel_max_mps2)
+        # peak of the hardest-braking speed (it still rises while a > 0) and dip of the
+        # hardest-accelerating speed (it still falls while a < 0), plus a discretisation margin
+        v_peak_lo = v0 + max(a0, 0.0) ** 2 / (2.0 * jb) + 0.05
+        v_dip_hi = v0 - min(a0, 0.0) ** 2 / (2.0 * ju) - 0.05
+        relax = relax or v_peak_lo > v_set or v_dip_hi < 0.0
+        if not relax:
+            if self._bounds_relaxed:
+                lo[self._r_acc] = p.accel_min_mps2
+                up[self._r_acc] = p.accel_max_mps2
+                lo[self._r_spd] = 0.0
+                self._bounds_relaxed = False
+            up[self._r_spd] = v_set
+            return
+        v_lo, v_hi, a_lo, a_hi = self._reachable_bounds(v0, a0, jb)
+        lo[self._r_acc] = np.minimum(p.accel_min_mps2, a_hi)
+        up[self._r_acc] = np.maximum(p.accel_max_mps2, a_lo)
+        lo[self._r_spd] = np.minimum(0.0, v_hi)
+        up[self._r_spd] = np.maximum(v_set, v_lo + 1e-3)
+        self._bounds_relaxed = True
+
+    def reset(self) -> None:
+        """Forget the warm start and the emergency latch (e.g. after a disengagement)."""
+        self._solver.warm_start(x=self._zeros_x, y=self._zeros_y)
+        self._have_good = False
+        self._in_emergency = False
+        self._last_cmd = 0.0
+
+    def step(
+        self,
+        ego_speed_mps: float,
+        ego_accel_mps2: float,
+        set_speed_mps: float,
+        lead: LeadState | None,
+        *,
+        max_iter: int | None = None,
+    ) -> AccResult:
+        """One control tick: the acceleration command for the next ``dt_s``.
+
+        ego_speed_mps [m/s], ego_accel_mps2 [m/s^2] (measured), set_speed_mps [m/s],
+        lead: the vehicle ahead or None. ``max_iter`` overrides the OSQP iteration budget for
+        this tick only (a real-time cap).
+        """
+        p = self.params
+        t0 = time.perf_counter()
+        finite = math.isfinite(ego_speed_mps + ego_accel_mps2 + set_speed_mps)
+        if lead is not None:
+            finite = finite and math.isfinite(lead.gap_m + lead.speed_mps + lead.accel_mps2)
+        if not finite:
+            return self._fallback(
+                ego_speed_mps, ego_accel_mps2, lead, AccStatus.INVALID_INPUT, 0, t0, None
+            )
+        v0 = max(float(ego_speed_mps), 0.0)
+        a0 = float(ego_accel_mps2)
+        v_set = max(float(set_speed_mps), 0.0)
+        if lead is not None and lead.gap_m > p.far_gap_m:
+            lead = None
+        mode = AccMode.CRUISE if lead is None else AccMode.FOLLOW
+
+        q = self._q
+        lo = self._l
+        up = self._u
+        lo[1] = up[1] = v0
+        lo[2] = up[2] = a0
+        self._set_state_bounds(v0, a0, v_set)
+        sl = vl = None
+        if lead is not None:
+            sl, vl = self._lead_path(lead)
+            up[self._r_gap] = sl - p.safe_standstill_gap_m
+            c = sl - p.standstill_gap_m
+            # gradient of w_gap (sL - d0 - s - h v)^2 + w_rel (v - vL)^2 (P holds the rest)
+            q[self._sl_s] = self._q_gap_s * c
+            q[self._sl_v] = self._q_gap_v * c + self._q_rel_v * vl
+        else:
+            up[self._r_gap] = OSQP_INFTY
+            q[self._sl_s] = 0.0
+            q[self._sl_v] = self._q_set_v * v_set
+
+        solver = self._solver
+        if mode is not self._mode:
+            # same sparsity, new values: OSQP refactors once; rare (lead appears/disappears)
+            solver.update_P_values(self._P_follow if mode is AccMode.FOLLOW else self._P_cruise)
+            self._mode = mode
+        if max_iter is None:
+            max_iter = p.max_iter
+        if max_iter != self._max_iter:
+            solver.update_settings(max_iter=int(max_iter))
+            self._max_iter = int(max_iter)
+        if not self._warm:
+            solver.warm_start(x=self._zeros_x, y=self._zeros_y)
+        solver.update_vectors(q, lo, up)
+        sol = solver.solve()
+        status = _OSQP_STATUS.get(sol.status_val, AccStatus.SOLVER_ERROR)
+        x = sol.x
+        if status is AccStatus.SOLVED and not math.isfinite(sol.objective + x[self._sl_a.start]):
+            status = AccStatus.NONFINITE_SOLUTION
+        if status is not AccStatus.SOLVED:
+            # the iterate of a failed solve is no warm start: restart cold next tick
+            self._have_good = False
+            solver.warm_start(x=self._zeros_x, y=self._zeros_y)
+            return self._fallback(v0, a0, lead, status, sol.iterations, t0, mode)
+        self._last_x = x
+        self._have_good = True
+        # the first planned acceleration, clamped to this tick's hard bounds: OSQP meets them
+        # only to its tolerance, and the command itself must respect the limits exactly
+        accel = float(x[self._sl_a.start])
+        k0 = self._r_acc.start
+        a_min_k = max(self._l[k0], a0 - self._jb_now * p.dt_s)
+        a_max_k = min(self._u[k0], a0 + p.jerk_max_mps3 * p.dt_s)
+        accel = min(max(accel, a_min_k), max(a_max_k, a_min_k))
+        source = AccSource.QP if mode is AccMode.FOLLOW else AccSource.CRUISE
+        b_req = 0.0
+        gap = np.zeros(0)
+        if lead is not None:
+            b_req = required_decel_mps2(v0, lead, p.emergency_margin_m)
+            accel, source = self._emergency_layer(accel, b_req, source)
+            gap = np.empty(self._n + 1)
+            gap[0] = lead.gap_m
+            gap[1:] = sl - x[self._sl_s]
+        else:
+            self._in_emergency = False
+        if v0 <= 0.0 and accel < 0.0 and a0 >= 0.0:
+            accel = 0.0  # at standstill: hold, never plan to roll backwards
+        self._last_cmd = accel
+        n1 = self._n + 1
+        return AccResult(
+            accel_cmd_mps2=accel,
+            status=status,
+            source=source,
+            mode=mode,
+            iterations=sol.iterations,
+            solve_time_s=time.perf_counter() - t0,
+            required_decel_mps2=b_req,
+            predicted_gap_m=gap,
+            predicted_speed_mps=x[n1 : 2 * n1],
+            predicted_accel_mps2=x[2 * n1 : 3 * n1],
+            max_slack_m=float(x[self._sl_e].max()),
+        )
+
+    def _emergency_layer(
+        self, accel: float, b_req: float, source: AccSource
+    ) -> tuple[float, AccSource]:
+        """Hard braking when the comfort limits cannot keep the car behind the lead."""
+        p = self.params
+        comfort = -p.accel_min_mps2
+        if b_req > comfort or (self._in_emergency and b_req > 0.5 * comfort):
+            self._in_emergency = True
+            decel = min(p.emergency_decel_mps2, max(1.2 * b_req, comfort))
+            return min(accel, -decel), AccSource.EMERGENCY
+        self._in_emergency = False
+        return accel, source
+
+    def _fallback(
+        self,
+        v0: float,
+        a0: float,
+        lead: LeadState | None,
+        status: AccStatus,
+        iterations: int,
+        t0: float,
+        mode: AccMode | None,
+    ) -> AccResult:
+        """Brake at the fallback rate (jerk-limited from the last command); emergency on top."""
+        p = self.params
+        base = self._last_cmd if math.isfinite(self._last_cmd) else 0.0
+        if math.isfinite(a0):
+            base = min(base, a0)
+        v = v0 if math.isfinite(v0) else 0.0
+        jb = float(braking_jerk_limit_mps3(p, max(v, 0.0)))
+        accel = max(base - jb * p.dt_s, -p.fallback_decel_mps2)
+        accel = min(accel, 0.0)
+        source = AccSource.FALLBACK
+        b_req = 0.0
+        if lead is not None and all(
+            math.isfinite(x) for x in (v, lead.gap_m, lead.speed_mps, lead.accel_mps2)
+        ):
+            b_req = required_decel_mps2(v, lead, p.emergency_margin_m)
+            accel, src = self._emergency_layer(accel, b_req, source)
+            source = src
+        if v <= 0.0:
+            accel = min(accel, 0.0)
+        self._last_cmd = accel
+        return AccResult(
+            accel_cmd_mps2=accel,
+            status=status,
+            source=source,
+            mode=mode if mode is not None else self._mode,
+            iterations=iterations,
+            solve_time_s=time.perf_counter() - t0,
+            required_decel_mps2=b_req,
+        )
