@@ -12,6 +12,7 @@ says tab-delimited ASCII) are reported once per kind, at their first line, with 
 from __future__ import annotations
 
 from collections.abc import Callable
+from itertools import compress
 
 from rndf.errors import ParseError
 
@@ -53,41 +54,49 @@ def tokenize(
             if strict:
                 warn(line, code, _LEXICAL_MESSAGES[code])
 
+    if "\r\n" in text:
+        note("crlf_line_endings", text.count("\n", 0, text.index("\r\n")) + 1)
+        count["crlf_line_endings"] = text.count("\r\n")
+        text = text.replace("\r\n", "\n")
     lines = text.split("\n")
+    has_comments = "/*" in text or "*/" in text
     in_comment = 0  # line where an open multi-line comment started, 0 when none
-    for i, raw in enumerate(lines, 1):
-        if raw and raw[-1] == "\r":
-            raw = raw[:-1]
-            note("crlf_line_endings", i)
-        if in_comment:
-            end = raw.find("*/")
-            if end < 0:
-                continue
-            raw = " " * (end + 2) + raw[end + 2 :]
-            in_comment = 0
+    # visit only non-blank lines (most lines of the big files are blank); the filter runs in C
+    nonblank = compress(range(1, len(lines) + 1), map(str.strip, lines))
+    for i in nonblank:
+        raw = lines[i - 1]
         had_comment = False
-        if "/*" in raw:
-            parts = []
-            pos = 0
-            while True:
-                start = raw.find("/*", pos)
-                if start < 0:
-                    parts.append(raw[pos:])
-                    break
-                parts.append(raw[pos:start])
-                end = raw.find("*/", start + 2)
+        if has_comments:
+            if in_comment:
+                end = raw.find("*/")
                 if end < 0:
-                    in_comment = i
-                    break
-                parts.append(" ")
-                pos = end + 2
-            raw = "".join(parts)
-            had_comment = True
-        if "*/" in raw:
-            raise ParseError(
-                "'*/' without a matching '/*'",
-                file=filename, line=i, text=raw.strip(), expected="a comment opened with '/*'",
-            )
+                    continue
+                raw = " " * (end + 2) + raw[end + 2 :]
+                in_comment = 0
+                had_comment = True
+            if "/*" in raw:
+                parts = []
+                pos = 0
+                while True:
+                    start = raw.find("/*", pos)
+                    if start < 0:
+                        parts.append(raw[pos:])
+                        break
+                    parts.append(raw[pos:start])
+                    end = raw.find("*/", start + 2)
+                    if end < 0:
+                        in_comment = i
+                        break
+                    parts.append(" ")
+                    pos = end + 2
+                raw = "".join(parts)
+                had_comment = True
+            if "*/" in raw:
+                raise ParseError(
+                    "'*/' without a matching '/*'",
+                    file=filename, line=i, text=raw.strip(),
+                    expected="a comment opened with '/*'",
+                )
         toks = raw.split()
         if not toks:
             continue

@@ -13,6 +13,7 @@ then all coordinates are projected in one vectorised pyproj call and the frozen 
 from __future__ import annotations
 
 import math
+from math import isfinite
 from pathlib import Path
 
 import numpy as np
@@ -34,8 +35,8 @@ from rndf.model import (
     Segment,
     SpeedLimit,
     Spot,
-    Waypoint,
     Zone,
+    make_waypoints,
 )
 
 #: Stanford "RNDF 1.1" keywords kept as :class:`Extension` (code ``nonstandard_keyword``)
@@ -61,6 +62,7 @@ _STRUCTURE = frozenset(
 )
 
 _HEADER_SCAN_LINES = 50
+_new_tuple = tuple.__new__  # builds an id named tuple without the Python-level __new__
 
 
 def _decode(data: bytes, filename: str) -> tuple[str, bool]:
@@ -161,12 +163,10 @@ class _Base:
 
     def wid(self, line: int, tok: str) -> WaypointId:
         parts = tok.split(".")
-        if len(parts) == 3:
-            a, b, c = parts
-            if (a.isdigit() and b.isdigit() and c.isdigit() and tok.isascii()):
-                w = WaypointId(int(a), int(b), int(c))
-                if w.a > 0 and w.c > 0:
-                    return w
+        if len(parts) == 3 and tok.isascii() and tok.replace(".", "").isdigit():
+            w = _new_tuple(WaypointId, (int(parts[0]), int(parts[1]), int(parts[2])))
+            if w.a > 0 and w.c > 0:
+                return w
         raise self.err(line, f"malformed waypoint id {tok!r}", text=tok,
                        expected="a waypoint id M.N.P of positive integers (Z.0.P for a "
                        "perimeter point)")
@@ -249,37 +249,62 @@ class _RndfParser(_Base):
         self.c1: list[float] = []
         self.c2: list[float] = []
         self.lines: list[int] = []
-        self.seen: dict[WaypointId, int] = {}
 
     # -- points ----------------------------------------------------------------------------
     def point(self, line: int, toks: list[str], owner: tuple[int, int], what: str) -> int:
+        """Record a point line ``ID LAT LON`` (fast path; anything odd goes to
+        :meth:`point_error`). Returns the point's index."""
+        if len(toks) == 3:
+            tok = toks[0]
+            p = tok.split(".")
+            if len(p) == 3:
+                try:
+                    a = int(p[0])
+                    b = int(p[1])
+                    c = int(p[2])
+                    v1 = float(toks[1])
+                    v2 = float(toks[2])
+                except ValueError:
+                    pass
+                else:
+                    if (a == owner[0] and b == owner[1] and c > 0 and isfinite(v1 + v2)
+                            and tok.isascii() and tok.replace(".", "").isdigit()):
+                        self.ids.append(_new_tuple(WaypointId, (a, b, c)))
+                        self.c1.append(v1)
+                        self.c2.append(v2)
+                        self.lines.append(line)
+                        return len(self.lines) - 1
+        raise self.point_error(line, toks, owner, what)
+
+    def point_error(self, line: int, toks: list[str], owner: tuple[int, int],
+                    what: str) -> ParseError:
+        """The precise error for a point line that failed the fast path."""
         if len(toks) != 3:
-            raise self.err(line, f"malformed {what} line", text=" ".join(toks),
-                           expected=f"{what} id, latitude and longitude")
-        w = self.wid(line, toks[0])
-        if (w.a, w.b) != owner:
-            raise self.err(line, f"{what} {w} does not belong to {owner[0]}.{owner[1]}",
-                           text=toks[0], expected=f"an id {owner[0]}.{owner[1]}.P")
-        prev = self.seen.get(w)
-        if prev is not None:
-            raise self.err(line, f"duplicate {what} id {w} (first at line {prev})",
-                           text=toks[0], expected="a unique id")
-        self.seen[w] = line
+            return self.err(line, f"malformed {what} line", text=" ".join(toks),
+                            expected=f"{what} id, latitude and longitude")
         try:
-            a = float(toks[1])
-            b = float(toks[2])
-        except ValueError:
-            for tok, name in ((toks[1], "latitude"), (toks[2], "longitude")):
-                self.number(line, tok, name)
-            raise  # pragma: no cover - number() raised
-        if not (math.isfinite(a) and math.isfinite(b)) or "_" in toks[1] or "_" in toks[2]:
+            w = self.wid(line, toks[0])
+            if (w.a, w.b) != owner:
+                return self.err(line, f"{what} {w} does not belong to {owner[0]}.{owner[1]}",
+                                text=toks[0], expected=f"an id {owner[0]}.{owner[1]}.P")
             self.number(line, toks[1], "latitude")
             self.number(line, toks[2], "longitude")
-        self.ids.append(w)
-        self.c1.append(a)
-        self.c2.append(b)
-        self.lines.append(line)
-        return len(self.ids) - 1
+        except ParseError as e:
+            return e
+        return self.err(line, f"malformed {what} line", text=" ".join(toks),  # pragma: no cover
+                        expected=f"{what} id, latitude and longitude")
+
+    def check_unique(self) -> set[WaypointId]:
+        """The set of all point ids; ParseError naming the line of a duplicate."""
+        known = set(self.ids)
+        if len(known) != len(self.ids):
+            first: dict[WaypointId, int] = {}
+            for w, ln in zip(self.ids, self.lines, strict=True):
+                if w in first:
+                    raise self.err(ln, f"duplicate point id {w} (first at line {first[w]})",
+                                   text=str(w), expected="a unique waypoint id")
+                first[w] = ln
+        return known
 
     def check_sequence(self, idxs: list[int], label: str, line: int) -> None:
         for k, idx in enumerate(idxs, 1):
@@ -645,18 +670,12 @@ class _RndfParser(_Base):
                                expected="latitude in [-90, 90] and longitude in [-180, 180]")
             frame = LocalFrame.centred_on(c1, c2)
             xs, ys = frame.to_local(c1, c2)
-        xl = xs.tolist()
-        yl = ys.tolist()
-        ids = self.ids
-        lines = self.lines
         if local:
-            pts = [Waypoint(ids[j], None, None, xl[j], yl[j], lines[j]) for j in range(len(ids))]
+            pts = make_waypoints(self.ids, None, None, xs.tolist(), ys.tolist(), self.lines)
         else:
-            la = self.c1
-            lo = self.c2
-            pts = [Waypoint(ids[j], la[j], lo[j], xl[j], yl[j], lines[j])
-                   for j in range(len(ids))]
-        known = self.seen
+            pts = make_waypoints(self.ids, self.c1, self.c2, xs.tolist(), ys.tolist(),
+                                 self.lines)
+        known = self.check_unique()
         cp_seen: dict[int, int] = {}
 
         def exits_of(raw, label: str) -> tuple[Exit, ...]:
