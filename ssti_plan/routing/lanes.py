@@ -1,0 +1,253 @@
+"""Lane centrelines as polylines through their waypoints, and the lateral relations of the lanes
+of a segment (left/right same-direction neighbours, opposing lanes).
+
+The routing graph measures lengths on the waypoint polyline (the RNDF's own description of the
+lane), so this module works on the raw waypoints rather than on a smoothed centreline.
+
+Relations are decided per segment against one reference lane (its longest): every other lane is
+projected onto it and classified by the mean agreement of headings (same direction when the
+cosine is positive) and ordered by its median signed lateral offset (left positive). Ordering all
+lanes against one reference makes "my left's right is me" hold by construction.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from rndf import Lane, LaneId, RoadNetwork, WaypointId
+
+#: a lane whose median offset from another is below this is not beside it [m]
+MIN_SIDE_OFFSET_M = 0.3
+#: neighbours further apart than this many lane widths are not adjacent for a lane change
+MAX_NEIGHBOUR_WIDTHS = 2.5
+
+
+@dataclass(frozen=True, slots=True)
+class Projection:
+    """A point projected onto a polyline.
+
+    s_m: station of the foot point [m]; lateral_m: signed offset, left of the travel direction
+    positive [m]; index: the polyline piece (from vertex ``index`` to ``index + 1``);
+    distance_m: Euclidean distance to the foot [m]; heading_rad: the piece's heading;
+    clamped: True when the foot is an end of the polyline (the point is before or beyond it).
+    """
+
+    s_m: float
+    lateral_m: float
+    index: int
+    distance_m: float
+    heading_rad: float
+    clamped: bool
+
+
+class LanePolyline:
+    """The centreline of one lane through its waypoints (immutable after construction).
+
+    xy: (N, 2) positions [m]; stations: (N,) cumulative arc length [m]; piece_heading: (N-1,)
+    heading of each piece [rad]; width_m: lane width [m].
+    """
+
+    __slots__ = ("lane_id", "ids", "xy", "stations", "piece_heading", "width_m", "_d", "_len2")
+
+    def __init__(self, lane: Lane, default_width_m: float) -> None:
+        self.lane_id: LaneId = lane.id
+        self.ids: tuple[WaypointId, ...] = lane.waypoint_ids
+        self.xy = np.array([(w.x_m, w.y_m) for w in lane.waypoints], dtype=float).reshape(-1, 2)
+        self.xy.setflags(write=False)
+        d = np.diff(self.xy, axis=0)
+        seg = np.hypot(d[:, 0], d[:, 1])
+        self.stations = np.concatenate(([0.0], np.cumsum(seg)))
+        self.stations.setflags(write=False)
+        self.piece_heading = np.arctan2(d[:, 1], d[:, 0])
+        self._d = d
+        self._len2 = seg * seg
+        self.width_m = float(lane.width_m) if lane.width_m else float(default_width_m)
+
+    @property
+    def length_m(self) -> float:
+        return float(self.stations[-1])
+
+    def __len__(self) -> int:
+        return len(self.ids)
+
+    def heading_in(self, i: int) -> float:
+        """Heading arriving at waypoint ``i`` [rad] (the first piece's heading at ``i = 0``)."""
+        if len(self.piece_heading) == 0:
+            return 0.0
+        return float(self.piece_heading[max(i - 1, 0)])
+
+    def heading_out(self, i: int) -> float:
+        """Heading leaving waypoint ``i`` [rad] (the last piece's heading at the last point)."""
+        if len(self.piece_heading) == 0:
+            return 0.0
+        return float(self.piece_heading[min(i, len(self.piece_heading) - 1)])
+
+    def project_many(self, pts: np.ndarray) -> tuple[np.ndarray, ...]:
+        """Vectorised projection of (K, 2) points: (s_m, lateral_m, index, distance_m, clamped).
+        """
+        pts = np.asarray(pts, dtype=float).reshape(-1, 2)
+        if len(self.xy) < 2:
+            diff = pts - self.xy[0]
+            dist = np.hypot(diff[:, 0], diff[:, 1])
+            z = np.zeros(len(pts))
+            return z, z.copy(), z.astype(int), dist, np.ones(len(pts), dtype=bool)
+        a = self.xy[:-1]
+        rel = pts[:, None, :] - a[None, :, :]  # (K, M, 2)
+        len2 = np.where(self._len2 > 0, self._len2, 1.0)
+        t = (rel[..., 0] * self._d[:, 0] + rel[..., 1] * self._d[:, 1]) / len2
+        tc = np.clip(t, 0.0, 1.0)
+        fx = a[None, :, 0] + tc * self._d[None, :, 0]
+        fy = a[None, :, 1] + tc * self._d[None, :, 1]
+        dist2 = (pts[:, None, 0] - fx) ** 2 + (pts[:, None, 1] - fy) ** 2
+        k = np.argmin(dist2, axis=1)
+        rows = np.arange(len(pts))
+        tk = tc[rows, k]
+        seg = np.sqrt(self._len2[k])
+        s = self.stations[k] + tk * seg
+        cross = self._d[k, 0] * rel[rows, k, 1] - self._d[k, 1] * rel[rows, k, 0]
+        lateral = np.where(seg > 0, cross / np.where(seg > 0, seg, 1.0), 0.0)
+        dist = np.sqrt(dist2[rows, k])
+        sign = np.where(lateral >= 0, 1.0, -1.0)
+        clamped = ((k == 0) & (t[rows, k] < 0.0)) | (
+            (k == len(a) - 1) & (t[rows, k] > 1.0)
+        )
+        return s, np.where(clamped, sign * dist, lateral), k, dist, clamped
+
+    def project(self, x_m: float, y_m: float) -> Projection:
+        """Project one point (see :class:`Projection`)."""
+        s, lat, k, dist, cl = self.project_many(np.array([[x_m, y_m]]))
+        i = int(k[0])
+        head = float(self.piece_heading[i]) if len(self.piece_heading) else 0.0
+        return Projection(float(s[0]), float(lat[0]), i, float(dist[0]), head, bool(cl[0]))
+
+    def point_at(self, s_m: float) -> tuple[float, float]:
+        """The point at station ``s_m`` (clamped to the lane) [m]."""
+        if len(self.xy) < 2:
+            return float(self.xy[0, 0]), float(self.xy[0, 1])
+        s = min(max(s_m, 0.0), self.length_m)
+        k = int(np.searchsorted(self.stations, s, side="right") - 1)
+        k = min(max(k, 0), len(self.xy) - 2)
+        seg = self.stations[k + 1] - self.stations[k]
+        t = (s - self.stations[k]) / seg if seg > 0 else 0.0
+        p = self.xy[k] + t * self._d[k]
+        return float(p[0]), float(p[1])
+
+    def heading_at(self, s_m: float) -> float:
+        """Heading of the piece containing station ``s_m`` [rad]."""
+        if len(self.piece_heading) == 0:
+            return 0.0
+        k = int(np.searchsorted(self.stations, s_m, side="right") - 1)
+        return float(self.piece_heading[min(max(k, 0), len(self.piece_heading) - 1)])
+
+
+@dataclass(frozen=True, slots=True)
+class LaneRelation:
+    """How the lanes of one segment lie beside a lane.
+
+    left / right: the adjacent same-direction lane on that side (None at the road edge or the
+    centre line); same_direction: every same-direction lane of the segment, left to right, this
+    lane included; opposing: the opposing lanes, nearest first; offsets_m: the signed lateral
+    offset of each related lane from this one (left positive) [m].
+    """
+
+    lane: LaneId
+    left: LaneId | None
+    right: LaneId | None
+    same_direction: tuple[LaneId, ...]
+    opposing: tuple[LaneId, ...]
+    offsets_m: dict[LaneId, float]
+
+
+def _relations_of_segment(
+    polys: list[LanePolyline],
+) -> dict[LaneId, LaneRelation]:
+    out: dict[LaneId, LaneRelation] = {}
+    if len(polys) == 1 or not polys:
+        for p in polys:
+            out[p.lane_id] = LaneRelation(p.lane_id, None, None, (p.lane_id,), (), {})
+        return out
+    ref = max(polys, key=lambda p: (p.length_m, -p.lane_id.lane))
+    # (offset from ref, direction sign) for every lane that overlaps the reference
+    placed: dict[LaneId, tuple[float, int]] = {ref.lane_id: (0.0, 1)}
+    for p in polys:
+        if p is ref or len(p.xy) == 0:
+            continue
+        s, lat, k, _, clamped = ref.project_many(p.xy)
+        inside = ~clamped
+        if not inside.any() or len(ref.piece_heading) == 0:
+            continue
+        heads = np.array([p.heading_out(i) for i in range(len(p))])[inside]
+        cosines = np.cos(heads - ref.piece_heading[k[inside]])
+        placed[p.lane_id] = (float(np.median(lat[inside])), 1 if cosines.mean() >= 0.0 else -1)
+    by_id = {p.lane_id: p for p in polys}
+    # order left to right as seen in the reference direction
+    order = sorted(placed, key=lambda lid: -placed[lid][0])
+    for p in polys:
+        lid = p.lane_id
+        if lid not in placed:
+            out[lid] = LaneRelation(lid, None, None, (lid,), (), {})
+            continue
+        off0, dir0 = placed[lid]
+        same = [o for o in order if placed[o][1] == dir0]
+        opp = [o for o in order if placed[o][1] != dir0]
+        if dir0 < 0:  # this lane runs against the reference: its left is the reference's right
+            same.reverse()
+        offsets = {o: dir0 * (placed[o][0] - off0) for o in placed if o != lid}
+        i = same.index(lid)
+        left = same[i - 1] if i > 0 else None
+        right = same[i + 1] if i + 1 < len(same) else None
+        if left is not None and not _adjacent(offsets[left], p, by_id[left]):
+            left = None
+        if right is not None and not _adjacent(offsets[right], p, by_id[right]):
+            right = None
+        opp.sort(key=lambda o: abs(offsets[o]))
+        out[lid] = LaneRelation(lid, left, right, tuple(same), tuple(opp), offsets)
+    return out
+
+
+def _adjacent(offset_m: float, a: LanePolyline, b: LanePolyline) -> bool:
+    w = max(a.width_m, b.width_m)
+    return MIN_SIDE_OFFSET_M < abs(offset_m) <= MAX_NEIGHBOUR_WIDTHS * w
+
+
+@dataclass(frozen=True)
+class LaneTable:
+    """Polylines and relations of every lane of a network (built once per map)."""
+
+    polylines: dict[LaneId, LanePolyline]
+    relations: dict[LaneId, LaneRelation]
+
+    @classmethod
+    def build(cls, network: RoadNetwork, default_lane_width_m: float = 3.66) -> LaneTable:
+        polys: dict[LaneId, LanePolyline] = {}
+        rel: dict[LaneId, LaneRelation] = {}
+        for seg in network.segments:
+            ps = [LanePolyline(lane, default_lane_width_m) for lane in seg.lanes if lane.waypoints]
+            for p in ps:
+                polys[p.lane_id] = p
+            rel.update(_relations_of_segment(ps))
+        return cls(polys, rel)
+
+    def polyline(self, lane: LaneId) -> LanePolyline:
+        try:
+            return self.polylines[lane]
+        except KeyError:
+            raise KeyError(f"no lane {lane}") from None
+
+    def relation(self, lane: LaneId) -> LaneRelation:
+        try:
+            return self.relations[lane]
+        except KeyError:
+            raise KeyError(f"no lane {lane}") from None
+
+    def are_opposing(self, a: LaneId, b: LaneId) -> bool:
+        return a.segment == b.segment and b in self.relations[a].opposing
+
+
+def heading_difference_rad(a_rad: float, b_rad: float) -> float:
+    """|a - b| wrapped to [0, pi] [rad]."""
+    d = (a_rad - b_rad + math.pi) % (2.0 * math.pi) - math.pi
+    return abs(d)
