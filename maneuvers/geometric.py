@@ -1,0 +1,144 @@
+"""The paper's geometric turnaround construction (seed and move count for the OCP).
+
+Alternating arcs at the minimum turn radius: forward turning left, reverse turning right
+(both increase the heading), each continued until a footprint corner meets the road edge
+(or an obstacle box), until the heading reaches pi. The last move is forward. The result
+tells the multi-phase OCP how many moves to expect and gives it an initial guess.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from maneuvers.road import Road
+from maneuvers.trajectory import FORWARD, REVERSE
+from maneuvers.vehicle import VehicleParams, footprint_corners
+
+
+@dataclass(frozen=True)
+class ArcMove:
+    """One constant-curvature move: signed arc length [m] (negative = reverse) and curvature
+    [1/m] of the rear axle, with the pose it starts from (x, y, yaw)."""
+
+    start: tuple[float, float, float]
+    ds_m: float
+    kappa_1pm: float
+
+    @property
+    def gear(self) -> int:
+        return FORWARD if self.ds_m >= 0 else REVERSE
+
+    def end(self) -> tuple[float, float, float]:
+        return arc_pose(self.start, self.kappa_1pm, self.ds_m)
+
+
+@dataclass(frozen=True)
+class GeometricTurnaround:
+    """Result of the construction: the moves, and whether the heading reached pi."""
+
+    moves: tuple[ArcMove, ...]
+    reached_heading: bool
+    final_yaw_rad: float
+
+    @property
+    def n_moves(self) -> int:
+        return len(self.moves)
+
+
+def arc_pose(start: tuple[float, float, float], kappa: float, ds: np.ndarray | float):
+    """Pose(s) after driving a signed distance ``ds`` at curvature ``kappa`` from ``start``."""
+    x, y, yaw = start
+    ds = np.asarray(ds, dtype=float)
+    yaw1 = yaw + kappa * ds
+    if abs(kappa) < 1e-12:
+        return x + ds * math.cos(yaw), y + ds * math.sin(yaw), yaw1
+    return (x + (np.sin(yaw1) - math.sin(yaw)) / kappa,
+            y - (np.cos(yaw1) - math.cos(yaw)) / kappa, yaw1)
+
+
+def _fits(road: Road, vehicle: VehicleParams, x, y, yaw, margin_m: float) -> np.ndarray:
+    c = footprint_corners(x, y, yaw, vehicle, margin_m)
+    x_min, y_min, x_max, y_max = road.bounds
+    ok = np.all((c[..., 0] >= x_min) & (c[..., 0] <= x_max)
+                & (c[..., 1] >= y_min) & (c[..., 1] <= y_max), axis=1)
+    for b in road.obstacles:
+        # corners inside the box, or box corners inside the footprint: approximate by
+        # testing the footprint corners and edge midpoints against the box
+        mids = 0.5 * (c + np.roll(c, -1, axis=1))
+        pts = np.concatenate([c, mids], axis=1)
+        inside = ((pts[..., 0] > b.x_min_m - margin_m) & (pts[..., 0] < b.x_max_m + margin_m)
+                  & (pts[..., 1] > b.y_min_m - margin_m) & (pts[..., 1] < b.y_max_m + margin_m))
+        ok &= ~np.any(inside, axis=1)
+    return ok
+
+
+def _longest_arc(road: Road, vehicle: VehicleParams, start, kappa: float, direction: int,
+                 max_dyaw: float, margin_m: float, step_rad: float = math.radians(0.5)) -> float:
+    """Longest signed arc length from ``start`` keeping the footprint inside (<= max_dyaw)."""
+    max_len = max_dyaw / abs(kappa)
+    n = max(2, int(math.ceil(max_dyaw / step_rad)) + 1)
+    ds = direction * np.linspace(0.0, max_len, n)
+    x, y, yaw = arc_pose(start, kappa, ds)
+    ok = _fits(road, vehicle, x, y, yaw, margin_m)
+    if not ok[0]:
+        return 0.0
+    bad = np.flatnonzero(~ok)
+    last = n - 1 if bad.size == 0 else int(bad[0]) - 1
+    return float(ds[last])
+
+
+def construct(road: Road, vehicle: VehicleParams, *, margin_m: float = 0.05,
+              max_moves: int = 15, target_yaw_rad: float = math.pi) -> GeometricTurnaround:
+    """Alternate R_min arcs until a corner meets the edge; stop when the heading is pi."""
+    kappa = 1.0 / vehicle.min_turn_radius_m
+    pose = (0.0, road.start_y_m, 0.0)
+    moves: list[ArcMove] = []
+    for i in range(max_moves):
+        direction = FORWARD if i % 2 == 0 else REVERSE
+        k = kappa if direction == FORWARD else -kappa  # both raise the heading
+        remaining = target_yaw_rad - pose[2]
+        ds = _longest_arc(road, vehicle, pose, k, direction, remaining, margin_m)
+        if abs(ds) < 1e-6:
+            break
+        move = ArcMove(pose, ds, k)
+        moves.append(move)
+        pose = tuple(float(v) for v in move.end())
+        if pose[2] >= target_yaw_rad - 1e-6:
+            if direction == FORWARD:
+                return GeometricTurnaround(tuple(moves), True, pose[2])
+            # a reverse move reached pi: one forward straight move finishes
+            moves.append(ArcMove(pose, 0.5, 0.0))
+            return GeometricTurnaround(tuple(moves), True, pose[2])
+    return GeometricTurnaround(tuple(moves), False, pose[2])
+
+
+def seed_moves(road: Road, vehicle: VehicleParams, n_phases: int,
+               margin_m: float = 0.05) -> tuple[ArcMove, ...]:
+    """Exactly ``n_phases`` alternating moves (forward first and last) as an OCP seed.
+
+    The construction is run with growing extra edge margins until it needs ``n_phases``
+    moves; failing that, its moves are truncated (the last one then turns to heading pi
+    regardless of the edges) or padded with short moves.
+    """
+    kappa = 1.0 / vehicle.min_turn_radius_m
+    best: tuple[ArcMove, ...] | None = None
+    for extra in (0.0, 0.15, 0.3, 0.5, 0.75, 1.0, 1.5, 2.0):
+        g = construct(road, vehicle, margin_m=margin_m + extra, max_moves=n_phases)
+        if g.reached_heading and g.n_moves == n_phases:
+            return g.moves
+        if best is None:
+            best = g.moves
+    moves = list(best or ())[: max(0, n_phases - 1)]
+    pose = moves[-1].end() if moves else (0.0, road.start_y_m, 0.0)
+    pose = tuple(float(v) for v in pose)
+    while len(moves) < n_phases - 1:
+        direction = FORWARD if len(moves) % 2 == 0 else REVERSE
+        m = ArcMove(pose, 0.5 * direction, kappa * direction)
+        moves.append(m)
+        pose = tuple(float(v) for v in m.end())
+    remaining = max(math.pi - pose[2], 0.05)
+    moves.append(ArcMove(pose, remaining / kappa, kappa))
+    return tuple(moves)

@@ -1,0 +1,583 @@
+"""Lane-change NMPC in the Frenet frame of a reference centreline (CasADi, built once).
+
+Decision variables, stage-wise (the layout FATROP's structure detection needs)::
+
+    w = [z_0, u_0, z_1, u_1, ..., z_{N-1}, u_{N-1}, z_N]
+    z = [s, d, mu, v, steer, accel]     u = [steer_rate, jerk]
+
+Everything that changes per tick is a parameter ``p`` (see ``_Layout``): the initial state,
+the reference curvature at each stage, the lateral reference and the corridor bounds at each
+stage, the target speed, the terminal offset and its tolerances, and ``max_obstacles``
+obstacle slots (constant-velocity ellipses in (s, d); unused slots are parked far to the
+side). The solver is built once per (solver, warm/cold, iteration cap) and re-solved with new
+parameters, warm-started from the previous solution shifted by one stage and its multipliers.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from maneuvers.dynamics import N_CONTROLS, N_STATES, frenet_ode, rk4
+from maneuvers.lane_change_length import LaneChangeComfort, lane_change_length, quintic_offset
+from maneuvers.reference import ReferencePath
+from maneuvers.result import ManeuverResult, ManeuverStatus, status_from_ipopt
+from maneuvers.trajectory import FORWARD, Trajectory
+from maneuvers.vehicle import VehicleParams
+
+SOLVERS = ("ipopt", "fatrop")
+PARKED_OFFSET_M = 500.0
+"""Lateral offset of an unused obstacle slot [m]: far outside any corridor."""
+
+
+@dataclass(frozen=True)
+class FrenetState:
+    """Rear-axle state in the Frenet frame of the reference (SI units).
+
+    s_m: arc length along the reference [m]. d_m: lateral offset, + left [m].
+    mu_rad: heading relative to the reference tangent [rad]. v_mps: speed [m/s].
+    steer_rad: steering angle [rad]. accel_mps2: longitudinal acceleration [m/s^2].
+    """
+
+    s_m: float
+    d_m: float
+    mu_rad: float = 0.0
+    v_mps: float = 0.0
+    steer_rad: float = 0.0
+    accel_mps2: float = 0.0
+
+    def as_array(self) -> np.ndarray:
+        """``[s, d, mu, v, steer, accel]``."""
+        return np.array(
+            [self.s_m, self.d_m, self.mu_rad, self.v_mps, self.steer_rad, self.accel_mps2],
+            dtype=float,
+        )
+
+
+@dataclass(frozen=True)
+class Obstacle:
+    """An obstacle as an ellipse in the Frenet frame, predicted at constant velocity.
+
+    s_m, d_m: centre at the request time [m]. vs_mps, vd_mps: velocity along/across [m/s].
+    semi_s_m, semi_d_m: semi-axes along and across the reference [m].
+    """
+
+    s_m: float
+    d_m: float
+    semi_s_m: float
+    semi_d_m: float
+    vs_mps: float = 0.0
+    vd_mps: float = 0.0
+
+    @staticmethod
+    def from_box(s_m: float, d_m: float, length_m: float, width_m: float,
+                 vs_mps: float = 0.0, vd_mps: float = 0.0) -> Obstacle:
+        """The ellipse circumscribing an axis-aligned box (semi-axes scaled by sqrt(2))."""
+        k = math.sqrt(2.0)
+        return Obstacle(s_m, d_m, 0.5 * length_m * k, 0.5 * width_m * k, vs_mps, vd_mps)
+
+    def as_array(self) -> np.ndarray:
+        return np.array([self.s_m, self.d_m, self.vs_mps, self.vd_mps, self.semi_s_m,
+                         self.semi_d_m], dtype=float)
+
+
+@dataclass(frozen=True)
+class LaneChangeConfig:
+    """Formulation and solver settings of ``LaneChangePlanner`` (fixed at build time).
+
+    horizon_steps / dt_s: N stages of dt seconds (horizon N dt).
+    max_obstacles: obstacle slots; n_vehicle_discs: discs covering the footprint.
+    solver: "ipopt" (default) or "fatrop". max_iterations / tolerance: solver settings.
+    corridor_margin_m: kept between every footprint corner and the corridor bounds [m].
+    obstacle_margin_m: added to every obstacle ellipse's semi-axes [m].
+    terminal_offset_tol_m / terminal_heading_tol_rad: "centred and aligned" at the end
+        when the lane change completes inside the horizon.
+    w_*: cost weights (lateral tracking, heading, speed, accel, steer, steer rate, jerk,
+        lateral jerk); comfort: the lane-change reference profile's limits.
+    """
+
+    horizon_steps: int = 50
+    dt_s: float = 0.1
+    max_obstacles: int = 2
+    n_vehicle_discs: int = 3
+    solver: str = "ipopt"
+    max_iterations: int = 200
+    tolerance: float = 1e-6
+    corridor_margin_m: float = 0.1
+    obstacle_margin_m: float = 0.2
+    terminal_offset_tol_m: float = 0.05
+    terminal_heading_tol_rad: float = 0.01
+    w_lateral: float = 1.0
+    w_heading: float = 1.0
+    w_speed: float = 0.5
+    w_accel: float = 0.1
+    w_steer: float = 1.0
+    w_steer_rate: float = 10.0
+    w_jerk: float = 0.1
+    w_lat_jerk: float = 0.05
+    comfort: LaneChangeComfort = field(default_factory=LaneChangeComfort)
+
+    def __post_init__(self) -> None:
+        if self.solver not in SOLVERS:
+            raise ValueError(f"LaneChangeConfig.solver must be one of {SOLVERS}, got {self.solver!r}")
+        if self.horizon_steps < 2:
+            raise ValueError(f"LaneChangeConfig.horizon_steps must be >= 2, got {self.horizon_steps}")
+        for name in ("dt_s", "tolerance", "terminal_offset_tol_m", "terminal_heading_tol_rad"):
+            v = getattr(self, name)
+            if not math.isfinite(v) or v <= 0:
+                raise ValueError(f"LaneChangeConfig.{name} must be finite and > 0, got {v!r}")
+        if self.max_obstacles < 0 or self.n_vehicle_discs < 1 or self.max_iterations < 1:
+            raise ValueError("LaneChangeConfig: max_obstacles >= 0, n_vehicle_discs >= 1, "
+                             "max_iterations >= 1 required")
+
+
+@dataclass(frozen=True)
+class LaneChangeRequest:
+    """What changes per tick.
+
+    state: current rear-axle Frenet state.
+    target_offset_m: lateral offset of the target lane's centre [m] (0 = stay in lane).
+    target_speed_mps: speed to track [m/s].
+    corridor_min_m / corridor_max_m: lateral bounds of the drivable corridor (current +
+        target lane) [m]; scalars or arrays of N + 1 stage values.
+    obstacles: at most ``config.max_obstacles`` obstacles.
+    start_s_m / start_offset_m: where the lane change began (the quintic reference starts
+        there); None = at the current state.
+    length_m: length of the lateral reference profile [m]; None = the comfortable length.
+    """
+
+    state: FrenetState
+    target_offset_m: float
+    target_speed_mps: float
+    corridor_min_m: float | np.ndarray
+    corridor_max_m: float | np.ndarray
+    obstacles: tuple[Obstacle, ...] = ()
+    start_s_m: float | None = None
+    start_offset_m: float | None = None
+    length_m: float | None = None
+
+
+@dataclass(frozen=True)
+class _Layout:
+    """Index bookkeeping of w, p and g (stage-wise, so a solution can be shifted)."""
+
+    n: int
+    nz: int
+    nu: int
+    n_obs: int
+    n_path: int  # path constraints per stage (same for every stage)
+
+    @property
+    def stage_w(self) -> int:
+        return self.nz + self.nu
+
+    @property
+    def nw(self) -> int:
+        return self.n * self.stage_w + self.nz
+
+    def z_index(self, k: int) -> slice:
+        return slice(k * self.stage_w, k * self.stage_w + self.nz)
+
+    def u_index(self, k: int) -> slice:
+        a = k * self.stage_w + self.nz
+        return slice(a, a + self.nu)
+
+    def _stage_start(self, k: int) -> int:
+        if k == 0:
+            return 0
+        return (2 * self.nz + self.n_path) + (k - 1) * (self.nz + self.n_path)
+
+    def dyn_rows(self, k: int) -> np.ndarray:
+        """Rows of the dynamics constraints z_{k+1} - F(z_k, u_k) (k < N)."""
+        a = self._stage_start(k)
+        return np.arange(a, a + self.nz)
+
+    def path_rows(self, k: int) -> np.ndarray:
+        """Rows of the path constraints of stage k (0..N)."""
+        a = self._stage_start(k) + (2 * self.nz if k == 0 else self.nz)
+        if k == self.n:
+            a = self._stage_start(k)
+        return np.arange(a, a + self.n_path)
+
+
+class LaneChangePlanner:
+    """Frenet-frame lane-change NMPC: build once, ``solve`` every tick (warm-started).
+
+    The planner keeps the last solution and multipliers for the next warm start; a failed
+    solve clears them (the next solve is cold). ``reset()`` clears them explicitly.
+    """
+
+    def __init__(self, vehicle: VehicleParams | None = None,
+                 config: LaneChangeConfig | None = None) -> None:
+        self.vehicle = vehicle or VehicleParams()
+        self.config = config or LaneChangeConfig()
+        self._build()
+        self._solvers: dict[tuple[str, bool, int], ca.Function] = {}
+        self._warm: dict[str, np.ndarray] | None = None
+        # build the default solvers now so the first tick does not pay for it
+        self._solver(self.config.solver, warm=False, max_iter=self.config.max_iterations)
+        self._solver(self.config.solver, warm=True, max_iter=self.config.max_iterations)
+
+    # ------------------------------------------------------------------ formulation
+    def _build(self) -> None:
+        cfg, veh = self.config, self.vehicle
+        n, nz, nu, m = cfg.horizon_steps, N_STATES, N_CONTROLS, cfg.max_obstacles
+        centres, disc_r = veh.disc_cover(cfg.n_vehicle_discs)
+        corners = veh.corner_offsets()
+        L = veh.wheelbase_m
+        dt = cfg.dt_s
+
+        p_x0 = ca.SX.sym("x0", nz)
+        p_kappa = ca.SX.sym("kappa", n)
+        p_dref = ca.SX.sym("dref", n + 1)
+        p_dlo = ca.SX.sym("dlo", n + 1)
+        p_dhi = ca.SX.sym("dhi", n + 1)
+        p_vref = ca.SX.sym("vref")
+        p_term = ca.SX.sym("term", 3)  # d_terminal, offset tol, heading tol
+        p_obs = ca.SX.sym("obs", 6 * m)  # per slot: s, d, vs, vd, a, b
+        p = ca.vertcat(p_x0, p_kappa, p_dref, p_dlo, p_dhi, p_vref, p_term, p_obs)
+        self._p_sizes = {"x0": nz, "kappa": n, "dref": n + 1, "dlo": n + 1, "dhi": n + 1,
+                         "vref": 1, "term": 3, "obs": 6 * m}
+
+        zs = [ca.SX.sym(f"z{k}", nz) for k in range(n + 1)]
+        us = [ca.SX.sym(f"u{k}", nu) for k in range(n)]
+        w_parts: list[ca.SX] = []
+        for k in range(n):
+            w_parts += [zs[k], us[k]]
+        w_parts.append(zs[n])
+        w = ca.vertcat(*w_parts)
+
+        z_sym = ca.SX.sym("z", nz)
+        u_sym = ca.SX.sym("u", nu)
+        k_sym = ca.SX.sym("k")
+        step = ca.Function(
+            "step", [z_sym, u_sym, k_sym],
+            [rk4(lambda z: frenet_ode(z, u_sym, k_sym, L), z_sym, dt)],
+        )
+
+        def lat_jerk(z: ca.SX, u: ca.SX) -> ca.SX:
+            v, st, a = z[3], z[4], z[5]
+            tn = ca.tan(st)
+            return (2.0 * v * a * tn + v * v * (1.0 + tn * tn) * u[0]) / L
+
+        def path(k: int, z: ca.SX) -> tuple[list[ca.SX], list[float], list[float]]:
+            g, lo, hi = [], [], []
+            d, mu = z[1], z[2]
+            # corner lateral offsets: two-sided, bounds set per solve from the corridor
+            for cx, cy in corners:
+                g.append(d + cx * ca.sin(mu) + cy * ca.cos(mu))
+                lo.append(-ca.inf)
+                hi.append(ca.inf)
+            g.append(z[3] * z[3] * ca.tan(z[4]) / L)
+            lo.append(-veh.max_lat_accel_mps2)
+            hi.append(veh.max_lat_accel_mps2)
+            t_k = k * dt
+            for j in range(m):
+                o = p_obs[6 * j: 6 * j + 6]
+                so = o[0] + o[2] * t_k
+                do = o[1] + o[3] * t_k
+                a = o[4] + disc_r + cfg.obstacle_margin_m
+                b = o[5] + disc_r + cfg.obstacle_margin_m
+                for c in centres:
+                    es = (z[0] + c * ca.cos(mu) - so) / a
+                    ed = (d + c * ca.sin(mu) - do) / b
+                    g.append(es * es + ed * ed)
+                    lo.append(1.0)
+                    hi.append(ca.inf)
+            return g, lo, hi
+
+        # g layout (the order FATROP's structure detection accepts): for stage k < N
+        # [dyn_k (nz), (k == 0: z_0 - x0 (nz)), path_k]; then [path_N, terminal (2)]
+        g_all: list[ca.SX] = []
+        lbg: list[float] = []
+        ubg: list[float] = []
+        eq: list[bool] = []
+        cost = 0.0
+        for k in range(n):
+            g_all.append(zs[k + 1] - step(zs[k], us[k], p_kappa[k]))
+            lbg += [0.0] * nz
+            ubg += [0.0] * nz
+            eq += [True] * nz
+            if k == 0:
+                g_all.append(zs[0] - p_x0)
+                lbg += [0.0] * nz
+                ubg += [0.0] * nz
+                eq += [True] * nz
+            gk, lo, hi = path(k, zs[k])
+            g_all += gk
+            lbg += lo
+            ubg += hi
+            eq += [False] * len(gk)
+            z, u = zs[k], us[k]
+            cost += (
+                cfg.w_lateral * (z[1] - p_dref[k]) ** 2
+                + cfg.w_heading * z[2] ** 2
+                + cfg.w_speed * (z[3] - p_vref) ** 2
+                + cfg.w_accel * z[5] ** 2
+                + cfg.w_steer * z[4] ** 2
+                + cfg.w_steer_rate * u[0] ** 2
+                + cfg.w_jerk * u[1] ** 2
+                + cfg.w_lat_jerk * lat_jerk(z, u) ** 2
+            ) * dt
+        zn = zs[n]
+        gk, lo, hi = path(n, zn)
+        g_all += gk
+        lbg += lo
+        ubg += hi
+        eq += [False] * len(gk)
+        n_path = len(gk)
+        e_d = zn[1] - p_term[0]
+        g_all += [e_d / p_term[1], zn[2] / p_term[2]]
+        lbg += [-1.0, -1.0]
+        ubg += [1.0, 1.0]
+        eq += [False] * 2
+        cost += (
+            cfg.w_lateral * (zn[1] - p_dref[n]) ** 2 + cfg.w_heading * zn[2] ** 2
+            + cfg.w_speed * (zn[3] - p_vref) ** 2 + cfg.w_steer * zn[4] ** 2
+        ) * dt * 10.0
+
+        self._layout = _Layout(n=n, nz=nz, nu=nu, n_obs=m, n_path=n_path)
+        self._corner_rows = np.concatenate(
+            [self._layout.path_rows(k)[:4] for k in range(n + 1)]
+        )
+        self._nlp = {"x": w, "p": p, "f": cost, "g": ca.vertcat(*g_all)}
+        self._lbg = np.array(lbg, dtype=float)
+        self._ubg = np.array(ubg, dtype=float)
+        self._equality = eq
+
+        # simple bounds
+        lbz = [-ca.inf, -ca.inf, -math.pi / 2, 0.0, -veh.max_steer_rad, -veh.max_decel_mps2]
+        ubz = [ca.inf, ca.inf, math.pi / 2, veh.max_speed_mps, veh.max_steer_rad, veh.max_accel_mps2]
+        lbu = [-veh.max_steer_rate_radps, -veh.max_jerk_mps3]
+        ubu = [veh.max_steer_rate_radps, veh.max_jerk_mps3]
+        lbx, ubx = [], []
+        for _ in range(n):
+            lbx += lbz + lbu
+            ubx += ubz + ubu
+        lbx += lbz
+        ubx += ubz
+        self._lbx = np.array(lbx, dtype=float)
+        self._ubx = np.array(ubx, dtype=float)
+        self._step = step
+
+    def _solver(self, name: str, warm: bool, max_iter: int) -> ca.Function:
+        key = (name, warm, max_iter)
+        sol = self._solvers.get(key) if hasattr(self, "_solvers") else None
+        if sol is not None:
+            return sol
+        cfg = self.config
+        opts: dict = {"expand": True, "print_time": False, "error_on_fail": False}
+        if name == "ipopt":
+            ip = {
+                "print_level": 0, "sb": "yes", "max_iter": max_iter, "tol": cfg.tolerance,
+                "acceptable_tol": 1e-4, "acceptable_iter": 5,
+            }
+            if warm:
+                ip.update({
+                    "warm_start_init_point": "yes", "mu_init": 1e-4,
+                    "warm_start_bound_push": 1e-6, "warm_start_mult_bound_push": 1e-6,
+                    "warm_start_slack_bound_push": 1e-6, "warm_start_bound_frac": 1e-6,
+                    "warm_start_slack_bound_frac": 1e-6,
+                })
+            opts["ipopt"] = ip
+        else:
+            opts.update({
+                "structure_detection": "auto",
+                "equality": self._equality,
+                "fatrop": {"print_level": 0, "max_iter": max_iter, "tol": cfg.tolerance},
+            })
+            if warm:
+                opts["fatrop"].update({"mu_init": 1e-4})
+        sol = ca.nlpsol(f"lane_change_{name}", name, self._nlp, opts)
+        self._solvers[key] = sol
+        return sol
+
+    # ------------------------------------------------------------------ per tick
+    def reset(self) -> None:
+        """Forget the warm start (the next solve is cold)."""
+        self._warm = None
+
+    @property
+    def layout(self) -> _Layout:
+        return self._layout
+
+    def _predicted_s(self, x0: np.ndarray, vref: float) -> np.ndarray:
+        lay = self._layout
+        dt = self.config.dt_s
+        if self._warm is not None:
+            w = self._warm["x"]
+            s = np.array([w[lay.z_index(min(k + 1, lay.n))][0] for k in range(lay.n + 1)])
+            s = s - s[0] + x0[0]
+            if lay.n >= 1:
+                s[-1] = s[-2] + (s[-2] - s[-3] if lay.n >= 2 else x0[3] * dt)
+            return s
+        t = np.arange(lay.n + 1) * dt
+        v = max(x0[3], 0.0)
+        a = np.clip(vref - v, -self.vehicle.max_decel_mps2, self.vehicle.max_accel_mps2)
+        return x0[0] + v * t + 0.25 * a * t**2
+
+    def parameters(self, reference: ReferencePath, request: LaneChangeRequest
+                   ) -> tuple[np.ndarray, np.ndarray, float]:
+        """The parameter vector for ``request``; also the predicted s per stage and the
+        lane-change reference length used [m]."""
+        lay, cfg = self._layout, self.config
+        x0 = request.state.as_array()
+        s_pred = self._predicted_s(x0, request.target_speed_mps)
+        start_s = request.state.s_m if request.start_s_m is None else request.start_s_m
+        start_d = request.state.d_m if request.start_offset_m is None else request.start_offset_m
+        h = request.target_offset_m - start_d
+        length = request.length_m
+        if length is None:
+            if abs(h) < 1e-6:
+                length = 1.0
+            else:
+                v_lc = max(request.target_speed_mps, request.state.v_mps, 0.5)
+                length = lane_change_length(v_lc, h, self.vehicle, cfg.comfort).comfortable_m
+        dref = quintic_offset(s_pred, start_s, length, start_d, request.target_offset_m)
+        kappa = reference.curvature(s_pred[:-1])
+        lo = np.broadcast_to(np.asarray(request.corridor_min_m, dtype=float), (lay.n + 1,))
+        hi = np.broadcast_to(np.asarray(request.corridor_max_m, dtype=float), (lay.n + 1,))
+        completes = s_pred[-1] >= start_s + length
+        if completes:
+            term = [request.target_offset_m, cfg.terminal_offset_tol_m, cfg.terminal_heading_tol_rad]
+        else:
+            term = [request.target_offset_m, 1e3, 0.5]
+        obs = np.zeros((lay.n_obs, 6))
+        obs[:, 0] = request.state.s_m
+        obs[:, 1] = PARKED_OFFSET_M
+        obs[:, 4] = 1.0
+        obs[:, 5] = 1.0
+        for j, o in enumerate(request.obstacles):
+            obs[j] = o.as_array()
+        p = np.concatenate([x0, kappa, dref, lo, hi, [request.target_speed_mps], term, obs.ravel()])
+        return p, s_pred, float(length)
+
+    def _initial_guess(self, x0: np.ndarray, p_dref: np.ndarray, s_pred: np.ndarray,
+                       vref: float) -> np.ndarray:
+        lay = self._layout
+        w = np.zeros(lay.nw)
+        if self._warm is not None:
+            prev = self._warm["x"]
+            for k in range(lay.n + 1):
+                w[lay.z_index(k)] = prev[lay.z_index(min(k + 1, lay.n))]
+            for k in range(lay.n):
+                w[lay.u_index(k)] = prev[lay.u_index(min(k + 1, lay.n - 1))]
+            w[lay.z_index(0)] = x0
+            return w
+        t = np.arange(lay.n + 1) * self.config.dt_s
+        v = np.interp(t, [0.0, t[-1]], [max(x0[3], 0.0), max(x0[3], 0.0)])
+        for k in range(lay.n + 1):
+            z = np.array([s_pred[k], p_dref[k], 0.0, v[k], 0.0, 0.0])
+            w[lay.z_index(k)] = z
+        w[lay.z_index(0)] = x0
+        return w
+
+    def _shift_multipliers(self, lam: np.ndarray, kind: str) -> np.ndarray:
+        lay = self._layout
+        out = lam.copy()
+        if kind == "x":
+            for k in range(lay.n):
+                out[lay.z_index(k)] = lam[lay.z_index(k + 1)]
+                out[lay.u_index(k)] = lam[lay.u_index(min(k + 1, lay.n - 1))]
+            return out
+        for k in range(lay.n):
+            out[lay.dyn_rows(k)] = lam[lay.dyn_rows(min(k + 1, lay.n - 1))]
+        for k in range(lay.n):
+            out[lay.path_rows(k)] = lam[lay.path_rows(k + 1)]
+        return out
+
+    def solve(self, reference: ReferencePath, request: LaneChangeRequest, *,
+              solver: str | None = None, warm_start: bool = True,
+              max_iterations: int | None = None, t0_s: float = 0.0) -> ManeuverResult:
+        """Solve one tick. Never raises for bad numbers: NaN input, an iteration cap or an
+        infeasible corridor come back as a status.
+
+        solver: override ``config.solver`` ("ipopt" or "fatrop"); warm_start=False forces a
+        cold solve; max_iterations overrides the cap (a separate, cached solver instance);
+        t0_s: time stamp of the first trajectory sample [s].
+        """
+        cfg, lay = self.config, self._layout
+        name = solver or cfg.solver
+        if name not in SOLVERS:
+            raise ValueError(f"solver must be one of {SOLVERS}, got {name!r}")
+        if len(request.obstacles) > lay.n_obs:
+            return self._fail(ManeuverStatus.INVALID_INPUT,
+                              f"{len(request.obstacles)} obstacles but only {lay.n_obs} slots")
+        x0 = request.state.as_array()
+        scalars = np.concatenate([x0, [request.target_offset_m, request.target_speed_mps],
+                                  np.ravel(request.corridor_min_m), np.ravel(request.corridor_max_m)]
+                                 + [o.as_array() for o in request.obstacles])
+        if not np.all(np.isfinite(scalars)):
+            self.reset()
+            return self._fail(ManeuverStatus.INVALID_INPUT, "non-finite value in the request")
+        try:
+            p, s_pred, length = self.parameters(reference, request)
+        except ValueError as exc:
+            self.reset()
+            return self._fail(ManeuverStatus.INVALID_INPUT, str(exc))
+        dlo = p[self._p_offset("dlo"): self._p_offset("dlo") + lay.n + 1]
+        dhi = p[self._p_offset("dhi"): self._p_offset("dhi") + lay.n + 1]
+        width = np.min(dhi - dlo) - 2.0 * cfg.corridor_margin_m
+        if width < self.vehicle.width_m:
+            self.reset()
+            return self._fail(ManeuverStatus.INFEASIBLE,
+                              f"corridor {width + 2 * cfg.corridor_margin_m:.3f} m wide is narrower "
+                              f"than the vehicle ({self.vehicle.width_m} m) plus margins")
+        dref = p[self._p_offset("dref"): self._p_offset("dref") + lay.n + 1]
+        use_warm = warm_start and self._warm is not None and self._warm.get("solver") == name
+        if not use_warm:
+            self._warm = None
+        x_init = self._initial_guess(x0, dref, s_pred, request.target_speed_mps)
+        lbg = self._lbg.copy()
+        ubg = self._ubg.copy()
+        lbg[self._corner_rows] = np.repeat(dlo + cfg.corridor_margin_m, 4)
+        ubg[self._corner_rows] = np.repeat(dhi - cfg.corridor_margin_m, 4)
+        args = {"x0": x_init, "p": p, "lbx": self._lbx, "ubx": self._ubx, "lbg": lbg, "ubg": ubg}
+        if use_warm:
+            args["lam_x0"] = self._shift_multipliers(self._warm["lam_x"], "x")
+            args["lam_g0"] = self._shift_multipliers(self._warm["lam_g"], "g")
+        fn = self._solver(name, use_warm, max_iterations or cfg.max_iterations)
+        t_start = time.perf_counter()
+        sol = fn(**args)
+        elapsed = time.perf_counter() - t_start
+        stats = fn.stats()
+        ok = bool(stats.get("success", False))
+        status = status_from_ipopt(str(stats.get("return_status", "")), ok)
+        iters = int(stats.get("iter_count", 0))
+        wopt = np.asarray(sol["x"]).ravel()
+        if ok and not np.all(np.isfinite(wopt)):
+            status, ok = ManeuverStatus.SOLVER_ERROR, False
+        if not ok:
+            self.reset()
+            return ManeuverResult(status, False, float("nan"), iters, elapsed, None,
+                                  f"{name}: {stats.get('return_status', 'unknown')}")
+        self._warm = {"x": wopt, "lam_x": np.asarray(sol["lam_x"]).ravel(),
+                      "lam_g": np.asarray(sol["lam_g"]).ravel(), "solver": name}
+        z = np.array([wopt[lay.z_index(k)] for k in range(lay.n + 1)])
+        traj = self.to_trajectory(reference, z, t0_s)
+        return ManeuverResult(status, True, float(sol["f"]), iters, elapsed, traj,
+                              f"{name}: {stats.get('return_status', '')}; reference length "
+                              f"{length:.1f} m", frenet_states=z)
+
+    def _p_offset(self, name: str) -> int:
+        off = 0
+        for key, size in self._p_sizes.items():
+            if key == name:
+                return off
+            off += size
+        raise KeyError(name)
+
+    def to_trajectory(self, reference: ReferencePath, z: np.ndarray, t0_s: float = 0.0) -> Trajectory:
+        """Cartesian rear-axle trajectory of Frenet stage states z (shape (N + 1, 6))."""
+        x, y, yaw = reference.to_cartesian(z[:, 0], z[:, 1], z[:, 2])
+        t = t0_s + np.arange(z.shape[0]) * self.config.dt_s
+        return Trajectory(t, x, y, yaw, z[:, 3], z[:, 4], z[:, 5],
+                          np.full(z.shape[0], FORWARD, dtype=int))
+
+    @staticmethod
+    def _fail(status: ManeuverStatus, message: str) -> ManeuverResult:
+        return ManeuverResult(status, False, float("nan"), 0, 0.0, None, message)
