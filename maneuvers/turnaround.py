@@ -59,7 +59,12 @@ class TurnaroundConfig:
         discretisation error and the footprint's motion between nodes small.
     max_obstacles: obstacle box slots (used only when the road has obstacles).
     n_vehicle_discs: discs covering the footprint for the obstacle constraints.
-    max_iterations: IPOPT iteration cap per attempt. tolerance: IPOPT tol.
+    max_iterations: IPOPT iteration cap of an attempt the geometric construction supports
+        (phase count >= its move count, or the U-turn when the R_min half circle fits).
+    probe_iterations: the cap of the other attempts (fewer phases than the construction
+        needs): they are still tried, in order, but a solver that finds no feasible point
+        within this budget counts as infeasible. ``exhaustive=True`` gives every attempt
+        ``max_iterations``. tolerance: IPOPT tol.
     terminal_straight: require zero steering at the goal (leave aligned and straight).
     w_time, w_steer_rate, w_jerk: cost weights (total time, control effort).
     """
@@ -74,6 +79,8 @@ class TurnaroundConfig:
     max_obstacles: int = 2
     n_vehicle_discs: int = 3
     max_iterations: int = 300
+    probe_iterations: int = 40
+    exhaustive: bool = False
     tolerance: float = 1e-6
     terminal_straight: bool = True
     w_time: float = 1.0
@@ -236,12 +243,7 @@ class PhaseProblem:
         self._ubg = np.array(ubg, dtype=float)
         self._rows_x = np.array(corner_rows_x)
         self._rows_y = np.array(corner_rows_y)
-        opts = {
-            "expand": True, "print_time": False, "error_on_fail": False,
-            "ipopt": {"print_level": 0, "sb": "yes", "max_iter": cfg.max_iterations,
-                      "tol": cfg.tolerance, "acceptable_tol": 1e-4, "acceptable_iter": 10},
-        }
-        self.solver = ca.nlpsol(f"turnaround_{P}", "ipopt", self._nlp, opts)
+        self._solvers: dict[int, ca.Function] = {}
         # simple bounds (road-independent except the start/goal rows set per solve)
         v_fwd = min(cfg.max_speed_mps, veh.max_speed_mps)
         v_rev = veh.max_reverse_speed_mps
@@ -268,6 +270,20 @@ class PhaseProblem:
         lbu = np.tile([-veh.max_steer_rate_radps, -veh.max_jerk_mps3], (self.n_int, 1))
         ubu = -lbu
         self._lbz, self._ubz, self._lbu, self._ubu = lbz, ubz, lbu, ubu
+
+    def solver(self, max_iterations: int) -> ca.Function:
+        """The IPOPT instance with this iteration cap (built once, cached)."""
+        sol = self._solvers.get(max_iterations)
+        if sol is None:
+            opts = {
+                "expand": True, "print_time": False, "error_on_fail": False,
+                "ipopt": {"print_level": 0, "sb": "yes", "max_iter": max_iterations,
+                          "tol": self.config.tolerance, "acceptable_tol": 1e-4,
+                          "acceptable_iter": 10},
+            }
+            sol = ca.nlpsol(f"turnaround_{self.n_phases}", "ipopt", self._nlp, opts)
+            self._solvers[max_iterations] = sol
+        return sol
 
     def bounds(self, road: Road) -> tuple[np.ndarray, ...]:
         """lbx, ubx, lbg, ubg for ``road``."""
@@ -317,13 +333,16 @@ class PhaseProblem:
         Z[:, 4] = np.clip(Z[:, 4], -veh.max_steer_rad, veh.max_steer_rad)
         return np.concatenate([Z.ravel(), U.ravel(), T])
 
-    def solve(self, road: Road, x_init: np.ndarray) -> tuple[ManeuverResult, np.ndarray | None]:
+    def solve(self, road: Road, x_init: np.ndarray, max_iterations: int | None = None
+              ) -> tuple[ManeuverResult, np.ndarray | None]:
+        """Solve for ``road`` from the initial guess; returns the result and the raw w."""
         lbx, ubx, lbg, ubg = self.bounds(road)
         x_init = np.clip(x_init, lbx, ubx)
+        solver = self.solver(max_iterations or self.config.max_iterations)
         t0 = time.perf_counter()
-        sol = self.solver(x0=x_init, p=self.parameters(road), lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+        sol = solver(x0=x_init, p=self.parameters(road), lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
         elapsed = time.perf_counter() - t0
-        st = self.solver.stats()
+        st = solver.stats()
         ok = bool(st.get("success", False))
         status = status_from_ipopt(str(st.get("return_status", "")), ok)
         iters = int(st.get("iter_count", 0))
@@ -402,21 +421,23 @@ def plan_turnaround(road: Road, vehicle: VehicleParams | None = None,
         return TurnaroundResult(TurnaroundKind.NONE, fail, 0, bound, u_tried, dist, geo_moves,
                                 (), reason)
 
-    def attempt(n: int, moves: tuple[ArcMove, ...]) -> ManeuverResult:
+    def attempt(n: int, moves: tuple[ArcMove, ...], supported: bool) -> ManeuverResult:
         prob = phase_problem(n, vehicle, config, slots)
-        res, _ = prob.solve(road, prob.seed(moves))
+        cap = config.max_iterations if supported or config.exhaustive else config.probe_iterations
+        res, _ = prob.solve(road, prob.seed(moves), cap)
         attempts.append(PhaseAttempt(n, res.status, res.iterations, res.solve_time_s, res.message))
         return res
 
     if u_tried:
-        res = attempt(1, u_turn_seed(road, vehicle))
+        res = attempt(1, u_turn_seed(road, vehicle), geo_moves == 1)
         if res.success:
             return TurnaroundResult(TurnaroundKind.U_TURN, res, 1, bound, True, dist, geo_moves,
                                     tuple(attempts))
     counts = phase_counts or tuple(range(3, config.max_phases + 1, 2))
     last = None
     for n in counts:
-        res = attempt(n, seed_moves(road, vehicle, n, config.edge_margin_m))
+        supported = geo_moves is not None and n >= geo_moves
+        res = attempt(n, seed_moves(road, vehicle, n, config.edge_margin_m), supported)
         last = res
         if res.success:
             return TurnaroundResult(TurnaroundKind.K_TURN, res, n, bound, u_tried, dist,
