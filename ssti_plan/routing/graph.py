@@ -105,6 +105,10 @@ class RoutingParams:
         return cls(min_turn_radius_m=float(vehicle.min_turn_radius_m), **overrides)
 
 
+DEFAULT_PARAMS = RoutingParams()
+"""The default cost model."""
+
+
 def speed_limits_mps(mission: Mission | None) -> dict[int, float]:
     """The MDF's maximum speed per segment/zone id [m/s] (ids without a maximum omitted)."""
     if mission is None:
@@ -275,7 +279,7 @@ class _EdgeBuf:
 
 def build_lane_graph(
     network: RoadNetwork,
-    params: RoutingParams = RoutingParams(),
+    params: RoutingParams = DEFAULT_PARAMS,
     speed_limits: Mapping[int, float] | None = None,
 ) -> LaneGraph:
     """Build the lane graph (uncached; prefer :func:`lane_graph`)."""
@@ -425,7 +429,7 @@ _CACHE_LOCK = threading.Lock()
 
 def lane_graph(
     network: RoadNetwork,
-    params: RoutingParams = RoutingParams(),
+    params: RoutingParams = DEFAULT_PARAMS,
     speed_limits: Mapping[int, float] | None = None,
 ) -> LaneGraph:
     """The lane graph of ``network``, built on first request and cached per network object and

@@ -52,10 +52,13 @@ class LanePolyline:
 
     __slots__ = ("lane_id", "ids", "xy", "stations", "piece_heading", "width_m", "_d", "_len2")
 
-    def __init__(self, lane: Lane, default_width_m: float) -> None:
-        self.lane_id: LaneId = lane.id
-        self.ids: tuple[WaypointId, ...] = lane.waypoint_ids
-        self.xy = np.array([(w.x_m, w.y_m) for w in lane.waypoints], dtype=float).reshape(-1, 2)
+    def __init__(self, lane_id: LaneId, ids: tuple[WaypointId, ...], xy: np.ndarray,
+                 width_m: float) -> None:
+        self.lane_id: LaneId = lane_id
+        self.ids: tuple[WaypointId, ...] = tuple(ids)
+        self.xy = np.array(xy, dtype=float).reshape(-1, 2)
+        if len(self.xy) != len(self.ids) or len(self.ids) == 0:
+            raise ValueError(f"lane {lane_id}: need one position per waypoint (and at least one)")
         self.xy.setflags(write=False)
         d = np.diff(self.xy, axis=0)
         seg = np.hypot(d[:, 0], d[:, 1])
@@ -64,7 +67,14 @@ class LanePolyline:
         self.piece_heading = np.arctan2(d[:, 1], d[:, 0])
         self._d = d
         self._len2 = seg * seg
-        self.width_m = float(lane.width_m) if lane.width_m else float(default_width_m)
+        self.width_m = float(width_m)
+
+    @classmethod
+    def of_lane(cls, lane: Lane, default_width_m: float) -> LanePolyline:
+        """The polyline of an RNDF lane (``default_width_m`` where the file gives no width)."""
+        xy = np.array([(w.x_m, w.y_m) for w in lane.waypoints], dtype=float).reshape(-1, 2)
+        return cls(lane.id, lane.waypoint_ids, xy,
+                   float(lane.width_m) if lane.width_m else float(default_width_m))
 
     @property
     def length_m(self) -> float:
@@ -225,7 +235,7 @@ class LaneTable:
         polys: dict[LaneId, LanePolyline] = {}
         rel: dict[LaneId, LaneRelation] = {}
         for seg in network.segments:
-            ps = [LanePolyline(lane, default_lane_width_m) for lane in seg.lanes if lane.waypoints]
+            ps = [LanePolyline.of_lane(lane, default_lane_width_m) for lane in seg.lanes if lane.waypoints]
             for p in ps:
                 polys[p.lane_id] = p
             rel.update(_relations_of_segment(ps))

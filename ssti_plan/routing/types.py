@@ -121,6 +121,10 @@ class Exclusion:
         return Exclusion(self.waypoints | other.waypoints, self.stretches + other.stretches)
 
 
+NO_EXCLUSION = Exclusion()
+"""The empty exclusion (a plain query)."""
+
+
 @dataclass(frozen=True, slots=True)
 class LaneChange:
     """A lane-change edge used by a route.

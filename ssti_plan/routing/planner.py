@@ -1,0 +1,263 @@
+"""Route queries: one leg, a whole MDF mission, reroutes with excluded points.
+
+:class:`RoutePlanner` holds the (cached) lane graph of one map and answers queries without
+rebuilding anything. A query runs Dijkstra on the contracted graph
+(:mod:`ssti_plan.routing.contract`) and expands the result to every waypoint.
+
+* A leg goes from a node or a pose (snapped to the nearest lane point with an agreeing heading,
+  joining the graph at the next waypoint) to a goal node.
+* A mission is the legs between consecutive MDF checkpoints, in order (checkpoints may repeat;
+  the same checkpoint twice in a row is a loop back to it); the last checkpoint is the finish.
+  Without an explicit start the mission starts at its first checkpoint.
+* A reroute is the same query with an :class:`~ssti_plan.routing.types.Exclusion`: the route
+  never passes through an excluded waypoint or lane stretch. When no route exists,
+  :class:`~ssti_plan.routing.types.NoRoute` names the leg and why.
+* Each leg has an expected travel time at the MDF speed limits (per segment and zone, the
+  ``default_speed_mps`` elsewhere).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Sequence
+
+from rndf import Mission, RoadNetwork, WaypointId
+from ssti_plan.routing.contract import Engine, NodePath, Unreachable
+from ssti_plan.routing.graph import (
+    DEFAULT_PARAMS,
+    LaneGraph,
+    RoutingParams,
+    lane_graph,
+    speed_limits_mps,
+)
+from ssti_plan.routing.locate import DEFAULT_LOCATE, LocateError, LocateParams, Locator
+from ssti_plan.routing.types import (
+    NO_EXCLUSION,
+    EdgeKind,
+    Exclusion,
+    LaneChange,
+    Leg,
+    NodeId,
+    NoRoute,
+    Pose,
+    Route,
+    StartOffset,
+)
+
+DEFAULT_ENGINE: Engine = "scipy"
+"""The default shortest-path engine (see the benchmarks in docs/routing.md for why)."""
+
+Start = NodeId | Pose | str
+
+
+class RoutePlanner:
+    """Shortest routes on one map.
+
+    network: the parsed RNDF; params: the cost model; mission: optional MDF (its speed limits
+    give the travel times, and the costs for ``objective="time"``); engine: ``"scipy"``
+    (``scipy.sparse.csgraph`` Dijkstra), ``"networkx"`` (bidirectional Dijkstra) or ``"astar"``
+    (networkx A*); all three give the same costs.
+    """
+
+    def __init__(
+        self,
+        network: RoadNetwork,
+        params: RoutingParams = DEFAULT_PARAMS,
+        mission: Mission | None = None,
+        engine: Engine = DEFAULT_ENGINE,
+        locate_params: LocateParams = DEFAULT_LOCATE,
+    ) -> None:
+        self.network = network
+        self.params = params
+        self.mission_spec = mission
+        self.engine: Engine = engine
+        self.graph: LaneGraph = lane_graph(network, params, speed_limits_mps(mission))
+        self._locate_params = locate_params
+        self._locator: Locator | None = None
+        # build the search structures now, so that no query pays for them
+        c = self.graph.contracted
+        _ = c.csr() if engine == "scipy" else c.nx
+
+    @property
+    def locator(self) -> Locator:
+        if self._locator is None:
+            self._locator = _locator_for(self.graph, self._locate_params)
+        return self._locator
+
+    # ---- public queries --------------------------------------------------------------------
+    def route(self, start: Start, goal: NodeId | str, exclude: Exclusion = NO_EXCLUSION) -> Route:
+        """The shortest route from ``start`` (node, ``"1.2.3"`` or :class:`Pose`) to ``goal``.
+
+        Raises :class:`NoRoute` (leg 0) when there is none, KeyError for an unknown node id.
+        """
+        t0 = time.perf_counter()
+        excl = self._excluded(exclude)
+        leg = self._leg(0, start, self._id(goal), excl, None)
+        return Route((leg,), exclude, time.perf_counter() - t0)
+
+    reroute = route
+    """A reroute is a route with excluded points (kept as a name for the CIM's request)."""
+
+    def mission(
+        self,
+        mission: Mission | Sequence[int] | None = None,
+        start: Start | None = None,
+        exclude: Exclusion = NO_EXCLUSION,
+        first_checkpoint: int = 0,
+    ) -> Route:
+        """Route the mission's checkpoints in order (the planner's MDF when ``mission`` is
+        None). ``start`` None: from the first checkpoint (``first_checkpoint`` lets a reroute
+        resume at a later one: legs then go from ``start`` to checkpoint ``first_checkpoint``
+        and on). Raises :class:`NoRoute` naming the first leg without a route."""
+        t0 = time.perf_counter()
+        cps = self._checkpoints(mission)
+        if not cps:
+            raise ValueError("the mission has no checkpoints")
+        if not 0 <= first_checkpoint < len(cps):
+            raise ValueError(f"first_checkpoint {first_checkpoint} outside 0..{len(cps) - 1}")
+        targets = [(cp, self._checkpoint_node(cp)) for cp in cps[first_checkpoint:]]
+        excl = self._excluded(exclude)
+        legs: list[Leg] = []
+        cur: Start
+        if start is None:
+            cur = targets[0][1]
+            targets = targets[1:]
+        else:
+            cur = start
+        for cp, node in targets:
+            leg = self._leg(len(legs), cur, node, excl, cp,
+                            loop=bool(legs) or not isinstance(cur, Pose))
+            legs.append(leg)
+            cur = node
+        if not legs:  # a one-checkpoint mission without a start: nothing to drive
+            node = self._checkpoint_node(cps[first_checkpoint])
+            legs.append(Leg(0, node, node, (node,), (), 0.0, 0.0, 0.0, (), cps[first_checkpoint]))
+        return Route(tuple(legs), exclude, time.perf_counter() - t0)
+
+    # ---- internals -------------------------------------------------------------------------
+    def _id(self, node: NodeId | str) -> WaypointId:
+        wid = WaypointId.parse(node) if isinstance(node, str) else WaypointId(*node)
+        self.graph.node(wid)  # KeyError naming it when absent
+        return wid
+
+    def _checkpoints(self, mission: Mission | Sequence[int] | None) -> list[int]:
+        if mission is None:
+            if self.mission_spec is None:
+                raise ValueError("no mission: give an MDF or a list of checkpoint numbers")
+            mission = self.mission_spec
+        return list(mission.checkpoints if isinstance(mission, Mission) else mission)
+
+    def _checkpoint_node(self, cp: int) -> WaypointId:
+        try:
+            return self.network.checkpoint(cp)
+        except KeyError:
+            raise KeyError(f"checkpoint {cp} is not in RNDF {self.network.name!r}") from None
+
+    def _excluded(self, exclude: Exclusion) -> frozenset[int]:
+        out = set()
+        for wid in exclude.node_ids():
+            i = self.graph.index.get(wid)
+            if i is None:
+                raise KeyError(f"excluded waypoint {wid} is not in RNDF {self.network.name!r}")
+            out.add(i)
+        return frozenset(out)
+
+    def _leg(self, index: int, start: Start, goal: WaypointId, excl: frozenset[int],
+             checkpoint: int | None, loop: bool = False) -> Leg:
+        g = self.graph
+        t = g.index[goal]
+        offset: StartOffset | None = None
+        if isinstance(start, Pose):
+            try:
+                loc = self.locator.locate(start.x_m, start.y_m, start.yaw_rad)
+            except LocateError as exc:
+                raise NoRoute(index, None, goal, str(exc)) from None
+            offset = StartOffset(start, loc.lane, loc.s_m, loc.lateral_m, loc.to_next_m)
+            s_id = loc.next_id
+        else:
+            s_id = self._id(start)
+        s = g.index[s_id]
+        try:
+            if s == t and loop and offset is None:
+                path = self._loop(s, excl)
+            else:
+                path = g.contracted.shortest(s, t, excl, self.engine)
+        except Unreachable as exc:
+            raise NoRoute(index, s_id if offset is None else None, goal, exc.reason) from None
+        return self._make_leg(index, path, checkpoint, offset)
+
+    def _loop(self, s: int, excl: frozenset[int]) -> NodePath:
+        """Leave ``s`` and come back: the cheapest cycle through ``s``."""
+        g = self.graph
+        lookup = g.edge_lookup()
+        best: NodePath | None = None
+        reasons = []
+        for (a, b), e in _out_edges(g, s, lookup):
+            if b in excl:
+                continue
+            try:
+                p = g.contracted.shortest(b, s, excl, self.engine)
+            except Unreachable as exc:
+                reasons.append(exc.reason)
+                continue
+            c = float(g.cost[e]) + p.cost
+            if best is None or c < best.cost:
+                best = NodePath((a, *p.nodes), c)
+        if best is None:
+            raise Unreachable(f"no way to leave {g.ids[s]} and come back to it"
+                              + (f" ({reasons[0]})" if reasons else ""))
+        return best
+
+    def _make_leg(self, index: int, path: NodePath, checkpoint: int | None,
+                  offset: StartOffset | None) -> Leg:
+        g = self.graph
+        lookup = g.edge_lookup()
+        ids = g.ids
+        kinds: list[EdgeKind] = []
+        changes: list[LaneChange] = []
+        length = 0.0
+        tt = 0.0
+        for u, v in zip(path.nodes, path.nodes[1:], strict=False):
+            e = lookup[(u, v)]
+            k = EdgeKind(int(g.kind[e]))
+            kinds.append(k)
+            ln = float(g.length_m[e])
+            length += ln
+            tt += ln / g.speed_mps(int(g.edge_area[e]))
+            if k is EdgeKind.LANE_CHANGE:
+                a, b = ids[u], ids[v]
+                side = "left" if g.lanes.relation(a.lane_id).left == b.lane_id else "right"
+                changes.append(LaneChange(a, b, side, float(g.lateral_m[e]),
+                                          float(g.longitudinal_m[e]), ln))
+        cost = path.cost
+        if offset is not None:
+            length += offset.distance_m
+            tt += offset.distance_m / g.speed_mps(offset.lane.segment)
+            cost += offset.distance_m * (1.0 if g.params.objective == "distance"
+                                         else 1.0 / g.speed_mps(offset.lane.segment))
+        nodes = tuple(ids[i] for i in path.nodes)
+        return Leg(index=index, from_id=nodes[0], to_id=nodes[-1], nodes=nodes,
+                   kinds=tuple(kinds), length_m=length, cost=cost, travel_time_s=tt,
+                   lane_changes=tuple(changes), checkpoint=checkpoint, start=offset)
+
+
+def _out_edges(g: LaneGraph, s: int, lookup: dict[tuple[int, int], int]):
+    import numpy as np
+
+    for e in np.flatnonzero(g.src == s).tolist():
+        yield (s, int(g.dst[e])), e
+
+
+def _locator_for(g: LaneGraph, params: LocateParams) -> Locator:
+    key = f"locator:{params!r}"
+    loc = g._lazy.get(key)
+    if loc is None:
+        loc = Locator(g.lanes, params)
+        g._lazy[key] = loc
+    return loc
+
+
+def travel_time_s(length_m: float, speed_mps: float) -> float:
+    """Time to drive ``length_m`` at ``speed_mps`` [s] (inf at zero speed)."""
+    return length_m / speed_mps if speed_mps > 0 else math.inf

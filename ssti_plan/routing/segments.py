@@ -1,0 +1,164 @@
+"""The RNDF Segments of a route: the lanes it drives on, every same-direction neighbour usable
+for passing, and the opposing lanes (for U-turns and multi-point turns).
+
+The route's nodes are cut into *runs* (consecutive nodes on one lane, or through one zone) and
+runs into *visits* (consecutive runs in one road segment in one direction, or in one zone). A
+visit carries the segment's same-direction lanes left to right (seen in the direction of
+travel) and its opposing lanes nearest first. This is what the Multi-Lane Route is built from.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+from rndf import LaneId, WaypointId
+from ssti_plan.routing.graph import NODE_LANE, LaneGraph
+from ssti_plan.routing.types import EdgeKind, Route
+
+RunKind = Literal["lane", "zone"]
+
+
+@dataclass(frozen=True, slots=True)
+class RouteRun:
+    """Consecutive route nodes on one lane (``kind="lane"``) or in one zone (``"zone"``).
+
+    first / last: positions in ``Route.nodes`` (inclusive); lane: the lane (None in a zone);
+    area: the segment or zone number.
+    """
+
+    kind: RunKind
+    area: int
+    lane: LaneId | None
+    nodes: tuple[WaypointId, ...]
+    first: int
+    last: int
+
+
+@dataclass(frozen=True, slots=True)
+class SegmentVisit:
+    """One pass of the route through a road segment (one direction) or a zone.
+
+    same_direction: the segment's lanes in the direction of travel, left to right;
+    opposing: the opposing lanes, nearest first (both empty for a zone);
+    exit_id: the last route node in the visit (where the route leaves it).
+    """
+
+    kind: RunKind
+    area: int
+    runs: tuple[RouteRun, ...]
+    same_direction: tuple[LaneId, ...]
+    opposing: tuple[LaneId, ...]
+
+    @property
+    def entry_id(self) -> WaypointId:
+        return self.runs[0].nodes[0]
+
+    @property
+    def exit_id(self) -> WaypointId:
+        return self.runs[-1].nodes[-1]
+
+    @property
+    def exit_lane(self) -> LaneId | None:
+        """The lane the route leaves the segment from (None in a zone)."""
+        return self.runs[-1].lane
+
+
+@dataclass(frozen=True)
+class RndfSegments:
+    """The RNDF Segments of a route (see the module docstring).
+
+    route_lanes: lanes driven on, in route order (each once); passing_lanes: same-direction
+    lanes beside them not driven on; opposing_lanes: lanes of the visited segments running the
+    other way; zones: zones crossed.
+    """
+
+    visits: tuple[SegmentVisit, ...]
+    route_lanes: tuple[LaneId, ...]
+    passing_lanes: tuple[LaneId, ...]
+    opposing_lanes: tuple[LaneId, ...]
+    zones: tuple[int, ...]
+
+    @property
+    def lane_ids(self) -> tuple[LaneId, ...]:
+        """Every lane of the RNDF Segments: route lanes, then passing, then opposing."""
+        return self.route_lanes + self.passing_lanes + self.opposing_lanes
+
+    def to_json(self) -> list[str]:
+        return [str(lid) for lid in self.lane_ids]
+
+    @classmethod
+    def from_route(cls, graph: LaneGraph, route: Route) -> RndfSegments:
+        nodes = route.nodes
+        kinds = route.kinds
+        if not nodes:
+            return cls((), (), (), (), ())
+        runs = _runs(graph, nodes, kinds)
+        visits: list[SegmentVisit] = []
+        cur: list[RouteRun] = []
+        for run in runs:
+            if cur and not _same_visit(graph, cur[-1], run):
+                visits.append(_visit(graph, cur))
+                cur = []
+            cur.append(run)
+        if cur:
+            visits.append(_visit(graph, cur))
+        route_l: list[LaneId] = []
+        passing: list[LaneId] = []
+        opposing: list[LaneId] = []
+        zones: list[int] = []
+        for v in visits:
+            if v.kind == "zone":
+                if v.area not in zones:
+                    zones.append(v.area)
+                continue
+            for r in v.runs:
+                if r.lane is not None and r.lane not in route_l:
+                    route_l.append(r.lane)
+        for v in visits:
+            for lid in v.same_direction:
+                if lid not in route_l and lid not in passing:
+                    passing.append(lid)
+            for lid in v.opposing:
+                if lid not in route_l and lid not in passing and lid not in opposing:
+                    opposing.append(lid)
+        passing = [x for x in passing if x not in opposing]
+        return cls(tuple(visits), tuple(route_l), tuple(passing), tuple(opposing), tuple(zones))
+
+
+def _runs(graph: LaneGraph, nodes: tuple[WaypointId, ...],
+          kinds: tuple[EdgeKind, ...]) -> list[RouteRun]:
+    out: list[RouteRun] = []
+    start = 0
+
+    def key(i: int) -> tuple[str, int, LaneId | None]:
+        n = nodes[i]
+        if graph.node_kind[graph.index[n]] == NODE_LANE:
+            return ("lane", n.a, n.lane_id)
+        return ("zone", n.a, None)
+
+    for i in range(1, len(nodes) + 1):
+        if i == len(nodes) or key(i) != key(start) or (
+            key(i)[0] == "lane" and kinds[i - 1] is not EdgeKind.ALONG
+        ):
+            kind, area, lane = key(start)
+            out.append(RouteRun(kind, area, lane, nodes[start:i], start, i - 1))  # type: ignore[arg-type]
+            start = i
+    return out
+
+
+def _same_visit(graph: LaneGraph, a: RouteRun, b: RouteRun) -> bool:
+    if a.kind != b.kind or a.area != b.area:
+        return False
+    if a.kind == "zone":
+        return True
+    assert a.lane is not None and b.lane is not None
+    return not graph.lanes.are_opposing(a.lane, b.lane)
+
+
+def _visit(graph: LaneGraph, runs: list[RouteRun]) -> SegmentVisit:
+    first = runs[0]
+    if first.kind == "zone" or first.lane is None:
+        return SegmentVisit("zone", first.area, tuple(runs), (), ())
+    rel = graph.lanes.relation(first.lane)
+    return SegmentVisit("lane", first.area, tuple(runs), rel.same_direction, rel.opposing)
