@@ -276,6 +276,43 @@ class _RndfParser(_Base):
                         return len(self.lines) - 1
         raise self.point_error(line, toks, owner, what)
 
+    def points(self, raw: list[TokenLine], owner: tuple[int, int], what: str) -> list[int]:
+        """Record the point lines ``ID LAT LON`` of one lane/perimeter/spot in bulk.
+
+        The common case (well-formed ids ``a.b.P`` and finite numbers) is checked with a few
+        C-level operations per list; anything else falls back to :meth:`point`, line by line,
+        which accepts or raises the precise error. Returns the points' indices.
+        """
+        if not raw:
+            return []
+        n0 = len(self.ids)
+        toks = [ts for _, ts in raw]
+        fast = False
+        if set(map(len, toks)) == {3}:
+            prefix = f"{owner[0]}.{owner[1]}."
+            cut = len(prefix)
+            ids_tok = [ts[0] for ts in toks]
+            rests = [t[cut:] for t in ids_tok]
+            joined = "".join(rests)
+            if ([t[:cut] for t in ids_tok].count(prefix) == len(ids_tok)
+                    and joined.isascii() and joined.isdigit() and min(map(len, rests)) > 0):
+                try:
+                    v1 = list(map(float, [ts[1] for ts in toks]))
+                    v2 = list(map(float, [ts[2] for ts in toks]))
+                except ValueError:
+                    pass
+                else:
+                    cs = list(map(int, rests))
+                    fast = min(cs) > 0 and isfinite(sum(v1) + sum(v2))
+        if not fast:
+            return [self.point(ln, ts, owner, what) for ln, ts in raw]
+        a, b = owner
+        self.ids.extend([_new_tuple(WaypointId, (a, b, c)) for c in cs])
+        self.c1.extend(v1)
+        self.c2.extend(v2)
+        self.lines.extend([ln for ln, _ in raw])
+        return list(range(n0, len(self.ids)))
+
     def point_error(self, line: int, toks: list[str], owner: tuple[int, int],
                     what: str) -> ParseError:
         """The precise error for a point line that failed the fast path."""
@@ -439,7 +476,7 @@ class _RndfParser(_Base):
                            text=toks[1], expected=f"a lane id {sid}.N with N >= 1")
         lane = _RawLane(LaneId(a, b), line)
         owner = (a, b)
-        pts = lane.pts
+        praw: list[TokenLine] = []
         t = self.t
         label = f"lane {lane.id}"
         while True:
@@ -450,7 +487,7 @@ class _RndfParser(_Base):
             self.i += 1
             k = ts[0]
             if k[0].isdigit():
-                pts.append(self.point(ln, ts, owner, "waypoint"))
+                praw.append((ln, ts))
             elif k == "end_lane":
                 break
             elif k == "exit":
@@ -484,6 +521,7 @@ class _RndfParser(_Base):
                                expected="a waypoint or end_lane")
             else:
                 lane.ext.append(self.extension(ln, ts, label))
+        pts = lane.pts = self.points(praw, owner, "waypoint")
         if lane.declared is None:
             self.warn(line, "missing_header", f"{label} has no 'num_waypoints'")
         elif lane.declared != len(pts):
@@ -569,7 +607,7 @@ class _RndfParser(_Base):
         if a != zid or b != 0:
             raise self.err(line, f"perimeter {toks[1]} does not belong to zone {zid}",
                            text=toks[1], expected=f"perimeter id {zid}.0")
-        pts: list[int] = []
+        praw: list[TokenLine] = []
         exits: list[tuple[WaypointId, WaypointId, int]] = []
         ext: list[Extension] = []
         declared: int | None = None
@@ -582,7 +620,7 @@ class _RndfParser(_Base):
             self.i += 1
             k = ts[0]
             if k[0].isdigit():
-                pts.append(self.point(ln, ts, owner, "perimeter point"))
+                praw.append((ln, ts))
             elif k == "end_perimeter":
                 break
             elif k == "exit":
@@ -598,6 +636,7 @@ class _RndfParser(_Base):
             else:
                 ext.append(self.extension(ln, ts, f"perimeter {zid}.0"))
         label = f"perimeter {zid}.0"
+        pts = self.points(praw, owner, "perimeter point")
         if declared is None:
             self.warn(line, "missing_header", f"{label} has no 'num_perimeterpoints'")
         elif declared != len(pts):
@@ -614,7 +653,7 @@ class _RndfParser(_Base):
                            expected=f"a spot id {zid}.S with S >= 1")
         sid = SpotId(a, b)
         label = f"spot {sid}"
-        pts: list[int] = []
+        praw: list[TokenLine] = []
         cps: list[tuple[int, WaypointId, int]] = []
         ext: list[Extension] = []
         width_ft: float | None = None
@@ -626,7 +665,7 @@ class _RndfParser(_Base):
             self.i += 1
             k = ts[0]
             if k[0].isdigit():
-                pts.append(self.point(ln, ts, (a, b), "spot waypoint"))
+                praw.append((ln, ts))
             elif k == "end_spot":
                 break
             elif k == "spot_width":
@@ -641,6 +680,7 @@ class _RndfParser(_Base):
                                expected="a spot waypoint or end_spot")
             else:
                 ext.append(self.extension(ln, ts, label))
+        pts = self.points(praw, (a, b), "spot waypoint")
         if len(pts) != 2:
             if not pts:
                 raise self.err(line, f"{label} has no waypoints", text=" ".join(toks),

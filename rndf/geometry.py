@@ -1,0 +1,508 @@
+"""Derived lane geometry in the local metric frame: centrelines, headings, stations, lengths,
+lane polygons, and which lanes of a segment run the same way (and in which left/right order).
+
+Everything is computed once per network in a few vectorised numpy/shapely calls
+(:class:`NetworkGeometry`, cached by :meth:`rndf.RoadNetwork.geometry`). Conventions: x east,
+y north [m]; headings [rad] counter-clockwise from +x in (-pi, pi]; a lateral offset is positive
+to the *left* of the direction of travel.
+
+Heading at a waypoint: the direction of the bisector of the incoming and outgoing segments (the
+outgoing segment at the first waypoint, the incoming one at the last); zero-length segments
+(repeated points) take the direction of the nearest non-degenerate segment of the lane.
+
+Lane polygon: the centreline buffered by half the lane width with flat end caps and round joins.
+The width is the file's ``lane_width`` (feet, converted to metres) or ``default_lane_width_m``
+when the file gives none (or 0).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import shapely
+
+from rndf.frame import LocalFrame, looks_local_xy
+from rndf.ids import LaneId, SegmentId
+from rndf.model import Lane, RoadNetwork
+
+__all__ = [
+    "LaneGeometry",
+    "LaneNeighbors",
+    "LocalFrame",
+    "NetworkGeometry",
+    "PolylineProjection",
+    "haversine_m",
+    "looks_local_xy",
+    "project_to_polyline",
+]
+
+#: a same-direction lane further away than this many lane widths is not "adjacent"
+ADJACENT_WIDTHS = 2.5
+#: |mean cos(angle)| below this: lanes neither clearly same-direction nor opposing
+DIRECTION_THRESHOLD = 0.3
+EARTH_RADIUS_M = 6371008.8
+"""Mean Earth radius [m] (IUGG), for the haversine reference."""
+
+
+def haversine_m(lat1_deg, lon1_deg, lat2_deg, lon2_deg) -> np.ndarray:
+    """Great-circle distance [m] on a sphere of radius :data:`EARTH_RADIUS_M` (arrays ok).
+
+    An independent reference for lane lengths (differs from the ellipsoidal projection by up to
+    ~0.5 %, depending on latitude and direction).
+    """
+    p1 = np.radians(np.asarray(lat1_deg, dtype=float))
+    p2 = np.radians(np.asarray(lat2_deg, dtype=float))
+    dp = p2 - p1
+    dl = np.radians(np.asarray(lon2_deg, dtype=float) - np.asarray(lon1_deg, dtype=float))
+    a = np.sin(dp / 2) ** 2 + np.cos(p1) * np.cos(p2) * np.sin(dl / 2) ** 2
+    return 2 * EARTH_RADIUS_M * np.arcsin(np.sqrt(np.clip(a, 0.0, 1.0)))
+
+
+@dataclass(frozen=True)
+class PolylineProjection:
+    """Points projected onto a polyline (arrays of length = number of points).
+
+    station_m: arc length along the polyline of the closest point [m].
+    lateral_m: signed offset of each point from the polyline [m], positive to the left.
+    distance_m: unsigned distance to the closest point [m].
+    segment: index of the polyline segment holding the closest point.
+    heading_rad: direction of that segment [rad].
+    interior: True where the closest point is not one of the polyline's two end points (the
+        point lies "beside" the polyline rather than beyond one of its ends).
+    """
+
+    station_m: np.ndarray
+    lateral_m: np.ndarray
+    distance_m: np.ndarray
+    segment: np.ndarray
+    heading_rad: np.ndarray
+    interior: np.ndarray
+
+
+def project_to_polyline(points_m: np.ndarray, polyline_m: np.ndarray,
+                        chunk: int = 4096) -> PolylineProjection:
+    """Project points (K x 2) [m] onto a polyline (N x 2, N >= 2) [m], vectorised.
+
+    Brute force over all segments (K x (N-1) work, in chunks of ``chunk`` points), which is
+    exact and fast for lane-sized polylines.
+    """
+    pts = np.asarray(points_m, dtype=float).reshape(-1, 2)
+    line = np.asarray(polyline_m, dtype=float)
+    if line.ndim != 2 or line.shape[0] < 2:
+        raise ValueError("polyline needs at least two points")
+    a = line[:-1]
+    d = line[1:] - a
+    seg_len2 = np.einsum("ij,ij->i", d, d)
+    seg_len = np.sqrt(seg_len2)
+    stations = np.concatenate(([0.0], np.cumsum(seg_len)))
+    safe = np.where(seg_len2 > 0, seg_len2, 1.0)
+    heading = np.arctan2(d[:, 1], d[:, 0])
+    out_s, out_l, out_d, out_k, out_i = [], [], [], [], []
+    last = a.shape[0] - 1
+    for lo in range(0, pts.shape[0], chunk):
+        p = pts[lo : lo + chunk]
+        rel = p[:, None, :] - a[None, :, :]                       # K x S x 2
+        t = np.clip(np.einsum("ksj,sj->ks", rel, d) / safe, 0.0, 1.0)
+        t = np.where(seg_len2 > 0, t, 0.0)
+        foot = a[None, :, :] + t[:, :, None] * d[None, :, :]
+        diff = p[:, None, :] - foot
+        dist2 = np.einsum("ksj,ksj->ks", diff, diff)
+        k = np.argmin(dist2, axis=1)
+        rows = np.arange(p.shape[0])
+        tk = t[rows, k]
+        dk = d[k]
+        rk = rel[rows, k]
+        cross = dk[:, 0] * rk[:, 1] - dk[:, 1] * rk[:, 0]
+        dist = np.sqrt(dist2[rows, k])
+        sign = np.where(cross >= 0, 1.0, -1.0)
+        out_s.append(stations[k] + tk * seg_len[k])
+        out_l.append(sign * dist)
+        out_d.append(dist)
+        out_k.append(k)
+        out_i.append(~(((k == 0) & (tk <= 0.0)) | ((k == last) & (tk >= 1.0))))
+    if not out_s:
+        empty = np.zeros(0)
+        return PolylineProjection(empty, empty, empty, np.zeros(0, dtype=int), empty,
+                                  np.zeros(0, dtype=bool))
+    k_all = np.concatenate(out_k)
+    return PolylineProjection(
+        station_m=np.concatenate(out_s),
+        lateral_m=np.concatenate(out_l),
+        distance_m=np.concatenate(out_d),
+        segment=k_all,
+        heading_rad=heading[k_all],
+        interior=np.concatenate(out_i),
+    )
+
+
+@dataclass(frozen=True)
+class LaneGeometry:
+    """The geometry of one lane (arrays are read-only).
+
+    centerline_m: waypoint positions, N x 2 [m].
+    headings_rad: heading at each waypoint [rad].
+    stations_m: arc length from the first waypoint to each waypoint [m].
+    length_m: total centreline length [m].
+    width_m: the width used for the polygon [m]; width_from_file tells whether the file gave it.
+    polygon: the lane area (shapely Polygon).
+    """
+
+    lane_id: LaneId
+    centerline_m: np.ndarray
+    headings_rad: np.ndarray
+    stations_m: np.ndarray
+    length_m: float
+    width_m: float
+    width_from_file: bool
+    polygon: shapely.Polygon
+
+    @property
+    def linestring(self) -> shapely.LineString:
+        """The centreline as a shapely LineString (a point for a one-waypoint lane)."""
+        if self.centerline_m.shape[0] < 2:
+            return shapely.LineString(np.vstack([self.centerline_m, self.centerline_m]))
+        return shapely.LineString(self.centerline_m)
+
+
+@dataclass(frozen=True)
+class LaneNeighbors:
+    """Other lanes of the same segment as seen from ``lane_id``, derived from geometry.
+
+    left / right: the adjacent same-direction lane on that side (None when there is none within
+        ``ADJACENT_WIDTHS`` lane widths).
+    same_direction_left / same_direction_right: all same-direction lanes on that side,
+        nearest first.
+    opposing: lanes running the other way, nearest first.
+    undetermined: lanes whose direction could not be classified (crossing or degenerate).
+    offsets_m: signed lateral offset [m] (left positive) of each other lane, measured as the
+        median over this lane's waypoints of the offset to the other lane's centreline.
+    """
+
+    lane_id: LaneId
+    left: LaneId | None
+    right: LaneId | None
+    same_direction_left: tuple[LaneId, ...]
+    same_direction_right: tuple[LaneId, ...]
+    opposing: tuple[LaneId, ...]
+    undetermined: tuple[LaneId, ...]
+    offsets_m: dict[LaneId, float]
+
+    @property
+    def same_direction(self) -> tuple[LaneId, ...]:
+        """All same-direction lanes, left ones then right ones, nearest first on each side."""
+        return self.same_direction_left + self.same_direction_right
+
+
+#: waypoints sampled per lane when comparing two lanes' directions and offsets
+RELATION_SAMPLES = 24
+
+
+def _samples(n: int) -> np.ndarray:
+    """Up to RELATION_SAMPLES waypoint indices spread evenly over a lane of n waypoints."""
+    if n <= RELATION_SAMPLES:
+        return np.arange(n)
+    return np.unique(np.linspace(0, n - 1, RELATION_SAMPLES).round().astype(np.intp))
+
+
+def _readonly(a: np.ndarray) -> np.ndarray:
+    a.flags.writeable = False
+    return a
+
+
+def _segment_projection(geos: list[LaneGeometry]):
+    """Project sampled waypoints of every lane of a segment onto every lane of it at once.
+
+    For each (sample, lane) the nearest vertex of that lane is found from one K x V distance
+    matrix (V = all vertices of the segment), then the exact closest point on the two polyline
+    segments around that vertex is taken.
+
+    Returns (cos, lateral, interior, owner): K x L arrays for K samples and L lanes (cosine of
+    the heading difference to the closest segment, signed lateral offset [m] in the target
+    lane's frame, whether the closest point lies strictly inside the target lane) and the
+    owning lane (index into ``geos``) of each sample.
+    """
+    pts, hdg, own, verts, counts = [], [], [], [], []
+    for k, g in enumerate(geos):
+        idx = _samples(g.centerline_m.shape[0])
+        pts.append(g.centerline_m[idx])
+        hdg.append(g.headings_rad[idx])
+        own.append(np.full(idx.shape[0], k))
+        verts.append(g.centerline_m)
+        counts.append(g.centerline_m.shape[0])
+    p = np.concatenate(pts)
+    h = np.concatenate(hdg)
+    owner = np.concatenate(own)
+    v = np.concatenate(verts)
+    cnt = np.asarray(counts)
+    first = np.concatenate(([0], np.cumsum(cnt)[:-1]))
+    last = first + cnt - 1
+    dx = p[:, 0:1] - v[None, :, 0]
+    dy = p[:, 1:2] - v[None, :, 1]
+    d2 = dx * dx + dy * dy                                          # K x V
+    gmin = np.minimum.reduceat(d2, first, axis=1)                   # K x L
+    n_v = v.shape[0]
+    cand = np.where(d2 <= np.repeat(gmin, cnt, axis=1), np.arange(n_v), n_v)
+    near = np.minimum.reduceat(cand, first, axis=1)                 # K x L vertex index
+    # refine on the segments before and after the nearest vertex (within the lane)
+    best_d2 = np.full(near.shape, np.inf)
+    best_t = np.zeros(near.shape)
+    best_s = np.zeros(near.shape, dtype=np.intp)
+    for back in (1, 0):
+        s0 = np.clip(near - back, first[None, :], last[None, :] - 1)    # segment s0 -> s0+1
+        a = v[s0]
+        d = v[s0 + 1] - a
+        rel = p[:, None, :] - a
+        l2 = d[..., 0] ** 2 + d[..., 1] ** 2
+        t = np.where(l2 > 0, (rel[..., 0] * d[..., 0] + rel[..., 1] * d[..., 1])
+                     / np.where(l2 > 0, l2, 1.0), 0.0)
+        t = np.clip(t, 0.0, 1.0)
+        ex = rel[..., 0] - t * d[..., 0]
+        ey = rel[..., 1] - t * d[..., 1]
+        dd = ex * ex + ey * ey
+        better = dd < best_d2
+        best_d2 = np.where(better, dd, best_d2)
+        best_t = np.where(better, t, best_t)
+        best_s = np.where(better, s0, best_s)
+    a = v[best_s]
+    d = v[best_s + 1] - a
+    rel = p[:, None, :] - a
+    cross = d[..., 0] * rel[..., 1] - d[..., 1] * rel[..., 0]
+    lateral = np.where(cross >= 0, 1.0, -1.0) * np.sqrt(best_d2)
+    seg_heading = np.arctan2(d[..., 1], d[..., 0])
+    cos = np.cos(h[:, None] - seg_heading)
+    interior = ~(((best_s == first[None, :]) & (best_t <= 0.0))
+                 | ((best_s == last[None, :] - 1) & (best_t >= 1.0)))
+    return cos, lateral, interior, owner
+
+
+class NetworkGeometry:
+    """Lane geometry of a whole network, computed once in vectorised passes.
+
+    Use :meth:`rndf.RoadNetwork.geometry` (cached) rather than constructing this directly.
+    """
+
+    def __init__(self, net: RoadNetwork, default_lane_width_m: float = 3.66) -> None:
+        if not (default_lane_width_m > 0 and np.isfinite(default_lane_width_m)):
+            raise ValueError(f"default_lane_width_m must be > 0, got {default_lane_width_m}")
+        self.net = net
+        self.default_lane_width_m = float(default_lane_width_m)
+        lanes = list(net.lanes())
+        self._lanes: dict[LaneId, LaneGeometry] = {}
+        self._neighbors: dict[LaneId, LaneNeighbors] = {}
+        if lanes:
+            self._compute_lanes(lanes)
+        dirs, offs = self._pair_statistics(lanes)
+        for seg in net.segments:
+            self._classify(seg.id, [la.id for la in seg.lanes], dirs, offs)
+
+    # ---- construction --------------------------------------------------------------------
+    def _compute_lanes(self, lanes: list[Lane]) -> None:
+        counts = np.fromiter((len(la.waypoints) for la in lanes), dtype=np.intp, count=len(lanes))
+        total = int(counts.sum())
+        xy = np.fromiter(
+            (c for la in lanes for w in la.waypoints for c in (w.x_m, w.y_m)),
+            dtype=float, count=2 * total,
+        ).reshape(total, 2)
+        starts = np.concatenate(([0], np.cumsum(counts)[:-1]))
+        ends = starts + counts
+        # segment vectors, with the cross-lane ones masked out
+        d = np.diff(xy, axis=0)
+        seg_len = np.hypot(d[:, 0], d[:, 1]) if total > 1 else np.zeros(0)
+        valid = np.ones(max(total - 1, 0), dtype=bool)
+        valid[(ends[:-1] - 1)] = False
+        seg_len = np.where(valid, seg_len, 0.0)
+        csum = np.concatenate(([0.0], np.cumsum(seg_len)))
+        stations = csum - np.repeat(csum[starts], counts)
+        lengths = csum[ends - 1] - csum[starts]
+        # unit directions (zero-length segments fixed per lane below)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            u = d / seg_len[:, None] if total > 1 else np.zeros((0, 2))
+        degenerate = ~(seg_len > 0) & valid
+        if degenerate.any():
+            for li in np.unique(np.searchsorted(ends, np.nonzero(degenerate)[0], side="right")):
+                s, e = int(starts[li]), int(ends[li]) - 1   # segments s .. e-1
+                good = np.nonzero(seg_len[s:e] > 0)[0]
+                if good.size == 0:
+                    u[s:e] = (1.0, 0.0)
+                    continue
+                idx = np.arange(e - s)
+                nearest = good[np.abs(idx[:, None] - good[None, :]).argmin(axis=1)]
+                u[s:e] = u[s + nearest]
+        # heading per waypoint: bisector of incoming and outgoing directions
+        incoming = np.zeros_like(xy)
+        outgoing = np.zeros_like(xy)
+        if total > 1:
+            outgoing[:-1] = u
+            incoming[1:] = u
+        first = starts
+        last = ends - 1
+        incoming[first] = 0.0
+        outgoing[last] = 0.0
+        s = incoming + outgoing
+        norm = np.hypot(s[:, 0], s[:, 1])
+        flip = norm < 1e-9          # reversal (or single point): fall back to outgoing/incoming
+        s[flip] = np.where((np.hypot(outgoing[flip, 0], outgoing[flip, 1]) > 0)[:, None],
+                           outgoing[flip], incoming[flip])
+        single = counts == 1
+        s[first[single]] = (1.0, 0.0)
+        headings = np.arctan2(s[:, 1], s[:, 0])
+        widths = np.array([la.width_m if la.width_m else self.default_lane_width_m
+                           for la in lanes])
+        # polygons: one vectorised buffer call over all lanes
+        lines = np.empty(len(lanes), dtype=object)
+        multi = ~single
+        if multi.any():
+            mask_pts = np.repeat(multi, counts)
+            line_idx = np.repeat(np.arange(int(multi.sum())), counts[multi])
+            lines[multi] = shapely.linestrings(xy[mask_pts], indices=line_idx)
+        if single.any():
+            lines[single] = shapely.points(xy[first[single]])
+        self._lines = dict(zip((la.id for la in lanes), lines, strict=True))
+        polys = shapely.buffer(lines, widths / 2.0, cap_style="flat", join_style="round",
+                               quad_segs=4)
+        for i, la in enumerate(lanes):
+            sl = slice(int(starts[i]), int(ends[i]))
+            self._lanes[la.id] = LaneGeometry(
+                lane_id=la.id,
+                centerline_m=_readonly(xy[sl].copy()),
+                headings_rad=_readonly(headings[sl].copy()),
+                stations_m=_readonly(stations[sl].copy()),
+                length_m=float(lengths[i]),
+                width_m=float(widths[i]),
+                width_from_file=bool(la.width_m),
+                polygon=polys[i],
+            )
+
+    def _pair_statistics(self, lanes: list[Lane]):
+        """Direction agreement and lateral offset of every ordered pair of lanes sharing a
+        segment.
+
+        Returns (dirs, offs): dirs[(A, B)] is the mean cosine of the heading difference between
+        A's sampled waypoints and B's centreline at their closest points (averaged with B's view
+        of A); offs[(A, B)] is the mean signed lateral offset [m] of B's sampled waypoints in
+        A's frame (left positive). Only samples beside the other lane (not beyond its ends) are
+        used when there are any.
+        """
+        by_seg: dict[SegmentId, list[LaneId]] = {}
+        for la in lanes:
+            if self._lanes[la.id].centerline_m.shape[0] >= 2:
+                by_seg.setdefault(la.id.segment, []).append(la.id)
+        dirs: dict[tuple[LaneId, LaneId], float] = {}
+        offs: dict[tuple[LaneId, LaneId], float] = {}
+        for ids in by_seg.values():
+            if len(ids) < 2:
+                continue
+            geos = [self._lanes[lid] for lid in ids]
+            cos, lat, interior, owner = _segment_projection(geos)
+            for a, src in enumerate(ids):
+                rows = owner == a
+                for b, dst in enumerate(ids):
+                    if a == b:
+                        continue
+                    m = rows & interior[:, b]
+                    if not m.any():
+                        m = rows
+                    dirs[(src, dst)] = float(cos[m, b].mean())
+                    # src's samples on dst's centreline: src's offset as seen from dst
+                    offs[(dst, src)] = float(lat[m, b].mean())
+            for a, src in enumerate(ids):
+                for dst in ids[a + 1 :]:
+                    c = 0.5 * (dirs[(src, dst)] + dirs[(dst, src)])
+                    dirs[(src, dst)] = dirs[(dst, src)] = c
+        return dirs, offs
+
+    def _classify(self, sid: SegmentId, lane_ids: list[LaneId], dirs, offs) -> None:
+        """Sort each lane's segment mates into left/right same-direction and opposing lanes."""
+        for lid in lane_ids:
+            left: list[tuple[float, LaneId]] = []
+            right: list[tuple[float, LaneId]] = []
+            opposing: list[tuple[float, LaneId]] = []
+            undetermined: list[LaneId] = []
+            offsets: dict[LaneId, float] = {}
+            for other in lane_ids:
+                if other == lid:
+                    continue
+                c = dirs.get((lid, other))
+                if c is None or abs(c) < DIRECTION_THRESHOLD:
+                    undetermined.append(other)
+                    continue
+                off = offs[(lid, other)]
+                offsets[other] = off
+                if c < 0:
+                    opposing.append((abs(off), other))
+                elif off > 0:
+                    left.append((off, other))
+                else:
+                    right.append((-off, other))
+            left.sort()
+            right.sort()
+            opposing.sort()
+            self._neighbors[lid] = LaneNeighbors(
+                lane_id=lid,
+                left=self._adjacent(lid, left),
+                right=self._adjacent(lid, right),
+                same_direction_left=tuple(x for _, x in left),
+                same_direction_right=tuple(x for _, x in right),
+                opposing=tuple(x for _, x in opposing),
+                undetermined=tuple(undetermined),
+                offsets_m=offsets,
+            )
+
+    def _adjacent(self, lid: LaneId, side: list[tuple[float, LaneId]]) -> LaneId | None:
+        """The nearest lane on one side if it is within ADJACENT_WIDTHS lane widths."""
+        if not side:
+            return None
+        dist, other = side[0]
+        limit = ADJACENT_WIDTHS * max(self._lanes[lid].width_m, self._lanes[other].width_m)
+        return other if dist <= limit else None
+
+    # ---- queries -------------------------------------------------------------------------
+    def lane(self, lane_id: LaneId) -> LaneGeometry:
+        """The geometry of lane ``lane_id`` (KeyError when absent)."""
+        try:
+            return self._lanes[lane_id]
+        except KeyError:
+            raise KeyError(f"no lane {lane_id} in RNDF {self.net.name!r}") from None
+
+    def centerline(self, lane_id: LaneId) -> np.ndarray:
+        """Waypoint positions of the lane, N x 2 [m] (read-only)."""
+        return self.lane(lane_id).centerline_m
+
+    def headings_rad(self, lane_id: LaneId) -> np.ndarray:
+        """Heading at each waypoint [rad]."""
+        return self.lane(lane_id).headings_rad
+
+    def length_m(self, lane_id: LaneId) -> float:
+        """Centreline length [m]."""
+        return self.lane(lane_id).length_m
+
+    def polygon(self, lane_id: LaneId) -> shapely.Polygon:
+        """The lane area."""
+        return self.lane(lane_id).polygon
+
+    def neighbors(self, lane_id: LaneId) -> LaneNeighbors:
+        """Same-direction (left/right order) and opposing lanes of the lane's segment."""
+        try:
+            return self._neighbors[lane_id]
+        except KeyError:
+            raise KeyError(f"no lane {lane_id} in RNDF {self.net.name!r}") from None
+
+    def lanes(self) -> list[LaneGeometry]:
+        """All lane geometries, in file order."""
+        return list(self._lanes.values())
+
+    def zone_polygon(self, zone_id: int) -> shapely.Polygon:
+        """The zone's perimeter polygon [m] (empty when the zone has fewer than 3 points)."""
+        pts = self.net.zone(zone_id).perimeter.points
+        if len(pts) < 3:
+            return shapely.Polygon()
+        return shapely.Polygon([(p.x_m, p.y_m) for p in pts])
+
+    def bounds_m(self) -> tuple[float, float, float, float]:
+        """(min_x, min_y, max_x, max_y) of all points [m]."""
+        xy = np.array([(p.x_m, p.y_m) for p in self.net.all_points()])
+        if xy.size == 0:
+            return (0.0, 0.0, 0.0, 0.0)
+        return (float(xy[:, 0].min()), float(xy[:, 1].min()),
+                float(xy[:, 0].max()), float(xy[:, 1].max()))
