@@ -1,0 +1,738 @@
+"""Collision checking of trajectories with python-fcl: vehicle footprints swept along a
+trajectory against static obstacles and time-indexed predicted moving obstacles, plus a
+road-edge check against the drivable region.
+
+How a contact *between* samples is caught (swept boxes): between samples k and k+1 the vehicle
+pose is interpolated linearly in (x, y, yaw). Each interval is covered by one oriented box at
+the mean heading that contains the footprints at fractions 0, 1/2 and 1 of the interval, padded
+by ``r_max * dyaw**2 / 32`` (``r_max``: largest rear-axle-to-corner distance). That pad bounds
+how far any corner's path can bulge beyond the piecewise-linear path through the three poses
+(the second derivative of a corner's projection on a fixed axis is at most r_max dyaw**2, and
+linear interpolation at spacing 1/2 errs by at most h**2/8 times that), so the box contains the
+whole swept footprint: no contact between samples is missed. The cover is conservative by about
+(L/2) sin(|dyaw|/2) laterally when the heading changes; keep dyaw per sample small (it is for
+normal driving at 10 Hz) for tight clearances.
+
+Moving obstacles are predicted on the tick's time grid and swept the same way per interval.
+They are checked in *space-time*: interval k of the ego and of every mover are placed at
+z = k * ``Z_SPACING_M`` (boxes 1 m tall), so the fcl broadphase and narrowphase only pair the same
+interval. Two swept boxes overlapping in the same interval is conservative (the two objects need
+not be at the overlap at the same instant; the error is bounded by the per-interval displacement).
+
+The safety margin inflates the obstacles (boxes grow by the margin on every side; polygons are
+offset with mitred corners), so every ``check`` is one fcl ``collide`` of the ego's interval
+boxes (its own small DynamicAABBTree) against the inflated-obstacle trees built once per tick in
+``set_obstacles``, and one fcl ``distance`` against the un-inflated trees.
+
+``ShapelyCollisionChecker`` implements the same check with shapely (STRtree + polygons): the
+side-by-side baseline and an independent reference in the tests.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import fcl
+import numpy as np
+import shapely
+
+from ssti_plan.perception.types import (
+    FloatArray,
+    Obstacle,
+    ObstacleBox,
+    ObstaclePolygon,
+    _frozen_array,
+    box_corners_xy,
+)
+
+Z_SPACING_M = 1000.0
+"""Vertical spacing of the time intervals in the space-time check of moving obstacles [m]."""
+
+_BOX_HEIGHT_M = 1.0
+_TIME_TOL_S = 1e-6
+_CONTACT_REFINE_STEPS = 12
+
+
+@dataclass(frozen=True)
+class VehicleDims:
+    """Vehicle footprint: overall length and width [m], rear overhang = rear axle to rear
+    bumper [m]. Trajectories give the rear-axle pose."""
+
+    length_m: float = 4.8
+    width_m: float = 1.9
+    rear_overhang_m: float = 1.0
+
+    def __post_init__(self) -> None:
+        if not (self.length_m > 0.0 and self.width_m > 0.0):
+            raise ValueError(
+                f"VehicleDims: length_m and width_m must be > 0, got {self.length_m}, "
+                f"{self.width_m}"
+            )
+        if not 0.0 <= self.rear_overhang_m < self.length_m:
+            raise ValueError(
+                f"VehicleDims.rear_overhang_m must be in [0, length_m), got {self.rear_overhang_m}"
+            )
+
+    @property
+    def centre_offset_m(self) -> float:
+        """Rear axle to footprint centre, forward [m]."""
+        return 0.5 * self.length_m - self.rear_overhang_m
+
+    @property
+    def max_corner_radius_m(self) -> float:
+        """Largest distance from the rear axle to a footprint corner [m]."""
+        return math.hypot(
+            max(self.length_m - self.rear_overhang_m, self.rear_overhang_m), 0.5 * self.width_m
+        )
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """Rear-axle poses over time: t_s [s] (strictly increasing), x_m, y_m [m], yaw_rad [rad],
+    each (N,), N >= 1."""
+
+    t_s: FloatArray
+    x_m: FloatArray
+    y_m: FloatArray
+    yaw_rad: FloatArray
+
+    def __post_init__(self) -> None:
+        n = None
+        for name in ("t_s", "x_m", "y_m", "yaw_rad"):
+            a = _frozen_array(getattr(self, name))
+            if a.ndim != 1 or a.size == 0:
+                raise ValueError(f"Trajectory.{name} must be a non-empty 1-D array")
+            if not np.all(np.isfinite(a)):
+                raise ValueError(f"Trajectory.{name} must be finite")
+            if n is not None and a.size != n:
+                raise ValueError(f"Trajectory.{name} has {a.size} samples, t_s has {n}")
+            n = a.size
+            object.__setattr__(self, name, a)
+        if np.any(np.diff(self.t_s) <= 0.0):
+            raise ValueError("Trajectory.t_s must be strictly increasing")
+
+    @property
+    def n(self) -> int:
+        """Number of samples."""
+        return int(self.t_s.size)
+
+
+@dataclass(frozen=True)
+class PredictedObstacle:
+    """A moving obstacle's predicted box on the tick's time grid: id, full extents [m], and the
+    box centre x_m, y_m [m] and yaw_rad [rad] at each grid time, each (N,)."""
+
+    id: str
+    length_m: float
+    width_m: float
+    x_m: FloatArray
+    y_m: FloatArray
+    yaw_rad: FloatArray
+
+    def __post_init__(self) -> None:
+        if not (self.length_m > 0.0 and self.width_m > 0.0):
+            raise ValueError(f"PredictedObstacle {self.id!r}: extents must be > 0")
+        n = None
+        for name in ("x_m", "y_m", "yaw_rad"):
+            a = _frozen_array(getattr(self, name))
+            if a.ndim != 1 or a.size == 0 or not np.all(np.isfinite(a)):
+                raise ValueError(f"PredictedObstacle {self.id!r}: {name} must be finite, 1-D")
+            if n is not None and a.size != n:
+                raise ValueError(f"PredictedObstacle {self.id!r}: {name} length differs")
+            n = a.size
+            object.__setattr__(self, name, a)
+
+    @staticmethod
+    def constant_velocity(box: ObstacleBox, times_s: FloatArray, t0_s: float = 0.0
+                          ) -> PredictedObstacle:
+        """Predict ``box`` (observed at ``t0_s``) with its velocity over ``times_s``."""
+        dt = np.asarray(times_s, dtype=float) - t0_s
+        return PredictedObstacle(
+            box.id,
+            box.length_m,
+            box.width_m,
+            box.x_m + box.vx_mps * dt,
+            box.y_m + box.vy_mps * dt,
+            np.full(dt.shape, box.yaw_rad),
+        )
+
+
+@dataclass(frozen=True)
+class Contact:
+    """The first contact along a trajectory.
+
+    obstacle_id: what is hit. interval_index: the trajectory interval [k, k+1] whose swept box
+    touches the (margin-inflated) obstacle. time_s: earliest time of contact, refined by
+    bisection on the interpolated pose (the interval start when the sample itself collides).
+    between_samples: neither the footprint at sample k nor at k+1 collides; only the sweep does.
+    """
+
+    obstacle_id: str
+    interval_index: int
+    time_s: float
+    between_samples: bool
+
+
+@dataclass(frozen=True)
+class CollisionResult:
+    """Result of ``check``.
+
+    collides: some swept footprint comes within the safety margin of an obstacle.
+    first_contact: the earliest such contact (None when ``collides`` is False).
+    min_distance_m: smallest distance between the un-inflated swept footprint and any
+    obstacle [m] (0 when they overlap; inf without obstacles). closest_obstacle_id: which.
+    n_candidates: narrowphase contacts found by the broadphase (diagnostics).
+    """
+
+    collides: bool
+    first_contact: Contact | None
+    min_distance_m: float
+    closest_obstacle_id: str | None
+    n_candidates: int
+
+    @property
+    def first_contact_time_s(self) -> float:
+        """Time of the first contact [s], inf when there is none."""
+        return self.first_contact.time_s if self.first_contact is not None else math.inf
+
+    @property
+    def first_contact_index(self) -> int:
+        """Interval index of the first contact, -1 when there is none."""
+        return self.first_contact.interval_index if self.first_contact is not None else -1
+
+
+# -- geometry shared by the fcl and the shapely checkers -------------------------------------
+
+
+def swept_boxes(
+    x_m: FloatArray,
+    y_m: FloatArray,
+    yaw_rad: FloatArray,
+    length_m: float,
+    width_m: float,
+    centre_offset_m: float = 0.0,
+    pad_m: float = 0.0,
+) -> FloatArray:
+    """Oriented boxes (K, 5) = (cx, cy, yaw, length, width) covering the footprint swept over
+    each interval of the poses (x, y, yaw) (N,) (K = N - 1; K = 1 for a single pose).
+
+    The footprint is a length x width box whose centre is ``centre_offset_m`` ahead of the
+    pose point, grown by ``pad_m`` on every side. See the module docstring for why the cover is
+    complete under linear (x, y, yaw) interpolation."""
+    x = np.asarray(x_m, dtype=float)
+    y = np.asarray(y_m, dtype=float)
+    yaw = np.asarray(yaw_rad, dtype=float)
+    if x.size == 1:
+        x, y, yaw = np.repeat(x, 2), np.repeat(y, 2), np.repeat(yaw, 2)
+    dyaw = np.remainder(np.diff(yaw) + math.pi, 2.0 * math.pi) - math.pi  # (K,)
+    mid = yaw[:-1] + 0.5 * dyaw
+    c = np.cos(mid)
+    s = np.sin(mid)
+    hl = 0.5 * length_m + pad_m
+    hw = 0.5 * width_m + pad_m
+    # poses at fractions 0, 1/2, 1 of each interval, in the frame of the mean heading:
+    # the footprint at fraction f is turned by delta = (f - 1/2) dyaw relative to that frame
+    half = 0.5 * dyaw
+    ch = np.cos(half)
+    sh = np.abs(np.sin(half))
+    dx = np.diff(x)
+    dy = np.diff(y)
+    # rear-axle points relative to the interval start, along (a) and across (b) the mid heading
+    a_end = c * dx + s * dy
+    b_end = -s * dx + c * dy
+    # footprint-centre offsets: centre_offset along the pose heading (turned by delta)
+    a_off0 = centre_offset_m * ch  # f = 0 and f = 1 (delta = -/+ half)
+    b_off0 = centre_offset_m * np.sin(-half)
+    b_off1 = -b_off0
+    a_pts = np.stack((a_off0, 0.5 * a_end + centre_offset_m, a_end + a_off0))  # (3, K)
+    b_pts = np.stack((b_off0, 0.5 * b_end, b_end + b_off1))
+    ext_a = np.stack((hl * ch + hw * sh, np.full_like(ch, hl), hl * ch + hw * sh))
+    ext_b = np.stack((hl * sh + hw * ch, np.full_like(ch, hw), hl * sh + hw * ch))
+    r_max = math.hypot(abs(centre_offset_m) + hl, hw)
+    bulge = r_max * dyaw**2 / 32.0
+    a0 = (a_pts - ext_a).min(axis=0) - bulge
+    a1 = (a_pts + ext_a).max(axis=0) + bulge
+    b0 = (b_pts - ext_b).min(axis=0) - bulge
+    b1 = (b_pts + ext_b).max(axis=0) + bulge
+    am, bm = 0.5 * (a0 + a1), 0.5 * (b0 + b1)
+    return np.column_stack(
+        (x[:-1] + c * am - s * bm, y[:-1] + s * am + c * bm, mid, a1 - a0, b1 - b0)
+    )
+
+
+def _footprint_at(
+    traj: Trajectory, dims: VehicleDims, k: int, f: float
+) -> tuple[float, float, float]:
+    """Centre (x, y) and yaw of the footprint at fraction f of interval k."""
+    n = traj.n
+    k1 = min(k + 1, n - 1)
+    dyaw = math.remainder(float(traj.yaw_rad[k1] - traj.yaw_rad[k]), 2.0 * math.pi)
+    yaw = float(traj.yaw_rad[k]) + f * dyaw
+    x = float(traj.x_m[k] + f * (traj.x_m[k1] - traj.x_m[k]))
+    y = float(traj.y_m[k] + f * (traj.y_m[k1] - traj.y_m[k]))
+    return (x + dims.centre_offset_m * math.cos(yaw), y + dims.centre_offset_m * math.sin(yaw),
+            yaw)
+
+
+def _quat_z(yaw: FloatArray) -> FloatArray:
+    """Quaternions (w, x, y, z) (K, 4) of rotations by ``yaw`` about z."""
+    h = 0.5 * np.asarray(yaw)
+    q = np.zeros((h.size, 4))
+    q[:, 0] = np.cos(h)
+    q[:, 3] = np.sin(h)
+    return q
+
+
+def _prism_convex(poly_xy: FloatArray, z_m: float) -> fcl.Convex:
+    """A 1 m tall fcl prism over the convex polygon ``poly_xy`` (M, 2), CCW, centred at z."""
+    m = len(poly_xy)
+    lo = np.column_stack((poly_xy, np.full(m, z_m - 0.5 * _BOX_HEIGHT_M)))
+    hi = np.column_stack((poly_xy, np.full(m, z_m + 0.5 * _BOX_HEIGHT_M)))
+    verts = np.vstack((lo, hi))
+    faces: list[int] = [m, *range(m - 1, -1, -1), m, *range(m, 2 * m)]
+    for i in range(m):
+        j = (i + 1) % m
+        faces += [4, i, j, m + j, m + i]
+    return fcl.Convex(verts, m + 2, np.array(faces, dtype=np.int64))
+
+
+def _polygon_pieces(poly: shapely.Polygon) -> list[FloatArray]:
+    """Convex pieces (CCW vertex arrays) whose union is ``poly``: the polygon itself when it
+    is convex, otherwise its constrained Delaunay triangles."""
+    poly = shapely.orient_polygons(poly) if hasattr(shapely, "orient_polygons") else (
+        shapely.geometry.polygon.orient(poly)
+    )
+    if poly.convex_hull.area - poly.area <= 1e-9 * max(poly.area, 1.0):
+        return [np.asarray(poly.exterior.coords)[:-1]]
+    tris = shapely.constrained_delaunay_triangles(poly)
+    out = []
+    for tri in tris.geoms:
+        t = shapely.geometry.polygon.orient(tri)
+        out.append(np.asarray(t.exterior.coords)[:-1])
+    return out
+
+
+def _inflate(obstacle: Obstacle, margin_m: float) -> Obstacle:
+    """The obstacle grown by ``margin_m`` on every side (mitred corners)."""
+    if margin_m <= 0.0:
+        return obstacle
+    if isinstance(obstacle, ObstacleBox):
+        return ObstacleBox(
+            obstacle.id, obstacle.x_m, obstacle.y_m, obstacle.yaw_rad,
+            obstacle.length_m + 2.0 * margin_m, obstacle.width_m + 2.0 * margin_m,
+            obstacle.vx_mps, obstacle.vy_mps,
+        )
+    grown = shapely.Polygon(obstacle.vertices_xy).buffer(margin_m, join_style="mitre")
+    return ObstaclePolygon(obstacle.id, np.asarray(grown.exterior.coords)[:-1],
+                           obstacle.vx_mps, obstacle.vy_mps)
+
+
+# -- the fcl checker ----------------------------------------------------------------------
+
+
+def _manager(objs: list[fcl.CollisionObject]) -> fcl.DynamicAABBTreeCollisionManager:
+    m = fcl.DynamicAABBTreeCollisionManager()
+    if objs:
+        m.registerObjects(objs)
+    m.setup()
+    return m
+
+
+class CollisionChecker:
+    """Trajectory collision checker (python-fcl).
+
+    Per tick: ``set_obstacles(static, moving, times_s)`` builds the broadphase trees (inflated
+    and plain) once; then ``check(trajectory)`` any number of times. Moving obstacles are
+    ``PredictedObstacle`` sampled on ``times_s``; trajectories checked against them must be
+    sampled on (a prefix of) the same grid.
+    """
+
+    def __init__(self, dims: VehicleDims | None = None, safety_margin_m: float = 0.3) -> None:
+        if not (math.isfinite(safety_margin_m) and safety_margin_m >= 0.0):
+            raise ValueError(f"CollisionChecker.safety_margin_m must be >= 0, got {safety_margin_m}")
+        self.dims = dims or VehicleDims()
+        self.safety_margin_m = float(safety_margin_m)
+        self._static_ids: list[str] = []
+        self._moving_ids: list[str] = []
+        self._geom_owner: dict[int, int] = {}  # id(fcl geometry) -> obstacle index
+        self._static_infl = _manager([])
+        self._static_plain = _manager([])
+        self._moving_infl = _manager([])
+        self._moving_plain = _manager([])
+        self._keep: list[object] = []  # fcl objects must outlive their managers
+        self._times_s: FloatArray = np.zeros(0)
+        self._static: tuple[Obstacle, ...] = ()
+        self._moving: tuple[PredictedObstacle, ...] = ()
+        self._req = fcl.CollisionRequest(num_max_contacts=1_000_000, enable_contact=True)
+
+    @property
+    def n_static(self) -> int:
+        """Number of static obstacles set."""
+        return len(self._static)
+
+    @property
+    def n_moving(self) -> int:
+        """Number of moving obstacles set."""
+        return len(self._moving)
+
+    def set_obstacles(
+        self,
+        static: Sequence[Obstacle] = (),
+        moving: Sequence[PredictedObstacle] = (),
+        times_s: Sequence[float] | FloatArray = (),
+    ) -> None:
+        """Replace the obstacles (once per tick). Static obstacles' velocities are ignored."""
+        times = np.asarray(times_s, dtype=float)
+        if moving:
+            if times.ndim != 1 or times.size == 0:
+                raise ValueError("set_obstacles: moving obstacles need the time grid times_s")
+            if np.any(np.diff(times) <= 0.0):
+                raise ValueError("set_obstacles: times_s must be strictly increasing")
+            for mv in moving:
+                if mv.x_m.size != times.size:
+                    raise ValueError(
+                        f"set_obstacles: moving obstacle {mv.id!r} has {mv.x_m.size} poses, "
+                        f"times_s has {times.size}"
+                    )
+        ids = [o.id for o in static] + [m.id for m in moving]
+        if len(set(ids)) != len(ids):
+            dup = sorted({i for i in ids if ids.count(i) > 1})
+            raise ValueError(f"set_obstacles: duplicate obstacle ids {dup}")
+        self._static = tuple(static)
+        self._moving = tuple(moving)
+        self._times_s = times
+        self._static_ids = [o.id for o in static]
+        self._moving_ids = [m.id for m in moving]
+        self._geom_owner = {}
+        self._keep = []
+        margin = self.safety_margin_m
+        infl: list[fcl.CollisionObject] = []
+        plain: list[fcl.CollisionObject] = []
+        for k, ob in enumerate(static):
+            for grown, out in ((_inflate(ob, margin), infl), (ob, plain)):
+                out.extend(self._static_objects(grown, k))
+        self._static_infl = _manager(infl)
+        self._static_plain = _manager(plain)
+        nst = len(static)
+        minfl: list[fcl.CollisionObject] = []
+        mplain: list[fcl.CollisionObject] = []
+        for j, mv in enumerate(moving):
+            for pad, out in ((margin, minfl), (0.0, mplain)):
+                boxes = swept_boxes(mv.x_m, mv.y_m, mv.yaw_rad, mv.length_m, mv.width_m, 0.0, pad)
+                out.extend(self._box_objects(boxes, nst + j, space_time=True))
+        self._moving_infl = _manager(minfl)
+        self._moving_plain = _manager(mplain)
+        self._keep = [infl, plain, minfl, mplain]
+
+    def _static_objects(self, ob: Obstacle, owner: int | None) -> list[fcl.CollisionObject]:
+        """fcl objects of a static obstacle; registered as ``owner``'s unless owner is None."""
+        if isinstance(ob, ObstacleBox):
+            box = np.array([[ob.x_m, ob.y_m, ob.yaw_rad, ob.length_m, ob.width_m]])
+            return self._box_objects(box, owner, space_time=False)
+        out = []
+        for piece in _polygon_pieces(shapely.Polygon(ob.vertices_xy)):
+            g = _prism_convex(piece, 0.0)
+            if owner is not None:
+                self._geom_owner[id(g)] = owner
+            out.append(fcl.CollisionObject(g))
+        return out
+
+    def _box_objects(
+        self, boxes: FloatArray, owner: int | None, space_time: bool
+    ) -> list[fcl.CollisionObject]:
+        """fcl objects for boxes (K, 5); in space-time interval k sits at z = k Z_SPACING_M."""
+        q = _quat_z(boxes[:, 2])
+        t = np.zeros((len(boxes), 3))
+        t[:, :2] = boxes[:, :2]
+        if space_time:
+            t[:, 2] = np.arange(len(boxes)) * Z_SPACING_M
+        out = []
+        for k in range(len(boxes)):
+            g = fcl.Box(boxes[k, 3], boxes[k, 4], _BOX_HEIGHT_M)
+            o = fcl.CollisionObject(g)
+            o.setTranslation(t[k])
+            o.setQuatRotation(q[k])
+            if owner is not None:
+                self._geom_owner[id(g)] = owner
+            out.append(o)
+        return out
+
+    def _check_times(self, traj: Trajectory) -> None:
+        if not self._moving:
+            return
+        n = traj.n
+        if n > self._times_s.size or not np.allclose(
+            traj.t_s, self._times_s[:n], rtol=0.0, atol=_TIME_TOL_S
+        ):
+            raise ValueError(
+                "check: with moving obstacles the trajectory must be sampled on (a prefix of) "
+                f"the obstacle time grid ({self._times_s.size} times from "
+                f"{self._times_s[0]:.3f} s)"
+            )
+
+    def check(self, traj: Trajectory) -> CollisionResult:
+        """Check one trajectory against the obstacles set for this tick."""
+        self._check_times(traj)
+        d = self.dims
+        boxes = swept_boxes(traj.x_m, traj.y_m, traj.yaw_rad, d.length_m, d.width_m,
+                            d.centre_offset_m)
+        interval_of: dict[int, int] = {}  # id(ego fcl geometry) -> interval index
+        checks = []
+        if self._static:
+            ego = self._ego_objects(boxes, False, interval_of)
+            checks.append((_manager(ego), self._static_infl, self._static_plain, ego))
+        if self._moving:
+            ego = self._ego_objects(boxes, True, interval_of)
+            checks.append((_manager(ego), self._moving_infl, self._moving_plain, ego))
+        contacts: set[tuple[int, int]] = set()  # (interval, obstacle index)
+        min_d = math.inf
+        closest: int | None = None
+        n_cand = 0
+        for ego_mgr, infl, plain, _ego in checks:
+            cd = fcl.CollisionData(request=self._req)
+            infl.collide(ego_mgr, cd, fcl.defaultCollisionCallback)
+            n_cand += len(cd.result.contacts)
+            for c in cd.result.contacts:
+                contacts.add(self._pair(c.o1, c.o2, interval_of))
+            dd = fcl.DistanceData()
+            plain.distance(ego_mgr, dd, fcl.defaultDistanceCallback)
+            dist = float(dd.result.min_distance)
+            if dist < 0.5 * Z_SPACING_M:
+                dist = max(dist, 0.0)
+                if dist < min_d:
+                    min_d = dist
+                    closest = self._pair(dd.result.o1, dd.result.o2, interval_of)[1]
+        first = self._refine(traj, *min(contacts)) if contacts else None
+        return CollisionResult(
+            collides=bool(contacts),
+            first_contact=first,
+            min_distance_m=min_d,
+            closest_obstacle_id=self._id_of(closest) if closest is not None else None,
+            n_candidates=n_cand,
+        )
+
+    def _ego_objects(
+        self, boxes: FloatArray, space_time: bool, interval_of: dict[int, int]
+    ) -> list[fcl.CollisionObject]:
+        q = _quat_z(boxes[:, 2])
+        t = np.zeros((len(boxes), 3))
+        t[:, :2] = boxes[:, :2]
+        if space_time:
+            t[:, 2] = np.arange(len(boxes)) * Z_SPACING_M
+        out = []
+        for k in range(len(boxes)):
+            g = fcl.Box(boxes[k, 3], boxes[k, 4], _BOX_HEIGHT_M)
+            o = fcl.CollisionObject(g)
+            o.setTranslation(t[k])
+            o.setQuatRotation(q[k])
+            interval_of[id(g)] = k
+            out.append(o)
+        return out
+
+    def _pair(self, g1: object, g2: object, interval_of: dict[int, int]) -> tuple[int, int]:
+        """(interval index, obstacle index) of an fcl result's two geometries."""
+        if id(g1) in interval_of:
+            return interval_of[id(g1)], self._geom_owner[id(g2)]
+        return interval_of[id(g2)], self._geom_owner[id(g1)]
+
+    def _id_of(self, owner: int) -> str:
+        nst = len(self._static_ids)
+        return self._static_ids[owner] if owner < nst else self._moving_ids[owner - nst]
+
+    def _obstacle_objects_at(self, owner: int, k: int, f: float) -> list[fcl.CollisionObject]:
+        """The inflated obstacle ``owner`` at fraction f of interval k, as flat fcl objects."""
+        nst = len(self._static)
+        margin = self.safety_margin_m
+        if owner < nst:
+            return self._static_objects(_inflate(self._static[owner], margin), None)
+        mv = self._moving[owner - nst]
+        k1 = min(k + 1, mv.x_m.size - 1)
+        dyaw = math.remainder(float(mv.yaw_rad[k1] - mv.yaw_rad[k]), 2.0 * math.pi)
+        box = np.array([[
+            float(mv.x_m[k] + f * (mv.x_m[k1] - mv.x_m[k])),
+            float(mv.y_m[k] + f * (mv.y_m[k1] - mv.y_m[k])),
+            float(mv.yaw_rad[k]) + f * dyaw,
+            mv.length_m + 2.0 * margin,
+            mv.width_m + 2.0 * margin,
+        ]])
+        return self._box_objects(box, owner, space_time=False)
+
+    def _collides_at(self, traj: Trajectory, k: int, f: float, owner: int) -> bool:
+        """Does the footprint at fraction f of interval k touch the inflated obstacle?"""
+        d = self.dims
+        cx, cy, yaw = _footprint_at(traj, d, k, f)
+        ego = self._box_objects(np.array([[cx, cy, yaw, d.length_m, d.width_m]]), None, False)[0]
+        req = fcl.CollisionRequest()
+        for ob in self._obstacle_objects_at(owner, k, f):
+            if fcl.collide(ego, ob, req, fcl.CollisionResult()) > 0:
+                return True
+        return False
+
+    def _refine(self, traj: Trajectory, k: int, owner: int) -> Contact:
+        """Earliest contact time in interval k with obstacle ``owner`` (see ``Contact``)."""
+        t0 = float(traj.t_s[k])
+        dt = float(traj.t_s[k + 1] - traj.t_s[k]) if k + 1 < traj.n else 0.0
+        oid = self._id_of(owner)
+        if self._collides_at(traj, k, 0.0, owner):
+            return Contact(oid, k, t0, between_samples=False)
+        at_end = dt > 0.0 and self._collides_at(traj, k, 1.0, owner)
+        fs = np.linspace(0.0, 1.0, 17)[1:]
+        hit_f = next((float(f) for f in fs if self._collides_at(traj, k, float(f), owner)), None)
+        if hit_f is None or dt == 0.0:
+            # only the conservative sweep touches: report the interval start
+            return Contact(oid, k, t0, between_samples=not at_end)
+        lo, hi = hit_f - 1.0 / 16.0, hit_f
+        for _ in range(_CONTACT_REFINE_STEPS):
+            mid = 0.5 * (lo + hi)
+            if self._collides_at(traj, k, mid, owner):
+                hi = mid
+            else:
+                lo = mid
+        return Contact(oid, k, t0 + hi * dt, between_samples=not at_end)
+
+
+# -- the shapely baseline -------------------------------------------------------------------
+
+
+def _box_polygons(boxes: FloatArray) -> np.ndarray:
+    """shapely polygons of boxes (K, 5)."""
+    return shapely.polygons(
+        box_corners_xy(boxes[:, 0], boxes[:, 1], boxes[:, 2], boxes[:, 3], boxes[:, 4])
+    )
+
+
+def _obstacle_polygon(ob: Obstacle) -> shapely.Polygon:
+    if isinstance(ob, ObstacleBox):
+        return shapely.Polygon(ob.corners_xy())
+    return shapely.Polygon(ob.vertices_xy)
+
+
+class ShapelyCollisionChecker:
+    """The same check as ``CollisionChecker`` (same swept boxes, same inflation, same space-time
+    pairing of moving obstacles) done with shapely polygons and an STRtree: the baseline of the
+    benchmark and an independent reference for the verdicts and distances. ``first_contact``
+    holds the interval and obstacle only (time = interval start, between_samples False)."""
+
+    def __init__(self, dims: VehicleDims | None = None, safety_margin_m: float = 0.3) -> None:
+        if not (math.isfinite(safety_margin_m) and safety_margin_m >= 0.0):
+            raise ValueError(f"safety_margin_m must be >= 0, got {safety_margin_m}")
+        self.dims = dims or VehicleDims()
+        self.safety_margin_m = float(safety_margin_m)
+        self.set_obstacles()
+
+    def set_obstacles(
+        self,
+        static: Sequence[Obstacle] = (),
+        moving: Sequence[PredictedObstacle] = (),
+        times_s: Sequence[float] | FloatArray = (),
+    ) -> None:
+        """Replace the obstacles (once per tick)."""
+        margin = self.safety_margin_m
+        self._ids = [o.id for o in static]
+        self._n_static = len(static)
+        self._times_s = np.asarray(times_s, dtype=float)
+        plain = [_obstacle_polygon(o) for o in static]
+        infl = [_obstacle_polygon(_inflate(o, margin)) for o in static]
+        self._static_plain = np.array(plain, dtype=object)
+        self._static_infl = np.array(infl, dtype=object)
+        shapely.prepare(self._static_infl)
+        self._tree = shapely.STRtree(self._static_infl)
+        self._moving_plain: list[np.ndarray] = []
+        self._moving_infl: list[np.ndarray] = []
+        for mv in moving:
+            self._ids.append(mv.id)
+            for pad, out in ((0.0, self._moving_plain), (margin, self._moving_infl)):
+                b = swept_boxes(mv.x_m, mv.y_m, mv.yaw_rad, mv.length_m, mv.width_m, 0.0, pad)
+                out.append(_box_polygons(b))
+
+    def check(self, traj: Trajectory) -> CollisionResult:
+        """Check one trajectory (see ``CollisionChecker.check``)."""
+        d = self.dims
+        boxes = swept_boxes(traj.x_m, traj.y_m, traj.yaw_rad, d.length_m, d.width_m,
+                            d.centre_offset_m)
+        ego = _box_polygons(boxes)
+        contacts: list[tuple[int, int]] = []
+        min_d = math.inf
+        closest: int | None = None
+        if self._n_static:
+            e_idx, o_idx = self._tree.query(ego, predicate="intersects")
+            contacts += list(zip(e_idx.tolist(), o_idx.tolist(), strict=True))
+            dist = shapely.distance(ego[:, None], self._static_plain[None, :])
+            k = int(np.argmin(dist))
+            min_d = float(dist.flat[k])
+            closest = k % self._n_static
+        n_int = len(ego)
+        for j, (plain, infl) in enumerate(zip(self._moving_plain, self._moving_infl, strict=True)):
+            m = min(n_int, len(plain))
+            hits = np.flatnonzero(shapely.intersects(ego[:m], infl[:m]))
+            contacts += [(int(k), self._n_static + j) for k in hits]
+            dist = shapely.distance(ego[:m], plain[:m])
+            k = int(np.argmin(dist))
+            if float(dist[k]) < min_d:
+                min_d = float(dist[k])
+                closest = self._n_static + j
+        first = None
+        if contacts:
+            k, ob = min(contacts)
+            first = Contact(self._ids[ob], k, float(traj.t_s[k]), between_samples=False)
+        return CollisionResult(
+            collides=bool(contacts),
+            first_contact=first,
+            min_distance_m=min_d,
+            closest_obstacle_id=self._ids[closest] if closest is not None else None,
+            n_candidates=len(contacts),
+        )
+
+
+# -- road edge -------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class RoadEdgeResult:
+    """Result of ``RoadEdgeChecker.check``.
+
+    inside: every swept footprint lies inside the drivable region. first_exit_index: the
+    first interval whose swept footprint leaves it (-1 when ``inside``). first_exit_time_s: its
+    start time [s] (inf when ``inside``). outside_area_m2: area of that swept footprint outside
+    the region [m^2] (0 when ``inside``).
+    """
+
+    inside: bool
+    first_exit_index: int
+    first_exit_time_s: float
+    outside_area_m2: float
+
+
+class RoadEdgeChecker:
+    """Footprint-inside-drivable-region check (shapely prepared geometry, built once per map or
+    per tick). The swept boxes are those of ``CollisionChecker`` (so between-sample excursions
+    are caught too); ``margin_m`` shrinks the region (keep this far from the edge)."""
+
+    def __init__(
+        self, drivable: shapely.Polygon | shapely.MultiPolygon, dims: VehicleDims | None = None,
+        margin_m: float = 0.0,
+    ) -> None:
+        if drivable.is_empty or not drivable.is_valid:
+            raise ValueError("RoadEdgeChecker: the drivable region must be a valid, non-empty "
+                             "polygon")
+        if margin_m < 0.0:
+            raise ValueError(f"RoadEdgeChecker.margin_m must be >= 0, got {margin_m}")
+        self.dims = dims or VehicleDims()
+        region = drivable.buffer(-margin_m, join_style="mitre") if margin_m > 0 else drivable
+        self._region = region
+        shapely.prepare(self._region)
+
+    def check(self, traj: Trajectory) -> RoadEdgeResult:
+        """Check one trajectory."""
+        d = self.dims
+        boxes = swept_boxes(traj.x_m, traj.y_m, traj.yaw_rad, d.length_m, d.width_m,
+                            d.centre_offset_m)
+        polys = _box_polygons(boxes)
+        ok = shapely.contains(self._region, polys)
+        if bool(ok.all()):
+            return RoadEdgeResult(True, -1, math.inf, 0.0)
+        k = int(np.flatnonzero(~ok)[0])
+        outside = float(shapely.difference(polys[k], self._region).area)
+        return RoadEdgeResult(False, k, float(traj.t_s[k]), outside)
