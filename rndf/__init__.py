@@ -10,7 +10,16 @@ geometry, writer. Imports only numpy, shapely, pyproj and the standard library.
 from rndf.builtin import builtin_names, load_builtin
 from rndf.errors import ParseError, ParseWarning
 from rndf.frame import LocalFrame
+from rndf.geometry import (
+    LaneGeometry,
+    LaneNeighbors,
+    NetworkGeometry,
+    PolylineProjection,
+    haversine_m,
+    project_to_polyline,
+)
 from rndf.ids import CheckpointId, LaneId, PerimeterPointId, SegmentId, SpotId, WaypointId, ZoneId
+from rndf.mission import MissionCheck, check_mission
 from rndf.model import (
     BOUNDARY_TYPES,
     FEET_TO_M,
@@ -30,6 +39,7 @@ from rndf.model import (
     Zone,
 )
 from rndf.parser import load, parse, parse_mdf, parse_rndf
+from rndf.writer import write_mdf, write_rndf
 
 __all__ = [
     "BOUNDARY_TYPES",
@@ -40,14 +50,19 @@ __all__ = [
     "Exit",
     "Extension",
     "Lane",
+    "LaneGeometry",
     "LaneId",
+    "LaneNeighbors",
     "LocalFrame",
     "Mission",
+    "MissionCheck",
     "NetworkCounts",
+    "NetworkGeometry",
     "ParseError",
     "ParseWarning",
     "Perimeter",
     "PerimeterPointId",
+    "PolylineProjection",
     "RoadNetwork",
     "Segment",
     "SegmentId",
@@ -59,9 +74,14 @@ __all__ = [
     "Zone",
     "ZoneId",
     "builtin_names",
+    "check_mission",
+    "haversine_m",
     "load",
     "load_builtin",
     "parse",
     "parse_mdf",
     "parse_rndf",
+    "project_to_polyline",
+    "write_mdf",
+    "write_rndf",
 ]
