@@ -11,8 +11,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import rndf
 
+import rndf
 from ssti_plan.perception.fusion import LaneMap
 from ssti_plan.perception.lanes import LaneShape
 
