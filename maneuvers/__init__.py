@@ -26,6 +26,7 @@ from maneuvers.lane_change_length import (
     lane_change_length,
     quintic_offset,
 )
+from maneuvers.lane_change_plan import LaneChangePlan, plan_lane_change
 from maneuvers.reference import ReferencePath
 from maneuvers.result import ManeuverResult, ManeuverStatus
 from maneuvers.road import Box, Road
@@ -52,6 +53,7 @@ __all__ = [
     "LaneChangeComfort",
     "LaneChangeConfig",
     "LaneChangeLength",
+    "LaneChangePlan",
     "LaneChangePlanner",
     "LaneChangeRequest",
     "ManeuverResult",
@@ -76,6 +78,7 @@ __all__ = [
     "lane_change_length",
     "moves_lower_bound",
     "plan_backup",
+    "plan_lane_change",
     "plan_turnaround",
     "quintic_offset",
     "simulate_cartesian",

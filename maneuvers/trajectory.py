@@ -91,8 +91,9 @@ class Trajectory:
 
     @property
     def cusps(self) -> np.ndarray:
-        """Indices of the samples where the gear changes (the direction reverses)."""
-        return np.flatnonzero(np.diff(self.gear) != 0) + 1
+        """Indices of the cusp samples: the stop (v = 0) that ends a move, after which the
+        gear changes."""
+        return np.flatnonzero(np.diff(self.gear) != 0)
 
     @property
     def n_cusps(self) -> int:
