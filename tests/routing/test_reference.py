@@ -1,0 +1,66 @@
+"""Route costs equal an independent shortest-path implementation (scipy.sparse.csgraph on the
+same edge list) for 1,000 random pairs per map, for every engine."""
+
+from __future__ import annotations
+
+import random
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+from scipy.sparse.csgraph import dijkstra
+from shared_maps import shared_map
+
+import rndf
+from ssti_plan.routing import ENGINES, NoRoute, RoutePlanner
+
+N_PAIRS = 1000
+
+
+def _maps() -> list:
+    out = [pytest.param(lambda: rndf.load_builtin("darpa_sample"), id="darpa_sample"),
+           pytest.param(lambda: rndf.load_builtin("ucfe"), id="ucfe")]
+    out.append(pytest.param(lambda: shared_map("darpa_nqe_rndf.rndf"), id="nqe"))
+    return out
+
+
+def _reference_csr(g) -> sp.csr_matrix:
+    """CSR of the edge list with parallel edges min-reduced by hand: a csr built directly from
+    duplicate (i, j) entries would *add* them."""
+    best: dict[tuple[int, int], float] = {}
+    for a, b, c in zip(g.src.tolist(), g.dst.tolist(), g.cost.tolist(), strict=True):
+        if (a, b) not in best or c < best[(a, b)]:
+            best[(a, b)] = c
+    rows, cols = zip(*best.keys(), strict=True)
+    return sp.csr_matrix((list(best.values()), (rows, cols)), shape=(g.n_nodes, g.n_nodes))
+
+
+@pytest.mark.parametrize("load", _maps())
+def test_random_pairs_match_scipy(load) -> None:
+    net = load()
+    planners = {e: RoutePlanner(net, engine=e) for e in ENGINES}
+    g = planners["scipy"].graph
+    ref = _reference_csr(g)
+    rng = random.Random(20071103)
+    pairs = [(rng.randrange(g.n_nodes), rng.randrange(g.n_nodes)) for _ in range(N_PAIRS)]
+    sources = sorted({s for s, _ in pairs})
+    dist = dijkstra(ref, directed=True, indices=sources)
+    row = {s: k for k, s in enumerate(sources)}
+    lookup = g.edge_lookup()
+    reachable = 0
+    for i, (s, t) in enumerate(pairs):
+        expect = float(dist[row[s], t])
+        engine = ENGINES[i % len(ENGINES)]
+        try:
+            leg = planners[engine].route(g.ids[s], g.ids[t]).legs[0]
+        except NoRoute as exc:
+            assert not np.isfinite(expect), f"{engine}: {g.ids[s]}->{g.ids[t]}: {exc}"
+            continue
+        reachable += 1
+        assert leg.cost == pytest.approx(expect, rel=1e-9, abs=1e-6), (engine, s, t)
+        idx = [g.index[n] for n in leg.nodes]
+        assert idx[0] == s and idx[-1] == t
+        steps = [lookup[(u, v)] for u, v in zip(idx, idx[1:], strict=False)]  # all are edges
+        assert sum(g.cost[e] for e in steps) == pytest.approx(expect, rel=1e-9, abs=1e-6)
+        assert leg.length_m == pytest.approx(sum(g.length_m[e] for e in steps))
+    assert reachable > N_PAIRS // 3  # the maps are mostly strongly connected
