@@ -447,9 +447,16 @@ def lane_graph(
             return g
     g = build_lane_graph(network, params, limits)
     with _CACHE_LOCK:
-        ref = weakref.ref(network, lambda _r, k=key: _CACHE.pop(k, None))
+        ref = weakref.ref(network, lambda _r, k=key: _forget(k))
         _CACHE[key] = (ref, g)
     return g
+
+
+def _forget(key: tuple) -> None:
+    """Drop a cache entry when its network dies (module globals may be gone at shutdown)."""
+    cache = globals().get("_CACHE")
+    if cache is not None:
+        cache.pop(key, None)
 
 
 def _with_limits(g: LaneGraph, limits: dict[int, float]) -> LaneGraph:
