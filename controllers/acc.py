@@ -2,9 +2,11 @@
 
 The formulation (see docs/controllers.md for the derivation):
 
-* States per step k = 0..N: ego displacement ``s_k`` [m] (``s_0 = 0``), ego speed ``v_k`` [m/s],
-  ego acceleration ``a_k`` [m/s^2]; input: jerk ``u_k`` [m/s^3], k = 0..N-1; one slack
-  ``eps_k >= 0`` [m] per step on the safe-gap constraint.
+* States per step k = 0..N, as deviations from cruising at the current speed v0 (so the
+  solver's tolerances act on small numbers near equilibrium): ego displacement
+  ``s~_k = s_k - v0 t_k`` [m], speed ``v~_k = v_k - v0`` [m/s], acceleration ``a_k`` [m/s^2];
+  input: jerk ``u_k`` [m/s^3], k = 0..N-1; one slack ``eps_k >= 0`` [m] per step on the
+  safe-gap constraint. The dynamics are the same in deviation form; only bounds and q move.
 * Exact triple-integrator discretisation with step ``dt_s``.
 * The lead's path ``sL_k`` [m] (gap now plus its predicted displacement) is known data: it enters
   only the bounds and the linear cost term, so the QP matrices never change per tick.
@@ -142,7 +144,7 @@ class AccParams:
     slack_weight: float = 10.0
     slack_weight_linear: float = 10.0
     terminal_weight: float = 5.0
-    max_iter: int = 200
+    max_iter: int = 1000
     warm_start: bool = True
     osqp_rho: float = 3.0
     eps_abs: float = 1.0e-3
@@ -314,6 +316,7 @@ class AccController:
             eps_rel=p.eps_rel,
             check_termination=5,
             adaptive_rho=True,
+            adaptive_rho_interval=10,
             rho=p.osqp_rho,
         )
         self._max_iter = p.max_iter
@@ -539,20 +542,21 @@ class AccController:
         # hardest-accelerating speed (it still falls while a < 0), plus a discretisation margin
         v_peak_lo = v0 + max(a0, 0.0) ** 2 / (2.0 * jb) + 0.05
         v_dip_hi = v0 - min(a0, 0.0) ** 2 / (2.0 * ju) - 0.05
-        relax = relax or v_peak_lo > v_set or v_dip_hi < 0.0
+        # speed cap: the set speed, or, above it, the highest speed the hardest braking still
+        # passes through (a cap at v_set itself would force maximal braking)
+        up[self._r_spd] = max(v_set, v_peak_lo) - v0
+        relax = relax or v_dip_hi < 0.0
         if not relax:
+            lo[self._r_spd] = -v0
             if self._bounds_relaxed:
                 lo[self._r_acc] = p.accel_min_mps2
                 up[self._r_acc] = p.accel_max_mps2
-                lo[self._r_spd] = 0.0
                 self._bounds_relaxed = False
-            up[self._r_spd] = v_set
             return
-        v_lo, v_hi, a_lo, a_hi = self._reachable_bounds(v0, a0, jb)
+        _, v_hi, a_lo, a_hi = self._reachable_bounds(v0, a0, jb)
         lo[self._r_acc] = np.minimum(p.accel_min_mps2, a_hi)
         up[self._r_acc] = np.maximum(p.accel_max_mps2, a_lo)
-        lo[self._r_spd] = np.minimum(0.0, v_hi)
-        up[self._r_spd] = np.maximum(v_set, v_lo + 1e-3)
+        lo[self._r_spd] = np.minimum(0.0, v_hi) - v0
         self._bounds_relaxed = True
 
     def reset(self) -> None:
@@ -596,21 +600,22 @@ class AccController:
         q = self._q
         lo = self._l
         up = self._u
-        lo[1] = up[1] = v0
+        lo[1] = up[1] = 0.0  # speed deviation from v0
         lo[2] = up[2] = a0
         self._set_state_bounds(v0, a0, v_set)
         sl = vl = None
+        t = self._t_k
         if lead is not None:
             sl, vl = self._lead_path(lead)
-            up[self._r_gap] = sl - p.safe_standstill_gap_m
-            c = sl - p.standstill_gap_m
-            # gradient of w_gap (sL - d0 - s - h v)^2 + w_rel (v - vL)^2 (P holds the rest)
+            up[self._r_gap] = sl - p.safe_standstill_gap_m - v0 * (t + p.safe_time_gap_s)
+            c = sl - p.standstill_gap_m - v0 * (t + p.time_gap_s)
+            # gradient of w_gap (c - s~ - h v~)^2 + w_rel (v~ - (vL - v0))^2 (P holds the rest)
             q[self._sl_s] = self._q_gap_s * c
-            q[self._sl_v] = self._q_gap_v * c + self._q_rel_v * vl
+            q[self._sl_v] = self._q_gap_v * c + self._q_rel_v * (vl - v0)
         else:
             up[self._r_gap] = OSQP_INFTY
             q[self._sl_s] = 0.0
-            q[self._sl_v] = self._q_set_v * v_set
+            q[self._sl_v] = self._q_set_v * (v_set - v0)
 
         solver = self._solver
         if mode is not self._mode:
@@ -652,7 +657,7 @@ class AccController:
             accel, source = self._emergency_layer(accel, b_req, source)
             gap = np.empty(self._n + 1)
             gap[0] = lead.gap_m
-            gap[1:] = sl - x[self._sl_s]
+            gap[1:] = sl - x[self._sl_s] - v0 * t
         else:
             self._in_emergency = False
         if v0 <= 0.0 and accel < 0.0 and a0 >= 0.0:
@@ -668,7 +673,7 @@ class AccController:
             solve_time_s=time.perf_counter() - t0,
             required_decel_mps2=b_req,
             predicted_gap_m=gap,
-            predicted_speed_mps=x[n1 : 2 * n1],
+            predicted_speed_mps=x[n1 : 2 * n1] + v0,
             predicted_accel_mps2=x[2 * n1 : 3 * n1],
             max_slack_m=float(x[self._sl_e].max()),
         )

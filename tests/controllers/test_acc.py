@@ -1,0 +1,363 @@
+"""ACC (OSQP linear MPC) in closed loop with a double-integrator plant."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from controllers import (
+    AccController,
+    AccMode,
+    AccParams,
+    AccResult,
+    AccSource,
+    AccStatus,
+    LeadState,
+    braking_jerk_limit_mps3,
+    required_decel_mps2,
+)
+from controllers._osqp import QpSolver
+
+
+@dataclass
+class Run:
+    """Closed-loop log, one row per tick."""
+
+    t_s: np.ndarray
+    gap_m: np.ndarray
+    ego_v_mps: np.ndarray
+    lead_v_mps: np.ndarray
+    cmd_mps2: np.ndarray
+    results: list[AccResult]
+
+
+def simulate(
+    params: AccParams,
+    *,
+    ego_v0: float,
+    lead_v0: float | None,
+    gap0: float | None,
+    lead_accel: float = 0.0,
+    brake_at_s: float = 2.0,
+    set_speed: float = 30.0,
+    duration_s: float = 40.0,
+    controller: AccController | None = None,
+) -> Run:
+    """Ego: exact double integrator driven by the command (held over dt); the lead brakes with
+    ``lead_accel`` from ``brake_at_s`` until it stops. ``lead_v0 = None``: no lead."""
+    ctrl = controller if controller is not None else AccController(params)
+    dt = params.dt_s
+    x, v, a = 0.0, ego_v0, 0.0
+    xl = gap0 if gap0 is not None else 0.0
+    vl = lead_v0 if lead_v0 is not None else 0.0
+    rows = []
+    results = []
+    for k in range(int(round(duration_s / dt))):
+        t = k * dt
+        al = lead_accel if (t >= brake_at_s and vl > 0.0) else 0.0
+        lead = LeadState(xl - x, vl, al) if lead_v0 is not None else None
+        res = ctrl.step(v, a, set_speed, lead)
+        results.append(res)
+        a = res.accel_cmd_mps2
+        # the ego stops, it does not roll backwards
+        t_move = dt if a >= 0.0 or v + a * dt >= 0.0 else v / -a
+        x += v * t_move + 0.5 * a * t_move * t_move
+        v = max(v + a * dt, 0.0)
+        vl_next = max(vl + al * dt, 0.0)
+        t_l = dt if al >= 0.0 or vl + al * dt >= 0.0 else vl / -al
+        xl += vl * t_l + 0.5 * al * t_l * t_l
+        rows.append((t, lead.gap_m if lead else np.inf, v, vl, a))
+        vl = vl_next
+    arr = np.array(rows)
+    return Run(arr[:, 0], arr[:, 1], arr[:, 2], arr[:, 3], arr[:, 4], results)
+
+
+def command_jerk_ok(run: Run, params: AccParams) -> np.ndarray:
+    """Per tick: is the command's change within the jerk limits (speed-dependent braking)?"""
+    dt = params.dt_s
+    cmd = np.concatenate(([0.0], run.cmd_mps2))
+    jerk = np.diff(cmd) / dt
+    v_before = np.concatenate(([run.ego_v_mps[0]], run.ego_v_mps[:-1]))
+    lim_down = braking_jerk_limit_mps3(params, v_before)
+    return (jerk >= -lim_down - 1e-6) & (jerk <= params.jerk_max_mps3 + 1e-6)
+
+
+# ---------------------------------------------------------------------------------- params
+
+
+def test_time_gap_outside_iso_range_is_rejected_naming_the_field() -> None:
+    with pytest.raises(ValueError, match=r"time_gap_s = 0\.5 .*\[0\.8, 2\.2\]"):
+        AccParams(time_gap_s=0.5)
+    with pytest.raises(ValueError, match="time_gap_s"):
+        AccParams(time_gap_s=2.5)
+    assert AccParams(time_gap_s=0.8).time_gap_s == 0.8
+    assert AccParams(time_gap_s=2.2).time_gap_s == 2.2
+
+
+def test_other_invalid_params_name_the_field() -> None:
+    with pytest.raises(ValueError, match="accel_min_mps2"):
+        AccParams(accel_min_mps2=0.5)
+    with pytest.raises(ValueError, match="horizon_steps"):
+        AccParams(horizon_steps=1)
+    with pytest.raises(ValueError, match="emergency_decel_mps2"):
+        AccParams(emergency_decel_mps2=2.0)
+
+
+def test_braking_jerk_limit_is_speed_dependent() -> None:
+    p = AccParams()
+    assert braking_jerk_limit_mps3(p, 0.0) == pytest.approx(5.0)
+    assert braking_jerk_limit_mps3(p, 10.0) == pytest.approx(3.75)
+    assert braking_jerk_limit_mps3(p, 20.0) == pytest.approx(2.5)
+    assert braking_jerk_limit_mps3(p, 35.0) == pytest.approx(2.5)
+
+
+def _min_gap_under_constant_decel(v: float, lead: LeadState, b: float) -> float:
+    """Independent reference: smallest gap when the ego brakes at b (fine time stepping)."""
+    dt = 1e-3
+    gap, ve, vl = lead.gap_m, v, lead.speed_mps
+    best = gap
+    for _ in range(200000):
+        if ve <= 0.0 and (vl <= 0.0 or lead.accel_mps2 >= 0.0):
+            break
+        ve_n = max(ve - b * dt, 0.0)
+        vl_n = max(vl + min(lead.accel_mps2, 0.0) * dt, 0.0)
+        gap += 0.5 * (vl + vl_n) * dt - 0.5 * (ve + ve_n) * dt
+        ve, vl = ve_n, vl_n
+        best = min(best, gap)
+        if ve <= vl and lead.accel_mps2 >= 0.0:
+            break
+    return best
+
+
+@pytest.mark.parametrize(
+    ("v", "lead"),
+    [
+        (25.0, LeadState(30.0, 15.0, 0.0)),
+        (25.0, LeadState(50.0, 25.0, -8.0)),
+        (20.0, LeadState(20.0, 20.0, -3.0)),
+        (15.0, LeadState(60.0, 0.0, 0.0)),
+        (30.0, LeadState(40.0, 10.0, -2.0)),
+    ],
+)
+def test_required_decel_matches_a_brute_force_reference(v: float, lead: LeadState) -> None:
+    margin = 1.0
+    b = required_decel_mps2(v, lead, margin)
+    # with b the minimum gap is the margin; a bit less braking undercuts it
+    assert _min_gap_under_constant_decel(v, lead, b) == pytest.approx(margin, abs=0.05)
+    assert _min_gap_under_constant_decel(v, lead, 0.9 * b) < margin
+
+
+def test_required_decel_is_zero_when_opening_and_inf_when_already_too_close() -> None:
+    assert required_decel_mps2(10.0, LeadState(30.0, 20.0, 0.0), 1.0) == 0.0
+    assert required_decel_mps2(10.0, LeadState(0.5, 5.0, 0.0), 1.0) == math.inf
+
+
+# ---------------------------------------------------------------------------------- following
+
+
+@pytest.mark.parametrize("time_gap_s", [0.8, 1.8, 2.2])
+@pytest.mark.parametrize(("lead_v", "gap0"), [(20.0, 70.0), (10.0, 12.0)])
+def test_constant_speed_lead_gap_converges_to_d0_plus_h_v(
+    time_gap_s: float, lead_v: float, gap0: float
+) -> None:
+    p = AccParams(time_gap_s=time_gap_s)
+    run = simulate(p, ego_v0=lead_v, lead_v0=lead_v, gap0=gap0, duration_s=60.0)
+    desired = p.standstill_gap_m + time_gap_s * lead_v
+    tail = run.t_s >= 40.0
+    assert np.all(np.abs(run.gap_m[tail] - desired) <= 0.05 * desired)
+    assert np.all(np.abs(run.ego_v_mps[tail] - lead_v) <= 0.05 * lead_v)
+    assert all(r.status is AccStatus.SOLVED for r in run.results)
+    assert np.all(run.cmd_mps2 >= p.accel_min_mps2 - 1e-9)
+    assert np.all(run.cmd_mps2 <= p.accel_max_mps2 + 1e-9)
+    assert np.all(command_jerk_ok(run, p))
+
+
+@pytest.mark.parametrize("lead_accel", [-3.0, -6.0, -8.0])
+def test_lead_braking_from_25_mps_no_collision_limits_or_emergency_reported(
+    lead_accel: float,
+) -> None:
+    p = AccParams()
+    v0 = 25.0
+    run = simulate(
+        p, ego_v0=v0, lead_v0=v0, gap0=p.desired_gap_m(v0), lead_accel=lead_accel, duration_s=25.0
+    )
+    assert run.gap_m.min() > 0.5, "collision"
+    assert run.ego_v_mps[-1] < 0.05 and run.lead_v_mps[-1] == 0.0
+    sources = [r.source for r in run.results]
+    emergency = np.array([s is AccSource.EMERGENCY for s in sources])
+    # comfort limits hold on every tick the emergency layer did not own (nor just released)
+    prev_emergency = np.concatenate(([False], emergency[:-1]))
+    prev_cmd = np.concatenate(([0.0], run.cmd_mps2[:-1]))
+    normal = ~emergency & ~prev_emergency & (prev_cmd >= p.accel_min_mps2 - 1e-9)
+    assert np.all(run.cmd_mps2[normal] >= p.accel_min_mps2 - 1e-9)
+    assert np.all(run.cmd_mps2 <= p.accel_max_mps2 + 1e-9)
+    assert np.all(command_jerk_ok(run, p)[~emergency & ~prev_emergency])
+    assert np.all(run.cmd_mps2 >= -p.emergency_decel_mps2 - 1e-9)
+    assert all(r.status is AccStatus.SOLVED for r in run.results)
+    if lead_accel <= -6.0:
+        # the comfort limit cannot absorb this: the emergency layer must act and say so
+        assert emergency.any()
+        hard = run.cmd_mps2 < p.accel_min_mps2 - 1e-9
+        assert np.all(emergency[hard] | prev_emergency[hard])
+    else:
+        assert not emergency.any()
+
+
+def test_cut_in_at_short_gap_brakes_within_limits_and_recovers_the_gap() -> None:
+    p = AccParams()
+    run = simulate(p, ego_v0=20.0, lead_v0=18.0, gap0=10.0, duration_s=60.0)
+    assert run.gap_m.min() > 5.0
+    assert run.cmd_mps2.min() >= p.accel_min_mps2 - 1e-9
+    assert run.cmd_mps2[:10].max() < 0.0, "must brake at once"
+    assert all(r.status is AccStatus.SOLVED for r in run.results)
+    desired = p.desired_gap_m(18.0)
+    assert abs(run.gap_m[-1] - desired) <= 0.05 * desired
+    # the safe gap is a soft constraint: the slack reports the violation at the cut-in
+    assert run.results[0].max_slack_m > 0.0
+    assert run.results[-1].max_slack_m == pytest.approx(0.0, abs=1e-2)
+
+
+@pytest.mark.parametrize(("v0", "v_set"), [(10.0, 25.0), (25.0, 15.0), (0.0, 12.0)])
+def test_set_speed_reached_without_lead(v0: float, v_set: float) -> None:
+    p = AccParams()
+    run = simulate(p, ego_v0=v0, lead_v0=None, gap0=None, set_speed=v_set, duration_s=40.0)
+    assert abs(run.ego_v_mps[-1] - v_set) < 0.1
+    overshoot = (run.ego_v_mps - v_set).max() if v_set > v0 else (v_set - run.ego_v_mps).max()
+    assert overshoot < 0.3
+    assert all(r.source is AccSource.CRUISE and r.mode is AccMode.CRUISE for r in run.results)
+    assert np.all(run.cmd_mps2 >= p.accel_min_mps2 - 1e-9)
+    assert np.all(run.cmd_mps2 <= p.accel_max_mps2 + 1e-9)
+    assert np.all(command_jerk_ok(run, p))
+
+
+def test_far_lead_is_ignored_and_p_values_change_only_with_the_mode(monkeypatch) -> None:
+    calls = []
+    original = QpSolver.update_P_values
+
+    def counting(self, values):
+        calls.append(values.copy())
+        return original(self, values)
+
+    monkeypatch.setattr(QpSolver, "update_P_values", counting)
+    p = AccParams()
+    ctrl = AccController(p)
+    far = ctrl.step(20.0, 0.0, 25.0, LeadState(p.far_gap_m + 50.0, 10.0))
+    assert far.mode is AccMode.CRUISE and far.source is AccSource.CRUISE
+    for _ in range(5):
+        ctrl.step(20.0, 0.0, 25.0, None)
+    assert len(calls) == 1  # follow -> cruise once
+    for _ in range(5):
+        r = ctrl.step(20.0, 0.0, 25.0, LeadState(40.0, 18.0))
+        assert r.mode is AccMode.FOLLOW
+    assert len(calls) == 2  # and back once
+
+
+def test_result_carries_the_plan() -> None:
+    p = AccParams()
+    r = AccController(p).step(20.0, 0.0, 25.0, LeadState(40.0, 18.0))
+    n1 = p.horizon_steps + 1
+    assert r.success
+    assert r.predicted_gap_m.shape == (n1,) and r.predicted_gap_m[0] == 40.0
+    # OSQP meets the equality rows to its tolerance (eps 1e-3, relative to |Ax|)
+    assert r.predicted_speed_mps.shape == (n1,)
+    assert r.predicted_speed_mps[0] == pytest.approx(20.0, abs=0.05)
+    assert r.predicted_accel_mps2[1] == pytest.approx(r.accel_cmd_mps2, abs=1e-3)
+    assert r.iterations > 0 and r.solve_time_s > 0.0
+
+
+def test_steady_cruise_at_set_speed_commands_zero() -> None:
+    r = AccController().step(20.0, 0.0, 20.0, None)
+    assert r.accel_cmd_mps2 == pytest.approx(0.0, abs=1e-3)
+
+
+# ---------------------------------------------------------------------------------- failures
+
+
+@pytest.mark.parametrize(
+    ("args", "lead"),
+    [
+        ((float("nan"), 0.0, 20.0), None),
+        ((20.0, 0.0, 20.0), LeadState(float("nan"), 18.0)),
+        ((20.0, float("inf"), 20.0), LeadState(30.0, 18.0)),
+    ],
+)
+def test_nonfinite_input_gives_fallback_braking_and_next_tick_recovers(args, lead) -> None:
+    p = AccParams()
+    ctrl = AccController(p)
+    ctrl.step(20.0, 0.0, 20.0, LeadState(40.0, 20.0))
+    bad = ctrl.step(*args, lead)
+    assert bad.status is AccStatus.INVALID_INPUT and not bad.success
+    assert bad.source is AccSource.FALLBACK
+    assert -p.fallback_decel_mps2 - 1e-9 <= bad.accel_cmd_mps2 < 0.0
+    good = ctrl.step(20.0, bad.accel_cmd_mps2, 20.0, LeadState(40.0, 20.0))
+    assert good.status is AccStatus.SOLVED and good.source is AccSource.QP
+
+
+def test_iteration_cap_gives_fallback_and_next_tick_recovers() -> None:
+    p = AccParams()
+    ctrl = AccController(p)
+    lead = LeadState(12.0, 15.0, 0.0)  # a cut-in: the QP needs many iterations
+    capped = ctrl.step(20.0, 0.0, 25.0, lead, max_iter=1)
+    assert capped.status is AccStatus.MAX_ITER_REACHED
+    assert capped.source is AccSource.FALLBACK
+    assert capped.accel_cmd_mps2 < 0.0
+    assert capped.iterations == 1
+    recovered = ctrl.step(20.0, capped.accel_cmd_mps2, 25.0, lead)
+    assert recovered.status is AccStatus.SOLVED
+    reference = AccController(p).step(20.0, capped.accel_cmd_mps2, 25.0, lead)
+    assert recovered.accel_cmd_mps2 == pytest.approx(reference.accel_cmd_mps2, abs=0.05)
+
+
+def test_fallback_still_applies_the_emergency_layer() -> None:
+    p = AccParams()
+    ctrl = AccController(p)
+    lead = LeadState(40.0, 0.0, 0.0)  # a stopped car 40 m ahead at 20 m/s: needs ~5.1 m/s^2
+    r = ctrl.step(20.0, 0.0, 25.0, lead, max_iter=1)
+    assert r.status is AccStatus.MAX_ITER_REACHED
+    assert r.source is AccSource.EMERGENCY
+    b = required_decel_mps2(20.0, lead, p.emergency_margin_m)
+    assert b > -p.accel_min_mps2
+    assert -p.emergency_decel_mps2 <= r.accel_cmd_mps2 <= -b
+
+
+def test_warm_start_uses_fewer_iterations_than_cold() -> None:
+    warm_p = AccParams()
+    cold_p = AccParams(warm_start=False)
+    kwargs = dict(ego_v0=25.0, lead_v0=25.0, gap0=40.0, lead_accel=-3.0, duration_s=20.0)
+    warm = simulate(warm_p, **kwargs)
+    cold = simulate(cold_p, **kwargs)
+    it_warm = np.array([r.iterations for r in warm.results])
+    it_cold = np.array([r.iterations for r in cold.results])
+    # same problems solved (same commands to tolerance), far fewer iterations warm
+    assert np.allclose(warm.cmd_mps2, cold.cmd_mps2, atol=0.05)
+    assert it_warm.sum() < 0.7 * it_cold.sum()
+    assert np.median(it_warm) < np.median(it_cold)
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    v=st.floats(0.0, 40.0),
+    a=st.floats(-8.0, 3.0),
+    v_set=st.floats(0.0, 40.0),
+    has_lead=st.booleans(),
+    gap=st.floats(0.0, 150.0),
+    vl=st.floats(0.0, 40.0),
+    al=st.floats(-9.0, 2.0),
+)
+def test_any_finite_state_gives_a_finite_bounded_reported_command(
+    v, a, v_set, has_lead, gap, vl, al
+) -> None:
+    p = AccParams()
+    lead = LeadState(gap, vl, al) if has_lead else None
+    r = AccController(p).step(v, a, v_set, lead)
+    assert math.isfinite(r.accel_cmd_mps2)
+    assert -p.emergency_decel_mps2 - 1e-9 <= r.accel_cmd_mps2 <= max(p.accel_max_mps2, a) + 1e-9
+    if r.source is AccSource.FALLBACK:
+        assert r.status is not AccStatus.SOLVED
+    else:
+        assert r.status is AccStatus.SOLVED
