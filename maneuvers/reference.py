@@ -8,13 +8,16 @@ import numpy as np
 import shapely
 
 
-def _natural_spline_second_derivs(t: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """Second derivatives at the knots of the natural cubic spline through (t, y)."""
+def _spline_second_derivs(t: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Second derivatives at the knots of the cubic spline through (t, y) with parabolic
+    run-out ends (m_0 = m_1, m_{n-1} = m_{n-2}): unlike natural ends, which force zero
+    curvature at the first and last waypoint, a constant-curvature lane stays constant."""
     n = t.size
     h = np.diff(t)
     a = np.zeros((n, n))
     rhs = np.zeros(n)
     a[0, 0] = a[-1, -1] = 1.0
+    a[0, 1] = a[-1, -2] = -1.0
     for i in range(1, n - 1):
         a[i, i - 1] = h[i - 1]
         a[i, i] = 2.0 * (h[i - 1] + h[i])
@@ -53,7 +56,7 @@ class ReferencePath:
 
     @staticmethod
     def from_waypoints(waypoints: np.ndarray, spacing_m: float = 0.5) -> ReferencePath:
-        """Natural cubic spline through an (n, 2) array of waypoints [m], chord-parametrised.
+        """Cubic spline (parabolic run-out ends) through an (n, 2) array of waypoints [m], chord-parametrised.
 
         Consecutive duplicate waypoints are dropped; two waypoints give a straight line.
         Raises ValueError on fewer than two distinct or non-finite waypoints.
@@ -81,8 +84,8 @@ class ReferencePath:
             kappa = np.zeros(n_out)
             s = tq.copy()
         else:
-            mx = _natural_spline_second_derivs(chord, pts[:, 0])
-            my = _natural_spline_second_derivs(chord, pts[:, 1])
+            mx = _spline_second_derivs(chord, pts[:, 0])
+            my = _spline_second_derivs(chord, pts[:, 1])
             x, dx, ddx = _spline_eval(chord, pts[:, 0], mx, tq)
             y, dy, ddy = _spline_eval(chord, pts[:, 1], my, tq)
             speed = np.hypot(dx, dy)
