@@ -27,7 +27,7 @@ import numpy as np
 from rndf import LaneId, WaypointId
 from ssti_plan.routing.graph import LaneGraph
 from ssti_plan.routing.lanes import LanePolyline
-from ssti_plan.routing.segments import RndfSegments, RouteRun, SegmentVisit
+from ssti_plan.routing.segments import RndfSegments, RouteRun, SegmentVisit, run_points
 from ssti_plan.routing.types import Route
 
 Role = Literal["route", "passing", "opposing"]
@@ -281,10 +281,11 @@ def _group(graph: LaneGraph, out: list[dict], group: int, vi: int, visit: Segmen
         index_of[lid] = i
         return i
 
-    same = [lid for lid in visit.same_direction if lid in lanes.polylines]
-    opp = [lid for lid in visit.opposing if lid in lanes.polylines]
-    if run.lane not in same:  # defensive: relations put the run's lane in its own list
-        same = [run.lane]
+    # the lanes beside this run's stretch, left to right / nearest first, with their offsets
+    pts = run_points(graph, run)
+    same_off, opp_off = lanes.beside(run.lane, pts)
+    same = [lid for lid, _ in same_off]
+    opp = [lid for lid, _ in opp_off]
     route_i = -1
     for lid in same:
         i = add(lid, "route" if lid == run.lane else "passing")
@@ -296,35 +297,21 @@ def _group(graph: LaneGraph, out: list[dict], group: int, vi: int, visit: Segmen
     for a, b in zip(same, same[1:], strict=False):
         out[index_of[a]]["right"] = index_of[b]
         out[index_of[b]]["left"] = index_of[a]
-    # opposing lanes among themselves: their own left-to-right order is the reverse
-    opp_lr = list(reversed(_order_by_offset(graph, run.lane, opp)))
+    # opposing lanes among themselves: seen from their own direction, the one furthest from
+    # the route is on their left... their left-to-right order is by decreasing route offset
+    opp_lr = [lid for lid, _ in sorted(opp_off, key=lambda t: -t[1])]
+    opp_lr.reverse()
     for a, b in zip(opp_lr, opp_lr[1:], strict=False):
         out[index_of[a]]["right"] = index_of[b]
         out[index_of[b]]["left"] = index_of[a]
-    near_first = [index_of[x] for x in _order_by_offset(graph, run.lane, opp, nearest=True)]
+    near_first = [index_of[x] for x in opp]
     for lid in same:
         out[index_of[lid]]["opposing"] = tuple(near_first)
-    same_near = sorted(same, key=lambda x: -_offset(graph, run.lane, x))
-    # for an opposing lane the nearest same-direction lane is the leftmost of the route side
-    for lid in opp:
-        out[index_of[lid]]["opposing"] = tuple(index_of[x] for x in same_near)
+    # for an opposing lane, the nearest same-direction lane is the one closest to it
+    for lid, off in opp_off:
+        order = sorted(same_off, key=lambda t: abs(t[1] - off))
+        out[index_of[lid]]["opposing"] = tuple(index_of[x] for x, _ in order)
     return route_i
-
-
-def _offset(graph: LaneGraph, ref: LaneId, lid: LaneId) -> float:
-    """Signed lateral offset of ``lid`` from ``ref`` (left positive) [m]."""
-    if lid == ref:
-        return 0.0
-    return graph.lanes.relation(ref).offsets_m.get(lid, 0.0)
-
-
-def _order_by_offset(graph: LaneGraph, ref: LaneId, lids: list[LaneId],
-                     nearest: bool = False) -> list[LaneId]:
-    """Opposing lanes (which lie to the left of the route) sorted from the route outwards when
-    ``nearest``, else left to right as seen from the route direction."""
-    if nearest:
-        return sorted(lids, key=lambda x: abs(_offset(graph, ref, x)))
-    return sorted(lids, key=lambda x: -_offset(graph, ref, x))
 
 
 def _wp_pos(w: WaypointId) -> int:

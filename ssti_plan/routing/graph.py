@@ -127,8 +127,8 @@ class LaneGraph:
     positions [m]; node_kind: (N,) ``NODE_LANE`` / ``NODE_PERIMETER`` / ``NODE_SPOT``;
     area: (N,) the segment or zone number of each node.
     Edge arrays (E,), one entry per (src, dst) pair: src, dst, length_m, penalty_m, cost, kind
-    (:class:`EdgeKind` values), area (segment/zone used for speed), lateral_m and
-    longitudinal_m (lane changes only, NaN otherwise).
+    (:class:`EdgeKind` values), area (segment/zone used for speed), lateral_m (signed offset of
+    the new lane, left positive) and longitudinal_m (lane changes only, NaN otherwise).
     warnings: problems skipped while building (exits to unknown waypoints, ...).
     """
 
@@ -337,21 +337,16 @@ def build_lane_graph(
             buf.add(a, b, length, params.turn_penalty_m if turn else 0.0, EdgeKind.EXIT, fb.a)
         else:
             buf.add(a, b, dist(a, b), 0.0, EdgeKind.EXIT, fb.a)
-    # lane changes
-    for lid, rel in lanes.relations.items():
+    # lane changes (to the adjacent same-direction lane on each side, waypoint by waypoint)
+    for lid in lanes.relations:
         pa = lanes.polyline(lid)
         base = index[pa.ids[0]]
-        for other in (rel.left, rel.right):
-            if other is None:
-                continue
+        left, right = lanes.neighbours_at(lid)
+        for other, mask in (*left, *right):
             pb = lanes.polyline(other)
-            if len(pb) < 2:
-                continue
             obase = index[pb.ids[0]]
-            s, lat, _, _, clamped = pb.project_many(pa.xy)
-            for i in range(len(pa)):
-                if clamped[i]:
-                    continue
+            s, lat, _, _, _ = pb.project_many(pa.xy)
+            for i in np.flatnonzero(mask).tolist():
                 geo = lane_change_geometry(float(lat[i]), R)
                 j = int(np.searchsorted(pb.stations, s[i] + geo.longitudinal_m - 1e-9))
                 if j >= len(pb):
@@ -359,7 +354,7 @@ def build_lane_graph(
                 along = float(pb.stations[j] - s[i])
                 length = max(geo.path_length_m(along), dist(base + i, obase + j))
                 buf.add(base + i, obase + j, length, params.lane_change_penalty_m,
-                        EdgeKind.LANE_CHANGE, lid.segment, abs(float(lat[i])), along)
+                        EdgeKind.LANE_CHANGE, lid.segment, -float(lat[i]), along)
     # zones
     f = params.zone_factor
     for zone in network.zones:

@@ -23,6 +23,10 @@ from rndf import Lane, LaneId, RoadNetwork, WaypointId
 MIN_SIDE_OFFSET_M = 0.3
 #: neighbours further apart than this many lane widths are not adjacent for a lane change
 MAX_NEIGHBOUR_WIDTHS = 2.5
+#: lanes of a segment whose centrelines come within this distance may run alongside [m]
+MAX_ALONGSIDE_M = 15.0
+#: largest angle between lanes that run alongside (parallel or antiparallel) [rad]
+MAX_PARALLEL_RAD = math.radians(30.0)
 
 
 @dataclass(frozen=True, slots=True)
@@ -171,22 +175,63 @@ class LaneRelation:
     offsets_m: dict[LaneId, float]
 
 
+def _alongside(a: LanePolyline, b: LanePolyline) -> bool:
+    """True when ``b`` runs beside ``a`` for part of its length: some of its waypoints project
+    inside ``a`` within :data:`MAX_ALONGSIDE_M` and the headings there are parallel or
+    antiparallel (within :data:`MAX_PARALLEL_RAD`)."""
+    if len(a.piece_heading) == 0 or len(b) == 0:
+        return False
+    _, lat, k, _, clamped = a.project_many(b.xy)
+    near = ~clamped & (np.abs(lat) <= max(MAX_ALONGSIDE_M, 4.0 * max(a.width_m, b.width_m)))
+    if not near.any():
+        return False
+    heads = np.array([b.heading_out(i) for i in range(len(b))])[near]
+    cos = np.abs(np.cos(heads - a.piece_heading[k[near]]))
+    return bool(np.median(cos) >= math.cos(MAX_PARALLEL_RAD))
+
+
 def _relations_of_segment(
     polys: list[LanePolyline],
 ) -> dict[LaneId, LaneRelation]:
+    """Relations of the lanes of one segment: lanes that run alongside each other form groups
+    (connected components); each group is ordered against its longest lane."""
     out: dict[LaneId, LaneRelation] = {}
-    if len(polys) == 1 or not polys:
-        for p in polys:
-            out[p.lane_id] = LaneRelation(p.lane_id, None, None, (p.lane_id,), (), {})
+    n = len(polys)
+    parent = list(range(n))
+
+    def find(i: int) -> int:
+        while parent[i] != i:
+            parent[i] = parent[parent[i]]
+            i = parent[i]
+        return i
+
+    for i in range(n):
+        for j in range(i + 1, n):
+            if find(i) != find(j) and (_alongside(polys[i], polys[j])
+                                       or _alongside(polys[j], polys[i])):
+                parent[find(i)] = find(j)
+    groups: dict[int, list[LanePolyline]] = {}
+    for i, p in enumerate(polys):
+        groups.setdefault(find(i), []).append(p)
+    for members in groups.values():
+        out.update(_relations_of_group(members))
+    return out
+
+
+def _relations_of_group(polys: list[LanePolyline]) -> dict[LaneId, LaneRelation]:
+    out: dict[LaneId, LaneRelation] = {}
+    if len(polys) == 1:
+        p = polys[0]
+        out[p.lane_id] = LaneRelation(p.lane_id, None, None, (p.lane_id,), (), {})
         return out
     ref = max(polys, key=lambda p: (p.length_m, -p.lane_id.lane))
     # (offset from ref, direction sign) for every lane that overlaps the reference
     placed: dict[LaneId, tuple[float, int]] = {ref.lane_id: (0.0, 1)}
     for p in polys:
-        if p is ref or len(p.xy) == 0:
+        if p is ref:
             continue
-        s, lat, k, _, clamped = ref.project_many(p.xy)
-        inside = ~clamped
+        _, lat, k, _, clamped = ref.project_many(p.xy)
+        inside = ~clamped & (np.abs(lat) <= MAX_ALONGSIDE_M * len(polys))
         if not inside.any() or len(ref.piece_heading) == 0:
             continue
         heads = np.array([p.heading_out(i) for i in range(len(p))])[inside]
@@ -252,6 +297,69 @@ class LaneTable:
             return self.relations[lane]
         except KeyError:
             raise KeyError(f"no lane {lane}") from None
+
+    def beside(self, lane: LaneId, pts: np.ndarray,
+               reach_m: float = 2.0 * MAX_ALONGSIDE_M) -> tuple[
+                   list[tuple[LaneId, float]], list[tuple[LaneId, float]]]:
+        """The lanes of ``lane``'s group that run beside the points ``pts`` (K, 2) of it.
+
+        Returns (same-direction lanes left to right, ``lane`` included at offset 0; opposing
+        lanes nearest first), each with its median signed offset from ``lane`` (left
+        positive) [m]. A lane counts when some point projects inside it within ``reach_m``:
+        a lane elsewhere along the same segment (a ramp further on) does not.
+        """
+        rel = self.relation(lane)
+        pts = np.asarray(pts, dtype=float).reshape(-1, 2)
+        same: list[tuple[LaneId, float]] = [(lane, 0.0)]
+        opp: list[tuple[LaneId, float]] = []
+        for c in (*rel.same_direction, *rel.opposing):
+            if c == lane:
+                continue
+            poly = self.polylines[c]
+            if len(poly) < 2:
+                continue
+            _, lat, _, _, clamped = poly.project_many(pts)
+            ok = ~clamped & (np.abs(lat) <= reach_m)
+            if not ok.any():
+                continue
+            if c in rel.opposing:
+                opp.append((c, float(np.median(lat[ok]))))
+            else:
+                same.append((c, float(-np.median(lat[ok]))))
+        same.sort(key=lambda t: -t[1])
+        opp.sort(key=lambda t: abs(t[1]))
+        return same, opp
+
+    def neighbours_at(self, lane: LaneId) -> tuple[list[tuple[LaneId, np.ndarray]], ...]:
+        """Per waypoint of ``lane``, the adjacent same-direction lane on each side.
+
+        Returns (left, right): lists of (neighbour lane, (N,) bool mask of the waypoints where
+        it is the nearest same-direction lane on that side within
+        ``MAX_NEIGHBOUR_WIDTHS`` widths, its projection inside the neighbour).
+        """
+        rel = self.relation(lane)
+        me = self.polylines[lane]
+        n = len(me)
+        best_l = np.full(n, np.inf)
+        best_r = np.full(n, np.inf)
+        who_l = np.full(n, -1)
+        who_r = np.full(n, -1)
+        cands = [c for c in rel.same_direction if c != lane and len(self.polylines[c]) >= 2]
+        for ci, c in enumerate(cands):
+            poly = self.polylines[c]
+            _, lat, _, _, clamped = poly.project_many(me.xy)
+            off = -lat  # the neighbour's offset from my waypoints, left positive
+            lim = MAX_NEIGHBOUR_WIDTHS * max(me.width_m, poly.width_m)
+            ok = ~clamped & (np.abs(off) > MIN_SIDE_OFFSET_M) & (np.abs(off) <= lim)
+            left = ok & (off > 0) & (off < best_l)
+            right = ok & (off < 0) & (-off < best_r)
+            best_l[left] = off[left]
+            who_l[left] = ci
+            best_r[right] = -off[right]
+            who_r[right] = ci
+        out_l = [(c, who_l == ci) for ci, c in enumerate(cands) if (who_l == ci).any()]
+        out_r = [(c, who_r == ci) for ci, c in enumerate(cands) if (who_r == ci).any()]
+        return out_l, out_r
 
     def are_opposing(self, a: LaneId, b: LaneId) -> bool:
         return a.segment == b.segment and b in self.relations[a].opposing

@@ -227,8 +227,8 @@ class RoutePlanner:
             tt += ln / g.speed_mps(int(g.edge_area[e]))
             if k is EdgeKind.LANE_CHANGE:
                 a, b = ids[u], ids[v]
-                side = "left" if g.lanes.relation(a.lane_id).left == b.lane_id else "right"
-                changes.append(LaneChange(a, b, side, float(g.lateral_m[e]),
+                side = "left" if g.lateral_m[e] > 0 else "right"
+                changes.append(LaneChange(a, b, side, abs(float(g.lateral_m[e])),
                                           float(g.longitudinal_m[e]), ln))
         cost = path.cost
         if offset is not None:

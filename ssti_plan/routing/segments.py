@@ -12,6 +12,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Literal
 
+import numpy as np
+
 from rndf import LaneId, WaypointId
 from ssti_plan.routing.graph import NODE_LANE, LaneGraph
 from ssti_plan.routing.types import EdgeKind, Route
@@ -156,9 +158,17 @@ def _same_visit(graph: LaneGraph, a: RouteRun, b: RouteRun) -> bool:
     return not graph.lanes.are_opposing(a.lane, b.lane)
 
 
+def run_points(graph: LaneGraph, run: RouteRun) -> np.ndarray:
+    """(K, 2) positions of a run's nodes [m]."""
+    return graph.xy[[graph.index[n] for n in run.nodes]]
+
+
 def _visit(graph: LaneGraph, runs: list[RouteRun]) -> SegmentVisit:
     first = runs[0]
     if first.kind == "zone" or first.lane is None:
         return SegmentVisit("zone", first.area, tuple(runs), (), ())
-    rel = graph.lanes.relation(first.lane)
-    return SegmentVisit("lane", first.area, tuple(runs), rel.same_direction, rel.opposing)
+    # lanes beside the stretch actually driven (not every lane of a long segment)
+    pts = np.concatenate([run_points(graph, r) for r in runs])
+    same, opp = graph.lanes.beside(first.lane, pts)
+    return SegmentVisit("lane", first.area, tuple(runs), tuple(x for x, _ in same),
+                        tuple(x for x, _ in opp))

@@ -41,7 +41,7 @@ def test_lane_change_edges_reach_the_first_point_beyond_the_minimal_distance(tin
     e = _edge(g, "1.2.3", "1.1.4")
     assert g.kind[e] == EdgeKind.LANE_CHANGE
     assert g.longitudinal_m[e] == pytest.approx(20.0)
-    assert g.lateral_m[e] == pytest.approx(3.5)
+    assert g.lateral_m[e] == pytest.approx(3.5)  # 1.1 lies to the left: positive
     assert g.length_m[e] == pytest.approx(20.0 - geo.longitudinal_m + geo.arc_length_m)
     assert g.cost[e] == pytest.approx(g.length_m[e] + 7.0)
     # a bigger radius makes the minimal distance longer than one waypoint spacing
@@ -66,7 +66,7 @@ def test_every_lane_change_respects_the_minimal_distance(ucfe_net) -> None:
         assert g.length_m[e] >= math.dist(g.xy[g.src[e]], g.xy[g.dst[e]]) - 1e-9
         a, b = g.ids[g.src[e]], g.ids[g.dst[e]]
         rel = g.lanes.relation(a.lane_id)
-        assert b.lane_id in (rel.left, rel.right)
+        assert b.lane_id in rel.same_direction and b.lane_id != a.lane_id
 
 
 def test_exits_turns_and_u_turns(tiny_net) -> None:

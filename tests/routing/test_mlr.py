@@ -1,0 +1,183 @@
+"""The Multi-Lane Route: queries with known answers on the tiny map, pointer invariants on every
+real map over random routes (hypothesis)."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from shared_maps import shared_map
+
+import rndf
+from rndf import LaneId
+from ssti_plan.mlr import MultiLaneRoute, heading_gap_rad
+from ssti_plan.routing import (
+    NO_EXCLUSION,
+    EdgeKind,
+    Exclusion,
+    NoRoute,
+    RndfSegments,
+    RoutePlanner,
+)
+
+
+def _mlr(planner: RoutePlanner, a: str, b: str, exclude: Exclusion = NO_EXCLUSION):
+    route = planner.route(a, b, exclude)
+    return route, MultiLaneRoute.build(planner.graph, route)
+
+
+def test_rndf_segments_lists_route_passing_and_opposing_lanes(tiny_planner) -> None:
+    route = tiny_planner.route("1.1.1", "2.2.3")
+    segs = RndfSegments.from_route(tiny_planner.graph, route)
+    assert segs.route_lanes == (LaneId(1, 1), LaneId(2, 1), LaneId(2, 2))
+    assert segs.passing_lanes == (LaneId(1, 2),)
+    assert segs.opposing_lanes == ()  # 2.2 is driven on (after the U-turn), so it is a route lane
+    assert [v.area for v in segs.visits] == [1, 2, 2]  # the U-turn starts a new visit
+    assert segs.visits[1].opposing == (LaneId(2, 2),)
+    assert segs.to_json() == ["1.1", "2.1", "2.2", "1.2"]
+
+
+def test_same_direction_lanes_and_remaining_distance(tiny_planner) -> None:
+    _, m = _mlr(tiny_planner, "1.1.1", "2.1.3")
+    first = m.route_order[0]
+    assert m[first].lane == LaneId(1, 1)
+    lr = m.same_direction(first)
+    assert [m[i].lane for i in lr] == [LaneId(1, 1), LaneId(1, 2)]  # 1.1 is the left lane
+    assert m[lr[1]].role == "passing" and m[first].right == lr[1] and m[lr[1]].left == first
+    assert m.lane_changes_to_exit(first).count == 0
+    assert m.remaining_distance_m(first, 0.0) == pytest.approx(200.0)
+    assert m.remaining_distance_m(first, 150.0) == pytest.approx(50.0)
+    assert m.remaining_distance_m(first, 250.0) == 0.0
+    # the neighbour's distance to abreast the exit point
+    assert m.remaining_distance_m(lr[1], 30.0) == pytest.approx(170.0)
+    assert m.opposing_lanes(first).lanes == () and m.opposing_lanes(first).lateral_m is None
+
+
+def test_lane_changes_needed_to_reach_the_exit_lane(tiny_planner) -> None:
+    _, m = _mlr(tiny_planner, "1.1.1", "1.2.11")
+    first = m.route_order[0]
+    need = m.lane_changes_to_exit(first)
+    assert (need.count, need.side) == (1, "right")
+    assert m[need.exit_lane].lane == LaneId(1, 2)
+    assert m.lane_changes_to_exit(need.exit_lane).count == 0
+    second = m[first].next
+    assert second is not None and m[second].lane == LaneId(1, 2) and m[second].prev == first
+
+
+def test_opposing_lanes_and_the_furthest_lateral_distance(tiny_planner) -> None:
+    _, m = _mlr(tiny_planner, "2.1.1", "2.1.8")
+    r = m.route_order[0]
+    opp = m.opposing_lanes(r, s_m=50.0)
+    assert [m[i].lane for i in opp.lanes] == [LaneId(2, 2)]
+    assert opp.furthest == opp.lanes[-1] and opp.lateral_m == pytest.approx(4.0)
+    o = opp.lanes[0]
+    assert m[o].role == "opposing" and m[o].opposing == (r,)
+    assert heading_gap_rad(m[r], m[o], 50.0) == pytest.approx(math.pi)
+    # the opposing stretch runs the other way: stations along 2.2 from 430 m westwards
+    assert m[o].s_start_m == pytest.approx(200.0) and m[o].s_end_m == pytest.approx(60.0)
+    with pytest.raises(ValueError, match="opposing"):
+        m.lane_changes_to_exit(o)
+
+
+def test_locate_a_point(tiny_planner) -> None:
+    _, m = _mlr(tiny_planner, "1.1.1", "2.1.8")
+    loc = m.locate(100.0, 3.3)
+    assert loc.lane == LaneId(1, 1) and loc.inside
+    assert loc.s_m == pytest.approx(100.0) and loc.lateral_m == pytest.approx(-0.2)
+    loc = m.locate(100.0, 0.5)
+    assert loc.lane == LaneId(1, 2) and loc.lateral_m == pytest.approx(0.5)
+    loc = m.locate(300.0, 4.5)  # on the westbound opposing lane, north of its centre = right
+    assert loc.lane == LaneId(2, 2) and m[loc.index].role == "opposing"
+    assert loc.s_m == pytest.approx(130.0) and loc.lateral_m == pytest.approx(-0.5)
+    far = m.locate(100.0, 40.0)
+    assert not far.inside
+
+
+def test_zone_crossing_is_a_route_lane_segment(tiny_planner) -> None:
+    _, m = _mlr(tiny_planner, "3.1.1", "4.1.2")
+    last = m[m.route_order[-1]]
+    assert last.lane is None and last.zone == 4 and last.role == "route"
+    assert m.remaining_distance_m(last.index, 0.0) == pytest.approx(last.polyline.length_m)
+
+
+# ---- invariants on every real map ---------------------------------------------------------
+def _real_maps() -> list:
+    return [
+        pytest.param(lambda: rndf.load_builtin("darpa_sample"), id="darpa_sample"),
+        pytest.param(lambda: rndf.load_builtin("ucfe"), id="ucfe"),
+        pytest.param(lambda: shared_map("darpa_nqe_rndf.rndf"), id="nqe"),
+        pytest.param(lambda: shared_map("cornell_victorville_1.2.rndf"), id="victorville"),
+    ]
+
+
+_PLANNERS: dict[str, RoutePlanner] = {}
+
+
+def check_invariants(m: MultiLaneRoute, route, graph) -> None:
+    lanes = m.lanes
+    for ml in lanes:
+        assert ml.index == lanes.index(ml)
+        if ml.left is not None:
+            assert lanes[ml.left].right == ml.index and lanes[ml.left].group == ml.group
+        if ml.right is not None:
+            assert lanes[ml.right].left == ml.index and lanes[ml.right].group == ml.group
+        if ml.next is not None:
+            assert lanes[ml.next].prev == ml.index
+        if ml.prev is not None:
+            assert lanes[ml.prev].next == ml.index
+        for o in ml.opposing:
+            other = lanes[o]
+            assert ml.index in other.opposing and other.group == ml.group
+            assert (other.role == "opposing") != (ml.role == "opposing")
+            s = 0.5 * (ml.s_start_m + ml.s_end_m)
+            assert heading_gap_rad(ml, other, s) > math.radians(100.0), (ml.lane, other.lane)
+        if ml.role != "opposing" and ml.lane is not None:
+            order = m.same_direction(ml.index)
+            assert ml.index in order
+            assert all(lanes[j].role != "opposing" for j in order)
+    # the route entries chain in route order and cover the route's lanes
+    order = m.route_order
+    assert lanes[order[0]].prev is None and lanes[order[-1]].next is None
+    for a, b in zip(order, order[1:], strict=False):
+        assert lanes[a].next == b
+    segs = m.segments
+    for v, visit in enumerate(segs.visits):
+        if visit.kind != "lane":
+            continue
+        first = next(i for i in order if lanes[i].visit == v)
+        need = m.lane_changes_to_exit(first)
+        used = sum(1 for run in visit.runs[1:] if run.lane != visit.runs[0].lane)
+        assert need.count <= max(used, 0) + 0 or need.count <= len(visit.runs) - 1
+        assert m.remaining_distance_m(first, lanes[first].s_start_m) >= 0.0
+    assert {lanes[i].lane for i in order if lanes[i].lane} == set(segs.route_lanes)
+    del route, graph
+
+
+@pytest.mark.parametrize("load", _real_maps())
+def test_mlr_pointer_invariants_over_random_routes(load, request) -> None:
+    key = request.node.callspec.id
+    if key not in _PLANNERS:
+        _PLANNERS[key] = RoutePlanner(load())
+    planner = _PLANNERS[key]
+    g = planner.graph
+
+    @settings(max_examples=25, deadline=None, suppress_health_check=list(HealthCheck))
+    @given(st.integers(0, g.n_nodes - 1), st.integers(0, g.n_nodes - 1))
+    def run(s: int, t: int) -> None:
+        try:
+            route = planner.route(g.ids[s], g.ids[t])
+        except NoRoute:
+            return
+        m = MultiLaneRoute.build(g, route)
+        check_invariants(m, route, g)
+        # the lane changes of the route are exactly the group changes within a visit
+        lc = route.kinds.count(EdgeKind.LANE_CHANGE)
+        assert lc == sum(
+            1 for a, b in zip(m.route_order, m.route_order[1:], strict=False)
+            if m[a].visit == m[b].visit and m[a].lane != m[b].lane
+            and m[b].lane in {m[j].lane for j in m.same_direction(a)}
+        )
+
+    run()
