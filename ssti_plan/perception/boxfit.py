@@ -9,8 +9,14 @@ search is a coarse grid (``coarse_step_rad``) refined once around the best value
 (``fine_step_rad``), for all clusters of a scan at once as one (angles x points) numpy array
 (per-cluster extremes and sums by ``reduceat`` over the concatenated points).
 
+Ends: the far end of each visible side lies between its last hit and the neighbouring beam
+that missed; the fit moves it half-way to where that beam crosses the side's line (at most
+``max_end_gap_m``). On a side seen at a grazing angle that gap is long, and ignoring it shortens
+the side by up to a beam spacing over the sine of the incidence angle.
+
 Which extents were seen: an axis whose visible extent is below ``thin_m`` was not seen at all
-(the points lie on one face). Its depth is then taken from a prior: the visible face of a
+(the points lie on one face), and neither was a side whose beams hit it more than
+``max_side_spacing_m`` apart (seen at a grazing angle, too sparsely to measure its length). Its depth is then taken from a prior: the visible face of a
 vehicle-sized object is assumed to be the rear/front face when it is at most
 ``max_face_as_width_m`` long (hidden depth ``prior_length_m``) and the side otherwise (hidden
 depth ``prior_width_m``); small objects (face below ``small_object_m``) are assumed square. The
@@ -38,6 +44,9 @@ class BoxFitConfig:
     prior_length_m, prior_width_m: assumed vehicle dimensions for unseen depth [m].
     max_face_as_width_m: longest visible face still taken as a vehicle's rear/front [m].
     small_object_m: faces shorter than this belong to small objects (assumed square) [m].
+    max_end_gap_m: largest extension of a side's end towards the neighbouring beam [m].
+    max_side_spacing_m: a side whose beams hit it farther apart than this does not count as
+    seen [m].
     """
 
     coarse_step_rad: float = math.radians(3.0)
@@ -48,6 +57,8 @@ class BoxFitConfig:
     prior_width_m: float = 1.8
     max_face_as_width_m: float = 2.6
     small_object_m: float = 1.0
+    max_end_gap_m: float = 0.5
+    max_side_spacing_m: float = 0.8
 
     def __post_init__(self) -> None:
         for name in (
@@ -59,6 +70,8 @@ class BoxFitConfig:
             "prior_width_m",
             "max_face_as_width_m",
             "small_object_m",
+            "max_end_gap_m",
+            "max_side_spacing_m",
         ):
             if not getattr(self, name) > 0.0:
                 raise ValueError(f"BoxFitConfig.{name} must be > 0, got {getattr(self, name)}")
@@ -138,41 +151,70 @@ def _finish(
     cfg: BoxFitConfig,
 ) -> BoxFit:
     """The box of one cluster from its best heading ``theta`` and the point bounds
-    (a0, a1, b0, b1) along (cos theta, sin theta) and its normal, relative to ``origin``."""
-    a0, a1, b0, b1 = bounds
+    (a0, a1, b0, b1) along u = (cos theta, sin theta) and its normal n, relative to
+    ``origin``."""
     c, s = math.cos(theta), math.sin(theta)
+    lo_hi = list(bounds)
+    # grow direction per axis (+1: towards the high bound), None: away from the scanner
+    grow: list[float | None] = [None, None]
+    cut = [False, False]  # an occluded end lies on a side along this axis
+    if cluster.n_points >= 2:
+        lo_hi, ends = _ends(cluster, theta, origin, lo_hi, cfg)
+        for along, direction, occluded in ends:
+            if occluded:
+                cut[along] = True
+                grow[along] = direction if grow[along] is None else 0.0
+    a0, a1, b0, b1 = lo_hi
     ext_a, ext_b = a1 - a0, b1 - b0
     ma, mb = 0.5 * (a0 + a1), 0.5 * (b0 + b1)
     vis_center = (origin[0] + c * ma - s * mb, origin[1] + s * ma + c * mb)
 
-    seen_a = ext_a >= cfg.thin_m
-    seen_b = ext_b >= cfg.thin_m
+    # a side seen at a grazing angle gives no reliable extent: the beams cross it sparsely
+    # (spacing along the side = range * beam step / sine of the incidence angle)
+    rx, ry = vis_center[0] - cluster.sensor_xy[0], vis_center[1] - cluster.sensor_xy[1]
+    rn = math.hypot(rx, ry)
+    step = rn * cluster.beam_step_rad
+    sin_a = abs(-s * rx + c * ry) / rn if rn > 0.0 else 1.0  # incidence on the side along a
+    sin_b = abs(c * rx + s * ry) / rn if rn > 0.0 else 1.0
+    seen_a = ext_a >= cfg.thin_m and step <= cfg.max_side_spacing_m * sin_a and not cut[0]
+    seen_b = ext_b >= cfg.thin_m and step <= cfg.max_side_spacing_m * sin_b and not cut[1]
     shape = "L" if (seen_a and seen_b) else "I"
     full_a, full_b = ext_a, ext_b
     if not (seen_a and seen_b):
-        face = max(ext_a, ext_b)
+        face_is_a = seen_a if (seen_a or seen_b) else ext_a >= ext_b
+        face = ext_a if face_is_a else ext_b
+        if cut[0 if face_is_a else 1]:
+            face = max(face, cfg.prior_width_m)  # part of the face is hidden
         if face < cfg.small_object_m:
             depth = max(face, cfg.thin_m)
         elif face <= cfg.max_face_as_width_m:
             depth = cfg.prior_length_m
         else:
             depth = cfg.prior_width_m
-        if ext_a >= ext_b:
-            full_b = max(depth, ext_b)
+        if face_is_a:
+            full_a, full_b = face, max(depth, ext_b)
         else:
-            full_a = max(depth, ext_a)
+            full_a, full_b = max(depth, ext_a), face
+
+    # world grow directions of the a and b axes
+    sen_a = -(c * rx + s * ry)  # scanner position along u relative to the visible centre
+    sen_b = -(-s * rx + c * ry)
+    sign_a = grow[0] if grow[0] is not None else (-1.0 if sen_a > 0.0 else 1.0)
+    sign_b = grow[1] if grow[1] is not None else (-1.0 if sen_b > 0.0 else 1.0)
+    dir_a = (sign_a * c, sign_a * s)
+    dir_b = (-sign_b * s, sign_b * c)
 
     # length axis = the longer full extent
     if full_a >= full_b:
         yaw = theta
         vis_len, vis_wid, length, width = ext_a, ext_b, full_a, full_b
+        len_seen, wid_seen, dir_len, dir_wid = seen_a, seen_b, dir_a, dir_b
     else:
         yaw = theta + math.pi / 2
         vis_len, vis_wid, length, width = ext_b, ext_a, full_b, full_a
+        len_seen, wid_seen, dir_len, dir_wid = seen_b, seen_a, dir_b, dir_a
     yaw = (yaw + math.pi / 2) % math.pi - math.pi / 2
-    cx, cy = extend_box_center(
-        vis_center, yaw, vis_len, vis_wid, length, width, cluster.sensor_xy
-    )
+    cx, cy = extend_box_center(vis_center, vis_len, vis_wid, length, width, dir_len, dir_wid)
     return BoxFit(
         x_m=cx,
         y_m=cy,
@@ -184,32 +226,89 @@ def _finish(
         shape=shape,
         n_points=cluster.n_points,
         visible_center_xy=vis_center,
+        length_seen=len_seen,
+        width_seen=wid_seen,
+        grow_length_xy=dir_len,
+        grow_width_xy=dir_wid,
         cluster=cluster,
     )
 
 
+def _ends(
+    cluster: Cluster,
+    theta: float,
+    origin: tuple[float, float],
+    bounds: list[float],
+    cfg: BoxFitConfig,
+) -> tuple[list[float], list[tuple[int, float, bool]]]:
+    """The two far ends of the visible outline (first and last point in beam order).
+
+    For each end: the axis its side runs along (0: u, 1: n), the direction of the end along
+    that axis (+1: at the high bound) and whether it is occluded. A free end is moved half-way
+    towards where the neighbouring beam (which missed the object) crosses the side's line: the
+    true end lies somewhere in between, and on a side seen at a grazing angle that interval is
+    long. Returns the updated bounds [a0, a1, b0, b1] and the two ends."""
+    c, s = math.cos(theta), math.sin(theta)
+    lo_hi = list(bounds)
+    sx = cluster.sensor_xy[0] - origin[0]
+    sy = cluster.sensor_xy[1] - origin[1]
+    sen = (c * sx + s * sy, -s * sx + c * sy)
+    out: list[tuple[int, float, bool]] = []
+    for row, nxt, turn, occluded in (
+        (0, 1, -cluster.beam_step_rad, cluster.start_occluded),
+        (-1, -2, cluster.beam_step_rad, cluster.end_occluded),
+    ):
+        px = float(cluster.points_xy[row, 0]) - origin[0]
+        py = float(cluster.points_xy[row, 1]) - origin[1]
+        qx = float(cluster.points_xy[nxt, 0]) - origin[0]
+        qy = float(cluster.points_xy[nxt, 1]) - origin[1]
+        pt = (c * px + s * py, -s * px + c * py)
+        qt = (c * qx + s * qy, -s * qx + c * qy)
+        # the side the end point lies on runs along the step to its neighbouring point (at a
+        # corner the nearest bounding line would be ambiguous)
+        along = 0 if abs(pt[0] - qt[0]) >= abs(pt[1] - qt[1]) else 1
+        fixed_axis = 1 - along  # the side is the line {coord[fixed_axis] = bound}
+        lo_f, hi_f = 2 * fixed_axis, 2 * fixed_axis + 1
+        side = lo_f if abs(pt[fixed_axis] - lo_hi[lo_f]) <= abs(pt[fixed_axis] - lo_hi[hi_f]) \
+            else hi_f
+        lo_i, hi_i = 2 * along, 2 * along + 1
+        end = pt[along]
+        at_hi = abs(end - lo_hi[hi_i]) <= abs(end - lo_hi[lo_i])
+        out.append((along, 1.0 if at_hi else -1.0, occluded))
+        if occluded or turn == 0.0:
+            continue
+        rx, ry = pt[0] - sen[0], pt[1] - sen[1]
+        ct, st = math.cos(turn), math.sin(turn)
+        d = (ct * rx - st * ry, st * rx + ct * ry)  # the neighbouring beam's direction
+        if abs(d[fixed_axis]) < 1e-12:
+            continue
+        t = (lo_hi[side] - sen[fixed_axis]) / d[fixed_axis]
+        if t <= 0.0:
+            continue
+        reach = sen[along] + t * d[along]
+        if at_hi and reach > end:
+            lo_hi[hi_i] = max(lo_hi[hi_i], end + min(0.5 * (reach - end), cfg.max_end_gap_m))
+        elif not at_hi and reach < end:
+            lo_hi[lo_i] = min(lo_hi[lo_i], end - min(0.5 * (end - reach), cfg.max_end_gap_m))
+    return lo_hi, out
+
+
 def extend_box_center(
     visible_center_xy: tuple[float, float],
-    yaw_rad: float,
     visible_length_m: float,
     visible_width_m: float,
     length_m: float,
     width_m: float,
-    sensor_xy: tuple[float, float],
+    grow_length_xy: tuple[float, float],
+    grow_width_xy: tuple[float, float],
 ) -> tuple[float, float]:
-    """Centre [m] of a box of extents (length_m, width_m) at ``yaw_rad`` that keeps the near
-    faces of the visible rectangle (centre ``visible_center_xy``, extents visible_length_m x
-    visible_width_m) and grows away from the scanner at ``sensor_xy``."""
-    c, s = math.cos(yaw_rad), math.sin(yaw_rad)
-    rx = sensor_xy[0] - visible_center_xy[0]
-    ry = sensor_xy[1] - visible_center_xy[1]
-    sa = c * rx + s * ry  # scanner position along the length axis, box frame
-    sb = -s * rx + c * ry
-    grow_a = max(length_m - visible_length_m, 0.0) * 0.5
-    grow_b = max(width_m - visible_width_m, 0.0) * 0.5
-    da = -grow_a if sa > 0.0 else grow_a  # move the centre away from the scanner
-    db = -grow_b if sb > 0.0 else grow_b
+    """Centre [m] of a box of extents (length_m, width_m) that contains the visible rectangle
+    (centre ``visible_center_xy``, extents visible_length_m x visible_width_m) flush with its
+    seen faces, the hidden part lying along the world vectors ``grow_length_xy`` /
+    ``grow_width_xy`` (zero vector: grow symmetrically)."""
+    ga = max(length_m - visible_length_m, 0.0) * 0.5
+    gb = max(width_m - visible_width_m, 0.0) * 0.5
     return (
-        visible_center_xy[0] + c * da - s * db,
-        visible_center_xy[1] + s * da + c * db,
+        visible_center_xy[0] + ga * grow_length_xy[0] + gb * grow_width_xy[0],
+        visible_center_xy[1] + ga * grow_length_xy[1] + gb * grow_width_xy[1],
     )

@@ -8,6 +8,10 @@ threshold grows with range as beam spacing does (a fixed threshold would either 
 cars or merge nearby ones). Up to ``max_gap_beams - 1`` missing beams inside an object are
 tolerated (noise dropouts, a thin occluder). A full-circle scan wraps: the last and first
 clusters are merged when they connect across the seam.
+
+Each cluster records whether its first / last beam borders a closer return (``start_occluded``
+/ ``end_occluded``): the object may then continue hidden behind the occluder, and the box fit
+must not take that end for the object's end.
 """
 
 from __future__ import annotations
@@ -87,8 +91,35 @@ def segment(scan: Scan, config: SegmenterConfig | None = None) -> list[Cluster]:
             groups.pop()
 
     sensor_xy = (scan.sensor_pose.x_m, scan.sensor_pose.y_m)
-    return [
-        Cluster(points_xy=pts[g], beam_indices=idx[g], sensor_xy=sensor_xy)
-        for g in groups
-        if g.size >= cfg.min_points
-    ]
+    out = []
+    for g in groups:
+        if g.size < cfg.min_points:
+            continue
+        beams = idx[g]
+        out.append(
+            Cluster(
+                points_xy=pts[g],
+                beam_indices=beams,
+                sensor_xy=sensor_xy,
+                beam_step_rad=res,
+                start_occluded=_occluded(scan, int(beams[0]), -1, cfg),
+                end_occluded=_occluded(scan, int(beams[-1]), +1, cfg),
+            )
+        )
+    return out
+
+
+def _occluded(scan: Scan, beam: int, step: int, cfg: SegmenterConfig) -> bool:
+    """Does a beam within ``max_gap_beams`` beyond ``beam`` (in direction ``step``) return
+    from something closer than ``beam`` does?"""
+    n = scan.n_beams
+    r = float(scan.ranges_m[beam])
+    for k in range(1, cfg.max_gap_beams + 1):
+        j = beam + step * k
+        if scan.wraps:
+            j %= n
+        elif not 0 <= j < n:
+            return False
+        if scan.hit[j] and float(scan.ranges_m[j]) < r - cfg.jump_base_m:
+            return True
+    return False

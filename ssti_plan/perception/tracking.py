@@ -99,8 +99,8 @@ class _Track:
     def __init__(self, track_id: int, fit: BoxFit, t_s: float, thin_m: float) -> None:
         self.id = track_id
         self.box_yaw = fit.yaw_rad
-        self.len_obs = fit.visible_length_m if fit.visible_length_m >= thin_m else 0.0
-        self.wid_obs = fit.visible_width_m if fit.visible_width_m >= thin_m else 0.0
+        self.len_obs = fit.visible_length_m if fit.length_seen else 0.0
+        self.wid_obs = fit.visible_width_m if fit.width_seen else 0.0
         self.length = fit.length_m
         self.width = fit.width_m
         self.hits = 1
@@ -275,21 +275,24 @@ class Tracker:
             yaw = fit.yaw_rad
             vis_len, vis_wid = fit.visible_length_m, fit.visible_width_m
             full_len, full_wid = fit.length_m, fit.width_m
+            len_seen, wid_seen = fit.length_seen, fit.width_seen
+            grow_len, grow_wid = fit.grow_length_xy, fit.grow_width_xy
             if abs(_pi_diff(yaw, tr.box_yaw)) > math.pi / 4:
                 # the fit's length axis is the track's width axis
                 yaw += math.pi / 2
                 vis_len, vis_wid = vis_wid, vis_len
                 full_len, full_wid = full_wid, full_len
-            if vis_len >= thin:
+                len_seen, wid_seen = wid_seen, len_seen
+                grow_len, grow_wid = grow_wid, grow_len
+            if len_seen:
                 tr.len_obs = max(tr.len_obs, vis_len)
-            if vis_wid >= thin:
+            if wid_seen:
                 tr.wid_obs = max(tr.wid_obs, vis_wid)
-            tr.length = tr.len_obs if tr.len_obs >= thin else full_len
-            tr.width = tr.wid_obs if tr.wid_obs >= thin else full_wid
+            tr.length = tr.len_obs if tr.len_obs >= thin else max(full_len, vis_len)
+            tr.width = tr.wid_obs if tr.wid_obs >= thin else max(full_wid, vis_wid)
             tr.box_yaw = _pi_diff(tr.box_yaw + cfg.yaw_gain * _half_pi_diff(yaw, tr.box_yaw), 0.0)
-            sensor = fit.cluster.sensor_xy if fit.cluster is not None else (fit.x_m, fit.y_m)
             z[n] = extend_box_center(
-                fit.visible_center_xy, yaw, vis_len, vis_wid, tr.length, tr.width, sensor
+                fit.visible_center_xy, vis_len, vis_wid, tr.length, tr.width, grow_len, grow_wid
             )
             tr.hits += 1
             tr.misses = 0

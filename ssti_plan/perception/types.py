@@ -222,14 +222,20 @@ class Scan:
 class Cluster:
     """A group of scan points believed to come from one object.
 
-    points_xy: (N, 2) points in the world frame [m]. beam_indices: (N,) their beams.
-    sensor_xy: the scanner position when they were measured [m] (for the box fit: which sides
-    of a box are visible).
+    points_xy: (N, 2) points in the world frame [m], in beam order. beam_indices: (N,) their
+    beams. sensor_xy: the scanner position when they were measured [m] (for the box fit: which
+    sides of a box are visible). beam_step_rad: angle between neighbouring beams [rad] (0 when
+    unknown); lets the box fit place an object's ends between the last hit and the next beam.
+    start_occluded, end_occluded: the beam just before the first point (after the last point)
+    hit something closer, so the object may continue hidden behind it.
     """
 
     points_xy: FloatArray
     beam_indices: IntArray
     sensor_xy: tuple[float, float]
+    beam_step_rad: float = 0.0
+    start_occluded: bool = False
+    end_occluded: bool = False
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "points_xy", _frozen_array(self.points_xy))
@@ -258,6 +264,10 @@ class BoxFit:
     visible_length_m, visible_width_m: extents actually covered by points before any prior
     extension [m], centred at visible_center_xy [m]. shape: ``"L"`` when two sides were seen,
     ``"I"`` when one side (or a point) was seen and the hidden depth came from the prior.
+    length_seen, width_seen: the visible extent along that axis is a measurement of the whole
+    side (not thin, not seen at a grazing angle, not cut by an occluder).
+    grow_length_xy, grow_width_xy: world unit vectors along the length / width axis pointing to
+    where the hidden part of the box lies (away from the scanner, or towards an occluded end).
     n_points: points of the cluster.
     """
 
@@ -271,6 +281,10 @@ class BoxFit:
     shape: str
     n_points: int
     visible_center_xy: tuple[float, float]
+    length_seen: bool
+    width_seen: bool
+    grow_length_xy: tuple[float, float]
+    grow_width_xy: tuple[float, float]
     cluster: Cluster | None = field(default=None, repr=False, compare=False)
 
 
