@@ -102,14 +102,13 @@ def tokenize(
             continue
         if not raw.isascii():
             note("non_ascii", i)
-        c0 = raw[0]
+        orig = lines[i - 1] if had_comment else raw   # judge the edges on the file's own line
+        c0 = orig[0]
         if c0 == " " or c0 == "\t":
-            if not had_comment:
-                note("leading_whitespace", i)
-        c1 = raw[-1]
+            note("leading_whitespace", i)
+        c1 = orig[-1]
         if c1 == " " or c1 == "\t":
-            if not had_comment:
-                note("trailing_whitespace", i)
+            note("trailing_whitespace", i)
         if len(toks) > 1:
             core = raw.strip()
             if " " in core:

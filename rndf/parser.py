@@ -61,6 +61,14 @@ _STRUCTURE = frozenset(
     }
 )
 
+_MDF_KEYWORDS = frozenset(
+    {
+        "MDF_name", "RNDF", "RNDF_name", "format_version", "creation_date", "checkpoints",
+        "num_checkpoints", "end_checkpoints", "speed_limits", "num_speed_limits",
+        "end_speed_limits", "end_file",
+    }
+)
+
 _HEADER_SCAN_LINES = 50
 _new_tuple = tuple.__new__  # builds an id named tuple without the Python-level __new__
 
@@ -366,22 +374,18 @@ class _RndfParser(_Base):
             if ended:
                 raise self.err(line, "content after 'end_file'", text=" ".join(toks),
                                expected="nothing after end_file")
-            if k == "segment":
-                s = self.segment(line, toks)
-                if s[0] in seg_ids:
-                    raise self.err(line, f"duplicate segment/zone id {s[0]} "
-                                   f"(first at line {seg_ids[s[0]]})", text=toks[1],
+            if k == "segment" or k == "zone":
+                self.need(line, toks, 2, f"a {k} id")
+                number = self.integer(line, toks[1], f"{k} id")
+                if number in seg_ids:
+                    raise self.err(line, f"duplicate segment/zone id {number} "
+                                   f"(first at line {seg_ids[number]})", text=toks[1],
                                    expected="unique segment and zone ids")
-                seg_ids[s[0]] = line
-                segments.append(s)
-            elif k == "zone":
-                z = self.zone(line, toks)
-                if z[0] in seg_ids:
-                    raise self.err(line, f"duplicate segment/zone id {z[0]} "
-                                   f"(first at line {seg_ids[z[0]]})", text=toks[1],
-                                   expected="unique segment and zone ids")
-                seg_ids[z[0]] = line
-                zones.append(z)
+                seg_ids[number] = line
+                if k == "segment":
+                    segments.append(self.segment(line, toks))
+                else:
+                    zones.append(self.zone(line, toks))
             elif k == "end_file":
                 ended = True
             elif k in ("RNDF_name", "num_segments", "num_zones", "format_version",
@@ -894,7 +898,7 @@ class _MdfParser(_Base):
                 self.need(ln, ts, 2, f"the number of {name}")
                 declared = (ln, self.integer(ln, ts[1], count_kw, minimum=0))
                 continue
-            if not k[0].isdigit():
+            if k in _MDF_KEYWORDS:
                 raise self.err(ln, f"missing {end_kw!r} for the {name} section (opened at line "
                                f"{line}) before {k!r}", text=" ".join(ts), expected=end_kw)
             yield ln, ts
