@@ -305,21 +305,29 @@ class LaneTable:
 
         Returns (same-direction lanes left to right, ``lane`` included at offset 0; opposing
         lanes nearest first), each with its median signed offset from ``lane`` (left
-        positive) [m]. A lane counts when some point projects inside it within ``reach_m``:
-        a lane elsewhere along the same segment (a ramp further on) does not.
+        positive) [m]. A lane counts when some point projects inside it within ``reach_m``
+        where the two run parallel (within ``MAX_PARALLEL_RAD``): a lane elsewhere along the
+        same segment (a ramp further on) does not.
         """
         rel = self.relation(lane)
         pts = np.asarray(pts, dtype=float).reshape(-1, 2)
         same: list[tuple[LaneId, float]] = [(lane, 0.0)]
         opp: list[tuple[LaneId, float]] = []
+        me = self.polylines[lane]
+        if len(me) >= 2:
+            my_head = me.piece_heading[me.project_many(pts)[2]]
+        else:
+            my_head = np.zeros(len(pts))
         for c in (*rel.same_direction, *rel.opposing):
             if c == lane:
                 continue
             poly = self.polylines[c]
             if len(poly) < 2:
                 continue
-            _, lat, _, _, clamped = poly.project_many(pts)
-            ok = ~clamped & (np.abs(lat) <= reach_m)
+            _, lat, k, _, clamped = poly.project_many(pts)
+            parallel = np.abs(np.cos(poly.piece_heading[k] - my_head)) >= math.cos(
+                MAX_PARALLEL_RAD)
+            ok = ~clamped & (np.abs(lat) <= reach_m) & parallel
             if not ok.any():
                 continue
             if c in rel.opposing:

@@ -14,7 +14,8 @@ _EPS = 1e-9  # tolerance on the words' feasibility tests (tangent cases round to
 
 
 def _mod2pi(a: float) -> float:
-    return a - TWO_PI * math.floor(a / TWO_PI)
+    r = a - TWO_PI * math.floor(a / TWO_PI)
+    return 0.0 if r > TWO_PI - _EPS else r  # -1e-17 is no full turn
 
 
 def wrap_angle(a_rad: float) -> float:

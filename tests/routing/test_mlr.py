@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -115,6 +116,21 @@ def _real_maps() -> list:
 _PLANNERS: dict[str, RoutePlanner] = {}
 
 
+def _gaps_beside(a, b) -> np.ndarray:
+    """Heading gaps [rad] between lane segment ``a`` (at its stations within its stretch) and
+    lane ``b`` where ``b`` runs beside it (projection inside ``b``, within 30 m)."""
+    lo, hi = sorted((a.s_start_m, a.s_end_m))
+    st_ = a.polyline.stations
+    ss = np.concatenate(([lo, hi], st_[(st_ >= lo) & (st_ <= hi)]))
+    out = []
+    for s in ss:
+        x, y = a.polyline.point_at(float(s))
+        pr = b.polyline.project(x, y)
+        if not pr.clamped and abs(pr.lateral_m) <= 30.0:
+            out.append(heading_gap_rad(a, b, float(s)))
+    return np.asarray(out)
+
+
 def check_invariants(m: MultiLaneRoute, route, graph) -> None:
     lanes = m.lanes
     for ml in lanes:
@@ -131,8 +147,10 @@ def check_invariants(m: MultiLaneRoute, route, graph) -> None:
             other = lanes[o]
             assert ml.index in other.opposing and other.group == ml.group
             assert (other.role == "opposing") != (ml.role == "opposing")
-            s = 0.5 * (ml.s_start_m + ml.s_end_m)
-            assert heading_gap_rad(ml, other, s) > math.radians(100.0), (ml.lane, other.lane)
+            if ml.role == "route":
+                # where the route's stretch runs beside the opposing lane, it heads the other way
+                gaps = _gaps_beside(ml, other)
+                assert gaps.size and np.median(gaps) > math.radians(150.0), (ml.lane, other.lane)
         if ml.role != "opposing" and ml.lane is not None:
             order = m.same_direction(ml.index)
             assert ml.index in order
