@@ -7,7 +7,10 @@ the nearer of the two box edges of the bounding rectangle at that heading. Point
 perpendicular sides (or one side) score high only when the rectangle is aligned with them. The
 search is a coarse grid (``coarse_step_rad``) refined once around the best value
 (``fine_step_rad``), for all clusters of a scan at once as one (angles x points) numpy array
-(per-cluster extremes and sums by ``reduceat`` over the concatenated points).
+(per-cluster extremes and sums by ``reduceat`` over the concatenated points). The closeness
+maximum is sensitive to noise (a few points exactly on an edge can outweigh the rest), so the
+heading is then refined by least squares: points are split between the two sides and the
+heading of two perpendicular lines through them is solved in closed form.
 
 Ends: the far end of each visible side lies between its last hit and the neighbouring beam
 that missed; the fit moves it half-way to where that beam crosses the side's line (at most
@@ -47,6 +50,7 @@ class BoxFitConfig:
     max_end_gap_m: largest extension of a side's end towards the neighbouring beam [m].
     max_side_spacing_m: a side whose beams hit it farther apart than this does not count as
     seen [m].
+    refine_passes: least-squares refinements of the heading after the search (0: none).
     """
 
     coarse_step_rad: float = math.radians(3.0)
@@ -59,8 +63,11 @@ class BoxFitConfig:
     small_object_m: float = 1.0
     max_end_gap_m: float = 0.5
     max_side_spacing_m: float = 0.8
+    refine_passes: int = 2
 
     def __post_init__(self) -> None:
+        if self.refine_passes < 0:
+            raise ValueError(f"BoxFitConfig.refine_passes must be >= 0, got {self.refine_passes}")
         for name in (
             "coarse_step_rad",
             "fine_step_rad",
@@ -97,6 +104,59 @@ def _closeness(
     return np.add.reduceat(1.0 / d, starts, axis=1)
 
 
+def _refine_heading(
+    x: FloatArray,
+    y: FloatArray,
+    theta: FloatArray,
+    starts: IntArray,
+    labels: IntArray,
+    sensor: FloatArray,
+) -> FloatArray:
+    """Least-squares refinement of the headings (K,): each point is assigned to the nearer
+    of the two sides of its cluster's rectangle at ``theta`` that face the scanner (``sensor``
+    (K, 2), relative to the cluster centroids), the side along u or the side along n (the far
+    bounds are set by the ends of the visible sides and carry no side); the heading minimising
+    the squared distances of the points to two perpendicular lines is 0.5 atan2(2 q, p - r)
+    for D = [[p, q], [q, r]] = C_u - C_n, the scatter matrices of the two groups (closed form:
+    the normal of the u-side is D's eigenvector of the smallest eigenvalue)."""
+    c = np.cos(theta)[labels]
+    s = np.sin(theta)[labels]
+    a = c * x + s * y
+    b = -s * x + c * y
+    a_hi = np.maximum.reduceat(a, starts)[labels]
+    a_lo = np.minimum.reduceat(a, starts)[labels]
+    b_hi = np.maximum.reduceat(b, starts)[labels]
+    b_lo = np.minimum.reduceat(b, starts)[labels]
+    ct = np.cos(theta)
+    st = np.sin(theta)
+    sen_a = (ct * sensor[:, 0] + st * sensor[:, 1])[labels]
+    sen_b = (-st * sensor[:, 0] + ct * sensor[:, 1])[labels]
+    a_side = np.where(sen_a < 0.5 * (a_lo + a_hi), a_lo, a_hi)
+    b_side = np.where(sen_b < 0.5 * (b_lo + b_hi), b_lo, b_hi)
+    on_u = np.abs(b - b_side) <= np.abs(a - a_side)  # on the side along u (constant b)
+    grp = 2 * labels + (~on_u)
+    m = 2 * theta.size
+    cnt = np.bincount(grp, minlength=m).astype(float)
+    sx = np.bincount(grp, x, m)
+    sy = np.bincount(grp, y, m)
+    sxx = np.bincount(grp, x * x, m)
+    sxy = np.bincount(grp, x * y, m)
+    syy = np.bincount(grp, y * y, m)
+    safe = np.maximum(cnt, 1.0)
+    cxx = sxx - sx * sx / safe
+    cxy = sxy - sx * sy / safe
+    cyy = syy - sy * sy / safe
+    p = cxx[0::2] - cxx[1::2]
+    q = cxy[0::2] - cxy[1::2]
+    r = cyy[0::2] - cyy[1::2]
+    refined = 0.5 * np.arctan2(2.0 * q, p - r)
+    # keep the search result where the refinement is degenerate (e.g. a single point)
+    ok = (np.abs(p - r) + np.abs(q)) > 1e-12
+    # the refined axis may come out as the other box axis: bring it next to theta (mod pi/2)
+    d = np.remainder(refined - theta + math.pi / 4, math.pi / 2) - math.pi / 4
+    return np.where(ok, theta + d, theta)
+
+
 def fit_box(cluster: Cluster, config: BoxFitConfig | None = None) -> BoxFit:
     """Fit an oriented box to one cluster (see the module docstring)."""
     return fit_boxes([cluster], config)[0]
@@ -122,7 +182,10 @@ def fit_boxes(clusters: Sequence[Cluster], config: BoxFitConfig | None = None) -
     fine = best[None, :] + offsets[:, None]  # (F, K)
     score = _closeness(x, y, fine[:, labels], starts, labels, cfg.closeness_floor_m)
     theta = fine[np.argmax(score, axis=0), np.arange(len(clusters))]
-    theta = np.where(sizes == 1, 0.0, theta)
+    sensor = np.array([c.sensor_xy for c in clusters]) - origins
+    for _ in range(cfg.refine_passes):
+        theta = _refine_heading(x, y, theta, starts, labels, sensor)
+    theta = np.where(sizes == 1, 0.0, np.mod(theta, math.pi / 2))
     c = np.cos(theta)[labels]
     s = np.sin(theta)[labels]
     a = c * x + s * y
