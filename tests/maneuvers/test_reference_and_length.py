@@ -46,7 +46,7 @@ def test_bad_waypoints_name_the_problem() -> None:
 
 
 @settings(max_examples=30, deadline=None)
-@given(s=st.floats(5.0, 70.0), d=st.floats(-5.0, 5.0))
+@given(s=st.floats(5.0, 55.0), d=st.floats(-5.0, 5.0))
 def test_project_inverts_to_cartesian(s: float, d: float) -> None:
     a = np.linspace(0, math.pi / 3, 8)
     ref = ReferencePath.from_waypoints(np.column_stack([60 * np.sin(a), 60 * (1 - np.cos(a))]),
