@@ -77,7 +77,15 @@ class RoutePlanner:
         self._locator: Locator | None = None
         # build the search structures now, so that no query pays for them
         c = self.graph.contracted
-        _ = c.csr() if engine == "scipy" else c.nx
+        if engine == "scipy":
+            import scipy.sparse.csgraph  # noqa: F401  (its first import takes ~0.1 s)
+
+            c.csr()
+        else:
+            import networkx  # noqa: F401
+
+            _ = c.nx
+        self.graph.edge_lookup()
 
     @property
     def locator(self) -> Locator:

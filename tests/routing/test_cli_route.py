@@ -1,0 +1,82 @@
+"""``ssti-plan route``: exact JSON keys, exit codes, the plot."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+import rndf
+from ssti_plan.cli import EXIT_BAD_INPUT, EXIT_NO_ROUTE, EXIT_OK, main
+
+
+def _json(capsys, argv: list[str]) -> tuple[int, dict]:
+    rc = main(argv)
+    out = capsys.readouterr().out
+    return rc, json.loads(out)  # exactly one JSON document
+
+
+def test_single_leg_json(capsys) -> None:
+    rc, doc = _json(capsys, ["route", "darpa_sample", "--from", "1.1.1", "--to", "1.2.6",
+                             "--exclude", "1.2.3", "--json"])
+    assert rc == EXIT_OK
+    assert {"legs", "length_m", "segments", "query_ms"} <= doc.keys()
+    (leg,) = doc["legs"]
+    assert {"from", "to", "length_m", "path", "lane_changes"} <= leg.keys()
+    assert leg["from"] == "1.1.1" and leg["to"] == "1.2.6"
+    assert "1.2.3" not in leg["path"] and leg["path"][0] == "1.1.1"
+    assert leg["lane_changes"][0]["side"] == "right"
+    assert doc["length_m"] == pytest.approx(leg["length_m"])
+    assert set(doc["segments"]) == {"1.1", "1.2"}
+    assert doc["query_ms"] > 0
+
+
+def test_mission_json_starts_at_the_first_checkpoint(capsys) -> None:
+    rc, doc = _json(capsys, ["route", "darpa_sample", "darpa_sample_mdf", "--json"])
+    assert rc == EXIT_OK
+    mdf = rndf.load_builtin("darpa_sample_mdf")
+    net = rndf.load_builtin("darpa_sample")
+    assert len(doc["legs"]) == len(mdf.checkpoints) - 1
+    assert doc["legs"][0]["from"] == str(net.checkpoint(mdf.checkpoints[0]))
+    assert [leg["to"] for leg in doc["legs"]] == [str(net.checkpoint(c))
+                                                   for c in mdf.checkpoints[1:]]
+    assert doc["length_m"] == pytest.approx(sum(leg["length_m"] for leg in doc["legs"]), abs=0.01)
+
+
+def test_pose_start(capsys) -> None:
+    net = rndf.load_builtin("darpa_sample")
+    w = net.waypoint(rndf.WaypointId.parse("1.1.2"))
+    rc, doc = _json(capsys, ["route", "darpa_sample", f"--from-pose={w.x_m + 2},{w.y_m},0.05",
+                             "--to", "1.2.6", "--json"])
+    assert rc == EXIT_OK and doc["legs"][0]["path"][0] == "1.1.3"
+
+
+def test_no_route_exits_3_with_the_leg_and_why(capsys) -> None:
+    rc = main(["route", "darpa_sample", "--from", "1.1.1", "--to", "1.2.6",
+               "--exclude", "1.2.5-1.2.6", "--json"])
+    cap = capsys.readouterr()
+    assert rc == EXIT_NO_ROUTE
+    doc = json.loads(cap.out)
+    assert doc["leg"] == 0 and "excluded" in doc["reason"]
+    assert "leg 0" in cap.err
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [["route", "darpa_sample", "--from", "1.1.1", "--to", "9.9.9"],
+     ["route", "no_such_map", "--to", "1.1.1"],
+     ["route", "darpa_sample"],
+     ["route", "darpa_sample", "--from-pose", "1,2", "--to", "1.2.6"],
+     ["route", "darpa_sample", "--from", "1.1.1", "--to", "1.2.6", "--exclude", "1.2"]],
+)
+def test_bad_input_exits_2(capsys, argv: list[str]) -> None:
+    assert main(argv) == EXIT_BAD_INPUT
+    assert "ssti-plan route:" in capsys.readouterr().err
+
+
+def test_plot(tmp_path, capsys) -> None:
+    out = tmp_path / "route.png"
+    rc = main(["route", "darpa_sample", "--from", "1.1.1", "--to", "3.1.5", "--exclude",
+               "1.2.3", "--plot", str(out)])
+    assert rc == EXIT_OK and out.stat().st_size > 10_000
+    assert "plot:" in capsys.readouterr().out
