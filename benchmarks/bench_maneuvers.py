@@ -1,0 +1,168 @@
+"""Benchmarks of the maneuvers package: the lane-change NMPC tick and turnaround solves.
+
+``lane_change_nmpc``: warm IPOPT solves along a moving initial state (N = 50, dt = 0.1 s),
+one sample per tick; the lateral target alternates between the two lanes every 50 ticks
+(a new lane change starts at each switch) and the measured state is the predicted one plus
+a small deterministic disturbance, so no tick is a trivial re-solve. Baseline: the same
+ticks cold. FATROP side by side (warm, baseline the IPOPT warm ticks; and cold).
+``turnaround_grid``: one sample per road of the test grid (parameter-only solves of the
+cached phase problems); ``turnaround_hard_7m``: the 7 m road, R_min 6 m, 4.5 x 1.8 m car.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+
+from benchmarks.harness import Case
+from maneuvers import (
+    FrenetState,
+    LaneChangeConfig,
+    LaneChangePlanner,
+    LaneChangeRequest,
+    ReferencePath,
+    Road,
+    VehicleParams,
+    plan_turnaround,
+)
+
+VEH = VehicleParams(max_speed_mps=35.0)
+LANE_M = 3.5
+SPEED_MPS = 12.0
+_planners: dict[str, LaneChangePlanner] = {}
+_ref = ReferencePath.straight(5000.0)
+_stats: dict[str, dict] = {}
+
+
+def _planner(solver: str) -> LaneChangePlanner:
+    if solver not in _planners:
+        _planners[solver] = LaneChangePlanner(VEH, LaneChangeConfig(horizon_steps=50, dt_s=0.1,
+                                                                    solver=solver))
+    return _planners[solver]
+
+
+def _request(state: FrenetState, target: float, start_s: float, start_d: float) -> LaneChangeRequest:
+    return LaneChangeRequest(state, target, SPEED_MPS, -0.5 * LANE_M, 1.5 * LANE_M,
+                             start_s_m=start_s, start_offset_m=start_d)
+
+
+def _loop(solver: str, warm: bool, n: int, name: str) -> list[float]:
+    pl = _planner(solver)
+    pl.reset()
+    state = FrenetState(0.0, 0.0, 0.0, SPEED_MPS)
+    target, start_s, start_d = LANE_M, 0.0, 0.0
+    times: list[float] = []
+    iters: list[int] = []
+    failures = 0
+    for k in range(n):
+        if k > 0 and k % 50 == 0:
+            start_s, start_d = state.s_m, target
+            target = 0.0 if target > 0 else LANE_M
+        if not warm:
+            pl.reset()
+        t0 = time.perf_counter()
+        res = pl.solve(_ref, _request(state, target, start_s, start_d), warm_start=warm)
+        times.append(time.perf_counter() - t0)
+        iters.append(res.iterations)
+        if not res.success:
+            failures += 1
+            pl.reset()
+            state = FrenetState(state.s_m + SPEED_MPS * 0.1, state.d_m, state.mu_rad, state.v_mps)
+            continue
+        z = res.frenet_states[1]
+        state = FrenetState(z[0], z[1] + 0.005 * math.sin(0.7 * k), z[2], z[3], z[4], z[5])
+    _stats[name] = {"mean_iterations": sum(iters) / len(iters), "max_iterations": max(iters),
+                    "failures": failures, "solver": solver, "warm": warm,
+                    "horizon_steps": 50, "dt_s": 0.1}
+    return times
+
+
+def _measure(solver: str, warm: bool, name: str) -> Callable[[int], list[float]]:
+    return lambda n: _loop(solver, warm, n, name)
+
+
+def _check(solver: str) -> Callable[[], None]:
+    def check() -> None:
+        pl = _planner(solver)
+        pl.reset()
+        res = pl.solve(_ref, _request(FrenetState(0, 0, 0, SPEED_MPS), LANE_M, 0.0, 0.0))
+        assert res.success, res.message
+        # a 5 s horizon holds most of the ~5.6 s comfortable lane change at 12 m/s
+        assert res.frenet_states[-1, 1] > 0.5 * LANE_M
+    return check
+
+
+def _extra(name: str) -> Callable[[], dict]:
+    def extra() -> dict:
+        out = dict(_stats.get(name, {}))
+        assert out.get("failures", 0) == 0, f"{name}: {out.get('failures')} failed ticks"
+        return out
+    return extra
+
+
+GRID = [(1, 3.5, 5.0), (1, 5.0, 5.0), (1, 5.0, 7.0), (1, 5.0, 9.0), (2, 2.7, 5.0), (2, 2.7, 9.0),
+        (2, 3.5, 5.0), (2, 3.5, 7.0), (2, 5.0, 7.0), (2, 5.0, 9.0)]
+HARD = (Road(7.0, 1), VehicleParams(length_m=4.5, width_m=1.8, wheelbase_m=2.7,
+                                    rear_overhang_m=0.9, min_turn_radius_m=6.0))
+
+
+def _grid_cases() -> list[tuple[Road, VehicleParams]]:
+    return [(Road(2 * n * w, n), VehicleParams(min_turn_radius_m=r)) for n, w, r in GRID]
+
+
+def _turn_check() -> None:
+    for road, veh in [*_grid_cases(), HARD]:
+        res = plan_turnaround(road, veh)  # also builds and caches the phase problems
+        assert res.feasible, (road, res.reason)
+
+
+def _turn_measure(n: int) -> list[float]:
+    out: list[float] = []
+    rows = []
+    cases = _grid_cases()
+    for i in range(n):
+        road, veh = cases[i % len(cases)]
+        t0 = time.perf_counter()
+        res = plan_turnaround(road, veh)
+        out.append(time.perf_counter() - t0)
+        assert res.feasible
+        if i < len(cases):
+            rows.append({"road_width_m": road.width_m, "lanes_each_way": road.lanes_each_way,
+                         "radius_m": veh.min_turn_radius_m, "kind": res.kind.value,
+                         "cusps": res.cusps, "phases_tried": [a.n_phases for a in res.attempts],
+                         "solve_time_s": round(out[-1], 4)})
+    _stats["turnaround_grid"] = {"cases": rows}
+    return out
+
+
+def _hard() -> None:
+    res = plan_turnaround(*HARD)
+    assert res.feasible and res.cusps == 4
+
+
+def cases(quick: bool) -> list[Case]:
+    return [
+        Case("lane_change_nmpc_cold", measure=_measure("ipopt", False, "lane_change_nmpc_cold"),
+             repeats=200, quick_repeats=10, check=_check("ipopt"),
+             extra=_extra("lane_change_nmpc_cold"),
+             description="IPOPT cold solves along the moving state (N=50, dt=0.1 s)"),
+        Case("lane_change_nmpc", measure=_measure("ipopt", True, "lane_change_nmpc"),
+             baseline="lane_change_nmpc_cold", repeats=200, quick_repeats=10,
+             check=_check("ipopt"), extra=_extra("lane_change_nmpc"), goal_s=0.005,
+             description="IPOPT warm solves (shifted solution + multipliers), N=50, dt=0.1 s"),
+        Case("lane_change_nmpc_fatrop_cold",
+             measure=_measure("fatrop", False, "lane_change_nmpc_fatrop_cold"),
+             repeats=200, quick_repeats=10, check=_check("fatrop"),
+             extra=_extra("lane_change_nmpc_fatrop_cold"),
+             description="FATROP cold solves along the moving state"),
+        Case("lane_change_nmpc_fatrop", measure=_measure("fatrop", True, "lane_change_nmpc_fatrop"),
+             baseline="lane_change_nmpc", repeats=200, quick_repeats=10, check=_check("fatrop"),
+             extra=_extra("lane_change_nmpc_fatrop"), goal_s=0.005,
+             description="FATROP warm solves; baseline = IPOPT warm"),
+        Case("turnaround_grid", measure=_turn_measure, repeats=len(GRID) * 3,
+             quick_repeats=len(GRID), check=_turn_check, extra=lambda: dict(_stats["turnaround_grid"]),
+             goal_s=0.3, description="plan_turnaround over the test grid (cached problems)"),
+        Case("turnaround_hard_7m", fn=_hard, repeats=10, quick_repeats=2, warmup=1, goal_s=0.3,
+             description="7 m road, R_min 6 m, 4.5 x 1.8 m car: 5 moves, 4 cusps"),
+    ]
