@@ -18,7 +18,8 @@ that missed; the fit moves it half-way to where that beam crosses the side's lin
 the side by up to a beam spacing over the sine of the incidence angle.
 
 Which extents were seen: an axis whose visible extent is below ``thin_m`` was not seen at all
-(the points lie on one face), and neither was a side whose beams hit it more than
+(the points lie on one face), and neither was a side with fewer than ``min_side_points``
+points or whose beams hit it more than
 ``max_side_spacing_m`` apart (seen at a grazing angle, too sparsely to measure its length). Its depth is then taken from a prior: the visible face of a
 vehicle-sized object is assumed to be the rear/front face when it is at most
 ``max_face_as_width_m`` long (hidden depth ``prior_length_m``) and the side otherwise (hidden
@@ -51,6 +52,7 @@ class BoxFitConfig:
     max_side_spacing_m: a side whose beams hit it farther apart than this does not count as
     seen [m].
     refine_passes: least-squares refinements of the heading after the search (0: none).
+    min_side_points: a side with fewer points does not count as seen.
     """
 
     coarse_step_rad: float = math.radians(3.0)
@@ -64,6 +66,7 @@ class BoxFitConfig:
     max_end_gap_m: float = 0.5
     max_side_spacing_m: float = 0.8
     refine_passes: int = 2
+    min_side_points: int = 3
 
     def __post_init__(self) -> None:
         if self.refine_passes < 0:
@@ -239,8 +242,11 @@ def _finish(
     step = rn * cluster.beam_step_rad
     sin_a = abs(-s * rx + c * ry) / rn if rn > 0.0 else 1.0  # incidence on the side along a
     sin_b = abs(c * rx + s * ry) / rn if rn > 0.0 else 1.0
-    seen_a = ext_a >= cfg.thin_m and step <= cfg.max_side_spacing_m * sin_a and not cut[0]
-    seen_b = ext_b >= cfg.thin_m and step <= cfg.max_side_spacing_m * sin_b and not cut[1]
+    n_on_a, n_on_b = _side_counts(cluster, theta, origin, (a0, a1, b0, b1))
+    seen_a = (ext_a >= cfg.thin_m and step <= cfg.max_side_spacing_m * sin_a and not cut[0]
+              and n_on_a >= cfg.min_side_points)
+    seen_b = (ext_b >= cfg.thin_m and step <= cfg.max_side_spacing_m * sin_b and not cut[1]
+              and n_on_b >= cfg.min_side_points)
     shape = "L" if (seen_a and seen_b) else "I"
     full_a, full_b = ext_a, ext_b
     if not (seen_a and seen_b):
@@ -295,6 +301,28 @@ def _finish(
         grow_width_xy=dir_wid,
         cluster=cluster,
     )
+
+
+def _side_counts(
+    cluster: Cluster,
+    theta: float,
+    origin: tuple[float, float],
+    bounds: tuple[float, float, float, float],
+) -> tuple[int, int]:
+    """Numbers of points on the scanner-facing side along u and on the one along n."""
+    a0, a1, b0, b1 = bounds
+    c, s = math.cos(theta), math.sin(theta)
+    px = cluster.points_xy[:, 0] - origin[0]
+    py = cluster.points_xy[:, 1] - origin[1]
+    a = c * px + s * py
+    b = -s * px + c * py
+    sx = cluster.sensor_xy[0] - origin[0]
+    sy = cluster.sensor_xy[1] - origin[1]
+    a_side = a0 if c * sx + s * sy < 0.5 * (a0 + a1) else a1
+    b_side = b0 if -s * sx + c * sy < 0.5 * (b0 + b1) else b1
+    on_u = np.abs(b - b_side) <= np.abs(a - a_side)
+    n_u = int(np.count_nonzero(on_u))
+    return n_u, cluster.n_points - n_u
 
 
 def _ends(
