@@ -18,6 +18,7 @@ when the file gives none (or 0).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 import shapely
@@ -198,11 +199,12 @@ class LaneNeighbors:
 RELATION_SAMPLES = 24
 
 
+@lru_cache(maxsize=1024)
 def _samples(n: int) -> np.ndarray:
     """Up to RELATION_SAMPLES waypoint indices spread evenly over a lane of n waypoints."""
-    if n <= RELATION_SAMPLES:
-        return np.arange(n)
-    return np.unique(np.linspace(0, n - 1, RELATION_SAMPLES).round().astype(np.intp))
+    idx = np.arange(n) if n <= RELATION_SAMPLES else np.unique(
+        np.linspace(0, n - 1, RELATION_SAMPLES).round().astype(np.intp))
+    return _readonly(idx)   # cached and shared: never written
 
 
 def _readonly(a: np.ndarray) -> np.ndarray:
@@ -395,21 +397,25 @@ class NetworkGeometry:
                 continue
             geos = [self._lanes[lid] for lid in ids]
             cos, lat, interior, owner = _segment_projection(geos)
+            # samples are grouped by owner: per (owner, target) sums with one reduceat each
+            starts = np.searchsorted(owner, np.arange(len(ids)))
+            w = interior.astype(float)
+            n_int = np.add.reduceat(w, starts, axis=0)                      # L x L
+            n_all = np.diff(np.append(starts, owner.shape[0]))[:, None].astype(float)
+            use_int = n_int > 0
+            den = np.where(use_int, n_int, n_all)
+            cos_m = np.where(use_int, np.add.reduceat(w * cos, starts, axis=0),
+                             np.add.reduceat(cos, starts, axis=0)) / den
+            lat_m = np.where(use_int, np.add.reduceat(w * lat, starts, axis=0),
+                             np.add.reduceat(lat, starts, axis=0)) / den
             for a, src in enumerate(ids):
-                rows = owner == a
                 for b, dst in enumerate(ids):
                     if a == b:
                         continue
-                    m = rows & interior[:, b]
-                    if not m.any():
-                        m = rows
-                    dirs[(src, dst)] = float(cos[m, b].mean())
+                    # direction agreement, averaged over both views
+                    dirs[(src, dst)] = float(0.5 * (cos_m[a, b] + cos_m[b, a]))
                     # src's samples on dst's centreline: src's offset as seen from dst
-                    offs[(dst, src)] = float(lat[m, b].mean())
-            for a, src in enumerate(ids):
-                for dst in ids[a + 1 :]:
-                    c = 0.5 * (dirs[(src, dst)] + dirs[(dst, src)])
-                    dirs[(src, dst)] = dirs[(dst, src)] = c
+                    offs[(dst, src)] = float(lat_m[a, b])
         return dirs, offs
 
     def _classify(self, sid: SegmentId, lane_ids: list[LaneId], dirs, offs) -> None:
