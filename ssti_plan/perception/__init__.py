@@ -8,7 +8,23 @@ Pipeline per frame: ``LidarModel.scan`` -> ``segment`` -> ``fit_boxes`` -> ``Tra
 
 from ssti_plan.perception.boxfit import BoxFitConfig, extend_box_center, fit_box, fit_boxes
 from ssti_plan.perception.clustering import SegmenterConfig, segment
+from ssti_plan.perception.fusion import (
+    EgoState,
+    LaneContext,
+    LaneMap,
+    LaneObject,
+    LanePlacement,
+    ObjectOnMap,
+    PathObject,
+    WorldView,
+)
+from ssti_plan.perception.lanes import LaneShape, lane_from_centerline
 from ssti_plan.perception.lidar import LidarModel
+from ssti_plan.perception.map_adapter import (
+    MapLanes,
+    lane_map_from_network,
+    lane_shapes_from_network,
+)
 from ssti_plan.perception.tracking import Tracker, TrackerConfig
 from ssti_plan.perception.types import (
     BoxFit,
@@ -27,7 +43,17 @@ __all__ = [
     "BoxFit",
     "BoxFitConfig",
     "Cluster",
+    "EgoState",
+    "LaneContext",
+    "LaneMap",
+    "LaneObject",
+    "LanePlacement",
+    "LaneShape",
     "LidarModel",
+    "MapLanes",
+    "ObjectOnMap",
+    "PathObject",
+    "WorldView",
     "Obstacle",
     "ObstacleBox",
     "ObstaclePolygon",
@@ -41,6 +67,9 @@ __all__ = [
     "extend_box_center",
     "fit_box",
     "fit_boxes",
+    "lane_from_centerline",
+    "lane_map_from_network",
+    "lane_shapes_from_network",
     "segment",
     "wrap_angle_rad",
 ]
