@@ -341,6 +341,21 @@ class LaneChangePlanner:
         ) * dt * 10.0
 
         self._layout = _Layout(n=n, nz=nz, nu=nu, n_obs=m, n_path=n_path)
+        # index maps (built once): where z_k / u_k sit in w, and the one-stage shift
+        lay = self._layout
+        self._zidx = np.array([np.arange(lay.nw)[lay.z_index(k)] for k in range(n + 1)])
+        uidx = np.array([np.arange(lay.nw)[lay.u_index(k)] for k in range(n)])
+        src = np.arange(lay.nw)
+        for k in range(n + 1):
+            src[self._zidx[k]] = self._zidx[min(k + 1, n)]
+        for k in range(n):
+            src[uidx[k]] = uidx[min(k + 1, n - 1)]
+        self._w_shift_src = src
+        gsrc = np.arange(len(lbg))
+        for k in range(n):
+            gsrc[lay.dyn_rows(k)] = lay.dyn_rows(min(k + 1, n - 1))
+            gsrc[lay.path_rows(k)] = lay.path_rows(k + 1)
+        self._g_shift_src = gsrc
         self._corner_rows = np.concatenate(
             [self._layout.path_rows(k)[:4] for k in range(n + 1)]
         )
@@ -377,8 +392,10 @@ class LaneChangePlanner:
                 "acceptable_tol": 1e-4, "acceptable_iter": 5,
             }
             if warm:
+                # a shifted solution is near-optimal: start the barrier small and skip the
+                # gradient-based rescaling (the variables are already in SI units of O(1..100))
                 ip.update({
-                    "warm_start_init_point": "yes", "mu_init": 1e-4,
+                    "warm_start_init_point": "yes", "mu_init": 1e-6, "nlp_scaling_method": "none",
                     "warm_start_bound_push": 1e-6, "warm_start_mult_bound_push": 1e-6,
                     "warm_start_slack_bound_push": 1e-6, "warm_start_bound_frac": 1e-6,
                     "warm_start_slack_bound_frac": 1e-6,
@@ -391,7 +408,9 @@ class LaneChangePlanner:
                 "fatrop": {"print_level": 0, "max_iter": max_iter, "tol": cfg.tolerance},
             })
             if warm:
-                opts["fatrop"].update({"mu_init": 1e-4})
+                # FATROP (CasADi interface) takes no multiplier warm start: a small initial
+                # barrier parameter is what makes the shifted primal guess pay off
+                opts["fatrop"].update({"mu_init": 1e-6})
         sol = ca.nlpsol(f"lane_change_{name}", name, self._nlp, opts)
         self._solvers[key] = sol
         return sol
@@ -409,11 +428,9 @@ class LaneChangePlanner:
         lay = self._layout
         dt = self.config.dt_s
         if self._warm is not None:
-            w = self._warm["x"]
-            s = np.array([w[lay.z_index(min(k + 1, lay.n))][0] for k in range(lay.n + 1)])
+            s = self._warm["x"][self._w_shift_src[self._zidx[:, 0]]]
             s = s - s[0] + x0[0]
-            if lay.n >= 1:
-                s[-1] = s[-2] + (s[-2] - s[-3] if lay.n >= 2 else x0[3] * dt)
+            s[-1] = s[-2] + (s[-2] - s[-3])
             return s
         t = np.arange(lay.n + 1) * dt
         v = max(x0[3], 0.0)
@@ -459,36 +476,20 @@ class LaneChangePlanner:
     def _initial_guess(self, x0: np.ndarray, p_dref: np.ndarray, s_pred: np.ndarray,
                        vref: float) -> np.ndarray:
         lay = self._layout
-        w = np.zeros(lay.nw)
         if self._warm is not None:
-            prev = self._warm["x"]
-            for k in range(lay.n + 1):
-                w[lay.z_index(k)] = prev[lay.z_index(min(k + 1, lay.n))]
-            for k in range(lay.n):
-                w[lay.u_index(k)] = prev[lay.u_index(min(k + 1, lay.n - 1))]
-            w[lay.z_index(0)] = x0
-            return w
-        t = np.arange(lay.n + 1) * self.config.dt_s
-        v = np.interp(t, [0.0, t[-1]], [max(x0[3], 0.0), max(x0[3], 0.0)])
-        for k in range(lay.n + 1):
-            z = np.array([s_pred[k], p_dref[k], 0.0, v[k], 0.0, 0.0])
-            w[lay.z_index(k)] = z
-        w[lay.z_index(0)] = x0
+            w = self._warm["x"][self._w_shift_src]
+        else:
+            w = np.zeros(lay.nw)
+            v = max(x0[3], 0.0)
+            z = np.column_stack([s_pred, p_dref, np.zeros(lay.n + 1), np.full(lay.n + 1, v),
+                                 np.zeros(lay.n + 1), np.zeros(lay.n + 1)])
+            w[self._zidx] = z
+        w[self._zidx[0]] = x0
         return w
 
     def _shift_multipliers(self, lam: np.ndarray, kind: str) -> np.ndarray:
-        lay = self._layout
-        out = lam.copy()
-        if kind == "x":
-            for k in range(lay.n):
-                out[lay.z_index(k)] = lam[lay.z_index(k + 1)]
-                out[lay.u_index(k)] = lam[lay.u_index(min(k + 1, lay.n - 1))]
-            return out
-        for k in range(lay.n):
-            out[lay.dyn_rows(k)] = lam[lay.dyn_rows(min(k + 1, lay.n - 1))]
-        for k in range(lay.n):
-            out[lay.path_rows(k)] = lam[lay.path_rows(k + 1)]
-        return out
+        """Multipliers of the previous solve shifted one stage (same permutation as w)."""
+        return lam[self._w_shift_src] if kind == "x" else lam[self._g_shift_src]
 
     def solve(self, reference: ReferencePath, request: LaneChangeRequest, *,
               solver: str | None = None, warm_start: bool = True,
@@ -557,7 +558,7 @@ class LaneChangePlanner:
                                   f"{name}: {stats.get('return_status', 'unknown')}")
         self._warm = {"x": wopt, "lam_x": np.asarray(sol["lam_x"]).ravel(),
                       "lam_g": np.asarray(sol["lam_g"]).ravel(), "solver": name}
-        z = np.array([wopt[lay.z_index(k)] for k in range(lay.n + 1)])
+        z = wopt[self._zidx]
         traj = self.to_trajectory(reference, z, t0_s)
         return ManeuverResult(status, True, float(sol["f"]), iters, elapsed, traj,
                               f"{name}: {stats.get('return_status', '')}; reference length "
