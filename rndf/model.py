@@ -13,11 +13,14 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from rndf.errors import ParseWarning
 from rndf.frame import LocalFrame
 from rndf.ids import CheckpointId, LaneId, SegmentId, SpotId, WaypointId, ZoneId
+
+if TYPE_CHECKING:  # geometry imports this module
+    from rndf.geometry import NetworkGeometry
 
 FEET_TO_M = 0.3048
 """International foot [m]."""
@@ -392,7 +395,7 @@ class RoadNetwork:
         )
 
     # ---- geometry ------------------------------------------------------------------------
-    def geometry(self, default_lane_width_m: float = 3.66):
+    def geometry(self, default_lane_width_m: float = 3.66) -> NetworkGeometry:
         """The derived lane geometry (:class:`rndf.geometry.NetworkGeometry`), computed once per
         ``default_lane_width_m`` [m] and cached on this network."""
         from rndf.geometry import NetworkGeometry
@@ -437,10 +440,10 @@ class Mission:
     rndf_name: str
     checkpoints: tuple[CheckpointId, ...]
     speed_limits: tuple[SpeedLimit, ...] = ()
-    format_version: str | None = None
-    creation_date: str | None = None
     warnings: tuple[ParseWarning, ...] = field(default=(), compare=False)
     source: str = field(default="<string>", compare=False)
+    format_version: str | None = None
+    creation_date: str | None = None
     checkpoint_lines: tuple[int, ...] = field(default=(), compare=False)
 
     def speed_limit(self, number: int) -> SpeedLimit:

@@ -70,6 +70,8 @@ _MDF_KEYWORDS = frozenset(
 )
 
 _HEADER_SCAN_LINES = 50
+LOCAL_XY_LIMIT_M = 1e7
+"""Largest coordinate accepted in a local x/y map [m] (beyond it differences lose precision)."""
 _new_tuple = tuple.__new__  # builds an id named tuple without the Python-level __new__
 
 
@@ -705,6 +707,12 @@ class _RndfParser(_Base):
                       "coordinates are local x/y metres, not latitude/longitude "
                       "(first column = x east, second = y north)")
             xs, ys = c1, c2
+            big = (np.abs(c1) > LOCAL_XY_LIMIT_M) | (np.abs(c2) > LOCAL_XY_LIMIT_M)
+            if big.any():
+                j = int(np.argmax(big))
+                raise self.err(self.lines[j], f"coordinate out of range at {self.ids[j]}: "
+                               f"{self.c1[j]} {self.c2[j]}", text=f"{self.c1[j]} {self.c2[j]}",
+                               expected=f"local x/y within +-{LOCAL_XY_LIMIT_M:g} m")
         else:
             bad = (np.abs(c1) > 90.0) | (np.abs(c2) > 180.0)
             if bad.any():

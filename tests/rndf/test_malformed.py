@@ -201,3 +201,11 @@ def test_check_mission_speed_limit_ids(tiny_net, tiny_mdf_text: str) -> None:
     codes = {(p.code, p.line) for p in result.warnings}
     assert ("unknown_speed_limit_id", 15) in codes
     assert any(c == "missing_speed_limit" for c, _ in codes)   # zone 3 lost its limit
+
+
+def test_local_xy_coordinate_out_of_range() -> None:
+    text = ("RNDF_name\tl\nnum_segments\t1\nnum_zones\t0\nsegment\t1\nnum_lanes\t1\nlane\t1.1\n"
+            "num_waypoints\t3\nlane_width\t12\n1.1.1\t0.0\t0.0\n1.1.2\t50.0\t0.0\n"
+            "1.1.3\t1e300\t5.0\nend_lane\nend_segment\nend_file\n")
+    with pytest.raises(ParseError, match=r"^l\.rndf:11: coordinate out of range at 1\.1\.3"):
+        rndf.parse_rndf(text, filename="l.rndf")
