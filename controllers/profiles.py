@@ -253,6 +253,7 @@ class SpeedProfile:
         if not dt_s > 0.0:
             raise ValueError(f"sample: dt_s = {dt_s} must be > 0")
         t = np.arange(0.0, self.duration_s, dt_s)
+        t = t[t < self.duration_s - 1e-9]  # no near-duplicate of the end instant
         t = np.append(t, self.duration_s)
         return self.sample_at(t)
 
@@ -263,6 +264,7 @@ class SpeedProfile:
         idx = np.clip(np.searchsorted(arr[0], t, side="right") - 1, 0, len(arr[0]) - 1)
         tau = np.minimum(t - arr[0][idx], arr[1][idx])
         extra = t - arr[0][idx] - tau  # time beyond the end of the profile
+        extra = np.where(extra > 1e-9, extra, 0.0)
         s0, v0, a0, j = arr[2][idx], arr[3][idx], arr[4][idx], arr[5][idx]
         v = v0 + tau * (a0 + 0.5 * j * tau)
         s = s0 + tau * (v0 + tau * (0.5 * a0 + tau * j / 6.0)) + v * extra
@@ -335,24 +337,27 @@ def curvature_speed_limit(
 def speed_envelope(
     s_m: np.ndarray,
     cap_mps: np.ndarray,
-    v0_mps: float,
+    v0_mps: float | None,
     max_accel_mps2: float,
     max_decel_mps2: float,
 ) -> np.ndarray:
     """Forward/backward-pass envelope [m/s] under the caps with acceleration limits (infinite
     jerk): the fastest speed at each ``s`` from which every later cap can still be met
-    (backward) and that can be reached from ``v0`` (forward)."""
+    (backward pass) and that can be reached from ``v0_mps`` (forward pass; skipped when
+    ``v0_mps`` is None)."""
     s = np.asarray(s_m, dtype=float)
     v = np.array(cap_mps, dtype=float)
     ds = np.diff(s)
     for i in range(len(v) - 2, -1, -1):  # backward: braking into later caps
         v[i] = min(v[i], math.sqrt(v[i + 1] ** 2 + 2.0 * max_decel_mps2 * ds[i]))
-    v[0] = min(v[0], v0_mps) if v0_mps <= v[0] else v[0]
+    if v0_mps is None:
+        return v
     cur = max(v0_mps, 0.0)
     for i in range(len(v)):  # forward: accelerating out of earlier points
         if i > 0:
             cur = math.sqrt(cur * cur + 2.0 * max_accel_mps2 * ds[i - 1])
-        cur = min(cur, v[i])
+        # a start above the envelope keeps its speed here: the governor brakes it down
+        cur = min(cur, v[i]) if i > 0 or cur <= v[i] else cur
         v[i] = cur
     return v
 
@@ -564,7 +569,9 @@ class SpeedProfiler:
                     f"curve: end_speed_mps = {end_speed_mps} must be > 0 (use stop() to stop)"
                 )
             cap[-1] = min(cap[-1], end_speed_mps)
-        env = speed_envelope(s, cap, v0_mps, lim.max_accel_mps2, lim.max_decel_mps2)
+        # the governor steers towards the braking (backward-pass) envelope; ruckig itself
+        # supplies the jerk-limited acceleration out of slow sections
+        env = speed_envelope(s, cap, None, lim.max_accel_mps2, lim.max_decel_mps2)
         return _CurveGovernor(self, s, cap, env, dt_s, max_steps).run(max(v0_mps, 0.0), a0_mps2)
 
 
@@ -622,7 +629,7 @@ class _CurveGovernor:
         v_c = float(np.min(self.cap[i0 : max(i1, i0 + 1)]))
         if excess_stop > 1e-6 or v_c <= 1e-9:
             return excess_stop, v_c
-        to_cap = p._calc_velocity(v0, a0, v_c)
+        to_cap = p._calc_velocity(v0, a0, min(v_c, v0))
         return min(excess_stop, max(self._excess_along(to_cap, s0), -1.0)), v_c
 
     def _safe(self, s0: float, v0: float, a0: float) -> bool:
@@ -637,7 +644,7 @@ class _CurveGovernor:
         i0 = min(int(np.searchsorted(self.s, s0, side="left")), len(self.s) - 1)
         i1 = int(np.searchsorted(self.s, s0 + d_stop, side="right"))
         v_c = float(np.min(self.cap[i0 : max(i1, i0 + 1)]))
-        to_cap = p._calc_velocity(v0, a0, v_c)
+        to_cap = p._calc_velocity(v0, a0, min(v_c, v0))
         return self._excess_along(to_cap, s0) <= 1e-6
 
     def _target(self, s0: float, v0: float) -> float:
