@@ -35,9 +35,9 @@ def _arc_error(dt: float, v: float, duration: float) -> float:
 def test_arc_at_min_radius_matches_closed_form() -> None:
     # a full circle at R_min = 6 m and 3 m/s (12.6 s), dt = 0.1 s (the lane-change step)
     err = _arc_error(0.1, 3.0, 2 * math.pi * 6.0 / 3.0)
-    assert err < 1e-5
+    assert err < 1e-7  # measured 2.6e-8 m
     # and at the coarsest turnaround interval (0.6 s)
-    assert _arc_error(0.6, 3.0, 12.0) < 5e-3
+    assert _arc_error(0.6, 3.0, 12.0) < 1e-4  # measured 3.4e-5 m
 
 
 def test_rk4_is_fourth_order() -> None:
