@@ -69,6 +69,13 @@ class ReferencePath:
         Consecutive duplicate points are dropped. With two points (or ``spline=False``) the
         path is the polyline itself (curvature zero on straight pieces).
         """
+        return cls.through(points_xy, ds_m, spline)[0]
+
+    @classmethod
+    def through(cls, points_xy: FloatArray, ds_m: float = 0.5,
+                spline: bool = True) -> tuple[ReferencePath, FloatArray]:
+        """Like :meth:`from_points`, plus the station [m] of every input point on the path
+        (a repeated point gets the station of its first copy)."""
         pts = np.asarray(points_xy, dtype=float)
         if pts.ndim != 2 or pts.shape[1] != 2:
             raise PathError(f"points must be an N x 2 array, got shape {pts.shape}")
@@ -78,12 +85,13 @@ class ReferencePath:
             raise PathError(f"ds_m must be > 0, got {ds_m}")
         keep = np.ones(len(pts), dtype=bool)
         keep[1:] = np.linalg.norm(np.diff(pts, axis=0), axis=1) > 1e-6
+        owner = np.cumsum(keep) - 1  # input point -> index of the kept point it equals
         pts = pts[keep]
         if len(pts) < 2:
             raise PathError("a path needs at least two distinct points")
         chord = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))])
         if len(pts) == 2 or not spline:
-            return cls._from_polyline(pts, chord, ds_m)
+            return cls._from_polyline(pts, chord, ds_m), chord[owner]
         cs = CubicSpline(chord, pts, bc_type="not-a-knot")
         # integrate the true arc length of the spline on a fine grid, then resample uniformly
         fine = np.linspace(0.0, chord[-1], max(int(chord[-1] / (ds_m / 4.0)), 8) + 1)
@@ -97,7 +105,8 @@ class ReferencePath:
         yaw = np.unwrap(np.arctan2(d1[:, 1], d1[:, 0]))
         denom = np.maximum(np.linalg.norm(d1, axis=1) ** 3, 1e-12)
         kappa = (d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]) / denom
-        return cls(s, p[:, 0].copy(), p[:, 1].copy(), yaw, kappa)
+        knots = np.interp(chord, fine, arc)[owner]
+        return cls(s, p[:, 0].copy(), p[:, 1].copy(), yaw, kappa), knots
 
     @classmethod
     def _from_polyline(cls, pts: FloatArray, chord: FloatArray, ds_m: float) -> ReferencePath:
@@ -123,6 +132,23 @@ class ReferencePath:
             np.concatenate([self.y_m, other.y_m[start:]]),
             np.concatenate([self.yaw_rad, yaw_other + 2 * math.pi * k]),
             np.concatenate([self.kappa_1pm, other.kappa_1pm[start:]]),
+        )
+
+    def slice(self, s0_m: float, s1_m: float) -> ReferencePath:
+        """The part between stations s0 and s1 (s0 < s1), re-based to start at s = 0; the end
+        points are interpolated exactly."""
+        s0 = float(np.clip(s0_m, 0.0, self.s_m[-1]))
+        s1 = float(np.clip(s1_m, 0.0, self.s_m[-1]))
+        if s1 - s0 < 1e-6:
+            raise PathError(f"empty slice [{s0_m}, {s1_m}] of a {self.length_m:.2f} m path")
+        inner = (self.s_m > s0 + 1e-6) & (self.s_m < s1 - 1e-6)
+        ss = np.concatenate([[s0], self.s_m[inner], [s1]])
+        return ReferencePath(
+            ss - s0,
+            np.interp(ss, self.s_m, self.x_m),
+            np.interp(ss, self.s_m, self.y_m),
+            np.interp(ss, self.s_m, self.yaw_rad),
+            np.interp(ss, self.s_m, self.kappa_1pm),
         )
 
     def index_at(self, s_m: float) -> int:

@@ -97,3 +97,20 @@ def test_projection_of_path_samples_is_on_path(raw: list[tuple[float, float]]) -
     for i in range(0, len(p.s_m), max(len(p.s_m) // 7, 1)):
         pr = p.project(float(p.x_m[i]), float(p.y_m[i]), hint_s_m=float(p.s_m[i]))
         assert abs(pr.lateral_m) < 1e-6
+
+
+def test_knot_stations_and_slice() -> None:
+    r = 20.0
+    pts = circle_points(r, 9, arc=math.pi / 2)
+    p, knots = ReferencePath.through(np.vstack([pts[:3], pts[2:]]), ds_m=0.25)  # one repeat
+    assert len(knots) == 10
+    assert knots[2] == knots[3]
+    assert knots[-1] == pytest.approx(p.length_m)
+    # knot k of a circle at angle k * (pi/2)/8 lies at arc length r * angle
+    assert knots[5] == pytest.approx(r * 4 * (math.pi / 2) / 8, rel=2e-3)
+    part = p.slice(knots[3], knots[6])
+    assert part.s_m[0] == 0.0
+    assert part.length_m == pytest.approx(knots[6] - knots[3])
+    assert (part.x_m[0], part.y_m[0]) == pytest.approx(tuple(pts[2]), abs=1e-3)
+    with pytest.raises(PathError, match="empty slice"):
+        p.slice(3.0, 3.0)
