@@ -15,6 +15,7 @@ from collections.abc import Iterator
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
+from rndf._gc import gc_paused
 from rndf.errors import ParseWarning
 from rndf.frame import LocalFrame
 from rndf.ids import CheckpointId, LaneId, SegmentId, SpotId, WaypointId, ZoneId
@@ -403,7 +404,8 @@ class RoadNetwork:
         key = ("geometry", float(default_lane_width_m))
         geo = self._cache.get(key)
         if geo is None:
-            geo = NetworkGeometry(self, default_lane_width_m=float(default_lane_width_m))
+            with gc_paused():
+                geo = NetworkGeometry(self, default_lane_width_m=float(default_lane_width_m))
             self._cache[key] = geo
         return geo
 

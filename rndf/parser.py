@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from rndf._gc import gc_paused
 from rndf.errors import ParseError, ParseWarning
 from rndf.frame import LocalFrame, looks_local_xy
 from rndf.ids import LaneId, SpotId, WaypointId
@@ -969,6 +970,8 @@ class _MdfParser(_Base):
 # ============================================================================= public
 
 
+
+
 def _tokens(text: str, filename: str, strict: bool,
             warnings: list[ParseWarning]) -> list[TokenLine]:
     def warn(line: int, code: str, message: str) -> None:
@@ -990,31 +993,34 @@ def parse_rndf(text: str, *, filename: str = "<string>", strict: bool = False) -
     Raises :class:`ParseError` for malformed input (never another exception).
     """
     warnings: list[ParseWarning] = []
-    tokens = _tokens(text, filename, strict, warnings)
-    if _detect(tokens) != "rndf":
-        raise _not_a_file("rndf", filename, tokens)
-    return _RndfParser(tokens, filename, strict, warnings).parse()
+    with gc_paused():
+        tokens = _tokens(text, filename, strict, warnings)
+        if _detect(tokens) != "rndf":
+            raise _not_a_file("rndf", filename, tokens)
+        return _RndfParser(tokens, filename, strict, warnings).parse()
 
 
 def parse_mdf(text: str, *, filename: str = "<string>", strict: bool = False) -> Mission:
     """Parse MDF text into a :class:`Mission` (see :func:`parse_rndf` for the arguments)."""
     warnings: list[ParseWarning] = []
-    tokens = _tokens(text, filename, strict, warnings)
-    if _detect(tokens) != "mdf":
-        raise _not_a_file("mdf", filename, tokens)
-    return _MdfParser(tokens, filename, strict, warnings).parse()
+    with gc_paused():
+        tokens = _tokens(text, filename, strict, warnings)
+        if _detect(tokens) != "mdf":
+            raise _not_a_file("mdf", filename, tokens)
+        return _MdfParser(tokens, filename, strict, warnings).parse()
 
 
 def parse(text: str, *, filename: str = "<string>", strict: bool = False
           ) -> RoadNetwork | Mission:
     """Parse RNDF or MDF text, deciding by content (``RNDF_name`` vs ``MDF_name``)."""
     warnings: list[ParseWarning] = []
-    tokens = _tokens(text, filename, strict, warnings)
-    kind = _detect(tokens)
-    if kind == "rndf":
-        return _RndfParser(tokens, filename, strict, warnings).parse()
-    if kind == "mdf":
-        return _MdfParser(tokens, filename, strict, warnings).parse()
+    with gc_paused():
+        tokens = _tokens(text, filename, strict, warnings)
+        kind = _detect(tokens)
+        if kind == "rndf":
+            return _RndfParser(tokens, filename, strict, warnings).parse()
+        if kind == "mdf":
+            return _MdfParser(tokens, filename, strict, warnings).parse()
     line, first = (tokens[0][0], " ".join(tokens[0][1])) if tokens else (1, "")
     raise ParseError("not an RNDF or MDF file: no 'RNDF_name' or 'MDF_name' header",
                      file=filename, line=line, text=first[:80],

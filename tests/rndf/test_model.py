@@ -139,3 +139,20 @@ def test_stanford_extensions_are_kept() -> None:
     with pytest.raises(ParseError, match=r":4: non-DARPA keyword 'num_intersections'"):
         rndf.parse_rndf(text, strict=True)
     json.dumps([w.to_json() for w in net.warnings])
+
+
+def test_gc_state_is_restored(tiny_rndf_text: str) -> None:
+    import gc
+
+    assert gc.isenabled()
+    rndf.parse_rndf(tiny_rndf_text)
+    assert gc.isenabled()
+    with pytest.raises(ParseError):
+        rndf.parse_rndf("RNDF_name\tx\nsegment\tbad\n")
+    assert gc.isenabled()
+    gc.disable()
+    try:
+        rndf.parse_rndf(tiny_rndf_text)
+        assert not gc.isenabled()          # a caller's disabled GC stays disabled
+    finally:
+        gc.enable()
