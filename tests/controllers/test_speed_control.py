@@ -52,7 +52,9 @@ def test_without_integral_action_a_drag_leaves_an_offset() -> None:
 
 def test_anti_windup_limits_overshoot_after_saturation() -> None:
     """A speed step far beyond what 2 m/s^2 can follow saturates the command for seconds."""
-    step = (lambda t: (20.0, 0.0))
+    def step(t: float) -> tuple[float, float]:
+        return 20.0, 0.0
+
     with_aw = run(SpeedController(SpeedControllerParams(ki_per_s2=0.5)), step, 40.0)
     without = run(SpeedController(SpeedControllerParams(ki_per_s2=0.5, anti_windup=False)),
                   step, 40.0)
