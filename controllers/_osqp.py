@@ -23,12 +23,13 @@ __all__ = ["OSQP_INFTY", "QpSolution", "QpSolver"]
 
 @dataclass(frozen=True)
 class QpSolution:
-    """One solve: OSQP status value, iterations, objective, primal solution."""
+    """One solve: OSQP status value, iterations, objective, primal and dual solution."""
 
     status_val: int
     iterations: int
     objective: float
     x: np.ndarray
+    y: np.ndarray
 
 
 class QpSolver:
@@ -82,10 +83,13 @@ class QpSolver:
             core = self._core
             core.solve()
             info = core.info
-            return QpSolution(int(info.status_val), int(info.iter), float(info.obj_val),
-                              core.solution.x)
+            sol = core.solution
+            return QpSolution(
+                int(info.status_val), int(info.iter), float(info.obj_val), sol.x, sol.y
+            )
         res = self._osqp.solve(raise_error=False)
         return QpSolution(
             int(res.info.status_val), int(res.info.iter), float(res.info.obj_val),
             np.array(res.x),
+            np.array(res.y),
         )

@@ -118,6 +118,10 @@ class AccParams:
     terminal_weight: multiplier on the tracking terms of the last step.
     max_iter, osqp_rho, eps_abs, eps_rel: OSQP settings.
     warm_start: reuse the previous solution (False: every solve starts cold, a baseline).
+    shift_warm_start: warm-start from the previous primal and dual solution shifted one step
+        (default False: OSQP's own warm start from the unshifted previous solution; measured,
+        the shift saves ~10 % of the iterations on the benchmark scenario, costs ~13 % more on
+        the braking test, and its numpy glue costs more time than it saves).
     """
 
     horizon_steps: int = 30
@@ -146,6 +150,7 @@ class AccParams:
     terminal_weight: float = 5.0
     max_iter: int = 1000
     warm_start: bool = True
+    shift_warm_start: bool = False
     osqp_rho: float = 3.0
     eps_abs: float = 1.0e-3
     eps_rel: float = 1.0e-3
@@ -461,6 +466,7 @@ class AccController:
         p = self.params
         n = self._n
         self._t_k = p.dt_s * np.arange(1, n + 1)
+        self._t_all = p.dt_s * np.arange(0, n + 1)
         self._sl_s = slice(1, n + 1)
         self._sl_v = slice(n + 2, 2 * n + 2)
         self._sl_a = slice(2 * n + 3, 3 * n + 3)
@@ -629,6 +635,9 @@ class AccController:
             self._max_iter = int(max_iter)
         if not self._warm:
             solver.warm_start(x=self._zeros_x, y=self._zeros_y)
+        elif self._have_good and p.shift_warm_start:
+            x_ws, y_ws = self._shifted(v0)
+            solver.warm_start(x=x_ws, y=y_ws)
         solver.update_vectors(q, lo, up)
         sol = solver.solve()
         status = _OSQP_STATUS.get(sol.status_val, AccStatus.SOLVER_ERROR)
@@ -641,6 +650,8 @@ class AccController:
             solver.warm_start(x=self._zeros_x, y=self._zeros_y)
             return self._fallback(v0, a0, lead, status, sol.iterations, t0, mode)
         self._last_x = x
+        self._last_y = sol.y
+        self._last_v0 = v0
         self._have_good = True
         # the first planned acceleration, clamped to this tick's hard bounds: OSQP meets them
         # only to its tolerance, and the command itself must respect the limits exactly
@@ -677,6 +688,36 @@ class AccController:
             predicted_accel_mps2=x[2 * n1 : 3 * n1],
             max_slack_m=float(x[self._sl_e].max()),
         )
+
+    def _shifted(self, v0: float) -> tuple[np.ndarray, np.ndarray]:
+        """The previous primal/dual solution shifted one step (the last step repeated), the
+        deviation coordinates re-based on the new speed ``v0``."""
+        n = self._n
+        n1 = n + 1
+        x_old = self._last_x
+        x = np.empty_like(x_old)
+        t = self._t_all
+        # absolute displacement and speed of the old plan, one step on
+        s_abs = x_old[0:n1] + self._last_v0 * t
+        v_abs = x_old[n1 : 2 * n1] + self._last_v0
+        x[0 : n1 - 1] = s_abs[1:] - s_abs[1]
+        x[n1 - 1] = x[n1 - 2] + (s_abs[-1] - s_abs[-2])
+        x[0:n1] -= v0 * t
+        x[n1 : 2 * n1 - 1] = v_abs[1:] - v0
+        x[2 * n1 - 1] = v_abs[-1] - v0
+        for lo, hi in ((2 * n1, 3 * n1), (3 * n1, 3 * n1 + n), (3 * n1 + n, 3 * n1 + 2 * n)):
+            x[lo : hi - 1] = x_old[lo + 1 : hi]
+            x[hi - 1] = x_old[hi - 1]
+        y_old = self._last_y
+        y = np.empty_like(y_old)
+        y[0:3] = y_old[0:3]
+        d0, d1 = self._row_dyn, self._row_acc
+        y[d0 : d1 - 3] = y_old[d0 + 3 : d1]
+        y[d1 - 3 : d1] = y_old[d1 - 3 : d1]
+        for lo in (self._row_acc, self._row_spd, self._row_jerk, self._row_gap, self._row_eps):
+            y[lo : lo + n - 1] = y_old[lo + 1 : lo + n]
+            y[lo + n - 1] = y_old[lo + n - 1]
+        return x, y
 
     def _emergency_layer(
         self, accel: float, b_req: float, source: AccSource

@@ -361,3 +361,12 @@ def test_any_finite_state_gives_a_finite_bounded_reported_command(
         assert r.status is not AccStatus.SOLVED
     else:
         assert r.status is AccStatus.SOLVED
+
+
+def test_shifted_warm_start_gives_the_same_commands() -> None:
+    kwargs = dict(ego_v0=25.0, lead_v0=25.0, gap0=40.0, lead_accel=-3.0, duration_s=15.0)
+    plain = simulate(AccParams(), **kwargs)
+    shifted = simulate(AccParams(shift_warm_start=True), **kwargs)
+    assert np.allclose(plain.cmd_mps2, shifted.cmd_mps2, atol=0.05)
+    assert all(r.status is AccStatus.SOLVED for r in shifted.results)
+    # (iterations: not better than OSQP's unshifted warm start here, hence the default)
