@@ -59,6 +59,7 @@ def tokenize(
         count["crlf_line_endings"] = text.count("\r\n")
         text = text.replace("\r\n", "\n")
     lines = text.split("\n")
+    ascii_text = text.isascii()
     has_comments = "/*" in text or "*/" in text
     in_comment = 0  # line where an open multi-line comment started, 0 when none
     # visit only non-blank lines (most lines of the big files are blank); the filter runs in C
@@ -100,21 +101,20 @@ def tokenize(
         toks = raw.split()
         if not toks:
             continue
-        if not raw.isascii():
+        if not ascii_text and not raw.isascii():
             note("non_ascii", i)
         orig = lines[i - 1] if had_comment else raw   # judge the edges on the file's own line
-        c0 = orig[0]
-        if c0 == " " or c0 == "\t":
+        if orig[0] in " \t":
             note("leading_whitespace", i)
-        c1 = orig[-1]
-        if c1 == " " or c1 == "\t":
+        if orig[-1] in " \t":
             note("trailing_whitespace", i)
         if len(toks) > 1:
             core = raw.strip()
-            if " " in core:
-                note("space_delimited", i)
-            if len(core) - sum(map(len, toks)) != len(toks) - 1:
-                note("repeated_delimiters", i)
+            if "\t".join(toks) != core:    # the spec's form is fields joined by single tabs
+                if " " in core:
+                    note("space_delimited", i)
+                if len(core) - sum(map(len, toks)) != len(toks) - 1:
+                    note("repeated_delimiters", i)
         append((i, toks))
     if in_comment:
         raise ParseError(
