@@ -94,7 +94,8 @@ def draw_network(ax, net: rndf.RoadNetwork, default_lane_width_m: float = 3.66,
     if cps:
         xy = np.array([(net.waypoint(c.waypoint_id).x_m, net.waypoint(c.waypoint_id).y_m)
                        for c in cps])
-        ax.plot(xy[:, 0], xy[:, 1], "*", color="tab:green", ms=7, mec="k", mew=0.3, zorder=7)
+        ms = 7 if len(cps) <= MAX_LABELS else 4          # keep big maps readable
+        ax.plot(xy[:, 0], xy[:, 1], "*", color="tab:green", ms=ms, mec="k", mew=0.3, zorder=7)
         if len(cps) <= MAX_LABELS:
             for c, (x, y) in zip(cps, xy, strict=True):
                 ax.annotate(str(c.checkpoint_id), (x, y), textcoords="offset points",
