@@ -68,6 +68,13 @@ def _default_lane_width(args: argparse.Namespace) -> float:
     return float(default_config().map.default_lane_width_m)
 
 
+def _strict(args: argparse.Namespace) -> bool:
+    """``--strict``, or the config's ``map.strict``."""
+    from ssti_plan.config import default_config
+
+    return bool(args.strict) or bool(default_config().map.strict)
+
+
 def _load(name: str, strict: bool):
     """A path, else a built-in map name; ParseError otherwise."""
     import rndf
@@ -145,9 +152,10 @@ def _info(args: argparse.Namespace) -> int:
 
     results: list[dict[str, Any]] = []
     status = EXIT_OK
+    strict = _strict(args)
     for f in args.files:
         try:
-            obj = _load(f, args.strict)
+            obj = _load(f, strict)
         except rndf.ParseError as e:
             print(str(e), file=sys.stderr)
             results.append({"file": f, "error": str(e)})
@@ -172,15 +180,16 @@ def _check(args: argparse.Namespace) -> int:
     import rndf
 
     try:
-        net = _load(args.rndf, args.strict)
-        mission = _load(args.mdf, args.strict)
+        strict = _strict(args)
+        net = _load(args.rndf, strict)
+        mission = _load(args.mdf, strict)
         if not isinstance(net, rndf.RoadNetwork):
             raise rndf.ParseError("expected an RNDF as the first argument, got an MDF",
                                   file=args.rndf, line=0, expected="an RNDF")
         if not isinstance(mission, rndf.Mission):
             raise rndf.ParseError("expected an MDF as the second argument, got an RNDF",
                                   file=args.mdf, line=0, expected="an MDF")
-        result = rndf.check_mission(net, mission, strict=args.strict)
+        result = rndf.check_mission(net, mission, strict=strict)
     except rndf.ParseError as e:
         print(str(e), file=sys.stderr)
         if args.json:
