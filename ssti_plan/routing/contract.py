@@ -38,6 +38,8 @@ if TYPE_CHECKING:
     from ssti_plan.routing.graph import LaneGraph
 
 Engine = Literal["networkx", "astar", "scipy"]
+BIDIRECTIONAL_MIN_NODES = 20_000
+"""The scipy engine searches from both ends at or above this many decision nodes."""
 ENGINES: tuple[str, ...] = ("networkx", "astar", "scipy")
 
 
@@ -243,8 +245,12 @@ class ContractedGraph:
 
     def shortest(
         self, s: int, t: int, excluded: Collection[int] = (), engine: Engine = "networkx",
+        two_sided: bool | None = None,
     ) -> NodePath:
         """Shortest path from node ``s`` to node ``t`` avoiding ``excluded`` nodes.
+
+        two_sided: for the scipy engine, search from both ends (None: when the graph has at
+        least :data:`BIDIRECTIONAL_MIN_NODES` decision nodes).
 
         Raises :class:`Unreachable` with the reason when there is none. ``s == t`` is the
         empty path (cost 0).
@@ -307,27 +313,17 @@ class ContractedGraph:
             mid = [a]
             mid_cost = 0.0
         else:
-            mid, mid_cost = self._search(a, b, excl, bad_chains, engine)
+            mid, mid_cost = self._search(a, b, excl, bad_chains, engine, two_sided)
         nodes = head[:-1] + self._expand(mid, bad_chains) + tail[1:]
         return NodePath(tuple(nodes), head_cost + mid_cost + tail_cost)
 
     def _search(self, a: int, b: int, excl: frozenset[int], bad: set[int],
-                engine: Engine) -> tuple[list[int], float]:
+                engine: Engine, two_sided: bool | None = None) -> tuple[list[int], float]:
         ids = self.graph.ids
         if engine == "scipy":
-            from scipy.sparse.csgraph import dijkstra
-
-            di = self.dense_index
-            m = self.csr(np.fromiter(bad, dtype=np.int64) if bad else None, excl)
-            dist, pred = dijkstra(m, directed=True, indices=int(di[a]), return_predecessors=True)
-            j = int(di[b])
-            if not math.isfinite(dist[j]):
-                raise Unreachable(f"no path from {ids[a]} to {ids[b]}")
-            dn = self.dense_nodes
-            path = [j]
-            while path[-1] != di[a]:
-                path.append(int(pred[path[-1]]))
-            return [int(dn[k]) for k in reversed(path)], float(dist[j])
+            if two_sided is None:
+                two_sided = self.n_nodes >= BIDIRECTIONAL_MIN_NODES
+            return self._scipy_bidirectional(a, b, excl, bad, one_sided=not two_sided)
         import networkx as nx
 
         h = self.nx
@@ -357,6 +353,74 @@ class ContractedGraph:
             return path, float(cost)
         except nx.NetworkXNoPath:
             raise Unreachable(f"no path from {ids[a]} to {ids[b]}") from None
+
+    def _scipy_bidirectional(self, a: int, b: int, excl: frozenset[int], bad: set[int],
+                             one_sided: bool = False) -> tuple[list[int], float]:
+        """Bidirectional Dijkstra with scipy: a forward search from ``a`` and a backward one
+        from ``b`` (on the transposed matrix), both cut at radius ``r``; the best meeting edge
+        ``u -> v`` gives ``D = df[u] + c(u, v) + db[v]``, exact whenever ``D <= 2 r`` (the path
+        edge that crosses D / 2 has both ends within r). The first radius is 0.75 times the
+        straight-line lower bound; a meeting above ``2 r`` gives an upper bound and one exact
+        retry with ``r = D / 2``; no meeting doubles ``r``, then falls back to one unlimited
+        search (which also proves unreachability). Each search explores about half the area a
+        one-sided search would. ``one_sided``: go straight to the unlimited search (cheaper
+        on small graphs, where the O(E) meeting scan and the second search dominate)."""
+        from scipy.sparse.csgraph import dijkstra
+
+        ids = self.graph.ids
+        di = self.dense_index
+        dn = self.dense_nodes
+        if excl or bad:
+            m = self.csr(np.fromiter(bad, dtype=np.int64) if bad else None, excl)
+            mt = m.T.tocsr()
+            rows = np.repeat(np.arange(m.shape[0]), np.diff(m.indptr))
+        else:
+            m, mt, rows = self.csr(), self._csr_t(), self._csr_rows()
+        ia, ib = int(di[a]), int(di[b])
+        xy = self.graph.xy
+        lower = self.graph.heuristic_scale() * math.hypot(float(xy[b, 0] - xy[a, 0]),
+                                                          float(xy[b, 1] - xy[a, 1]))
+        r = max(0.75 * lower, 1e-3)
+        for attempt in range(3 if one_sided else 0, 4):
+            if attempt == 3:  # unlimited one-sided search: exact, and proves unreachability
+                dist, pred = dijkstra(m, directed=True, indices=ia, return_predecessors=True)
+                if not math.isfinite(dist[ib]):
+                    raise Unreachable(f"no path from {ids[a]} to {ids[b]}")
+                path = [ib]
+                while path[-1] != ia:
+                    path.append(int(pred[path[-1]]))
+                return [int(dn[k]) for k in reversed(path)], float(dist[ib])
+            df, pf = dijkstra(m, directed=True, indices=ia, limit=r, return_predecessors=True)
+            db, pb = dijkstra(mt, directed=True, indices=ib, limit=r, return_predecessors=True)
+            tot = df[rows] + m.data + db[m.indices]
+            j = int(np.argmin(tot)) if len(tot) else -1
+            best = float(tot[j]) if j >= 0 else math.inf
+            if math.isfinite(best) and best <= 2.0 * r * (1.0 + 1e-12):
+                u, v = int(rows[j]), int(m.indices[j])
+                fwd = [u]
+                while fwd[-1] != ia:
+                    fwd.append(int(pf[fwd[-1]]))
+                bwd = [v]
+                while bwd[-1] != ib:
+                    bwd.append(int(pb[bwd[-1]]))
+                return [int(dn[k]) for k in (*reversed(fwd), *bwd)], best
+            r = best / 2.0 * (1.0 + 1e-9) if math.isfinite(best) else 2.0 * r
+        raise AssertionError("unreachable")  # pragma: no cover
+
+    def _csr_t(self):
+        mt = self._lazy.get("csr_t")
+        if mt is None:
+            mt = self.csr().T.tocsr()
+            self._lazy["csr_t"] = mt
+        return mt
+
+    def _csr_rows(self) -> np.ndarray:
+        rows = self._lazy.get("csr_rows")
+        if rows is None:
+            m = self.csr()
+            rows = np.repeat(np.arange(m.shape[0]), np.diff(m.indptr))
+            self._lazy["csr_rows"] = rows
+        return rows
 
     def _best_chain(self, u: int, v: int, bad: set[int]) -> int:
         for c in self.pair_chains[(u, v)]:

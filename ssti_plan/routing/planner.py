@@ -81,6 +81,8 @@ class RoutePlanner:
             import scipy.sparse.csgraph  # noqa: F401  (its first import takes ~0.1 s)
 
             c.csr()
+            c._csr_t()
+            c._csr_rows()
         else:
             import networkx  # noqa: F401
 

@@ -13,6 +13,7 @@ from shared_maps import shared_map
 
 import rndf
 from ssti_plan.routing import ENGINES, NoRoute, RoutePlanner
+from ssti_plan.routing.contract import Unreachable
 
 N_PAIRS = 1000
 
@@ -64,3 +65,32 @@ def test_random_pairs_match_scipy(load) -> None:
         assert sum(g.cost[e] for e in steps) == pytest.approx(expect, rel=1e-9, abs=1e-6)
         assert leg.length_m == pytest.approx(sum(g.length_m[e] for e in steps))
     assert reachable > N_PAIRS // 3  # the maps are mostly strongly connected
+
+
+@pytest.mark.parametrize("load", _maps()[:2])
+def test_two_sided_scipy_search_matches_scipy(load) -> None:
+    """The radius-limited search from both ends (used on big maps) is exact, also with
+    excluded nodes; forced on here for maps small enough to check many pairs."""
+    net = load()
+    g = RoutePlanner(net).graph
+    c = g.contracted
+    rng = random.Random(5)
+    ref = _reference_csr(g)
+    for k in range(300):
+        s, t = rng.randrange(g.n_nodes), rng.randrange(g.n_nodes)
+        excl = {rng.randrange(g.n_nodes) for _ in range(k % 4)} - {s, t}
+        if excl:
+            keep = ~np.isin(g.src, list(excl)) & ~np.isin(g.dst, list(excl))
+            m = sp.csr_matrix((g.cost[keep], (g.src[keep], g.dst[keep])), shape=ref.shape)
+        else:
+            m = ref
+        expect = float(dijkstra(m, indices=s)[t])
+        try:
+            got = c.shortest(s, t, excl, engine="scipy", two_sided=True)
+        except Unreachable:
+            assert not np.isfinite(expect)
+            continue
+        assert got.cost == pytest.approx(expect, rel=1e-9, abs=1e-6)
+        assert not set(got.nodes) & excl
+        lookup = g.edge_lookup()
+        assert all((u, v) in lookup for u, v in zip(got.nodes, got.nodes[1:], strict=False))
