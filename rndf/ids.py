@@ -24,7 +24,8 @@ CheckpointId = int
 
 def _ints(text: str, parts: int, what: str, allow_zero_middle: bool = False) -> tuple[int, ...]:
     pieces = text.split(".")
-    if len(pieces) != parts or not all(p.isdigit() and p.isascii() for p in pieces):
+    if len(pieces) != parts or not all(p.isdigit() and p.isascii() and len(p) <= 9
+                                       for p in pieces):
         raise ParseError(
             f"malformed {what} id {text!r}",
             text=text,

@@ -71,6 +71,9 @@ _MDF_KEYWORDS = frozenset(
 )
 
 _HEADER_SCAN_LINES = 50
+_MAX_DIGITS = 9
+"""Longest accepted integer token (ids and counts); longer ones are malformed, which also keeps
+Python's int() digit limit from ever raising."""
 LOCAL_XY_LIMIT_M = 1e7
 """Largest coordinate accepted in a local x/y map [m] (beyond it differences lose precision)."""
 _new_tuple = tuple.__new__  # builds an id named tuple without the Python-level __new__
@@ -152,7 +155,7 @@ class _Base:
             )
 
     def integer(self, line: int, tok: str, what: str, minimum: int = 1) -> int:
-        if not (tok.isascii() and tok.isdigit()):
+        if not (tok.isascii() and tok.isdigit() and len(tok) <= _MAX_DIGITS):
             raise self.err(line, f"malformed {what} {tok!r}", text=tok,
                            expected=f"an integer >= {minimum}")
         v = int(tok)
@@ -174,7 +177,8 @@ class _Base:
 
     def wid(self, line: int, tok: str) -> WaypointId:
         parts = tok.split(".")
-        if len(parts) == 3 and tok.isascii() and tok.replace(".", "").isdigit():
+        if (len(parts) == 3 and tok.isascii() and tok.replace(".", "").isdigit()
+                and max(map(len, parts)) <= _MAX_DIGITS):
             w = _new_tuple(WaypointId, (int(parts[0]), int(parts[1]), int(parts[2])))
             if w.a > 0 and w.c > 0:
                 return w
@@ -184,7 +188,8 @@ class _Base:
 
     def pair_id(self, line: int, tok: str, what: str) -> tuple[int, int]:
         parts = tok.split(".")
-        if len(parts) == 2 and tok.isascii() and parts[0].isdigit() and parts[1].isdigit():
+        if (len(parts) == 2 and tok.isascii() and parts[0].isdigit() and parts[1].isdigit()
+                and max(map(len, parts)) <= _MAX_DIGITS):
             a, b = int(parts[0]), int(parts[1])
             if a > 0:
                 return a, b
@@ -306,7 +311,8 @@ class _RndfParser(_Base):
             rests = [t[cut:] for t in ids_tok]
             joined = "".join(rests)
             if ([t[:cut] for t in ids_tok].count(prefix) == len(ids_tok)
-                    and joined.isascii() and joined.isdigit() and min(map(len, rests)) > 0):
+                    and joined.isascii() and joined.isdigit() and min(map(len, rests)) > 0
+                    and max(map(len, rests)) <= _MAX_DIGITS):
                 try:
                     v1 = list(map(float, [ts[1] for ts in toks]))
                     v2 = list(map(float, [ts[2] for ts in toks]))

@@ -28,7 +28,7 @@ def test_waypoint_id_parse_print_order() -> None:
 
 
 @pytest.mark.parametrize("text", ["1.2", "1.2.3.4", "a.b.c", "1..3", "0.1.1", "1.1.0", "",
-                                  "+1.1.1", " 1.1.1", "1.1.1 ", "١.1.1"])
+                                  "+1.1.1", " 1.1.1", "1.1.1 ", "١.1.1", "1.1." + "9" * 5000])
 def test_waypoint_id_malformed(text: str) -> None:
     with pytest.raises(ParseError, match="malformed waypoint id"):
         WaypointId.parse(text)

@@ -63,7 +63,8 @@ def mutated(draw) -> str:
             if toks:
                 k = draw(st.integers(0, len(toks) - 1))
                 toks[k] = draw(st.sampled_from(["0", "-1", "1.2", "1.2.3", "x", "1e400", "",
-                                                "end_lane", "lane", "1.0.1", "99.99.99"]))
+                                                "end_lane", "lane", "1.0.1", "99.99.99",
+                                                "9" * 5000, "1.1." + "7" * 5000, "1" * 10]))
                 lines[i] = "\t".join(toks) + "\n"
     return "".join(lines)
 
