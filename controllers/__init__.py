@@ -16,6 +16,7 @@ from controllers.acc import (
     LeadState,
     braking_jerk_limit_mps3,
     required_decel_mps2,
+    time_to_collision_s,
 )
 from controllers.path import TrackPath, wrap_angle_rad
 from controllers.profiles import (
@@ -61,5 +62,6 @@ __all__ = [
     "lqr_gains",
     "required_decel_mps2",
     "speed_envelope",
+    "time_to_collision_s",
     "wrap_angle_rad",
 ]

@@ -47,6 +47,7 @@ __all__ = [
     "LeadState",
     "braking_jerk_limit_mps3",
     "required_decel_mps2",
+    "time_to_collision_s",
 ]
 
 TIME_GAP_RANGE_S = (0.8, 2.2)  # ISO 15622 selectable time-gap range
@@ -113,6 +114,7 @@ class AccParams:
     far_gap_m: a lead farther than this is ignored (pure speed tracking) [m].
     emergency_decel_mps2: deceleration of the emergency layer (positive) [m/s^2].
     emergency_margin_m: gap kept at standstill behind the lead by the emergency layer [m].
+    emergency_ttc_s: the emergency layer also acts below this time to collision [s].
     fallback_decel_mps2: braking used when the QP fails (positive) [m/s^2].
     w_*: cost weights; slack_weight is quadratic, slack_weight_linear linear (exact penalty).
     terminal_weight: multiplier on the tracking terms of the last step.
@@ -139,6 +141,7 @@ class AccParams:
     far_gap_m: float = 200.0
     emergency_decel_mps2: float = 8.0
     emergency_margin_m: float = 1.0
+    emergency_ttc_s: float = 1.0
     fallback_decel_mps2: float = 3.0
     w_gap: float = 0.2
     w_rel_speed: float = 1.0
@@ -229,6 +232,7 @@ class AccResult:
     iterations: OSQP iterations (0 when the QP was not run).
     solve_time_s: wall time of the QP update and solve incl. glue [s].
     required_decel_mps2: constant deceleration needed to stop behind the lead [m/s^2].
+    time_to_collision_s: gap / closing speed at constant speeds [s] (inf when not closing).
     predicted_gap_m / predicted_speed_mps / predicted_accel_mps2: the QP's plan over
         k = 0..N (empty when the QP failed).
     max_slack_m: largest safe-gap slack in the plan [m] (0 when feasible).
@@ -241,6 +245,7 @@ class AccResult:
     iterations: int
     solve_time_s: float
     required_decel_mps2: float = 0.0
+    time_to_collision_s: float = math.inf
     predicted_gap_m: np.ndarray = field(default_factory=lambda: np.zeros(0))
     predicted_speed_mps: np.ndarray = field(default_factory=lambda: np.zeros(0))
     predicted_accel_mps2: np.ndarray = field(default_factory=lambda: np.zeros(0))
@@ -292,6 +297,14 @@ def required_decel_mps2(
         if t_meet <= t_l:
             b = max(b, b1)
     return b
+
+
+def time_to_collision_s(ego_speed_mps: float, lead: LeadState) -> float:
+    """Gap over closing speed at constant speeds [s]; ``inf`` when the gap is not closing."""
+    closing = ego_speed_mps - lead.speed_mps
+    if closing <= 0.0:
+        return math.inf
+    return max(lead.gap_m, 0.0) / closing
 
 
 class AccController:
@@ -662,10 +675,12 @@ class AccController:
         accel = min(max(accel, a_min_k), max(a_max_k, a_min_k))
         source = AccSource.QP if mode is AccMode.FOLLOW else AccSource.CRUISE
         b_req = 0.0
+        ttc = math.inf
         gap = np.zeros(0)
         if lead is not None:
             b_req = required_decel_mps2(v0, lead, p.emergency_margin_m)
-            accel, source = self._emergency_layer(accel, b_req, source)
+            ttc = time_to_collision_s(v0, lead)
+            accel, source = self._emergency_layer(accel, b_req, ttc, source)
             gap = np.empty(self._n + 1)
             gap[0] = lead.gap_m
             gap[1:] = sl - x[self._sl_s] - v0 * t
@@ -683,6 +698,7 @@ class AccController:
             iterations=sol.iterations,
             solve_time_s=time.perf_counter() - t0,
             required_decel_mps2=b_req,
+            time_to_collision_s=ttc,
             predicted_gap_m=gap,
             predicted_speed_mps=x[n1 : 2 * n1] + v0,
             predicted_accel_mps2=x[2 * n1 : 3 * n1],
@@ -720,12 +736,15 @@ class AccController:
         return x, y
 
     def _emergency_layer(
-        self, accel: float, b_req: float, source: AccSource
+        self, accel: float, b_req: float, ttc: float, source: AccSource
     ) -> tuple[float, AccSource]:
-        """Hard braking when the comfort limits cannot keep the car behind the lead."""
+        """Hard braking when the comfort limits cannot keep the car behind the lead (required
+        deceleration above the comfort limit, or time to collision below emergency_ttc_s);
+        latched until the required deceleration falls below half the comfort limit."""
         p = self.params
         comfort = -p.accel_min_mps2
-        if b_req > comfort or (self._in_emergency and b_req > 0.5 * comfort):
+        trigger = b_req > comfort or ttc < p.emergency_ttc_s
+        if trigger or (self._in_emergency and b_req > 0.5 * comfort):
             self._in_emergency = True
             decel = min(p.emergency_decel_mps2, max(1.2 * b_req, comfort))
             return min(accel, -decel), AccSource.EMERGENCY
@@ -753,11 +772,13 @@ class AccController:
         accel = min(accel, 0.0)
         source = AccSource.FALLBACK
         b_req = 0.0
+        ttc = math.inf
         if lead is not None and all(
             math.isfinite(x) for x in (v, lead.gap_m, lead.speed_mps, lead.accel_mps2)
         ):
             b_req = required_decel_mps2(v, lead, p.emergency_margin_m)
-            accel, src = self._emergency_layer(accel, b_req, source)
+            ttc = time_to_collision_s(v, lead)
+            accel, src = self._emergency_layer(accel, b_req, ttc, source)
             source = src
         if v <= 0.0:
             accel = min(accel, 0.0)
@@ -770,4 +791,5 @@ class AccController:
             iterations=iterations,
             solve_time_s=time.perf_counter() - t0,
             required_decel_mps2=b_req,
+            time_to_collision_s=ttc,
         )

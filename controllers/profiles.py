@@ -632,19 +632,22 @@ class _CurveGovernor:
         to_cap = p._calc_velocity(v0, a0, min(v_c, v0))
         return min(excess_stop, max(self._excess_along(to_cap, s0), -1.0)), v_c
 
+    def _binding_cap(self, s0: float, v0: float, a0: float) -> float:
+        """The lowest cap [m/s] within the full-limit stopping distance from (s0, v0, a0)."""
+        stop = self.p._calc_velocity(v0, a0, 0.0)
+        d_stop = float(stop.at_time(stop.duration)[0][0])
+        i0 = min(int(np.searchsorted(self.s, s0, side="left")), len(self.s) - 1)
+        i1 = int(np.searchsorted(self.s, s0 + d_stop, side="right"))
+        return float(np.min(self.cap[i0 : max(i1, i0 + 1)]))
+
     def _safe(self, s0: float, v0: float, a0: float) -> bool:
-        """The stricter test used for accepting a step: the brake-to-cap witness alone.
+        """The test used for accepting a step: the brake-to-cap witness alone.
 
         Accepting a step only when braking to the binding cap works (not merely braking to a
         stop) keeps the car from arriving at a curve still braking hard, which with a jerk
         limit would undershoot the cap."""
-        p = self.p
-        stop = p._calc_velocity(v0, a0, 0.0)
-        d_stop = float(stop.at_time(stop.duration)[0][0])
-        i0 = min(int(np.searchsorted(self.s, s0, side="left")), len(self.s) - 1)
-        i1 = int(np.searchsorted(self.s, s0 + d_stop, side="right"))
-        v_c = float(np.min(self.cap[i0 : max(i1, i0 + 1)]))
-        to_cap = p._calc_velocity(v0, a0, min(v_c, v0))
+        v_c = self._binding_cap(s0, v0, a0)
+        to_cap = self.p._calc_velocity(v0, a0, min(v_c, v0))
         return self._excess_along(to_cap, s0) <= 1e-6
 
     def _target(self, s0: float, v0: float) -> float:
@@ -672,7 +675,7 @@ class _CurveGovernor:
                 break
             chosen = None
             v_tgt = self._target(s, v)
-            v_c = self._witness(s, v, a)[1]
+            v_c = self._binding_cap(s, v, a)
             # preference order: towards the envelope, hold, brake to the binding cap, stop
             for v_goal in (v_tgt, min(v, v_tgt), min(v_c, v_tgt), 0.0):
                 traj = p._calc_velocity(v, a, max(v_goal, 0.0), p._traj)

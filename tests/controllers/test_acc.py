@@ -370,3 +370,21 @@ def test_shifted_warm_start_gives_the_same_commands() -> None:
     assert np.allclose(plain.cmd_mps2, shifted.cmd_mps2, atol=0.05)
     assert all(r.status is AccStatus.SOLVED for r in shifted.results)
     # (iterations: not better than OSQP's unshifted warm start here, hence the default)
+
+
+def test_time_to_collision_triggers_and_is_reported() -> None:
+    from controllers import time_to_collision_s
+
+    assert time_to_collision_s(20.0, LeadState(30.0, 10.0)) == pytest.approx(3.0)
+    assert time_to_collision_s(10.0, LeadState(30.0, 12.0)) == math.inf
+    p = AccParams()
+    # 4 m at 4.2 m/s closing: TTC 0.95 s, while the required deceleration (2.9 m/s^2) alone
+    # would stay within the comfort limit
+    lead = LeadState(4.0, 9.8, 0.0)
+    assert required_decel_mps2(14.0, lead, p.emergency_margin_m) < -p.accel_min_mps2
+    r = AccController(p).step(14.0, 0.0, 20.0, lead)
+    assert r.time_to_collision_s == pytest.approx(4.0 / 4.2)
+    assert r.source is AccSource.EMERGENCY
+    calm = AccController(p).step(14.0, 0.0, 20.0, LeadState(30.0, 9.8, 0.0))
+    assert calm.time_to_collision_s == pytest.approx(30.0 / 4.2)
+    assert calm.source is AccSource.QP
