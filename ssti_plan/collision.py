@@ -13,16 +13,19 @@ whole swept footprint: no contact between samples is missed. The cover is conser
 (L/2) sin(|dyaw|/2) laterally when the heading changes; keep dyaw per sample small (it is for
 normal driving at 10 Hz) for tight clearances.
 
-Moving obstacles are predicted on the tick's time grid and swept the same way per interval.
-They are checked in *space-time*: interval k of the ego and of every mover are placed at
-z = k * ``Z_SPACING_M`` (boxes 1 m tall), so the fcl broadphase and narrowphase only pair the same
-interval. Two swept boxes overlapping in the same interval is conservative (the two objects need
-not be at the overlap at the same instant; the error is bounded by the per-interval displacement).
+Moving obstacles are predicted on the tick's time grid and swept the same way per interval;
+interval k of the ego is compared with interval k of each mover only (the pairs are indexed
+directly, pruned by a numpy separating-axis test, and collided by fcl). Two swept boxes
+overlapping in the same interval is conservative: the two objects need not be at the overlap at
+the same instant (the error is bounded by the per-interval displacements).
 
 The safety margin inflates the obstacles (boxes grow by the margin on every side; polygons are
-offset with mitred corners), so every ``check`` is one fcl ``collide`` of the ego's interval
-boxes (its own small DynamicAABBTree) against the inflated-obstacle trees built once per tick in
-``set_obstacles``, and one fcl ``distance`` against the un-inflated trees.
+offset with mitred corners); ``set_obstacles`` builds, once per tick, the fcl objects and the
+DynamicAABBTree of the inflated static obstacles. ``check`` is two-level: boxes covering
+``group_intervals`` intervals each go through that tree, and only touching groups are checked
+interval by interval. The minimum distance (to the true, un-inflated obstacles) is found by
+branch and bound: numpy separating-axis lower bounds for all (interval, obstacle) pairs, then
+exact fcl distances in increasing order of the bound until the bound exceeds the best distance.
 
 ``ShapelyCollisionChecker`` implements the same check with shapely (STRtree + polygons): the
 side-by-side baseline and an independent reference in the tests.
@@ -40,15 +43,13 @@ import shapely
 
 from ssti_plan.perception.types import (
     FloatArray,
+    IntArray,
     Obstacle,
     ObstacleBox,
     ObstaclePolygon,
     _frozen_array,
     box_corners_xy,
 )
-
-Z_SPACING_M = 1000.0
-"""Vertical spacing of the time intervals in the space-time check of moving obstacles [m]."""
 
 _BOX_HEIGHT_M = 1.0
 _TIME_TOL_S = 1e-6
@@ -340,27 +341,121 @@ def _manager(objs: list[fcl.CollisionObject]) -> fcl.DynamicAABBTreeCollisionMan
     return m
 
 
+def _one_box(
+    box: FloatArray, z_m: float, height_m: float
+) -> tuple[fcl.CollisionObject, fcl.Box]:
+    """An fcl box object for (cx, cy, yaw, length, width) at height z_m, and its geometry
+    (the handle fcl results refer to)."""
+    g = fcl.Box(float(box[3]), float(box[4]), height_m)
+    o = fcl.CollisionObject(g)
+    o.setTranslation(np.array([box[0], box[1], z_m]))
+    h = 0.5 * float(box[2])
+    o.setQuatRotation(np.array([math.cos(h), 0.0, 0.0, math.sin(h)]))
+    return o, g
+
+
+def _group_boxes(fine: FloatArray, starts: IntArray) -> FloatArray:
+    """Boxes (G, 5) containing the boxes ``fine`` (K, 5) of each group [starts[g],
+    starts[g+1]), oriented like the group's middle box."""
+    corners = box_corners_xy(fine[:, 0], fine[:, 1], fine[:, 2], fine[:, 3], fine[:, 4])
+    n = len(fine)
+    ends = np.append(starts[1:], n)
+    mid = (starts + ends - 1) // 2
+    yaw = fine[mid, 2]
+    lab = np.repeat(np.arange(len(starts)), ends - starts)
+    c = np.cos(yaw)[lab][:, None]
+    s = np.sin(yaw)[lab][:, None]
+    a = c * corners[..., 0] + s * corners[..., 1]  # (K, 4)
+    b = -s * corners[..., 0] + c * corners[..., 1]
+    a0 = np.minimum.reduceat(a.min(axis=1), starts)
+    a1 = np.maximum.reduceat(a.max(axis=1), starts)
+    b0 = np.minimum.reduceat(b.min(axis=1), starts)
+    b1 = np.maximum.reduceat(b.max(axis=1), starts)
+    am, bm = 0.5 * (a0 + a1), 0.5 * (b0 + b1)
+    cg, sg = np.cos(yaw), np.sin(yaw)
+    return np.column_stack((cg * am - sg * bm, sg * am + cg * bm, yaw, a1 - a0, b1 - b0))
+
+
+def _sat_gap(a: FloatArray, b: FloatArray) -> FloatArray:
+    """Separating-axis lower bound [m] of the distance between boxes ``a`` and ``b``
+    (broadcastable (..., 5) arrays of cx, cy, yaw, length, width): the largest gap between the
+    two projections on the four face normals, 0 when they overlap on all four. Exact when the
+    nearest features are a vertex and a face; never larger than the true distance.
+
+    On an axis u the projection of a box is its centre's +- (half_length |u . u_box| +
+    half_width |u . n_box|), so no corners are needed."""
+    dx = b[..., 0] - a[..., 0]
+    dy = b[..., 1] - a[..., 1]
+    ca, sa = np.cos(a[..., 2]), np.sin(a[..., 2])
+    cb, sb = np.cos(b[..., 2]), np.sin(b[..., 2])
+    cos_ab = np.abs(ca * cb + sa * sb)  # |cos(yaw_a - yaw_b)|
+    sin_ab = np.abs(sa * cb - ca * sb)
+    hla, hwa = 0.5 * a[..., 3], 0.5 * a[..., 4]
+    hlb, hwb = 0.5 * b[..., 3], 0.5 * b[..., 4]
+    g1 = np.abs(dx * ca + dy * sa) - hla - (hlb * cos_ab + hwb * sin_ab)  # a's length axis
+    g2 = np.abs(-dx * sa + dy * ca) - hwa - (hlb * sin_ab + hwb * cos_ab)  # a's width axis
+    g3 = np.abs(dx * cb + dy * sb) - hlb - (hla * cos_ab + hwa * sin_ab)  # b's length axis
+    g4 = np.abs(-dx * sb + dy * cb) - hwb - (hla * sin_ab + hwa * cos_ab)  # b's width axis
+    return np.maximum(np.maximum(np.maximum(g1, g2), np.maximum(g3, g4)), 0.0)
+
+
+def _bounding_box(ob: Obstacle) -> FloatArray:
+    """(cx, cy, yaw, length, width) of a box containing the obstacle (the box itself, or a
+    polygon's axis-aligned bounding box)."""
+    if isinstance(ob, ObstacleBox):
+        return np.array([ob.x_m, ob.y_m, ob.yaw_rad, ob.length_m, ob.width_m])
+    lo = ob.vertices_xy.min(axis=0)
+    hi = ob.vertices_xy.max(axis=0)
+    return np.array([0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1]), 0.0, hi[0] - lo[0],
+                     hi[1] - lo[1]])
+
+
+def _pairs(
+    cd: fcl.CollisionData, group_of: dict[int, int], owner_of: dict[int, int]
+) -> set[tuple[int, int]]:
+    """(group, obstacle owner) of every contact of a group-vs-obstacles collide."""
+    out = set()
+    for c in cd.result.contacts:
+        if id(c.o1) in group_of:
+            out.add((group_of[id(c.o1)], owner_of[id(c.o2)]))
+        else:
+            out.add((group_of[id(c.o2)], owner_of[id(c.o1)]))
+    return out
+
+
 class CollisionChecker:
     """Trajectory collision checker (python-fcl).
 
     Per tick: ``set_obstacles(static, moving, times_s)`` builds the broadphase trees (inflated
     and plain) once; then ``check(trajectory)`` any number of times. Moving obstacles are
     ``PredictedObstacle`` sampled on ``times_s``; trajectories checked against them must be
-    sampled on (a prefix of) the same grid.
+    sampled on (a prefix of) the same grid. group_intervals: intervals per first-level box of
+    the two-level check (see ``check``).
     """
 
-    def __init__(self, dims: VehicleDims | None = None, safety_margin_m: float = 0.3) -> None:
+    def __init__(
+        self,
+        dims: VehicleDims | None = None,
+        safety_margin_m: float = 0.3,
+        group_intervals: int = 6,
+    ) -> None:
         if not (math.isfinite(safety_margin_m) and safety_margin_m >= 0.0):
             raise ValueError(f"CollisionChecker.safety_margin_m must be >= 0, got {safety_margin_m}")
+        if group_intervals < 1:
+            raise ValueError(f"CollisionChecker.group_intervals must be >= 1, got {group_intervals}")
         self.dims = dims or VehicleDims()
         self.safety_margin_m = float(safety_margin_m)
+        self.group_intervals = int(group_intervals)
         self._static_ids: list[str] = []
         self._moving_ids: list[str] = []
         self._geom_owner: dict[int, int] = {}  # id(fcl geometry) -> obstacle index
-        self._static_infl = _manager([])
-        self._static_plain = _manager([])
-        self._moving_infl = _manager([])
-        self._moving_plain = _manager([])
+        self._static_tree = _manager([])
+        self._static_infl_objs: dict[int, list[fcl.CollisionObject]] = {}
+        self._static_plain_objs: dict[int, list[fcl.CollisionObject]] = {}
+        self._static_boxes: FloatArray = np.zeros((0, 5))
+        self._moving_boxes: FloatArray = np.zeros((0, 0, 5))
+        self._moving_boxes_infl: FloatArray = np.zeros((0, 0, 5))
+        self._mover_objs: dict[tuple[int, int, bool], fcl.CollisionObject] = {}
         self._keep: list[object] = []  # fcl objects must outlive their managers
         self._times_s: FloatArray = np.zeros(0)
         self._static: tuple[Obstacle, ...] = ()
@@ -409,28 +504,31 @@ class CollisionChecker:
         self._keep = []
         margin = self.safety_margin_m
         infl: list[fcl.CollisionObject] = []
-        plain: list[fcl.CollisionObject] = []
+        self._static_infl_objs = {}
+        self._static_plain_objs = {}
+        static_boxes = []
         for k, ob in enumerate(static):
-            for grown, out in ((_inflate(ob, margin), infl), (ob, plain)):
-                out.extend(self._static_objects(grown, k))
-        self._static_infl = _manager(infl)
-        self._static_plain = _manager(plain)
-        nst = len(static)
-        minfl: list[fcl.CollisionObject] = []
-        mplain: list[fcl.CollisionObject] = []
-        for j, mv in enumerate(moving):
-            for pad, out in ((margin, minfl), (0.0, mplain)):
-                boxes = swept_boxes(mv.x_m, mv.y_m, mv.yaw_rad, mv.length_m, mv.width_m, 0.0, pad)
-                out.extend(self._box_objects(boxes, nst + j, space_time=True))
-        self._moving_infl = _manager(minfl)
-        self._moving_plain = _manager(mplain)
-        self._keep = [infl, plain, minfl, mplain]
+            self._static_infl_objs[k] = self._static_objects(_inflate(ob, margin), k)
+            self._static_plain_objs[k] = self._static_objects(ob, None)
+            infl.extend(self._static_infl_objs[k])
+            static_boxes.append(_bounding_box(ob))
+        self._static_boxes = np.array(static_boxes).reshape(-1, 5)
+        self._static_tree = _manager(infl)
+        self._keep = infl
+        plain_boxes = [swept_boxes(mv.x_m, mv.y_m, mv.yaw_rad, mv.length_m, mv.width_m)
+                       for mv in moving]
+        infl_boxes = [swept_boxes(mv.x_m, mv.y_m, mv.yaw_rad, mv.length_m, mv.width_m, 0.0, margin)
+                      for mv in moving]
+        n_iv = max(times.size - 1, 1) if moving else 0
+        self._moving_boxes = np.array(plain_boxes).reshape(len(moving), n_iv, 5)
+        self._moving_boxes_infl = np.array(infl_boxes).reshape(len(moving), n_iv, 5)
+        self._mover_objs = {}
 
     def _static_objects(self, ob: Obstacle, owner: int | None) -> list[fcl.CollisionObject]:
         """fcl objects of a static obstacle; registered as ``owner``'s unless owner is None."""
         if isinstance(ob, ObstacleBox):
             box = np.array([[ob.x_m, ob.y_m, ob.yaw_rad, ob.length_m, ob.width_m]])
-            return self._box_objects(box, owner, space_time=False)
+            return self._box_objects(box, owner)
         out = []
         for piece in _polygon_pieces(shapely.Polygon(ob.vertices_xy)):
             g = _prism_convex(piece, 0.0)
@@ -439,21 +537,11 @@ class CollisionChecker:
             out.append(fcl.CollisionObject(g))
         return out
 
-    def _box_objects(
-        self, boxes: FloatArray, owner: int | None, space_time: bool
-    ) -> list[fcl.CollisionObject]:
-        """fcl objects for boxes (K, 5); in space-time interval k sits at z = k Z_SPACING_M."""
-        q = _quat_z(boxes[:, 2])
-        t = np.zeros((len(boxes), 3))
-        t[:, :2] = boxes[:, :2]
-        if space_time:
-            t[:, 2] = np.arange(len(boxes)) * Z_SPACING_M
+    def _box_objects(self, boxes: FloatArray, owner: int | None) -> list[fcl.CollisionObject]:
+        """fcl objects for boxes (K, 5); registered as ``owner``'s unless owner is None."""
         out = []
         for k in range(len(boxes)):
-            g = fcl.Box(boxes[k, 3], boxes[k, 4], _BOX_HEIGHT_M)
-            o = fcl.CollisionObject(g)
-            o.setTranslation(t[k])
-            o.setQuatRotation(q[k])
+            o, g = _one_box(boxes[k], 0.0, _BOX_HEIGHT_M)
             if owner is not None:
                 self._geom_owner[id(g)] = owner
             out.append(o)
@@ -473,69 +561,107 @@ class CollisionChecker:
             )
 
     def check(self, traj: Trajectory) -> CollisionResult:
-        """Check one trajectory against the obstacles set for this tick."""
+        """Check one trajectory against the obstacles set for this tick.
+
+        Static obstacles: the interval boxes are grouped ``group_intervals`` at a time into
+        boxes that contain them; the group boxes are collided with the inflated-obstacle tree
+        (fcl DynamicAABBTree, built in ``set_obstacles``), and only the intervals of touching
+        groups are collided one by one (fcl narrowphase). Moving obstacles: interval k of the
+        ego meets interval k of each mover only, so the pairs are indexed directly; a
+        separating-axis test in numpy prunes them and fcl collides the survivors. Distance:
+        separating-axis lower bounds of all (interval, obstacle) pairs (numpy), then exact fcl
+        distances in increasing order of the bound until the bound exceeds the best distance
+        found (branch and bound: usually one or two fcl calls)."""
         self._check_times(traj)
         d = self.dims
-        boxes = swept_boxes(traj.x_m, traj.y_m, traj.yaw_rad, d.length_m, d.width_m,
-                            d.centre_offset_m)
-        interval_of: dict[int, int] = {}  # id(ego fcl geometry) -> interval index
-        checks = []
-        if self._static:
-            ego = self._ego_objects(boxes, False, interval_of)
-            checks.append((_manager(ego), self._static_infl, self._static_plain, ego))
-        if self._moving:
-            ego = self._ego_objects(boxes, True, interval_of)
-            checks.append((_manager(ego), self._moving_infl, self._moving_plain, ego))
-        contacts: set[tuple[int, int]] = set()  # (interval, obstacle index)
-        min_d = math.inf
-        closest: int | None = None
+        fine = swept_boxes(traj.x_m, traj.y_m, traj.yaw_rad, d.length_m, d.width_m,
+                           d.centre_offset_m)
+        n_int = len(fine)
+        fine_objs: dict[int, fcl.CollisionObject] = {}
+
+        def fine_obj(k: int) -> fcl.CollisionObject:
+            if k not in fine_objs:
+                fine_objs[k] = _one_box(fine[k], 0.0, _BOX_HEIGHT_M)[0]
+            return fine_objs[k]
+
+        contacts: set[tuple[int, int]] = set()
         n_cand = 0
-        for ego_mgr, infl, plain, _ego in checks:
+        req = fcl.CollisionRequest()
+        # (lower bound, interval, owner, plain objects) candidates for the distance
+        bounds: list[tuple[FloatArray, FloatArray, list[int]]] = []
+        if self._static:
+            g_starts = np.arange(0, n_int, self.group_intervals)
+            g_ends = np.minimum(g_starts + self.group_intervals, n_int)
+            groups = _group_boxes(fine, g_starts)
+            gobjs = []
+            gof: dict[int, int] = {}  # id(group geometry) -> group
+            for g in range(len(groups)):
+                o, geom = _one_box(groups[g], 0.0, _BOX_HEIGHT_M)
+                gobjs.append(o)
+                gof[id(geom)] = g
+            gmgr = _manager(gobjs)
             cd = fcl.CollisionData(request=self._req)
-            infl.collide(ego_mgr, cd, fcl.defaultCollisionCallback)
-            n_cand += len(cd.result.contacts)
-            for c in cd.result.contacts:
-                contacts.add(self._pair(c.o1, c.o2, interval_of))
-            dd = fcl.DistanceData()
-            plain.distance(ego_mgr, dd, fcl.defaultDistanceCallback)
-            dist = float(dd.result.min_distance)
-            if dist < 0.5 * Z_SPACING_M:
-                dist = max(dist, 0.0)
-                if dist < min_d:
-                    min_d = dist
-                    closest = self._pair(dd.result.o1, dd.result.o2, interval_of)[1]
+            self._static_tree.collide(gmgr, cd, fcl.defaultCollisionCallback)
+            for g, owner in sorted(_pairs(cd, gof, self._geom_owner)):
+                n_cand += 1
+                for k in range(int(g_starts[g]), int(g_ends[g])):
+                    if (k, owner) in contacts:
+                        continue
+                    for ob in self._static_infl_objs[owner]:
+                        if fcl.collide(fine_obj(k), ob, req, fcl.CollisionResult()) > 0:
+                            contacts.add((k, owner))
+                            break
+            lb = _sat_gap(fine[None, :, :], self._static_boxes[:, None, :])  # (M, K)
+            bounds.append((lb, np.arange(n_int), list(range(len(self._static)))))
+        if self._moving:
+            n_k = min(n_int, self._moving_boxes.shape[1])
+            gap = _sat_gap(fine[None, :n_k, :], self._moving_boxes_infl[:, :n_k, :])
+            for j, k in zip(*np.nonzero(gap <= 0.0), strict=True):
+                n_cand += 1
+                ob = self._mover_obj(int(j), int(k), inflated=True)
+                if fcl.collide(fine_obj(int(k)), ob, req, fcl.CollisionResult()) > 0:
+                    contacts.add((int(k), len(self._static) + int(j)))
+            lb = _sat_gap(fine[None, :n_k, :], self._moving_boxes[:, :n_k, :])
+            owners = list(range(len(self._static), len(self._static) + len(self._moving)))
+            bounds.append((lb, np.arange(n_k), owners))
+        best = math.inf
+        closest: int | None = None
+        dist_req = fcl.DistanceRequest()
+        if bounds:
+            lbs = np.concatenate([b[0].ravel() for b in bounds])
+            tags = np.concatenate([np.full(b[0].size, i) for i, b in enumerate(bounds)])
+            offsets = np.cumsum([0] + [b[0].size for b in bounds])
+            for idx in np.argsort(lbs, kind="stable").tolist():
+                if not lbs[idx] < best:
+                    break
+                layer = int(tags[idx])
+                j, k = divmod(idx - int(offsets[layer]), bounds[layer][0].shape[1])
+                owner = bounds[layer][2][j]
+                if owner < len(self._static):
+                    objs = self._static_plain_objs[owner]
+                else:
+                    objs = [self._mover_obj(owner - len(self._static), k, inflated=False)]
+                for ob in objs:
+                    dist = max(float(fcl.distance(fine_obj(k), ob, dist_req,
+                                                  fcl.DistanceResult())), 0.0)
+                    if dist < best:
+                        best, closest = dist, owner
         first = self._refine(traj, *min(contacts)) if contacts else None
         return CollisionResult(
             collides=bool(contacts),
             first_contact=first,
-            min_distance_m=min_d,
+            min_distance_m=best,
             closest_obstacle_id=self._id_of(closest) if closest is not None else None,
             n_candidates=n_cand,
         )
 
-    def _ego_objects(
-        self, boxes: FloatArray, space_time: bool, interval_of: dict[int, int]
-    ) -> list[fcl.CollisionObject]:
-        q = _quat_z(boxes[:, 2])
-        t = np.zeros((len(boxes), 3))
-        t[:, :2] = boxes[:, :2]
-        if space_time:
-            t[:, 2] = np.arange(len(boxes)) * Z_SPACING_M
-        out = []
-        for k in range(len(boxes)):
-            g = fcl.Box(boxes[k, 3], boxes[k, 4], _BOX_HEIGHT_M)
-            o = fcl.CollisionObject(g)
-            o.setTranslation(t[k])
-            o.setQuatRotation(q[k])
-            interval_of[id(g)] = k
-            out.append(o)
-        return out
-
-    def _pair(self, g1: object, g2: object, interval_of: dict[int, int]) -> tuple[int, int]:
-        """(interval index, obstacle index) of an fcl result's two geometries."""
-        if id(g1) in interval_of:
-            return interval_of[id(g1)], self._geom_owner[id(g2)]
-        return interval_of[id(g2)], self._geom_owner[id(g1)]
+    def _mover_obj(self, j: int, k: int, inflated: bool) -> fcl.CollisionObject:
+        """The fcl object of mover j's swept box over interval k (created on first use)."""
+        key = (j, k, inflated)
+        if key not in self._mover_objs:
+            boxes = self._moving_boxes_infl if inflated else self._moving_boxes
+            self._mover_objs[key] = _one_box(boxes[j, k], 0.0, _BOX_HEIGHT_M)[0]
+        return self._mover_objs[key]
 
     def _id_of(self, owner: int) -> str:
         nst = len(self._static_ids)
@@ -557,13 +683,13 @@ class CollisionChecker:
             mv.length_m + 2.0 * margin,
             mv.width_m + 2.0 * margin,
         ]])
-        return self._box_objects(box, owner, space_time=False)
+        return self._box_objects(box, owner)
 
     def _collides_at(self, traj: Trajectory, k: int, f: float, owner: int) -> bool:
         """Does the footprint at fraction f of interval k touch the inflated obstacle?"""
         d = self.dims
         cx, cy, yaw = _footprint_at(traj, d, k, f)
-        ego = self._box_objects(np.array([[cx, cy, yaw, d.length_m, d.width_m]]), None, False)[0]
+        ego = _one_box(np.array([cx, cy, yaw, d.length_m, d.width_m]), 0.0, _BOX_HEIGHT_M)[0]
         req = fcl.CollisionRequest()
         for ob in self._obstacle_objects_at(owner, k, f):
             if fcl.collide(ego, ob, req, fcl.CollisionResult()) > 0:
