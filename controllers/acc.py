@@ -30,6 +30,7 @@ import enum
 import math
 import time
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 import osqp
@@ -233,9 +234,9 @@ class AccResult:
     solve_time_s: wall time of the QP update and solve incl. glue [s].
     required_decel_mps2: constant deceleration needed to stop behind the lead [m/s^2].
     time_to_collision_s: gap / closing speed at constant speeds [s] (inf when not closing).
-    predicted_gap_m / predicted_speed_mps / predicted_accel_mps2: the QP's plan over
-        k = 0..N (empty when the QP failed).
-    max_slack_m: largest safe-gap slack in the plan [m] (0 when feasible).
+    plan_x, plan_v0_mps, plan_gap0_m, plan_lead_rel_m: the raw QP solution and what is needed
+        to read it; use the properties predicted_gap_m / predicted_speed_mps /
+        predicted_accel_mps2 (k = 0..N, empty when the QP failed) and max_slack_m.
     """
 
     accel_cmd_mps2: float
@@ -246,15 +247,50 @@ class AccResult:
     solve_time_s: float
     required_decel_mps2: float = 0.0
     time_to_collision_s: float = math.inf
-    predicted_gap_m: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    predicted_speed_mps: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    predicted_accel_mps2: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    max_slack_m: float = 0.0
+    # the raw plan; the predicted_* views are computed on first access (keeps the tick cheap)
+    plan_x: np.ndarray = field(default_factory=lambda: np.zeros(0), repr=False)
+    plan_v0_mps: float = 0.0
+    plan_gap0_m: float | None = None
+    plan_lead_rel_m: np.ndarray | None = field(default=None, repr=False)
 
     @property
     def success(self) -> bool:
         """True when the command comes from a solved QP."""
         return self.status.success
+
+    @cached_property
+    def _n1(self) -> int:
+        return (self.plan_x.size - 3) // 5 + 1 if self.plan_x.size else 0
+
+    @cached_property
+    def predicted_speed_mps(self) -> np.ndarray:
+        """Planned speed, k = 0..N [m/s] (empty when the QP failed)."""
+        n1 = self._n1
+        return self.plan_x[n1 : 2 * n1] + self.plan_v0_mps
+
+    @cached_property
+    def predicted_accel_mps2(self) -> np.ndarray:
+        """Planned acceleration, k = 0..N [m/s^2] (empty when the QP failed)."""
+        n1 = self._n1
+        return self.plan_x[2 * n1 : 3 * n1]
+
+    @cached_property
+    def predicted_gap_m(self) -> np.ndarray:
+        """Planned gap to the predicted lead, k = 0..N [m] (empty without a lead or plan)."""
+        if self.plan_lead_rel_m is None or self.plan_gap0_m is None or not self._n1:
+            return np.zeros(0)
+        gap = np.empty(self._n1)
+        gap[0] = self.plan_gap0_m
+        gap[1:] = self.plan_lead_rel_m - self.plan_x[1 : self._n1]
+        return gap
+
+    @cached_property
+    def max_slack_m(self) -> float:
+        """Largest safe-gap slack in the plan [m] (0 when the safe gap is kept)."""
+        n1 = self._n1
+        if not n1:
+            return 0.0
+        return float(self.plan_x[3 * n1 + n1 - 1 :].max())
 
 
 def braking_jerk_limit_mps3(params: AccParams, speed_mps: float | np.ndarray) -> np.ndarray:
@@ -501,21 +537,6 @@ class AccController:
         self._zeros_y = np.zeros(self._m)
         self._bounds_relaxed = True  # forces the first fill
 
-    def _lead_path(self, lead: LeadState) -> tuple[np.ndarray, np.ndarray]:
-        """Predicted lead position [m] (from the ego's current position) and speed [m/s],
-        k = 1..N: constant speed, or constant deceleration until it stops."""
-        t = self._t_k
-        vl0 = max(lead.speed_mps, 0.0)
-        al = min(lead.accel_mps2, 0.0)
-        if al < -1e-9:
-            tc = np.minimum(t, vl0 / -al)
-            vl = vl0 + al * tc
-            sl = lead.gap_m + tc * (vl0 + 0.5 * al * tc)
-        else:
-            vl = np.full(self._n, vl0)
-            sl = lead.gap_m + vl0 * t
-        return sl, vl
-
     def _reachable_bounds(
         self, v0: float, a0: float, jb: float
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -622,15 +643,24 @@ class AccController:
         lo[1] = up[1] = 0.0  # speed deviation from v0
         lo[2] = up[2] = a0
         self._set_state_bounds(v0, a0, v_set)
-        sl = vl = None
         t = self._t_k
+        rel = None
         if lead is not None:
-            sl, vl = self._lead_path(lead)
-            up[self._r_gap] = sl - p.safe_standstill_gap_m - v0 * (t + p.safe_time_gap_s)
-            c = sl - p.standstill_gap_m - v0 * (t + p.time_gap_s)
+            # the lead's predicted position relative to cruising at v0: sL_k - v0 t_k
+            vl0 = max(lead.speed_mps, 0.0)
+            al = min(lead.accel_mps2, 0.0)
+            if al < -1e-9:
+                tc = np.minimum(t, vl0 / -al)
+                rel = lead.gap_m + tc * (vl0 + 0.5 * al * tc) - v0 * t
+                dv_rel = self._q_rel_v * (vl0 + al * tc - v0)
+            else:
+                rel = lead.gap_m + (vl0 - v0) * t
+                dv_rel = (vl0 - v0) * self._q_rel_v
+            up[self._r_gap] = rel - (p.safe_standstill_gap_m + v0 * p.safe_time_gap_s)
+            c = rel - (p.standstill_gap_m + v0 * p.time_gap_s)
             # gradient of w_gap (c - s~ - h v~)^2 + w_rel (v~ - (vL - v0))^2 (P holds the rest)
             q[self._sl_s] = self._q_gap_s * c
-            q[self._sl_v] = self._q_gap_v * c + self._q_rel_v * (vl - v0)
+            q[self._sl_v] = self._q_gap_v * c + dv_rel
         else:
             up[self._r_gap] = OSQP_INFTY
             q[self._sl_s] = 0.0
@@ -676,20 +706,15 @@ class AccController:
         source = AccSource.QP if mode is AccMode.FOLLOW else AccSource.CRUISE
         b_req = 0.0
         ttc = math.inf
-        gap = np.zeros(0)
         if lead is not None:
             b_req = required_decel_mps2(v0, lead, p.emergency_margin_m)
             ttc = time_to_collision_s(v0, lead)
             accel, source = self._emergency_layer(accel, b_req, ttc, source)
-            gap = np.empty(self._n + 1)
-            gap[0] = lead.gap_m
-            gap[1:] = sl - x[self._sl_s] - v0 * t
         else:
             self._in_emergency = False
         if v0 <= 0.0 and accel < 0.0 and a0 >= 0.0:
             accel = 0.0  # at standstill: hold, never plan to roll backwards
         self._last_cmd = accel
-        n1 = self._n + 1
         return AccResult(
             accel_cmd_mps2=accel,
             status=status,
@@ -699,10 +724,10 @@ class AccController:
             solve_time_s=time.perf_counter() - t0,
             required_decel_mps2=b_req,
             time_to_collision_s=ttc,
-            predicted_gap_m=gap,
-            predicted_speed_mps=x[n1 : 2 * n1] + v0,
-            predicted_accel_mps2=x[2 * n1 : 3 * n1],
-            max_slack_m=float(x[self._sl_e].max()),
+            plan_x=x,
+            plan_v0_mps=v0,
+            plan_gap0_m=lead.gap_m if lead is not None else None,
+            plan_lead_rel_m=rel,
         )
 
     def _shifted(self, v0: float) -> tuple[np.ndarray, np.ndarray]:
