@@ -2,7 +2,8 @@
 
 Choice: a **transverse Mercator projection (``+proj=tmerc``, the exact Poder/Engsager
 ellipsoidal algorithm of PROJ) on the WGS84 ellipsoid with scale factor 1, its central meridian and
-origin at the midpoint of the map's latitude/longitude bounding box** (rounded to 1e-6 degrees).
+origin at the midpoint of the map's latitude/longitude bounding box** (rounded to 1e-6 degrees;
+the parser leaves points more than 1 degree from the median point out of the box).
 x points east, y north, in metres; heading angles are measured counter-clockwise from +x (ENU yaw).
 
 Why: the map is conformal (angles and headings are true), and the scale error grows only as

@@ -20,7 +20,7 @@ import numpy as np
 
 from rndf._gc import gc_paused
 from rndf.errors import ParseError, ParseWarning
-from rndf.frame import LocalFrame, looks_local_xy
+from rndf.frame import LOCAL_XY_RADIUS, LocalFrame, looks_local_xy
 from rndf.ids import LaneId, SpotId, WaypointId
 from rndf.lexer import TokenLine, tokenize
 from rndf.model import (
@@ -727,8 +727,25 @@ class _RndfParser(_Base):
                 raise self.err(self.lines[j], f"coordinate out of range at {self.ids[j]}: "
                                f"{self.c1[j]} {self.c2[j]}", text=f"{self.c1[j]} {self.c2[j]}",
                                expected="latitude in [-90, 90] and longitude in [-180, 180]")
-            frame = LocalFrame.centred_on(c1, c2)
+            far = np.zeros(c1.shape, dtype=bool)
+            if c1.size:
+                m1, m2 = np.median(c1), np.median(c2)
+                far = (np.abs(c1 - m1) > LOCAL_XY_RADIUS) | (np.abs(c2 - m2) > LOCAL_XY_RADIUS)
+            # centre on the map proper: outliers (warned below) must not move the frame
+            frame = LocalFrame.centred_on(c1[~far], c2[~far])
             xs, ys = frame.to_local(c1, c2)
+            if c1.size:
+                bad = ~(np.isfinite(xs) & np.isfinite(ys))
+                if bad.any():
+                    j = int(np.argmax(bad))
+                    raise self.err(self.lines[j], f"coordinate of {self.ids[j]} cannot be "
+                                   f"projected: {self.c1[j]} {self.c2[j]}",
+                                   text=f"{self.c1[j]} {self.c2[j]}",
+                                   expected="a point within a few degrees of the map")
+                for j in np.nonzero(far)[0][:20].tolist():
+                    self.warn(self.lines[j], "outlier_coordinate",
+                              f"{self.ids[j]} at {self.c1[j]} {self.c2[j]} is more than 1 degree "
+                              "from the rest of the map")
         if local:
             pts = make_waypoints(self.ids, None, None, xs.tolist(), ys.tolist(), self.lines)
         else:

@@ -213,3 +213,18 @@ def test_local_xy_coordinate_out_of_range() -> None:
             "1.1.3\t1e300\t5.0\nend_lane\nend_segment\nend_file\n")
     with pytest.raises(ParseError, match=r"^l\.rndf:11: coordinate out of range at 1\.1\.3"):
         rndf.parse_rndf(text, filename="l.rndf")
+
+
+def test_outlier_coordinate_is_warned(tiny_rndf_text: str) -> None:
+    text = apply(tiny_rndf_text, [("set", 18, "1.1.2\t38.0\t-7.999")])    # a lost digit
+    net = rndf.parse_rndf(text, filename="o.rndf")
+    assert [(w.line, w.code) for w in net.warnings] == [(18, "outlier_coordinate")]
+    with pytest.raises(ParseError, match=r"^o\.rndf:18: .*more than 1 degree"):
+        rndf.parse_rndf(text, filename="o.rndf", strict=True)
+
+
+def test_unprojectable_coordinate(tiny_rndf_text: str) -> None:
+    # 90 degrees of longitude from the map: the transverse Mercator cannot represent it
+    text = apply(tiny_rndf_text, [("set", 18, "1.1.2\t0.0\t13.0")])
+    with pytest.raises(ParseError, match=r"^u\.rndf:18: coordinate of 1\.1\.2 cannot be projected"):
+        rndf.parse_rndf(text, filename="u.rndf")
