@@ -356,47 +356,57 @@ def _one_box(
 
 def _group_boxes(fine: FloatArray, starts: IntArray) -> FloatArray:
     """Boxes (G, 5) containing the boxes ``fine`` (K, 5) of each group [starts[g],
-    starts[g+1]), oriented like the group's middle box."""
-    corners = box_corners_xy(fine[:, 0], fine[:, 1], fine[:, 2], fine[:, 3], fine[:, 4])
+    starts[g+1]), oriented like the group's middle box. On an axis u a box spans its centre's
+    projection +- (half_length |u . u_box| + half_width |u . n_box|)."""
     n = len(fine)
     ends = np.append(starts[1:], n)
-    mid = (starts + ends - 1) // 2
-    yaw = fine[mid, 2]
+    yaw = fine[(starts + ends - 1) // 2, 2]
     lab = np.repeat(np.arange(len(starts)), ends - starts)
-    c = np.cos(yaw)[lab][:, None]
-    s = np.sin(yaw)[lab][:, None]
-    a = c * corners[..., 0] + s * corners[..., 1]  # (K, 4)
-    b = -s * corners[..., 0] + c * corners[..., 1]
-    a0 = np.minimum.reduceat(a.min(axis=1), starts)
-    a1 = np.maximum.reduceat(a.max(axis=1), starts)
-    b0 = np.minimum.reduceat(b.min(axis=1), starts)
-    b1 = np.maximum.reduceat(b.max(axis=1), starts)
-    am, bm = 0.5 * (a0 + a1), 0.5 * (b0 + b1)
     cg, sg = np.cos(yaw), np.sin(yaw)
+    c, s = cg[lab], sg[lab]
+    cf, sf = np.cos(fine[:, 2]), np.sin(fine[:, 2])
+    cos_d = np.abs(c * cf + s * sf)
+    sin_d = np.abs(s * cf - c * sf)
+    hl, hw = 0.5 * fine[:, 3], 0.5 * fine[:, 4]
+    a = c * fine[:, 0] + s * fine[:, 1]
+    b = c * fine[:, 1] - s * fine[:, 0]
+    ea = hl * cos_d + hw * sin_d
+    eb = hl * sin_d + hw * cos_d
+    a0 = np.minimum.reduceat(a - ea, starts)
+    a1 = np.maximum.reduceat(a + ea, starts)
+    b0 = np.minimum.reduceat(b - eb, starts)
+    b1 = np.maximum.reduceat(b + eb, starts)
+    am, bm = 0.5 * (a0 + a1), 0.5 * (b0 + b1)
     return np.column_stack((cg * am - sg * bm, sg * am + cg * bm, yaw, a1 - a0, b1 - b0))
 
 
+def _box_terms(boxes: FloatArray) -> FloatArray:
+    """Per box (..., 6): cx, cy, cos yaw, sin yaw, half length, half width (for ``_sat_gap``)."""
+    return np.stack((boxes[..., 0], boxes[..., 1], np.cos(boxes[..., 2]), np.sin(boxes[..., 2]),
+                     0.5 * boxes[..., 3], 0.5 * boxes[..., 4]), axis=-1)
+
+
 def _sat_gap(a: FloatArray, b: FloatArray) -> FloatArray:
-    """Separating-axis lower bound [m] of the distance between boxes ``a`` and ``b``
-    (broadcastable (..., 5) arrays of cx, cy, yaw, length, width): the largest gap between the
-    two projections on the four face normals, 0 when they overlap on all four. Exact when the
-    nearest features are a vertex and a face; never larger than the true distance.
+    """Separating-axis lower bound [m] of the distance between boxes ``a`` and ``b``, given as
+    broadcastable ``_box_terms`` arrays: the largest gap
+    between the two projections on the four face normals, 0 when they overlap on all four.
+    Exact when the nearest features are a vertex and a face; never larger than the true
+    distance.
 
     On an axis u the projection of a box is its centre's +- (half_length |u . u_box| +
     half_width |u . n_box|), so no corners are needed."""
     dx = b[..., 0] - a[..., 0]
     dy = b[..., 1] - a[..., 1]
-    ca, sa = np.cos(a[..., 2]), np.sin(a[..., 2])
-    cb, sb = np.cos(b[..., 2]), np.sin(b[..., 2])
+    ca, sa, hla, hwa = a[..., 2], a[..., 3], a[..., 4], a[..., 5]
+    cb, sb = b[..., 2], b[..., 3]
+    hlb, hwb = b[..., 4], b[..., 5]
     cos_ab = np.abs(ca * cb + sa * sb)  # |cos(yaw_a - yaw_b)|
     sin_ab = np.abs(sa * cb - ca * sb)
-    hla, hwa = 0.5 * a[..., 3], 0.5 * a[..., 4]
-    hlb, hwb = 0.5 * b[..., 3], 0.5 * b[..., 4]
-    g1 = np.abs(dx * ca + dy * sa) - hla - (hlb * cos_ab + hwb * sin_ab)  # a's length axis
-    g2 = np.abs(-dx * sa + dy * ca) - hwa - (hlb * sin_ab + hwb * cos_ab)  # a's width axis
-    g3 = np.abs(dx * cb + dy * sb) - hlb - (hla * cos_ab + hwa * sin_ab)  # b's length axis
-    g4 = np.abs(-dx * sb + dy * cb) - hwb - (hla * sin_ab + hwa * cos_ab)  # b's width axis
-    return np.maximum(np.maximum(np.maximum(g1, g2), np.maximum(g3, g4)), 0.0)
+    g = np.abs(dx * ca + dy * sa) - hla - (hlb * cos_ab + hwb * sin_ab)  # a's length axis
+    g = np.maximum(g, np.abs(dy * ca - dx * sa) - hwa - (hlb * sin_ab + hwb * cos_ab))
+    g = np.maximum(g, np.abs(dx * cb + dy * sb) - hlb - (hla * cos_ab + hwa * sin_ab))
+    g = np.maximum(g, np.abs(dy * cb - dx * sb) - hwb - (hla * sin_ab + hwa * cos_ab))
+    return np.maximum(g, 0.0)
 
 
 def _bounding_box(ob: Obstacle) -> FloatArray:
@@ -453,6 +463,9 @@ class CollisionChecker:
         self._static_infl_objs: dict[int, list[fcl.CollisionObject]] = {}
         self._static_plain_objs: dict[int, list[fcl.CollisionObject]] = {}
         self._static_boxes: FloatArray = np.zeros((0, 5))
+        self._static_terms: FloatArray = np.zeros((0, 6))
+        self._moving_terms: FloatArray = np.zeros((0, 0, 6))
+        self._moving_terms_infl: FloatArray = np.zeros((0, 0, 6))
         self._moving_boxes: FloatArray = np.zeros((0, 0, 5))
         self._moving_boxes_infl: FloatArray = np.zeros((0, 0, 5))
         self._mover_objs: dict[tuple[int, int, bool], fcl.CollisionObject] = {}
@@ -513,6 +526,7 @@ class CollisionChecker:
             infl.extend(self._static_infl_objs[k])
             static_boxes.append(_bounding_box(ob))
         self._static_boxes = np.array(static_boxes).reshape(-1, 5)
+        self._static_terms = _box_terms(self._static_boxes)
         self._static_tree = _manager(infl)
         self._keep = infl
         plain_boxes = [swept_boxes(mv.x_m, mv.y_m, mv.yaw_rad, mv.length_m, mv.width_m)
@@ -522,6 +536,8 @@ class CollisionChecker:
         n_iv = max(times.size - 1, 1) if moving else 0
         self._moving_boxes = np.array(plain_boxes).reshape(len(moving), n_iv, 5)
         self._moving_boxes_infl = np.array(infl_boxes).reshape(len(moving), n_iv, 5)
+        self._moving_terms = _box_terms(self._moving_boxes)
+        self._moving_terms_infl = _box_terms(self._moving_boxes_infl)
         self._mover_objs = {}
 
     def _static_objects(self, ob: Obstacle, owner: int | None) -> list[fcl.CollisionObject]:
@@ -551,8 +567,8 @@ class CollisionChecker:
         if not self._moving:
             return
         n = traj.n
-        if n > self._times_s.size or not np.allclose(
-            traj.t_s, self._times_s[:n], rtol=0.0, atol=_TIME_TOL_S
+        if n > self._times_s.size or float(np.max(np.abs(traj.t_s - self._times_s[:n]))) > (
+            _TIME_TOL_S
         ):
             raise ValueError(
                 "check: with moving obstacles the trajectory must be sampled on (a prefix of) "
@@ -577,6 +593,7 @@ class CollisionChecker:
         fine = swept_boxes(traj.x_m, traj.y_m, traj.yaw_rad, d.length_m, d.width_m,
                            d.centre_offset_m)
         n_int = len(fine)
+        fine_t = _box_terms(fine)
         fine_objs: dict[int, fcl.CollisionObject] = {}
 
         def fine_obj(k: int) -> fcl.CollisionObject:
@@ -611,17 +628,18 @@ class CollisionChecker:
                         if fcl.collide(fine_obj(k), ob, req, fcl.CollisionResult()) > 0:
                             contacts.add((k, owner))
                             break
-            lb = _sat_gap(fine[None, :, :], self._static_boxes[:, None, :])  # (M, K)
+            lb = _sat_gap(fine_t[None, :, :], self._static_terms[:, None, :])  # (M, K)
             bounds.append((lb, np.arange(n_int), list(range(len(self._static)))))
         if self._moving:
             n_k = min(n_int, self._moving_boxes.shape[1])
-            gap = _sat_gap(fine[None, :n_k, :], self._moving_boxes_infl[:, :n_k, :])
+            mv_t = self._moving_terms[:, :n_k, :]
+            lb = _sat_gap(fine_t[None, :n_k, :], mv_t)
+            gap = _sat_gap(fine_t[None, :n_k, :], self._moving_terms_infl[:, :n_k, :])
             for j, k in zip(*np.nonzero(gap <= 0.0), strict=True):
                 n_cand += 1
                 ob = self._mover_obj(int(j), int(k), inflated=True)
                 if fcl.collide(fine_obj(int(k)), ob, req, fcl.CollisionResult()) > 0:
                     contacts.add((int(k), len(self._static) + int(j)))
-            lb = _sat_gap(fine[None, :n_k, :], self._moving_boxes[:, :n_k, :])
             owners = list(range(len(self._static), len(self._static) + len(self._moving)))
             bounds.append((lb, np.arange(n_k), owners))
         best = math.inf
