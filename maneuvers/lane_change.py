@@ -85,6 +85,34 @@ class Obstacle:
                          self.semi_d_m], dtype=float)
 
 
+def inflate_ellipse(a_m: float, b_m: float, r_m: float, samples: int = 720) -> tuple[float, float]:
+    """Semi-axes (a + k r, b + k r), k >= 1 minimal, of an ellipse that contains the ellipse
+    (a, b) grown by a disc of radius r (its Minkowski sum with the disc).
+
+    k = 1 is exact for a circle but NOT conservative for an eccentric ellipse (the grown
+    shape bulges beyond (a + r, b + r) near the ends of the major axis); k is found by
+    bisection on a dense boundary sample, plus 1 mm of slack.
+    """
+    if r_m <= 0:
+        return a_m, b_m
+    t = np.linspace(0.0, 2.0 * np.pi, samples, endpoint=False)
+    nx, ny = b_m * np.cos(t), a_m * np.sin(t)
+    scale = r_m / np.hypot(nx, ny)
+    px = a_m * np.cos(t) + scale * nx
+    py = b_m * np.sin(t) + scale * ny
+
+    def inside(k: float) -> bool:
+        return bool(np.all((px / (a_m + k * r_m)) ** 2 + (py / (b_m + k * r_m)) ** 2 <= 1.0))
+
+    lo, hi = 1.0, 1.0 + max(a_m, b_m) / min(a_m, b_m)
+    if inside(lo):
+        return a_m + r_m + 1e-3, b_m + r_m + 1e-3
+    for _ in range(40):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (lo, mid) if inside(mid) else (mid, hi)
+    return a_m + hi * r_m + 1e-3, b_m + hi * r_m + 1e-3
+
+
 @dataclass(frozen=True)
 class LaneChangeConfig:
     """Formulation and solver settings of ``LaneChangePlanner`` (fixed at build time).
@@ -227,6 +255,7 @@ class LaneChangePlanner:
         cfg, veh = self.config, self.vehicle
         n, nz, nu, m = cfg.horizon_steps, N_STATES, N_CONTROLS, cfg.max_obstacles
         centres, disc_r = veh.disc_cover(cfg.n_vehicle_discs)
+        self._disc_radius = disc_r
         corners = veh.corner_offsets()
         L = veh.wheelbase_m
         dt = cfg.dt_s
@@ -280,8 +309,8 @@ class LaneChangePlanner:
                 o = p_obs[6 * j: 6 * j + 6]
                 so = o[0] + o[2] * t_k
                 do = o[1] + o[3] * t_k
-                a = o[4] + disc_r + cfg.obstacle_margin_m
-                b = o[5] + disc_r + cfg.obstacle_margin_m
+                a = o[4]  # already grown by the disc radius + margin (inflate_ellipse)
+                b = o[5]
                 for c in centres:
                     es = (z[0] + c * ca.cos(mu) - so) / a
                     ed = (d + c * ca.sin(mu) - do) / b
@@ -345,6 +374,8 @@ class LaneChangePlanner:
         lay = self._layout
         self._zidx = np.array([np.arange(lay.nw)[lay.z_index(k)] for k in range(n + 1)])
         uidx = np.array([np.arange(lay.nw)[lay.u_index(k)] for k in range(n)])
+        self._uidx = uidx
+        self._kappa_guess: np.ndarray | None = None
         src = np.arange(lay.nw)
         for k in range(n + 1):
             src[self._zidx[k]] = self._zidx[min(k + 1, n)]
@@ -468,8 +499,10 @@ class LaneChangePlanner:
         obs[:, 1] = PARKED_OFFSET_M
         obs[:, 4] = 1.0
         obs[:, 5] = 1.0
+        grow = self._disc_radius + cfg.obstacle_margin_m
         for j, o in enumerate(request.obstacles):
             obs[j] = o.as_array()
+            obs[j, 4], obs[j, 5] = inflate_ellipse(o.semi_s_m, o.semi_d_m, grow)
         p = np.concatenate([x0, kappa, dref, lo, hi, [request.target_speed_mps], term, obs.ravel()])
         return p, s_pred, float(length)
 
@@ -479,11 +512,24 @@ class LaneChangePlanner:
         if self._warm is not None:
             w = self._warm["x"][self._w_shift_src]
         else:
+            # cold: a kinematically consistent guess along the lateral reference (heading
+            # from its slope, steering from its curvature); an inconsistent guess (mu = 0
+            # while d moves) stalls IPOPT's line search at low speed
             w = np.zeros(lay.nw)
             v = max(x0[3], 0.0)
-            z = np.column_stack([s_pred, p_dref, np.zeros(lay.n + 1), np.full(lay.n + 1, v),
-                                 np.zeros(lay.n + 1), np.zeros(lay.n + 1)])
+            ds = np.maximum(np.diff(s_pred), 1e-3)
+            slope = np.diff(p_dref) / ds
+            mu = np.arctan(np.concatenate([slope, slope[-1:]]))
+            dmu = np.diff(mu) / ds
+            kappa = self._kappa_guess if self._kappa_guess is not None else 0.0
+            steer = np.arctan(self.vehicle.wheelbase_m * (np.concatenate([dmu, dmu[-1:]]) + kappa))
+            steer = np.clip(steer, -self.vehicle.max_steer_rad, self.vehicle.max_steer_rad)
+            z = np.column_stack([s_pred, p_dref, mu, np.full(lay.n + 1, v), steer,
+                                 np.zeros(lay.n + 1)])
             w[self._zidx] = z
+            rate = np.clip(np.diff(steer) / self.config.dt_s, -self.vehicle.max_steer_rate_radps,
+                           self.vehicle.max_steer_rate_radps)
+            w[self._uidx[:, 0]] = rate
         w[self._zidx[0]] = x0
         return w
 
@@ -529,6 +575,8 @@ class LaneChangePlanner:
                               f"corridor {width + 2 * cfg.corridor_margin_m:.3f} m wide is narrower "
                               f"than the vehicle ({self.vehicle.width_m} m) plus margins")
         dref = p[self._p_offset("dref"): self._p_offset("dref") + lay.n + 1]
+        kap = p[self._p_offset("kappa"): self._p_offset("kappa") + lay.n]
+        self._kappa_guess = np.concatenate([kap, kap[-1:]])
         use_warm = warm_start and self._warm is not None and self._warm.get("solver") == name
         if not use_warm:
             self._warm = None
