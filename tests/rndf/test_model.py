@@ -156,3 +156,18 @@ def test_gc_state_is_restored(tiny_rndf_text: str) -> None:
         assert not gc.isenabled()          # a caller's disabled GC stays disabled
     finally:
         gc.enable()
+
+
+def test_load_encodings(tmp_path, tiny_rndf_text: str) -> None:
+    bom = tmp_path / "bom.rndf"
+    bom.write_bytes(b"\xef\xbb\xbf" + tiny_rndf_text.encode())
+    assert rndf.load(bom, strict=True).name == "tiny"
+    latin = tmp_path / "latin.rndf"
+    latin.write_bytes(tiny_rndf_text.replace("Main_St", "Stra\xdfe").encode("latin-1"))
+    net = rndf.load(latin)
+    assert net.segment(1).name == "Stra\xdfe"
+    assert ("non_utf8", 1) in {(w.code, w.line) for w in net.warnings}
+    with pytest.raises(ParseError, match=r"latin\.rndf:1: file is not UTF-8"):
+        rndf.load(latin, strict=True)
+    with pytest.raises(ParseError, match=r":0: cannot read file"):
+        rndf.load(tmp_path)                                   # a directory
