@@ -42,7 +42,7 @@ from ssti_plan.perception.types import BoxFit, Cluster, FloatArray, IntArray
 class BoxFitConfig:
     """Box-fit parameters.
 
-    coarse_step_rad, fine_step_rad: heading search steps [rad].
+    coarse_step_rad, fine_step_rad: heading search steps [rad] (fine 0: no fine search).
     closeness_floor_m: d0 of the closeness score [m] (caps one point's weight).
     thin_m: visible extent below which an axis counts as unseen [m].
     prior_length_m, prior_width_m: assumed vehicle dimensions for unseen depth [m].
@@ -55,8 +55,8 @@ class BoxFitConfig:
     min_side_points: a side with fewer points does not count as seen.
     """
 
-    coarse_step_rad: float = math.radians(3.0)
-    fine_step_rad: float = math.radians(0.25)
+    coarse_step_rad: float = math.radians(5.0)
+    fine_step_rad: float = math.radians(1.0)
     closeness_floor_m: float = 0.02
     thin_m: float = 0.25
     prior_length_m: float = 4.5
@@ -69,11 +69,12 @@ class BoxFitConfig:
     min_side_points: int = 3
 
     def __post_init__(self) -> None:
+        if self.fine_step_rad < 0.0:
+            raise ValueError(f"BoxFitConfig.fine_step_rad must be >= 0, got {self.fine_step_rad}")
         if self.refine_passes < 0:
             raise ValueError(f"BoxFitConfig.refine_passes must be >= 0, got {self.refine_passes}")
         for name in (
             "coarse_step_rad",
-            "fine_step_rad",
             "closeness_floor_m",
             "thin_m",
             "prior_length_m",
@@ -97,10 +98,11 @@ def _closeness(
     s = np.sin(th)
     a = c * x + s * y  # (A, N)
     b = -s * x + c * y
-    a_hi = np.maximum.reduceat(a, starts, axis=1)[:, labels]
-    a_lo = np.minimum.reduceat(a, starts, axis=1)[:, labels]
-    b_hi = np.maximum.reduceat(b, starts, axis=1)[:, labels]
-    b_lo = np.minimum.reduceat(b, starts, axis=1)[:, labels]
+    sizes = np.diff(np.append(starts, a.shape[1]))
+    a_hi = np.repeat(np.maximum.reduceat(a, starts, axis=1), sizes, axis=1)
+    a_lo = np.repeat(np.minimum.reduceat(a, starts, axis=1), sizes, axis=1)
+    b_hi = np.repeat(np.maximum.reduceat(b, starts, axis=1), sizes, axis=1)
+    b_lo = np.repeat(np.minimum.reduceat(b, starts, axis=1), sizes, axis=1)
     da = np.minimum(a_hi - a, a - a_lo)
     db = np.minimum(b_hi - b, b - b_lo)
     d = np.maximum(np.minimum(da, db), d0)
@@ -181,10 +183,13 @@ def fit_boxes(clusters: Sequence[Cluster], config: BoxFitConfig | None = None) -
     coarse = np.arange(0.0, math.pi / 2, cfg.coarse_step_rad)
     score = _closeness(x, y, coarse, starts, labels, cfg.closeness_floor_m)
     best = coarse[np.argmax(score, axis=0)]  # (K,)
-    offsets = np.arange(-cfg.coarse_step_rad, cfg.coarse_step_rad, cfg.fine_step_rad)
-    fine = best[None, :] + offsets[:, None]  # (F, K)
-    score = _closeness(x, y, fine[:, labels], starts, labels, cfg.closeness_floor_m)
-    theta = fine[np.argmax(score, axis=0), np.arange(len(clusters))]
+    if cfg.fine_step_rad > 0.0:
+        offsets = np.arange(-cfg.coarse_step_rad, cfg.coarse_step_rad, cfg.fine_step_rad)
+        fine = best[None, :] + offsets[:, None]  # (F, K)
+        score = _closeness(x, y, fine[:, labels], starts, labels, cfg.closeness_floor_m)
+        theta = fine[np.argmax(score, axis=0), np.arange(len(clusters))]
+    else:
+        theta = best
     sensor = np.array([c.sensor_xy for c in clusters]) - origins
     for _ in range(cfg.refine_passes):
         theta = _refine_heading(x, y, theta, starts, labels, sensor)
