@@ -500,7 +500,13 @@ class _RndfParser(_Base):
             self.i += 1
             k = ts[0]
             if k[0].isdigit():
-                praw.append((ln, ts))
+                # take the whole run of point lines at once (they are the bulk of a file)
+                j = start = self.i - 1
+                n = self.n
+                while j < n and t[j][1][0][0].isdigit():
+                    j += 1
+                praw.extend(t[start:j])
+                self.i = j
             elif k == "end_lane":
                 break
             elif k == "exit":
