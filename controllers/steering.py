@@ -42,6 +42,7 @@ class SteeringParams:
     search_window_m: how far around the last reference point the projection searches [m];
     cusp_switch_speed_mps / cusp_switch_distance_m: a move counts as finished (switch to the
     next one) when the car is within this distance of its cusp and slower than this speed.
+    steer_settle_tol_rad: the command counts as settled within this angle of its goal [rad].
     """
 
     wheelbase_m: float = 2.8
@@ -53,6 +54,7 @@ class SteeringParams:
     search_window_m: float = 10.0
     cusp_switch_speed_mps: float = 0.3
     cusp_switch_distance_m: float = 0.5
+    steer_settle_tol_rad: float = 0.05
 
     def __post_init__(self) -> None:
         for name in (
@@ -64,6 +66,7 @@ class SteeringParams:
             "search_window_m",
             "cusp_switch_speed_mps",
             "cusp_switch_distance_m",
+            "steer_settle_tol_rad",
         ):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0.0):
@@ -98,6 +101,9 @@ class SteeringCommand:
     index: path sample at or before the reference point; s_m: its arc length [m];
     segment: current move; direction: its gear (+1/-1);
     at_segment_end: the car is at the move's end (cusp or path end).
+    steer_settled: the rate limit no longer holds the wheels back from the wanted angle (at a
+        cusp, hold the car until this is true: turning the wheels at standstill keeps the
+        next move from starting with the wrong lock).
     """
 
     steer_rad: float
@@ -110,6 +116,7 @@ class SteeringCommand:
     segment: int
     direction: int
     at_segment_end: bool
+    steer_settled: bool = True
 
 
 class SteeringController:
@@ -159,9 +166,23 @@ class SteeringController:
             fk = float(f_in[k])
         return int(i[k]), fk
 
-    def step(self, x_m: float, y_m: float, yaw_rad: float, speed_mps: float, dt_s: float) -> SteeringCommand:
-        """Steering command for the rear-axle pose (x, y, yaw) at ``speed_mps`` (signed or
-        not, the gear comes from the path) over the next ``dt_s`` [s]."""
+    def step(
+        self,
+        x_m: float,
+        y_m: float,
+        yaw_rad: float,
+        speed_mps: float,
+        dt_s: float,
+        gear: int | None = None,
+    ) -> SteeringCommand:
+        """Steering command for the rear-axle pose (x [m], y [m], yaw [rad]) at ``speed_mps``
+        [m/s] (its sign is ignored: the gear comes from the path) over the next ``dt_s`` [s].
+
+        The controller moves on to the next move (past a cusp) when the car is slow and, if
+        ``gear`` (the gear the speed profile drives now, +1/-1) is given, that gear is the next
+        move's and not the current one's; without ``gear``, when the car is within
+        ``cusp_switch_distance_m`` of the cusp.
+        """
         p = self.params
         path = self.path
         if not all(math.isfinite(v) for v in (x_m, y_m, yaw_rad, speed_mps, dt_s)) or dt_s <= 0:
@@ -169,13 +190,25 @@ class SteeringController:
                 f"SteeringController.step: non-finite input or dt_s <= 0 "
                 f"(x={x_m}, y={y_m}, yaw={yaw_rad}, v={speed_mps}, dt={dt_s})"
             )
+        if gear is not None and gear not in (1, -1):
+            raise ValueError(f"SteeringController.step: gear = {gear} must be +1, -1 or None")
         i, f = self._project(x_m, y_m)
         first, last = path.segments[self._segment]
         s_ref = path.s_m[i] + f * (path.s_m[i + 1] - path.s_m[i])
         at_end = path.s_m[last] - s_ref <= p.cusp_switch_distance_m
-        if at_end and abs(speed_mps) <= p.cusp_switch_speed_mps and self._segment + 1 < len(
-            path.segments
-        ):
+        slow = abs(speed_mps) <= p.cusp_switch_speed_mps
+        has_next = self._segment + 1 < len(path.segments)
+        if gear is None:
+            switch = slow and at_end and has_next
+        else:
+            # the speed profile knows when the next move starts: follow its gear
+            switch = (
+                slow
+                and has_next
+                and gear != path.segment_direction(self._segment)
+                and gear == path.segment_direction(self._segment + 1)
+            )
+        if switch:
             self._segment += 1
             self._index = path.segments[self._segment][0]
             i, f = self._project(x_m, y_m)
@@ -188,7 +221,11 @@ class SteeringController:
         xr = path.x_m[i] + f * self._dx[i]
         yr = path.y_m[i] + f * self._dy[i]
         yaw_r = path.yaw_rad[i] + fc * wrap_angle_rad(path.yaw_rad[i + 1] - path.yaw_rad[i])
-        kappa = path.curvature_1pm[i] + fc * (path.curvature_1pm[i + 1] - path.curvature_1pm[i])
+        k_here = path.curvature_1pm[i]
+        if i == first and self._segment > 0:
+            # the cusp sample carries the curvature of the move that ends there
+            k_here = path.curvature_1pm[i + 1]
+        kappa = k_here + fc * (path.curvature_1pm[i + 1] - k_here)
         e = -(x_m - xr) * math.sin(yaw_r) + (y_m - yr) * math.cos(yaw_r)
         th = wrap_angle_rad(yaw_rad - yaw_r)
         length = max(p.min_length_m, p.preview_time_s * abs(speed_mps))
@@ -196,9 +233,9 @@ class SteeringController:
         # sin(th) keeps the heading term bounded for large errors (exact for the kinematics)
         u = kappa - k_e * e - d * k_h * math.sin(th)
         steer_raw = math.atan(p.wheelbase_m * u)
-        steer = min(max(steer_raw, -p.max_steer_rad), p.max_steer_rad)
+        steer_goal = min(max(steer_raw, -p.max_steer_rad), p.max_steer_rad)
         max_delta = p.max_steer_rate_radps * dt_s
-        steer = min(max(steer, self._steer - max_delta), self._steer + max_delta)
+        steer = min(max(steer_goal, self._steer - max_delta), self._steer + max_delta)
         self._steer = steer
         return SteeringCommand(
             steer_rad=steer,
@@ -211,4 +248,5 @@ class SteeringController:
             segment=self._segment,
             direction=d,
             at_segment_end=bool(at_end),
+            steer_settled=abs(steer - steer_goal) <= p.steer_settle_tol_rad,
         )

@@ -180,3 +180,70 @@ def test_steering_params_validation() -> None:
     with pytest.raises(ValueError, match="max_steer_rate_radps"):
         SteeringParams(max_steer_rate_radps=0.0)
     assert SteeringParams().min_turn_radius_m == pytest.approx(6.0)
+
+
+def _arc(x0, y0, yaw0, radius, length, direction, turn, n):
+    """Rear-axle poses along an arc: ``turn`` +1 left / -1 right of the *heading*, driven in
+    ``direction``; returns arrays and the steering curvature (maneuvers' convention)."""
+    sig = np.linspace(0.0, length, n)
+    dyaw = direction * turn * sig / radius  # heading change per travelled distance
+    yaw = yaw0 + dyaw
+    # integrate the rear-axle motion exactly: d(x, y)/dsigma = direction * (cos, sin)(yaw)
+    if turn == 0:
+        x = x0 + direction * sig * math.cos(yaw0)
+        y = y0 + direction * sig * math.sin(yaw0)
+    else:
+        k = direction * turn / radius
+        x = x0 + direction * (np.sin(yaw) - math.sin(yaw0)) / k
+        y = y0 - direction * (np.cos(yaw) - math.cos(yaw0)) / k
+    kappa = np.full(n, turn / radius)
+    return x, y, yaw, kappa, np.full(n, direction, dtype=int)
+
+
+def test_three_point_turn_at_r_min_like_maneuvers_produces() -> None:
+    """Forward left arc, reverse right arc, forward left arc (all at R_min), as arrays with the
+    cusp sample in the move that ends there; tracked with profile + speed controller."""
+    moves = [(+1, +1, 6.0), (-1, -1, 5.0), (+1, +1, 6.0)]
+    xs, ys, yaws, ks, ds = [], [], [], [], []
+    x0, y0, yaw0 = 0.0, 0.0, 0.0
+    for i, (direction, turn, length) in enumerate(moves):
+        x, y, yaw, k, d = _arc(x0, y0, yaw0, R_MIN, length, direction, turn, 41)
+        sl = slice(0 if i == 0 else 1, None)
+        for acc_list, arr in zip((xs, ys, yaws, ks, ds), (x, y, yaw, k, d), strict=True):
+            acc_list.append(arr[sl])
+        x0, y0, yaw0 = x[-1], y[-1], yaw[-1]
+    path = TrackPath(*(np.concatenate(a) for a in (xs, ys, yaws, ks, ds)))
+    assert len(path.segments) == 3
+    # sanity of the construction: the curvature matches the heading change per distance
+    rebuilt = TrackPath.from_poses(path.x_m, path.y_m, path.yaw_rad, path.direction)
+    inner = np.ones(path.n, dtype=bool)
+    inner[path.cusp_indices] = False
+    assert np.allclose(rebuilt.curvature_1pm[inner][1:-1], path.curvature_1pm[inner][1:-1],
+                       atol=2e-3)
+    lengths = [m[2] for m in moves]
+    profile = SpeedProfiler(ProfileLimits(max_speed_mps=2.0)).multi_point_turn(
+        lengths, [m[0] for m in moves]
+    )
+    steer_ctrl = SteeringController(path, PARAMS)
+    speed_ctrl = SpeedController()
+    car = Bicycle(0.0, 0.2, math.radians(3))
+    v, dt = 0.0, 0.05
+    cmds, errs, segs = [], [], []
+    clock = 0.0  # profile time; held at standstill until the wheels are at the new lock
+    for _ in range(int((profile.duration_s + 10.0) / dt)):
+        ref = profile.at_time(clock)
+        cmd = steer_ctrl.step(car.x, car.y, car.yaw, v, dt, gear=ref.direction)
+        cmds.append(cmd.steer_rad)
+        errs.append(cmd.lateral_error_m)
+        segs.append(cmd.segment)
+        if cmd.steer_settled or v > 0.05:
+            clock += dt
+        acc = speed_ctrl.step(ref.v_mps, ref.a_mps2, v, dt).accel_cmd_mps2
+        car.advance(cmd.steer_rad, ref.direction * v, dt)
+        v = max(v + acc * dt, 0.0)
+    assert sorted(set(segs)) == [0, 1, 2] and segs == sorted(segs)
+    cmds_arr = np.array(cmds)
+    assert_limits(cmds_arr, np.diff(np.concatenate(([0.0], cmds_arr))) / dt)
+    assert np.abs(np.array(errs)).max() < 0.35
+    assert math.hypot(car.x - path.x_m[-1], car.y - path.y_m[-1]) < 0.35
+    assert abs(wrap_angle_rad(car.yaw - path.yaw_rad[-1])) < math.radians(5)
