@@ -118,6 +118,59 @@ class ReferencePath:
         idx = np.clip(np.searchsorted(chord, s, side="right") - 1, 0, len(seg_yaw) - 1)
         return cls(s, x, y, seg_yaw[idx], np.zeros(n))
 
+    @classmethod
+    def filleted(cls, points_xy: FloatArray, max_radius_m: float = 60.0, ds_m: float = 0.5
+                 ) -> tuple[ReferencePath, FloatArray]:
+        """A tangent-continuous path along a polyline whose corners are rounded by circular
+        arcs: at each interior point the arc has radius ``max_radius_m`` unless its tangent
+        length would exceed half of an adjacent segment, then the largest radius that fits.
+
+        Unlike an interpolating spline this never overshoots between sparse waypoints (RNDF
+        lanes mix 40 m straights with 5 m corners). Returns the path and the station of the
+        projection of every input point (monotone).
+        """
+        pts = np.asarray(points_xy, dtype=float)
+        if pts.ndim != 2 or pts.shape[1] != 2 or not np.all(np.isfinite(pts)):
+            raise PathError("points must be a finite N x 2 array")
+        keep = np.ones(len(pts), dtype=bool)
+        keep[1:] = np.linalg.norm(np.diff(pts, axis=0), axis=1) > 1e-6
+        owner = np.cumsum(keep) - 1
+        q = pts[keep]
+        if len(q) < 2:
+            raise PathError("a path needs at least two distinct points")
+        seg = np.diff(q, axis=0)
+        seg_len = np.linalg.norm(seg, axis=1)
+        unit = seg / seg_len[:, None]
+        out = [q[0]]
+        for i in range(1, len(q) - 1):
+            d_in, d_out = unit[i - 1], unit[i]
+            cross = d_in[0] * d_out[1] - d_in[1] * d_out[0]
+            theta = math.atan2(cross, float(d_in @ d_out))
+            if abs(theta) < 1e-4:
+                out.append(q[i])
+                continue
+            tan_half = math.tan(abs(theta) / 2.0)
+            tangent = min(max_radius_m * tan_half, 0.5 * seg_len[i - 1], 0.5 * seg_len[i])
+            radius = tangent / tan_half
+            a = q[i] - tangent * d_in
+            sgn = 1.0 if theta > 0 else -1.0
+            centre = a + radius * sgn * np.array([-d_in[1], d_in[0]])
+            a0 = math.atan2(a[1] - centre[1], a[0] - centre[0])
+            n = max(int(abs(theta) * radius / ds_m), 2)
+            ang = a0 + sgn * np.linspace(0.0, abs(theta), n + 1)
+            out.extend(centre + radius * np.column_stack([np.cos(ang), np.sin(ang)]))
+        out.append(q[-1])
+        poly = np.array(out)
+        path = cls.through(poly, ds_m=ds_m)[0]
+        knots = np.empty(len(q))
+        hint = 0.0
+        for k, (x, y) in enumerate(q):
+            hint = max(path.project(float(x), float(y), hint_s_m=hint, window_m=
+                                    float(seg_len[k - 1]) + 5.0 if k else 5.0).s_m, hint)
+            knots[k] = hint
+        knots[-1] = path.length_m
+        return path, knots[owner]
+
     def concat(self, other: ReferencePath) -> ReferencePath:
         """This path followed by ``other`` (its first sample dropped if it repeats our last)."""
         gap = math.hypot(other.x_m[0] - self.x_m[-1], other.y_m[0] - self.y_m[-1])

@@ -114,3 +114,18 @@ def test_knot_stations_and_slice() -> None:
     assert (part.x_m[0], part.y_m[0]) == pytest.approx(tuple(pts[2]), abs=1e-3)
     with pytest.raises(PathError, match="empty slice"):
         p.slice(3.0, 3.0)
+
+
+def test_filleted_corner_has_no_overshoot_and_bounded_curvature() -> None:
+    # a long straight, a sharp corner, a short leg, another corner (like UCFE lane 1.1)
+    pts = np.array([[0.0, 41.0], [0.0, 0.0], [8.0, -5.7], [15.7, -5.7], [60.0, -5.5]])
+    p, knots = ReferencePath.filleted(pts, max_radius_m=60.0, ds_m=0.25)
+    assert np.all(np.diff(knots) > 0) and knots[-1] == pytest.approx(p.length_m)
+    # never leaves the polyline's bounding box (a spline through these points bulges out)
+    assert p.x_m.min() >= -0.05 and p.y_m.min() >= -5.7 - 0.05
+    # corner radii limited by half the short leg: curvature stays below 1 / (a few metres)
+    assert np.abs(p.kappa_1pm).max() < 1.0 / 3.0
+    # straight along the first leg, heading south
+    assert p.sample(10.0)[2] == pytest.approx(-math.pi / 2, abs=1e-6)
+    arc = ReferencePath.filleted(circle_points(20.0, 40), max_radius_m=60.0, ds_m=0.25)[0]
+    assert arc.length_m == pytest.approx(math.pi * 20.0, rel=3e-3)

@@ -1,0 +1,638 @@
+"""The drive plan: a route turned into drivable path runs (Basic Mobility's geometry).
+
+A route (ordered graph nodes with edge kinds) becomes a sequence of :class:`DriveRun` s, each a
+continuous :class:`~ssti_plan.path.ReferencePath` driven in one gear:
+
+* along a lane: the lane's smooth centreline (a spline through its RNDF waypoints, cached per
+  lane) between the stations of consecutive route waypoints;
+* through an intersection (an RNDF exit): a cubic Hermite curve from the exit waypoint, heading
+  along its lane, to the entry waypoint, heading along the next lane;
+* a lane change: a quintic-smoothstep blend of the two lane centrelines, ending at the route's
+  lane-change target and starting ``comfortable length`` earlier where the route was already on
+  the old lane (the paper: longer, smoother changes at speed); where that room is not there,
+  the speed over the change is capped to the speed at which the available length is still a
+  comfortable change ("slow down when too short");
+* in a zone: Hermite curves between perimeter points and spot waypoints; a parking spot is
+  entered forward and left in reverse (a reverse run out of the spot and a backward arc that
+  turns the car toward its next target), so a spot visit adds two gear changes.
+
+Each run carries a speed cap per path sample (MDF speed limit of the segment or zone, the
+lateral-acceleration limit ``sqrt(a_lat / |kappa|)``, the vehicle's top speed) and *marks*:
+checkpoints, stop signs, turns, lane changes, spot visits, with their stations. The path's yaw
+is the direction of travel; in a reverse run the vehicle heading is yaw + pi.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.ndimage import gaussian_filter1d
+
+from maneuvers import LaneChangeComfort, VehicleParams, lane_change_length
+from rndf import LaneId, Mission, RoadNetwork, WaypointId
+from ssti_plan.dubins import dubins_path
+from ssti_plan.path import ReferencePath, hermite_turn, smoothstep5, wrap_angle
+from ssti_plan.routing import EdgeKind, Route
+from ssti_plan.sim.plant import Gear
+
+FloatArray = NDArray[np.float64]
+MPH_TO_MPS = 0.44704
+
+
+@dataclass(frozen=True)
+class DrivePlanParams:
+    """How routes become paths.
+
+    ds_m: path sample spacing [m]; default_speed_mps: where the MDF gives no limit [m/s];
+    zone_speed_mps: cap inside zones [m/s]; spot_speed_mps: cap in and out of parking spots;
+    reverse_arc_radius_factor: radius of the backward arc out of a spot / R_min;
+    max_reverse_arc_rad: the most that arc turns; lat_accel_mps2: curve speed limit.
+    """
+
+    ds_m: float = 0.5
+    default_speed_mps: float = 10.0 * MPH_TO_MPS
+    zone_speed_mps: float = 4.0
+    spot_speed_mps: float = 1.5
+    reverse_arc_radius_factor: float = 1.4
+    max_reverse_arc_rad: float = math.radians(150.0)
+    lat_accel_mps2: float = 2.0
+    turn_speed_mps: float = 6.0
+    turn_radius_factor: float = 1.15
+    smooth_sigma_m: float = 1.5
+    zone_radius_factor: float = 1.3
+
+
+@dataclass(frozen=True)
+class Mark:
+    """Something at a station of a run: kind in {checkpoint, stop_sign, turn, lane_change,
+    u_turn, spot, area}; ``end_s_m`` for marks that span a stretch."""
+
+    s_m: float
+    kind: str
+    label: str
+    end_s_m: float | None = None
+    side: str | None = None
+    value: float | None = None
+
+
+@dataclass(frozen=True, eq=False)
+class DriveRun:
+    """One continuous path in one gear."""
+
+    path: ReferencePath
+    gear: Gear
+    v_cap_mps: FloatArray
+    marks: tuple[Mark, ...]
+    nodes: tuple[tuple[WaypointId, float], ...] = ()
+    lanes: tuple[tuple[float, float, LaneId | None], ...] = ()  # (s0, s1, lane or None)
+
+    def marks_of(self, kind: str) -> tuple[Mark, ...]:
+        return tuple(m for m in self.marks if m.kind == kind)
+
+    def lane_at(self, s_m: float) -> LaneId | None:
+        for s0, s1, lane in self.lanes:
+            if s0 - 1e-6 <= s_m <= s1 + 1e-6:
+                return lane
+        return None
+
+
+@dataclass(frozen=True, eq=False)
+class DrivePlan:
+    runs: tuple[DriveRun, ...]
+    route: Route
+
+    @property
+    def length_m(self) -> float:
+        return sum(r.path.length_m for r in self.runs)
+
+    def checkpoints(self) -> tuple[str, ...]:
+        return tuple(m.label for r in self.runs for m in r.marks_of("checkpoint"))
+
+
+class PlanError(ValueError):
+    """The route cannot be turned into a path (a map inconsistency); names the step."""
+
+
+@dataclass
+class _Point:
+    x: float
+    y: float
+    lane: LaneId | None
+    lane_s: float | None  # station on the lane's own centreline
+    area: int
+    cap: float
+
+
+@dataclass
+class _RunBuilder:
+    gear: Gear
+    pts: list[_Point] = field(default_factory=list)
+    node_idx: list[tuple[WaypointId, int]] = field(default_factory=list)
+    marks: list[tuple[int, str, str, int | None, str | None, float | None]] = field(
+        default_factory=list)  # (point index, kind, label, end index, side, value)
+    at: dict[int, tuple[float, float]] = field(default_factory=dict)  # mark -> map point
+
+    def add(self, p: _Point) -> None:
+        if self.pts and math.hypot(p.x - self.pts[-1].x, p.y - self.pts[-1].y) < 1e-6:
+            return
+        self.pts.append(p)
+
+    @property
+    def last(self) -> int:
+        return len(self.pts) - 1
+
+
+def fillet(p0: tuple[float, float], h0: float, p1: tuple[float, float], h1: float,
+           r_min_m: float) -> tuple[float, float, float] | None:
+    """The corner fillet of a turn: two straight lines (through p0 heading h0, through p1
+    heading h1) joined by a circular arc of radius >= ``r_min_m``.
+
+    Returns (retract_m, extend_m, radius_m): how far before p0 the arc must start (0 if it
+    starts at or after p0), how far after p1 it ends (0 if at or before), and its radius (the
+    largest that needs no retraction or extension, but at least ``r_min_m``). None when the
+    lines do not make a corner (nearly straight, a reversal, or a corner behind p0 / past p1).
+    """
+    dh = wrap_angle(h1 - h0)
+    if abs(dh) < math.radians(15.0) or abs(dh) > math.radians(165.0):
+        return None
+    d0 = np.array([math.cos(h0), math.sin(h0)])
+    d1 = np.array([math.cos(h1), math.sin(h1)])
+    a = np.column_stack([d0, -d1])
+    if abs(np.linalg.det(a)) < 1e-9:
+        return None
+    t, u = np.linalg.solve(a, np.array(p1) - np.array(p0))
+    if t < -2.0 * r_min_m or u > 2.0 * r_min_m:
+        return None
+    tan_half = math.tan(abs(dh) / 2.0)
+    natural = min(t, -u) / tan_half if t > 0 and u < 0 else 0.0
+    radius = max(natural, r_min_m)
+    tangent = radius * tan_half
+    return max(0.0, tangent - t), max(0.0, u + tangent), radius
+
+
+class DrivePlanner:
+    """Builds drive plans for routes on one map (lane splines cached)."""
+
+    def __init__(self, network: RoadNetwork, mission: Mission | None, vehicle: VehicleParams,
+                 params: DrivePlanParams = DrivePlanParams(),
+                 comfort: LaneChangeComfort | None = None,
+                 default_lane_width_m: float = 3.66) -> None:
+        self.net = network
+        self.vehicle = vehicle
+        self.params = params
+        self.comfort = comfort or LaneChangeComfort()
+        self.default_lane_width_m = default_lane_width_m
+        self._lanes: dict[LaneId, tuple[ReferencePath, FloatArray]] = {}
+        self._skip: dict[LaneId, float] = {}  # lane -> station the next along step starts at
+        self._end_yaw = 0.0  # the car's heading at the end of the last reverse-out
+        self.limits: dict[int, float] = {}
+        if mission is not None:
+            for sl in mission.speed_limits:
+                if sl.max_mph is not None and sl.max_mph > 0:
+                    self.limits[int(sl.id)] = float(sl.max_mph) * MPH_TO_MPS
+        self.stops = {w for lane in network.lanes() for w in lane.stops}
+        self.checkpoint_of = {}
+        for lane in network.lanes():
+            for c in lane.checkpoints:
+                self.checkpoint_of[c.waypoint_id] = int(c.checkpoint_id)
+        for spot in network.spots():
+            for c in spot.checkpoints:
+                self.checkpoint_of[c.waypoint_id] = int(c.checkpoint_id)
+
+    # ---- map geometry --------------------------------------------------------------------
+    def lane_path(self, lid: LaneId) -> tuple[ReferencePath, FloatArray]:
+        """The lane's smooth centreline and the station of each of its waypoints."""
+        if lid not in self._lanes:
+            lane = self.net.lane(lid)
+            xy = np.array([(w.x_m, w.y_m) for w in lane.waypoints])
+            if len(xy) < 2:
+                raise PlanError(f"lane {lid} has fewer than two waypoints")
+            self._lanes[lid] = ReferencePath.filleted(xy, ds_m=self.params.ds_m)
+        return self._lanes[lid]
+
+    def _is_lane_wp(self, w: WaypointId) -> bool:
+        return w.b != 0 and w.a in {s.id for s in self.net.segments} and self.net.has_lane(
+            w.lane_id)
+
+    def _wp_station(self, w: WaypointId) -> tuple[ReferencePath, float]:
+        path, knots = self.lane_path(w.lane_id)
+        lane = self.net.lane(w.lane_id)
+        idx = next((i for i, p in enumerate(lane.waypoints) if p.id == w), None)
+        if idx is None:
+            raise PlanError(f"waypoint {w} is not on lane {w.lane_id}")
+        return path, float(knots[idx])
+
+    def _xy(self, w: WaypointId) -> tuple[float, float]:
+        """Where the path passes a node: on a lane, the point of the lane's (corner-rounded)
+        centreline at the waypoint's station; elsewhere the waypoint itself."""
+        if self._is_lane_wp(w):
+            path, s = self._wp_station(w)
+            x, y, _, _ = path.sample(s)
+            return x, y
+        p = self.net.waypoint(w)
+        return p.x_m, p.y_m
+
+    def speed_limit(self, area: int) -> float:
+        return min(self.limits.get(area, self.params.default_speed_mps),
+                   self.vehicle.max_speed_mps)
+
+    # ---- the plan ------------------------------------------------------------------------
+    def plan(self, route: Route, start_xy_yaw: tuple[float, float, float] | None = None
+             ) -> DrivePlan:
+        nodes, kinds = route.nodes, route.kinds
+        if len(nodes) < 2:
+            raise PlanError("a route needs at least two nodes to drive")
+        leg_end_positions: dict[int, str] = {}
+        pos = 0
+        for leg in route.legs:
+            pos += len(leg.nodes) - (1 if pos else 0) - (0 if pos else 1)
+            if leg.checkpoint is not None:
+                leg_end_positions[pos] = str(leg.checkpoint)
+        self._skip.clear()
+        runs: list[_RunBuilder] = [_RunBuilder(Gear.DRIVE)]
+        cur = runs[-1]
+        self._start_node(cur, nodes[0], start_xy_yaw)
+        heading = self._initial_heading(nodes[0], nodes[1], start_xy_yaw)
+        for i, kind in enumerate(kinds):
+            u, v = nodes[i], nodes[i + 1]
+            nxt = nodes[i + 2] if i + 2 < len(nodes) else None
+            if kind is EdgeKind.ALONG:
+                self._along(cur, u, v)
+            elif kind is EdgeKind.EXIT or kind is EdgeKind.U_TURN:
+                self._exit(cur, u, v, heading, "u_turn" if kind is EdgeKind.U_TURN else "turn",
+                           nxt)
+            elif kind is EdgeKind.LANE_CHANGE:
+                self._lane_change(cur, u, v)
+            elif kind is EdgeKind.ZONE:
+                if u.b != 0 and v.b == u.b and v.c < u.c:
+                    # out of a parking spot: reverse run, then forward again
+                    cur = self._reverse_out(runs, u, v, nxt)
+                    heading = self._end_yaw
+                else:
+                    self._zone_step(cur, u, v, heading, nxt)
+            else:  # pragma: no cover - EdgeKind is closed
+                raise PlanError(f"step {i} {u}->{v}: unknown edge kind {kind}")
+            cur.node_idx.append((v, cur.last))
+            if v in self.stops:
+                cur.marks.append((cur.last, "stop_sign", str(v), None, None, None))
+                cur.at[len(cur.marks) - 1] = self._xy(v)
+            if (i + 1) in leg_end_positions:
+                cur.marks.append((cur.last, "checkpoint", leg_end_positions[i + 1], None, None,
+                                  float(self.checkpoint_of.get(v, -1))))
+                cur.at[len(cur.marks) - 1] = self._xy(v)
+            if len(cur.pts) >= 2 and not (kind is EdgeKind.ZONE and len(cur.pts) < 2):
+                a, b = cur.pts[-2], cur.pts[-1]
+                heading = math.atan2(b.y - a.y, b.x - a.x)
+                if cur.gear is Gear.REVERSE:
+                    heading = wrap_angle(heading + math.pi)
+        return DrivePlan(tuple(self._finish(r) for r in runs if len(r.pts) >= 2), route)
+
+    def _initial_heading(self, a: WaypointId, b: WaypointId,
+                         start: tuple[float, float, float] | None) -> float:
+        if start is not None:
+            return start[2]
+        if self._is_lane_wp(a):
+            path, s = self._wp_station(a)
+            return float(path.sample(s)[2])
+        xa, ya = self._xy(a)
+        xb, yb = self._xy(b)
+        return math.atan2(yb - ya, xb - xa)
+
+    def _start_node(self, run: _RunBuilder, w: WaypointId,
+                    start: tuple[float, float, float] | None) -> None:
+        x, y = self._xy(w)
+        lane = w.lane_id if self._is_lane_wp(w) else None
+        s = self._wp_station(w)[1] if lane is not None else None
+        run.add(_Point(x, y, lane, s, w.a, self.speed_limit(w.a)))
+        run.node_idx.append((w, run.last))
+
+    def _along(self, run: _RunBuilder, u: WaypointId, v: WaypointId) -> None:
+        path, su = self._wp_station(u)
+        _, sv = self._wp_station(v)
+        if sv <= su:
+            raise PlanError(f"along-lane step {u}->{v} goes backwards on lane {u.lane_id}")
+        cap = self.speed_limit(u.a)
+        su = max(su, self._skip.pop(u.lane_id, su)) if u.lane_id in self._skip else su
+        if su >= sv - 1e-6:
+            return
+        part_idx = (path.s_m > su + 1e-6) & (path.s_m < sv - 1e-6)
+        for s in np.concatenate([path.s_m[part_idx], [sv]]):
+            x, y, _, _ = path.sample(float(s))
+            run.add(_Point(x, y, u.lane_id, float(s), u.a, cap))
+
+    def _heading_at_node(self, w: WaypointId, incoming: bool) -> float | None:
+        if self._is_lane_wp(w):
+            path, s = self._wp_station(w)
+            return float(path.sample(s)[2])
+        return None
+
+    def _exit(self, run: _RunBuilder, u: WaypointId, v: WaypointId, heading: float,
+              kind: str, nxt: WaypointId | None = None) -> None:
+        h0 = self._heading_at_node(u, True)
+        h0 = heading if h0 is None else h0
+        p0 = (run.pts[-1].x, run.pts[-1].y)
+        p1 = self._xy(v)
+        h1 = self._heading_at_node(v, False)
+        if h1 is None:
+            h1 = math.atan2(p1[1] - p0[1], p1[0] - p0[0])
+        if math.hypot(p1[0] - p0[0], p1[1] - p0[1]) < 1e-6:
+            return
+        cap = min(self.speed_limit(u.a), self.speed_limit(v.a), self.params.turn_speed_mps)
+        dh = wrap_angle(h1 - h0)
+        r_turn = self.vehicle.min_turn_radius_m * self.params.turn_radius_factor
+        f = fillet(p0, h0, p1, h1, r_turn) if kind == "turn" else None
+        use_dubins = False
+        if f is not None and (f[0] > 0 or f[1] > 0):
+            retract, extend, _ = f
+            retract = min(retract, self._room_behind(run, u))
+            if self._is_lane_wp(v):
+                extend = min(extend, self._room_ahead(v, nxt))
+            if retract > 0 and run.pts[-1].lane is not None:
+                self._retract_to(run, run.pts[-1].lane, (run.pts[-1].lane_s or 0.0) - retract)
+                p0 = (run.pts[-1].x, run.pts[-1].y)
+                h0 = self._heading_at_node(u, True) if run.pts[-1].lane_s is None else float(
+                    self.lane_path(run.pts[-1].lane)[0].sample(run.pts[-1].lane_s)[2])
+            if extend > 0:
+                pb, sv = self._wp_station(v)
+                s_end = min(sv + extend, pb.length_m)
+                x1, y1, h1, _ = pb.sample(s_end)
+                p1 = (x1, y1)
+                self._skip[v.lane_id] = s_end
+            # with the room there is: the largest radius that now needs no more cutting
+            f = fillet(p0, h0, p1, h1, r_turn)
+            if f is not None and (f[0] > 1e-6 or f[1] > 1e-6):
+                # not enough room for the fillet: a Dubins path at the turn radius respects
+                # the car's curvature limit whenever it does not loop around
+                dub = dubins_path(p0[0], p0[1], h0, p1[0], p1[1], h1, r_turn)
+                chord = math.hypot(p1[0] - p0[0], p1[1] - p0[1])
+                if dub.length_m < 1.5 * chord + r_turn:
+                    use_dubins = True
+                else:
+                    natural = fillet(p0, h0, p1, h1, 1e-3)
+                    f = natural if natural is not None and natural[2] > 1.0 else None
+        i0 = run.last
+        if v.b == 0 and nxt is not None and nxt.a == v.a:
+            # into a zone: arrive heading toward the next zone target
+            tx, ty = self._xy(nxt)
+            h1 = math.atan2(ty - p1[1], tx - p1[0])
+            pts = self._dubins(p0, h0, p1, h1)
+        elif u.b == 0 or v.b == 0 or use_dubins:
+            pts = self._dubins(p0, h0, p1, h1)
+        else:
+            pts = self._turn_points(p0, h0, p1, h1, f)
+        for x, y in pts[1:]:
+            run.add(_Point(float(x), float(y), None, None, v.a, cap))
+        side = "straight" if abs(dh) < math.radians(30) else ("left" if dh > 0 else "right")
+        run.marks.append((i0, kind, f"{u}->{v}", run.last, side, dh))
+        if self._is_lane_wp(v):
+            pb, sv = self._wp_station(v)
+            run.pts[-1].lane = v.lane_id
+            run.pts[-1].lane_s = max(sv, self._skip.get(v.lane_id, sv))
+
+    def _dubins(self, p0: tuple[float, float], h0: float, p1: tuple[float, float],
+                h1: float) -> FloatArray:
+        r = self.vehicle.min_turn_radius_m * self.params.zone_radius_factor
+        return dubins_path(p0[0], p0[1], h0, p1[0], p1[1], h1, r).sample(self.params.ds_m)[:, :2]
+
+    def _turn_points(self, p0: tuple[float, float], h0: float, p1: tuple[float, float],
+                     h1: float, f: tuple[float, float, float] | None) -> FloatArray:
+        """Points from p0 to p1: a straight-arc-straight fillet when there is a corner, else a
+        Hermite curve."""
+        ds = self.params.ds_m
+        if f is None:
+            chord = math.hypot(p1[0] - p0[0], p1[1] - p0[1])
+            return hermite_turn(p0, h0, p1, h1, n=max(int(chord / ds), 6))
+        _, _, radius = f
+        dh = wrap_angle(h1 - h0)
+        d0 = np.array([math.cos(h0), math.sin(h0)])
+        d1 = np.array([math.cos(h1), math.sin(h1)])
+        t, u = np.linalg.solve(np.column_stack([d0, -d1]), np.array(p1) - np.array(p0))
+        tangent = radius * math.tan(abs(dh) / 2.0)
+        a = np.array(p0) + max(t - tangent, 0.0) * d0
+        b = np.array(p1) + min(u + tangent, 0.0) * d1
+        sgn = 1.0 if dh > 0 else -1.0
+        centre = a + radius * np.array([-d0[1], d0[0]]) * sgn
+        a0 = math.atan2(a[1] - centre[1], a[0] - centre[0])
+        n_arc = max(int(abs(dh) * radius / ds), 4)
+        ang = a0 + sgn * np.linspace(0.0, abs(dh), n_arc + 1)
+        arc = centre + radius * np.column_stack([np.cos(ang), np.sin(ang)])
+        parts = [np.array([p0])]
+        la = float(np.linalg.norm(a - np.array(p0)))
+        if la > ds:
+            parts.append(np.linspace(p0, a, max(int(la / ds), 2))[1:])
+        parts.append(arc)
+        lb = float(np.linalg.norm(np.array(p1) - b))
+        if lb > ds:
+            parts.append(np.linspace(b, p1, max(int(lb / ds), 2))[1:])
+        elif lb > 1e-6:
+            parts.append(np.array([p1]))
+        return np.vstack(parts)
+
+    def _room_behind(self, run: _RunBuilder, u: WaypointId) -> float:
+        """How far back along its current lane the run may be cut (to where it joined the
+        lane, and never into a previous turn or lane change)."""
+        if not run.pts or run.pts[-1].lane is None or run.pts[-1].lane_s is None:
+            return 0.0
+        lane = run.pts[-1].lane
+        floor_idx = max([m[3] if m[3] is not None else m[0] for m in run.marks
+                         if m[1] in ("turn", "lane_change", "u_turn")] + [0])
+        k = run.last
+        while k > floor_idx and run.pts[k - 1].lane == lane and run.pts[k - 1].lane_s is not None:
+            k -= 1
+        return max(0.0, (run.pts[-1].lane_s or 0.0) - (run.pts[k].lane_s or 0.0) - 0.5)
+
+    def _room_ahead(self, v: WaypointId, nxt: WaypointId | None) -> float:
+        pb, sv = self._wp_station(v)
+        end = pb.length_m
+        if nxt is not None and self._is_lane_wp(nxt) and nxt.lane_id == v.lane_id:
+            end = self._wp_station(nxt)[1]
+        return max(0.0, end - sv - 1.0)
+
+    def _retract_to(self, run: _RunBuilder, lane: LaneId, s_keep: float) -> None:
+        """Drop the points of ``lane`` past station ``s_keep`` and end the run exactly there."""
+        while len(run.pts) > 1 and run.pts[-1].lane == lane and \
+                (run.pts[-1].lane_s or 0.0) > s_keep + 1e-6:
+            run.pts.pop()
+        path, _ = self.lane_path(lane)
+        x, y, _, _ = path.sample(s_keep)
+        if run.pts[-1].lane == lane and (run.pts[-1].lane_s or 0.0) < s_keep - 1e-6:
+            run.add(_Point(x, y, lane, s_keep, run.pts[-1].area, run.pts[-1].cap))
+        run.node_idx = [(w, min(i, run.last)) for w, i in run.node_idx]
+        run.marks = [(min(m[0], run.last),) + m[1:] for m in run.marks]
+
+    def _lane_change(self, run: _RunBuilder, u: WaypointId, v: WaypointId) -> None:
+        pa, _ = self.lane_path(u.lane_id)
+        pb, sv = self._wp_station(v)
+        xb, yb, _, _ = pb.sample(sv)
+        end_on_a = pa.project(xb, yb).s_m
+        lateral = abs(pa.project(xb, yb).lateral_m)
+        side = "left" if pa.project(xb, yb).lateral_m > 0 else "right"
+        cap = self.speed_limit(u.a)
+        lengths = lane_change_length(cap, max(lateral, 0.5), self.vehicle, self.comfort)
+        # how far back on lane A may the change start? to where this run joined lane A
+        k = run.last
+        while k > 0 and run.pts[k - 1].lane == u.lane_id and run.pts[k - 1].lane_s is not None \
+                and not any(m[0] == k - 1 or (m[3] is not None and m[3] >= k - 1)
+                            for m in run.marks if m[1] in ("turn", "lane_change", "u_turn")):
+            k -= 1
+        earliest = run.pts[k].lane_s if run.pts[k].lane_s is not None else end_on_a
+        start_on_a = max(earliest, end_on_a - lengths.comfortable_m)
+        avail = end_on_a - start_on_a
+        if avail < 1.0:
+            raise PlanError(f"lane change {u}->{v}: no room on lane {u.lane_id}")
+        if avail < lengths.comfortable_m:
+            # the speed at which ``avail`` is a comfortable change (bisection on the speed)
+            lo, hi = 0.5, cap
+            for _ in range(30):
+                mid = 0.5 * (lo + hi)
+                if lane_change_length(mid, max(lateral, 0.5), self.vehicle,
+                                      self.comfort).comfortable_m <= avail:
+                    lo = mid
+                else:
+                    hi = mid
+            cap = lo
+        # drop the points already emitted past the change's start, then blend the lanes
+        while len(run.pts) > 1 and run.pts[-1].lane == u.lane_id and \
+                (run.pts[-1].lane_s or 0.0) > start_on_a + 1e-6:
+            run.pts.pop()
+        run.node_idx = [(w, min(i, run.last)) for w, i in run.node_idx]
+        run.marks = [(min(m[0], run.last),) + m[1:] for m in run.marks]
+        xa0, ya0, _, _ = pa.sample(start_on_a)
+        start_on_b = pb.project(xa0, ya0).s_m
+        n = max(int(avail / self.params.ds_m), 8)
+        i0 = run.last
+        for uu in np.linspace(0.0, 1.0, n + 1):
+            w = float(smoothstep5(np.array(uu)))
+            ax, ay, _, _ = pa.sample(start_on_a + uu * (end_on_a - start_on_a))
+            sb = start_on_b + uu * (sv - start_on_b)
+            bx, by, _, _ = pb.sample(sb)
+            on_b = uu >= 1.0
+            run.add(_Point((1 - w) * ax + w * bx, (1 - w) * ay + w * by,
+                           v.lane_id if on_b else None, sb if on_b else None, u.a, cap))
+        run.marks.append((i0, "lane_change", f"{u}->{v}", run.last, side, avail))
+
+    def _zone_step(self, run: _RunBuilder, u: WaypointId, v: WaypointId, heading: float,
+                   nxt: WaypointId | None) -> None:
+        p0, p1 = (run.pts[-1].x, run.pts[-1].y), self._xy(v)
+        chord = math.hypot(p1[0] - p0[0], p1[1] - p0[1])
+        if chord < 1e-6:
+            return
+        if v.b != 0:
+            # into a spot: arrive heading along the spot (toward its second waypoint)
+            spot = self.net.spot(f"{v.a}.{v.b}")
+            w1, w2 = spot.waypoints[0], spot.waypoints[-1]
+            h1 = math.atan2(w2.y_m - w1.y_m, w2.x_m - w1.x_m)
+            cap = self.params.spot_speed_mps
+        elif nxt is not None and self._is_lane_wp(nxt):
+            # leaving the zone: arrive at the perimeter exit already heading along the lane
+            h1 = float(self._heading_at_node(nxt, False) or 0.0)
+            cap = min(self.params.zone_speed_mps, self.speed_limit(u.a))
+        else:
+            target = self._xy(nxt) if nxt is not None else p1
+            h1 = math.atan2(target[1] - p1[1], target[0] - p1[0]) if nxt is not None else \
+                math.atan2(p1[1] - p0[1], p1[0] - p0[0])
+            cap = min(self.params.zone_speed_mps, self.speed_limit(u.a))
+        if u.b == 0 or v.b == 0:
+            pts = self._dubins(p0, heading, p1, h1)
+        else:
+            pts = np.linspace(p0, p1, max(int(chord / self.params.ds_m), 6))
+        for x, y in pts[1:]:
+            run.add(_Point(float(x), float(y), None, None, u.a, cap))
+        if v.b != 0 and v.c > 1:
+            run.marks.append((run.last, "spot", f"{v.a}.{v.b}", None, None, None))
+
+    def _reverse_out(self, runs: list[_RunBuilder], u: WaypointId, v: WaypointId,
+                     nxt: WaypointId | None) -> _RunBuilder:
+        """Leave a spot: reverse straight to its entry waypoint, then along a backward arc
+        that turns the car toward the next target; a new forward run starts there."""
+        rev = _RunBuilder(Gear.REVERSE)
+        runs.append(rev)
+        p0, p1 = self._xy(u), self._xy(v)
+        cap = self.params.spot_speed_mps
+        rev.add(_Point(p0[0], p0[1], None, None, u.a, cap))
+        rev.node_idx.append((u, 0))
+        chord = math.hypot(p1[0] - p0[0], p1[1] - p0[1])
+        for x, y in np.linspace(p0, p1, max(int(chord / self.params.ds_m), 4))[1:]:
+            rev.add(_Point(float(x), float(y), None, None, u.a, cap))
+        car_yaw = math.atan2(p0[1] - p1[1], p0[0] - p1[0])  # the car faces into the spot
+        if nxt is not None:
+            tx, ty = self._xy(nxt)
+            want = math.atan2(ty - p1[1], tx - p1[0])
+            turn = wrap_angle(want - car_yaw)
+            ang = max(-self.params.max_reverse_arc_rad, min(self.params.max_reverse_arc_rad, turn))
+            r = self.vehicle.min_turn_radius_m * self.params.reverse_arc_radius_factor
+            if abs(ang) > math.radians(5):
+                # reversing with the wheels steered to the right (circle centre on the right)
+                # turns the heading left (yaw rate = v tan(steer) / L with v < 0), so for a
+                # heading change of +ang the centre lies on the -sign(ang) side of the car
+                sgn = 1.0 if ang > 0 else -1.0
+                cx = p1[0] + r * math.cos(car_yaw - sgn * math.pi / 2)
+                cy = p1[1] + r * math.sin(car_yaw - sgn * math.pi / 2)
+                a0 = math.atan2(p1[1] - cy, p1[0] - cx)
+                steps = max(int(abs(ang) * r / self.params.ds_m), 6)
+                for k in range(1, steps + 1):
+                    a = a0 + sgn * abs(ang) * k / steps
+                    rev.add(_Point(cx + r * math.cos(a), cy + r * math.sin(a), None, None,
+                                   u.a, cap))
+                car_yaw = wrap_angle(car_yaw + ang)
+        self._end_yaw = car_yaw
+        fwd = _RunBuilder(Gear.DRIVE)
+        runs.append(fwd)
+        last = rev.pts[-1]
+        fwd.add(_Point(last.x, last.y, None, None, u.a, self.params.zone_speed_mps))
+        fwd.node_idx.append((v, 0))
+        return fwd
+
+    def _smooth_path(self, xy: FloatArray) -> tuple[ReferencePath, FloatArray]:
+        """A smooth path through a dense polyline: resample uniformly, Gaussian-smooth the
+        coordinates (sigma ``smooth_sigma_m``, ends pinned) so the small heading kinks where
+        pieces join do not become curvature spikes, then spline. Returns the path and the
+        station of every input point."""
+        poly, knots = ReferencePath.through(xy, ds_m=self.params.ds_m, spline=False)
+        sigma = self.params.smooth_sigma_m / self.params.ds_m
+        if len(poly.s_m) < 8 or sigma <= 0:
+            return ReferencePath.through(xy, ds_m=self.params.ds_m)
+        x = gaussian_filter1d(poly.x_m, sigma, mode="nearest")
+        y = gaussian_filter1d(poly.y_m, sigma, mode="nearest")
+        # pin the ends: blend back to the exact end points over ~3 sigma
+        n = len(x)
+        w = np.clip(np.minimum(np.arange(n), np.arange(n)[::-1]) / (3.0 * sigma), 0.0, 1.0)
+        w = smoothstep5(w)
+        x = w * x + (1 - w) * poly.x_m
+        y = w * y + (1 - w) * poly.y_m
+        path, inner = ReferencePath.through(np.column_stack([x, y]), ds_m=self.params.ds_m)
+        # map the input points' polyline stations onto the smoothed path's stations
+        return path, np.interp(knots, poly.s_m, inner)
+
+    def _finish(self, run: _RunBuilder) -> DriveRun:
+        xy = np.array([(p.x, p.y) for p in run.pts])
+        path, knots = self._smooth_path(xy)
+        caps_pts = np.array([p.cap for p in run.pts])
+        # cap per path sample: the cap of the point the sample comes from (step-wise)
+        owner = np.clip(np.searchsorted(knots, path.s_m, side="right") - 1, 0, len(knots) - 1)
+        cap = caps_pts[owner]
+        curve = np.sqrt(self.params.lat_accel_mps2 / np.maximum(np.abs(path.kappa_1pm), 1e-9))
+        v_cap = np.minimum(cap, curve)
+        if run.gear is Gear.REVERSE:
+            v_cap = np.minimum(v_cap, self.vehicle.max_reverse_speed_mps)
+        marks = []
+        for k, (i, kind, label, j, side, value) in enumerate(run.marks):
+            s = float(knots[i])
+            if k in run.at:
+                # a stop line or checkpoint is where the path passes its waypoint (a turn that
+                # starts before the waypoint must not move the stop)
+                s = path.project(*run.at[k], hint_s_m=s, window_m=25.0).s_m
+            marks.append(Mark(s, kind, label, None if j is None else float(knots[j]), side,
+                              value))
+        lanes: list[tuple[float, float, LaneId | None]] = []
+        for k, p in enumerate(run.pts):
+            s = float(knots[k])
+            if lanes and lanes[-1][2] == p.lane:
+                lanes[-1] = (lanes[-1][0], s, p.lane)
+            else:
+                lanes.append((s, s, p.lane))
+        return DriveRun(path, run.gear, v_cap, tuple(sorted(marks, key=lambda m: m.s_m)),
+                        tuple((w, float(knots[i])) for w, i in run.node_idx), tuple(lanes))

@@ -1,0 +1,125 @@
+"""Basic Mobility's geometry: routes on the real DARPA maps become drivable paths."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import rndf
+from maneuvers import LaneChangeComfort, VehicleParams, lane_change_length
+from ssti_plan.drive_plan import DrivePlanner, fillet
+from ssti_plan.routing import RoutePlanner
+from ssti_plan.sim.plant import Gear
+
+VEH = VehicleParams()
+
+
+@pytest.fixture(scope="module")
+def sample_plan():
+    net = rndf.load_builtin("darpa_sample")
+    mdf = rndf.load_builtin("darpa_sample_mdf")
+    route = RoutePlanner(net, mission=mdf).mission()
+    return net, mdf, route, DrivePlanner(net, mdf, VEH).plan(route)
+
+
+def test_sample_mission_checkpoints_in_mdf_order(sample_plan) -> None:
+    _, mdf, _, plan = sample_plan
+    # the mission starts on its first checkpoint; every later one is marked, in order
+    assert plan.checkpoints() == tuple(str(c) for c in mdf.checkpoints[1:])
+
+
+def test_sample_plan_curvature_within_turn_radius(sample_plan) -> None:
+    _, _, _, plan = sample_plan
+    worst = max(float(np.abs(r.path.kappa_1pm).max()) for r in plan.runs)
+    assert worst * VEH.min_turn_radius_m <= 1.0
+
+
+def test_sample_plan_is_continuous_and_uniform(sample_plan) -> None:
+    _, _, _, plan = sample_plan
+    for run in plan.runs:
+        steps = np.hypot(np.diff(run.path.x_m), np.diff(run.path.y_m))
+        assert steps.max() < 0.51 and steps.min() > 0.0
+        dyaw = np.abs(np.diff(run.path.yaw_rad))
+        assert dyaw.max() < 0.1  # no heading jumps between 0.5 m samples
+    # consecutive runs join where the gear changes
+    for a, b in zip(plan.runs, plan.runs[1:], strict=False):
+        gap = math.hypot(a.path.x_m[-1] - b.path.x_m[0], a.path.y_m[-1] - b.path.y_m[0])
+        assert gap < 1e-6
+        assert a.gear != b.gear
+
+
+def test_parking_spots_entered_forward_left_in_reverse(sample_plan) -> None:
+    _, _, route, plan = sample_plan
+    spots = sum(1 for n in route.nodes if n.b != 0 and n.a == 14 and n.c == 2)
+    gears = [r.gear for r in plan.runs]
+    assert gears.count(Gear.REVERSE) == spots == 2
+    assert gears[0] is Gear.DRIVE and gears[-1] is Gear.DRIVE
+
+
+def test_stop_signs_on_route_are_marked_at_their_waypoints(sample_plan) -> None:
+    net, _, route, plan = sample_plan
+    stops = {w for lane in net.lanes() for w in lane.stops}
+    # every stop waypoint the route passes (except the start) is a stop mark
+    expected = sum(1 for n in route.nodes[1:] if n in stops)
+    marks = [m for r in plan.runs for m in r.marks_of("stop_sign")]
+    assert len(marks) == expected > 5
+    for run in plan.runs:
+        for m in run.marks_of("stop_sign"):
+            w = net.waypoint(m.label)
+            pr = run.path.project(w.x_m, w.y_m, hint_s_m=m.s_m, window_m=5.0)
+            # the stop is where the path passes the waypoint (along-track), even where a
+            # corner-rounded centreline passes beside a waypoint placed on the corner
+            assert pr.s_m == pytest.approx(m.s_m, abs=0.05)
+            assert abs(pr.lateral_m) < 1.5
+
+
+def test_speed_caps_respect_limits_and_curves(sample_plan) -> None:
+    _, mdf, _, plan = sample_plan
+    top = max(s.max_mps for s in mdf.speed_limits if s.max_mph)
+    for run in plan.runs:
+        assert np.all(run.v_cap_mps > 0)
+        assert np.all(run.v_cap_mps <= top + 1e-9)
+        lat = run.v_cap_mps**2 * np.abs(run.path.kappa_1pm)
+        assert np.all(lat <= 2.0 + 1e-6)
+        if run.gear is Gear.REVERSE:
+            assert np.all(run.v_cap_mps <= VEH.max_reverse_speed_mps)
+
+
+def test_lane_change_longer_at_speed_or_speed_capped(sample_plan) -> None:
+    _, _, _, plan = sample_plan
+    changes = [(r, m) for r in plan.runs for m in r.marks_of("lane_change")]
+    assert changes, "the sample mission changes lanes on segment 6"
+    for run, m in changes:
+        length = m.end_s_m - m.s_m
+        i0, i1 = run.path.index_at(m.s_m), run.path.index_at(m.end_s_m)
+        v = float(run.v_cap_mps[i0:i1].max())
+        need = lane_change_length(v, 3.0, VEH, LaneChangeComfort()).comfortable_m
+        # either a full comfortable change at the cap, or the cap lowered until it is one
+        assert length >= need * 0.8
+        assert m.side in ("left", "right")
+
+
+@pytest.mark.parametrize("mdf_name", ["ucfe_mdf_1", "ucfe_mdf_2", "ucfe_mdf_3"])
+def test_final_event_missions_plan_end_to_end(mdf_name: str) -> None:
+    net = rndf.load_builtin("ucfe")
+    mdf = rndf.load_builtin(mdf_name)
+    route = RoutePlanner(net, mission=mdf).mission()
+    plan = DrivePlanner(net, mdf, VEH).plan(route)
+    assert plan.checkpoints() == tuple(str(c) for c in mdf.checkpoints[1:])
+    worst = max(float(np.abs(r.path.kappa_1pm).max()) for r in plan.runs)
+    # a few UCFE corners are tighter than R_min in the map itself (see docs/mobility.md)
+    assert worst * VEH.min_turn_radius_m < 2.0
+
+
+def test_fillet_known_right_angle() -> None:
+    # corner at the origin: in along +x from (-20, 0), out along +y to (0, 20)
+    f = fillet((-20.0, 0.0), 0.0, (0.0, 20.0), math.pi / 2, 6.0)
+    assert f is not None
+    retract, extend, radius = f
+    assert (retract, extend) == (0.0, 0.0)
+    assert radius == pytest.approx(20.0)  # the largest arc that fits: tangent length 20
+    f = fillet((-3.0, 0.0), 0.0, (0.0, 4.0), math.pi / 2, 6.0)
+    assert f == pytest.approx((3.0, 2.0, 6.0))
+    assert fillet((0.0, 0.0), 0.0, (10.0, 0.0), 0.0, 6.0) is None  # straight: no corner
