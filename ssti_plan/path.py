@@ -160,8 +160,14 @@ class ReferencePath:
             ang = a0 + sgn * np.linspace(0.0, abs(theta), n + 1)
             out.extend(centre + radius * np.column_stack([np.cos(ang), np.sin(ang)]))
         out.append(q[-1])
-        poly = np.array(out)
-        path = cls.through(poly, ds_m=ds_m)[0]
+        # densify the straight pieces so the interpolating spline has nothing to bulge into
+        dense = [out[0]]
+        for a, b in zip(out[:-1], out[1:], strict=True):
+            n = int(math.hypot(b[0] - a[0], b[1] - a[1]) / ds_m)
+            if n > 1:
+                dense.extend(np.linspace(a, b, n + 1)[1:-1])
+            dense.append(b)
+        path = cls.through(np.array(dense), ds_m=ds_m)[0]
         knots = np.empty(len(q))
         hint = 0.0
         for k, (x, y) in enumerate(q):
