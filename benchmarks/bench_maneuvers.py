@@ -5,6 +5,8 @@ one sample per tick; the lateral target alternates between the two lanes every 5
 (a new lane change starts at each switch) and the measured state is the predicted one plus
 a small deterministic disturbance, so no tick is a trivial re-solve. Baseline: the same
 ticks cold. FATROP side by side (warm, baseline the IPOPT warm ticks; and cold).
+``lane_change_nmpc_mover``: the warm IPOPT ticks with a slower car ahead (the formulation
+with obstacle slots; without obstacles the planner uses its obstacle-free formulation).
 ``turnaround_grid``: one sample per road of the test grid (parameter-only solves of the
 cached phase problems); ``turnaround_hard_7m``: the 7 m road, R_min 6 m, 4.5 x 1.8 m car.
 """
@@ -21,6 +23,7 @@ from maneuvers import (
     LaneChangeConfig,
     LaneChangePlanner,
     LaneChangeRequest,
+    Obstacle,
     ReferencePath,
     Road,
     VehicleParams,
@@ -42,12 +45,18 @@ def _planner(solver: str) -> LaneChangePlanner:
     return _planners[solver]
 
 
-def _request(state: FrenetState, target: float, start_s: float, start_d: float) -> LaneChangeRequest:
+def _request(state: FrenetState, target: float, start_s: float, start_d: float,
+             obstacles: tuple[Obstacle, ...] = ()) -> LaneChangeRequest:
     return LaneChangeRequest(state, target, SPEED_MPS, -0.5 * LANE_M, 1.5 * LANE_M,
-                             start_s_m=start_s, start_offset_m=start_d)
+                             start_s_m=start_s, start_offset_m=start_d, obstacles=obstacles)
 
 
-def _loop(solver: str, warm: bool, n: int, name: str) -> list[float]:
+def _mover(t_s: float) -> tuple[Obstacle, ...]:
+    """A car in the ego's first lane, 30 m ahead at t = 0, driving 11 m/s (the ego 12 m/s)."""
+    return (Obstacle.from_box(30.0 + 11.0 * t_s, 0.0, 4.8, 1.9, vs_mps=11.0),)
+
+
+def _loop(solver: str, warm: bool, n: int, name: str, with_mover: bool = False) -> list[float]:
     pl = _planner(solver)
     pl.reset()
     state = FrenetState(0.0, 0.0, 0.0, SPEED_MPS)
@@ -62,7 +71,8 @@ def _loop(solver: str, warm: bool, n: int, name: str) -> list[float]:
         if not warm:
             pl.reset()
         t0 = time.perf_counter()
-        res = pl.solve(_ref, _request(state, target, start_s, start_d), warm_start=warm)
+        obs = _mover(0.1 * k) if with_mover else ()
+        res = pl.solve(_ref, _request(state, target, start_s, start_d, obs), warm_start=warm)
         times.append(time.perf_counter() - t0)
         iters.append(res.iterations)
         if not res.success:
@@ -78,8 +88,9 @@ def _loop(solver: str, warm: bool, n: int, name: str) -> list[float]:
     return times
 
 
-def _measure(solver: str, warm: bool, name: str) -> Callable[[int], list[float]]:
-    return lambda n: _loop(solver, warm, n, name)
+def _measure(solver: str, warm: bool, name: str,
+             with_mover: bool = False) -> Callable[[int], list[float]]:
+    return lambda n: _loop(solver, warm, n, name, with_mover)
 
 
 def _check(solver: str) -> Callable[[], None]:
@@ -160,6 +171,10 @@ def cases(quick: bool) -> list[Case]:
              baseline="lane_change_nmpc", repeats=200, quick_repeats=10, check=_check("fatrop"),
              extra=_extra("lane_change_nmpc_fatrop"), goal_s=0.005,
              description="FATROP warm solves; baseline = IPOPT warm"),
+        Case("lane_change_nmpc_mover", measure=_measure("ipopt", True, "lane_change_nmpc_mover", True),
+             baseline="lane_change_nmpc", repeats=200, quick_repeats=10, check=_check("ipopt"),
+             extra=_extra("lane_change_nmpc_mover"), goal_s=0.005,
+             description="IPOPT warm ticks with a slower car ahead (2 obstacle slots active)"),
         Case("turnaround_grid", measure=_turn_measure, repeats=len(GRID) * 3,
              quick_repeats=len(GRID), check=_turn_check, extra=lambda: dict(_stats["turnaround_grid"]),
              goal_s=0.3, description="plan_turnaround over the test grid (cached problems)"),

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import casadi as ca
 import numpy as np
@@ -119,6 +119,8 @@ class LaneChangeConfig:
 
     horizon_steps / dt_s: N stages of dt seconds (horizon N dt).
     max_obstacles: obstacle slots; n_vehicle_discs: discs covering the footprint.
+    obstacle_free_variant: also build the formulation without obstacle constraints and use
+        it on ticks with no obstacle.
     solver: "ipopt" (default) or "fatrop". max_iterations / tolerance: solver settings.
     corridor_margin_m: kept between every footprint corner and the corridor bounds [m].
     obstacle_margin_m: added to every obstacle ellipse's semi-axes [m].
@@ -131,6 +133,7 @@ class LaneChangeConfig:
     horizon_steps: int = 50
     dt_s: float = 0.1
     max_obstacles: int = 2
+    obstacle_free_variant: bool = True
     n_vehicle_discs: int = 3
     solver: str = "ipopt"
     max_iterations: int = 200
@@ -232,11 +235,11 @@ class _Layout:
         return np.arange(a, a + self.n_path)
 
 
-class LaneChangePlanner:
-    """Frenet-frame lane-change NMPC: build once, ``solve`` every tick (warm-started).
+class _NmpcCore:
+    """One built formulation (a fixed number of obstacle slots) and its solver instances.
 
-    The planner keeps the last solution and multipliers for the next warm start; a failed
-    solve clears them (the next solve is cold). ``reset()`` clears them explicitly.
+    Keeps the last solution and multipliers for the next warm start; a failed solve clears
+    them (the next solve is cold).
     """
 
     def __init__(self, vehicle: VehicleParams | None = None,
@@ -387,12 +390,18 @@ class LaneChangePlanner:
             gsrc[lay.dyn_rows(k)] = lay.dyn_rows(min(k + 1, n - 1))
             gsrc[lay.path_rows(k)] = lay.path_rows(k + 1)
         self._g_shift_src = gsrc
+        obstacle_rows = np.concatenate([lay.path_rows(k)[5:] for k in range(n + 1)])
+        keep = np.ones(len(lbg), dtype=bool)
+        keep[obstacle_rows] = False
+        self.common_rows = np.flatnonzero(keep)
+        """Rows shared by every slot count, in the same order (warm start across cores)."""
         self._corner_rows = np.concatenate(
             [self._layout.path_rows(k)[:4] for k in range(n + 1)]
         )
         self._nlp = {"x": w, "p": p, "f": cost, "g": ca.vertcat(*g_all)}
         self._lbg = np.array(lbg, dtype=float)
         self._ubg = np.array(ubg, dtype=float)
+        self.n_constraints = len(lbg)
         self._equality = eq
 
         # simple bounds
@@ -630,3 +639,69 @@ class LaneChangePlanner:
     @staticmethod
     def _fail(status: ManeuverStatus, message: str) -> ManeuverResult:
         return ManeuverResult(status, False, float("nan"), 0, 0.0, None, message)
+
+
+class LaneChangePlanner:
+    """Frenet-frame lane-change NMPC: build once, ``solve`` every tick (warm-started).
+
+    Two formulations are built once: one with ``config.max_obstacles`` slots (unused slots
+    parked far to the side) and, when ``config.obstacle_free_variant``, one without obstacle
+    constraints for ticks with no obstacle (about half the constraints). The warm start moves
+    between them: the primal point and bound multipliers have the same layout, the constraint
+    multipliers are mapped row by row (obstacle rows start from zero).
+
+    The planner keeps the last solution and multipliers for the next warm start; a failed
+    solve clears them (the next solve is cold). ``reset()`` clears them explicitly.
+    """
+
+    def __init__(self, vehicle: VehicleParams | None = None,
+                 config: LaneChangeConfig | None = None) -> None:
+        self.vehicle = vehicle or VehicleParams()
+        self.config = config or LaneChangeConfig()
+        slots = {self.config.max_obstacles}
+        if self.config.obstacle_free_variant:
+            slots.add(0)
+        self._cores = {m: _NmpcCore(self.vehicle, replace(self.config, max_obstacles=m))
+                       for m in sorted(slots)}
+        self._last: _NmpcCore | None = None
+
+    @property
+    def layout(self) -> _Layout:
+        """Index layout of the full (max-obstacle) formulation."""
+        return self._cores[self.config.max_obstacles].layout
+
+    def reset(self) -> None:
+        """Forget the warm start (the next solve is cold)."""
+        for core in self._cores.values():
+            core.reset()
+        self._last = None
+
+    def solve(self, reference: ReferencePath, request: LaneChangeRequest, *,
+              solver: str | None = None, warm_start: bool = True,
+              max_iterations: int | None = None, t0_s: float = 0.0) -> ManeuverResult:
+        """Solve one tick. Never raises for bad numbers: NaN input, an iteration cap or an
+        infeasible corridor come back as a status.
+
+        solver: override ``config.solver`` ("ipopt" or "fatrop"); warm_start=False forces a
+        cold solve; max_iterations overrides the cap (a separate, cached solver instance);
+        t0_s: time stamp of the first trajectory sample [s].
+        """
+        m = 0 if (not request.obstacles and 0 in self._cores) else self.config.max_obstacles
+        core = self._cores[m]
+        last = self._last
+        if warm_start and last is not None and last is not core and last._warm is not None:
+            w = last._warm
+            lam_g = np.zeros(core.n_constraints)
+            lam_g[core.common_rows] = w["lam_g"][last.common_rows]
+            core._warm = {"x": w["x"], "lam_x": w["lam_x"], "lam_g": lam_g,
+                          "solver": w["solver"]}
+        if last is not None and last is not core:
+            last.reset()
+        res = core.solve(reference, request, solver=solver, warm_start=warm_start,
+                         max_iterations=max_iterations, t0_s=t0_s)
+        self._last = core
+        return res
+
+    def to_trajectory(self, reference: ReferencePath, z: np.ndarray, t0_s: float = 0.0) -> Trajectory:
+        """Cartesian rear-axle trajectory of Frenet stage states z (shape (N + 1, 6))."""
+        return self._cores[self.config.max_obstacles].to_trajectory(reference, z, t0_s)
