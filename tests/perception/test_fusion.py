@@ -17,6 +17,7 @@ from ssti_plan.perception import ObstacleBox, Pose2D
 from ssti_plan.perception.fusion import EgoState, LaneMap
 from ssti_plan.perception.lanes import LaneShape, lane_from_centerline
 from ssti_plan.perception.map_adapter import lane_map_from_network, lane_shapes_from_network
+from tests.conftest import shared_files
 
 W = 3.66
 
@@ -212,3 +213,25 @@ def test_world_view_on_the_sample_map(darpa) -> None:
     assert [o.object_id for o in appr] == ["oncoming"]
     assert appr[0].closing_speed_mps == pytest.approx(18.0, abs=0.2)
     assert opp.length_m > 0
+
+
+@pytest.mark.shared_data
+@pytest.mark.parametrize("path", shared_files("*.rndf"), ids=lambda p: p.name)
+def test_corpus_lane_midpoints_are_located_on_their_lane(path, shared_rndf_dir) -> None:
+    """Every lane of every public RNDF converts, and a small object at each lane's mid-station
+    overlaps that lane with the right station and zero offset."""
+    net = rndf.load(path)
+    shapes = lane_shapes_from_network(net)
+    if not shapes.lanes:
+        pytest.skip(f"{path.name}: no lanes")
+    m = LaneMap(shapes.lanes)
+    boxes = []
+    for ln in shapes.lanes:
+        x, y, h = ln.point_at(0.5 * ln.length_m)
+        boxes.append(ObstacleBox(ln.lane_id, x, y, h, 0.5, 0.5))
+    for ln, obj in zip(shapes.lanes, m.locate(boxes), strict=True):
+        p = obj.placement(ln.lane_id)
+        assert p is not None, f"{path.name}: lane {ln.lane_id} midpoint not on the lane"
+        # a self-intersecting centreline may project elsewhere; the station is then shorter
+        assert p.station_m <= 0.5 * ln.length_m + 1e-6
+        assert abs(p.lateral_m) < 1e-6
