@@ -192,3 +192,20 @@ def test_backup_until_clearance_and_failures() -> None:
         is ManeuverStatus.INFEASIBLE
     assert plan_backup((0, 0, 0), veh, distance_m=math.nan).status is ManeuverStatus.INVALID_INPUT
     assert plan_backup((0, 0, 0), veh).status is ManeuverStatus.INVALID_INPUT
+
+
+@pytest.mark.slow
+def test_three_point_turn_is_minimal_when_a_u_turn_is_out_of_reach() -> None:
+    """D = 10.5 m < 2 R = 14 m: the rule skips the U-turn; the 1-phase OCP (whole budget)
+    confirms that it is infeasible, so the 3-point turn found has the fewest cusps."""
+    from maneuvers.turnaround import phase_problem, u_turn_seed
+
+    road = Road(14.0, 2)
+    veh = VehicleParams(min_turn_radius_m=7.0)
+    one = phase_problem(1, veh, EXHAUSTIVE, 0)
+    res, _ = one.solve(road, one.seed(u_turn_seed(road, veh)), 1000)
+    assert not res.success
+    assert res.status in (ManeuverStatus.INFEASIBLE, ManeuverStatus.MAX_ITERATIONS,
+                          ManeuverStatus.SOLVER_ERROR)
+    three = plan_turnaround(road, veh)
+    assert three.n_phases == 3 and not three.u_turn_tried
