@@ -176,8 +176,11 @@ class LaneNeighbors:
         nearest first.
     opposing: lanes running the other way, nearest first.
     undetermined: lanes whose direction could not be classified (crossing or degenerate).
-    offsets_m: signed lateral offset [m] (left positive) of each other lane, measured as the
-        median over this lane's waypoints of the offset to the other lane's centreline.
+    offsets_m: signed lateral offset [m] (left positive) of each other lane: the mean offset of
+        sampled waypoints of each lane from the other's centreline, both views merged so that
+        the relation is antisymmetric for same-direction lanes (symmetric for opposing ones).
+    left / right links are mutual: ``neighbors(A).left == B`` exactly when
+    ``neighbors(B).right == A``.
     """
 
     lane_id: LaneId
@@ -419,7 +422,14 @@ class NetworkGeometry:
         return dirs, offs
 
     def _classify(self, sid: SegmentId, lane_ids: list[LaneId], dirs, offs) -> None:
-        """Sort each lane's segment mates into left/right same-direction and opposing lanes."""
+        """Sort each lane's segment mates into left/right same-direction and opposing lanes.
+
+        The relations are consistent by construction: the two views of a pair are merged into
+        one signed offset (B left of A <=> A right of B for same-direction lanes; opposing lanes
+        are on the same side of each other), and ``left``/``right`` links are kept only when
+        mutual (A.left == B exactly when B.right == A).
+        """
+        rows: dict[LaneId, tuple[list, list, list, list, dict]] = {}
         for lid in lane_ids:
             left: list[tuple[float, LaneId]] = []
             right: list[tuple[float, LaneId]] = []
@@ -433,7 +443,8 @@ class NetworkGeometry:
                 if c is None or abs(c) < DIRECTION_THRESHOLD:
                     undetermined.append(other)
                     continue
-                off = offs[(lid, other)]
+                mine, theirs = offs[(lid, other)], offs[(other, lid)]
+                off = 0.5 * (mine - theirs) if c >= 0 else 0.5 * (mine + theirs)
                 offsets[other] = off
                 if c < 0:
                     opposing.append((abs(off), other))
@@ -444,10 +455,15 @@ class NetworkGeometry:
             left.sort()
             right.sort()
             opposing.sort()
+            rows[lid] = (left, right, opposing, undetermined, offsets)
+        near_left = {lid: self._adjacent(lid, r[0]) for lid, r in rows.items()}
+        near_right = {lid: self._adjacent(lid, r[1]) for lid, r in rows.items()}
+        for lid, (left, right, opposing, undetermined, offsets) in rows.items():
+            lft, rgt = near_left[lid], near_right[lid]
             self._neighbors[lid] = LaneNeighbors(
                 lane_id=lid,
-                left=self._adjacent(lid, left),
-                right=self._adjacent(lid, right),
+                left=lft if lft is not None and near_right[lft] == lid else None,
+                right=rgt if rgt is not None and near_left[rgt] == lid else None,
                 same_direction_left=tuple(x for _, x in left),
                 same_direction_right=tuple(x for _, x in right),
                 opposing=tuple(x for _, x in opposing),

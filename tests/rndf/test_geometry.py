@@ -183,6 +183,13 @@ def test_local_xy_file_is_right_hand_traffic(shared_rndf_dir) -> None:
     assert len(offsets) > 50 and all(o > 0 for o in offsets)
 
 
+def _view(geo, src: LaneId, dst: LaneId) -> float:
+    """Mean offset of src's waypoints from dst's centreline (beside it when possible)."""
+    proj = project_to_polyline(geo.lane(src).centerline_m, geo.lane(dst).centerline_m)
+    m = proj.interior if proj.interior.any() else slice(None)
+    return float(proj.lateral_m[m].mean())
+
+
 def test_relations_agree_with_brute_force_projection(sample_net) -> None:
     geo = sample_net.geometry()
     for seg in sample_net.segments:
@@ -190,13 +197,51 @@ def test_relations_agree_with_brute_force_projection(sample_net) -> None:
             for b in seg.lanes:
                 if a.id == b.id:
                     continue
-                pa, pb = geo.lane(a.id), geo.lane(b.id)
-                # b's (sampled: all, these lanes are short) waypoints onto a's centreline
-                proj = project_to_polyline(pb.centerline_m, pa.centerline_m)
-                m = proj.interior if proj.interior.any() else slice(None)
-                off = geo.neighbors(a.id).offsets_m.get(b.id)
-                if off is not None:
-                    assert off == pytest.approx(float(proj.lateral_m[m].mean()), abs=0.05)
+                nb = geo.neighbors(a.id)
+                off = nb.offsets_m.get(b.id)
+                if off is None:
+                    continue
+                # b seen from a, merged with a seen from b (sign flips for same direction)
+                b_from_a, a_from_b = _view(geo, b.id, a.id), _view(geo, a.id, b.id)
+                ref = 0.5 * (b_from_a + a_from_b) if b.id in nb.opposing \
+                    else 0.5 * (b_from_a - a_from_b)
+                assert off == pytest.approx(ref, abs=0.05)
+
+
+def _check_consistent(net: rndf.RoadNetwork) -> int:
+    geo = net.geometry()
+    links = 0
+    for lane in net.lanes():
+        nb = geo.neighbors(lane.id)
+        for other in nb.same_direction_left:
+            assert lane.id in geo.neighbors(other).same_direction_right
+        for other in nb.same_direction_right:
+            assert lane.id in geo.neighbors(other).same_direction_left
+        for other in nb.opposing:
+            assert lane.id in geo.neighbors(other).opposing
+        for other in nb.undetermined:
+            assert lane.id in geo.neighbors(other).undetermined
+        for other, off in nb.offsets_m.items():
+            back = geo.neighbors(other).offsets_m[lane.id]
+            assert off == pytest.approx(back if other in nb.opposing else -back)
+        if nb.left is not None:
+            links += 1
+            assert geo.neighbors(nb.left).right == lane.id
+            assert nb.left in nb.same_direction_left
+        if nb.right is not None:
+            assert geo.neighbors(nb.right).left == lane.id
+    return links
+
+
+def test_relations_are_consistent_on_the_sample(sample_net) -> None:
+    assert _check_consistent(sample_net) == 2          # 1.2 -> 1.1 and 6.1 -> 6.2
+
+
+@requires_shared
+@pytest.mark.parametrize("name", ["cornell_victorville_1.2.rndf", "stanford_vail_large_loop.rndf",
+                                  "cornell_seneca_fullbase_2.4.rndf", "stanford_campus.rndf"])
+def test_relations_are_consistent_on_real_maps(shared_rndf_dir, name: str) -> None:
+    assert _check_consistent(rndf.load(shared_rndf_dir / name)) > 0
 
 
 @settings(max_examples=60, deadline=None)
