@@ -5,6 +5,8 @@ integrator, one sample per tick, the whole ``AccController.step`` timed (Python 
 updates, solve, result). The lead weaves (20 +- 3 m/s), brakes to 8 m/s at -3 m/s^2, speeds
 up again, cuts out (no lead: cruise mode) and a new one cuts in at a short gap, so no tick
 is a trivial re-solve. Baseline ``acc_qp_cold``: the same scenario with every solve cold.
+The record's extra fields also give the per-tick thread CPU time (median and p99), which
+excludes preemption: on a shared machine the wall-clock p99 measures the neighbours.
 ``speed_profile``: one stop-line profile (ruckig position interface + glue), a different
 start speed and distance per sample. Baseline ``speed_profile_trapezoid``: the closed-form,
 not jerk-limited trapezoid stop in pure Python (what the glue alone costs).
@@ -57,6 +59,7 @@ def _acc_loop(n: int, warm: bool, name: str) -> list[float]:
     xl, vl = 45.0, 20.0
     had_lead = True
     times: list[float] = []
+    cpu: list[float] = []  # thread CPU time: excludes preemption by other processes
     iters: list[int] = []
     sources: dict[str, int] = {}
     not_solved = 0
@@ -72,9 +75,11 @@ def _acc_loop(n: int, warm: bool, name: str) -> list[float]:
             vl, al = lead_now
             lead = LeadState(xl - x, vl, al)
             min_gap = min(min_gap, xl - x)
+        c0 = time.thread_time()
         t0 = time.perf_counter()
         res = ctrl.step(v, a, 25.0, lead)
         times.append(time.perf_counter() - t0)
+        cpu.append(time.thread_time() - c0)
         iters.append(res.iterations)
         sources[res.source.value] = sources.get(res.source.value, 0) + 1
         not_solved += res.status is not AccStatus.SOLVED
@@ -87,6 +92,9 @@ def _acc_loop(n: int, warm: bool, name: str) -> list[float]:
         "mean_iterations": float(np.mean(iters)),
         "median_iterations": float(np.median(iters)),
         "max_iterations": int(max(iters)),
+        "p99_iterations": float(np.percentile(iters, 99)),
+        "thread_cpu_median_s": float(np.median(cpu)),
+        "thread_cpu_p99_s": float(np.percentile(cpu, 99)),
         "not_solved": not_solved,
         "sources": sources,
         "min_gap_m": min_gap,

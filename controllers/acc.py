@@ -149,7 +149,7 @@ class AccParams:
     w_speed: float = 1.0
     w_accel: float = 1.0
     w_jerk: float = 0.5
-    slack_weight: float = 10.0
+    slack_weight: float = 0.1
     slack_weight_linear: float = 10.0
     terminal_weight: float = 5.0
     max_iter: int = 1000
