@@ -40,6 +40,9 @@ if TYPE_CHECKING:
 Engine = Literal["networkx", "astar", "scipy"]
 BIDIRECTIONAL_MIN_NODES = 20_000
 """The scipy engine searches from both ends at or above this many decision nodes."""
+FIRST_RADIUS_FACTOR = 0.75
+"""First search radius of the two-sided search, times the straight-line lower bound (exact in
+one round when the route is at most twice that bound)."""
 ENGINES: tuple[str, ...] = ("networkx", "astar", "scipy")
 
 
@@ -380,7 +383,7 @@ class ContractedGraph:
         xy = self.graph.xy
         lower = self.graph.heuristic_scale() * math.hypot(float(xy[b, 0] - xy[a, 0]),
                                                           float(xy[b, 1] - xy[a, 1]))
-        r = max(0.75 * lower, 1e-3)
+        r = max(FIRST_RADIUS_FACTOR * lower, 1e-3)
         for attempt in range(3 if one_sided else 0, 4):
             if attempt == 3:  # unlimited one-sided search: exact, and proves unreachability
                 dist, pred = dijkstra(m, directed=True, indices=ia, return_predecessors=True)

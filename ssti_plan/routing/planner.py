@@ -136,8 +136,9 @@ class RoutePlanner:
         else:
             cur = start
         for cp, node in targets:
-            leg = self._leg(len(legs), cur, node, excl, cp,
-                            loop=bool(legs) or not isinstance(cur, Pose))
+            # the same checkpoint twice in a row is a loop; a start already at the first
+            # target is a leg of length 0
+            leg = self._leg(len(legs), cur, node, excl, cp, loop=bool(legs) or start is None)
             legs.append(leg)
             cur = node
         if not legs:  # a one-checkpoint mission without a start: nothing to drive

@@ -172,3 +172,10 @@ def test_reroute_never_passes_excluded_points_and_is_optimal(sample_planner, dat
     assert not set(leg.nodes) & {g.ids[i] for i in excl}
     assert leg.cost == pytest.approx(expect, abs=1e-6)
     _assert_path_is_in_graph(sample_planner, leg.nodes)
+
+
+def test_start_at_the_first_checkpoint_is_a_zero_leg(tiny_net) -> None:
+    mdf = rndf.parse_mdf(tiny_mdf_text([1, 2]))
+    route = RoutePlanner(tiny_net, mission=mdf).mission(start="1.2.5")
+    assert route.legs[0].nodes == (W.parse("1.2.5"),) and route.legs[0].length_m == 0.0
+    assert route.legs[1].to_id == W.parse("2.2.6")
