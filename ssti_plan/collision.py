@@ -604,9 +604,8 @@ class CollisionChecker:
         contacts: set[tuple[int, int]] = set()
         n_cand = 0
         req = fcl.CollisionRequest()
-        # (lower bound, interval, owner, plain objects) candidates for the distance
-        bounds: list[tuple[FloatArray, FloatArray, list[int]]] = []
-        if self._static:
+        n_st, n_mv = len(self._static), len(self._moving)
+        if n_st:
             g_starts = np.arange(0, n_int, self.group_intervals)
             g_ends = np.minimum(g_starts + self.group_intervals, n_int)
             groups = _group_boxes(fine, g_starts)
@@ -628,42 +627,41 @@ class CollisionChecker:
                         if fcl.collide(fine_obj(k), ob, req, fcl.CollisionResult()) > 0:
                             contacts.add((k, owner))
                             break
-            lb = _sat_gap(fine_t[None, :, :], self._static_terms[:, None, :])  # (M, K)
-            bounds.append((lb, np.arange(n_int), list(range(len(self._static)))))
-        if self._moving:
-            n_k = min(n_int, self._moving_boxes.shape[1])
-            mv_t = self._moving_terms[:, :n_k, :]
-            lb = _sat_gap(fine_t[None, :n_k, :], mv_t)
-            gap = _sat_gap(fine_t[None, :n_k, :], self._moving_terms_infl[:, :n_k, :])
-            for j, k in zip(*np.nonzero(gap <= 0.0), strict=True):
+        if not (n_st or n_mv):
+            return CollisionResult(False, None, math.inf, None, 0)
+        # one separating-axis evaluation for all pairs: rows = static obstacles (true boxes),
+        # moving obstacles (true swept boxes), moving obstacles (inflated swept boxes)
+        rows = [np.broadcast_to(self._static_terms[:, None, :], (n_st, n_int, 6))]
+        if n_mv:
+            rows += [self._moving_terms[:, :n_int, :], self._moving_terms_infl[:, :n_int, :]]
+        terms = np.concatenate(rows) if n_mv else rows[0]
+        gap = _sat_gap(fine_t[None, :, :], terms)  # (rows, K)
+        if n_mv:
+            for j, k in zip(*np.nonzero(gap[n_st + n_mv:] <= 0.0), strict=True):
                 n_cand += 1
                 ob = self._mover_obj(int(j), int(k), inflated=True)
                 if fcl.collide(fine_obj(int(k)), ob, req, fcl.CollisionResult()) > 0:
-                    contacts.add((int(k), len(self._static) + int(j)))
-            owners = list(range(len(self._static), len(self._static) + len(self._moving)))
-            bounds.append((lb, np.arange(n_k), owners))
+                    contacts.add((int(k), n_st + int(j)))
+        # branch and bound on the lower bounds of the true obstacles
+        lbs = gap[: n_st + n_mv].ravel().copy()
         best = math.inf
         closest: int | None = None
         dist_req = fcl.DistanceRequest()
-        if bounds:
-            lbs = np.concatenate([b[0].ravel() for b in bounds])
-            tags = np.concatenate([np.full(b[0].size, i) for i, b in enumerate(bounds)])
-            offsets = np.cumsum([0] + [b[0].size for b in bounds])
-            for idx in np.argsort(lbs, kind="stable").tolist():
-                if not lbs[idx] < best:
-                    break
-                layer = int(tags[idx])
-                j, k = divmod(idx - int(offsets[layer]), bounds[layer][0].shape[1])
-                owner = bounds[layer][2][j]
-                if owner < len(self._static):
-                    objs = self._static_plain_objs[owner]
-                else:
-                    objs = [self._mover_obj(owner - len(self._static), k, inflated=False)]
-                for ob in objs:
-                    dist = max(float(fcl.distance(fine_obj(k), ob, dist_req,
-                                                  fcl.DistanceResult())), 0.0)
-                    if dist < best:
-                        best, closest = dist, owner
+        while lbs.size:
+            idx = int(np.argmin(lbs))
+            if not lbs[idx] < best:
+                break
+            lbs[idx] = math.inf
+            owner, k = divmod(idx, n_int)
+            if owner < n_st:
+                objs = self._static_plain_objs[owner]
+            else:
+                objs = [self._mover_obj(owner - n_st, k, inflated=False)]
+            for ob in objs:
+                dist = max(float(fcl.distance(fine_obj(k), ob, dist_req,
+                                              fcl.DistanceResult())), 0.0)
+                if dist < best:
+                    best, closest = dist, owner
         first = self._refine(traj, *min(contacts)) if contacts else None
         return CollisionResult(
             collides=bool(contacts),
