@@ -17,6 +17,7 @@ import osqp
 import scipy.sparse as sp
 
 OSQP_INFTY = 1.0e30  # OSQP treats |bound| >= 1e30 as infinite
+_EMPTY = np.zeros(0)
 
 __all__ = ["OSQP_INFTY", "QpSolution", "QpSolver"]
 
@@ -78,14 +79,16 @@ class QpSolver:
     def warm_start(self, x: np.ndarray, y: np.ndarray) -> None:
         self._osqp.warm_start(x=x, y=y)
 
-    def solve(self) -> QpSolution:
+    def solve(self, want_dual: bool = True) -> QpSolution:
+        """Solve; ``want_dual=False`` skips copying the dual solution out (y is then empty)."""
         if self._core is not None:
             core = self._core
             core.solve()
             info = core.info
             sol = core.solution
             return QpSolution(
-                int(info.status_val), int(info.iter), float(info.obj_val), sol.x, sol.y
+                int(info.status_val), int(info.iter), float(info.obj_val), sol.x,
+                sol.y if want_dual else _EMPTY,
             )
         res = self._osqp.solve(raise_error=False)
         return QpSolution(

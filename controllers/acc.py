@@ -654,13 +654,16 @@ class AccController:
                 rel = lead.gap_m + tc * (vl0 + 0.5 * al * tc) - v0 * t
                 dv_rel = self._q_rel_v * (vl0 + al * tc - v0)
             else:
-                rel = lead.gap_m + (vl0 - v0) * t
+                rel = t * (vl0 - v0)
+                rel += lead.gap_m
                 dv_rel = (vl0 - v0) * self._q_rel_v
-            up[self._r_gap] = rel - (p.safe_standstill_gap_m + v0 * p.safe_time_gap_s)
+            np.subtract(rel, p.safe_standstill_gap_m + v0 * p.safe_time_gap_s, out=up[self._r_gap])
             c = rel - (p.standstill_gap_m + v0 * p.time_gap_s)
             # gradient of w_gap (c - s~ - h v~)^2 + w_rel (v~ - (vL - v0))^2 (P holds the rest)
-            q[self._sl_s] = self._q_gap_s * c
-            q[self._sl_v] = self._q_gap_v * c + dv_rel
+            np.multiply(self._q_gap_s, c, out=q[self._sl_s])
+            qv = q[self._sl_v]
+            np.multiply(self._q_gap_v, c, out=qv)
+            qv += dv_rel
         else:
             up[self._r_gap] = OSQP_INFTY
             q[self._sl_s] = 0.0
@@ -682,7 +685,7 @@ class AccController:
             x_ws, y_ws = self._shifted(v0)
             solver.warm_start(x=x_ws, y=y_ws)
         solver.update_vectors(q, lo, up)
-        sol = solver.solve()
+        sol = solver.solve(want_dual=p.shift_warm_start)
         status = _OSQP_STATUS.get(sol.status_val, AccStatus.SOLVER_ERROR)
         x = sol.x
         if status is AccStatus.SOLVED and not math.isfinite(sol.objective + x[self._sl_a.start]):
