@@ -277,15 +277,6 @@ def _footprint_at(
             yaw)
 
 
-def _quat_z(yaw: FloatArray) -> FloatArray:
-    """Quaternions (w, x, y, z) (K, 4) of rotations by ``yaw`` about z."""
-    h = 0.5 * np.asarray(yaw)
-    q = np.zeros((h.size, 4))
-    q[:, 0] = np.cos(h)
-    q[:, 3] = np.sin(h)
-    return q
-
-
 def _prism_convex(poly_xy: FloatArray, z_m: float) -> fcl.Convex:
     """A 1 m tall fcl prism over the convex polygon ``poly_xy`` (M, 2), CCW, centred at z."""
     m = len(poly_xy)
@@ -302,9 +293,7 @@ def _prism_convex(poly_xy: FloatArray, z_m: float) -> fcl.Convex:
 def _polygon_pieces(poly: shapely.Polygon) -> list[FloatArray]:
     """Convex pieces (CCW vertex arrays) whose union is ``poly``: the polygon itself when it
     is convex, otherwise its constrained Delaunay triangles."""
-    poly = shapely.orient_polygons(poly) if hasattr(shapely, "orient_polygons") else (
-        shapely.geometry.polygon.orient(poly)
-    )
+    poly = shapely.geometry.polygon.orient(poly)
     if poly.convex_hull.area - poly.area <= 1e-9 * max(poly.area, 1.0):
         return [np.asarray(poly.exterior.coords)[:-1]]
     tris = shapely.constrained_delaunay_triangles(poly)
@@ -504,6 +493,10 @@ class CollisionChecker:
                         f"set_obstacles: moving obstacle {mv.id!r} has {mv.x_m.size} poses, "
                         f"times_s has {times.size}"
                     )
+        for ob in static:
+            if isinstance(ob, ObstaclePolygon) and not shapely.Polygon(ob.vertices_xy).is_valid:
+                raise ValueError(f"set_obstacles: polygon obstacle {ob.id!r} is not a simple "
+                                 "polygon (self-intersecting or degenerate)")
         ids = [o.id for o in static] + [m.id for m in moving]
         if len(set(ids)) != len(ids):
             dup = sorted({i for i in ids if ids.count(i) > 1})

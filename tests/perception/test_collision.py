@@ -246,6 +246,9 @@ def test_bad_input_is_rejected_with_the_field_named() -> None:
     mv = PredictedObstacle.constant_velocity(ObstacleBox("m", 5, 5, 0, 4, 2, 1, 0), t)
     with pytest.raises(ValueError, match="time grid"):
         checker.set_obstacles([], [mv])
+    bowtie = ObstaclePolygon("bowtie", np.array([[0, 0], [2, 2], [2, 0], [0, 2.0]]))
+    with pytest.raises(ValueError, match="'bowtie' is not a simple polygon"):
+        checker.set_obstacles([bowtie])
     checker.set_obstacles([], [mv], t)
     with pytest.raises(ValueError, match="prefix of"):
         checker.check(Trajectory(t + 0.05, t, t, t))
