@@ -186,6 +186,14 @@ def _trapezoid_loop(n: int) -> list[float]:
     return times
 
 
+def _check_set_speed() -> None:
+    """Before timing: every benchmarked set-speed change ends at its target speed."""
+    for v0, d in _STOPS[:500]:
+        prof = _profiler.set_speed(d % 15.0, v0)
+        assert prof.success
+        assert abs(prof.final_state.v_mps - d % 15.0) < 1e-6
+
+
 def _check_stops() -> None:
     """Before timing: every benchmarked stop ends within 0.1 m of its line, at rest, and is
     never faster than the infinite-jerk trapezoid (a lower bound on the duration)."""
@@ -263,6 +271,7 @@ def cases(quick: bool) -> list[Case]:
             name="speed_profile_set_speed",
             measure=_set_speed_loop,
             baseline="speed_profile_trapezoid",
+            check=_check_set_speed,
             repeats=2000,
             quick_repeats=50,
             goal_s=20e-6,

@@ -388,3 +388,29 @@ def test_time_to_collision_triggers_and_is_reported() -> None:
     calm = AccController(p).step(14.0, 0.0, 20.0, LeadState(30.0, 9.8, 0.0))
     assert calm.time_to_collision_s == pytest.approx(30.0 / 4.2)
     assert calm.source is AccSource.QP
+
+
+def test_nan_reaching_the_solver_gives_fallback_and_next_tick_recovers(monkeypatch) -> None:
+    """Bypass the input check: a NaN inside q makes OSQP fail; the status is reported, the
+    command is the fallback, and after the solver data is clean again the QP recovers."""
+    p = AccParams()
+    ctrl = AccController(p)
+    lead = LeadState(40.0, 20.0)
+    ctrl.step(20.0, 0.0, 25.0, lead)
+    original = QpSolver.update_vectors
+
+    def poisoned(self, q, lower, upper):
+        q = q.copy()
+        q[5] = float("nan")
+        return original(self, q, lower, upper)
+
+    monkeypatch.setattr(QpSolver, "update_vectors", poisoned)
+    bad = ctrl.step(20.0, 0.0, 25.0, lead)
+    assert bad.status is not AccStatus.SOLVED and not bad.success
+    assert bad.source is AccSource.FALLBACK
+    assert math.isfinite(bad.accel_cmd_mps2) and bad.accel_cmd_mps2 < 0.0
+    monkeypatch.setattr(QpSolver, "update_vectors", original)
+    good = ctrl.step(20.0, bad.accel_cmd_mps2, 25.0, lead)
+    assert good.status is AccStatus.SOLVED and good.source is AccSource.QP
+    reference = AccController(p).step(20.0, bad.accel_cmd_mps2, 25.0, lead)
+    assert good.accel_cmd_mps2 == pytest.approx(reference.accel_cmd_mps2, abs=0.05)
