@@ -8,6 +8,7 @@ skipped; their ids are listed in ``MapLanes.skipped``.
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from dataclasses import dataclass
 
 import numpy as np
@@ -19,10 +20,20 @@ from ssti_plan.perception.lanes import LaneShape
 
 @dataclass(frozen=True)
 class MapLanes:
-    """The lane shapes of a network and the lanes that could not be converted."""
+    """The lane shapes of a network and the lanes that could not be converted. Iterates (and
+    indexes) like the tuple of lane shapes, so it can be handed to ``LaneMap`` directly."""
 
     lanes: tuple[LaneShape, ...]
     skipped: tuple[str, ...]
+
+    def __iter__(self) -> Iterator[LaneShape]:
+        return iter(self.lanes)
+
+    def __len__(self) -> int:
+        return len(self.lanes)
+
+    def __getitem__(self, index: int) -> LaneShape:
+        return self.lanes[index]
 
 
 def lane_shapes_from_network(

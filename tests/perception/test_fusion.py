@@ -156,6 +156,8 @@ def test_every_lane_of_the_sample_map_converts(darpa) -> None:
     shapes = lane_shapes_from_network(net)
     assert shapes.skipped == ()
     assert {ln.lane_id for ln in shapes.lanes} == {str(la.id) for la in net.lanes()}
+    assert len(shapes) == len(shapes.lanes) and list(shapes) == list(shapes.lanes)
+    assert LaneMap(shapes).lanes == shapes.lanes
     # opposing relations come from rndf geometry: 3.1 and 3.2 run opposite ways
     assert "3.2" in m.lane("3.1").opposing
 
