@@ -293,7 +293,9 @@ class AccResult:
         return float(self.plan_x[3 * n1 + n1 - 1 :].max())
 
 
-def braking_jerk_limit_mps3(params: AccParams, speed_mps: float | np.ndarray) -> np.ndarray:
+def braking_jerk_limit_mps3(
+    params: AccParams, speed_mps: float | np.ndarray
+) -> float | np.ndarray:
     """Speed-dependent braking-jerk limit (positive) [m/s^3]: linear from the standstill value
     to the high-speed value at ``brake_jerk_speed_mps``, constant above."""
     return np.interp(
@@ -496,7 +498,7 @@ class AccController:
             for d in (entries_f, entries_c):
                 add(d, self._i_u[k], self._i_u[k], 2 * p.w_jerk)
                 add(d, self._i_e[k], self._i_e[k], 2 * p.slack_weight)
-        # a_0 and s_0, v_0 are fixed by equality rows; give them a tiny weight so P is structured
+        # s_0, v_0, a_0 are fixed by equality rows: explicit zeros keep P's pattern complete
         for i in (self._i_s[0], self._i_v[0], self._i_a[0]):
             for d in (entries_f, entries_c):
                 add(d, i, i, 0.0)
