@@ -188,6 +188,7 @@ class ContractedGraph:
         if d is None:
             d = np.full(len(self.decision), -1, dtype=np.int64)
             dn = np.flatnonzero(self.decision)
+            dn = dn[np.argsort(_morton(self.graph.xy[dn]), kind="stable")]
             d[dn] = np.arange(len(dn))
             self._lazy["dense"] = d
             self._lazy["dense_nodes"] = dn
@@ -441,6 +442,22 @@ class ContractedGraph:
             out.extend(self.chain_interior(self._best_chain(u, v, bad)).tolist())
             out.append(v)
         return out
+
+
+def _morton(xy: np.ndarray, bits: int = 16) -> np.ndarray:
+    """Z-order (Morton) codes of (K, 2) positions: nearby points get nearby codes, so the CSR
+    rows of nearby decision nodes sit together in memory (fewer cache misses in big
+    searches)."""
+    if len(xy) == 0:
+        return np.zeros(0, dtype=np.uint64)
+    lo = xy.min(axis=0)
+    span = np.maximum(xy.max(axis=0) - lo, 1e-9)
+    q = ((xy - lo) / span * (2**bits - 1)).astype(np.uint64)
+    code = np.zeros(len(xy), dtype=np.uint64)
+    for b in range(bits):
+        bit = np.uint64(1) << np.uint64(b)
+        code |= ((q[:, 0] & bit) << np.uint64(b)) | ((q[:, 1] & bit) << np.uint64(b + 1))
+    return code
 
 
 def _pos(inner: np.ndarray, node: int) -> int:
