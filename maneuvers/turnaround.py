@@ -309,26 +309,40 @@ class PhaseProblem:
             obs[j] = [*b.centre, *b.half_size]
         return np.concatenate([[road.space_ahead_m, road.space_behind_m, road.width_m], obs.ravel()])
 
-    def seed(self, moves: tuple[ArcMove, ...]) -> np.ndarray:
-        """Initial guess from ``len(moves) == n_phases`` arcs (sinusoidal speed per move)."""
+    def seed(self, moves: tuple[ArcMove | tuple[ArcMove, ...], ...]) -> np.ndarray:
+        """Initial guess from one move per phase (sinusoidal speed per move).
+
+        A move is an ``ArcMove`` or a chain of them (same direction, each starting where the
+        previous one ends); the phase's nodes are spread along the chain's arc length.
+        """
         veh, cfg, K = self.vehicle, self.config, self.k
         v_peak = 0.6 * min(cfg.max_speed_mps, veh.max_reverse_speed_mps)
         Z = np.zeros((self.n_nodes, N_STATES))
         U = np.zeros((self.n_int, N_CONTROLS))
         T = np.zeros(self.n_phases)
         for p, mv in enumerate(moves):
-            length = abs(mv.ds_m)
-            T[p] = float(np.clip(max(length * math.pi / (2 * v_peak), 2.0), cfg.min_phase_s,
+            chain = mv if isinstance(mv, tuple) else (mv,)
+            seg_len = np.array([abs(m.ds_m) for m in chain])
+            total = float(seg_len.sum())
+            sign = 1.0 if chain[0].ds_m >= 0 else -1.0
+            T[p] = float(np.clip(max(total * math.pi / (2 * v_peak), 2.0), cfg.min_phase_s,
                                  cfg.max_interval_s * K))
             tau = np.linspace(0.0, 1.0, K + 1)
-            frac = 0.5 * (1.0 - np.cos(math.pi * tau))
-            ds = mv.ds_m * frac
-            x, y, yaw = arc_pose(mv.start, mv.kappa_1pm, ds)
-            v = mv.ds_m * math.pi / (2 * T[p]) * np.sin(math.pi * tau)
-            a = mv.ds_m * (math.pi / T[p]) ** 2 / 2 * np.cos(math.pi * tau)
-            steer = math.atan(veh.wheelbase_m * mv.kappa_1pm) * np.ones(K + 1)
-            block = np.column_stack([x, y, yaw, v, steer, a])
-            Z[p * K: (p + 1) * K + 1] = block
+            dist = total * 0.5 * (1.0 - np.cos(math.pi * tau))
+            edges = np.concatenate([[0.0], np.cumsum(seg_len)])
+            seg = np.clip(np.searchsorted(edges, dist, side="right") - 1, 0, len(chain) - 1)
+            x = np.empty(K + 1)
+            y = np.empty(K + 1)
+            yaw = np.empty(K + 1)
+            steer = np.empty(K + 1)
+            for i in range(K + 1):
+                m = chain[seg[i]]
+                xi, yi, yawi = arc_pose(m.start, m.kappa_1pm, sign * (dist[i] - edges[seg[i]]))
+                x[i], y[i], yaw[i] = float(xi), float(yi), float(yawi)
+                steer[i] = math.atan(veh.wheelbase_m * m.kappa_1pm)
+            v = sign * total * math.pi / (2 * T[p]) * np.sin(math.pi * tau)
+            a = sign * total * (math.pi / T[p]) ** 2 / 2 * np.cos(math.pi * tau)
+            Z[p * K: (p + 1) * K + 1] = np.column_stack([x, y, yaw, v, steer, a])
         Z[:, 5] = np.clip(Z[:, 5], -veh.max_decel_mps2, veh.max_accel_mps2)
         Z[:, 4] = np.clip(Z[:, 4], -veh.max_steer_rad, veh.max_steer_rad)
         return np.concatenate([Z.ravel(), U.ravel(), T])
@@ -379,10 +393,38 @@ def phase_problem(n_phases: int, vehicle: VehicleParams, config: TurnaroundConfi
     return prob
 
 
-def u_turn_seed(road: Road, vehicle: VehicleParams) -> tuple[ArcMove, ...]:
-    """One forward move: a half circle of diameter = the opposing distance (>= 2 R_min)."""
-    r = max(0.5 * road.opposing_distance_m, vehicle.min_turn_radius_m)
-    return (ArcMove((0.0, road.start_y_m, 0.0), math.pi * r, 1.0 / r),)
+def u_turn_seed(road: Road, vehicle: VehicleParams, tight: bool = False,
+                margin_m: float = 0.05) -> tuple[ArcMove | tuple[ArcMove, ...], ...]:
+    """The U-turn's initial guess (one forward move).
+
+    Default: a half circle of diameter = the opposing distance (>= 2 R_min). ``tight`` (the
+    R_min half circle's footprint does not fit): the shape such solutions take, a small swerve
+    towards the near kerb, an R_min arc to 150 degrees, then a wider arc that ends in the
+    goal lane, which lowers the outer front corner where it peaks.
+    """
+    r = vehicle.min_turn_radius_m
+    start = (0.0, road.start_y_m, 0.0)
+    if not tight:
+        rr = max(0.5 * road.opposing_distance_m, r)
+        return (ArcMove(start, math.pi * rr, 1.0 / rr),)
+    room = road.start_y_m - 0.5 * vehicle.width_m - margin_m - 0.05
+    drop = float(np.clip(0.5 * room, 0.0, 0.4))
+    rs = 2.0 * r
+    chain: list[ArcMove] = []
+    pose = start
+    if drop > 1e-3:
+        th = math.acos(1.0 - drop / (2.0 * rs))
+        for k in (-1.0 / rs, 1.0 / rs):
+            m = ArcMove(pose, th * rs, k)
+            chain.append(m)
+            pose = tuple(float(v) for v in m.end())
+    th1 = math.radians(150.0)
+    m = ArcMove(pose, th1 * r, 1.0 / r)
+    chain.append(m)
+    pose = tuple(float(v) for v in m.end())
+    r2 = max((road.goal_y_m - pose[1]) / (1.0 + math.cos(th1)), r)
+    chain.append(ArcMove(pose, (math.pi - th1) * r2, 1.0 / r2))
+    return (tuple(chain),)
 
 
 def _start_fits(road: Road, vehicle: VehicleParams, margin_m: float) -> bool:
@@ -421,7 +463,7 @@ def plan_turnaround(road: Road, vehicle: VehicleParams | None = None,
         return TurnaroundResult(TurnaroundKind.NONE, fail, 0, bound, u_tried, dist, geo_moves,
                                 (), reason)
 
-    def attempt(n: int, moves: tuple[ArcMove, ...], supported: bool) -> ManeuverResult:
+    def attempt(n: int, moves: tuple, supported: bool) -> ManeuverResult:
         prob = phase_problem(n, vehicle, config, slots)
         cap = config.max_iterations if supported or config.exhaustive else config.probe_iterations
         res, _ = prob.solve(road, prob.seed(moves), cap)
@@ -429,7 +471,8 @@ def plan_turnaround(road: Road, vehicle: VehicleParams | None = None,
         return res
 
     if u_tried:
-        res = attempt(1, u_turn_seed(road, vehicle), geo_moves == 1)
+        res = attempt(1, u_turn_seed(road, vehicle, tight=geo_moves != 1,
+                                     margin_m=config.edge_margin_m), geo_moves == 1)
         if res.success:
             return TurnaroundResult(TurnaroundKind.U_TURN, res, 1, bound, True, dist, geo_moves,
                                     tuple(attempts))

@@ -83,26 +83,40 @@ def test_hard_case_7m_road_r6_small_car() -> None:
     _assert_valid_turnaround(res, road, HARD_CAR)
 
 
+VAN = VehicleParams(length_m=6.0, width_m=1.9, wheelbase_m=3.5, rear_overhang_m=1.1,
+                    min_turn_radius_m=5.0)
+
+
 def test_reference_point_fits_but_corners_do_not() -> None:
-    # two 3.334 m lanes each way: D = 10.002 m >= 2 R = 10 m, so a U-turn is tried; the
-    # front corner of a 4.8 m car would cross the far kerb, so a 3-point turn is taken
+    # two 3.4 m lanes each way: D = 10.2 m >= 2 R = 10 m, so a U-turn is tried; the long
+    # front of a 6 m van would cross the far kerb, so a 3-point turn is taken
+    road = Road(4 * 3.4, 2)
+    assert road.opposing_distance_m >= 2 * VAN.min_turn_radius_m
+    res = plan_turnaround(road, VAN)
+    assert res.u_turn_tried and res.attempts[0].n_phases == 1
+    assert res.attempts[0].status is not ManeuverStatus.SOLVED
+    assert res.kind is TurnaroundKind.K_TURN and res.n_phases == 3
+    _assert_valid_turnaround(res, road, VAN)
+
+
+def test_tight_u_turn_is_found_for_a_car_whose_corners_just_fit() -> None:
+    # regression: with a plain half-circle seed IPOPT reported this U-turn infeasible; the
+    # swerve + R_min + wide-arc seed finds it (D = 10.002 m, R = 5 m, 4.8 m car)
     road = Road(4 * 3.334, 2)
     veh = VehicleParams(min_turn_radius_m=5.0)
-    assert road.opposing_distance_m >= 2 * veh.min_turn_radius_m
     res = plan_turnaround(road, veh)
-    assert res.u_turn_tried and res.attempts[0].n_phases == 1
-    assert not res.attempts[0].status == ManeuverStatus.SOLVED
-    assert res.kind is TurnaroundKind.K_TURN and res.n_phases == 3
+    assert res.kind is TurnaroundKind.U_TURN
     _assert_valid_turnaround(res, road, veh)
+    # the R_min half circle alone would not fit: the footprint needed the swerve
+    assert res.geometric_moves != 1
 
 
 @pytest.mark.slow
 def test_u_turn_infeasible_for_corners_even_with_a_large_budget() -> None:
-    road = Road(4 * 3.334, 2)
-    veh = VehicleParams(min_turn_radius_m=5.0)
-    res = plan_turnaround(road, veh, EXHAUSTIVE, phase_counts=(3,))
+    res = plan_turnaround(Road(4 * 3.4, 2), VAN, EXHAUSTIVE, phase_counts=(3,))
     assert res.attempts[0].n_phases == 1
     assert res.attempts[0].status is ManeuverStatus.INFEASIBLE  # IPOPT: infeasible detected
+    assert res.n_phases == 3
 
 
 @pytest.mark.slow
