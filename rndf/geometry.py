@@ -200,6 +200,8 @@ class LaneNeighbors:
 
 #: waypoints sampled per lane when comparing two lanes' directions and offsets
 RELATION_SAMPLES = 24
+#: upper bound on the elements of one batched sample x vertex distance array
+BATCH_ELEMENTS = 2_000_000
 
 
 @lru_cache(maxsize=1024)
@@ -215,70 +217,98 @@ def _readonly(a: np.ndarray) -> np.ndarray:
     return a
 
 
-def _segment_projection(geos: list[LaneGeometry]):
-    """Project sampled waypoints of every lane of a segment onto every lane of it at once.
+def _bucket(n: int) -> int:
+    """The next power of two >= n (batch padding size)."""
+    return 1 << max(int(n) - 1, 0).bit_length()
 
-    For each (sample, lane) the nearest vertex of that lane is found from one K x V distance
-    matrix (V = all vertices of the segment), then the exact closest point on the two polyline
-    segments around that vertex is taken.
 
-    Returns (cos, lateral, interior, owner): K x L arrays for K samples and L lanes (cosine of
-    the heading difference to the closest segment, signed lateral offset [m] in the target
-    lane's frame, whether the closest point lies strictly inside the target lane) and the
-    owning lane (index into ``geos``) of each sample.
+def _batch_pair_means(groups: list[list[LaneGeometry]]) -> tuple[np.ndarray, np.ndarray]:
+    """Pair statistics for a batch of segments with the same number of lanes L.
+
+    For every segment b and every ordered lane pair (i, j): the mean cosine of the heading
+    difference between i's sampled waypoints and j's closest polyline segment, and the mean
+    signed lateral offset [m] of those samples in j's frame; samples whose closest point lies
+    strictly inside j are used when there are any. Arrays are padded to common sizes (vertices
+    at infinity never win a nearest-vertex search; padded samples get zero weight) so the whole
+    batch is a handful of numpy calls. Returns (cos_m, lat_m), each B x L x L, indexed
+    [b, i (samples), j (target lane)].
     """
-    pts, hdg, own, verts, counts = [], [], [], [], []
-    for k, g in enumerate(geos):
-        idx = _samples(g.centerline_m.shape[0])
-        pts.append(g.centerline_m[idx])
-        hdg.append(g.headings_rad[idx])
-        own.append(np.full(idx.shape[0], k))
-        verts.append(g.centerline_m)
-        counts.append(g.centerline_m.shape[0])
-    p = np.concatenate(pts)
-    h = np.concatenate(hdg)
-    owner = np.concatenate(own)
-    v = np.concatenate(verts)
-    cnt = np.asarray(counts)
-    first = np.concatenate(([0], np.cumsum(cnt)[:-1]))
-    last = first + cnt - 1
-    dx = p[:, 0:1] - v[None, :, 0]
-    dy = p[:, 1:2] - v[None, :, 1]
-    d2 = dx * dx + dy * dy                                          # K x V
-    gmin = np.minimum.reduceat(d2, first, axis=1)                   # K x L
-    n_v = v.shape[0]
-    cand = np.where(d2 <= np.repeat(gmin, cnt, axis=1), np.arange(n_v), n_v)
-    near = np.minimum.reduceat(cand, first, axis=1)                 # K x L vertex index
-    # refine on the segments before and after the nearest vertex (within the lane)
-    best_d2 = np.full(near.shape, np.inf)
-    best_t = np.zeros(near.shape)
-    best_s = np.zeros(near.shape, dtype=np.intp)
-    for back in (1, 0):
-        s0 = np.clip(near - back, first[None, :], last[None, :] - 1)    # segment s0 -> s0+1
-        a = v[s0]
-        d = v[s0 + 1] - a
-        rel = p[:, None, :] - a
-        l2 = d[..., 0] ** 2 + d[..., 1] ** 2
-        t = np.where(l2 > 0, (rel[..., 0] * d[..., 0] + rel[..., 1] * d[..., 1])
-                     / np.where(l2 > 0, l2, 1.0), 0.0)
-        t = np.clip(t, 0.0, 1.0)
-        ex = rel[..., 0] - t * d[..., 0]
-        ey = rel[..., 1] - t * d[..., 1]
-        dd = ex * ex + ey * ey
-        better = dd < best_d2
-        best_d2 = np.where(better, dd, best_d2)
-        best_t = np.where(better, t, best_t)
-        best_s = np.where(better, s0, best_s)
-    a = v[best_s]
-    d = v[best_s + 1] - a
-    rel = p[:, None, :] - a
-    cross = d[..., 0] * rel[..., 1] - d[..., 1] * rel[..., 0]
-    lateral = np.where(cross >= 0, 1.0, -1.0) * np.sqrt(best_d2)
-    seg_heading = np.arctan2(d[..., 1], d[..., 0])
-    cos = np.cos(h[:, None] - seg_heading)
-    interior = ~(((best_s == first[None, :]) & (best_t <= 0.0))
-                 | ((best_s == last[None, :] - 1) & (best_t >= 1.0)))
-    return cos, lateral, interior, owner
+    n_b = len(groups)
+    n_l = len(groups[0])
+    ks = [[_samples(g.centerline_m.shape[0]) for g in grp] for grp in groups]
+    k_max = max(sum(x.shape[0] for x in row) for row in ks)
+    v_max = max(sum(g.centerline_m.shape[0] for g in grp) for grp in groups)
+    p = np.zeros((n_b, k_max, 2))
+    h = np.zeros((n_b, k_max))
+    own = np.full((n_b, k_max), -1, dtype=np.intp)
+    v = np.full((n_b, v_max, 2), np.inf)
+    vlane = np.full((n_b, v_max), -1, dtype=np.intp)
+    first = np.zeros((n_b, n_l), dtype=np.intp)
+    last = np.zeros((n_b, n_l), dtype=np.intp)
+    for b, grp in enumerate(groups):
+        ko = vo = 0
+        for li, g in enumerate(grp):
+            idx = ks[b][li]
+            c = g.centerline_m
+            p[b, ko : ko + idx.shape[0]] = c[idx]
+            h[b, ko : ko + idx.shape[0]] = g.headings_rad[idx]
+            own[b, ko : ko + idx.shape[0]] = li
+            ko += idx.shape[0]
+            v[b, vo : vo + c.shape[0]] = c
+            vlane[b, vo : vo + c.shape[0]] = li
+            first[b, li] = vo
+            last[b, li] = vo + c.shape[0] - 1
+            vo += c.shape[0]
+    # contiguous coordinate planes and in-place squares: 3x faster than strided broadcasting
+    px, py = np.ascontiguousarray(p[..., 0]), np.ascontiguousarray(p[..., 1])
+    vx, vy = np.ascontiguousarray(v[..., 0]), np.ascontiguousarray(v[..., 1])
+    with np.errstate(invalid="ignore", over="ignore"):
+        d2 = px[:, :, None] - vx[:, None, :]                            # B x K x V
+        d2 *= d2
+        dy = py[:, :, None] - vy[:, None, :]
+        dy *= dy
+        d2 += dy
+    near = np.empty((n_b, k_max, n_l), dtype=np.intp)
+    for li in range(n_l):
+        if n_b == 1:   # one segment: its lanes are contiguous vertex ranges
+            f, g = first[0, li], last[0, li] + 1
+            near[0, :, li] = f + d2[0, :, f:g].argmin(axis=1)
+        else:
+            near[:, :, li] = np.where(vlane[:, None, :] == li, d2, np.inf).argmin(axis=2)
+    lo = first[:, None, :]
+    hi = last[:, None, :] - 1
+    s0 = np.clip(np.stack([near - 1, near]), lo, hi)                    # 2 x B x K x L
+    base = (np.arange(n_b) * v_max)[None, :, None, None]
+    vf = v.reshape(-1, 2)
+    a = vf[s0 + base]
+    d = vf[s0 + 1 + base] - a
+    rel = p[None, :, :, None, :] - a
+    l2 = d[..., 0] ** 2 + d[..., 1] ** 2
+    t = np.clip((rel[..., 0] * d[..., 0] + rel[..., 1] * d[..., 1]) / np.where(l2 > 0, l2, 1.0),
+                0.0, 1.0)
+    ex = rel[..., 0] - t * d[..., 0]
+    ey = rel[..., 1] - t * d[..., 1]
+    dd = ex * ex + ey * ey
+    second = dd[1] < dd[0]                                              # B x K x L
+    pick = lambda x: np.where(second, x[1], x[0])  # noqa: E731 - local selector
+    best_s, best_t, best_d2, l2b = pick(s0), pick(t), pick(dd), pick(l2)
+    dbx, dby = pick(d[..., 0]), pick(d[..., 1])
+    rbx, rby = pick(rel[..., 0]), pick(rel[..., 1])
+    lateral = np.where(dbx * rby - dby * rbx >= 0, 1.0, -1.0) * np.sqrt(best_d2)
+    seg_len = np.sqrt(l2b)
+    cos = (np.cos(h)[..., None] * dbx + np.sin(h)[..., None] * dby) / np.where(
+        seg_len > 0, seg_len, np.inf)
+    interior = ~(((best_s == lo) & (best_t <= 0.0)) | ((best_s == hi) & (best_t >= 1.0)))
+    onehot = (own[..., None] == np.arange(n_l)).astype(float)           # B x K x L(owner)
+    w = interior * onehot.any(axis=2)[..., None]                        # padded rows: 0
+    n_int = np.einsum("bka,bkc->bac", onehot, w)
+    n_all = onehot.sum(axis=1)[:, :, None]
+    use = n_int > 0
+    wsum = lambda x: np.einsum("bka,bkc->bac", onehot, x)  # noqa: E731
+    den = np.where(use, n_int, np.maximum(n_all, 1.0))
+    cos_m = np.where(use, wsum(w * cos), wsum(cos)) / den
+    lat_m = np.where(use, wsum(w * lateral), wsum(lateral)) / den
+    return cos_m, lat_m
 
 
 class NetworkGeometry:
@@ -395,30 +425,32 @@ class NetworkGeometry:
                 by_seg.setdefault(la.id.segment, []).append(la.id)
         dirs: dict[tuple[LaneId, LaneId], float] = {}
         offs: dict[tuple[LaneId, LaneId], float] = {}
+        # batch segments of equal lane count and similar size (padding at most doubles them)
+        buckets: dict[tuple[int, int, int], list[list[LaneId]]] = {}
         for ids in by_seg.values():
             if len(ids) < 2:
                 continue
-            geos = [self._lanes[lid] for lid in ids]
-            cos, lat, interior, owner = _segment_projection(geos)
-            # samples are grouped by owner: per (owner, target) sums with one reduceat each
-            starts = np.searchsorted(owner, np.arange(len(ids)))
-            w = interior.astype(float)
-            n_int = np.add.reduceat(w, starts, axis=0)                      # L x L
-            n_all = np.diff(np.append(starts, owner.shape[0]))[:, None].astype(float)
-            use_int = n_int > 0
-            den = np.where(use_int, n_int, n_all)
-            cos_m = np.where(use_int, np.add.reduceat(w * cos, starts, axis=0),
-                             np.add.reduceat(cos, starts, axis=0)) / den
-            lat_m = np.where(use_int, np.add.reduceat(w * lat, starts, axis=0),
-                             np.add.reduceat(lat, starts, axis=0)) / den
-            for a, src in enumerate(ids):
-                for b, dst in enumerate(ids):
-                    if a == b:
-                        continue
-                    # direction agreement, averaged over both views
-                    dirs[(src, dst)] = float(0.5 * (cos_m[a, b] + cos_m[b, a]))
-                    # src's samples on dst's centreline: src's offset as seen from dst
-                    offs[(dst, src)] = float(lat_m[a, b])
+            nv = sum(self._lanes[lid].centerline_m.shape[0] for lid in ids)
+            nk = sum(_samples(self._lanes[lid].centerline_m.shape[0]).shape[0] for lid in ids)
+            buckets.setdefault((len(ids), _bucket(nv), _bucket(nk)), []).append(ids)
+        for (n_l, _, _), segs in buckets.items():
+            # keep each batch's B x K x V work bounded
+            v_pad = _bucket(max(sum(self._lanes[x].centerline_m.shape[0] for x in ids)
+                                for ids in segs))
+            # many-lane segments go one by one (their lanes are then sliced, not masked)
+            per = 1 if n_l > 2 else max(1, BATCH_ELEMENTS // (v_pad * RELATION_SAMPLES * n_l))
+            for lo in range(0, len(segs), per):
+                chunk = segs[lo : lo + per]
+                cos_m, lat_m = _batch_pair_means([[self._lanes[x] for x in ids] for ids in chunk])
+                for b, ids in enumerate(chunk):
+                    for i, src in enumerate(ids):
+                        for j, dst in enumerate(ids):
+                            if i == j:
+                                continue
+                            # direction agreement, averaged over both views
+                            dirs[(src, dst)] = float(0.5 * (cos_m[b, i, j] + cos_m[b, j, i]))
+                            # src's samples on dst's centreline: src's offset seen from dst
+                            offs[(dst, src)] = float(lat_m[b, i, j])
         return dirs, offs
 
     def _classify(self, sid: SegmentId, lane_ids: list[LaneId], dirs, offs) -> None:
