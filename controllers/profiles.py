@@ -597,8 +597,20 @@ class _CurveGovernor:
         self.t_jerk = max(lim.max_accel_mps2, lim.max_decel_mps2) / lim.max_jerk_mps3
         self.n_brake_samples = 40
 
-    def _excess_along(self, traj: Trajectory, s0: float) -> float:
-        """Largest speed above the caps [m/s] along ``traj`` started at arc length ``s0``."""
+    def _excess_along(self, traj: Trajectory, s0: float, v_peak: float) -> float:
+        """Largest speed above the caps [m/s] along ``traj`` started at arc length ``s0``
+        (or an upper bound of it that is <= 0 when the trajectory is clearly below them);
+        ``v_peak`` [m/s] bounds the trajectory's speed."""
+        (s_end,), _, _ = traj.at_time(traj.duration)
+        i0 = min(int(np.searchsorted(self.s, s0, side="left")), len(self.s) - 1)
+        i1 = int(np.searchsorted(self.s, s0 + s_end, side="right"))
+        # cheap bound first: the fastest speed of the trajectory against the lowest cap on the
+        # cell range it covers (caps are linear between nodes, so the end cells count too)
+        lo_cell = max(i0 - 1, 0)
+        cap_min = float(np.min(self.cap[lo_cell : min(max(i1, i0 + 1) + 1, len(self.cap))]))
+        bound = v_peak - cap_min
+        if bound <= 0.0:
+            return bound
         t = np.linspace(0.0, traj.duration, self.n_brake_samples)
         prof = SpeedProfile(
             ProfileKind.CURVE, ProfileStatus.OK, tuple(_trajectory_phases(traj, 0.0, s0, 1))
@@ -623,14 +635,20 @@ class _CurveGovernor:
         p = self.p
         stop = p._calc_velocity(v0, a0, 0.0)
         d_stop = float(stop.at_time(stop.duration)[0][0])
-        excess_stop = self._excess_along(stop, s0)
+        v_peak = self._v_peak(v0, a0)
+        excess_stop = self._excess_along(stop, s0, v_peak)
         i0 = min(int(np.searchsorted(self.s, s0, side="left")), len(self.s) - 1)
         i1 = int(np.searchsorted(self.s, s0 + d_stop, side="right"))
         v_c = float(np.min(self.cap[i0 : max(i1, i0 + 1)]))
         if excess_stop > 1e-6 or v_c <= 1e-9:
             return excess_stop, v_c
         to_cap = p._calc_velocity(v0, a0, min(v_c, v0))
-        return min(excess_stop, max(self._excess_along(to_cap, s0), -1.0)), v_c
+        return min(excess_stop, max(self._excess_along(to_cap, s0, v_peak), -1.0)), v_c
+
+    def _v_peak(self, v0: float, a0: float) -> float:
+        """Highest speed [m/s] of a braking trajectory from (v0, a0): it still rises while
+        the jerk takes a positive acceleration away."""
+        return v0 + max(a0, 0.0) ** 2 / (2.0 * self.p.limits.max_jerk_mps3)
 
     def _binding_cap(self, s0: float, v0: float, a0: float) -> float:
         """The lowest cap [m/s] within the full-limit stopping distance from (s0, v0, a0)."""
@@ -648,7 +666,7 @@ class _CurveGovernor:
         limit would undershoot the cap."""
         v_c = self._binding_cap(s0, v0, a0)
         to_cap = self.p._calc_velocity(v0, a0, min(v_c, v0))
-        return self._excess_along(to_cap, s0) <= 1e-6
+        return self._excess_along(to_cap, s0, self._v_peak(v0, a0)) <= 1e-6
 
     def _target(self, s0: float, v0: float) -> float:
         """Envelope speed over the jerk lag ahead: the speed to steer towards."""
