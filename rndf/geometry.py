@@ -237,16 +237,24 @@ def _batch_pair_means(groups: list[list[LaneGeometry]]) -> tuple[np.ndarray, np.
     n_l = len(groups[0])
     ks = [[_samples(g.centerline_m.shape[0]) for g in grp] for grp in groups]
     k_max = max(sum(x.shape[0] for x in row) for row in ks)
-    v_max = max(sum(g.centerline_m.shape[0] for g in grp) for grp in groups)
+    if n_b == 1:
+        # one segment: lanes packed one after the other
+        starts = np.concatenate(([0], np.cumsum([g.centerline_m.shape[0] for g in groups[0]])))
+        width = 0
+    else:
+        # several segments: every lane padded to the longest lane of the batch, so lane li is
+        # the same vertex range [li * width, (li + 1) * width) in every segment
+        width = max(g.centerline_m.shape[0] for grp in groups for g in grp)
+        starts = np.arange(n_l + 1) * width
+    v_max = int(starts[-1])
     p = np.zeros((n_b, k_max, 2))
     h = np.zeros((n_b, k_max))
     own = np.full((n_b, k_max), -1, dtype=np.intp)
     v = np.full((n_b, v_max, 2), np.inf)
-    vlane = np.full((n_b, v_max), -1, dtype=np.intp)
     first = np.zeros((n_b, n_l), dtype=np.intp)
     last = np.zeros((n_b, n_l), dtype=np.intp)
     for b, grp in enumerate(groups):
-        ko = vo = 0
+        ko = 0
         for li, g in enumerate(grp):
             idx = ks[b][li]
             c = g.centerline_m
@@ -254,11 +262,10 @@ def _batch_pair_means(groups: list[list[LaneGeometry]]) -> tuple[np.ndarray, np.
             h[b, ko : ko + idx.shape[0]] = g.headings_rad[idx]
             own[b, ko : ko + idx.shape[0]] = li
             ko += idx.shape[0]
+            vo = int(starts[li])
             v[b, vo : vo + c.shape[0]] = c
-            vlane[b, vo : vo + c.shape[0]] = li
             first[b, li] = vo
             last[b, li] = vo + c.shape[0] - 1
-            vo += c.shape[0]
     # contiguous coordinate planes and in-place squares: 3x faster than strided broadcasting
     px, py = np.ascontiguousarray(p[..., 0]), np.ascontiguousarray(p[..., 1])
     vx, vy = np.ascontiguousarray(v[..., 0]), np.ascontiguousarray(v[..., 1])
@@ -270,11 +277,8 @@ def _batch_pair_means(groups: list[list[LaneGeometry]]) -> tuple[np.ndarray, np.
         d2 += dy
     near = np.empty((n_b, k_max, n_l), dtype=np.intp)
     for li in range(n_l):
-        if n_b == 1:   # one segment: its lanes are contiguous vertex ranges
-            f, g = first[0, li], last[0, li] + 1
-            near[0, :, li] = f + d2[0, :, f:g].argmin(axis=1)
-        else:
-            near[:, :, li] = np.where(vlane[:, None, :] == li, d2, np.inf).argmin(axis=2)
+        f, g = int(starts[li]), int(starts[li + 1])
+        near[:, :, li] = f + d2[:, :, f:g].argmin(axis=2)     # padding (inf) never wins
     lo = first[:, None, :]
     hi = last[:, None, :] - 1
     s0 = np.clip(np.stack([near - 1, near]), lo, hi)                    # 2 x B x K x L
@@ -430,15 +434,14 @@ class NetworkGeometry:
         for ids in by_seg.values():
             if len(ids) < 2:
                 continue
-            nv = sum(self._lanes[lid].centerline_m.shape[0] for lid in ids)
+            nw = max(self._lanes[lid].centerline_m.shape[0] for lid in ids)
             nk = sum(_samples(self._lanes[lid].centerline_m.shape[0]).shape[0] for lid in ids)
-            buckets.setdefault((len(ids), _bucket(nv), _bucket(nk)), []).append(ids)
-        for (n_l, _, _), segs in buckets.items():
-            # keep each batch's B x K x V work bounded
-            v_pad = _bucket(max(sum(self._lanes[x].centerline_m.shape[0] for x in ids)
-                                for ids in segs))
-            # many-lane segments go one by one (their lanes are then sliced, not masked)
-            per = 1 if n_l > 2 else max(1, BATCH_ELEMENTS // (v_pad * RELATION_SAMPLES * n_l))
+            key = (len(ids), _bucket(nw), _bucket(nk)) if len(ids) == 2 else (len(ids), -1, -1)
+            buckets.setdefault(key, []).append(ids)
+        for (_, w_pad, _), segs in buckets.items():
+            # two-lane segments are batched (B x K x 2W work bounded); segments with more lanes
+            # go one by one, packed without padding
+            per = 1 if w_pad < 0 else max(1, BATCH_ELEMENTS // (w_pad * 2 * RELATION_SAMPLES * 2))
             for lo in range(0, len(segs), per):
                 chunk = segs[lo : lo + per]
                 cos_m, lat_m = _batch_pair_means([[self._lanes[x] for x in ids] for ids in chunk])
