@@ -254,10 +254,15 @@ def _collision_check(contact: bool) -> None:
         assert 0.0 < ra.min_distance_m < 2.0  # a realistic near pass, not an empty scene
 
 
+_inputs_cache: dict[str, Any] = {}
+
+
 def _set_obstacles_fn() -> None:
-    chk, _ = _checker("fcl", False)
-    _, static, moving, t = _collision_inputs(False)
-    chk.set_obstacles(static, moving, t)
+    if "in" not in _inputs_cache:
+        _inputs_cache["in"] = _collision_inputs(False)
+        _inputs_cache["chk"] = CollisionChecker(VehicleDims(), safety_margin_m=0.3)
+    _, static, moving, t = _inputs_cache["in"]
+    _inputs_cache["chk"].set_obstacles(static, moving, t)
 
 
 def cases(quick: bool) -> list[Case]:

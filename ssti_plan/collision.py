@@ -216,8 +216,8 @@ def swept_boxes(
     centre_offset_m: float = 0.0,
     pad_m: float = 0.0,
 ) -> FloatArray:
-    """Oriented boxes (K, 5) = (cx, cy, yaw, length, width) covering the footprint swept over
-    each interval of the poses (x, y, yaw) (N,) (K = N - 1; K = 1 for a single pose).
+    """Oriented boxes (..., K, 5) = (cx, cy, yaw, length, width) covering the footprint swept
+    over each interval of the poses (x, y, yaw) (..., N) (K = N - 1; K = 1 for a single pose).
 
     The footprint is a length x width box whose centre is ``centre_offset_m`` ahead of the
     pose point, grown by ``pad_m`` on every side. See the module docstring for why the cover is
@@ -225,10 +225,10 @@ def swept_boxes(
     x = np.asarray(x_m, dtype=float)
     y = np.asarray(y_m, dtype=float)
     yaw = np.asarray(yaw_rad, dtype=float)
-    if x.size == 1:
-        x, y, yaw = np.repeat(x, 2), np.repeat(y, 2), np.repeat(yaw, 2)
-    dyaw = np.remainder(np.diff(yaw) + math.pi, 2.0 * math.pi) - math.pi  # (K,)
-    mid = yaw[:-1] + 0.5 * dyaw
+    if x.shape[-1] == 1:
+        x, y, yaw = (np.repeat(v, 2, axis=-1) for v in (x, y, yaw))
+    dyaw = np.remainder(np.diff(yaw) + math.pi, 2.0 * math.pi) - math.pi  # (..., K)
+    mid = yaw[..., :-1] + 0.5 * dyaw
     c = np.cos(mid)
     s = np.sin(mid)
     hl = 0.5 * length_m + pad_m
@@ -237,29 +237,32 @@ def swept_boxes(
     # the footprint at fraction f is turned by delta = (f - 1/2) dyaw relative to that frame
     half = 0.5 * dyaw
     ch = np.cos(half)
-    sh = np.abs(np.sin(half))
+    sn = np.sin(half)
+    sh = np.abs(sn)
     dx = np.diff(x)
     dy = np.diff(y)
-    # rear-axle points relative to the interval start, along (a) and across (b) the mid heading
+    # the rear axle's displacement along (a) and across (b) the mid heading
     a_end = c * dx + s * dy
-    b_end = -s * dx + c * dy
-    # footprint-centre offsets: centre_offset along the pose heading (turned by delta)
-    a_off0 = centre_offset_m * ch  # f = 0 and f = 1 (delta = -/+ half)
-    b_off0 = centre_offset_m * np.sin(-half)
-    b_off1 = -b_off0
-    a_pts = np.stack((a_off0, 0.5 * a_end + centre_offset_m, a_end + a_off0))  # (3, K)
-    b_pts = np.stack((b_off0, 0.5 * b_end, b_end + b_off1))
-    ext_a = np.stack((hl * ch + hw * sh, np.full_like(ch, hl), hl * ch + hw * sh))
-    ext_b = np.stack((hl * sh + hw * ch, np.full_like(ch, hw), hl * sh + hw * ch))
+    b_end = c * dy - s * dx
+    # footprint extents on the mid axes at f = 0 and 1 (turned by -/+ half) and at f = 1/2
+    ea = hl * ch + hw * sh
+    eb = hl * sh + hw * ch
+    # footprint centres: f = 0 at (off ch, -off sn), f = 1/2 at (a_end/2 + off, b_end/2),
+    # f = 1 at (a_end + off ch, b_end + off sn)
+    oc = centre_offset_m * ch
+    osn = centre_offset_m * sn
     r_max = math.hypot(abs(centre_offset_m) + hl, hw)
-    bulge = r_max * dyaw**2 / 32.0
-    a0 = (a_pts - ext_a).min(axis=0) - bulge
-    a1 = (a_pts + ext_a).max(axis=0) + bulge
-    b0 = (b_pts - ext_b).min(axis=0) - bulge
-    b1 = (b_pts + ext_b).max(axis=0) + bulge
+    bulge = (r_max / 32.0) * dyaw * dyaw
+    a0 = np.minimum(oc + np.minimum(a_end, 0.0) - ea, 0.5 * a_end + (centre_offset_m - hl))
+    a1 = np.maximum(oc + np.maximum(a_end, 0.0) + ea, 0.5 * a_end + (centre_offset_m + hl))
+    q2 = b_end + osn
+    b0 = np.minimum(np.minimum(-osn, q2) - eb, 0.5 * b_end - hw)
+    b1 = np.maximum(np.maximum(-osn, q2) + eb, 0.5 * b_end + hw)
     am, bm = 0.5 * (a0 + a1), 0.5 * (b0 + b1)
-    return np.column_stack(
-        (x[:-1] + c * am - s * bm, y[:-1] + s * am + c * bm, mid, a1 - a0, b1 - b0)
+    return np.stack(
+        (x[..., :-1] + c * am - s * bm, y[..., :-1] + s * am + c * bm, mid,
+         a1 - a0 + 2.0 * bulge, b1 - b0 + 2.0 * bulge),
+        axis=-1,
     )
 
 
@@ -522,13 +525,21 @@ class CollisionChecker:
         self._static_terms = _box_terms(self._static_boxes)
         self._static_tree = _manager(infl)
         self._keep = infl
-        plain_boxes = [swept_boxes(mv.x_m, mv.y_m, mv.yaw_rad, mv.length_m, mv.width_m)
-                       for mv in moving]
-        infl_boxes = [swept_boxes(mv.x_m, mv.y_m, mv.yaw_rad, mv.length_m, mv.width_m, 0.0, margin)
-                      for mv in moving]
         n_iv = max(times.size - 1, 1) if moving else 0
-        self._moving_boxes = np.array(plain_boxes).reshape(len(moving), n_iv, 5)
-        self._moving_boxes_infl = np.array(infl_boxes).reshape(len(moving), n_iv, 5)
+        self._moving_boxes = np.zeros((0, n_iv, 5))
+        self._moving_boxes_infl = np.zeros((0, n_iv, 5))
+        if moving:  # movers of equal extents are swept in one call
+            px = np.array([mv.x_m for mv in moving])
+            py = np.array([mv.y_m for mv in moving])
+            pyaw = np.array([mv.yaw_rad for mv in moving])
+            plain_b = np.empty((len(moving), n_iv, 5))
+            infl_b = np.empty((len(moving), n_iv, 5))
+            for dims_key in {(mv.length_m, mv.width_m) for mv in moving}:
+                rows = [j for j, mv in enumerate(moving) if (mv.length_m, mv.width_m) == dims_key]
+                plain_b[rows] = swept_boxes(px[rows], py[rows], pyaw[rows], *dims_key)
+                infl_b[rows] = swept_boxes(px[rows], py[rows], pyaw[rows], *dims_key, 0.0, margin)
+            self._moving_boxes = plain_b
+            self._moving_boxes_infl = infl_b
         self._moving_terms = _box_terms(self._moving_boxes)
         self._moving_terms_infl = _box_terms(self._moving_boxes_infl)
         self._mover_objs = {}
