@@ -118,7 +118,8 @@ class LidarModel:
         """Cast all beams from the scanner at ``ego_pose`` against ``obstacles`` (their
         footprints at the scan time). Noise is drawn from ``rng`` (no noise when None or when
         ``range_noise_std_m`` is 0). The whole sweep is taken at one instant ``t_s`` [s]
-        (no motion distortion)."""
+        (no motion distortion). A scanner inside an obstacle's outline sees nothing of it
+        (only front-facing edges are cast against)."""
         sensor = self.sensor_pose(ego_pose)
         ox, oy = sensor.x_m, sensor.y_m
         world_angles = sensor.yaw_rad + self._angles_rad
