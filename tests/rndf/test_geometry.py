@@ -190,9 +190,14 @@ def _view(geo, src: LaneId, dst: LaneId) -> float:
     return float(proj.lateral_m[m].mean())
 
 
-def test_relations_agree_with_brute_force_projection(sample_net) -> None:
-    geo = sample_net.geometry()
-    for seg in sample_net.segments:
+@pytest.mark.parametrize("name", ["darpa_sample", "ucfe"])
+def test_relations_agree_with_brute_force_projection(name: str) -> None:
+    """The batched relation statistics equal a direct per-pair computation with the
+    independent brute-force ``project_to_polyline`` (up to the 24-waypoint sampling)."""
+    net = rndf.load_builtin(name)
+    geo = net.geometry()
+    checked = 0
+    for seg in net.segments:
         for a in seg.lanes:
             for b in seg.lanes:
                 if a.id == b.id:
@@ -202,10 +207,14 @@ def test_relations_agree_with_brute_force_projection(sample_net) -> None:
                 if off is None:
                     continue
                 # b seen from a, merged with a seen from b (sign flips for same direction)
+                if max(len(a.waypoints), len(b.waypoints)) > 24:
+                    continue                 # sampled in the geometry, not here
                 b_from_a, a_from_b = _view(geo, b.id, a.id), _view(geo, a.id, b.id)
                 ref = 0.5 * (b_from_a + a_from_b) if b.id in nb.opposing \
                     else 0.5 * (b_from_a - a_from_b)
-                assert off == pytest.approx(ref, abs=0.05)
+                assert off == pytest.approx(ref, abs=1e-6)
+                checked += 1
+    assert checked >= 10
 
 
 def _check_consistent(net: rndf.RoadNetwork) -> int:
