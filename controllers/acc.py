@@ -116,6 +116,9 @@ class AccParams:
     emergency_decel_mps2: deceleration of the emergency layer (positive) [m/s^2].
     emergency_margin_m: gap kept at standstill behind the lead by the emergency layer [m].
     emergency_ttc_s: the emergency layer also acts below this time to collision [s].
+    standstill_speed_mps: below this speed a negative measured acceleration is treated as 0
+        (the brakes hold the car) [m/s].
+    standstill_speed_margin_mps: slack on the relaxed speed lower bound while stopping [m/s].
     fallback_decel_mps2: braking used when the QP fails (positive) [m/s^2].
     w_*: cost weights; slack_weight is quadratic, slack_weight_linear linear (exact penalty).
     terminal_weight: multiplier on the tracking terms of the last step.
@@ -143,6 +146,8 @@ class AccParams:
     emergency_decel_mps2: float = 8.0
     emergency_margin_m: float = 1.0
     emergency_ttc_s: float = 1.0
+    standstill_speed_mps: float = 0.05
+    standstill_speed_margin_mps: float = 0.3
     fallback_decel_mps2: float = 3.0
     w_gap: float = 0.2
     w_rel_speed: float = 1.0
@@ -598,7 +603,10 @@ class AccController:
         _, v_hi, a_lo, a_hi = self._reachable_bounds(v0, a0, jb)
         lo[self._r_acc] = np.minimum(p.accel_min_mps2, a_hi)
         up[self._r_acc] = np.maximum(p.accel_max_mps2, a_lo)
-        lo[self._r_spd] = np.minimum(0.0, v_hi) - v0
+        # where even the fastest motion dips below 0 the car really just stops; a margin below
+        # that single trajectory keeps the feasible set from collapsing onto it (OSQP cannot
+        # converge on a degenerate set)
+        lo[self._r_spd] = np.minimum(0.0, v_hi - p.standstill_speed_margin_mps) - v0
         self._bounds_relaxed = True
 
     def reset(self) -> None:
@@ -634,6 +642,8 @@ class AccController:
             )
         v0 = max(float(ego_speed_mps), 0.0)
         a0 = float(ego_accel_mps2)
+        if v0 <= p.standstill_speed_mps and a0 < 0.0:
+            a0 = 0.0  # at standstill a negative reading is the brake holding the car, not motion
         v_set = max(float(set_speed_mps), 0.0)
         if lead is not None and lead.gap_m > p.far_gap_m:
             lead = None

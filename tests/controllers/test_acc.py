@@ -47,9 +47,12 @@ def simulate(
     set_speed: float = 30.0,
     duration_s: float = 40.0,
     controller: AccController | None = None,
+    lag_s: float = 0.0,
 ) -> Run:
     """Ego: exact double integrator driven by the command (held over dt); the lead brakes with
-    ``lead_accel`` from ``brake_at_s`` until it stops. ``lead_v0 = None``: no lead."""
+    ``lead_accel`` from ``brake_at_s`` until it stops. ``lead_v0 = None``: no lead.
+    ``lag_s > 0``: the acceleration follows the command with that first-order lag instead
+    (integrated in 10 sub-steps; the measured acceleration is the actuator's)."""
     ctrl = controller if controller is not None else AccController(params)
     dt = params.dt_s
     x, v, a = 0.0, ego_v0, 0.0
@@ -63,15 +66,23 @@ def simulate(
         lead = LeadState(xl - x, vl, al) if lead_v0 is not None else None
         res = ctrl.step(v, a, set_speed, lead)
         results.append(res)
-        a = res.accel_cmd_mps2
-        # the ego stops, it does not roll backwards
-        t_move = dt if a >= 0.0 or v + a * dt >= 0.0 else v / -a
-        x += v * t_move + 0.5 * a * t_move * t_move
-        v = max(v + a * dt, 0.0)
+        if lag_s > 0.0:
+            h = dt / 10
+            for _ in range(10):
+                a += (res.accel_cmd_mps2 - a) * h / lag_s
+                a_move = 0.0 if (v <= 0.0 and a < 0.0) else a
+                x += v * h + 0.5 * a_move * h * h
+                v = max(v + a_move * h, 0.0)
+        else:
+            a = res.accel_cmd_mps2
+            # the ego stops, it does not roll backwards
+            t_move = dt if a >= 0.0 or v + a * dt >= 0.0 else v / -a
+            x += v * t_move + 0.5 * a * t_move * t_move
+            v = max(v + a * dt, 0.0)
         vl_next = max(vl + al * dt, 0.0)
         t_l = dt if al >= 0.0 or vl + al * dt >= 0.0 else vl / -al
         xl += vl * t_l + 0.5 * al * t_l * t_l
-        rows.append((t, lead.gap_m if lead else np.inf, v, vl, a))
+        rows.append((t, lead.gap_m if lead else np.inf, v, vl, res.accel_cmd_mps2))
         vl = vl_next
     arr = np.array(rows)
     return Run(arr[:, 0], arr[:, 1], arr[:, 2], arr[:, 3], arr[:, 4], results)
@@ -414,3 +425,19 @@ def test_nan_reaching_the_solver_gives_fallback_and_next_tick_recovers(monkeypat
     assert good.status is AccStatus.SOLVED and good.source is AccSource.QP
     reference = AccController(p).step(20.0, bad.accel_cmd_mps2, 25.0, lead)
     assert good.accel_cmd_mps2 == pytest.approx(reference.accel_cmd_mps2, abs=0.05)
+
+
+@pytest.mark.parametrize("lead_accel", [0.0, -3.0, -6.0, -8.0])
+def test_actuator_lag_plant_no_collision_and_every_tick_solved(lead_accel: float) -> None:
+    """A 0.3 s first-order acceleration lag: the measured acceleration trails the command and
+    stays negative at standstill; the QP must keep solving (no fallback) down to the stop."""
+    p = AccParams()
+    run = simulate(p, ego_v0=25.0, lead_v0=25.0, gap0=p.desired_gap_m(25.0),
+                   lead_accel=lead_accel, duration_s=30.0, lag_s=0.3)
+    assert run.gap_m.min() > 2.0
+    assert all(r.status is AccStatus.SOLVED for r in run.results)
+    assert not any(r.source is AccSource.FALLBACK for r in run.results)
+    if lead_accel == 0.0:
+        assert abs(run.gap_m[-1] - p.desired_gap_m(25.0)) < 0.05 * p.desired_gap_m(25.0)
+    else:
+        assert run.ego_v_mps[-1] < 0.05
