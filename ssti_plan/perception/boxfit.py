@@ -202,12 +202,22 @@ def fit_boxes(clusters: Sequence[Cluster], config: BoxFitConfig | None = None) -
     a1 = np.maximum.reduceat(a, starts)
     b0 = np.minimum.reduceat(b, starts)
     b1 = np.maximum.reduceat(b, starts)
+    # points on the scanner-facing side along u (constant b) and along n, per cluster
+    ct, st = np.cos(theta), np.sin(theta)
+    sen_a = ct * sensor[:, 0] + st * sensor[:, 1]
+    sen_b = ct * sensor[:, 1] - st * sensor[:, 0]
+    a_side = np.where(sen_a < 0.5 * (a0 + a1), a0, a1)[labels]
+    b_side = np.where(sen_b < 0.5 * (b0 + b1), b0, b1)[labels]
+    on_u = np.abs(b - b_side) <= np.abs(a - a_side)
+    n_u = np.bincount(labels, weights=on_u, minlength=len(clusters)).astype(np.int64)
+    n_n = sizes - n_u
     return [
         _finish(
             clusters[k],
             float(theta[k]),
             (float(origins[k, 0]), float(origins[k, 1])),
             (float(a0[k]), float(a1[k]), float(b0[k]), float(b1[k])),
+            (int(n_u[k]), int(n_n[k])),
             cfg,
         )
         for k in range(len(clusters))
@@ -219,11 +229,12 @@ def _finish(
     theta: float,
     origin: tuple[float, float],
     bounds: tuple[float, float, float, float],
+    side_counts: tuple[int, int],
     cfg: BoxFitConfig,
 ) -> BoxFit:
-    """The box of one cluster from its best heading ``theta`` and the point bounds
+    """The box of one cluster from its best heading ``theta``, the point bounds
     (a0, a1, b0, b1) along u = (cos theta, sin theta) and its normal n, relative to
-    ``origin``."""
+    ``origin``, and the numbers of points on the scanner-facing sides along u and along n."""
     c, s = math.cos(theta), math.sin(theta)
     lo_hi = list(bounds)
     # grow direction per axis (+1: towards the high bound), None: away from the scanner
@@ -247,7 +258,7 @@ def _finish(
     step = rn * cluster.beam_step_rad
     sin_a = abs(-s * rx + c * ry) / rn if rn > 0.0 else 1.0  # incidence on the side along a
     sin_b = abs(c * rx + s * ry) / rn if rn > 0.0 else 1.0
-    n_on_a, n_on_b = _side_counts(cluster, theta, origin, (a0, a1, b0, b1))
+    n_on_a, n_on_b = side_counts
     seen_a = (ext_a >= cfg.thin_m and step <= cfg.max_side_spacing_m * sin_a and not cut[0]
               and n_on_a >= cfg.min_side_points)
     seen_b = (ext_b >= cfg.thin_m and step <= cfg.max_side_spacing_m * sin_b and not cut[1]
@@ -306,28 +317,6 @@ def _finish(
         grow_width_xy=dir_wid,
         cluster=cluster,
     )
-
-
-def _side_counts(
-    cluster: Cluster,
-    theta: float,
-    origin: tuple[float, float],
-    bounds: tuple[float, float, float, float],
-) -> tuple[int, int]:
-    """Numbers of points on the scanner-facing side along u and on the one along n."""
-    a0, a1, b0, b1 = bounds
-    c, s = math.cos(theta), math.sin(theta)
-    px = cluster.points_xy[:, 0] - origin[0]
-    py = cluster.points_xy[:, 1] - origin[1]
-    a = c * px + s * py
-    b = -s * px + c * py
-    sx = cluster.sensor_xy[0] - origin[0]
-    sy = cluster.sensor_xy[1] - origin[1]
-    a_side = a0 if c * sx + s * sy < 0.5 * (a0 + a1) else a1
-    b_side = b0 if -s * sx + c * sy < 0.5 * (b0 + b1) else b1
-    on_u = np.abs(b - b_side) <= np.abs(a - a_side)
-    n_u = int(np.count_nonzero(on_u))
-    return n_u, cluster.n_points - n_u
 
 
 def _ends(
