@@ -192,6 +192,21 @@ class LaneChangeRequest:
     length_m: float | None = None
 
 
+@dataclass(frozen=True, eq=False)
+class TickInputs:
+    """What one tick feeds the solver: the parameter vector p and the per-stage inputs it was
+    built from (predicted arc length [m], lateral reference [m], reference curvature [1/m],
+    corridor bounds [m], N + 1 values each; kappa has N) and the reference length [m]."""
+
+    p: np.ndarray
+    s_pred_m: np.ndarray
+    d_ref_m: np.ndarray
+    kappa_1pm: np.ndarray
+    d_lo_m: np.ndarray
+    d_hi_m: np.ndarray
+    length_m: float
+
+
 @dataclass(frozen=True)
 class _Layout:
     """Index bookkeeping of w, p and g (stage-wise, so a solution can be shifted)."""
@@ -266,14 +281,11 @@ class _NmpcCore:
         p_x0 = ca.SX.sym("x0", nz)
         p_kappa = ca.SX.sym("kappa", n)
         p_dref = ca.SX.sym("dref", n + 1)
-        p_dlo = ca.SX.sym("dlo", n + 1)
-        p_dhi = ca.SX.sym("dhi", n + 1)
         p_vref = ca.SX.sym("vref")
         p_term = ca.SX.sym("term", 3)  # d_terminal, offset tol, heading tol
         p_obs = ca.SX.sym("obs", 6 * m)  # per slot: s, d, vs, vd, a, b
-        p = ca.vertcat(p_x0, p_kappa, p_dref, p_dlo, p_dhi, p_vref, p_term, p_obs)
-        self._p_sizes = {"x0": nz, "kappa": n, "dref": n + 1, "dlo": n + 1, "dhi": n + 1,
-                         "vref": 1, "term": 3, "obs": 6 * m}
+        p = ca.vertcat(p_x0, p_kappa, p_dref, p_vref, p_term, p_obs)
+        self._p_sizes = {"x0": nz, "kappa": n, "dref": n + 1, "vref": 1, "term": 3, "obs": 6 * m}
 
         zs = [ca.SX.sym(f"z{k}", nz) for k in range(n + 1)]
         us = [ca.SX.sym(f"u{k}", nu) for k in range(n)]
@@ -417,7 +429,6 @@ class _NmpcCore:
         ubx += ubz
         self._lbx = np.array(lbx, dtype=float)
         self._ubx = np.array(ubx, dtype=float)
-        self._step = step
 
     def _solver(self, name: str, warm: bool, max_iter: int) -> ca.Function:
         key = (name, warm, max_iter)
@@ -477,10 +488,8 @@ class _NmpcCore:
         a = np.clip(vref - v, -self.vehicle.max_decel_mps2, self.vehicle.max_accel_mps2)
         return x0[0] + v * t + 0.25 * a * t**2
 
-    def parameters(self, reference: ReferencePath, request: LaneChangeRequest
-                   ) -> tuple[np.ndarray, np.ndarray, float]:
-        """The parameter vector for ``request``; also the predicted s per stage and the
-        lane-change reference length used [m]."""
+    def parameters(self, reference: ReferencePath, request: LaneChangeRequest) -> TickInputs:
+        """The parameter vector and the per-stage inputs of ``request``."""
         lay, cfg = self._layout, self.config
         x0 = request.state.as_array()
         s_pred = self._predicted_s(x0, request.target_speed_mps)
@@ -512,8 +521,8 @@ class _NmpcCore:
         for j, o in enumerate(request.obstacles):
             obs[j] = o.as_array()
             obs[j, 4], obs[j, 5] = inflate_ellipse(o.semi_s_m, o.semi_d_m, grow)
-        p = np.concatenate([x0, kappa, dref, lo, hi, [request.target_speed_mps], term, obs.ravel()])
-        return p, s_pred, float(length)
+        p = np.concatenate([x0, kappa, dref, [request.target_speed_mps], term, obs.ravel()])
+        return TickInputs(p, s_pred, dref, kappa, np.array(lo), np.array(hi), float(length))
 
     def _initial_guess(self, x0: np.ndarray, p_dref: np.ndarray, s_pred: np.ndarray,
                        vref: float) -> np.ndarray:
@@ -571,30 +580,27 @@ class _NmpcCore:
             self.reset()
             return self._fail(ManeuverStatus.INVALID_INPUT, "non-finite value in the request")
         try:
-            p, s_pred, length = self.parameters(reference, request)
+            tick = self.parameters(reference, request)
         except ValueError as exc:
             self.reset()
             return self._fail(ManeuverStatus.INVALID_INPUT, str(exc))
-        dlo = p[self._p_offset("dlo"): self._p_offset("dlo") + lay.n + 1]
-        dhi = p[self._p_offset("dhi"): self._p_offset("dhi") + lay.n + 1]
+        dlo, dhi = tick.d_lo_m, tick.d_hi_m
         width = np.min(dhi - dlo) - 2.0 * cfg.corridor_margin_m
         if width < self.vehicle.width_m:
             self.reset()
             return self._fail(ManeuverStatus.INFEASIBLE,
                               f"corridor {width + 2 * cfg.corridor_margin_m:.3f} m wide is narrower "
                               f"than the vehicle ({self.vehicle.width_m} m) plus margins")
-        dref = p[self._p_offset("dref"): self._p_offset("dref") + lay.n + 1]
-        kap = p[self._p_offset("kappa"): self._p_offset("kappa") + lay.n]
-        self._kappa_guess = np.concatenate([kap, kap[-1:]])
+        self._kappa_guess = np.concatenate([tick.kappa_1pm, tick.kappa_1pm[-1:]])
         use_warm = warm_start and self._warm is not None and self._warm.get("solver") == name
         if not use_warm:
             self._warm = None
-        x_init = self._initial_guess(x0, dref, s_pred, request.target_speed_mps)
+        x_init = self._initial_guess(x0, tick.d_ref_m, tick.s_pred_m, request.target_speed_mps)
         lbg = self._lbg.copy()
         ubg = self._ubg.copy()
         lbg[self._corner_rows] = np.repeat(dlo + cfg.corridor_margin_m, 4)
         ubg[self._corner_rows] = np.repeat(dhi - cfg.corridor_margin_m, 4)
-        args = {"x0": x_init, "p": p, "lbx": self._lbx, "ubx": self._ubx, "lbg": lbg, "ubg": ubg}
+        args = {"x0": x_init, "p": tick.p, "lbx": self._lbx, "ubx": self._ubx, "lbg": lbg, "ubg": ubg}
         if use_warm:
             args["lam_x0"] = self._shift_multipliers(self._warm["lam_x"], "x")
             args["lam_g0"] = self._shift_multipliers(self._warm["lam_g"], "g")
@@ -604,7 +610,10 @@ class _NmpcCore:
         elapsed = time.perf_counter() - t_start
         stats = fn.stats()
         ok = bool(stats.get("success", False))
-        status = status_from_ipopt(str(stats.get("return_status", "")), ok)
+        ret = stats.get("return_status", "")
+        if not isinstance(ret, str):  # FATROP reports an int; CasADi adds a unified string
+            ret = str(stats.get("unified_return_status", ret))
+        status = status_from_ipopt(ret, ok)
         iters = int(stats.get("iter_count", 0))
         wopt = np.asarray(sol["x"]).ravel()
         if ok and not np.all(np.isfinite(wopt)):
@@ -612,22 +621,14 @@ class _NmpcCore:
         if not ok:
             self.reset()
             return ManeuverResult(status, False, float("nan"), iters, elapsed, None,
-                                  f"{name}: {stats.get('return_status', 'unknown')}")
+                                  f"{name}: {ret}")
         self._warm = {"x": wopt, "lam_x": np.asarray(sol["lam_x"]).ravel(),
                       "lam_g": np.asarray(sol["lam_g"]).ravel(), "solver": name}
         z = wopt[self._zidx]
         traj = self.to_trajectory(reference, z, t0_s)
         return ManeuverResult(status, True, float(sol["f"]), iters, elapsed, traj,
-                              f"{name}: {stats.get('return_status', '')}; reference length "
-                              f"{length:.1f} m", frenet_states=z)
-
-    def _p_offset(self, name: str) -> int:
-        off = 0
-        for key, size in self._p_sizes.items():
-            if key == name:
-                return off
-            off += size
-        raise KeyError(name)
+                              f"{name}: {ret}; reference length "
+                              f"{tick.length_m:.1f} m", frenet_states=z)
 
     def to_trajectory(self, reference: ReferencePath, z: np.ndarray, t0_s: float = 0.0) -> Trajectory:
         """Cartesian rear-axle trajectory of Frenet stage states z (shape (N + 1, 6))."""

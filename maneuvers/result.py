@@ -63,6 +63,6 @@ def status_from_ipopt(return_status: str, success: bool) -> ManeuverStatus:
     s = return_status.lower()
     if "infeasib" in s:
         return ManeuverStatus.INFEASIBLE
-    if "maximum_iterations" in s or "max_iter" in s or "maxiter" in s:
+    if "maximum_iterations" in s or "max_iter" in s or "maxiter" in s or "limited" in s:
         return ManeuverStatus.MAX_ITERATIONS
     return ManeuverStatus.SOLVER_ERROR
