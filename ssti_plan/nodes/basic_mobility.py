@@ -1,0 +1,163 @@
+"""Basic Mobility: drives the CIM's behaviour along the drive plan.
+
+It holds the drive plan (the Route Segment List: the runs ahead, each with its lanes and
+waypoints), tracks where the car is on the current run, and owns the stop-and-go logic:
+
+* stop signs: the car stops with its front bumper ``stop_margin_m`` before the line, waits
+  ``stop_hold_s``, then goes (a ``stop_sign`` event records how far before the line it stopped);
+* the end of a run (a cusp into reverse out of a parking spot, the last reverse move, the
+  finish): stop there, shift, start the next run (``gear`` events);
+* the finish: the front bumper ``finish_past_m`` past the last checkpoint.
+
+It emits the events of the run as the car passes its marks (``turn``, ``lane_change``,
+``checkpoint``, ``u_turn``, ``spot``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from ssti_plan.drive_plan import DrivePlan, DriveRun, Mark
+from ssti_plan.messages import Event
+from ssti_plan.sim.plant import Gear
+
+
+@dataclass(frozen=True)
+class MobilityParams:
+    """stop_margin_m: front bumper to stop line when stopped [m]; stop_hold_s: wait at a stop
+    sign [s]; shift_hold_s: wait at a cusp before shifting [s]; finish_past_m: front bumper
+    past the final checkpoint [m]; spot_margin_m: front bumper to the end of a parking spot
+    [m]; stopped_mps: standstill threshold [m/s]; stop_tolerance_m: a stop counts within this
+    of its target [m]."""
+
+    stop_margin_m: float = 0.5
+    stop_hold_s: float = 1.0
+    shift_hold_s: float = 0.5
+    finish_past_m: float = 1.0
+    spot_margin_m: float = 0.3
+    stopped_mps: float = 0.05
+    stop_tolerance_m: float = 1.0
+
+
+@dataclass(frozen=True)
+class StopTarget:
+    """Where the rear axle must stop (station on the current run) and why."""
+
+    s_m: float
+    kind: str  # "stop_sign", "cusp", "finish"
+    label: str
+    line_s_m: float  # the line / point the front bumper is measured against
+
+
+@dataclass
+class _RunState:
+    served_stops: set[int] = field(default_factory=set)
+    passed_marks: set[int] = field(default_factory=set)
+    ended_marks: set[int] = field(default_factory=set)
+    stopped_since_s: float | None = None
+
+
+class BasicMobility:
+    """Progress along a :class:`DrivePlan`."""
+
+    def __init__(self, plan: DrivePlan, front_offset_m: float,
+                 params: MobilityParams = MobilityParams()) -> None:
+        self.plan = plan
+        self.front_offset_m = front_offset_m
+        self.params = params
+        self.run_index = 0
+        self._state = _RunState()
+        self.done = False
+        self.checkpoints_reached: list[str] = []
+
+    @property
+    def run(self) -> DriveRun:
+        return self.plan.runs[self.run_index]
+
+    @property
+    def is_last_run(self) -> bool:
+        return self.run_index == len(self.plan.runs) - 1
+
+    def _front(self, s_rear_m: float) -> float:
+        # in reverse the rear bumper leads, but marks in reverse runs are not measured
+        return s_rear_m + (self.front_offset_m if self.run.gear is not Gear.REVERSE else 0.0)
+
+    def stop_target(self, s_rear_m: float) -> StopTarget | None:
+        """The next stop on the current run ahead of the car."""
+        p = self.params
+        run = self.run
+        for k, m in enumerate(run.marks):
+            if m.kind != "stop_sign" or k in self._state.served_stops:
+                continue
+            target = m.s_m - self.front_offset_m - p.stop_margin_m
+            if target >= s_rear_m - p.stop_tolerance_m:
+                return StopTarget(max(target, 0.0), "stop_sign", m.label, m.s_m)
+        end = run.path.length_m
+        if self.is_last_run:
+            cp = run.marks_of("checkpoint")
+            line = cp[-1].s_m if cp else end
+            target = min(line - self.front_offset_m + p.finish_past_m, end)
+            return StopTarget(max(target, 0.0), "finish", cp[-1].label if cp else "end", line)
+        nxt = self.plan.runs[self.run_index + 1]
+        if run.gear is Gear.DRIVE and nxt.gear is Gear.REVERSE:
+            # the end of a parking spot: the front bumper stops at the spot's end
+            target = end - self.front_offset_m - p.spot_margin_m
+            return StopTarget(max(target, 0.0), "cusp", "spot", end)
+        return StopTarget(end, "cusp", "gear", end)
+
+    def update(self, t_s: float, s_rear_m: float, v_mps: float) -> tuple[list[Event], bool]:
+        """Advance the state; returns the new events and whether a new run starts now."""
+        if self.done:
+            return [], False
+        events: list[Event] = []
+        run = self.run
+        front = self._front(s_rear_m)
+        st = self._state
+        for k, m in enumerate(run.marks):
+            if k not in st.passed_marks and self._passed(m, s_rear_m, front):
+                st.passed_marks.add(k)
+                if m.kind == "checkpoint":
+                    self.checkpoints_reached.append(m.label)
+                    events.append(Event(t_s, "checkpoint", m.label))
+                elif m.kind in ("turn", "lane_change", "u_turn"):
+                    detail = m.side or ""
+                    events.append(Event(t_s, m.kind, m.label, detail))
+                elif m.kind == "spot":
+                    events.append(Event(t_s, "spot", m.label, "in"))
+            if m.end_s_m is not None and k in st.passed_marks and k not in st.ended_marks \
+                    and s_rear_m >= m.end_s_m:
+                st.ended_marks.add(k)
+                events.append(Event(t_s, f"{m.kind}_done", m.label))
+        stop = self.stop_target(s_rear_m)
+        stopped = abs(v_mps) <= self.params.stopped_mps
+        new_run = False
+        if stop is not None and stopped and s_rear_m >= stop.s_m - self.params.stop_tolerance_m:
+            if st.stopped_since_s is None:
+                st.stopped_since_s = t_s
+                if stop.kind == "stop_sign":
+                    gap = stop.line_s_m - (s_rear_m + self.front_offset_m)
+                    events.append(Event(t_s, "stop_sign", stop.label, f"{gap:.2f} m before line"))
+            held = t_s - st.stopped_since_s
+            if stop.kind == "stop_sign" and held >= self.params.stop_hold_s:
+                k = next(i for i, m in enumerate(run.marks)
+                         if m.kind == "stop_sign" and m.label == stop.label
+                         and i not in st.served_stops)
+                st.served_stops.add(k)
+                st.stopped_since_s = None
+            elif stop.kind == "cusp" and held >= self.params.shift_hold_s:
+                self.run_index += 1
+                self._state = _RunState()
+                new_run = True
+                events.append(Event(t_s, "gear", str(self.run.gear), stop.label))
+            elif stop.kind == "finish":
+                self.done = True
+                events.append(Event(t_s, "finish", stop.label))
+        elif not stopped:
+            st.stopped_since_s = None
+        return events, new_run
+
+    @staticmethod
+    def _passed(m: Mark, s_rear_m: float, front_m: float) -> bool:
+        if m.kind == "checkpoint":
+            return front_m >= m.s_m - 0.3
+        return s_rear_m >= m.s_m

@@ -1,0 +1,39 @@
+"""Checking a run against a scenario's expectations."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+from ssti_plan.sim.scenario import Expectations
+
+if TYPE_CHECKING:
+    from ssti_plan.sim.simulator import RunResult
+
+
+def check_expectations(expect: Expectations, result: RunResult) -> list[str]:
+    """The expectations that do not hold, as readable sentences (empty: all met)."""
+    fails: list[str] = []
+    if expect.completed is not None and result.completed != expect.completed:
+        fails.append(f"completed is {result.completed}, expected {expect.completed}")
+    kinds = [e.kind for e in result.events]
+    pos = 0
+    for want in expect.events_in_order:
+        try:
+            pos = kinds.index(want, pos) + 1
+        except ValueError:
+            fails.append(f"event {want!r} missing (in order {list(expect.events_in_order)})")
+            break
+    for absent in expect.events_absent:
+        if absent in kinds:
+            first = next(e for e in result.events if e.kind == absent)
+            fails.append(f"event {absent!r} happened at t={first.t_s:.1f} s ({first.where})")
+    if expect.min_checkpoints is not None and \
+            len(result.checkpoints_reached) < expect.min_checkpoints:
+        fails.append(f"{len(result.checkpoints_reached)} checkpoints reached, expected at "
+                     f"least {expect.min_checkpoints}")
+    if result.collisions > expect.max_collisions:
+        fails.append(f"{result.collisions} collisions (at most {expect.max_collisions})")
+    if result.road_violations > expect.max_road_violations:
+        fails.append(f"{result.road_violations} road-edge violations "
+                     f"(at most {expect.max_road_violations})")
+    return fails

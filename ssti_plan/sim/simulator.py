@@ -1,0 +1,417 @@
+"""The closed-loop simulator: the node pipeline driving a mission on a real RNDF map.
+
+Per control tick (default 50 Hz): Vehicle Controller (steering, speed, ACC cap) -> plant ->
+traffic -> Basic Mobility progress and events. Per deliberative tick (default 10 Hz): the
+LIDAR scan and tracker (when there is traffic), the lead vehicle on the path, the CIM's
+behaviour, the safety check of the predicted trajectory (FCL), and a new speed profile. The
+deliberative work is timed: the worst tick is reported (it must stay under one control
+period for the loop to be real-time capable).
+
+Metrics: collisions (FCL, swept footprints between ticks), road-edge violations (footprint
+outside the drivable region built from the map: lane polygons, intersection hulls, zones),
+the planned and the driven curvature against 1/R_min, minimum clearance to obstacles, the
+events, checkpoints reached, completion, sim and wall time.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import shapely
+
+import rndf
+from controllers import AccParams, LeadState, ProfileLimits, SteeringParams
+from maneuvers import VehicleParams
+from rndf import Mission, RoadNetwork, WaypointId
+from ssti_plan.collision import (
+    CollisionChecker,
+    PredictedObstacle,
+    RoadEdgeChecker,
+    Trajectory,
+    VehicleDims,
+)
+from ssti_plan.config import Config
+from ssti_plan.drive_plan import DrivePlan, DrivePlanner, DriveRun
+from ssti_plan.messages import EgoState, Event
+from ssti_plan.nodes.basic_mobility import BasicMobility
+from ssti_plan.nodes.vehicle_controller import VehicleController
+from ssti_plan.nodes.vehicle_path import turn_signal
+from ssti_plan.perception import LidarModel, ObstacleBox, Pose2D, Tracker
+from ssti_plan.routing import Pose, Route, RoutePlanner, RoutingParams
+from ssti_plan.sim.plant import ActuatorCommand, Gear, Plant, PlantParams, PlantState
+from ssti_plan.sim.scenario import PoseStart, Scenario, WaypointStart
+from ssti_plan.sim.traffic import Traffic
+
+
+class ScenarioError(ValueError):
+    """A scenario names something the map does not have; the message says what."""
+
+
+@dataclass(frozen=True)
+class SimParams:
+    control_hz: float = 50.0
+    plan_hz: float = 10.0
+    lidar: bool = True
+    record_every: int = 1  # trace row every N control ticks
+
+
+@dataclass
+class RunResult:
+    """Everything a run produced (see docs/scenarios.md for the JSON form)."""
+
+    completed: bool
+    checkpoints_reached: list[str]
+    events: list[Event]
+    collisions: int
+    road_violations: int
+    max_curvature_ratio: float
+    planned_curvature_ratio: float
+    min_clearance_m: float
+    sim_time_s: float
+    wall_time_s: float
+    worst_plan_tick_s: float
+    vehicle: dict[str, float]
+    trace: np.ndarray  # rows t, x, y, yaw, v, steer, accel, gear(+1/-1/0), behaviour index
+    behaviors: list[str]
+    obstacles: list[tuple[float, str, float, float, float, float, float]]
+    plan: DrivePlan
+    network: RoadNetwork
+    expectations_met: bool | None = None
+    expectation_failures: list[str] = field(default_factory=list)
+
+    @property
+    def real_time_factor(self) -> float:
+        return self.sim_time_s / self.wall_time_s if self.wall_time_s > 0 else math.inf
+
+    def to_json(self) -> dict[str, Any]:
+        out: dict[str, Any] = {
+            "completed": self.completed,
+            "checkpoints_reached": self.checkpoints_reached,
+            "events": [{"t": round(e.t_s, 3), "kind": e.kind, "where": e.where,
+                        "detail": e.detail} for e in self.events],
+            "collisions": self.collisions,
+            "road_violations": self.road_violations,
+            "max_curvature_ratio": round(self.max_curvature_ratio, 4),
+            "planned_curvature_ratio": round(self.planned_curvature_ratio, 4),
+            "min_clearance_m": None if math.isinf(self.min_clearance_m)
+            else round(self.min_clearance_m, 3),
+            "sim_time_s": round(self.sim_time_s, 3),
+            "wall_time_s": round(self.wall_time_s, 3),
+            "real_time_factor": round(self.real_time_factor, 2),
+            "worst_plan_tick_s": round(self.worst_plan_tick_s, 5),
+            "vehicle": self.vehicle,
+        }
+        if self.expectations_met is not None:
+            out["expectations_met"] = self.expectations_met
+            out["expectation_failures"] = self.expectation_failures
+        return out
+
+
+def vehicle_params(cfg: Config) -> VehicleParams:
+    v = cfg.vehicle
+    return VehicleParams(
+        length_m=v.length_m, width_m=v.width_m, wheelbase_m=v.wheelbase_m,
+        rear_overhang_m=v.rear_overhang_m, min_turn_radius_m=v.min_turn_radius_m,
+        max_steer_rate_radps=v.max_steer_rate_radps, max_accel_mps2=v.max_accel_mps2,
+        max_decel_mps2=v.max_decel_mps2, max_jerk_mps3=v.max_jerk_mps3,
+        max_lat_accel_mps2=v.max_lat_accel_mps2, max_speed_mps=v.max_speed_mps,
+        max_reverse_speed_mps=v.max_reverse_speed_mps,
+    )
+
+
+def load_map(name: str, base: Any = None) -> RoadNetwork:
+    if name in rndf.builtin_names():
+        return rndf.load_builtin(name)
+    from pathlib import Path
+
+    p = Path(name)
+    if not p.is_absolute() and base is not None:
+        p = Path(base) / p
+    return rndf.load(p)
+
+
+def load_mission(spec: str | tuple[int, ...], base: Any = None) -> Mission | tuple[int, ...]:
+    if not isinstance(spec, str):
+        return tuple(spec)
+    return load_map(spec, base)  # type: ignore[return-value]  # load() dispatches on content
+
+
+def drivable_region(net: RoadNetwork, paths: DrivePlanner, default_width_m: float,
+                    margin_m: float = 0.75) -> shapely.Geometry:
+    """The drivable region of a map: every lane's corner-rounded centreline buffered by half
+    its width (plus ``margin_m``: the lane markings are not walls), every exit's
+    intersection hull (exit point, entry point and the corner where their lanes meet,
+    buffered likewise), and every zone's perimeter."""
+    parts = []
+    for lane in net.lanes():
+        if len(lane.waypoints) < 2:
+            continue
+        half = 0.5 * (lane.width_m or default_width_m) + margin_m
+        path, _ = paths.lane_path(lane.id)
+        parts.append(shapely.LineString(path.xy).buffer(half, cap_style="flat"))
+        for e in lane.exits:
+            parts.append(_exit_hull(paths, e.from_id, e.to_id, half))
+    for zone in net.zones:
+        pts = [(w.x_m, w.y_m) for w in zone.perimeter.points]
+        if len(pts) >= 3:
+            parts.append(shapely.Polygon(pts).buffer(margin_m + 1.0))
+        for e in zone.perimeter.exits:
+            parts.append(_exit_hull(paths, e.from_id, e.to_id, 0.5 * default_width_m + margin_m))
+    return shapely.union_all(parts).buffer(0)
+
+
+def _exit_hull(paths: DrivePlanner, u: WaypointId, v: WaypointId, half_m: float
+               ) -> shapely.Geometry:
+    pu, pv = paths._xy(u), paths._xy(v)
+    pts = [pu, pv]
+    hu, hv = paths._heading_at_node(u, True), paths._heading_at_node(v, False)
+    if hu is not None and hv is not None:
+        d0 = np.array([math.cos(hu), math.sin(hu)])
+        d1 = np.array([math.cos(hv), math.sin(hv)])
+        a = np.column_stack([d0, -d1])
+        if abs(np.linalg.det(a)) > 1e-6:
+            t, w = np.linalg.solve(a, np.array(pv) - np.array(pu))
+            chord = math.dist(pu, pv)
+            if 0 <= t <= 2 * chord + 20 and -2 * chord - 20 <= w <= 0:
+                pts.append(tuple(np.array(pu) + t * d0))
+    return shapely.MultiPoint(pts).convex_hull.buffer(half_m)
+
+
+class Simulation:
+    """One closed-loop run of a scenario."""
+
+    def __init__(self, scenario: Scenario, config: Config, base_dir: Any = None,
+                 params: SimParams = SimParams()) -> None:
+        self.scenario = scenario
+        self.cfg = config
+        self.params = params
+        self.net = load_map(scenario.map, base_dir)
+        mission = load_mission(scenario.mission, base_dir)
+        if isinstance(mission, RoadNetwork):
+            raise ScenarioError(f"scenario {scenario.name!r}: mission {scenario.mission!r} is "
+                                "an RNDF, not an MDF")
+        self.mission = mission if isinstance(mission, Mission) else None
+        self.checkpoints = mission.checkpoints if isinstance(mission, Mission) else mission
+        self.vehicle = vehicle_params(config)
+        v = self.vehicle
+        self.routes = RoutePlanner(self.net, RoutingParams.from_vehicle(v), mission=self.mission)
+        self.paths = DrivePlanner(self.net, self.mission, v,
+                                  default_lane_width_m=config.map.default_lane_width_m)
+        self.start = self._start_state()
+        start_node: WaypointId | Pose | None
+        if isinstance(scenario.start, PoseStart):
+            start_node = Pose(scenario.start.x_m, scenario.start.y_m, scenario.start.yaw_rad)
+        elif isinstance(scenario.start, WaypointStart):
+            start_node = WaypointId.parse(scenario.start.waypoint)
+        else:
+            start_node = None
+        self.route: Route = self.routes.mission(list(self.checkpoints), start=start_node)
+        self.plan = self.paths.plan(self.route)
+        self.traffic = Traffic(self.net, self.routes, self.paths, scenario.traffic)
+        self.front_m = v.length_m - v.rear_overhang_m
+        self.dims = VehicleDims(v.length_m, v.width_m, v.rear_overhang_m)
+        self.road = RoadEdgeChecker(drivable_region(self.net, self.paths,
+                                                    config.map.default_lane_width_m),
+                                    self.dims)
+        limits = ProfileLimits(
+            max_speed_mps=v.max_speed_mps, reverse_max_speed_mps=v.max_reverse_speed_mps,
+            max_accel_mps2=min(v.max_accel_mps2, 1.5), max_decel_mps2=min(v.max_decel_mps2, 2.5),
+            max_jerk_mps3=min(v.max_jerk_mps3, 1.5), max_lat_accel_mps2=2.0)
+        self.controller = VehicleController(
+            limits,
+            SteeringParams(wheelbase_m=v.wheelbase_m, max_steer_rad=v.max_steer_rad,
+                           max_steer_rate_radps=v.max_steer_rate_radps),
+            acc=AccParams(),
+        )
+        self.plant = Plant(PlantParams(
+            wheelbase_m=v.wheelbase_m, max_steer_rad=v.max_steer_rad,
+            max_steer_rate_radps=v.max_steer_rate_radps,
+            max_speed_mps=v.max_speed_mps + 5.0,
+            max_reverse_speed_mps=v.max_reverse_speed_mps + 2.0))
+        self.lidar = LidarModel(resolution_rad=math.radians(0.5))
+        self.tracker = Tracker()
+        self.rng = np.random.default_rng(scenario.seed)
+        self.collider = CollisionChecker(self.dims, safety_margin_m=0.0)
+
+    def _start_state(self) -> PlantState:
+        sc = self.scenario.start
+        if isinstance(sc, PoseStart):
+            return PlantState(sc.x_m, sc.y_m, sc.yaw_rad, sc.v_mps)
+        if isinstance(sc, WaypointStart):
+            wid, v0 = WaypointId.parse(sc.waypoint), sc.v_mps
+        else:
+            try:
+                wid = self.net.checkpoint(self.checkpoints[0])
+            except KeyError as exc:
+                raise ScenarioError(f"scenario {self.scenario.name!r}: checkpoint "
+                                    f"{self.checkpoints[0]} is not in the map") from exc
+            v0 = 0.0
+        try:
+            path, s = self.paths._wp_station(wid)
+        except Exception as exc:
+            raise ScenarioError(f"scenario {self.scenario.name!r}: start {wid} is not a lane "
+                                "waypoint") from exc
+        x, y, yaw, _ = path.sample(s)
+        return PlantState(x, y, yaw, v0)
+
+    # ------------------------------------------------------------------------------------
+    def run(self) -> RunResult:
+        p = self.params
+        dt = 1.0 / p.control_hz
+        every = max(int(round(p.control_hz / p.plan_hz)), 1)
+        t_limit = self.scenario.end.time_limit_s
+        mobility = BasicMobility(self.plan, self.front_m)
+        state = self.start
+        ego = self._ego(0.0, state)
+        self.controller.start_run(mobility.run, ego)
+        events: list[Event] = [Event(0.0, "start", str(self.checkpoints[0]))]
+        behaviors: list[str] = ["drive"]
+        beh_index = {"drive": 0}
+        rows: list[tuple[float, ...]] = []
+        obstacles_log: list[tuple[float, str, float, float, float, float, float]] = []
+        collisions = 0
+        in_collision = False
+        road_violations = 0
+        off_road = False
+        min_clear = math.inf
+        worst_tick = 0.0
+        max_steer = 0.0
+        recent: list[tuple[float, float, float, float]] = []
+        tracks: list[Any] = []
+        following = False
+        wall0 = time.perf_counter()
+        tick = 0
+        t = 0.0
+        behavior = "drive"
+        while t < t_limit and not mobility.done:
+            if tick % every == 0:
+                t0 = time.perf_counter()
+                boxes = self.traffic.boxes()
+                if boxes and p.lidar:
+                    scan = self.lidar.scan(Pose2D(state.x_m, state.y_m, state.yaw_rad), boxes,
+                                           t, self.rng)
+                    tracks = self.tracker.update(scan, t)
+                lead = self._lead(tracks) if boxes else None
+                stop = mobility.stop_target(self.controller.s_m)
+                info = self.controller.plan(ego, None if stop is None else stop.s_m, lead)
+                behavior = {"follow": "follow", "stop": "stop", "hold": "stop"}.get(
+                    info.mode, "drive")
+                if mobility.run.gear is Gear.REVERSE:
+                    behavior = "reverse"
+                if (info.mode == "follow") != following:
+                    following = info.mode == "follow"
+                    if following and lead is not None:
+                        events.append(Event(t, "follow", self._where(state),
+                                            f"gap {lead.gap_m:.1f} m, lead {lead.speed_mps:.1f} m/s"))
+                worst_tick = max(worst_tick, time.perf_counter() - t0)
+                # metrics over the last deliberative period: swept footprints
+                if len(recent) >= 2:
+                    traj = Trajectory(*map(np.array, zip(*recent, strict=True)))
+                    edge = self.road.check(traj)
+                    if not edge.inside and not off_road:
+                        road_violations += 1
+                        events.append(Event(t, "road_violation", self._where(state),
+                                            f"{edge.outside_area_m2:.2f} m2 outside"))
+                    off_road = not edge.inside
+                    if boxes:
+                        hit, clear = self._collide(traj, boxes)
+                        min_clear = min(min_clear, clear)
+                        if hit and not in_collision:
+                            collisions += 1
+                            events.append(Event(t, "collision", self._where(state)))
+                        in_collision = hit
+                    recent = recent[-1:]
+                for b in boxes:
+                    obstacles_log.append((t, b.id, b.x_m, b.y_m, b.yaw_rad, b.length_m,
+                                          b.width_m))
+            sig = turn_signal(mobility.run, self.controller.s_m)
+            cmd = self.controller.control(ego, dt, sig)
+            state = self.plant.step(state, ActuatorCommand(cmd.steer_rad, cmd.accel_mps2,
+                                                           cmd.gear), dt)
+            self.traffic.step(t, dt)
+            t += dt
+            tick += 1
+            ego = self._ego(t, state)
+            max_steer = max(max_steer, abs(state.steer_rad))
+            recent.append((t, state.x_m, state.y_m, state.yaw_rad))
+            new_events, new_run = mobility.update(t, self.controller.s_m, state.v_mps)
+            events.extend(new_events)
+            if new_run:
+                self.controller.start_run(mobility.run, ego)
+            if behavior not in beh_index:
+                beh_index[behavior] = len(behaviors)
+                behaviors.append(behavior)
+            if tick % p.record_every == 0:
+                rows.append((t, state.x_m, state.y_m, state.yaw_rad, state.v_mps,
+                             state.steer_rad, state.accel_mps2, state.gear.sign,
+                             beh_index[behavior]))
+        wall = time.perf_counter() - wall0
+        v = self.vehicle
+        planned = max(float(np.abs(r.path.kappa_1pm).max()) for r in self.plan.runs)
+        result = RunResult(
+            completed=mobility.done,
+            checkpoints_reached=[str(self.checkpoints[0]), *mobility.checkpoints_reached],
+            events=events,
+            collisions=collisions,
+            road_violations=road_violations,
+            max_curvature_ratio=math.tan(max_steer) / v.wheelbase_m * v.min_turn_radius_m,
+            planned_curvature_ratio=planned * v.min_turn_radius_m,
+            min_clearance_m=min_clear,
+            sim_time_s=t,
+            wall_time_s=wall,
+            worst_plan_tick_s=worst_tick,
+            vehicle={"length_m": v.length_m, "width_m": v.width_m,
+                     "wheelbase_m": v.wheelbase_m, "rear_overhang_m": v.rear_overhang_m,
+                     "min_turn_radius_m": v.min_turn_radius_m},
+            trace=np.array(rows) if rows else np.zeros((0, 9)),
+            behaviors=behaviors,
+            obstacles=obstacles_log,
+            plan=self.plan,
+            network=self.net,
+        )
+        if self.scenario.expect is not None:
+            from ssti_plan.sim.expect import check_expectations
+
+            fails = check_expectations(self.scenario.expect, result)
+            result.expectations_met = not fails
+            result.expectation_failures = fails
+        return result
+
+    def _ego(self, t: float, s: PlantState) -> EgoState:
+        return EgoState(t, s.x_m, s.y_m, s.yaw_rad, s.v_mps, s.steer_rad, s.accel_mps2, s.gear)
+
+    def _where(self, s: PlantState) -> str:
+        run: DriveRun = self.controller.run  # type: ignore[assignment]
+        lane = run.lane_at(self.controller.s_m) if run is not None else None
+        return f"{lane}" if lane is not None else f"({s.x_m:.1f}, {s.y_m:.1f})"
+
+    def _lead(self, tracks: list[Any]) -> LeadState | None:
+        """The nearest tracked object on the current path ahead (within half the widths)."""
+        run = self.controller.run
+        if run is None or run.gear is Gear.REVERSE:
+            return None
+        s_ego = self.controller.s_m
+        best: LeadState | None = None
+        for tr in tracks:
+            pr = run.path.project(tr.x_m, tr.y_m, hint_s_m=s_ego + 60.0, window_m=80.0)
+            if pr.s_m <= s_ego or abs(pr.lateral_m) > 0.5 * (self.vehicle.width_m +
+                                                               tr.width_m) + 0.3:
+                continue
+            gap = pr.s_m - (s_ego + self.front_m) - 0.5 * tr.length_m
+            _, _, yaw, _ = run.path.sample(pr.s_m)
+            along = tr.vx_mps * math.cos(yaw) + tr.vy_mps * math.sin(yaw)
+            if best is None or gap < best.gap_m:
+                best = LeadState(gap_m=max(gap, 0.0), speed_mps=max(along, 0.0))
+        return best
+
+    def _collide(self, traj: Trajectory, boxes: list[ObstacleBox]) -> tuple[bool, float]:
+        moving = [b for b in boxes if b.speed_mps > 0.0]
+        static = [b for b in boxes if b.speed_mps == 0.0]
+        preds = [PredictedObstacle.constant_velocity(b, traj.t_s, traj.t_s[-1]) for b in moving]
+        self.collider.set_obstacles(static, preds, traj.t_s)
+        res = self.collider.check(traj)
+        return res.collides, res.min_distance_m

@@ -1,0 +1,122 @@
+"""Scripted traffic: static boxes and movers that follow lanes with a speed profile.
+
+A mover follows the route (on the lane graph) from its start waypoint through its ``via``
+waypoints, along the same smooth paths the ego drives; its speed is piecewise linear in time
+(``t_s`` knots) or in distance along its path (``s_m`` knots), so it may speed up, slow down
+or stop. Its box centre is on the path. At the end of its path it stops.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from rndf import RoadNetwork, WaypointId
+from ssti_plan.drive_plan import DrivePlanner
+from ssti_plan.path import ReferencePath
+from ssti_plan.perception import ObstacleBox
+from ssti_plan.routing import RoutePlanner
+from ssti_plan.sim.scenario import Mover, StaticObstacle
+
+
+class TrafficError(ValueError):
+    """A traffic entry of a scenario cannot be placed (names the entry)."""
+
+
+@dataclass
+class MoverState:
+    spec: Mover
+    path: ReferencePath
+    s_m: float
+    v_mps: float
+    t_knots: np.ndarray | None
+    s_knots: np.ndarray | None
+    v_knots: np.ndarray
+
+    def speed_target(self, t_s: float) -> float:
+        if self.t_knots is not None:
+            return float(np.interp(t_s, self.t_knots, self.v_knots))
+        assert self.s_knots is not None
+        return float(np.interp(self.s_m, self.s_knots, self.v_knots))
+
+
+class Traffic:
+    """All scripted obstacles of a scenario; :meth:`step` advances the movers."""
+
+    def __init__(self, net: RoadNetwork, routes: RoutePlanner, paths: DrivePlanner,
+                 entries: tuple[StaticObstacle | Mover, ...]) -> None:
+        self.static: list[ObstacleBox] = []
+        self.movers: list[MoverState] = []
+        for e in entries:
+            if isinstance(e, StaticObstacle):
+                self.static.append(self._place_static(net, paths, e))
+            else:
+                self.movers.append(self._place_mover(routes, paths, e))
+
+    @staticmethod
+    def _place_static(net: RoadNetwork, paths: DrivePlanner, e: StaticObstacle) -> ObstacleBox:
+        if e.waypoint is None:
+            assert e.x_m is not None and e.y_m is not None
+            return ObstacleBox(e.id, e.x_m, e.y_m, e.yaw_rad, e.length_m, e.width_m)
+        wid = WaypointId.parse(e.waypoint)
+        try:
+            path, s0 = paths._wp_station(wid)
+        except (KeyError, ValueError) as exc:
+            raise TrafficError(f"traffic {e.id!r}: waypoint {e.waypoint} is not a lane "
+                               f"waypoint of {net.name!r}") from exc
+        x, y, yaw, _ = path.sample(s0 + e.offset_m)
+        x -= e.lateral_m * math.sin(yaw)
+        y += e.lateral_m * math.cos(yaw)
+        return ObstacleBox(e.id, x, y, yaw + e.yaw_rad, e.length_m, e.width_m)
+
+    @staticmethod
+    def _place_mover(routes: RoutePlanner, paths: DrivePlanner, e: Mover) -> MoverState:
+        stops = [e.start, *e.via]
+        nodes: list[WaypointId] = []
+        try:
+            legs = [routes.route(a, b) for a, b in zip(stops[:-1], stops[1:], strict=True)]
+        except Exception as exc:  # NoRoute / KeyError: name the entry
+            raise TrafficError(f"traffic {e.id!r}: no route through {stops}: {exc}") from exc
+        if legs:
+            route = legs[0]
+            for extra in legs[1:]:
+                route = type(route)(route.legs + extra.legs)
+            plan = paths.plan(route)
+            path = plan.runs[0].path
+        else:
+            wid = WaypointId.parse(e.start)
+            lane_path, s0 = paths._wp_station(wid)
+            path = lane_path.slice(s0, lane_path.length_m)
+        del nodes
+        t_knots = s_knots = None
+        if e.speed[0].t_s is not None:
+            t_knots = np.array([p.t_s for p in e.speed], dtype=float)
+        else:
+            s_knots = np.array([p.s_m for p in e.speed], dtype=float)
+        v_knots = np.array([p.v_mps for p in e.speed], dtype=float)
+        for knots, name in ((t_knots, "t_s"), (s_knots, "s_m")):
+            if knots is not None and np.any(np.diff(knots) < 0):
+                raise TrafficError(f"traffic {e.id!r}: speed knots must increase in {name}")
+        if (t_knots is None) == (s_knots is None) or any(
+                (p.t_s is None) != (e.speed[0].t_s is None) for p in e.speed):
+            raise TrafficError(f"traffic {e.id!r}: give all speed knots in t_s or all in s_m")
+        st = MoverState(e, path, float(e.start_offset_m), 0.0, t_knots, s_knots, v_knots)
+        st.v_mps = st.speed_target(0.0)
+        return st
+
+    def step(self, t_s: float, dt_s: float) -> None:
+        for m in self.movers:
+            v = m.speed_target(t_s)
+            m.v_mps = v if m.s_m < m.path.length_m else 0.0
+            m.s_m = min(m.s_m + m.v_mps * dt_s, m.path.length_m)
+
+    def boxes(self) -> list[ObstacleBox]:
+        """Every obstacle now (movers with their velocity)."""
+        out = list(self.static)
+        for m in self.movers:
+            x, y, yaw, _ = m.path.sample(m.s_m)
+            out.append(ObstacleBox(m.spec.id, x, y, yaw, m.spec.length_m, m.spec.width_m,
+                                   m.v_mps * math.cos(yaw), m.v_mps * math.sin(yaw)))
+        return out
