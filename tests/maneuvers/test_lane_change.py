@@ -228,3 +228,26 @@ def test_fatrop_is_feasible_and_close_to_ipopt(ref: ReferencePath) -> None:
         r = pl.solve(ref, _request(state))
         assert r.success
         state = FrenetState(*r.frenet_states[1])
+
+
+@pytest.mark.parametrize("target", [3.5, -3.5])
+def test_lane_change_on_a_curved_rndf_like_centreline(planner: LaneChangePlanner,
+                                                      target: float) -> None:
+    """Waypoints on a 120 m radius arc (as RNDF lanes give them): the corridor polygon built
+    from the same centreline contains every footprint (the Frenet corner approximation's
+    error, ~cx^2 kappa / 2 = 6 cm here, stays inside the 0.1 m margin)."""
+    r = 120.0
+    a = np.linspace(0, 250.0 / r, 20)
+    curved = ReferencePath.from_waypoints(np.column_stack([r * np.sin(a), r * (1 - np.cos(a))]))
+    planner.reset()
+    state = FrenetState(5.0, 0.0, 0.0, 10.0, math.atan(VEH.wheelbase_m / r))
+    lo, hi = (-1.75, 5.25) if target > 0 else (-5.25, 1.75)
+    region = curved.corridor_polygon(lo, hi, 0.0, curved.length_m)
+    for _tick in range(30):
+        res = planner.solve(curved, LaneChangeRequest(state, target, 10.0, lo, hi,
+                                                      start_s_m=5.0, start_offset_m=0.0))
+        assert res.success, res.message
+        assert check_feasibility(res.trajectory, VEH, region) == []
+        state = FrenetState(*res.frenet_states[1])
+    z = res.frenet_states
+    assert z[-1, 1] == pytest.approx(target, abs=0.06)
