@@ -65,10 +65,12 @@ class AccStatus(enum.Enum):
     NONFINITE_SOLUTION = "nonfinite_solution"
     INVALID_INPUT = "invalid_input"
     SOLVER_ERROR = "solver_error"
+    STANDSTILL_HOLD = "standstill_hold"  # stopped closer than the safe gap: no QP, hold
 
     @property
     def success(self) -> bool:
-        return self is AccStatus.SOLVED
+        """A regular command: the QP was solved, or the car is held at standstill."""
+        return self is AccStatus.SOLVED or self is AccStatus.STANDSTILL_HOLD
 
 
 class AccSource(enum.Enum):
@@ -78,6 +80,7 @@ class AccSource(enum.Enum):
     CRUISE = "cruise"
     FALLBACK = "fallback"
     EMERGENCY = "emergency"
+    HOLD = "hold"
 
 
 class AccMode(enum.Enum):
@@ -119,6 +122,7 @@ class AccParams:
     standstill_speed_mps: below this speed a negative measured acceleration is treated as 0
         (the brakes hold the car) [m/s].
     standstill_speed_margin_mps: slack on the relaxed speed lower bound while stopping [m/s].
+    standstill_hold_decel_mps2: brake command holding the car when stopped too close [m/s^2].
     fallback_decel_mps2: braking used when the QP fails (positive) [m/s^2].
     w_*: cost weights; slack_weight is quadratic, slack_weight_linear linear (exact penalty).
     terminal_weight: multiplier on the tracking terms of the last step.
@@ -148,6 +152,7 @@ class AccParams:
     emergency_ttc_s: float = 1.0
     standstill_speed_mps: float = 0.05
     standstill_speed_margin_mps: float = 0.3
+    standstill_hold_decel_mps2: float = 0.5
     fallback_decel_mps2: float = 3.0
     w_gap: float = 0.2
     w_rel_speed: float = 1.0
@@ -648,6 +653,26 @@ class AccController:
         if lead is not None and lead.gap_m > p.far_gap_m:
             lead = None
         mode = AccMode.CRUISE if lead is None else AccMode.FOLLOW
+        if (
+            lead is not None
+            and v0 <= p.standstill_speed_mps
+            and lead.speed_mps <= p.standstill_speed_mps
+            and lead.gap_m <= p.safe_standstill_gap_m
+        ):
+            # stopped behind a stopped lead, closer than the safe gap: the QP could only ask to
+            # reverse (its slack and the v >= 0 bound are then active on every step, a
+            # degenerate problem OSQP needs ~800 iterations for); hold the brake instead
+            self._last_cmd = -p.standstill_hold_decel_mps2
+            self._in_emergency = False
+            return AccResult(
+                accel_cmd_mps2=-p.standstill_hold_decel_mps2,
+                status=AccStatus.STANDSTILL_HOLD,
+                source=AccSource.HOLD,
+                mode=mode,
+                iterations=0,
+                solve_time_s=time.perf_counter() - t0,
+                time_to_collision_s=time_to_collision_s(v0, lead),
+            )
 
         q = self._q
         lo = self._l

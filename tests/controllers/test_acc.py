@@ -369,7 +369,9 @@ def test_any_finite_state_gives_a_finite_bounded_reported_command(
     assert math.isfinite(r.accel_cmd_mps2)
     assert -p.emergency_decel_mps2 - 1e-9 <= r.accel_cmd_mps2 <= max(p.accel_max_mps2, a) + 1e-9
     if r.source is AccSource.FALLBACK:
-        assert r.status is not AccStatus.SOLVED
+        assert not r.status.success
+    elif r.source is AccSource.HOLD:
+        assert r.status is AccStatus.STANDSTILL_HOLD and v <= p.standstill_speed_mps
     else:
         assert r.status is AccStatus.SOLVED
 
@@ -441,3 +443,15 @@ def test_actuator_lag_plant_no_collision_and_every_tick_solved(lead_accel: float
         assert abs(run.gap_m[-1] - p.desired_gap_m(25.0)) < 0.05 * p.desired_gap_m(25.0)
     else:
         assert run.ego_v_mps[-1] < 0.05
+
+
+def test_stopped_too_close_behind_a_stopped_lead_holds_without_the_qp() -> None:
+    p = AccParams()
+    ctrl = AccController(p)
+    r = ctrl.step(0.0, 0.0, 13.0, LeadState(1.5, 0.0, 0.0))
+    assert r.status is AccStatus.STANDSTILL_HOLD and r.success
+    assert r.source is AccSource.HOLD and r.iterations == 0
+    assert r.accel_cmd_mps2 == -p.standstill_hold_decel_mps2
+    # the lead drives off: the QP takes over and the car follows
+    go = ctrl.step(0.0, 0.0, 13.0, LeadState(1.5, 2.0, 1.0))
+    assert go.status is AccStatus.SOLVED and go.source is AccSource.QP
