@@ -75,7 +75,7 @@ class RunResult:
     wall_time_s: float
     worst_plan_tick_s: float
     vehicle: dict[str, float]
-    trace: np.ndarray  # rows t, x, y, yaw, v, steer, accel, gear(+1/-1/0), behaviour index
+    trace: np.ndarray  # rows t, x, y, yaw, v, steer, accel, gear(+1/-1/0), behaviour, lat err
     behaviors: list[str]
     obstacles: list[tuple[float, str, float, float, float, float, float]]
     plan: DrivePlan
@@ -348,7 +348,7 @@ class Simulation:
             if tick % p.record_every == 0:
                 rows.append((t, state.x_m, state.y_m, state.yaw_rad, state.v_mps,
                              state.steer_rad, state.accel_mps2, state.gear.sign,
-                             beh_index[behavior]))
+                             beh_index[behavior], self.controller.lateral_error_m))
         wall = time.perf_counter() - wall0
         v = self.vehicle
         planned = max(float(np.abs(r.path.kappa_1pm).max()) for r in self.plan.runs)
@@ -367,7 +367,7 @@ class Simulation:
             vehicle={"length_m": v.length_m, "width_m": v.width_m,
                      "wheelbase_m": v.wheelbase_m, "rear_overhang_m": v.rear_overhang_m,
                      "min_turn_radius_m": v.min_turn_radius_m},
-            trace=np.array(rows) if rows else np.zeros((0, 9)),
+            trace=np.array(rows) if rows else np.zeros((0, 10)),
             behaviors=behaviors,
             obstacles=obstacles_log,
             plan=self.plan,

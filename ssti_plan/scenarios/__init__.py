@@ -1,0 +1,1 @@
+"""Built-in scenario files (YAML); see docs/scenarios.md."""

@@ -1,0 +1,79 @@
+"""Writing a run's outputs: run.json, trace.csv, obstacles.csv, map.geojson, run.png,
+traces.png (and run.gif on request). All positions are in the map's local metric frame;
+the trace is the rear axle."""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+
+import numpy as np
+
+from ssti_plan.sim.simulator import RunResult
+
+GEAR_NAMES = {1.0: "drive", -1.0: "reverse", 0.0: "park"}
+
+
+def write_outputs(result: RunResult, out_dir: Path, gif: bool = False) -> dict[str, Path]:
+    """Write every output file into ``out_dir`` (created); returns {name: path}."""
+    import rndf.geojson
+
+    out_dir.mkdir(parents=True, exist_ok=True)
+    paths = {name: out_dir / name for name in
+             ("run.json", "trace.csv", "obstacles.csv", "map.geojson", "run.png", "traces.png")}
+    paths["run.json"].write_text(json.dumps(result.to_json(), indent=2) + "\n", "utf-8")
+    with paths["trace.csv"].open("w", newline="", encoding="utf-8") as fh:
+        w = csv.writer(fh)
+        w.writerow(["t", "x", "y", "yaw", "v", "steer", "accel", "gear", "behavior"])
+        for row in result.trace:
+            w.writerow([f"{row[0]:.3f}", f"{row[1]:.4f}", f"{row[2]:.4f}", f"{row[3]:.5f}",
+                        f"{row[4]:.4f}", f"{row[5]:.5f}", f"{row[6]:.4f}",
+                        GEAR_NAMES.get(float(row[7]), "drive"), result.behaviors[int(row[8])]])
+    with paths["obstacles.csv"].open("w", newline="", encoding="utf-8") as fh:
+        w = csv.writer(fh)
+        w.writerow(["t", "id", "x", "y", "yaw", "length", "width"])
+        for t, oid, x, y, yaw, length, width in result.obstacles:
+            w.writerow([f"{t:.3f}", oid, f"{x:.4f}", f"{y:.4f}", f"{yaw:.5f}", f"{length:.3f}",
+                        f"{width:.3f}"])
+    doc = rndf.geojson.to_geojson(result.network, frame="local")
+    paths["map.geojson"].write_text(json.dumps(doc) + "\n", "utf-8")
+    from ssti_plan.plotting.run import plot_run, plot_traces
+
+    plot_run(result, paths["run.png"])
+    plot_traces(result, paths["traces.png"])
+    if gif:
+        from ssti_plan.plotting.run import animate_run
+
+        paths["run.gif"] = out_dir / "run.gif"
+        animate_run(result, paths["run.gif"])
+    return paths
+
+
+def timeline(result: RunResult) -> str:
+    """A readable event timeline and summary."""
+    lines = []
+    for e in result.events:
+        if e.kind.endswith("_done"):
+            continue
+        detail = f"  ({e.detail})" if e.detail else ""
+        lines.append(f"{e.t_s:8.1f} s  {e.kind:<14} {e.where}{detail}")
+    j = result.to_json()
+    lines.append("")
+    lines.append(
+        f"completed: {j['completed']}   checkpoints: {len(result.checkpoints_reached)}   "
+        f"collisions: {j['collisions']}   road violations: {j['road_violations']}")
+    lines.append(
+        f"sim {j['sim_time_s']:.1f} s in {j['wall_time_s']:.1f} s wall "
+        f"({j['real_time_factor']:.1f}x real time), worst planning tick "
+        f"{j['worst_plan_tick_s'] * 1e3:.1f} ms, curvature ratio driven "
+        f"{j['max_curvature_ratio']:.2f} / planned {j['planned_curvature_ratio']:.2f}")
+    if result.expectations_met is not None:
+        lines.append("expectations: " + ("met" if result.expectations_met else
+                                         "NOT met: " + "; ".join(result.expectation_failures)))
+    return "\n".join(lines)
+
+
+def trace_columns(result: RunResult) -> dict[str, np.ndarray]:
+    tr = result.trace
+    return {k: tr[:, i] for i, k in enumerate(("t", "x", "y", "yaw", "v", "steer", "accel"))}
