@@ -346,9 +346,10 @@ def _one_box(
     return o, g
 
 
-def _group_boxes(fine: FloatArray, starts: IntArray) -> FloatArray:
-    """Boxes (G, 5) containing the boxes ``fine`` (K, 5) of each group [starts[g],
-    starts[g+1]), oriented like the group's middle box. On an axis u a box spans its centre's
+def _group_boxes(fine: FloatArray, fine_terms: FloatArray, starts: IntArray) -> FloatArray:
+    """Boxes (G, 5) containing the boxes ``fine`` (K, 5) (``fine_terms``: their
+    ``_box_terms``) of each group [starts[g], starts[g+1]), oriented like the group's middle
+    box. On an axis u a box spans its centre's
     projection +- (half_length |u . u_box| + half_width |u . n_box|)."""
     n = len(fine)
     ends = np.append(starts[1:], n)
@@ -356,7 +357,7 @@ def _group_boxes(fine: FloatArray, starts: IntArray) -> FloatArray:
     lab = np.repeat(np.arange(len(starts)), ends - starts)
     cg, sg = np.cos(yaw), np.sin(yaw)
     c, s = cg[lab], sg[lab]
-    cf, sf = np.cos(fine[:, 2]), np.sin(fine[:, 2])
+    cf, sf = fine_terms[:, 2], fine_terms[:, 3]
     cos_d = np.abs(c * cf + s * sf)
     sin_d = np.abs(s * cf - c * sf)
     hl, hw = 0.5 * fine[:, 3], 0.5 * fine[:, 4]
@@ -612,7 +613,7 @@ class CollisionChecker:
         if n_st:
             g_starts = np.arange(0, n_int, self.group_intervals)
             g_ends = np.minimum(g_starts + self.group_intervals, n_int)
-            groups = _group_boxes(fine, g_starts)
+            groups = _group_boxes(fine, fine_t, g_starts)
             gobjs = []
             gof: dict[int, int] = {}  # id(group geometry) -> group
             for g in range(len(groups)):
