@@ -455,3 +455,42 @@ def test_stopped_too_close_behind_a_stopped_lead_holds_without_the_qp() -> None:
     # the lead drives off: the QP takes over and the car follows
     go = ctrl.step(0.0, 0.0, 13.0, LeadState(1.5, 2.0, 1.0))
     assert go.status is AccStatus.SOLVED and go.source is AccSource.QP
+
+
+@settings(max_examples=15, deadline=None)
+@given(
+    v0=st.floats(5.0, 30.0),
+    vl0=st.floats(0.0, 30.0),
+    gap0=st.floats(8.0, 80.0),
+    v_set=st.floats(10.0, 30.0),
+    segments=st.lists(
+        st.tuples(st.floats(1.0, 8.0), st.floats(-7.0, 2.0)), min_size=3, max_size=6
+    ),
+)
+def test_random_lead_closed_loop_never_falls_back_and_avoids_avoidable_collisions(
+    v0, vl0, gap0, v_set, segments
+) -> None:
+    """A lead that weaves, brakes hard and stops at random: every tick is a regular command
+    (no fallback), and a collision only happens where the required deceleration exceeded what
+    the emergency layer may use (physically unavoidable)."""
+    p = AccParams()
+    ctrl = AccController(p)
+    dt = p.dt_s
+    x, v, a, xl, vl = 0.0, v0, 0.0, gap0, vl0
+    unavoidable = False
+    for duration, lead_accel in segments:
+        for _ in range(int(duration / dt)):
+            al = lead_accel if (vl > 0.0 or lead_accel > 0.0) else 0.0
+            res = ctrl.step(v, a, v_set, LeadState(xl - x, vl, al))
+            assert res.source is not AccSource.FALLBACK, res.status
+            unavoidable |= res.required_decel_mps2 > p.emergency_decel_mps2
+            a = res.accel_cmd_mps2
+            t_move = dt if a >= 0.0 or v + a * dt >= 0.0 else v / -a
+            x += v * t_move + 0.5 * a * t_move * t_move
+            v = max(v + a * dt, 0.0)
+            vl_next = min(max(vl + al * dt, 0.0), 35.0)
+            xl += 0.5 * (vl + vl_next) * dt
+            vl = vl_next
+            if xl - x <= 0.0:
+                assert unavoidable, "collision the emergency layer could have prevented"
+                return
