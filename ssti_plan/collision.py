@@ -693,7 +693,7 @@ class CollisionChecker:
         nst = len(self._static)
         margin = self.safety_margin_m
         if owner < nst:
-            return self._static_objects(_inflate(self._static[owner], margin), None)
+            return self._static_infl_objs[owner]
         mv = self._moving[owner - nst]
         k1 = min(k + 1, mv.x_m.size - 1)
         dyaw = math.remainder(float(mv.yaw_rad[k1] - mv.yaw_rad[k]), 2.0 * math.pi)
