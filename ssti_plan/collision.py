@@ -183,8 +183,10 @@ class CollisionResult:
     collides: some swept footprint comes within the safety margin of an obstacle.
     first_contact: the earliest such contact (None when ``collides`` is False).
     min_distance_m: smallest distance between the un-inflated swept footprint and any
-    obstacle [m] (0 when they overlap; inf without obstacles). closest_obstacle_id: which.
-    n_candidates: narrowphase contacts found by the broadphase (diagnostics).
+    obstacle [m] (a moving obstacle counts with its swept box over the same interval; 0 when
+    they overlap; inf without obstacles). closest_obstacle_id: which.
+    n_candidates: (group or interval, obstacle) pairs the broadphase / separating-axis
+    pruning passed to the fcl narrowphase (diagnostics).
     """
 
     collides: bool
