@@ -11,6 +11,9 @@ Without the shared corpus only the built-in sample cases run.
 from __future__ import annotations
 
 import os
+import statistics
+import time
+from collections.abc import Callable
 from pathlib import Path
 
 import rndf
@@ -28,6 +31,42 @@ def _corpus_dir() -> Path:
     if env:
         return Path(env)
     return Path(__file__).resolve().parent.parent.parent / "shared" / "data" / "rndf"
+
+
+def _timed(fn: Callable[[], object], stats: dict[str, list[float]], key: str,
+           warmup: int = 2) -> Callable[[int], list[float]]:
+    """A ``measure`` callable: wall-clock samples for the harness, and the thread CPU time of
+    each sample kept in ``stats[key]`` (CPU time excludes preemption by other processes on a
+    shared machine, so it shows the parser's own cost)."""
+
+    def measure(n: int) -> list[float]:
+        for _ in range(warmup):
+            fn()
+        wall: list[float] = []
+        cpu: list[float] = []
+        for _ in range(n):
+            c0 = time.thread_time()
+            t0 = time.perf_counter()
+            fn()
+            wall.append(time.perf_counter() - t0)
+            cpu.append(time.thread_time() - c0)
+        stats[key] = cpu
+        return wall
+
+    return measure
+
+
+def _cpu_extra(stats: dict[str, list[float]], key: str,
+               more: Callable[[], dict[str, object]] | None = None
+               ) -> Callable[[], dict[str, object]]:
+    def extra() -> dict[str, object]:
+        cpu = stats.get(key, [])
+        out: dict[str, object] = dict(more()) if more is not None else {}
+        if cpu:
+            out.update(thread_cpu_median_s=statistics.median(cpu), thread_cpu_min_s=min(cpu))
+        return out
+
+    return extra
 
 
 def _full(text: str, name: str) -> rndf.RoadNetwork:
@@ -69,13 +108,16 @@ def cases(quick: bool) -> list[Case]:
         return {"lines": n_lines, "waypoints": counts.waypoints, "lanes": counts.lanes}
 
     reps = 20
+    stats: dict[str, list[float]] = {}
     out += [
         Case(name="parse_victorville_nogeometry",
-             fn=lambda: rndf.parse_rndf(text, filename=VICTORVILLE), repeats=reps,
+             measure=_timed(lambda: rndf.parse_rndf(text, filename=VICTORVILLE), stats, "parse"),
+             extra=_cpu_extra(stats, "parse"), repeats=reps,
              description="parse only (tokenize, structure, one pyproj call, model)"),
-        Case(name="parse_victorville", fn=lambda: _full(text, VICTORVILLE),
-             baseline="parse_victorville_nogeometry", check=check, extra=extra,
-             repeats=reps, goal_s=0.150,
+        Case(name="parse_victorville",
+             measure=_timed(lambda: _full(text, VICTORVILLE), stats, "full"),
+             baseline="parse_victorville_nogeometry", check=check,
+             extra=_cpu_extra(stats, "full", extra), repeats=reps, goal_s=0.150,
              description="parse + all lane geometry, polygons and lane relations"),
         Case(name="tokenize_victorville",
              fn=lambda: tokenize(text, VICTORVILLE, lambda *a: None), repeats=reps,
