@@ -38,6 +38,7 @@ class LaneShape:
     opposing: tuple[str, ...] = ()
     same_direction: tuple[str, ...] = ()
     _cum_s: FloatArray = field(init=False, repr=False, compare=False)
+    _seg: tuple[FloatArray, ...] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         c = _frozen_array(self.centerline_xy)
@@ -62,6 +63,18 @@ class LaneShape:
         cum = np.concatenate(([0.0], np.cumsum(np.hypot(*np.diff(c, axis=0).T))))
         cum.flags.writeable = False
         object.__setattr__(self, "_cum_s", cum)
+        # per segment: start, direction, length and clip range of the foot parameter (the first
+        # segment extends backwards, the last one forwards)
+        a = c[:-1]
+        d = c[1:] - a
+        seg_len = np.hypot(d[:, 0], d[:, 1])
+        lo = np.zeros_like(seg_len)
+        hi = np.ones_like(seg_len)
+        lo[0] = -np.inf
+        hi[-1] = np.inf
+        unit = d / seg_len[:, None]
+        object.__setattr__(self, "_seg", (a, d, seg_len, 1.0 / seg_len**2, lo, hi, unit,
+                                          np.arctan2(d[:, 1], d[:, 0])))
 
     @property
     def length_m(self) -> float:
@@ -77,27 +90,18 @@ class LaneShape:
         """Project points (K, 2) onto the centreline: stations s [m], signed lateral offsets
         [m] (+ left) and the centreline heading at the foot point [rad], each (K,)."""
         pts = np.atleast_2d(np.asarray(xy, dtype=float))
-        a = self.centerline_xy[:-1]  # (M, 2)
-        d = self.centerline_xy[1:] - a
-        seg_len = np.hypot(d[:, 0], d[:, 1])
-        w = pts[:, None, :] - a[None, :, :]  # (K, M, 2)
-        t = (w[..., 0] * d[:, 0] + w[..., 1] * d[:, 1]) / (seg_len**2)
-        lo = np.zeros_like(seg_len)
-        hi = np.ones_like(seg_len)
-        lo[0] = -np.inf  # extend the first segment backwards
-        hi[-1] = np.inf  # and the last one forwards
-        tc = np.clip(t, lo, hi)
-        foot = a[None, :, :] + tc[..., None] * d[None, :, :]
-        dist2 = ((pts[:, None, :] - foot) ** 2).sum(axis=2)
-        best = np.argmin(dist2, axis=1)
+        a, d, seg_len, inv_len2, lo, hi, unit, seg_heading = self._seg
+        wx = pts[:, 0:1] - a[:, 0]  # (K, M)
+        wy = pts[:, 1:2] - a[:, 1]
+        t = np.clip((wx * d[:, 0] + wy * d[:, 1]) * inv_len2, lo, hi)
+        ex = wx - t * d[:, 0]
+        ey = wy - t * d[:, 1]
+        best = np.argmin(ex * ex + ey * ey, axis=1)
         rows = np.arange(len(pts))
-        tb = tc[rows, best]
-        s = self._cum_s[best] + tb * seg_len[best]
-        db = d[best] / seg_len[best][:, None]
-        wb = w[rows, best]
-        lateral = db[:, 0] * wb[:, 1] - db[:, 1] * wb[:, 0]
-        heading = np.arctan2(db[:, 1], db[:, 0])
-        return s, lateral, heading
+        s = self._cum_s[best] + t[rows, best] * seg_len[best]
+        ub = unit[best]
+        lateral = ub[:, 0] * wy[rows, best] - ub[:, 1] * wx[rows, best]
+        return s, lateral, seg_heading[best]
 
     def point_at(self, station_m: float) -> tuple[float, float, float]:
         """(x [m], y [m], heading [rad]) of the centreline at ``station_m`` (clamped)."""
