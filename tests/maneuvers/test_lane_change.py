@@ -251,3 +251,20 @@ def test_lane_change_on_a_curved_rndf_like_centreline(planner: LaneChangePlanner
         state = FrenetState(*res.frenet_states[1])
     z = res.frenet_states
     assert z[-1, 1] == pytest.approx(target, abs=0.06)
+
+
+@pytest.mark.parametrize("speed", [5.0, 30.0])
+def test_minimal_length_is_feasible_for_the_nmpc(speed: float) -> None:
+    """The CIM relies on `minimal_m`: a parked car that leaves exactly that much room (its rear
+    minus the ego's front length) must still be passable."""
+    from maneuvers import lane_change_length
+    from maneuvers.lane_change import Obstacle
+
+    lengths = lane_change_length(speed, 3.5, VEH)
+    obs = Obstacle.from_box(0.0, 0.0, 4.8, 1.9)
+    obstacle_s = lengths.minimal_m + obs.semi_s_m + VEH.front_length_m + 0.2
+    plan = plan_lane_change(speed, 3.5, "left", obstacle_s_m=obstacle_s, vehicle=VEH)
+    assert plan.feasible, plan.result.message
+    region = plan.corridor.difference(
+        shapely.box(obstacle_s - 2.4, -0.95, obstacle_s + 2.4, 0.95))
+    assert check_feasibility(plan.result.trajectory, VEH, region) == []
