@@ -211,3 +211,29 @@ def test_tracker_accepts_clusters_and_fits_and_rejects_bad_input() -> None:
         TrackerConfig(moving_on_mps=0.5, moving_off_mps=1.0)
     with pytest.raises(ValueError, match="meas_std_m"):
         TrackerConfig(meas_std_m=0.0)
+
+
+@settings(max_examples=15, deadline=None)
+@given(st.integers(0, 2**31 - 1), st.integers(1, 8))
+def test_tracker_outputs_are_finite_and_ids_unique(seed: int, n_obstacles: int) -> None:
+    """Random scenes (overlapping boxes allowed) and a moving ego: every reported field is
+    finite and track ids are unique."""
+    rng = np.random.default_rng(seed)
+    lidar = LidarModel(resolution_rad=math.radians(0.5))
+    obstacles = [
+        ObstacleBox(str(i), *rng.uniform(-30, 30, 2), rng.uniform(-3, 3),
+                    rng.uniform(0.3, 8.0), rng.uniform(0.3, 3.0), *rng.uniform(-10, 10, 2))
+        for i in range(n_obstacles)
+    ]
+    tracker = Tracker()
+    for k in range(6):
+        t = k * lidar.period_s
+        ego = Pose2D(5.0 * t, 0.0, 0.1 * t)
+        tracks = tracker.update(lidar.scan(ego, [o.at_time(t) for o in obstacles], t, rng), t)
+        ids = [tr.id for tr in tracks]
+        assert len(ids) == len(set(ids))
+        for tr in tracks:
+            vals = [tr.x_m, tr.y_m, tr.yaw_rad, tr.length_m, tr.width_m, tr.vx_mps, tr.vy_mps,
+                    tr.speed_mps, tr.age_s, tr.pos_std_m]
+            assert all(math.isfinite(v) for v in vals), tr
+            assert tr.length_m >= 0.0 and tr.width_m >= 0.0 and tr.pos_std_m > 0.0
