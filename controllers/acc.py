@@ -65,7 +65,7 @@ class AccStatus(enum.Enum):
     NONFINITE_SOLUTION = "nonfinite_solution"
     INVALID_INPUT = "invalid_input"
     SOLVER_ERROR = "solver_error"
-    STANDSTILL_HOLD = "standstill_hold"  # stopped closer than the safe gap: no QP, hold
+    STANDSTILL_HOLD = "standstill_hold"  # stopped behind a stopped lead at d0: no QP, hold
 
     @property
     def success(self) -> bool:
@@ -123,6 +123,8 @@ class AccParams:
         (the brakes hold the car) [m/s].
     standstill_speed_margin_mps: slack on the relaxed speed lower bound while stopping [m/s].
     standstill_hold_decel_mps2: brake command holding the car when stopped too close [m/s^2].
+    standstill_creep_margin_m: stopped behind a stopped lead within d0 + this, the car is held;
+        farther away the QP creeps up to d0 [m].
     fallback_decel_mps2: braking used when the QP fails (positive) [m/s^2].
     w_*: cost weights; slack_weight is quadratic, slack_weight_linear linear (exact penalty).
     terminal_weight: multiplier on the tracking terms of the last step.
@@ -153,6 +155,7 @@ class AccParams:
     standstill_speed_mps: float = 0.05
     standstill_speed_margin_mps: float = 0.3
     standstill_hold_decel_mps2: float = 0.5
+    standstill_creep_margin_m: float = 0.5
     fallback_decel_mps2: float = 3.0
     w_gap: float = 0.2
     w_rel_speed: float = 1.0
@@ -657,11 +660,12 @@ class AccController:
             lead is not None
             and v0 <= p.standstill_speed_mps
             and lead.speed_mps <= p.standstill_speed_mps
-            and lead.gap_m <= p.safe_standstill_gap_m
+            and lead.gap_m <= p.standstill_gap_m + p.standstill_creep_margin_m
         ):
-            # stopped behind a stopped lead, closer than the safe gap: the QP could only ask to
-            # reverse (its slack and the v >= 0 bound are then active on every step, a
-            # degenerate problem OSQP needs ~800 iterations for); hold the brake instead
+            # stopped behind a stopped lead at (or inside) the standstill gap: the QP could only
+            # ask to stay or to reverse (the v >= 0 bound, and closer than the safe gap also
+            # the slack, active on every step: a degenerate problem OSQP needs hundreds of
+            # iterations for); hold the brake instead. Farther away the QP creeps up.
             self._last_cmd = -p.standstill_hold_decel_mps2
             self._in_emergency = False
             return AccResult(

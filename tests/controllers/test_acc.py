@@ -182,7 +182,7 @@ def test_constant_speed_lead_gap_converges_to_d0_plus_h_v(
     tail = run.t_s >= 40.0
     assert np.all(np.abs(run.gap_m[tail] - desired) <= 0.05 * desired)
     assert np.all(np.abs(run.ego_v_mps[tail] - lead_v) <= 0.05 * lead_v)
-    assert all(r.status is AccStatus.SOLVED for r in run.results)
+    assert all(r.status.success for r in run.results)
     assert np.all(run.cmd_mps2 >= p.accel_min_mps2 - 1e-9)
     assert np.all(run.cmd_mps2 <= p.accel_max_mps2 + 1e-9)
     assert np.all(command_jerk_ok(run, p))
@@ -209,7 +209,7 @@ def test_lead_braking_from_25_mps_no_collision_limits_or_emergency_reported(
     assert np.all(run.cmd_mps2 <= p.accel_max_mps2 + 1e-9)
     assert np.all(command_jerk_ok(run, p)[~emergency & ~prev_emergency])
     assert np.all(run.cmd_mps2 >= -p.emergency_decel_mps2 - 1e-9)
-    assert all(r.status is AccStatus.SOLVED for r in run.results)
+    assert all(r.status.success for r in run.results)
     if lead_accel <= -6.0:
         # the comfort limit cannot absorb this: the emergency layer must act and say so
         assert emergency.any()
@@ -225,7 +225,7 @@ def test_cut_in_at_short_gap_brakes_within_limits_and_recovers_the_gap() -> None
     assert run.gap_m.min() > 5.0
     assert run.cmd_mps2.min() >= p.accel_min_mps2 - 1e-9
     assert run.cmd_mps2[:10].max() < 0.0, "must brake at once"
-    assert all(r.status is AccStatus.SOLVED for r in run.results)
+    assert all(r.status.success for r in run.results)
     desired = p.desired_gap_m(18.0)
     assert abs(run.gap_m[-1] - desired) <= 0.05 * desired
     # the safe gap is a soft constraint: the slack reports the violation at the cut-in
@@ -381,7 +381,7 @@ def test_shifted_warm_start_gives_the_same_commands() -> None:
     plain = simulate(AccParams(), **kwargs)
     shifted = simulate(AccParams(shift_warm_start=True), **kwargs)
     assert np.allclose(plain.cmd_mps2, shifted.cmd_mps2, atol=0.05)
-    assert all(r.status is AccStatus.SOLVED for r in shifted.results)
+    assert all(r.status.success for r in shifted.results)
     # (iterations: not better than OSQP's unshifted warm start here, hence the default)
 
 
@@ -437,7 +437,7 @@ def test_actuator_lag_plant_no_collision_and_every_tick_solved(lead_accel: float
     run = simulate(p, ego_v0=25.0, lead_v0=25.0, gap0=p.desired_gap_m(25.0),
                    lead_accel=lead_accel, duration_s=30.0, lag_s=0.3)
     assert run.gap_m.min() > 2.0
-    assert all(r.status is AccStatus.SOLVED for r in run.results)
+    assert all(r.status.success for r in run.results)
     assert not any(r.source is AccSource.FALLBACK for r in run.results)
     if lead_accel == 0.0:
         assert abs(run.gap_m[-1] - p.desired_gap_m(25.0)) < 0.05 * p.desired_gap_m(25.0)
@@ -448,6 +448,9 @@ def test_actuator_lag_plant_no_collision_and_every_tick_solved(lead_accel: float
 def test_stopped_too_close_behind_a_stopped_lead_holds_without_the_qp() -> None:
     p = AccParams()
     ctrl = AccController(p)
+    # farther than d0 + margin: the QP creeps up
+    creep = ctrl.step(0.0, 0.0, 13.0, LeadState(p.standstill_gap_m + 2.0, 0.0, 0.0))
+    assert creep.status is AccStatus.SOLVED and creep.accel_cmd_mps2 > 0.0
     r = ctrl.step(0.0, 0.0, 13.0, LeadState(1.5, 0.0, 0.0))
     assert r.status is AccStatus.STANDSTILL_HOLD and r.success
     assert r.source is AccSource.HOLD and r.iterations == 0
