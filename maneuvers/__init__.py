@@ -19,6 +19,8 @@ from maneuvers.lane_change import (
     LaneChangePlanner,
     LaneChangeRequest,
     Obstacle,
+    TickInputs,
+    inflate_ellipse,
 )
 from maneuvers.lane_change_length import (
     LaneChangeComfort,
@@ -63,6 +65,7 @@ __all__ = [
     "ReferencePath",
     "Road",
     "Trajectory",
+    "TickInputs",
     "TrajectorySample",
     "TurnaroundConfig",
     "TurnaroundKind",
@@ -74,6 +77,7 @@ __all__ = [
     "check_feasibility",
     "construct",
     "footprint_corners",
+    "inflate_ellipse",
     "frenet_step_function",
     "lane_change_length",
     "moves_lower_bound",
