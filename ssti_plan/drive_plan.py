@@ -28,12 +28,13 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+import shapely
 from numpy.typing import NDArray
 from scipy.ndimage import gaussian_filter1d
 
 from maneuvers import LaneChangeComfort, VehicleParams, lane_change_length
 from rndf import LaneId, Mission, RoadNetwork, WaypointId
-from ssti_plan.dubins import dubins_path
+from ssti_plan.dubins import dubins_path, dubins_paths  # noqa: F401
 from ssti_plan.path import ReferencePath, hermite_turn, smoothstep5, wrap_angle
 from ssti_plan.routing import EdgeKind, Route
 from ssti_plan.sim.plant import Gear
@@ -173,6 +174,15 @@ def fillet(p0: tuple[float, float], h0: float, p1: tuple[float, float], h1: floa
     return max(0.0, tangent - t), max(0.0, u + tangent), radius
 
 
+def _max_curvature(pts: FloatArray) -> float:
+    """Largest discrete curvature (turning angle per mean step) of a polyline [1/m]."""
+    d = np.diff(pts, axis=0)
+    step = np.hypot(d[:, 0], d[:, 1])
+    ang = np.abs(np.diff(np.unwrap(np.arctan2(d[:, 1], d[:, 0]))))
+    mean = 0.5 * (step[1:] + step[:-1])
+    return float(np.max(ang / np.maximum(mean, 1e-9))) if len(ang) else 0.0
+
+
 class DrivePlanner:
     """Builds drive plans for routes on one map (lane splines cached)."""
 
@@ -188,6 +198,7 @@ class DrivePlanner:
         self._lanes: dict[LaneId, tuple[ReferencePath, FloatArray]] = {}
         self._skip: dict[LaneId, float] = {}  # lane -> station the next along step starts at
         self._end_yaw = 0.0  # the car's heading at the end of the last reverse-out
+        self._zones: dict[int, shapely.Geometry | None] = {}
         self.limits: dict[int, float] = {}
         if mission is not None:
             for sl in mission.speed_limits:
@@ -375,10 +386,8 @@ class DrivePlanner:
                     f = natural if natural is not None and natural[2] > 1.0 else None
         i0 = run.last
         if v.b == 0 and nxt is not None and nxt.a == v.a:
-            # into a zone: arrive heading toward the next zone target
-            tx, ty = self._xy(nxt)
-            h1 = math.atan2(ty - p1[1], tx - p1[0])
-            pts = self._dubins(p0, h0, p1, h1)
+            # into a zone: enter straight on (the zone step then turns inside the zone)
+            pts = self._dubins(p0, h0, p1, h0)
         elif u.b == 0 or v.b == 0 or use_dubins:
             pts = self._dubins(p0, h0, p1, h1)
         else:
@@ -393,9 +402,41 @@ class DrivePlanner:
             run.pts[-1].lane_s = max(sv, self._skip.get(v.lane_id, sv))
 
     def _dubins(self, p0: tuple[float, float], h0: float, p1: tuple[float, float],
-                h1: float) -> FloatArray:
+                h1: float, zone: int | None = None) -> FloatArray:
+        """The shortest Dubins path at the zone turn radius; inside a zone, the shortest word
+        whose swept width (the car's half width) stays inside the zone's perimeter."""
         r = self.vehicle.min_turn_radius_m * self.params.zone_radius_factor
-        return dubins_path(p0[0], p0[1], h0, p1[0], p1[1], h1, r).sample(self.params.ds_m)[:, :2]
+        chord = math.hypot(p1[0] - p0[0], p1[1] - p0[1])
+        region = self._zone_region(zone) if zone is not None else None
+        cands = dubins_paths(p0[0], p0[1], h0, p1[0], p1[1], h1, r)
+        if cands[0].length_m > 1.5 * chord + 2.0 and abs(wrap_angle(h1 - h0)) < math.pi / 3:
+            # a short hop with a small heading change: the Dubins answer is a loop around;
+            # a gentle Hermite curve is the sensible path when its curvature is small enough
+            pts = hermite_turn(p0, h0, p1, h1, n=max(int(chord / self.params.ds_m), 6))
+            if _max_curvature(pts) * self.vehicle.min_turn_radius_m <= 0.9:
+                return pts
+        if region is None:
+            return cands[0].sample(self.params.ds_m)[:, :2]
+        half = 0.5 * self.vehicle.width_m
+        for cand in cands:
+            pts = cand.sample(self.params.ds_m)[:, :2]
+            if region.contains(shapely.LineString(pts).buffer(half)):
+                return pts
+        return cands[0].sample(self.params.ds_m)[:, :2]
+
+    def _zone_region(self, zone: int) -> shapely.Geometry | None:
+        if zone not in self._zones:
+            try:
+                z = self.net.zone(zone)
+            except KeyError:
+                self._zones[zone] = None
+                return None
+            pts = [(w.x_m, w.y_m) for w in z.perimeter.points]
+            poly = shapely.Polygon(pts).buffer(0) if len(pts) >= 3 else None
+            if poly is not None:
+                shapely.prepare(poly)
+            self._zones[zone] = poly
+        return self._zones[zone]
 
     def _turn_points(self, p0: tuple[float, float], h0: float, p1: tuple[float, float],
                      h1: float, f: tuple[float, float, float] | None) -> FloatArray:
@@ -536,7 +577,7 @@ class DrivePlanner:
                 math.atan2(p1[1] - p0[1], p1[0] - p0[0])
             cap = min(self.params.zone_speed_mps, self.speed_limit(u.a))
         if u.b == 0 or v.b == 0:
-            pts = self._dubins(p0, heading, p1, h1)
+            pts = self._dubins(p0, heading, p1, h1, zone=u.a if u.a == v.a else None)
         else:
             pts = np.linspace(p0, p1, max(int(chord / self.params.ds_m), 6))
         for x, y in pts[1:]:
@@ -564,20 +605,21 @@ class DrivePlanner:
             turn = wrap_angle(want - car_yaw)
             ang = max(-self.params.max_reverse_arc_rad, min(self.params.max_reverse_arc_rad, turn))
             r = self.vehicle.min_turn_radius_m * self.params.reverse_arc_radius_factor
-            if abs(ang) > math.radians(5):
-                # reversing with the wheels steered to the right (circle centre on the right)
-                # turns the heading left (yaw rate = v tan(steer) / L with v < 0), so for a
-                # heading change of +ang the centre lies on the -sign(ang) side of the car
-                sgn = 1.0 if ang > 0 else -1.0
-                cx = p1[0] + r * math.cos(car_yaw - sgn * math.pi / 2)
-                cy = p1[1] + r * math.sin(car_yaw - sgn * math.pi / 2)
-                a0 = math.atan2(p1[1] - cy, p1[0] - cx)
-                steps = max(int(abs(ang) * r / self.params.ds_m), 6)
-                for k in range(1, steps + 1):
-                    a = a0 + sgn * abs(ang) * k / steps
-                    rev.add(_Point(cx + r * math.cos(a), cy + r * math.sin(a), None, None,
-                                   u.a, cap))
-                car_yaw = wrap_angle(car_yaw + ang)
+            region = self._zone_region(u.a)
+            half = 0.5 * self.vehicle.width_m
+            chosen: FloatArray | None = None
+            # the arc that turns the car furthest toward its target and stays in the zone
+            for a in (ang, 0.66 * ang, 0.33 * ang):
+                if abs(a) <= math.radians(5):
+                    break
+                pts = self._reverse_arc(p1, car_yaw, a, r)
+                if region is None or region.contains(
+                        shapely.LineString(np.vstack([[p1], pts])).buffer(half)):
+                    chosen, car_yaw = pts, wrap_angle(car_yaw + a)
+                    break
+            if chosen is not None:
+                for x, y in chosen:
+                    rev.add(_Point(float(x), float(y), None, None, u.a, cap))
         self._end_yaw = car_yaw
         fwd = _RunBuilder(Gear.DRIVE)
         runs.append(fwd)
@@ -606,6 +648,20 @@ class DrivePlanner:
         path, inner = ReferencePath.through(np.column_stack([x, y]), ds_m=self.params.ds_m)
         # map the input points' polyline stations onto the smoothed path's stations
         return path, np.interp(knots, poly.s_m, inner)
+
+    def _reverse_arc(self, p1: tuple[float, float], car_yaw: float, ang: float, r: float
+                     ) -> FloatArray:
+        """Points of a backward arc of radius r from p1 that changes the car's heading by
+        ``ang``. Reversing with the wheels steered right (centre on the right) turns the
+        heading left (yaw rate = v tan(steer) / L with v < 0), so for +ang the centre lies on
+        the -sign(ang) side of the car."""
+        sgn = 1.0 if ang > 0 else -1.0
+        cx = p1[0] + r * math.cos(car_yaw - sgn * math.pi / 2)
+        cy = p1[1] + r * math.sin(car_yaw - sgn * math.pi / 2)
+        a0 = math.atan2(p1[1] - cy, p1[0] - cx)
+        steps = max(int(abs(ang) * r / self.params.ds_m), 6)
+        a = a0 + sgn * abs(ang) * np.arange(1, steps + 1) / steps
+        return np.column_stack([cx + r * np.cos(a), cy + r * np.sin(a)])
 
     def _finish(self, run: _RunBuilder) -> DriveRun:
         xy = np.array([(p.x, p.y) for p in run.pts])

@@ -120,6 +120,20 @@ def dubins_path(x0_m: float, y0_m: float, h0_rad: float, x1_m: float, y1_m: floa
     return DubinsPath(word, t, p, q, radius_m, x0_m, y0_m, h0_rad)
 
 
+def dubins_paths(x0_m: float, y0_m: float, h0_rad: float, x1_m: float, y1_m: float,
+                 h1_rad: float, radius_m: float) -> list[DubinsPath]:
+    """Every feasible Dubins word from pose 0 to pose 1, shortest first (for choosing the
+    shortest that also stays inside a region)."""
+    if not radius_m > 0.0:
+        raise ValueError(f"radius_m must be positive, got {radius_m}")
+    dx, dy = x1_m - x0_m, y1_m - y0_m
+    d = math.hypot(dx, dy) / radius_m
+    th = math.atan2(dy, dx) if d > 0.0 else 0.0
+    a, b = _mod2pi(h0_rad - th), _mod2pi(h1_rad - th)
+    words = sorted(_words(d, a, b), key=lambda w: w[1] + w[2] + w[3])
+    return [DubinsPath(w, t, p, q, radius_m, x0_m, y0_m, h0_rad) for w, t, p, q in words]
+
+
 def dubins_length(x0_m: float, y0_m: float, h0_rad: float, x1_m: float, y1_m: float,
                   h1_rad: float, radius_m: float) -> float:
     """Length [m] of the shortest Dubins path."""

@@ -16,3 +16,10 @@ vehicle:
 map:
   default_lane_width_m: 3.66
   strict: false
+sim:
+  control_hz: 50.0
+  plan_hz: 10.0
+  lidar: true
+  lidar_resolution_deg: 0.5
+  steer_lag_s: 0.1
+  accel_lag_s: 0.25

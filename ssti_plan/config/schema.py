@@ -78,11 +78,35 @@ class MapConfig(Section):
     strict: bool = Field(False, description="treat tolerated RNDF/MDF deviations as errors")
 
 
+class SimConfig(Section):
+    """The closed-loop simulator and the node rates."""
+
+    control_hz: float = Field(50.0, ge=10.0, le=500.0,
+                              description="vehicle controller and plant rate [Hz]")
+    plan_hz: float = Field(10.0, ge=1.0, le=50.0,
+                           description="deliberative rate: perception, CIM, profiles [Hz]")
+    lidar: bool = Field(True, description="scan with the simulated LIDAR (else ground truth)")
+    lidar_resolution_deg: float = Field(0.5, ge=0.1, le=2.0,
+                                        description="angle between LIDAR beams [deg]")
+    steer_lag_s: float = Field(0.1, ge=0.0, le=1.0, description="steering actuator lag [s]")
+    accel_lag_s: float = Field(0.25, ge=0.0, le=2.0,
+                               description="drive/brake actuator lag [s]")
+
+    @model_validator(mode="after")
+    def _rates(self) -> SimConfig:
+        ratio = self.control_hz / self.plan_hz
+        if abs(ratio - round(ratio)) > 1e-9:
+            raise ValueError(f"control_hz ({self.control_hz}) must be a whole multiple of "
+                             f"plan_hz ({self.plan_hz})")
+        return self
+
+
 class Config(Section):
     """The whole effective configuration."""
 
     vehicle: VehicleConfig = VehicleConfig()
     map: MapConfig = MapConfig()
+    sim: SimConfig = SimConfig()
 
 
-SectionName = Literal["vehicle", "map"]
+SectionName = Literal["vehicle", "map", "sim"]

@@ -158,6 +158,6 @@ class BasicMobility:
 
     @staticmethod
     def _passed(m: Mark, s_rear_m: float, front_m: float) -> bool:
-        if m.kind == "checkpoint":
-            return front_m >= m.s_m - 0.3
+        if m.kind in ("checkpoint", "spot"):
+            return front_m >= m.s_m - 0.5
         return s_rear_m >= m.s_m

@@ -115,8 +115,8 @@ class VehicleController:
         if run is None:
             raise RuntimeError("VehicleController.plan before start_run")
         p = self.params
-        v0 = abs(ego.v_mps)
-        a0 = float(np.clip(ego.accel_mps2, -self.limits.max_decel_mps2 * 2,
+        v_meas = v0 = abs(ego.v_mps)
+        a_meas = a0 = float(np.clip(ego.accel_mps2, -self.limits.max_decel_mps2 * 2,
                            self.limits.max_accel_mps2 * 2))
         if v0 <= p.standstill_mps:
             a0 = max(a0, 0.0)  # a standing car's brake pressure is not a deceleration
@@ -167,7 +167,7 @@ class VehicleController:
         solve_t = 0.0
         self._acc_cmd = None
         if lead is not None and direction > 0:
-            res = self.acc.step(v0, a0, max(target, 0.0), lead)
+            res = self.acc.step(v_meas, a_meas, max(target, 0.0), lead)
             self._acc_cmd = res.accel_cmd_mps2
             info_src, info_status = res.source.value, res.status.value
             solve_t = res.solve_time_s

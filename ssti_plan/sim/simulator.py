@@ -154,13 +154,16 @@ def drivable_region(net: RoadNetwork, paths: DrivePlanner, default_width_m: floa
         path, _ = paths.lane_path(lane.id)
         parts.append(shapely.LineString(path.xy).buffer(half, cap_style="flat"))
         for e in lane.exits:
-            parts.append(_exit_hull(paths, e.from_id, e.to_id, half))
+            into_zone = e.to_id.b == 0
+            parts.append(_exit_hull(paths, e.from_id, e.to_id,
+                                    default_width_m + margin_m if into_zone else half))
     for zone in net.zones:
         pts = [(w.x_m, w.y_m) for w in zone.perimeter.points]
         if len(pts) >= 3:
             parts.append(shapely.Polygon(pts).buffer(margin_m + 1.0))
         for e in zone.perimeter.exits:
-            parts.append(_exit_hull(paths, e.from_id, e.to_id, 0.5 * default_width_m + margin_m))
+            # a zone exit has no lane on one side: allow a full lane width around it
+            parts.append(_exit_hull(paths, e.from_id, e.to_id, default_width_m + margin_m))
     return shapely.union_all(parts).buffer(0)
 
 
@@ -185,10 +188,12 @@ class Simulation:
     """One closed-loop run of a scenario."""
 
     def __init__(self, scenario: Scenario, config: Config, base_dir: Any = None,
-                 params: SimParams = SimParams()) -> None:
+                 params: SimParams | None = None) -> None:
         self.scenario = scenario
         self.cfg = config
-        self.params = params
+        sc = config.sim
+        self.params = params or SimParams(control_hz=sc.control_hz, plan_hz=sc.plan_hz,
+                                          lidar=sc.lidar)
         self.net = load_map(scenario.map, base_dir)
         mission = load_mission(scenario.mission, base_dir)
         if isinstance(mission, RoadNetwork):
@@ -230,9 +235,10 @@ class Simulation:
         self.plant = Plant(PlantParams(
             wheelbase_m=v.wheelbase_m, max_steer_rad=v.max_steer_rad,
             max_steer_rate_radps=v.max_steer_rate_radps,
+            steer_lag_s=config.sim.steer_lag_s, accel_lag_s=config.sim.accel_lag_s,
             max_speed_mps=v.max_speed_mps + 5.0,
             max_reverse_speed_mps=v.max_reverse_speed_mps + 2.0))
-        self.lidar = LidarModel(resolution_rad=math.radians(0.5))
+        self.lidar = LidarModel(resolution_rad=math.radians(config.sim.lidar_resolution_deg))
         self.tracker = Tracker()
         self.rng = np.random.default_rng(scenario.seed)
         self.collider = CollisionChecker(self.dims, safety_margin_m=0.0)
@@ -268,7 +274,10 @@ class Simulation:
         state = self.start
         ego = self._ego(0.0, state)
         self.controller.start_run(mobility.run, ego)
-        events: list[Event] = [Event(0.0, "start", str(self.checkpoints[0]))]
+        at_first = self.scenario.start is None  # a mission starts on its first checkpoint
+        start_label = (f"checkpoint {self.checkpoints[0]}" if at_first
+                       else str(self.route.nodes[0]))
+        events: list[Event] = [Event(0.0, "start", start_label)]
         behaviors: list[str] = ["drive"]
         beh_index = {"drive": 0}
         rows: list[tuple[float, ...]] = []
@@ -287,7 +296,12 @@ class Simulation:
         tick = 0
         t = 0.0
         behavior = "drive"
+        stop_after = self.scenario.end.stop_after_checkpoints
         while t < t_limit and not mobility.done:
+            if stop_after is not None and \
+                    int(at_first) + len(mobility.checkpoints_reached) >= stop_after:
+                events.append(Event(t, "end", f"{stop_after} checkpoints reached"))
+                break
             if tick % every == 0:
                 t0 = time.perf_counter()
                 boxes = self.traffic.boxes()
@@ -295,6 +309,8 @@ class Simulation:
                     scan = self.lidar.scan(Pose2D(state.x_m, state.y_m, state.yaw_rad), boxes,
                                            t, self.rng)
                     tracks = self.tracker.update(scan, t)
+                elif boxes:
+                    tracks = boxes  # ground truth: the same fields as tracked objects
                 lead = self._lead(tracks) if boxes else None
                 stop = mobility.stop_target(self.controller.s_m)
                 info = self.controller.plan(ego, None if stop is None else stop.s_m, lead)
@@ -352,9 +368,11 @@ class Simulation:
         wall = time.perf_counter() - wall0
         v = self.vehicle
         planned = max(float(np.abs(r.path.kappa_1pm).max()) for r in self.plan.runs)
+        reached = int(at_first) + len(mobility.checkpoints_reached)
         result = RunResult(
-            completed=mobility.done,
-            checkpoints_reached=[str(self.checkpoints[0]), *mobility.checkpoints_reached],
+            completed=mobility.done or (stop_after is not None and reached >= stop_after),
+            checkpoints_reached=([str(self.checkpoints[0])] if at_first else [])
+            + mobility.checkpoints_reached,
             events=events,
             collisions=collisions,
             road_violations=road_violations,
