@@ -1,4 +1,7 @@
-"""Configuration: YAML files validated by pydantic models (see docs/config.md)."""
+"""Configuration: YAML files validated by pydantic models (see docs/config.md).
+
+:mod:`ssti_plan.config.adapters` turns a Config into the nodes' parameter objects.
+"""
 
 from ssti_plan.config.loader import (
     ConfigError,
@@ -7,10 +10,38 @@ from ssti_plan.config.loader import (
     load_config,
     parse_override,
 )
-from ssti_plan.config.schema import Config, MapConfig, VehicleConfig
+from ssti_plan.config.schema import (
+    AccSection,
+    CimConfig,
+    CollisionConfig,
+    Config,
+    LaneChangeSection,
+    LidarConfig,
+    MapConfig,
+    ProfileSection,
+    RoutingConfig,
+    ServiceConfig,
+    SimConfig,
+    SpeedControlSection,
+    SteeringSection,
+    TurnaroundSection,
+    VehicleConfig,
+)
 
 __all__ = [
+    "AccSection",
+    "CimConfig",
+    "CollisionConfig",
     "Config",
+    "LaneChangeSection",
+    "LidarConfig",
+    "ProfileSection",
+    "RoutingConfig",
+    "ServiceConfig",
+    "SimConfig",
+    "SpeedControlSection",
+    "SteeringSection",
+    "TurnaroundSection",
     "ConfigError",
     "LoadedConfig",
     "MapConfig",

@@ -101,12 +101,238 @@ class SimConfig(Section):
         return self
 
 
+class RoutingConfig(Section):
+    """Route management: the lane-graph cost model (penalties in metres of extra driving)."""
+
+    turn_penalty_m: float = Field(10.0, ge=0.0, le=1000.0,
+                                  description="added to an exit that turns [m]")
+    straight_tolerance_deg: float = Field(30.0, ge=0.0, le=180.0,
+                                          description="exits turning less count as straight [deg]")
+    lane_change_penalty_m: float = Field(5.0, ge=0.0, le=1000.0,
+                                         description="added to every lane change [m]")
+    u_turn_penalty_m: float = Field(50.0, ge=0.0, le=10000.0,
+                                    description="added to every RNDF U-turn exit [m]")
+    zone_factor: float = Field(1.2, ge=1.0, le=5.0,
+                               description="zone distances are straight lines times this [-]")
+    objective: Literal["distance", "time"] = Field(
+        "distance", description="Dijkstra objective: metres or seconds at the MDF limits")
+    default_speed_mps: float = Field(4.4704, gt=0.0, le=70.0,
+                                     description="speed where the MDF gives none [m/s] (10 mph)")
+    engine: Literal["scipy", "networkx", "astar"] = Field(
+        "scipy", description="shortest-path engine (all give the same costs)")
+
+
+class LaneChangeSection(Section):
+    """The lane-change NMPC (CasADi) and its comfort reference."""
+
+    horizon_steps: int = Field(50, ge=5, le=400, description="NMPC stages N [-]")
+    dt_s: float = Field(0.2, gt=0.0, le=1.0, description="NMPC stage length [s]")
+    solver: Literal["ipopt", "fatrop"] = Field("ipopt", description="NLP solver")
+    max_iterations: int = Field(200, ge=1, le=10000, description="solver iteration cap [-]")
+    corridor_margin_m: float = Field(0.1, ge=0.0, le=2.0,
+                                     description="footprint corners to corridor bounds [m]")
+    obstacle_margin_m: float = Field(0.2, ge=0.0, le=5.0,
+                                     description="added to obstacle ellipse semi-axes [m]")
+    w_lateral: float = Field(1.0, ge=0.0, le=1e4, description="lateral tracking weight [-]")
+    w_heading: float = Field(1.0, ge=0.0, le=1e4, description="heading tracking weight [-]")
+    w_speed: float = Field(0.5, ge=0.0, le=1e4, description="speed tracking weight [-]")
+    w_accel: float = Field(0.1, ge=0.0, le=1e4, description="acceleration weight [-]")
+    w_steer: float = Field(1.0, ge=0.0, le=1e4, description="steer angle weight [-]")
+    w_steer_rate: float = Field(10.0, ge=0.0, le=1e4, description="steer rate weight [-]")
+    w_jerk: float = Field(0.1, ge=0.0, le=1e4, description="longitudinal jerk weight [-]")
+    w_lat_jerk: float = Field(0.05, ge=0.0, le=1e4, description="lateral jerk weight [-]")
+    comfort_lat_accel_mps2: float = Field(1.0, gt=0.0, le=10.0,
+                                          description="peak lateral acceleration [m/s^2]")
+    comfort_lat_jerk_mps3: float = Field(1.0, gt=0.0, le=50.0,
+                                         description="peak lateral jerk [m/s^3]")
+    min_duration_s: float = Field(3.0, gt=0.0, le=30.0,
+                                  description="never plan a lane change shorter [s]")
+
+
+class TurnaroundSection(Section):
+    """U-turn and multi-point (K-point) turn optimal-control problems."""
+
+    intervals_per_phase: int = Field(14, ge=2, le=200, description="RK4 intervals per phase [-]")
+    u_turn_intervals: int = Field(30, ge=2, le=400, description="intervals of the U-turn [-]")
+    max_phases: int = Field(9, ge=3, le=21, description="largest K-turn phase count tried [-]")
+    edge_margin_m: float = Field(0.05, ge=0.0, le=2.0,
+                                 description="footprint to road edges at the nodes [m]")
+    max_speed_mps: float = Field(3.0, gt=0.0, le=10.0,
+                                 description="forward speed limit during a turnaround [m/s]")
+    max_iterations: int = Field(300, ge=1, le=10000, description="IPOPT iteration cap [-]")
+    probe_iterations: int = Field(40, ge=1, le=10000,
+                                  description="iteration cap of probing attempts [-]")
+    w_time: float = Field(1.0, ge=0.0, le=1e4, description="duration weight [-]")
+    w_steer_rate: float = Field(1.0, ge=0.0, le=1e4, description="steer rate weight [-]")
+    w_jerk: float = Field(0.1, ge=0.0, le=1e4, description="jerk weight [-]")
+
+    @model_validator(mode="after")
+    def _odd(self) -> TurnaroundSection:
+        if self.max_phases % 2 == 0:
+            raise ValueError(f"max_phases ({self.max_phases}) must be odd")
+        return self
+
+
+class AccSection(Section):
+    """Adaptive cruise control (OSQP linear MPC)."""
+
+    horizon_steps: int = Field(30, ge=2, le=300, description="MPC horizon N [-]")
+    dt_s: float = Field(0.1, gt=0.0, le=1.0, description="MPC step [s]")
+    standstill_gap_m: float = Field(5.0, gt=0.0, le=50.0, description="desired gap at rest [m]")
+    time_gap_s: float = Field(1.8, ge=0.8, le=2.2, description="desired time gap (ISO 15622) [s]")
+    accel_min_mps2: float = Field(-3.5, ge=-10.0, lt=0.0, description="comfort braking [m/s^2]")
+    accel_max_mps2: float = Field(2.0, gt=0.0, le=10.0, description="comfort acceleration [m/s^2]")
+    jerk_max_mps3: float = Field(2.5, gt=0.0, le=50.0, description="upward jerk limit [m/s^3]")
+    safe_standstill_gap_m: float = Field(2.0, gt=0.0, le=50.0,
+                                         description="never-undercut gap at rest [m]")
+    safe_time_gap_s: float = Field(0.6, ge=0.0, le=5.0,
+                                   description="never-undercut time gap [s]")
+    far_gap_m: float = Field(200.0, gt=0.0, le=1000.0,
+                             description="leads farther than this are ignored [m]")
+    emergency_decel_mps2: float = Field(8.0, gt=0.0, le=12.0,
+                                        description="emergency-layer braking [m/s^2]")
+    emergency_ttc_s: float = Field(1.0, gt=0.0, le=10.0,
+                                   description="emergency layer acts below this TTC [s]")
+    fallback_decel_mps2: float = Field(3.0, gt=0.0, le=12.0,
+                                       description="braking when the QP fails [m/s^2]")
+    w_gap: float = Field(0.2, ge=0.0, le=1e4, description="gap tracking weight [-]")
+    w_rel_speed: float = Field(1.0, ge=0.0, le=1e4, description="relative speed weight [-]")
+    w_speed: float = Field(1.0, ge=0.0, le=1e4, description="set-speed weight [-]")
+    w_accel: float = Field(1.0, ge=0.0, le=1e4, description="acceleration weight [-]")
+    w_jerk: float = Field(0.5, ge=0.0, le=1e4, description="jerk weight [-]")
+    max_iter: int = Field(1000, ge=1, le=100000, description="OSQP iteration cap [-]")
+
+    @model_validator(mode="after")
+    def _gaps(self) -> AccSection:
+        if self.safe_standstill_gap_m > self.standstill_gap_m:
+            raise ValueError(f"safe_standstill_gap_m ({self.safe_standstill_gap_m}) must not "
+                             f"exceed standstill_gap_m ({self.standstill_gap_m})")
+        return self
+
+
+class ProfileSection(Section):
+    """Jerk-limited speed profiles (ruckig); each limit is also capped by the vehicle's."""
+
+    max_accel_mps2: float = Field(1.5, gt=0.0, le=10.0, description="acceleration [m/s^2]")
+    max_decel_mps2: float = Field(2.5, gt=0.0, le=12.0, description="braking [m/s^2]")
+    max_jerk_mps3: float = Field(1.5, gt=0.0, le=50.0, description="jerk [m/s^3]")
+    max_lat_accel_mps2: float = Field(2.0, gt=0.0, le=10.0,
+                                      description="lateral acceleration in curves [m/s^2]")
+    stop_tolerance_m: float = Field(0.1, gt=0.0, le=5.0, description="accepted stop error [m]")
+
+
+class SteeringSection(Section):
+    """LQR path-tracking steering controller."""
+
+    min_length_m: float = Field(3.0, gt=0.0, le=50.0,
+                                description="closed-loop length at low speed [m]")
+    preview_time_s: float = Field(0.8, gt=0.0, le=5.0,
+                                  description="closed-loop length per speed [s]")
+    heading_weight: float = Field(0.0, ge=0.0, le=100.0, description="extra heading weight [-]")
+    search_window_m: float = Field(10.0, gt=0.0, le=200.0,
+                                   description="projection search window [m]")
+
+
+class SpeedControlSection(Section):
+    """Feed-forward + PI speed controller."""
+
+    kp_per_s: float = Field(1.0, gt=0.0, le=50.0, description="proportional gain [1/s]")
+    ki_per_s2: float = Field(0.3, ge=0.0, le=50.0, description="integral gain [1/s^2]")
+    accel_min_mps2: float = Field(-4.0, ge=-12.0, lt=0.0, description="command floor [m/s^2]")
+    accel_max_mps2: float = Field(2.0, gt=0.0, le=10.0, description="command ceiling [m/s^2]")
+    integrator_limit_mps2: float = Field(2.0, gt=0.0, le=10.0,
+                                         description="bound on the integral term [m/s^2]")
+    anti_windup: bool = Field(True, description="conditional integration")
+
+
+class CimConfig(Section):
+    """The CIM (advanced navigation) decision thresholds (see docs/cim.md)."""
+
+    pass_min_speed_gap_mps: float = Field(
+        2.0, ge=0.0, le=30.0, description="pass a mover slower than our set speed by this [m/s]")
+    pass_lookahead_m: float = Field(60.0, gt=0.0, le=500.0,
+                                    description="obstacles this far ahead are considered [m]")
+    blocked_speed_mps: float = Field(0.3, ge=0.0, le=5.0,
+                                     description="an object slower than this is static [m/s]")
+    blocked_wait_s: float = Field(5.0, ge=0.0, le=120.0,
+                                  description="wait behind a static blockage before acting [s]")
+    opposing_clear_m: float = Field(80.0, gt=0.0, le=500.0,
+                                    description="opposing lanes must be free this far [m]")
+    opposing_clear_time_s: float = Field(
+        8.0, gt=0.0, le=60.0, description="time gap to an approaching opposing mover [s]")
+    backup_distance_m: float = Field(5.0, ge=0.0, le=50.0,
+                                     description="back up this far when blocked [m]")
+    u_turn_radius_factor: float = Field(
+        2.0, ge=1.0, le=5.0, description="U-turn when opposing distance >= this x R_min [-]")
+    abort_pass_speedup_mps: float = Field(
+        1.0, ge=0.0, le=20.0, description="abort a pass if the mover speeds up by this [m/s]")
+    lane_free_gap_m: float = Field(15.0, ge=0.0, le=200.0,
+                                   description="a neighbour lane is free with this gap [m]")
+
+
+class LidarConfig(Section):
+    """The simulated LIDAR scanner (the beam spacing is ``sim.lidar_resolution_deg``)."""
+
+    range_max_m: float = Field(200.0, gt=1.0, le=1000.0, description="maximum range [m]")
+    range_min_m: float = Field(0.5, ge=0.0, le=10.0, description="blind zone [m]")
+    range_noise_std_m: float = Field(0.02, ge=0.0, le=1.0, description="range noise std [m]")
+    rate_hz: float = Field(12.5, gt=0.0, le=100.0, description="sweep rate [Hz]")
+    fov_deg: float = Field(360.0, gt=0.0, le=360.0, description="field of view [deg]")
+    mount_x_m: float = Field(1.5, ge=-10.0, le=10.0,
+                             description="scanner ahead of the rear axle [m]")
+
+    @model_validator(mode="after")
+    def _ranges(self) -> LidarConfig:
+        if self.range_min_m >= self.range_max_m:
+            raise ValueError(f"range_min_m ({self.range_min_m}) must be below range_max_m "
+                             f"({self.range_max_m})")
+        return self
+
+
+class CollisionConfig(Section):
+    """FCL collision checking."""
+
+    safety_margin_m: float = Field(0.3, ge=0.0, le=5.0,
+                                   description="footprint inflation of the safety check [m]")
+
+
+class ServiceConfig(Section):
+    """The HTTP service (``ssti-plan serve``)."""
+
+    host: str = Field("127.0.0.1", min_length=1, max_length=255,
+                      description="bind address (loopback by default)")
+    port: int = Field(8080, ge=0, le=65535, description="TCP port (0: any free port)")
+    workers: int = Field(1, ge=1, le=64, description="worker processes [-]")
+    max_body_bytes: int = Field(4_000_000, ge=1024, le=1_000_000_000,
+                                description="largest request body [bytes]")
+    solver_time_limit_s: float = Field(10.0, gt=0.0, le=600.0,
+                                       description="per-request solver wall-time limit [s]")
+    max_maps: int = Field(32, ge=1, le=10000, description="maps kept per worker [-]")
+    max_sessions: int = Field(256, ge=1, le=100000, description="vehicle sessions per worker [-]")
+    max_simulations: int = Field(16, ge=1, le=1000, description="simulations kept per worker [-]")
+    simulation_threads: int = Field(1, ge=1, le=16,
+                                    description="simulations run at once per worker [-]")
+
+
 class Config(Section):
     """The whole effective configuration."""
 
     vehicle: VehicleConfig = VehicleConfig()
     map: MapConfig = MapConfig()
     sim: SimConfig = SimConfig()
+    routing: RoutingConfig = RoutingConfig()
+    lane_change: LaneChangeSection = LaneChangeSection()
+    turnaround: TurnaroundSection = TurnaroundSection()
+    acc: AccSection = AccSection()
+    profile: ProfileSection = ProfileSection()
+    steering: SteeringSection = SteeringSection()
+    speed_control: SpeedControlSection = SpeedControlSection()
+    cim: CimConfig = CimConfig()
+    lidar: LidarConfig = LidarConfig()
+    collision: CollisionConfig = CollisionConfig()
+    service: ServiceConfig = ServiceConfig()
 
 
-SectionName = Literal["vehicle", "map", "sim"]
+SectionName = Literal["vehicle", "map", "sim", "routing", "lane_change", "turnaround", "acc",
+                      "profile", "steering", "speed_control", "cim", "lidar", "collision",
+                      "service"]
