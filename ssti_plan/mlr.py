@@ -27,7 +27,7 @@ import numpy as np
 from rndf import LaneId, WaypointId
 from ssti_plan.routing.graph import LaneGraph
 from ssti_plan.routing.lanes import LanePolyline
-from ssti_plan.routing.segments import RndfSegments, RouteRun, SegmentVisit, run_points
+from ssti_plan.routing.segments import RndfSegments, RouteRun, SegmentVisit
 from ssti_plan.routing.types import Route
 
 Role = Literal["route", "passing", "opposing"]
@@ -78,7 +78,8 @@ class LaneChangesNeeded:
     """How to get from a lane to the lane the route exits the segment from.
 
     count: the number of lane changes (0: already on it); side: ``left`` / ``right`` (None
-    when count is 0); exit_lane: the MLR index of the exit lane in the same group.
+    when count is 0); exit_lane: the MLR index of the route's last lane segment in this road
+    segment (the one it exits from).
     """
 
     count: int
@@ -120,8 +121,9 @@ class MultiLaneRoute:
     """See the module docstring. Build with :meth:`build`."""
 
     def __init__(self, lanes: tuple[MlrLane, ...], route_order: tuple[int, ...],
-                 segments: RndfSegments) -> None:
+                 segments: RndfSegments, changes_after: dict[int, int] | None = None) -> None:
         self.lanes = lanes
+        self._after = dict(changes_after or {})
         self.route_order = route_order
         self.segments = segments
         self._groups: dict[int, tuple[int, ...]] = {}
@@ -151,8 +153,31 @@ class MultiLaneRoute:
         for a, b in zip(route_order, route_order[1:], strict=False):
             builder[a]["next"] = b
             builder[b]["prev"] = a
+            if builder[a]["lane"] is not None and builder[a]["lane"] == builder[b]["lane"]:
+                # a run split where the lanes beside it change: make the stretches contiguous
+                builder[a]["s_end_m"] = builder[b]["s_start_m"]
+        # signed lane changes (+1 per lane to the right) the route still makes in each visit
+        steps: list[int] = []
+        for a, b in zip(route_order, route_order[1:], strict=False):
+            la, lb = builder[a], builder[b]
+            lc = 0
+            if la["visit"] == lb["visit"] and la["lane"] != lb["lane"]:
+                lanes_lr = [builder[j]["lane"] for j in _left_to_right(builder, a)]
+                if lb["lane"] in lanes_lr:  # else an RNDF exit inside the segment
+                    lc = lanes_lr.index(lb["lane"]) - lanes_lr.index(la["lane"])
+            steps.append(lc)
+        after: dict[int, int] = {}
+        acc = 0
+        for k in range(len(route_order) - 1, -1, -1):
+            ri = route_order[k]
+            nxt = route_order[k + 1] if k + 1 < len(route_order) else None
+            if nxt is None or builder[nxt]["visit"] != builder[ri]["visit"]:
+                acc = 0
+            else:
+                acc += steps[k]
+            after[ri] = acc
         lanes = tuple(MlrLane(**d) for d in builder)
-        return cls(lanes, tuple(route_order), segs)
+        return cls(lanes, tuple(route_order), segs, after)
 
     # ---- queries for the CIM ---------------------------------------------------------------
     def group(self, i: int) -> tuple[int, ...]:
@@ -183,17 +208,25 @@ class MultiLaneRoute:
 
     def lane_changes_to_exit(self, i: int) -> LaneChangesNeeded:
         """Number and side of the lane changes from lane segment ``i`` to the lane the route
-        leaves the road segment from. For an opposing lane segment: to the route direction's
-        exit lane is not defined, a ValueError."""
+        leaves the road segment from: onto this group's route lane first, then the route's own
+        remaining lane changes in this road segment (net, +1 per lane to the right; an RNDF exit
+        inside the segment is not a lane change). For an opposing lane segment: ValueError."""
         ml = self.lanes[i]
         if ml.role == "opposing":
             raise ValueError(f"MLR lane {i} ({ml.lane}) is an opposing lane")
-        visit = self.segments.visits[ml.visit]
-        order = self.same_direction(i)
-        exit_idx = next((j for j in order if self.lanes[j].lane == visit.exit_lane), i)
-        d = order.index(exit_idx) - order.index(i)
-        side: Literal["left", "right"] | None = None if d == 0 else ("right" if d > 0 else "left")
-        return LaneChangesNeeded(abs(d), side, exit_idx)
+        r = self.route_lane(i)
+        order = self.same_direction(r)
+        d0 = order.index(r) - order.index(i) if i in order else 0
+        net = d0 + self._after.get(r, 0)
+        side: Literal["left", "right"] | None = None if net == 0 else (
+            "right" if net > 0 else "left")
+        visit = ml.visit
+        exit_idx = r
+        j: int | None = r
+        while j is not None and self.lanes[j].visit == visit:
+            exit_idx = j
+            j = self.lanes[j].next
+        return LaneChangesNeeded(abs(net), side, exit_idx)
 
     def opposing_lanes(self, i: int, s_m: float | None = None) -> OpposingLanes:
         """Opposing lane segments of ``i``, nearest first, and the lateral distance [m] from
@@ -282,8 +315,9 @@ def _group(graph: LaneGraph, out: list[dict], group: int, vi: int, visit: Segmen
         return i
 
     # the lanes beside this run's stretch, left to right / nearest first, with their offsets
-    pts = run_points(graph, run)
-    same_off, opp_off = lanes.beside(run.lane, pts)
+    same_off, opp_off = list(run.same_direction), list(run.opposing)
+    if not same_off:
+        same_off = [(run.lane, 0.0)]
     same = [lid for lid, _ in same_off]
     opp = [lid for lid, _ in opp_off]
     route_i = -1
@@ -312,6 +346,19 @@ def _group(graph: LaneGraph, out: list[dict], group: int, vi: int, visit: Segmen
         order = sorted(same_off, key=lambda t: abs(t[1] - off))
         out[index_of[lid]]["opposing"] = tuple(index_of[x] for x, _ in order)
     return route_i
+
+
+def _left_to_right(builder: list[dict], i: int) -> list[int]:
+    """Indices of ``i``'s same-direction lane segments, left to right (builder stage)."""
+    j = i
+    while builder[j]["left"] is not None:
+        j = builder[j]["left"]
+    out = []
+    k: int | None = j
+    while k is not None:
+        out.append(k)
+        k = builder[k]["right"]
+    return out
 
 
 def _wp_pos(w: WaypointId) -> int:

@@ -54,7 +54,8 @@ class LanePolyline:
     heading of each piece [rad]; width_m: lane width [m].
     """
 
-    __slots__ = ("lane_id", "ids", "xy", "stations", "piece_heading", "width_m", "_d", "_len2")
+    __slots__ = ("lane_id", "ids", "xy", "stations", "piece_heading", "heading_out_all",
+                 "width_m", "_d", "_len2")
 
     def __init__(self, lane_id: LaneId, ids: tuple[WaypointId, ...], xy: np.ndarray,
                  width_m: float) -> None:
@@ -69,6 +70,9 @@ class LanePolyline:
         self.stations = np.concatenate(([0.0], np.cumsum(seg)))
         self.stations.setflags(write=False)
         self.piece_heading = np.arctan2(d[:, 1], d[:, 0])
+        #: (N,) heading leaving each waypoint (the last piece's at the last waypoint) [rad]
+        self.heading_out_all = (np.concatenate((self.piece_heading, self.piece_heading[-1:]))
+                                if len(self.piece_heading) else np.zeros(len(self.xy)))
         self._d = d
         self._len2 = seg * seg
         self.width_m = float(width_m)
@@ -185,9 +189,9 @@ def _alongside(a: LanePolyline, b: LanePolyline) -> bool:
     near = ~clamped & (np.abs(lat) <= max(MAX_ALONGSIDE_M, 4.0 * max(a.width_m, b.width_m)))
     if not near.any():
         return False
-    heads = np.array([b.heading_out(i) for i in range(len(b))])[near]
+    heads = b.heading_out_all[near]
     cos = np.abs(np.cos(heads - a.piece_heading[k[near]]))
-    return bool(np.median(cos) >= math.cos(MAX_PARALLEL_RAD))
+    return bool(_median(cos) >= math.cos(MAX_PARALLEL_RAD))
 
 
 def _relations_of_segment(
@@ -234,9 +238,9 @@ def _relations_of_group(polys: list[LanePolyline]) -> dict[LaneId, LaneRelation]
         inside = ~clamped & (np.abs(lat) <= MAX_ALONGSIDE_M * len(polys))
         if not inside.any() or len(ref.piece_heading) == 0:
             continue
-        heads = np.array([p.heading_out(i) for i in range(len(p))])[inside]
+        heads = p.heading_out_all[inside]
         cosines = np.cos(heads - ref.piece_heading[k[inside]])
-        placed[p.lane_id] = (float(np.median(lat[inside])), 1 if cosines.mean() >= 0.0 else -1)
+        placed[p.lane_id] = (float(_median(lat[inside])), 1 if cosines.mean() >= 0.0 else -1)
     by_id = {p.lane_id: p for p in polys}
     # order left to right as seen in the reference direction
     order = sorted(placed, key=lambda lid: -placed[lid][0])
@@ -314,10 +318,7 @@ class LaneTable:
         same: list[tuple[LaneId, float]] = [(lane, 0.0)]
         opp: list[tuple[LaneId, float]] = []
         me = self.polylines[lane]
-        if len(me) >= 2:
-            my_head = me.piece_heading[me.project_many(pts)[2]]
-        else:
-            my_head = np.zeros(len(pts))
+        my_head = self._own_heading(me, pts)
         for c in (*rel.same_direction, *rel.opposing):
             if c == lane:
                 continue
@@ -331,12 +332,49 @@ class LaneTable:
             if not ok.any():
                 continue
             if c in rel.opposing:
-                opp.append((c, float(np.median(lat[ok]))))
+                opp.append((c, float(_median(lat[ok]))))
             else:
-                same.append((c, float(-np.median(lat[ok]))))
+                same.append((c, float(-_median(lat[ok]))))
         same.sort(key=lambda t: -t[1])
         opp.sort(key=lambda t: abs(t[1]))
         return same, opp
+
+    def beside_each(self, lane: LaneId, pts: np.ndarray,
+                    reach_m: float = 2.0 * MAX_ALONGSIDE_M) -> list[tuple[
+                        list[tuple[LaneId, float]], list[tuple[LaneId, float]]]]:
+        """:meth:`beside` for every point of ``pts`` on its own (vectorised per lane)."""
+        rel = self.relation(lane)
+        pts = np.asarray(pts, dtype=float).reshape(-1, 2)
+        my_head = self._own_heading(self.polylines[lane], pts)
+        cols: list[tuple[LaneId, bool, np.ndarray, np.ndarray]] = []
+        for c in (*rel.same_direction, *rel.opposing):
+            if c == lane or len(self.polylines[c]) < 2:
+                continue
+            poly = self.polylines[c]
+            _, lat, k, _, clamped = poly.project_many(pts)
+            parallel = np.abs(np.cos(poly.piece_heading[k] - my_head)) >= math.cos(
+                MAX_PARALLEL_RAD)
+            ok = ~clamped & (np.abs(lat) <= reach_m) & parallel
+            is_opp = c in rel.opposing
+            cols.append((c, is_opp, ok, lat if is_opp else -lat))
+        out = []
+        for i in range(len(pts)):
+            same = [(lane, 0.0)] + [(c, float(off[i])) for c, o, ok, off in cols
+                                    if not o and ok[i]]
+            opp = [(c, float(off[i])) for c, o, ok, off in cols if o and ok[i]]
+            same.sort(key=lambda t: -t[1])
+            opp.sort(key=lambda t: abs(t[1]))
+            out.append((same, opp))
+        return out
+
+    @staticmethod
+    def _own_heading(me: LanePolyline, pts: np.ndarray) -> np.ndarray:
+        """Heading [rad] of ``me`` at the piece each point projects onto (the same rule for
+        :meth:`beside` and :meth:`neighbours_at`, so a lane-change neighbour is always beside).
+        """
+        if len(me) < 2:
+            return np.zeros(len(pts))
+        return me.piece_heading[me.project_many(pts)[2]]
 
     def neighbours_at(self, lane: LaneId) -> tuple[list[tuple[LaneId, np.ndarray]], ...]:
         """Per waypoint of ``lane``, the adjacent same-direction lane on each side.
@@ -353,12 +391,16 @@ class LaneTable:
         who_l = np.full(n, -1)
         who_r = np.full(n, -1)
         cands = [c for c in rel.same_direction if c != lane and len(self.polylines[c]) >= 2]
+        my_head = self._own_heading(me, me.xy)
         for ci, c in enumerate(cands):
             poly = self.polylines[c]
-            _, lat, _, _, clamped = poly.project_many(me.xy)
+            _, lat, k, _, clamped = poly.project_many(me.xy)
             off = -lat  # the neighbour's offset from my waypoints, left positive
             lim = MAX_NEIGHBOUR_WIDTHS * max(me.width_m, poly.width_m)
-            ok = ~clamped & (np.abs(off) > MIN_SIDE_OFFSET_M) & (np.abs(off) <= lim)
+            parallel = np.abs(np.cos(poly.piece_heading[k] - my_head)) >= math.cos(
+                MAX_PARALLEL_RAD)
+            ok = (~clamped & (np.abs(off) > MIN_SIDE_OFFSET_M) & (np.abs(off) <= lim)
+                  & parallel)
             left = ok & (off > 0) & (off < best_l)
             right = ok & (off < 0) & (-off < best_r)
             best_l[left] = off[left]
@@ -371,6 +413,15 @@ class LaneTable:
 
     def are_opposing(self, a: LaneId, b: LaneId) -> bool:
         return a.segment == b.segment and b in self.relations[a].opposing
+
+
+def _median(a: np.ndarray) -> float:
+    """Median of a small 1-D array (np.median's overhead dominates for a handful of values)."""
+    v = np.sort(np.asarray(a, dtype=float).ravel())
+    n = len(v)
+    if n == 0:
+        return math.nan
+    return float(v[n // 2]) if n % 2 else 0.5 * float(v[n // 2 - 1] + v[n // 2])
 
 
 def heading_difference_rad(a_rad: float, b_rad: float) -> float:

@@ -23,10 +23,15 @@ RunKind = Literal["lane", "zone"]
 
 @dataclass(frozen=True, slots=True)
 class RouteRun:
-    """Consecutive route nodes on one lane (``kind="lane"``) or in one zone (``"zone"``).
+    """Consecutive route nodes on one lane (``kind="lane"``) or in one zone (``"zone"``) with
+    the same lanes beside them.
 
     first / last: positions in ``Route.nodes`` (inclusive); lane: the lane (None in a zone);
-    area: the segment or zone number.
+    area: the segment or zone number; same_direction: (lane, signed offset [m], left positive)
+    of the same-direction lanes beside the run, left to right, the run's lane included at 0;
+    opposing: the opposing lanes beside it, nearest first. A run on a long lane is split where
+    the set of lanes beside it changes (a ramp joining, a lane ending), so these lists hold
+    along the whole run.
     """
 
     kind: RunKind
@@ -35,14 +40,16 @@ class RouteRun:
     nodes: tuple[WaypointId, ...]
     first: int
     last: int
+    same_direction: tuple[tuple[LaneId, float], ...] = ()
+    opposing: tuple[tuple[LaneId, float], ...] = ()
 
 
 @dataclass(frozen=True, slots=True)
 class SegmentVisit:
     """One pass of the route through a road segment (one direction) or a zone.
 
-    same_direction: the segment's lanes in the direction of travel, left to right;
-    opposing: the opposing lanes, nearest first (both empty for a zone);
+    same_direction: the same-direction lanes beside the visit's runs (each run's own list is
+    ordered left to right); opposing: the opposing lanes beside them (both empty for a zone);
     exit_id: the last route node in the visit (where the route leaves it).
     """
 
@@ -144,9 +151,32 @@ def _runs(graph: LaneGraph, nodes: tuple[WaypointId, ...],
             key(i)[0] == "lane" and kinds[i - 1] is not EdgeKind.ALONG
         ):
             kind, area, lane = key(start)
-            out.append(RouteRun(kind, area, lane, nodes[start:i], start, i - 1))  # type: ignore[arg-type]
+            if kind == "lane" and lane is not None:
+                out.extend(_split_by_beside(graph, lane, area, nodes, start, i - 1))
+            else:
+                out.append(RouteRun("zone", area, None, nodes[start:i], start, i - 1))
             start = i
     return out
+
+
+def _split_by_beside(graph: LaneGraph, lane: LaneId, area: int,
+                     nodes: tuple[WaypointId, ...], first: int, last: int) -> list[RouteRun]:
+    """Cut the lane run ``nodes[first..last]`` where the lanes beside it change."""
+    out: list[RouteRun] = []
+    pts = graph.xy[[graph.index[nodes[k]] for k in range(first, last + 1)]]
+    sigs = [(tuple(same), tuple(opp)) for same, opp in graph.lanes.beside_each(lane, pts)]
+    start = first
+    for k in range(first + 1, last + 2):
+        if k == last + 1 or _ids(sigs[k - first]) != _ids(sigs[start - first]):
+            same, opp = sigs[start - first]
+            out.append(RouteRun("lane", area, lane, nodes[start:k], start, k - 1, same, opp))
+            start = k
+    return out
+
+
+def _ids(sig: tuple) -> tuple:
+    same, opp = sig
+    return tuple(x for x, _ in same), tuple(x for x, _ in opp)
 
 
 def _same_visit(graph: LaneGraph, a: RouteRun, b: RouteRun) -> bool:
@@ -167,8 +197,11 @@ def _visit(graph: LaneGraph, runs: list[RouteRun]) -> SegmentVisit:
     first = runs[0]
     if first.kind == "zone" or first.lane is None:
         return SegmentVisit("zone", first.area, tuple(runs), (), ())
-    # lanes beside the stretch actually driven (not every lane of a long segment)
-    pts = np.concatenate([run_points(graph, r) for r in runs])
-    same, opp = graph.lanes.beside(first.lane, pts)
-    return SegmentVisit("lane", first.area, tuple(runs), tuple(x for x, _ in same),
-                        tuple(x for x, _ in opp))
+    # lanes beside the stretch actually driven (not every lane of a long segment), in the
+    # order of the first run where each appears
+    same: list[LaneId] = []
+    opp: list[LaneId] = []
+    for r in runs:
+        same += [x for x, _ in r.same_direction if x not in same]
+        opp += [x for x, _ in r.opposing if x not in opp]
+    return SegmentVisit("lane", first.area, tuple(runs), tuple(same), tuple(opp))

@@ -79,7 +79,9 @@ def dubins_length(
         p = _mod2pi(TWO_PI - math.acos(max(-1.0, min(1.0, c))))
         t = _mod2pi(-a - math.atan2(ca - cb, d + sa - sb) + p / 2.0)
         best = min(best, t + p + _mod2pi(b - a - t + p))
-    return best * radius_m
+    # never below the straight line (it is a lower bound; the words' cancellation
+    # 2 + d^2 - 2 loses sub-micrometre distances)
+    return max(best * radius_m, math.hypot(dx, dy))
 
 
 @dataclass(frozen=True, slots=True)

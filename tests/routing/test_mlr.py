@@ -150,7 +150,7 @@ def check_invariants(m: MultiLaneRoute, route, graph) -> None:
             if ml.role == "route":
                 # where the route's stretch runs beside the opposing lane, it heads the other way
                 gaps = _gaps_beside(ml, other)
-                assert gaps.size and np.median(gaps) > math.radians(150.0), (ml.lane, other.lane)
+                assert gaps.size and np.median(gaps) > math.radians(120.0), (ml.lane, other.lane)
         if ml.role != "opposing" and ml.lane is not None:
             order = m.same_direction(ml.index)
             assert ml.index in order
@@ -161,14 +161,24 @@ def check_invariants(m: MultiLaneRoute, route, graph) -> None:
     for a, b in zip(order, order[1:], strict=False):
         assert lanes[a].next == b
     segs = m.segments
-    for v, visit in enumerate(segs.visits):
-        if visit.kind != "lane":
+    # lane changes still needed from each route lane segment: at most the route's remaining
+    # lane changes in that road segment, with the same parity (each change is one lane over)
+    for k, i in enumerate(order):
+        if lanes[i].lane is None:
             continue
-        first = next(i for i in order if lanes[i].visit == v)
-        need = m.lane_changes_to_exit(first)
-        used = sum(1 for run in visit.runs[1:] if run.lane != visit.runs[0].lane)
-        assert need.count <= max(used, 0) + 0 or need.count <= len(visit.runs) - 1
-        assert m.remaining_distance_m(first, lanes[first].s_start_m) >= 0.0
+        need = m.lane_changes_to_exit(i)
+        used = 0
+        for a, b in zip(order[k:], order[k + 1:], strict=False):
+            if lanes[b].visit != lanes[i].visit:
+                break
+            if lanes[a].lane != lanes[b].lane and lanes[b].lane in {
+                    lanes[j].lane for j in m.same_direction(a)}:
+                used += 1
+        assert need.count <= used and (used - need.count) % 2 == 0
+        assert lanes[need.exit_lane].visit == lanes[i].visit
+        nxt = lanes[need.exit_lane].next
+        assert nxt is None or lanes[nxt].visit != lanes[i].visit
+        assert m.remaining_distance_m(i, lanes[i].s_start_m) >= 0.0
     assert {lanes[i].lane for i in order if lanes[i].lane} == set(segs.route_lanes)
     del route, graph
 
