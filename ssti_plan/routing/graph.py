@@ -153,7 +153,7 @@ class LaneGraph:
     warnings: tuple[str, ...] = ()
     duplicates_dropped: int = 0
     _lazy: dict[str, Any] = field(default_factory=dict, repr=False)
-    _lock: threading.Lock = field(default_factory=threading.Lock, repr=False)
+    _lock: threading.RLock = field(default_factory=threading.RLock, repr=False)
 
     # ---- sizes and lookups ---------------------------------------------------------------
     @property
@@ -174,7 +174,7 @@ class LaneGraph:
 
     def edge_lookup(self) -> dict[tuple[int, int], int]:
         """(src, dst) -> edge position (built once on first use)."""
-        return self._get("edge_lookup", self._build_edge_lookup)
+        return self.cached("edge_lookup", self._build_edge_lookup)
 
     def _build_edge_lookup(self) -> dict[tuple[int, int], int]:
         return {(int(a), int(b)): k for k, (a, b) in enumerate(zip(self.src, self.dst, strict=True))}
@@ -200,7 +200,8 @@ class LaneGraph:
         return 1.0 if self.params.objective == "distance" else 1.0 / self.max_speed_mps
 
     # ---- derived views, built once on first use --------------------------------------------
-    def _get(self, key: str, build: Any) -> Any:
+    def cached(self, key: str, build: Any) -> Any:
+        """A derived view built once by ``build()`` on first request (thread-safe)."""
         val = self._lazy.get(key)
         if val is None:
             with self._lock:
@@ -215,7 +216,7 @@ class LaneGraph:
         """The full graph as a networkx ``DiGraph`` on :data:`NodeId` nodes; edge attributes
         ``weight`` (the cost), ``length_m``, ``kind`` (:class:`EdgeKind`); node attribute
         ``xy``."""
-        return self._get("nx", self._build_nx)
+        return self.cached("nx", self._build_nx)
 
     def _build_nx(self) -> nx.DiGraph:
         import networkx as nx
@@ -234,7 +235,7 @@ class LaneGraph:
     @property
     def csr(self) -> sp.csr_matrix:
         """The full graph as a scipy CSR matrix of costs (edges are unique, so no summing)."""
-        return self._get("csr", self._build_csr)
+        return self.cached("csr", self._build_csr)
 
     def _build_csr(self) -> sp.csr_matrix:
         import scipy.sparse as sp
@@ -248,7 +249,7 @@ class LaneGraph:
         :mod:`ssti_plan.routing.contract`)."""
         from ssti_plan.routing.contract import ContractedGraph
 
-        return self._get("contracted", lambda: ContractedGraph.build(self))
+        return self.cached("contracted", lambda: ContractedGraph.build(self))
 
 
 # ---- building ------------------------------------------------------------------------------

@@ -18,7 +18,6 @@ rebuilding anything. A query runs Dijkstra on the contracted graph
 
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Sequence
 
@@ -201,10 +200,9 @@ class RoutePlanner:
     def _loop(self, s: int, excl: frozenset[int]) -> NodePath:
         """Leave ``s`` and come back: the cheapest cycle through ``s``."""
         g = self.graph
-        lookup = g.edge_lookup()
         best: NodePath | None = None
         reasons = []
-        for (a, b), e in _out_edges(g, s, lookup):
+        for (a, b), e in _out_edges(g, s):
             if b in excl:
                 continue
             try:
@@ -253,7 +251,8 @@ class RoutePlanner:
                    lane_changes=tuple(changes), checkpoint=checkpoint, start=offset)
 
 
-def _out_edges(g: LaneGraph, s: int, lookup: dict[tuple[int, int], int]):
+def _out_edges(g: LaneGraph, s: int):
+    """((s, v), edge position) of every edge leaving node ``s``."""
     import numpy as np
 
     for e in np.flatnonzero(g.src == s).tolist():
@@ -261,14 +260,5 @@ def _out_edges(g: LaneGraph, s: int, lookup: dict[tuple[int, int], int]):
 
 
 def _locator_for(g: LaneGraph, params: LocateParams) -> Locator:
-    key = f"locator:{params!r}"
-    loc = g._lazy.get(key)
-    if loc is None:
-        loc = Locator(g.lanes, params)
-        g._lazy[key] = loc
-    return loc
+    return g.cached(f"locator:{params!r}", lambda: Locator(g.lanes, params))
 
-
-def travel_time_s(length_m: float, speed_mps: float) -> float:
-    """Time to drive ``length_m`` at ``speed_mps`` [s] (inf at zero speed)."""
-    return length_m / speed_mps if speed_mps > 0 else math.inf
