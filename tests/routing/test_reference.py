@@ -94,3 +94,26 @@ def test_two_sided_scipy_search_matches_scipy(load) -> None:
         assert not set(got.nodes) & excl
         lookup = g.edge_lookup()
         assert all((u, v) in lookup for u, v in zip(got.nodes, got.nodes[1:], strict=False))
+
+
+def test_time_objective_matches_scipy_and_prefers_fast_roads() -> None:
+    from ssti_plan.routing import RoutingParams
+
+    net = rndf.load_builtin("ucfe")
+    mdf = rndf.load_builtin("ucfe_mdf_1")
+    p = RoutePlanner(net, RoutingParams(objective="time"), mission=mdf)
+    g = p.graph
+    assert g.speed_limits_mps  # the MDF's limits reached the graph
+    ref = _reference_csr(g)
+    rng = random.Random(11)
+    for _ in range(100):
+        s, t = rng.randrange(g.n_nodes), rng.randrange(g.n_nodes)
+        expect = float(dijkstra(ref, indices=s)[t])
+        try:
+            leg = p.route(g.ids[s], g.ids[t]).legs[0]
+        except NoRoute:
+            assert not np.isfinite(expect)
+            continue
+        assert leg.cost == pytest.approx(expect, rel=1e-9, abs=1e-9)
+        # the cost is the travel time plus the penalties (converted to seconds)
+        assert leg.cost >= leg.travel_time_s - 1e-9
