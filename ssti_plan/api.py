@@ -1,0 +1,675 @@
+"""The Python API: one :class:`Planner` facade over route management, the MLR, the maneuvers,
+the controllers and the closed-loop simulator, configured by one :class:`~ssti_plan.config.Config`.
+
+>>> from ssti_plan import Planner
+>>> p = Planner(map="darpa_sample", mission="darpa_sample_mdf")
+>>> r = p.route("6.1.3", start="1.1.1")
+>>> r.ok, round(r.route.length_m) > 0
+(True, True)
+
+A Planner builds its lane graph, locator, drive planner and solver instances once, on first
+use, and reuses them for every query; it keeps mutable solver state (warm starts, the drive
+session of :meth:`Planner.step`), so **one Planner must be used from one thread at a time**
+(use one Planner per thread or worker, or a lock). See docs/api.md.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+import rndf
+from controllers import (
+    AccController,
+    AccResult,
+    LeadState,
+    SpeedProfile,
+    SpeedProfiler,
+)
+from maneuvers import (
+    Box,
+    LaneChangePlan,
+    Road,
+    TurnaroundResult,
+    VehicleParams,
+    plan_lane_change,
+    plan_turnaround,
+)
+from rndf import Mission, RoadNetwork, WaypointId
+from ssti_plan.config import Config, load_config
+from ssti_plan.config import adapters as cfgmap
+from ssti_plan.mlr import MultiLaneRoute
+from ssti_plan.routing import Exclusion, NoRoute, Pose, Route, RoutePlanner
+
+MapSource = str | Path | RoadNetwork
+"""A built-in map name (``"darpa_sample"``), a path to an RNDF file, RNDF text, or a parsed
+network."""
+MissionSource = str | Path | Mission | Sequence[int]
+"""A built-in MDF name, an MDF path, MDF text, a parsed Mission, or checkpoint numbers."""
+Start = str | WaypointId | Pose
+
+
+class PlannerError(ValueError):
+    """A bad request to the Planner (unknown id, no map loaded, ...); the message says which
+    argument and why. ``field`` names the argument."""
+
+    def __init__(self, message: str, field: str = "") -> None:
+        super().__init__(message)
+        self.field = field
+
+
+@dataclass(frozen=True)
+class MapInfo:
+    """What was loaded: the map's name, counts and local-frame bounds [m]."""
+
+    name: str
+    segments: int
+    lanes: int
+    zones: int
+    waypoints: int
+    checkpoints: int
+    bounds_m: tuple[float, float, float, float]  # x_min, y_min, x_max, y_max
+
+
+@dataclass(frozen=True)
+class RouteOutcome:
+    """A routing answer: ``ok`` with the :class:`Route`, or not ok with the reason (no route).
+
+    route: the route (None exactly when not ok); reason: why there is none ("" when ok);
+    leg: the failing leg of a mission (-1 when ok).
+    """
+
+    ok: bool
+    route: Route | None
+    reason: str = ""
+    leg: int = -1
+
+    @property
+    def status(self) -> str:
+        return "ok" if self.ok else "no_route"
+
+
+@dataclass(frozen=True)
+class LaneChangeQuery:
+    """A lane change at constant speed on a straight road from the current lane's centre.
+
+    speed_mps [m/s] (> 0); lane_width_m [m] (> 0); direction "left"/"right";
+    obstacle_s_m: a parked car centred in the current lane this far ahead [m] (None: none).
+    """
+
+    speed_mps: float
+    lane_width_m: float
+    direction: str
+    obstacle_s_m: float | None = None
+
+
+@dataclass(frozen=True)
+class TurnaroundQuery:
+    """A turnaround on a straight road (see :class:`maneuvers.Road`): road width kerb to kerb
+    [m], lanes per direction, free space ahead/behind the rear axle [m], blocking boxes."""
+
+    road_width_m: float
+    lanes_each_way: int = 1
+    space_ahead_m: float = 30.0
+    space_behind_m: float = 10.0
+    obstacles: tuple[Box, ...] = ()
+
+
+@dataclass(frozen=True)
+class AccQuery:
+    """One ACC tick: ego speed [m/s], measured accel [m/s^2], set speed [m/s], lead or None."""
+
+    ego_speed_mps: float
+    ego_accel_mps2: float
+    set_speed_mps: float
+    lead: LeadState | None = None
+
+
+@dataclass(frozen=True)
+class ProfileQuery:
+    """A speed profile: ``kind`` "set_speed" (to ``target_speed_mps``) or "stop" (exactly
+    ``distance_m`` ahead); from speed ``v0_mps`` [m/s] and acceleration ``a0_mps2`` [m/s^2]."""
+
+    kind: str
+    v0_mps: float
+    a0_mps2: float = 0.0
+    target_speed_mps: float | None = None
+    distance_m: float | None = None
+    cruise_speed_mps: float | None = None
+
+
+@dataclass(frozen=True)
+class ObjectState:
+    """A perceived object (box centre, local frame): pose [m, rad], size [m], velocity [m/s]."""
+
+    id: str
+    x_m: float
+    y_m: float
+    yaw_rad: float = 0.0
+    length_m: float = 4.5
+    width_m: float = 1.8
+    vx_mps: float = 0.0
+    vy_mps: float = 0.0
+
+
+@dataclass(frozen=True)
+class WorldState:
+    """Input of one :meth:`Planner.step`: the ego state (rear axle) and the objects around.
+
+    t_s: time [s] (monotonic across steps of one drive); dt_s: the control period to command
+    for [s] (default 1 / ``sim.control_hz``).
+    """
+
+    t_s: float
+    x_m: float
+    y_m: float
+    yaw_rad: float
+    v_mps: float
+    accel_mps2: float = 0.0
+    steer_rad: float = 0.0
+    objects: tuple[ObjectState, ...] = ()
+    dt_s: float | None = None
+
+
+@dataclass(frozen=True)
+class Command:
+    """The actuator command of one tick: steer angle [rad], acceleration [m/s^2], gear, turn
+    signal, and which layer produced the acceleration ("track", "acc", "hold")."""
+
+    steer_rad: float
+    accel_mps2: float
+    gear: str
+    turn_signal: str
+    source: str
+
+
+@dataclass(frozen=True)
+class StepResult:
+    """Output of one :meth:`Planner.step`.
+
+    behavior: "drive", "follow", "stop", "reverse" or "done" (what the ego is doing);
+    command: the actuator command for the next ``dt_s``;
+    trajectory: the near-term reference path ahead, rows (x [m], y [m], yaw [rad],
+    speed cap [m/s]) every ~1 m for up to 50 m; lead: the object followed (None: none);
+    progress_m: station along the current drive run [m]; lateral_error_m: to the path [m];
+    events: what happened this tick (checkpoint reached, ...); done: the route is finished.
+    """
+
+    behavior: str
+    command: Command
+    trajectory: tuple[tuple[float, float, float, float], ...]
+    lead_id: str | None
+    lead_gap_m: float | None
+    progress_m: float
+    lateral_error_m: float
+    events: tuple[tuple[float, str, str, str], ...]
+    checkpoints_reached: tuple[str, ...]
+    done: bool
+
+
+@dataclass
+class _Drive:
+    """The mutable state of a :meth:`Planner.step` session (one drive along one route)."""
+
+    route: Route
+    plan: Any
+    mobility: Any
+    controller: Any
+    started: bool = False
+    checkpoints: list[str] = field(default_factory=list)
+
+
+def _looks_like_text(s: str) -> bool:
+    return "\n" in s or s.lstrip().startswith(("RNDF_name", "MDF_name"))
+
+
+class Planner:
+    """The facade. ``config``: a :class:`Config`, a YAML path, or None (package defaults);
+    ``overrides``: dotted keys on top (``{"vehicle.length_m": 5.0}``); ``map`` / ``mission``:
+    loaded right away when given (see :meth:`load_map`, :meth:`load_mission`).
+
+    Not thread-safe: use one Planner from one thread at a time.
+    """
+
+    def __init__(self, config: Config | str | Path | None = None, *,
+                 overrides: Mapping[str, Any] | None = None,
+                 map: MapSource | None = None,  # noqa: A002  (the user-facing name)
+                 mission: MissionSource | None = None) -> None:
+        if isinstance(config, Config):
+            if overrides:
+                flat = _flatten(config.model_dump(mode="json"))
+                flat.update(overrides)
+                config = load_config(overrides=flat).config
+            self.config = config
+        else:
+            self.config = load_config(config, overrides).config
+        self.vehicle: VehicleParams = cfgmap.vehicle_params(self.config)
+        self._lc_config = cfgmap.lane_change_config(self.config)
+        self._ta_config = cfgmap.turnaround_config(self.config)
+        self._acc: AccController | None = None
+        self._profiler: SpeedProfiler | None = None
+        self.network: RoadNetwork | None = None
+        self.mission_spec: Mission | None = None
+        self.checkpoints: tuple[int, ...] = ()
+        self._routes: RoutePlanner | None = None
+        self._drive_planner: Any = None
+        self._last_route: Route | None = None
+        self._last_goal: tuple[Start | None, str | None] = (None, None)
+        self._drive: _Drive | None = None
+        if map is not None:
+            self.load_map(map)
+        if mission is not None:
+            self.load_mission(mission)
+
+    # ---- map and mission -------------------------------------------------------------------
+    def load_map(self, source: MapSource, *, name: str = "<string>") -> MapInfo:
+        """Load a map: a built-in name, an RNDF path, RNDF text, or a parsed network.
+
+        Raises :class:`rndf.ParseError` (file and line) for malformed text, PlannerError for
+        an unknown name/path. Resets the mission, the graph and the drive session.
+        """
+        if isinstance(source, RoadNetwork):
+            net = source
+        elif isinstance(source, str) and source in rndf.builtin_names():
+            net = rndf.load_builtin(source)
+        elif isinstance(source, str) and _looks_like_text(source):
+            net = rndf.parse_rndf(source, filename=name, strict=self.config.map.strict)
+        else:
+            p = Path(source)
+            if not p.is_file():
+                raise PlannerError(f"map {str(source)!r} is neither a built-in "
+                                   f"({', '.join(rndf.builtin_names())}) nor a file", "map")
+            loaded = rndf.load(p)
+            if not isinstance(loaded, RoadNetwork):
+                raise PlannerError(f"map {str(source)!r} is an MDF, not an RNDF", "map")
+            net = loaded
+        if not isinstance(net, RoadNetwork):
+            raise PlannerError("map: built-in name is an MDF, not an RNDF", "map")
+        self.network = net
+        self.mission_spec = None
+        self.checkpoints = ()
+        self._routes = None
+        self._drive_planner = None
+        self._last_route = None
+        self._drive = None
+        return self.map_info()
+
+    def load_mission(self, source: MissionSource, *, name: str = "<string>") -> tuple[int, ...]:
+        """Load a mission: a built-in MDF name, an MDF path, MDF text, a Mission, or a list of
+        checkpoint numbers. Returns the checkpoint sequence. Rebuilds the route planner (the
+        MDF speed limits set the travel times)."""
+        net = self._net()
+        mission: Mission | None
+        if isinstance(source, Mission):
+            mission = source
+        elif isinstance(source, str) and source in rndf.builtin_names():
+            loaded = rndf.load_builtin(source)
+            if not isinstance(loaded, Mission):
+                raise PlannerError(f"mission {source!r} is an RNDF, not an MDF", "mission")
+            mission = loaded
+        elif isinstance(source, str) and _looks_like_text(source):
+            mission = rndf.parse_mdf(source, filename=name, strict=self.config.map.strict)
+        elif isinstance(source, str | Path):
+            p = Path(source)
+            if not p.is_file():
+                raise PlannerError(f"mission {str(source)!r} is neither a built-in MDF nor a "
+                                   "file", "mission")
+            loaded = rndf.load(p)
+            if not isinstance(loaded, Mission):
+                raise PlannerError(f"mission {str(source)!r} is an RNDF, not an MDF", "mission")
+            mission = loaded
+        else:
+            mission = None
+            cps = tuple(int(c) for c in source)
+            if not cps:
+                raise PlannerError("mission: the checkpoint list is empty", "mission")
+            self._check_checkpoints(cps)
+        if mission is not None:
+            cps = tuple(int(c) for c in mission.checkpoints)
+            self._check_checkpoints(cps)
+        del net
+        self.mission_spec = mission
+        self.checkpoints = cps
+        self._routes = None
+        self._drive_planner = None
+        self._drive = None
+        return cps
+
+    def _check_checkpoints(self, cps: Sequence[int]) -> None:
+        net = self._net()
+        for c in cps:
+            try:
+                net.checkpoint(c)
+            except KeyError:
+                raise PlannerError(f"mission: checkpoint {c} is not in map {net.name!r}",
+                                   "mission") from None
+
+    def map_info(self) -> MapInfo:
+        net = self._net()
+        wps = list(net.waypoints())
+        xs = [w.x_m for w in wps]
+        ys = [w.y_m for w in wps]
+        bounds = (min(xs), min(ys), max(xs), max(ys)) if xs else (0.0, 0.0, 0.0, 0.0)
+        lanes = list(net.lanes())
+        n_cp = len(list(net.checkpoints()))
+        return MapInfo(name=net.name or "", segments=len(net.segments), lanes=len(lanes),
+                       zones=len(net.zones), waypoints=len(xs), checkpoints=n_cp,
+                       bounds_m=tuple(float(b) for b in bounds))  # type: ignore[arg-type]
+
+    def _net(self) -> RoadNetwork:
+        if self.network is None:
+            raise PlannerError("no map loaded (Planner(map=...) or load_map)", "map")
+        return self.network
+
+    @property
+    def routes(self) -> RoutePlanner:
+        """The route planner (lane graph and search structures), built once per map/mission."""
+        if self._routes is None:
+            self._routes = RoutePlanner(self._net(), cfgmap.routing_params(self.config),
+                                        mission=self.mission_spec,
+                                        engine=self.config.routing.engine)
+        return self._routes
+
+    # ---- routing ---------------------------------------------------------------------------
+    def _start(self, start: Start | None, field_name: str = "start") -> Start:
+        if start is None:
+            if not self.checkpoints:
+                raise PlannerError("start: give a start (or load a mission: its first "
+                                   "checkpoint is the default start)", field_name)
+            return self._net().checkpoint(self.checkpoints[0])
+        if isinstance(start, str):
+            return self._wp(start, field_name)
+        return start
+
+    def _wp(self, s: str | WaypointId, field_name: str) -> WaypointId:
+        if isinstance(s, WaypointId):
+            wid = s
+        else:
+            try:
+                wid = WaypointId.parse(s)
+            except ValueError as exc:
+                raise PlannerError(f"{field_name}: {exc}", field_name) from None
+        if wid not in self.routes.graph.index:
+            raise PlannerError(f"{field_name}: {wid} is not a node of the map", field_name)
+        return wid
+
+    def route(self, goal: str | WaypointId, start: Start | None = None,
+              exclude: Sequence[str] | Exclusion = ()) -> RouteOutcome:
+        """The shortest route from ``start`` (waypoint id, Pose; default: the mission's first
+        checkpoint) to ``goal`` avoiding ``exclude`` (waypoint ids ``"1.2.3"`` or lane
+        stretches ``"1.2.3-1.2.5"``)."""
+        s = self._start(start)
+        g = self._wp(goal, "goal")
+        excl = self._exclusion(exclude)
+        try:
+            r = self.routes.route(s, g, excl)
+        except NoRoute as exc:
+            return RouteOutcome(False, None, exc.reason, exc.leg)
+        except KeyError as exc:
+            raise PlannerError(f"unknown node {exc}", "goal") from None
+        self._last_route = r
+        self._last_goal = (start, str(g))
+        return RouteOutcome(True, r)
+
+    def mission(self, start: Start | None = None,
+                exclude: Sequence[str] | Exclusion = ()) -> RouteOutcome:
+        """The loaded mission's checkpoints in order (from ``start``, default the first)."""
+        if not self.checkpoints:
+            raise PlannerError("no mission loaded", "mission")
+        excl = self._exclusion(exclude)
+        s = None if start is None else self._start(start)
+        try:
+            r = self.routes.mission(list(self.checkpoints), start=s, exclude=excl)
+        except NoRoute as exc:
+            return RouteOutcome(False, None, exc.reason, exc.leg)
+        self._last_route = r
+        self._last_goal = (start, None)
+        return RouteOutcome(True, r)
+
+    def reroute(self, excluded: Sequence[str] | Exclusion, goal: str | None = None,
+                start: Start | None = None) -> RouteOutcome:
+        """Replan the last query (route or mission) with ``excluded`` points blocked
+        (the CIM's reroute request); ``goal``/``start`` override the last query's."""
+        last_start, last_goal = self._last_goal
+        start = start if start is not None else last_start
+        goal = goal if goal is not None else last_goal
+        if goal is None:
+            if self.checkpoints:
+                return self.mission(start, excluded)
+            raise PlannerError("reroute: no previous route and no goal given", "goal")
+        return self.route(goal, start, excluded)
+
+    def _exclusion(self, exclude: Sequence[str] | Exclusion) -> Exclusion:
+        if isinstance(exclude, Exclusion):
+            return exclude
+        items = list(exclude)
+        try:
+            return Exclusion.of(*items) if items else Exclusion()
+        except ValueError as exc:
+            raise PlannerError(f"exclude: {exc}", "exclude") from None
+
+    def mlr(self, route: Route | None = None) -> MultiLaneRoute:
+        """The Multi-Lane Route of ``route`` (default: the last route planned)."""
+        r = route or self._last_route
+        if r is None:
+            raise PlannerError("mlr: plan a route first", "route")
+        return MultiLaneRoute.build(self.routes.graph, r)
+
+    # ---- maneuvers -------------------------------------------------------------------------
+    def plan_lane_change(self, q: LaneChangeQuery) -> LaneChangePlan:
+        """Solve a lane change with the NMPC (one cached solver per vehicle and config); an
+        impossible one comes back with ``feasible`` False and the status, never raised."""
+        return plan_lane_change(q.speed_mps, q.lane_width_m, q.direction,
+                                obstacle_s_m=q.obstacle_s_m, vehicle=self.vehicle,
+                                config=self._lc_config)
+
+    def plan_turnaround(self, q: TurnaroundQuery) -> TurnaroundResult:
+        """Decide and solve a U-turn or K-point turn (the paper's rule); raises PlannerError
+        for a malformed road, returns ``feasible`` False when none exists."""
+        try:
+            road = Road(q.road_width_m, q.lanes_each_way, q.space_ahead_m, q.space_behind_m,
+                        tuple(q.obstacles))
+        except (TypeError, ValueError) as exc:
+            raise PlannerError(f"road: {exc}", "road") from None
+        return plan_turnaround(road, self.vehicle, self._ta_config)
+
+    # ---- controllers -----------------------------------------------------------------------
+    def acc(self, q: AccQuery) -> AccResult:
+        """One ACC tick on the Planner's OSQP instance (warm-started from the previous tick)."""
+        vals = {"ego_speed_mps": q.ego_speed_mps, "ego_accel_mps2": q.ego_accel_mps2,
+                "set_speed_mps": q.set_speed_mps}
+        for k, v in vals.items():
+            if not math.isfinite(v):
+                raise PlannerError(f"{k} must be finite, got {v}", k)
+        if self._acc is None:
+            self._acc = AccController(cfgmap.acc_params(self.config))
+        return self._acc.step(q.ego_speed_mps, q.ego_accel_mps2, q.set_speed_mps, q.lead)
+
+    def speed_profile(self, q: ProfileQuery) -> SpeedProfile:
+        """A jerk-limited ruckig profile (limits from ``profile`` capped by ``vehicle``)."""
+        if self._profiler is None:
+            self._profiler = SpeedProfiler(cfgmap.profile_limits(self.config))
+        pr = self._profiler
+        if q.kind == "set_speed":
+            if q.target_speed_mps is None:
+                raise PlannerError("target_speed_mps is required for kind set_speed",
+                                   "target_speed_mps")
+            return pr.set_speed(q.target_speed_mps, q.v0_mps, q.a0_mps2)
+        if q.kind == "stop":
+            if q.distance_m is None:
+                raise PlannerError("distance_m is required for kind stop", "distance_m")
+            return pr.stop(q.distance_m, q.v0_mps, q.a0_mps2, cruise_speed_mps=q.cruise_speed_mps)
+        raise PlannerError(f"kind must be set_speed or stop, got {q.kind!r}", "kind")
+
+    # ---- one tick of the lower nodes -------------------------------------------------------
+    def start_drive(self, route: Route | None = None) -> None:
+        """Start a :meth:`step` session along ``route`` (default: the last route planned, or
+        the mission)."""
+        from ssti_plan.drive_plan import DrivePlanner
+        from ssti_plan.nodes.basic_mobility import BasicMobility
+        from ssti_plan.nodes.vehicle_controller import VehicleController
+
+        r = route or self._last_route
+        if r is None:
+            out = self.mission() if self.checkpoints else None
+            if out is None or not out.ok:
+                raise PlannerError("step: plan a route (or load a mission) first", "route")
+            r = out.route
+        assert r is not None
+        if self._drive_planner is None:
+            self._drive_planner = DrivePlanner(
+                self._net(), self.mission_spec, self.vehicle,
+                comfort=cfgmap.lane_change_comfort(self.config),
+                default_lane_width_m=self.config.map.default_lane_width_m)
+        plan = self._drive_planner.plan(r)
+        v = self.vehicle
+        ctl = VehicleController(cfgmap.profile_limits(self.config),
+                                cfgmap.steering_params(self.config),
+                                cfgmap.speed_controller_params(self.config),
+                                acc=cfgmap.acc_params(self.config))
+        self._drive = _Drive(r, plan, BasicMobility(plan, v.length_m - v.rear_overhang_m), ctl)
+
+    def step(self, world: WorldState) -> StepResult:
+        """One tick of the lower nodes: basic mobility (stops, cusps, finish), the vehicle
+        controller's plan (speed profile, ACC on the nearest object ahead on the path) and
+        control (LQR steering, PI speed) for ``world.dt_s``.
+
+        Covers route following with stop signs and ACC car-following; it does NOT yet run the
+        CIM (no lane change / pass / turnaround decisions: objects not on the path ahead are
+        ignored).
+        """
+        from ssti_plan.messages import EgoState
+        from ssti_plan.nodes.vehicle_path import turn_signal
+        from ssti_plan.sim.plant import Gear
+
+        for k in ("t_s", "x_m", "y_m", "yaw_rad", "v_mps", "accel_mps2", "steer_rad"):
+            if not math.isfinite(getattr(world, k)):
+                raise PlannerError(f"{k} must be finite, got {getattr(world, k)}", k)
+        if self._drive is None:
+            self.start_drive()
+        d = self._drive
+        assert d is not None
+        mob, ctl = d.mobility, d.controller
+        dt = world.dt_s if world.dt_s is not None else 1.0 / self.config.sim.control_hz
+        if not (math.isfinite(dt) and dt > 0):
+            raise PlannerError(f"dt_s must be finite and > 0, got {dt}", "dt_s")
+        ego = EgoState(world.t_s, world.x_m, world.y_m, world.yaw_rad, world.v_mps,
+                       world.steer_rad, world.accel_mps2, Gear.DRIVE)
+        if mob.done:
+            cmd = Command(0.0, -2.0, Gear.DRIVE.value, "off", "hold")
+            return StepResult("done", cmd, (), None, None, ctl.s_m, 0.0, (),
+                              tuple(d.checkpoints), True)
+        if not d.started:
+            ctl.start_run(mob.run, ego)
+            d.started = True
+        lead, lead_id = self._lead(ctl, world.objects)
+        stop = mob.stop_target(ctl.s_m)
+        info = ctl.plan(ego, None if stop is None else stop.s_m, lead)
+        behavior = {"follow": "follow", "stop": "stop", "hold": "stop"}.get(info.mode, "drive")
+        if mob.run.gear is Gear.REVERSE:
+            behavior = "reverse"
+        sig = turn_signal(mob.run, ctl.s_m)
+        cc = ctl.control(ego, dt, sig)
+        traj = self._ahead(mob.run, ctl.s_m)
+        events, new_run = mob.update(world.t_s + dt, ctl.s_m, world.v_mps)
+        for e in events:
+            if e.kind == "checkpoint":
+                d.checkpoints.append(e.where)
+        if new_run and not mob.done:
+            ctl.start_run(mob.run, ego)
+        cmd = Command(float(cc.steer_rad), float(cc.accel_mps2), cc.gear.value,
+                      cc.turn_signal.value, cc.source)
+        return StepResult(
+            behavior=behavior, command=cmd, trajectory=traj, lead_id=lead_id,
+            lead_gap_m=None if lead is None else float(lead.gap_m), progress_m=float(ctl.s_m),
+            lateral_error_m=float(ctl.lateral_error_m),
+            events=tuple((e.t_s, e.kind, e.where, e.detail) for e in events),
+            checkpoints_reached=tuple(d.checkpoints), done=bool(mob.done))
+
+    def _lead(self, ctl: Any, objects: Sequence[ObjectState]
+              ) -> tuple[LeadState | None, str | None]:
+        run = ctl.run
+        if run is None or not objects:
+            return None, None
+        v = self.vehicle
+        s_ego = ctl.s_m
+        front = v.length_m - v.rear_overhang_m
+        best: LeadState | None = None
+        best_id: str | None = None
+        for ob in objects:
+            pr = run.path.project(ob.x_m, ob.y_m, hint_s_m=s_ego + 60.0, window_m=80.0)
+            if pr.s_m <= s_ego or abs(pr.lateral_m) > 0.5 * (v.width_m + ob.width_m) + 0.3:
+                continue
+            gap = pr.s_m - (s_ego + front) - 0.5 * ob.length_m
+            _, _, yaw, _ = run.path.sample(pr.s_m)
+            along = ob.vx_mps * math.cos(yaw) + ob.vy_mps * math.sin(yaw)
+            if best is None or gap < best.gap_m:
+                best = LeadState(gap_m=max(gap, 0.0), speed_mps=max(along, 0.0))
+                best_id = ob.id
+        return best, best_id
+
+    @staticmethod
+    def _ahead(run: Any, s_m: float, horizon_m: float = 50.0
+               ) -> tuple[tuple[float, float, float, float], ...]:
+        path = run.path
+        i0 = path.index_at(s_m)
+        i1 = path.index_at(min(s_m + horizon_m, path.length_m))
+        step = max(1, int(round(1.0 / max(float(path.s_m[1] - path.s_m[0]), 1e-6))))
+        idx = np.arange(i0, i1 + 1, step)
+        return tuple((float(path.x_m[i]), float(path.y_m[i]), float(path.yaw_rad[i]),
+                      float(run.v_cap_mps[i])) for i in idx)
+
+    # ---- closed loop -----------------------------------------------------------------------
+    def simulate(self, scenario: Any, base_dir: str | Path | None = None) -> Any:
+        """Run a scenario (a :class:`ssti_plan.sim.scenario.Scenario`, scenario YAML text or a
+        path) closed loop with this Planner's config (plus the scenario's own overrides).
+        Returns the simulator's ``RunResult`` (``to_json()`` gives run.json)."""
+        from ssti_plan.sim.scenario import Scenario, load_scenario, parse_scenario
+        from ssti_plan.sim.simulator import Simulation
+
+        if isinstance(scenario, Scenario):
+            sc = scenario
+        elif isinstance(scenario, str) and _looks_like_text(scenario) or (
+                isinstance(scenario, str) and scenario.lstrip().startswith("{")):
+            sc = parse_scenario(scenario)
+        else:
+            sc, base = load_scenario(scenario)
+            base_dir = base_dir or base
+        cfg = self.config
+        if sc.config:
+            flat = _flatten(cfg.model_dump(mode="json"))
+            flat.update(sc.config)
+            cfg = load_config(overrides=flat).config
+        return Simulation(sc, cfg, base_dir).run()
+
+
+def _flatten(d: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for k, v in d.items():
+        if isinstance(v, Mapping):
+            out.update(_flatten(v, f"{prefix}{k}."))
+        else:
+            out[f"{prefix}{k}"] = v
+    return out
+
+
+__all__ = [
+    "AccQuery",
+    "LeadState",
+    "Command",
+    "LaneChangeQuery",
+    "MapInfo",
+    "ObjectState",
+    "Planner",
+    "PlannerError",
+    "ProfileQuery",
+    "RouteOutcome",
+    "StepResult",
+    "TurnaroundQuery",
+    "WorldState",
+]
