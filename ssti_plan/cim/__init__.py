@@ -1,0 +1,56 @@
+"""Advanced Navigation: the Central Intelligence Module (CIM).
+
+A pure decision function over the Multi-Lane Route (its only view of the roads) and the fused
+LIDAR objects placed on the MLR's lanes (its view of the world). See docs/cim.md.
+"""
+
+from ssti_plan.cim.decide import (
+    Candidate,
+    candidates,
+    decide,
+    lane_room_m,
+    reroute_request,
+    room_to_exit,
+    same_lane,
+    station_on,
+)
+from ssti_plan.cim.observe import locate_ego, observe
+from ssti_plan.cim.params import CimParams
+from ssti_plan.cim.types import (
+    BackupOrder,
+    CimEgo,
+    CimMode,
+    CimState,
+    CimWorld,
+    Decision,
+    LaneChangeOrder,
+    PassPlan,
+    RerouteRequest,
+    SeenObject,
+    TurnaroundRequest,
+)
+
+__all__ = [
+    "BackupOrder",
+    "Candidate",
+    "CimEgo",
+    "CimMode",
+    "CimParams",
+    "CimState",
+    "CimWorld",
+    "Decision",
+    "LaneChangeOrder",
+    "PassPlan",
+    "RerouteRequest",
+    "SeenObject",
+    "TurnaroundRequest",
+    "candidates",
+    "decide",
+    "lane_room_m",
+    "locate_ego",
+    "observe",
+    "reroute_request",
+    "room_to_exit",
+    "same_lane",
+    "station_on",
+]

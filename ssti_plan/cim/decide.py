@@ -1,0 +1,547 @@
+"""The CIM's decision: a pure function of (MLR, ego, tracked objects per MLR lane, state).
+
+The decisions of the paper, in the order they are tried each deliberative tick:
+
+1. an obstacle ahead in the current lane while the current lane is not the one the route
+   exits from: change toward the exit lane now (earlier than the route would have);
+2. a stationary obstacle (in the exit lane, or decision 1 impossible): look at the
+   same-direction lanes (the adjacent ones and, when both are blocked, all of them: a
+   multi-lane change around it); keep the lanes that are free, where the change fits before
+   the obstacle and where there is room to pass it and change back before the exit; pick the
+   one with the shortest distance to the exit including the lane changes (ties: the left
+   lane, then the one crossing fewer lanes); none: the road is blocked (6);
+3. a mover at least as fast as the desired speed: carry on;
+4. a slower mover: pass when, with the mover at constant speed, the ego gets back in front
+   of it (``return_gap_m``) and then to the exit lane before the exit on a free lane (the
+   checks of 2), else follow it with ACC;
+5. mid-pass the mover sped up and there is no room any more: abort, slow below its speed and
+   pull back into the home lane behind it once it is ``merge_gap_m`` ahead;
+6. every same-direction lane blocked: stop, back up once if the space behind is free (to see
+   all lanes and gain room), re-check (a lane found open: change into it); still blocked:
+   wait while an approaching mover in an opposing lane would reach the turn area within
+   ``approach_clear_s`` or a static object stands in it, then a U-turn into the furthest
+   opposing lane when it is >= 2 R_min away, else a multi-point turn;
+7. after the turnaround: request a route to the same destination excluding the blocked
+   points (the caller builds a new MLR and resets the state).
+
+The function never mutates anything: the next state is part of the returned
+:class:`~ssti_plan.cim.types.Decision`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+from ssti_plan.cim.params import CimParams
+from ssti_plan.cim.types import (
+    BackupOrder,
+    CimEgo,
+    CimMode,
+    CimState,
+    CimWorld,
+    Decision,
+    LaneChangeOrder,
+    PassPlan,
+    RerouteRequest,
+    SeenObject,
+    Side,
+    TurnaroundRequest,
+)
+from ssti_plan.messages import BehaviorKind, TurnSignal
+from ssti_plan.mlr import MultiLaneRoute
+
+DEFAULT_PARAMS = CimParams()
+
+
+@dataclass(frozen=True)
+class Candidate:
+    """A lane the ego could use to get around an obstacle (decisions 2 and 4).
+
+    lane: MLR index; side / count: the change from the ego lane; room_m: free distance along
+    it before the exit (or its end) [m]; need_m: distance the manoeuvre needs [m];
+    cost_m: distance to the exit including the lane changes [m]; free: no object in the way;
+    fits: the change fits before the obstacle; reason: why it was rejected ("" if usable).
+    """
+
+    lane: int
+    side: Side
+    count: int
+    room_m: float
+    need_m: float
+    cost_m: float
+    reason: str
+    pass_plan: PassPlan | None = None
+
+    @property
+    def usable(self) -> bool:
+        return not self.reason
+
+
+def decide(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, current: CimState,
+           params: CimParams = DEFAULT_PARAMS) -> Decision:
+    """The next behaviour and why (see the module docstring)."""
+    p = params
+    ml = mlr[ego.lane]
+    if ml.role == "opposing" or ml.lane is None:
+        if current.mode is CimMode.TURNAROUND:
+            return _turnaround_progress(mlr, ego, world, current)
+        if current.mode is CimMode.REROUTE:
+            return Decision(BehaviorKind.STOP, "waiting for the new route", current)
+        where = "a zone" if ml.lane is None else "an opposing lane"
+        return Decision(BehaviorKind.DRIVE_LANE, f"in {where}: route following only",
+                        CimState(since_s=ego.t_s))
+    st = current
+    if st.mode is CimMode.BACK_UP:
+        if not world.maneuver_done:
+            return Decision(BehaviorKind.BACK_UP, "backing up", st, backup=BackupOrder(
+                p.backup_distance_m, p.backup_distance_m + p.backup_clear_m))
+        st = CimState(backed_up=True, since_s=ego.t_s, blocked_lane=st.blocked_lane,
+                      blocked_s_m=st.blocked_s_m)
+    if st.mode is CimMode.TURNAROUND:
+        return _turnaround_progress(mlr, ego, world, st)
+    if st.mode is CimMode.REROUTE:
+        return Decision(BehaviorKind.STOP, "waiting for the new route", st)
+    if st.mode is CimMode.RETURN and st.target_lane is not None:
+        if not same_lane(mlr, ego.lane, st.target_lane):
+            return _change(mlr, ego, st.target_lane, st, "changing back into the home lane",
+                           BehaviorKind.CHANGE_LANE, p)
+        st = CimState(since_s=ego.t_s)
+    if st.mode is CimMode.PASS:
+        return _passing(mlr, ego, world, st, p)
+    if st.mode is CimMode.ABORT:
+        return _aborting(mlr, ego, world, st, p)
+    if st.mode is CimMode.AVOID:
+        d = _avoiding(mlr, ego, world, st, p)
+        if d is not None:
+            return d
+        st = CimState(since_s=ego.t_s)
+    return _evaluate(mlr, ego, world, st, p)
+
+
+# ---- the general evaluation (decisions 1-4, 6) ------------------------------------------------
+def _evaluate(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, st: CimState,
+              p: CimParams) -> Decision:
+    blocker = _nearest_ahead(world.in_lane(ego.lane), p)
+    keep = replace(st, mode=CimMode.ROUTE) if st.mode in (CimMode.FOLLOW, CimMode.WAIT) else st
+    if blocker is None:
+        return Decision(BehaviorKind.DRIVE_LANE, "lane ahead clear", keep)
+    desired = world.desired_speed_mps
+    static = not blocker.moving or abs(blocker.speed_mps) < p.static_speed_mps
+    if not static and blocker.speed_mps >= desired - p.faster_margin_mps:
+        return Decision(BehaviorKind.DRIVE_LANE,
+                        f"mover {blocker.id} ahead at {blocker.speed_mps:.1f} m/s is not slower "
+                        f"than the desired {desired:.1f} m/s: carry on", keep, lead_id=blocker.id)
+    need = mlr.lane_changes_to_exit(ego.lane)
+    if need.count > 0 and need.side is not None:
+        nb = mlr[ego.lane].left if need.side == "left" else mlr[ego.lane].right
+        if nb is not None:
+            cand = _candidate(mlr, ego, world, blocker, nb, p, toward_exit=True)
+            if cand.usable:
+                return _change(mlr, ego, nb, CimState(CimMode.RETURN, target_lane=nb,
+                                                      obstacle_id=blocker.id, since_s=ego.t_s),
+                               f"obstacle {blocker.id} ahead and lane {mlr[ego.lane].lane} is not "
+                               "the exit lane: change toward the exit lane early",
+                               BehaviorKind.CHANGE_LANE, p)
+    cands = candidates(mlr, ego, world, blocker, p, passing=not static)
+    usable = [c for c in cands if c.usable]
+    if usable:
+        best = min(usable, key=lambda c: (round(c.cost_m, 6), c.side != "left", c.count))
+        if static:
+            nxt = CimState(CimMode.AVOID, home_lane=ego.lane, target_lane=best.lane,
+                           obstacle_id=blocker.id, backed_up=st.backed_up, since_s=ego.t_s)
+            why = (f"stationary obstacle {blocker.id} {blocker.s_back_m - p.front_m:.1f} m "
+                   f"ahead: lane {mlr[best.lane].lane} free with room "
+                   f"({best.need_m:.0f} of {best.room_m:.0f} m)")
+            if st.backed_up:
+                why += " (found after backing up)"
+            return _change(mlr, ego, best.lane, nxt, why, BehaviorKind.CHANGE_LANE, p)
+        nxt = CimState(CimMode.PASS, home_lane=ego.lane, target_lane=best.lane,
+                       obstacle_id=blocker.id, since_s=ego.t_s)
+        d = _change(mlr, ego, best.lane, nxt,
+                    f"slower mover {blocker.id} at {blocker.speed_mps:.1f} m/s: pass on lane "
+                    f"{mlr[best.lane].lane} ({best.need_m:.0f} of {best.room_m:.0f} m)",
+                    BehaviorKind.PASS, p)
+        return replace(d, pass_plan=best.pass_plan)
+    if not static:
+        why = "; ".join(f"{mlr[c.lane].lane}: {c.reason}" for c in cands) or "no other lane"
+        return Decision(BehaviorKind.FOLLOW,
+                        f"slower mover {blocker.id} at {blocker.speed_mps:.1f} m/s, no room to "
+                        f"pass ({why}): follow it", replace(keep, mode=CimMode.FOLLOW,
+                                                            obstacle_id=blocker.id),
+                        lead_id=blocker.id)
+    return _blocked(mlr, ego, world, st, blocker, cands, p)
+
+
+def candidates(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, blocker: SeenObject,
+               params: CimParams = DEFAULT_PARAMS, passing: bool = False) -> list[Candidate]:
+    """Every other same-direction lane, evaluated for getting around ``blocker`` (the
+    adjacent ones first; lanes further away only when both adjacent lanes are blocked)."""
+    same = mlr.same_direction(ego.lane)
+    me = same.index(ego.lane)
+    adjacent = [j for j in same if abs(same.index(j) - me) == 1]
+    out = [_candidate(mlr, ego, world, blocker, j, params, passing=passing) for j in adjacent]
+    if all(c.reason.startswith("blocked") for c in out):
+        far = [j for j in same if abs(same.index(j) - me) > 1]
+        out += [_candidate(mlr, ego, world, blocker, j, params, passing=passing) for j in far]
+    return out
+
+
+def _candidate(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, blocker: SeenObject, lane: int,
+               p: CimParams, passing: bool = False, toward_exit: bool = False) -> Candidate:
+    same = mlr.same_direction(ego.lane)
+    k = same.index(lane) - same.index(ego.lane)
+    side: Side = "right" if k > 0 else "left"
+    count = abs(k)
+    v_pass = max(world.desired_speed_mps, abs(ego.v_mps))
+    lc = p.lane_change_m(v_pass)
+    lc_min = p.min_lane_change_m
+    s_c = station_on(mlr, ego.lane, ego.s_m, lane)
+    room = lane_room_m(mlr, lane, s_c)
+    back = mlr.lane_changes_to_exit(lane).count
+    gap = blocker.s_back_m - p.front_m
+    plan: PassPlan | None = None
+    if toward_exit:
+        need = count * lc
+    elif passing:
+        dv = v_pass - blocker.speed_mps
+        rel = blocker.s_front_m + p.rear_m + p.return_gap_m
+        t_pass = rel / dv if dv > 0 else math.inf
+        need = v_pass * t_pass + back * lc
+        plan = PassPlan(blocker.id, blocker.speed_mps, v_pass, t_pass, need, room)
+    else:
+        need = blocker.s_front_m + p.rear_m + p.return_gap_m + back * lc
+    cost = room_to_exit(mlr, lane, s_c) + (count + back) * lc
+    reason = ""
+    # the lanes crossed on the way (a multi-lane change crosses them before the obstacle)
+    i0 = same.index(ego.lane)
+    crossed = [same[i0 + (j if k > 0 else -j)] for j in range(1, count)]
+    for j, mid in enumerate(crossed, start=1):
+        hit = _first_in(world.in_lane(mid), -p.rear_m - p.back_clear_m, p.front_m + j * lc)
+        if hit is not None:
+            reason = f"blocked: lane {mlr[mid].lane} on the way has {hit.id}"
+            break
+    if not reason:
+        hit = _lane_conflict(world.in_lane(lane), need if passing else
+                             max(need, blocker.s_front_m + p.return_gap_m), v_pass, p,
+                             need / v_pass if plan else None)
+        if hit is not None:
+            reason = f"blocked by {hit.id}"
+    if not reason and count * lc_min > gap - p.obstacle_margin_m and not passing:
+        reason = (f"too close: {count} change(s) need {count * lc_min:.1f} m, "
+                  f"{gap - p.obstacle_margin_m:.1f} m left")
+    if not reason and not math.isfinite(need):
+        reason = "not faster than the mover"
+    if not reason and need > room - p.exit_margin_m:
+        reason = f"not enough room: need {need:.1f} m, {room - p.exit_margin_m:.1f} m before the exit"
+    return Candidate(lane, side, count, room, need, cost, reason, plan)
+
+
+def _lane_conflict(objs: tuple[SeenObject, ...], reach_m: float, v_mps: float, p: CimParams,
+                   horizon_s: float | None) -> SeenObject | None:
+    """The first object in a target lane that is in the way: a static one overlapping
+    [behind the rear bumper - back_clear, reach + front], or a mover whose constant-speed
+    position meets the ego's (driving at ``v_mps`` from now) within the pass horizon."""
+    lo = -p.rear_m - p.back_clear_m
+    hi = reach_m + p.front_m
+    for o in sorted(objs, key=lambda o: o.s_back_m):
+        if not o.moving or abs(o.speed_mps) < p.static_speed_mps:
+            if o.s_front_m > lo and o.s_back_m < hi:
+                return o
+            continue
+        if o.s_front_m > lo and o.s_back_m < p.front_m + p.back_clear_m:
+            return o  # alongside or close behind
+        t_end = horizon_s if horizon_s is not None and math.isfinite(horizon_s) else \
+            reach_m / max(v_mps, 0.1)
+        n = max(int(math.ceil(t_end / p.pass_horizon_step_s)), 1)
+        for i in range(n + 1):
+            t = i * t_end / n
+            e_lo, e_hi = v_mps * t - p.rear_m - 1.0, v_mps * t + p.front_m + 1.0
+            if o.s_back_m + o.speed_mps * t < e_hi and o.s_front_m + o.speed_mps * t > e_lo:
+                return o
+    return None
+
+
+# ---- manoeuvres in progress -------------------------------------------------------------------
+def _avoiding(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, st: CimState,
+              p: CimParams) -> Decision | None:
+    """Decisions 1/2 in progress: change into the target lane, drive past, change back. None
+    when the manoeuvre no longer applies (the general evaluation takes over)."""
+    assert st.home_lane is not None and st.target_lane is not None
+    if not same_lane(mlr, ego.lane, st.target_lane):
+        if _home(mlr, ego, st.target_lane) is None:
+            return None
+        return _change(mlr, ego, st.target_lane, st, f"changing lanes around {st.obstacle_id}",
+                       BehaviorKind.CHANGE_LANE, p)
+    obj = next((o for o in world.in_lane(st.home_lane) if o.id == st.obstacle_id), None)
+    ahead = _nearest_ahead(world.in_lane(ego.lane), p)
+    if ahead is not None and (obj is None or obj.s_front_m + p.rear_m + p.return_gap_m > 0):
+        blocking = ahead.s_back_m - p.front_m < p.lane_change_m(ego.v_mps) + p.obstacle_margin_m
+        if blocking and (not ahead.moving or ahead.speed_mps < world.desired_speed_mps):
+            return None  # a new obstacle in this lane: evaluate afresh
+    if obj is not None and obj.s_front_m + p.rear_m + p.return_gap_m > 0:
+        return Decision(BehaviorKind.DRIVE_LANE,
+                        f"driving past {st.obstacle_id} on lane {mlr[ego.lane].lane}", st,
+                        target_lane=ego.lane)
+    home = _home(mlr, ego, st.home_lane)
+    if home is None or home == ego.lane:
+        return Decision(BehaviorKind.DRIVE_LANE, f"past {st.obstacle_id}: stay", CimState(
+            since_s=ego.t_s))
+    lc = p.lane_change_m(ego.v_mps)
+    hit = _first_in(world.in_lane(home), -p.rear_m - p.return_gap_m + 0.01, p.front_m + lc)
+    if hit is not None and hit.id != st.obstacle_id:
+        return Decision(BehaviorKind.DRIVE_LANE,
+                        f"past {st.obstacle_id}, home lane not clear ({hit.id}): stay", st,
+                        target_lane=ego.lane)
+    return _change(mlr, ego, home, CimState(CimMode.RETURN, target_lane=home, since_s=ego.t_s),
+                   f"past {st.obstacle_id}: change back into lane {mlr[home].lane}",
+                   BehaviorKind.CHANGE_LANE, p)
+
+
+def _passing(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, st: CimState,
+             p: CimParams) -> Decision:
+    """Decision 4 in progress, with the abort of decision 5."""
+    assert st.home_lane is not None and st.target_lane is not None
+    obj = next((o for o in world.in_lane(st.home_lane) if o.id == st.obstacle_id), None)
+    home = _home(mlr, ego, st.home_lane) or st.home_lane
+    if obj is None:
+        return _change(mlr, ego, home, CimState(CimMode.RETURN, target_lane=home,
+                                                since_s=ego.t_s),
+                       f"{st.obstacle_id} no longer seen: change back", BehaviorKind.CHANGE_LANE,
+                       p)
+    rel = obj.s_front_m + p.rear_m + p.return_gap_m
+    if rel <= 0:
+        lc = p.lane_change_m(ego.v_mps)
+        hit = _first_in(world.in_lane(home), -p.rear_m - p.return_gap_m + 0.01, p.front_m + lc)
+        if hit is None or hit.id == obj.id:
+            return _change(mlr, ego, home, CimState(CimMode.RETURN, target_lane=home,
+                                                    since_s=ego.t_s),
+                           f"passed {obj.id}: change back in front of it",
+                           BehaviorKind.CHANGE_LANE, p)
+    v_pass = max(world.desired_speed_mps, abs(ego.v_mps))
+    dv = v_pass - obj.speed_mps
+    lane = _home(mlr, ego, st.target_lane) or st.target_lane
+    room = lane_room_m(mlr, lane, station_on(mlr, ego.lane, ego.s_m, lane))
+    back = mlr.lane_changes_to_exit(lane).count
+    t_pass = max(rel, 0.0) / dv if dv > 0 else math.inf
+    need = v_pass * t_pass + back * p.lane_change_m(v_pass)
+    plan = PassPlan(obj.id, obj.speed_mps, v_pass, t_pass, need, room)
+    if not math.isfinite(need) or need > room - p.exit_margin_m:
+        cap = max(obj.speed_mps - p.abort_speed_margin_mps, 0.0)
+        return Decision(BehaviorKind.ABORT_PASS,
+                        f"{obj.id} sped up to {obj.speed_mps:.1f} m/s: no room to pass "
+                        f"(need {need:.0f} m, {room - p.exit_margin_m:.0f} m left): abort",
+                        replace(st, mode=CimMode.ABORT, since_s=ego.t_s), target_lane=ego.lane,
+                        speed_cap_mps=cap, pass_plan=plan)
+    side = _side(mlr, home, lane)
+    return Decision(BehaviorKind.PASS, f"passing {obj.id}", st, target_lane=lane,
+                    signal=_signal(side), pass_plan=plan,
+                    lane_change=None if same_lane(mlr, ego.lane, lane) else _order(mlr, ego, lane,
+                                                                                    p))
+
+
+def _aborting(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, st: CimState,
+              p: CimParams) -> Decision:
+    """Decision 5: slow down, let the mover go, pull back in behind it."""
+    assert st.home_lane is not None
+    obj = next((o for o in world.in_lane(st.home_lane) if o.id == st.obstacle_id), None)
+    home = _home(mlr, ego, st.home_lane) or st.home_lane
+    if same_lane(mlr, ego.lane, home):
+        return Decision(BehaviorKind.DRIVE_LANE, "back in the home lane", CimState(
+            since_s=ego.t_s))
+    if obj is None or obj.s_back_m >= p.front_m + p.merge_gap_m:
+        return _change(mlr, ego, home, CimState(CimMode.RETURN, target_lane=home,
+                                                since_s=ego.t_s),
+                       f"{st.obstacle_id} is ahead: pull back into lane {mlr[home].lane} "
+                       "behind it", BehaviorKind.CHANGE_LANE, p)
+    cap = max(obj.speed_mps - p.abort_speed_margin_mps, 0.0)
+    return Decision(BehaviorKind.ABORT_PASS, f"aborting the pass: let {obj.id} go ahead", st,
+                    target_lane=ego.lane, speed_cap_mps=cap)
+
+
+def _turnaround_progress(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld,
+                         st: CimState) -> Decision:
+    kind = st.turn or BehaviorKind.K_TURN
+    if not world.maneuver_done:
+        return Decision(kind, f"{kind.value} in progress", st, signal=TurnSignal.LEFT)
+    req = reroute_request(mlr, st)
+    return Decision(BehaviorKind.STOP, f"{kind.value} done: reroute around the blockage",
+                    replace(st, mode=CimMode.REROUTE, since_s=ego.t_s), reroute=req)
+
+
+# ---- decision 6 ------------------------------------------------------------------------------
+def _blocked(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, st: CimState,
+             blocker: SeenObject, cands: list[Candidate], p: CimParams) -> Decision:
+    why = "; ".join(f"{mlr[c.lane].lane}: {c.reason}" for c in cands) or "no other lane"
+    blocked_s = ego.s_m + blocker.s_back_m  # station on the ego lane (same-direction lane)
+    base = replace(st, mode=CimMode.ROUTE, blocked_lane=ego.lane, blocked_s_m=blocked_s)
+    if abs(ego.v_mps) > p.stopped_mps:
+        return Decision(BehaviorKind.STOP, f"all lanes blocked at {blocker.id} ({why}): stop",
+                        base, lead_id=blocker.id, speed_cap_mps=0.0)
+    behind = [o for o in world.in_lane(ego.lane) if o.s_front_m <= 0.0]
+    free_behind = min((-o.s_front_m - p.rear_m for o in behind), default=math.inf)
+    if not st.backed_up and free_behind >= p.backup_distance_m + p.backup_clear_m:
+        return Decision(BehaviorKind.BACK_UP,
+                        f"all lanes blocked at {blocker.id} ({why}): back up "
+                        f"{p.backup_distance_m:.0f} m to see all lanes and gain room",
+                        replace(base, mode=CimMode.BACK_UP, since_s=ego.t_s),
+                        backup=BackupOrder(p.backup_distance_m, min(free_behind,
+                                                                    p.max_space_behind_m)))
+    opp = mlr.opposing_lanes(ego.lane, ego.s_m)
+    if opp.furthest is None or opp.lateral_m is None:
+        return Decision(BehaviorKind.STOP, f"all lanes blocked ({why}) and no opposing lane: "
+                        "stop", base)
+    for lane in opp.lanes:
+        for o in world.in_lane(lane):
+            if o.s_front_m < -p.turn_area_behind_m:
+                continue  # behind the turn area (gone, or going away)
+            in_area = o.s_back_m < p.turn_area_ahead_m
+            approaching = o.moving and o.speed_mps < -p.static_speed_mps
+            if approaching:
+                t_in = max(o.s_back_m - p.turn_area_ahead_m, 0.0) / -o.speed_mps
+                if t_in < p.approach_clear_s:
+                    return Decision(BehaviorKind.WAIT,
+                                    f"all lanes blocked; {o.id} approaching in opposing lane "
+                                    f"{mlr[lane].lane} (in the turn area in {t_in:.1f} s): wait",
+                                    replace(base, mode=CimMode.WAIT), lead_id=o.id)
+            elif in_area:
+                return Decision(BehaviorKind.WAIT,
+                                f"all lanes blocked; {o.id} stands in the turn area on lane "
+                                f"{mlr[lane].lane}: wait", replace(base, mode=CimMode.WAIT))
+    kind = (BehaviorKind.U_TURN if opp.lateral_m >= 2.0 * p.min_turn_radius_m
+            else BehaviorKind.K_TURN)
+    same = mlr.same_direction(ego.lane)
+    right_of_me = same[same.index(ego.lane) + 1:]
+    width = (sum(mlr[j].width_m for j in same) + sum(mlr[j].width_m for j in opp.lanes))
+    ahead = min((o.s_back_m for j in same for o in world.in_lane(j)
+                 if o.s_back_m > 0.0), default=p.turn_area_ahead_m)
+    req = TurnaroundRequest(
+        kind=kind, lane=ego.lane, opposing_lane=opp.furthest, lateral_m=opp.lateral_m,
+        lanes_each_way=max(len(same), len(opp.lanes)), road_width_m=width,
+        space_ahead_m=max(min(ahead, p.turn_area_ahead_m) - p.turn_margin_m, 0.0),
+        space_behind_m=max(min(free_behind + p.rear_m, p.max_space_behind_m)
+                           - p.turn_margin_m, 0.0))
+    note = () if not right_of_me else (f"{len(right_of_me)} lane(s) right of the ego",)
+    return Decision(kind, f"all lanes blocked ({why}); opposing lanes clear: {kind.value} "
+                    f"(furthest opposing lane {opp.lateral_m:.1f} m "
+                    f"{'>=' if kind is BehaviorKind.U_TURN else '<'} 2 R_min "
+                    f"{2 * p.min_turn_radius_m:.1f} m)",
+                    replace(base, mode=CimMode.TURNAROUND, turn=kind, since_s=ego.t_s),
+                    target_lane=opp.furthest, signal=TurnSignal.LEFT, turnaround=req, notes=note)
+
+
+def reroute_request(mlr: MultiLaneRoute, st: CimState, beyond_m: float = 60.0) -> RerouteRequest:
+    """The blocked points (decision 7): on every same-direction lane of the blocked stretch,
+    the first waypoint at or past the blockage (no route can then drive through it) and the
+    ones within ``beyond_m`` after it."""
+    if st.blocked_lane is None or st.blocked_s_m is None:
+        return RerouteRequest((), ())
+    lane0 = mlr[st.blocked_lane]
+    x, y = lane0.polyline.point_at(st.blocked_s_m)
+    wps = []
+    lanes = []
+    for j in mlr.same_direction(st.blocked_lane):
+        poly = mlr[j].polyline
+        s = poly.project(x, y).s_m
+        ids = [w for w, sw in zip(poly.ids, poly.stations, strict=True)
+               if s - 1e-6 <= sw <= s + beyond_m]
+        if not ids:
+            after = [w for w, sw in zip(poly.ids, poly.stations, strict=True) if sw >= s]
+            ids = after[:1]
+        wps.extend(ids[:max(len(ids), 1)])
+        if mlr[j].lane is not None:
+            lanes.append(mlr[j].lane)
+    return RerouteRequest(tuple(dict.fromkeys(wps)), tuple(lanes))
+
+
+# ---- helpers ---------------------------------------------------------------------------------
+def station_on(mlr: MultiLaneRoute, lane_a: int, s_a_m: float, lane_b: int) -> float:
+    """The station on lane ``lane_b`` abreast station ``s_a_m`` of lane ``lane_a`` [m]."""
+    if lane_a == lane_b or mlr[lane_a].lane == mlr[lane_b].lane:
+        return s_a_m
+    x, y = mlr[lane_a].polyline.point_at(s_a_m)
+    return mlr[lane_b].polyline.project(x, y).s_m
+
+
+def _stretch_end_m(mlr: MultiLaneRoute, lane: int) -> float:
+    """Station where the lane's availability ends along the route in this road segment: the
+    end of its stretch, extended through later groups of the same visit holding the same
+    lane [m]."""
+    ml = mlr[lane]
+    end = ml.s_end_m
+    r: int | None = mlr.route_lane(lane)
+    while r is not None:
+        nxt = mlr[r].next
+        if nxt is None or mlr[nxt].visit != ml.visit:
+            break
+        same = [j for j in mlr.group(nxt) if mlr[j].lane == ml.lane]
+        if not same:
+            break
+        end = max(end, mlr[same[0]].s_end_m)
+        r = nxt
+    return end
+
+
+def lane_room_m(mlr: MultiLaneRoute, lane: int, s_m: float) -> float:
+    """Free distance [m] along same-direction lane ``lane`` from station ``s_m`` before the
+    route's exit from the road segment or the lane's end, whichever comes first (>= 0)."""
+    end = _stretch_end_m(mlr, lane) - s_m
+    return max(min(end, mlr.remaining_distance_m(lane, s_m)), 0.0)
+
+
+def room_to_exit(mlr: MultiLaneRoute, lane: int, s_m: float) -> float:
+    """Distance [m] from station ``s_m`` on ``lane`` to abreast the exit (>= 0)."""
+    return mlr.remaining_distance_m(lane, s_m)
+
+
+def same_lane(mlr: MultiLaneRoute, a: int, b: int) -> bool:
+    """Whether two MLR entries are the same RNDF lane (possibly in different groups)."""
+    return a == b or (mlr[a].lane is not None and mlr[a].lane == mlr[b].lane)
+
+
+def _home(mlr: MultiLaneRoute, ego: CimEgo, home: int) -> int | None:
+    """The home lane's MLR entry in the ego's current group (groups change along the road)."""
+    want = mlr[home].lane
+    return next((j for j in mlr.same_direction(ego.lane) if mlr[j].lane == want), None)
+
+
+def _nearest_ahead(objs: tuple[SeenObject, ...], p: CimParams) -> SeenObject | None:
+    ahead = [o for o in objs if o.s_back_m > 0.0 and o.s_back_m - p.front_m <= p.view_range_m]
+    return min(ahead, key=lambda o: o.s_back_m, default=None)
+
+
+def _first_in(objs: tuple[SeenObject, ...], lo_m: float, hi_m: float) -> SeenObject | None:
+    hits = [o for o in objs if o.s_front_m > lo_m and o.s_back_m < hi_m]
+    return min(hits, key=lambda o: o.s_back_m, default=None)
+
+
+def _side(mlr: MultiLaneRoute, a: int, b: int) -> Side:
+    same = mlr.same_direction(a)
+    return "right" if same.index(b) > same.index(a) else "left"
+
+
+def _signal(side: Side) -> TurnSignal:
+    return TurnSignal.LEFT if side == "left" else TurnSignal.RIGHT
+
+
+def _order(mlr: MultiLaneRoute, ego: CimEgo, to_lane: int, p: CimParams) -> LaneChangeOrder:
+    same = mlr.same_direction(ego.lane)
+    count = abs(same.index(to_lane) - same.index(ego.lane))
+    length = count * p.lane_change_m(ego.v_mps)
+    s_to = station_on(mlr, ego.lane, ego.s_m, to_lane)
+    return LaneChangeOrder(ego.lane, to_lane, _side(mlr, ego.lane, to_lane), count, ego.s_m,
+                           s_to + length)
+
+
+def _change(mlr: MultiLaneRoute, ego: CimEgo, to_lane: int | None, state: CimState,
+            reason: str, kind: BehaviorKind, p: CimParams) -> Decision:
+    if to_lane is not None:
+        to_lane = _home(mlr, ego, to_lane)
+    if to_lane is None:
+        return Decision(BehaviorKind.DRIVE_LANE, reason + " (target lane not beside: stay)",
+                        CimState(since_s=ego.t_s))
+    if to_lane == ego.lane:
+        return Decision(BehaviorKind.DRIVE_LANE, reason, state, target_lane=to_lane)
+    order = _order(mlr, ego, to_lane, p)
+    return Decision(kind, reason, state, target_lane=to_lane, signal=_signal(order.side),
+                    lane_change=order)

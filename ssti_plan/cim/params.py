@@ -1,0 +1,75 @@
+"""Settings of the CIM's decisions (frozen, SI units)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class CimParams:
+    """Margins and thresholds of the decisions.
+
+    front_m: rear axle to front bumper [m]; rear_m: rear axle to rear bumper [m];
+    width_m: vehicle width [m]; min_turn_radius_m: R_min [m] (U-turn rule: 2 R_min).
+    view_range_m: objects further ahead than this are not acted on [m].
+    static_speed_mps: a mover slower than this counts as stationary [m/s].
+    faster_margin_mps: a mover at least (desired - this) fast is "faster": carry on [m/s].
+    lane_change_time_s / min_lane_change_m: a lane change at v takes
+        max(min_lane_change_m, v * lane_change_time_s) metres (comfortable at speed, the
+        minimal one when slow) [s], [m].
+    obstacle_margin_m: the lane change must end this far before the obstacle's rear [m].
+    return_gap_m: the ego's rear bumper must be this far past the obstacle's front before
+        changing back in front of it [m]; merge_gap_m: when pulling back behind a mover, its
+        rear must be this far ahead of the ego's front bumper [m].
+    back_clear_m: a target lane must be free this far behind the ego's rear bumper [m].
+    exit_margin_m: the last lane change must end this far before the exit [m].
+    abort_speed_margin_mps: while aborting a pass, the ego stays this much slower than the
+        mover [m/s].
+    stopped_mps: standstill threshold [m/s].
+    backup_distance_m: how far to back up in front of a blockage [m]; backup_clear_m: kept
+        free behind the rear bumper after backing up [m]; max_space_behind_m: the most free
+        space behind the CIM reports for a turnaround [m].
+    approach_clear_s: an approaching mover in an opposing lane that reaches the turn area
+        within this is waited for [s]; turn_area_behind_m / turn_area_ahead_m: the turn area
+        along the road, from the ego's rear axle [m].
+    turn_margin_m: kept between the turnaround rectangle and the blockage [m].
+    pass_horizon_step_s: time step of the pass-window check against movers in the passing
+        lane [s].
+    """
+
+    front_m: float = 3.8
+    rear_m: float = 1.0
+    width_m: float = 2.0
+    min_turn_radius_m: float = 6.0
+    view_range_m: float = 60.0
+    static_speed_mps: float = 0.5
+    faster_margin_mps: float = 0.3
+    lane_change_time_s: float = 3.0
+    min_lane_change_m: float = 12.0
+    obstacle_margin_m: float = 2.0
+    return_gap_m: float = 6.0
+    merge_gap_m: float = 4.0
+    back_clear_m: float = 8.0
+    exit_margin_m: float = 5.0
+    abort_speed_margin_mps: float = 1.0
+    stopped_mps: float = 0.1
+    backup_distance_m: float = 6.0
+    backup_clear_m: float = 2.0
+    max_space_behind_m: float = 15.0
+    approach_clear_s: float = 8.0
+    turn_area_behind_m: float = 12.0
+    turn_area_ahead_m: float = 25.0
+    turn_margin_m: float = 1.0
+    pass_horizon_step_s: float = 0.25
+
+    def __post_init__(self) -> None:
+        for name, value in vars(self).items():
+            if not math.isfinite(value) or value < 0:
+                raise ValueError(f"CimParams.{name} must be finite and >= 0, got {value!r}")
+        if self.pass_horizon_step_s <= 0 or self.min_lane_change_m <= 0:
+            raise ValueError("CimParams.pass_horizon_step_s and min_lane_change_m must be > 0")
+
+    def lane_change_m(self, v_mps: float) -> float:
+        """Length of one lane change at speed ``v_mps`` [m]."""
+        return max(self.min_lane_change_m, abs(v_mps) * self.lane_change_time_s)
