@@ -1,0 +1,539 @@
+"""The FastAPI application: maps, missions, routes, maneuvers, vehicle sessions, simulations,
+health, and the web page at ``/`` (see docs/api.md for every endpoint).
+
+Errors: 422 with the field and the reason (an RNDF/MDF ParseError with its line), 404 for
+unknown ids, 409 for a session owned by another worker, 413 for an oversize body, 503 when a
+solver runs past ``service.solver_time_limit_s``, and a 500 only with a message. An infeasible
+maneuver or a missing route is a 200 with ``feasible``/``ok`` false and the reason.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import os
+import re
+import tempfile
+import traceback
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from fastapi import FastAPI, Request
+from fastapi.exceptions import RequestValidationError
+from fastapi.responses import FileResponse, HTMLResponse, JSONResponse, Response
+
+import rndf
+from rndf import ParseError
+from ssti_plan import __version__
+from ssti_plan.api import (
+    LaneChangeQuery,
+    ObjectState,
+    Planner,
+    PlannerError,
+    RouteOutcome,
+    TurnaroundQuery,
+    WorldState,
+)
+from ssti_plan.config import Config, ConfigError, default_config
+from ssti_plan.routing import Pose
+from ssti_plan.service import models as M
+from ssti_plan.service.limits import BodySizeLimit, SolverTimeout, run_limited
+from ssti_plan.service.sessions import NotFound, Store, WrongWorker
+
+log = logging.getLogger("ssti_plan.service")
+
+STATE_DIR_ENV = "SSTI_PLAN_STATE_DIR"
+"""The shared state directory of all workers (set by ``ssti-plan serve``)."""
+CONFIG_ENV = "SSTI_PLAN_CONFIG"
+"""A config YAML for worker processes started by uvicorn (set by ``ssti-plan serve``)."""
+SIM_FILES = ("run.json", "trace.csv", "obstacles.csv", "map.geojson", "run.png", "traces.png")
+_SAFE_ID = re.compile(r"^[A-Za-z0-9_-]{1,64}$")
+
+
+def _err(status: int, loc: list[str | int], msg: str, typ: str, **extra: Any) -> JSONResponse:
+    item = {"loc": loc, "msg": msg, "type": typ, **extra}
+    return JSONResponse({"detail": [item]}, status_code=status)
+
+
+def _check_id(kind: str, ident: str) -> str:
+    if not _SAFE_ID.match(ident):
+        raise NotFound(kind, ident)
+    return ident
+
+
+def _r(x: float) -> float:
+    return round(float(x), 3)
+
+
+def route_out(net: rndf.RoadNetwork, planner: Planner, out: RouteOutcome) -> M.RouteOut:
+    if not out.ok or out.route is None:
+        return M.RouteOut(ok=False, reason=out.reason)
+    r = out.route
+    g = planner.routes.graph
+    xy = [(_r(g.xy[g.index[n]][0]), _r(g.xy[g.index[n]][1])) for n in r.nodes]
+    legs = [M.LegOut(index=leg.index, from_id=str(leg.from_id), to_id=str(leg.to_id),
+                     checkpoint=leg.checkpoint, length_m=_r(leg.length_m),
+                     travel_time_s=_r(leg.travel_time_s), nodes=[str(n) for n in leg.nodes])
+            for leg in r.legs]
+    excluded = sorted(str(w) for w in r.excluded.node_ids()) if r.excluded else []
+    return M.RouteOut(ok=True, length_m=_r(r.length_m), travel_time_s=_r(r.travel_time_s),
+                      cost=_r(r.cost), nodes=[str(n) for n in r.nodes],
+                      kinds=[k.label for k in r.kinds], xy=xy, legs=legs, excluded=excluded,
+                      query_s=r.query_s)
+
+
+def geometry_out(mid: str, p: Planner) -> M.MapGeometryOut:
+    net = p.network
+    assert net is not None
+    info = p.map_info()
+    lanes, stops, cps, zones = [], [], [], []
+    default_w = p.config.map.default_lane_width_m
+    for lane in net.lanes():
+        lanes.append(M.LaneGeom(id=str(lane.id), width_m=lane.width_m or default_w,
+                                xy=[(_r(w.x_m), _r(w.y_m)) for w in lane.waypoints]))
+    for cp in net.checkpoints():
+        w = net.waypoint(cp.waypoint_id)
+        cps.append(M.CheckpointGeom(id=str(cp.waypoint_id), checkpoint=int(cp.checkpoint_id),
+                                    x_m=_r(w.x_m), y_m=_r(w.y_m)))
+    for lane in net.lanes():
+        for s in lane.stops:
+            w = net.waypoint(s)
+            stops.append(M.PointGeom(id=str(s), x_m=_r(w.x_m), y_m=_r(w.y_m)))
+    for z in net.zones:
+        zones.append(M.ZoneGeom(
+            id=str(z.id), perimeter=[(_r(w.x_m), _r(w.y_m)) for w in z.perimeter.points],
+            spots=[[(_r(w.x_m), _r(w.y_m)) for w in s.waypoints] for s in z.spots]))
+    g = p.routes.graph
+    nodes = [M.PointGeom(id=str(n), x_m=_r(x), y_m=_r(y))
+             for n, (x, y) in zip(g.ids, g.xy.tolist(), strict=True)]
+    return M.MapGeometryOut(id=mid, bounds_m=info.bounds_m, lanes=lanes, stops=stops,
+                            checkpoints=cps, zones=zones, nodes=nodes)
+
+
+def _stretch_xy(xy: np.ndarray, stations: np.ndarray, s0_m: float, s1_m: float
+                ) -> list[tuple[float, float]]:
+    """The polyline between stations s0 and s1 [m] (inclusive ends, interpolated)."""
+    xy = np.asarray(xy, dtype=float)
+    st = np.asarray(stations, dtype=float)
+    if len(xy) < 2:
+        return [tuple(p) for p in xy.tolist()]
+    lo, hi = sorted((float(s0_m), float(s1_m)))
+    lo, hi = max(lo, float(st[0])), min(hi, float(st[-1]))
+    inner = (st > lo) & (st < hi)
+    ss = np.concatenate([[lo], st[inner], [hi]])
+    pts = np.column_stack([np.interp(ss, st, xy[:, 0]), np.interp(ss, st, xy[:, 1])])
+    return [(float(x), float(y)) for x, y in pts]
+
+
+def _num(x: float | None) -> float | None:
+    return M.finite(x)
+
+
+def create_app(config: Config | None = None, state_dir: str | Path | None = None) -> FastAPI:
+    """The application. ``config``: the effective config (default: ``$SSTI_PLAN_CONFIG`` or
+    the package defaults); ``state_dir``: shared by all workers (default
+    ``$SSTI_PLAN_STATE_DIR`` or a fresh temporary directory)."""
+    if config is None:
+        from ssti_plan.config import load_config
+
+        path = os.environ.get(CONFIG_ENV)
+        config = load_config(path).config if path else default_config()
+    sd = Path(state_dir or os.environ.get(STATE_DIR_ENV) or tempfile.mkdtemp(prefix="ssti-"))
+    store = Store(config, sd)
+    limits = config.service
+    app = FastAPI(title="ssti-plan", version=__version__,
+                  description="SSTI urban motion planner: routing, MLR, maneuvers, vehicle "
+                              "sessions, simulations. See docs/api.md.")
+    app.state.store = store
+
+    # ---- error handling --------------------------------------------------------------------
+    @app.exception_handler(RequestValidationError)
+    async def _validation(_: Request, exc: RequestValidationError) -> JSONResponse:
+        items = []
+        for e in exc.errors():
+            items.append({"loc": [str(x) if not isinstance(x, int) else x for x in e["loc"]],
+                          "msg": str(e["msg"]), "type": str(e["type"])})
+        return JSONResponse({"detail": items}, status_code=422)
+
+    @app.exception_handler(ParseError)
+    async def _parse(_: Request, exc: ParseError) -> JSONResponse:
+        return _err(422, ["body"], exc.message, "parse_error", line=exc.line, file=exc.file)
+
+    @app.exception_handler(PlannerError)
+    async def _planner(_: Request, exc: PlannerError) -> JSONResponse:
+        return _err(422, ["body", exc.field or "body"], str(exc), "value_error")
+
+    @app.exception_handler(ConfigError)
+    async def _config(_: Request, exc: ConfigError) -> JSONResponse:
+        return _err(422, ["body", "scenario"], str(exc), "config_error")
+
+    @app.exception_handler(NotFound)
+    async def _nf(_: Request, exc: NotFound) -> JSONResponse:
+        return _err(404, ["path", exc.kind], str(exc), "not_found")
+
+    @app.exception_handler(WrongWorker)
+    async def _ww(_: Request, exc: WrongWorker) -> JSONResponse:
+        return _err(409, ["path", "session"], str(exc), "wrong_worker")
+
+    @app.exception_handler(SolverTimeout)
+    async def _timeout(_: Request, exc: SolverTimeout) -> JSONResponse:
+        return _err(503, ["body"], str(exc), "solver_time_limit")
+
+    @app.exception_handler(OverflowError)
+    async def _busy(_: Request, exc: OverflowError) -> JSONResponse:
+        return _err(429, ["body"], str(exc), "too_many")
+
+    @app.exception_handler(Exception)
+    async def _any(_: Request, exc: Exception) -> JSONResponse:
+        log.error("unhandled error: %s", "".join(traceback.format_exception(exc)))
+        return _err(500, ["server"], f"internal error: {type(exc).__name__}: {exc}",
+                    "internal_error")
+
+    # ---- health, web -----------------------------------------------------------------------
+    @app.get("/api/health", response_model=M.HealthOut, tags=["health"])
+    async def health() -> M.HealthOut:
+        return M.HealthOut(status="ok", version=__version__, worker_pid=store.pid,
+                           maps_loaded=store.n_maps, sessions=store.n_sessions,
+                           simulations=store.n_simulations)
+
+    web = resources.files("ssti_plan.web")
+
+    @app.get("/", response_class=HTMLResponse, include_in_schema=False)
+    async def index() -> HTMLResponse:
+        return HTMLResponse(web.joinpath("index.html").read_text("utf-8"))
+
+    @app.get("/static/{name}", include_in_schema=False)
+    async def static(name: str) -> Response:
+        types = {".js": "text/javascript", ".css": "text/css"}
+        suffix = Path(name).suffix
+        if not re.fullmatch(r"[a-z_]+\.(js|css)", name) or not web.joinpath(name).is_file():
+            raise NotFound("file", name)
+        return Response(web.joinpath(name).read_text("utf-8"), media_type=types[suffix])
+
+    # ---- maps ------------------------------------------------------------------------------
+    @app.get("/api/maps/builtin", response_model=list[str], tags=["maps"])
+    async def builtin_maps() -> list[str]:
+        return [n for n in rndf.builtin_names() if "mdf" not in n]
+
+    def _map_out(mid: str, p: Planner) -> M.MapOut:
+        i = p.map_info()
+        return M.MapOut(id=mid, name=i.name, segments=i.segments, lanes=i.lanes, zones=i.zones,
+                        waypoints=i.waypoints, checkpoints=i.checkpoints, bounds_m=i.bounds_m)
+
+    @app.post("/api/maps", response_model=M.MapOut, status_code=201, tags=["maps"])
+    async def add_map(body: M.MapIn) -> M.MapOut:
+        if body.builtin is not None and body.builtin not in rndf.builtin_names():
+            return _err(422, ["body", "builtin"], f"unknown built-in map {body.builtin!r}; "
+                        f"known: {', '.join(rndf.builtin_names())}", "value_error")
+        if body.builtin is not None and "mdf" in body.builtin:
+            return _err(422, ["body", "builtin"], f"{body.builtin!r} is an MDF, not a map",
+                        "value_error")
+        mid, p = store.add_map(body.builtin, body.rndf, body.name)
+        return _map_out(mid, p)
+
+    @app.get("/api/maps/{map_id}", response_model=M.MapOut, tags=["maps"])
+    async def get_map(map_id: str) -> M.MapOut:
+        slot = store.map_slot(_check_id("map", map_id))
+        return _map_out(map_id, slot.planner)
+
+    @app.get("/api/maps/{map_id}/geometry", response_model=M.MapGeometryOut, tags=["maps"])
+    async def map_geometry(map_id: str) -> M.MapGeometryOut:
+        slot = store.map_slot(_check_id("map", map_id))
+        with slot.lock:
+            return geometry_out(map_id, slot.planner)
+
+    # ---- missions --------------------------------------------------------------------------
+    @app.post("/api/maps/{map_id}/missions", response_model=M.MissionOut, status_code=201,
+              tags=["missions"])
+    async def add_mission(map_id: str, body: M.MissionIn) -> M.MissionOut:
+        _check_id("map", map_id)
+        if body.builtin is not None and body.builtin not in rndf.builtin_names():
+            return _err(422, ["body", "builtin"], f"unknown built-in MDF {body.builtin!r}",
+                        "value_error")
+        sid, cps = store.add_mission(map_id, body.builtin, body.mdf, body.checkpoints, body.name)
+        return M.MissionOut(id=sid, map_id=map_id, checkpoints=list(cps))
+
+    @app.get("/api/missions/{mission_id}", response_model=M.MissionOut, tags=["missions"])
+    async def get_mission(mission_id: str) -> M.MissionOut:
+        spec = store.mission_spec(_check_id("mission", mission_id))
+        slot = store.mission_slot(mission_id)
+        return M.MissionOut(id=mission_id, map_id=spec["map_id"],
+                            checkpoints=list(slot.planner.checkpoints))
+
+    @app.post("/api/missions/{mission_id}/route", response_model=M.RouteOut, tags=["routes"])
+    async def mission_route(mission_id: str, body: M.MissionRouteIn) -> M.RouteOut:
+        slot = store.mission_slot(_check_id("mission", mission_id))
+        with slot.lock:
+            p = slot.planner
+            out = p.mission(body.start, body.exclude)
+            return route_out(p.network, p, out)
+
+    # ---- routes ----------------------------------------------------------------------------
+    def _route_slot(map_id: str, mission_id: str | None):
+        _check_id("map", map_id)
+        if mission_id is None:
+            return store.map_slot(map_id)
+        spec = store.mission_spec(_check_id("mission", mission_id))
+        if spec["map_id"] != map_id:
+            raise PlannerError(f"mission {mission_id} belongs to map {spec['map_id']}, "
+                               f"not {map_id}", "mission_id")
+        return store.mission_slot(mission_id)
+
+    def _start(body: M.RouteIn) -> Any:
+        if isinstance(body.start, M.PoseIn):
+            return Pose(body.start.x_m, body.start.y_m, body.start.yaw_rad)
+        return body.start
+
+    @app.post("/api/maps/{map_id}/routes", response_model=M.RouteOut, tags=["routes"])
+    async def route(map_id: str, body: M.RouteIn) -> M.RouteOut:
+        slot = _route_slot(map_id, body.mission_id)
+        with slot.lock:
+            p = slot.planner
+            out = p.route(body.goal, _start(body), body.exclude)
+            return route_out(p.network, p, out)
+
+    @app.post("/api/maps/{map_id}/mlr", response_model=M.MlrOut, tags=["routes"])
+    async def mlr(map_id: str, body: M.RouteIn) -> M.MlrOut:
+        slot = _route_slot(map_id, body.mission_id)
+        with slot.lock:
+            p = slot.planner
+            out = p.route(body.goal, _start(body), body.exclude)
+            ro = route_out(p.network, p, out)
+            if not out.ok:
+                return M.MlrOut(route=ro, lanes=[])
+            m = p.mlr(out.route)
+            lanes = []
+            for ln in m.lanes:
+                pts = _stretch_xy(ln.polyline.xy, ln.polyline.stations, ln.s_start_m,
+                                  ln.s_end_m)
+                lanes.append(M.MlrLaneOut(
+                    index=ln.index, group=ln.group,
+                    lane=None if ln.lane is None else str(ln.lane), zone=ln.zone, role=ln.role,
+                    s_start_m=_r(ln.s_start_m), s_end_m=_r(ln.s_end_m), left=ln.left,
+                    right=ln.right, opposing=list(ln.opposing), next=ln.next, prev=ln.prev,
+                    xy=[(_r(x), _r(y)) for x, y in pts]))
+            return M.MlrOut(route=ro, lanes=lanes)
+
+    # ---- maneuvers -------------------------------------------------------------------------
+    def _traj(tr: Any) -> list[list[float]]:
+        if tr is None:
+            return []
+        return [[round(v, 4) for v in row] for row in tr.to_list()]
+
+    @app.post("/api/maneuvers/lane-change", response_model=M.ManeuverOut, tags=["maneuvers"])
+    async def lane_change(body: M.LaneChangeIn) -> M.ManeuverOut:
+        q = LaneChangeQuery(body.speed_mps, body.lane_width_m, body.direction, body.obstacle_s_m)
+
+        def solve() -> M.ManeuverOut:
+            with store.maneuver_lock:
+                plan = store.maneuvers.planner.plan_lane_change(q)
+            res = plan.result
+            return M.ManeuverOut(
+                kind="lane_change", feasible=plan.feasible, status=res.status.value,
+                reason="" if plan.feasible else res.message or res.status.value,
+                length_m=_num(plan.length_m), duration_s=_num(plan.duration_s),
+                solve_time_s=res.solve_time_s,
+                trajectory=_traj(res.trajectory) if plan.feasible else [])
+
+        return await run_limited(solve, limits.solver_time_limit_s, "lane change")
+
+    @app.post("/api/maneuvers/turnaround", response_model=M.ManeuverOut, tags=["maneuvers"])
+    async def turnaround(body: M.TurnaroundIn) -> M.ManeuverOut:
+        from maneuvers import Box
+
+        try:
+            boxes = tuple(Box(b.x_min_m, b.y_min_m, b.x_max_m, b.y_max_m) for b in body.obstacles)
+        except ValueError as exc:
+            raise PlannerError(str(exc), "obstacles") from None
+        q = TurnaroundQuery(body.road_width_m, body.lanes_each_way, body.space_ahead_m,
+                            body.space_behind_m, boxes)
+
+        def solve() -> M.ManeuverOut:
+            with store.maneuver_lock:
+                res = store.maneuvers.planner.plan_turnaround(q)
+            tr = res.trajectory
+            return M.ManeuverOut(
+                kind=res.kind.value, feasible=res.feasible, status=res.result.status.value,
+                reason=res.reason, length_m=_num(tr.length_m) if tr is not None else None,
+                duration_s=_num(tr.duration_s) if tr is not None else None, cusps=res.cusps,
+                solve_time_s=res.solve_time_s, trajectory=_traj(tr))
+
+        return await run_limited(solve, limits.solver_time_limit_s, "turnaround")
+
+    # ---- vehicle sessions ------------------------------------------------------------------
+    @app.post("/api/sessions", response_model=M.SessionOut, status_code=201, tags=["sessions"])
+    async def add_session(body: M.SessionIn) -> M.SessionOut:
+        slot = _route_slot(body.map_id, body.mission_id)
+        with slot.lock:
+            base = slot.planner
+            if body.goal is not None:
+                out = base.route(body.goal, body.start)
+            else:
+                out = base.mission(body.start)
+            ro = route_out(base.network, base, out)
+        if not out.ok or out.route is None:
+            return _err(422, ["body", "goal"], f"no route: {out.reason}", "no_route")
+        p = Planner(store.config, map=base.network)
+        if base.mission_spec is not None:
+            p.load_mission(base.mission_spec)
+        p._routes = base.routes  # the graph is read-only once built: share it
+        p.start_drive(out.route)
+        sess = store.add_session(p)
+        sess.map_id = body.map_id
+        run0 = p._drive.plan.runs[0].path  # type: ignore[union-attr]
+        x, y, yaw, _ = run0.sample(0.0)
+        return M.SessionOut(id=sess.id, map_id=body.map_id, route=ro,
+                            start_pose=(_r(x), _r(y), round(float(yaw), 5)))
+
+    @app.post("/api/sessions/{session_id}/step", response_model=M.StepOut, tags=["sessions"])
+    async def step(session_id: str, body: M.StepIn) -> M.StepOut:
+        sess = store.session(_check_id("session", session_id))
+        objs = tuple(ObjectState(o.id, o.x_m, o.y_m, o.yaw_rad, o.length_m, o.width_m,
+                                 o.vx_mps, o.vy_mps) for o in body.objects)
+        w = WorldState(body.t_s, body.x_m, body.y_m, body.yaw_rad, body.v_mps, body.accel_mps2,
+                       body.steer_rad, objs, body.dt_s)
+        with sess.slot.lock:
+            r = sess.slot.planner.step(w)
+            sess.steps += 1
+            n = sess.steps
+        c = r.command
+        return M.StepOut(
+            session_id=session_id, step=n, behavior=r.behavior,
+            command=M.CommandOut(steer_rad=c.steer_rad, accel_mps2=c.accel_mps2, gear=c.gear,
+                                 turn_signal=c.turn_signal, source=c.source),
+            trajectory=[(_r(a), _r(b), round(yw, 5), _r(v)) for a, b, yw, v in r.trajectory],
+            lead_id=r.lead_id, lead_gap_m=_num(r.lead_gap_m), progress_m=r.progress_m,
+            lateral_error_m=r.lateral_error_m, events=list(r.events),
+            checkpoints_reached=list(r.checkpoints_reached), done=r.done)
+
+    @app.delete("/api/sessions/{session_id}", status_code=204, tags=["sessions"])
+    async def drop_session(session_id: str) -> Response:
+        store.drop_session(_check_id("session", session_id))
+        return Response(status_code=204)
+
+    # ---- simulations -----------------------------------------------------------------------
+    def _scenario(body: M.SimulationIn) -> tuple[Any, Path | None]:
+        from ssti_plan.sim.scenario import parse_scenario
+
+        if body.builtin is not None:
+            pkg = resources.files("ssti_plan.scenarios")
+            f = pkg.joinpath(f"{body.builtin}.yaml")
+            if not f.is_file():
+                names = sorted(p.name[:-5] for p in pkg.iterdir() if p.name.endswith(".yaml"))
+                raise PlannerError(f"unknown built-in scenario {body.builtin!r}; known: "
+                                   f"{', '.join(names)}", "builtin")
+            text = f.read_text("utf-8")
+        else:
+            text = body.scenario or ""
+        return parse_scenario(text, "scenario"), None
+
+    def _resolve_sources(sc: Any, d: Path) -> Any:
+        """Scenario map/mission: built-in names, or ids uploaded to this service (written
+        into the run directory). A path is refused (no server-side paths from clients)."""
+        upd: dict[str, Any] = {}
+        if sc.map not in rndf.builtin_names():
+            spec = store.map_spec(sc.map) if _SAFE_ID.match(sc.map) else None
+            if spec is None:
+                raise PlannerError(f"scenario map {sc.map!r}: give a built-in map or a map id",
+                                   "scenario.map")
+            if spec.get("builtin"):
+                upd["map"] = spec["builtin"]
+            else:
+                (d / "map.rndf").write_text(spec["rndf"], "utf-8")
+                upd["map"] = "map.rndf"
+        if isinstance(sc.mission, str) and sc.mission not in rndf.builtin_names():
+            ms = store.mission_spec(sc.mission) if _SAFE_ID.match(sc.mission) else None
+            if ms is None:
+                raise PlannerError(f"scenario mission {sc.mission!r}: give a built-in MDF, a "
+                                   "mission id or a checkpoint list", "scenario.mission")
+            if ms.get("builtin"):
+                upd["mission"] = ms["builtin"]
+            elif ms.get("mdf"):
+                (d / "mission.mdf").write_text(ms["mdf"], "utf-8")
+                upd["mission"] = "mission.mdf"
+            else:
+                upd["mission"] = tuple(ms["checkpoints"])
+        return sc.model_copy(update=upd) if upd else sc
+
+    @app.post("/api/simulations", response_model=M.SimulationOut, status_code=202,
+              tags=["simulations"])
+    async def start_simulation(body: M.SimulationIn) -> M.SimulationOut:
+        try:
+            sc, _ = _scenario(body)
+        except ConfigError as exc:
+            return _err(422, ["body", "scenario"], str(exc), "scenario_error")
+        sim_id, d = store.new_sim()
+        try:
+            sc = _resolve_sources(sc, d)
+        except (PlannerError, NotFound) as exc:
+            store.set_status(d, "failed", error=str(exc))
+            return _err(422, ["body", "scenario"], str(exc), "scenario_error")
+        images = body.images
+
+        def work() -> None:
+            from ssti_plan.sim.record import write_outputs
+
+            store.set_status(d, "running")
+            try:
+                p = Planner(store.config)
+                result = p.simulate(sc, base_dir=d)
+                doc = result.to_json()
+                if images:
+                    write_outputs(result, d / "out")
+                else:
+                    (d / "out").mkdir(exist_ok=True)
+                    import json
+
+                    (d / "out" / "run.json").write_text(json.dumps(doc, indent=2), "utf-8")
+                np.save(d / "path.npy", result.trace[:, 1:3] if len(result.trace) else
+                        np.zeros((0, 2)))
+                files = sorted(f.name for f in (d / "out").iterdir())
+                store.set_status(d, "done", result=doc, files=files)
+            except Exception as exc:  # a failed run is a status, reported to the poller
+                log.error("simulation %s failed: %s", sim_id, traceback.format_exc())
+                store.set_status(d, "failed", error=f"{type(exc).__name__}: {exc}")
+
+        store.submit(work)
+        return M.SimulationOut(id=sim_id, status="queued")
+
+    @app.get("/api/simulations/{sim_id}", response_model=M.SimulationOut, tags=["simulations"])
+    async def get_simulation(sim_id: str) -> M.SimulationOut:
+        st = store.status(_check_id("simulation", sim_id))
+        return M.SimulationOut(id=sim_id, status=st.get("status", "failed"),
+                               error=st.get("error", ""), result=st.get("result"),
+                               files=st.get("files", []))
+
+    @app.get("/api/simulations/{sim_id}/path", response_model=M.PathOut, tags=["simulations"])
+    async def sim_path(sim_id: str) -> M.PathOut:
+        d = store.sim_dir(_check_id("simulation", sim_id))
+        f = d / "path.npy"
+        if not f.is_file():
+            raise NotFound("finished simulation", sim_id)
+        xy = np.load(f)
+        step = max(1, len(xy) // 4000)
+        return M.PathOut(id=sim_id, xy=[(_r(x), _r(y)) for x, y in xy[::step].tolist()
+                                        if math.isfinite(x) and math.isfinite(y)])
+
+    @app.get("/api/simulations/{sim_id}/files/{name}", tags=["simulations"],
+             responses={200: {"content": {"application/json": {}, "image/png": {},
+                                          "text/csv": {}}}})
+    async def sim_file(sim_id: str, name: str) -> FileResponse:
+        d = store.sim_dir(_check_id("simulation", sim_id))
+        if name not in SIM_FILES or not (d / "out" / name).is_file():
+            raise NotFound("simulation file", name)
+        return FileResponse(d / "out" / name)
+
+    @app.on_event("shutdown")
+    async def _close() -> None:
+        store.close()
+
+    app.add_middleware(BodySizeLimit, max_bytes=limits.max_body_bytes)
+    return app
+
+
+def app_factory() -> FastAPI:
+    """Factory for ``uvicorn --factory ssti_plan.service.app:app_factory`` (workers read the
+    config and the state directory from the environment)."""
+    return create_app()

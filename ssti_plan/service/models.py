@@ -1,0 +1,408 @@
+"""Request and response bodies of the HTTP service (pydantic; the OpenAPI schema comes from
+these). Every quantity is SI with its unit in the field name; unknown fields are rejected."""
+
+from __future__ import annotations
+
+import math
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+
+WP_PATTERN = r"^\d+\.\d+\.\d+$"
+"""A waypoint id ``segment.lane.waypoint`` (``zone.0.k`` perimeter, ``zone.spot.k`` spot)."""
+EXCL_PATTERN = r"^\d+\.\d+\.\d+(-\d+\.\d+\.\d+)?$"
+"""A waypoint id or a lane stretch ``1.2.3-1.2.5``."""
+ID_PATTERN = r"^[A-Za-z0-9_-]{1,64}$"
+
+MAX_LIST = 10_000
+
+
+class Body(BaseModel):
+    """Base of every request body: unknown fields rejected, floats must be finite."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class Out(BaseModel):
+    """Base of every response body."""
+
+    model_config = ConfigDict(frozen=True)
+
+
+def fin(default: float | None = ..., **kw: object):  # type: ignore[assignment]
+    """A finite float field (NaN / inf rejected with 422)."""
+    return Field(default, allow_inf_nan=False, **kw)  # type: ignore[arg-type]
+
+
+# ---- errors --------------------------------------------------------------------------------
+class ErrorItem(Out):
+    """One problem: where (``loc``: body/field path), the reason, a type code; for an RNDF or
+    MDF parse error the 1-based ``line`` and the ``file`` name."""
+
+    loc: list[str | int]
+    msg: str
+    type: str
+    line: int | None = None
+    file: str | None = None
+
+
+class ErrorOut(Out):
+    """The body of every 4xx/5xx answer."""
+
+    detail: list[ErrorItem] | str
+
+
+# ---- health --------------------------------------------------------------------------------
+class HealthOut(Out):
+    status: Literal["ok"]
+    version: str
+    worker_pid: int
+    maps_loaded: int
+    sessions: int
+    simulations: int
+
+
+# ---- maps and missions ---------------------------------------------------------------------
+class MapIn(Body):
+    """A map: exactly one of ``builtin`` (a built-in name) or ``rndf`` (RNDF text). The
+    service never reads a server-side path."""
+
+    builtin: str | None = Field(None, min_length=1, max_length=64)
+    rndf: str | None = Field(None, min_length=1)
+    name: str = Field("upload.rndf", min_length=1, max_length=128,
+                      description="file name used in parse errors")
+
+    @model_validator(mode="after")
+    def _one(self) -> MapIn:
+        if (self.builtin is None) == (self.rndf is None):
+            raise ValueError("give exactly one of builtin or rndf")
+        return self
+
+
+class MapOut(Out):
+    id: str
+    name: str
+    segments: int
+    lanes: int
+    zones: int
+    waypoints: int
+    checkpoints: int
+    bounds_m: tuple[float, float, float, float]
+
+
+class LaneGeom(Out):
+    id: str
+    width_m: float
+    xy: list[tuple[float, float]]
+
+
+class PointGeom(Out):
+    id: str
+    x_m: float
+    y_m: float
+
+
+class CheckpointGeom(PointGeom):
+    checkpoint: int
+
+
+class ZoneGeom(Out):
+    id: str
+    perimeter: list[tuple[float, float]]
+    spots: list[list[tuple[float, float]]]
+
+
+class MapGeometryOut(Out):
+    """What the web page draws: lanes (waypoint polylines), stop signs, checkpoints, zones,
+    and every routable node (for picking a destination)."""
+
+    id: str
+    bounds_m: tuple[float, float, float, float]
+    lanes: list[LaneGeom]
+    stops: list[PointGeom]
+    checkpoints: list[CheckpointGeom]
+    zones: list[ZoneGeom]
+    nodes: list[PointGeom]
+
+
+class MissionIn(Body):
+    """A mission: exactly one of ``builtin`` (built-in MDF name), ``mdf`` (MDF text) or
+    ``checkpoints`` (checkpoint numbers in order)."""
+
+    builtin: str | None = Field(None, min_length=1, max_length=64)
+    mdf: str | None = Field(None, min_length=1)
+    checkpoints: list[int] | None = Field(None, min_length=1, max_length=MAX_LIST)
+    name: str = Field("upload.mdf", min_length=1, max_length=128)
+
+    @model_validator(mode="after")
+    def _one(self) -> MissionIn:
+        if sum(x is not None for x in (self.builtin, self.mdf, self.checkpoints)) != 1:
+            raise ValueError("give exactly one of builtin, mdf or checkpoints")
+        return self
+
+    @field_validator("checkpoints")
+    @classmethod
+    def _positive(cls, v: list[int] | None) -> list[int] | None:
+        if v is not None and any(c < 1 for c in v):
+            raise ValueError("checkpoint numbers are >= 1")
+        return v
+
+
+class MissionOut(Out):
+    id: str
+    map_id: str
+    checkpoints: list[int]
+
+
+# ---- routes --------------------------------------------------------------------------------
+class PoseIn(Body):
+    """A start pose in the map's local frame: x east, y north [m], yaw from +x [rad]."""
+
+    x_m: float = fin(ge=-1e7, le=1e7)
+    y_m: float = fin(ge=-1e7, le=1e7)
+    yaw_rad: float = fin(ge=-100.0, le=100.0)
+
+
+class RouteIn(Body):
+    """A route query: ``goal`` waypoint; ``start`` a waypoint id or a pose (default: the
+    mission's first checkpoint when ``mission_id`` is given); ``exclude`` blocked waypoints or
+    lane stretches (a reroute)."""
+
+    goal: str = Field(..., pattern=WP_PATTERN)
+    start: str | PoseIn | None = None
+    exclude: list[str] = Field(default_factory=list, max_length=MAX_LIST)
+    mission_id: str | None = Field(None, pattern=ID_PATTERN)
+
+    @field_validator("start")
+    @classmethod
+    def _start(cls, v: str | PoseIn | None) -> str | PoseIn | None:
+        import re
+
+        if isinstance(v, str) and not re.match(WP_PATTERN, v):
+            raise ValueError(f"{v!r} is not a waypoint id like 1.2.3")
+        return v
+
+    @field_validator("exclude")
+    @classmethod
+    def _excl(cls, v: list[str]) -> list[str]:
+        import re
+
+        for x in v:
+            if not re.match(EXCL_PATTERN, x):
+                raise ValueError(f"{x!r} is not a waypoint id (1.2.3) or lane stretch "
+                                 "(1.2.3-1.2.5)")
+        return v
+
+
+class MissionRouteIn(Body):
+    """Route the mission's checkpoints in order (optionally from ``start``, avoiding
+    ``exclude``)."""
+
+    start: str | None = Field(None, pattern=WP_PATTERN)
+    exclude: list[str] = Field(default_factory=list, max_length=MAX_LIST)
+
+    _excl = field_validator("exclude")(RouteIn._excl.__func__)  # type: ignore[attr-defined]
+
+
+class LegOut(Out):
+    index: int
+    from_id: str
+    to_id: str
+    checkpoint: int | None
+    length_m: float
+    travel_time_s: float
+    nodes: list[str]
+
+
+class RouteOut(Out):
+    """A routing answer. ``ok`` false (HTTP 200) when no route exists, with the reason."""
+
+    ok: bool
+    reason: str = ""
+    length_m: float | None = None
+    travel_time_s: float | None = None
+    cost: float | None = None
+    nodes: list[str] = Field(default_factory=list)
+    kinds: list[str] = Field(default_factory=list)
+    xy: list[tuple[float, float]] = Field(default_factory=list,
+                                          description="node positions, local frame [m]")
+    legs: list[LegOut] = Field(default_factory=list)
+    excluded: list[str] = Field(default_factory=list)
+    query_s: float = 0.0
+
+
+class MlrLaneOut(Out):
+    index: int
+    group: int
+    lane: str | None
+    zone: int | None
+    role: str
+    s_start_m: float
+    s_end_m: float
+    left: int | None
+    right: int | None
+    opposing: list[int]
+    next: int | None
+    prev: int | None
+    xy: list[tuple[float, float]]
+
+
+class MlrOut(Out):
+    route: RouteOut
+    lanes: list[MlrLaneOut]
+
+
+# ---- maneuvers -----------------------------------------------------------------------------
+class LaneChangeIn(Body):
+    speed_mps: float = fin(gt=0.0, le=40.0)
+    lane_width_m: float = fin(gt=1.0, le=10.0)
+    direction: Literal["left", "right"]
+    obstacle_s_m: float | None = fin(None, gt=0.0, le=500.0)
+
+
+class BoxIn(Body):
+    x_min_m: float = fin()
+    y_min_m: float = fin()
+    x_max_m: float = fin()
+    y_max_m: float = fin()
+
+    @model_validator(mode="after")
+    def _order(self) -> BoxIn:
+        if not (self.x_min_m < self.x_max_m and self.y_min_m < self.y_max_m):
+            raise ValueError("a box needs x_min_m < x_max_m and y_min_m < y_max_m")
+        return self
+
+
+class TurnaroundIn(Body):
+    road_width_m: float = fin(gt=2.0, le=60.0)
+    lanes_each_way: int = Field(1, ge=1, le=6)
+    space_ahead_m: float = fin(30.0, gt=0.0, le=500.0)
+    space_behind_m: float = fin(10.0, gt=0.0, le=500.0)
+    obstacles: list[BoxIn] = Field(default_factory=list, max_length=2)
+
+
+class ManeuverOut(Out):
+    """A maneuver answer. ``feasible`` false (HTTP 200) with ``status`` and ``reason`` when
+    none exists. trajectory rows: t [s], x [m], y [m], yaw [rad], v [m/s], steer [rad]."""
+
+    kind: str
+    feasible: bool
+    status: str
+    reason: str = ""
+    length_m: float | None = None
+    duration_s: float | None = None
+    cusps: int | None = None
+    solve_time_s: float
+    trajectory: list[list[float]] = Field(default_factory=list)
+
+
+# ---- vehicle sessions ----------------------------------------------------------------------
+class SessionIn(Body):
+    """A vehicle session drives one route: the mission (``mission_id``) or ``start`` ->
+    ``goal`` on ``map_id``."""
+
+    map_id: str = Field(..., pattern=ID_PATTERN)
+    mission_id: str | None = Field(None, pattern=ID_PATTERN)
+    start: str | None = Field(None, pattern=WP_PATTERN)
+    goal: str | None = Field(None, pattern=WP_PATTERN)
+
+    @model_validator(mode="after")
+    def _what(self) -> SessionIn:
+        if self.mission_id is None and (self.start is None or self.goal is None):
+            raise ValueError("give mission_id, or both start and goal")
+        return self
+
+
+class SessionOut(Out):
+    id: str
+    map_id: str
+    route: RouteOut
+    start_pose: tuple[float, float, float] = Field(
+        ..., description="x [m], y [m], yaw [rad] where the route starts")
+
+
+class ObjectIn(Body):
+    id: str = Field(..., min_length=1, max_length=64)
+    x_m: float = fin(ge=-1e7, le=1e7)
+    y_m: float = fin(ge=-1e7, le=1e7)
+    yaw_rad: float = fin(0.0, ge=-100.0, le=100.0)
+    length_m: float = fin(4.5, gt=0.0, le=50.0)
+    width_m: float = fin(1.8, gt=0.0, le=10.0)
+    vx_mps: float = fin(0.0, ge=-100.0, le=100.0)
+    vy_mps: float = fin(0.0, ge=-100.0, le=100.0)
+
+
+class StepIn(Body):
+    """The ego state (rear axle, local frame) and the objects around it."""
+
+    t_s: float = fin(ge=0.0)
+    x_m: float = fin(ge=-1e7, le=1e7)
+    y_m: float = fin(ge=-1e7, le=1e7)
+    yaw_rad: float = fin(ge=-100.0, le=100.0)
+    v_mps: float = fin(ge=-20.0, le=80.0)
+    accel_mps2: float = fin(0.0, ge=-30.0, le=30.0)
+    steer_rad: float = fin(0.0, ge=-1.6, le=1.6)
+    dt_s: float | None = fin(None, gt=0.0, le=1.0)
+    objects: list[ObjectIn] = Field(default_factory=list, max_length=1000)
+
+
+class CommandOut(Out):
+    steer_rad: float
+    accel_mps2: float
+    gear: str
+    turn_signal: str
+    source: str
+
+
+class StepOut(Out):
+    session_id: str
+    step: int
+    behavior: str
+    command: CommandOut
+    trajectory: list[tuple[float, float, float, float]] = Field(
+        ..., description="rows x [m], y [m], yaw [rad], speed cap [m/s] ahead")
+    lead_id: str | None
+    lead_gap_m: float | None
+    progress_m: float
+    lateral_error_m: float
+    events: list[tuple[float, str, str, str]]
+    checkpoints_reached: list[str]
+    done: bool
+
+
+# ---- simulations ---------------------------------------------------------------------------
+class SimulationIn(Body):
+    """Start a closed-loop simulation: ``builtin`` (a packaged scenario name, e.g.
+    ``default`` or ``follow_lead``) or ``scenario`` (scenario YAML/JSON text). The scenario's
+    map is a built-in name or a map id uploaded here; its mission a built-in MDF name, a
+    mission id uploaded here, or a checkpoint list."""
+
+    builtin: str | None = Field(None, pattern=r"^[a-z0-9_]{1,64}$")
+    scenario: str | None = Field(None, min_length=1)
+    images: bool = Field(True, description="render run.png and traces.png")
+
+    @model_validator(mode="after")
+    def _one(self) -> SimulationIn:
+        if (self.builtin is None) == (self.scenario is None):
+            raise ValueError("give exactly one of builtin or scenario")
+        return self
+
+
+class SimulationOut(Out):
+    id: str
+    status: Literal["queued", "running", "done", "failed"]
+    error: str = ""
+    result: dict | None = None
+    files: list[str] = Field(default_factory=list)
+
+
+class PathOut(Out):
+    """The driven path of a finished simulation: rear-axle xy every control tick [m]."""
+
+    id: str
+    xy: list[tuple[float, float]]
+
+
+def finite(x: float | None) -> float | None:
+    """JSON-safe float: NaN / inf -> None."""
+    return None if x is None or not math.isfinite(x) else float(x)
