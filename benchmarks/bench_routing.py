@@ -31,10 +31,16 @@ SHARED = Path(os.environ.get("SSTI_SHARED_DATA")
 VICTORVILLE = SHARED / "cornell_victorville_1.2.rndf"
 
 
+_BUILD_S: dict[tuple[str, str], float] = {}
+
+
 @cache
 def _planner(name: str, engine: str = "scipy") -> RoutePlanner:
     net = _network(name)
-    return RoutePlanner(net, engine=engine)  # type: ignore[arg-type]
+    t0 = time.perf_counter()
+    p = RoutePlanner(net, engine=engine)  # type: ignore[arg-type]
+    _BUILD_S[(name, engine)] = time.perf_counter() - t0  # graph + contraction + matrices
+    return p
 
 
 @cache
@@ -218,9 +224,8 @@ def _scale_case(target: int, quick: bool) -> Case:
 
     def measure(n: int) -> list[float]:
         _, meta = _city(target)
-        t0 = time.perf_counter()
         p = _planner(name)
-        build_s = time.perf_counter() - t0
+        build_s = _BUILD_S[(name, "scipy")]
         xs = _measure_planner(name, "scipy")(n)
         nx_s = None
         if target <= 100_000:
