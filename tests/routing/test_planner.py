@@ -179,3 +179,23 @@ def test_start_at_the_first_checkpoint_is_a_zero_leg(tiny_net) -> None:
     route = RoutePlanner(tiny_net, mission=mdf).mission(start="1.2.5")
     assert route.legs[0].nodes == (W.parse("1.2.5"),) and route.legs[0].length_m == 0.0
     assert route.legs[1].to_id == W.parse("2.2.6")
+
+
+def test_reroute_resumes_the_mission_at_a_later_checkpoint(tiny_net) -> None:
+    mdf = rndf.parse_mdf(tiny_mdf_text([1, 2, 3, 4]))
+    p = RoutePlanner(tiny_net, mission=mdf)
+    # the car turned around at the dead end and asks for the rest of the mission from 2.2.8
+    route = p.mission(start="2.2.8", first_checkpoint=2, exclude=Exclusion.of("1.2.6"))
+    assert [leg.checkpoint for leg in route.legs] == [3, 4]
+    with pytest.raises(NoRoute) as info:  # 2.2.10 is on the only way on from 2.2.8
+        p.mission(start="2.2.8", first_checkpoint=2, exclude=Exclusion.of("2.2.10"))
+    assert info.value.leg == 0 and "2.2.10" in info.value.reason
+    with pytest.raises(ValueError, match="first_checkpoint"):
+        p.mission(first_checkpoint=9)
+
+
+def test_mission_from_an_unplaceable_pose_names_leg_0(tiny_net) -> None:
+    mdf = rndf.parse_mdf(tiny_mdf_text([1, 2]))
+    with pytest.raises(NoRoute) as info:
+        RoutePlanner(tiny_net, mission=mdf).mission(start=Pose(9e3, 9e3, 0.0))
+    assert info.value.leg == 0 and info.value.from_id is None and "no lane" in info.value.reason
