@@ -80,3 +80,22 @@ def test_plot(tmp_path, capsys) -> None:
                "1.2.3", "--plot", str(out)])
     assert rc == EXIT_OK and out.stat().st_size > 10_000
     assert "plot:" in capsys.readouterr().out
+
+
+def test_config_min_turn_radius_reaches_the_lane_changes(tmp_path, capsys) -> None:
+    from tinymap import tiny_text
+
+    rndf_file = tmp_path / "tiny.rndf"
+    rndf_file.write_text(tiny_text(), encoding="utf-8")
+    cfg = tmp_path / "big_radius.yaml"
+    cfg.write_text("vehicle:\n  min_turn_radius_m: 40.0\n", encoding="utf-8")
+    argv = ["route", str(rndf_file), "--from", "1.1.1", "--to", "1.2.11", "--json"]
+    _, base = _json(capsys, argv)
+    rc, big = _json(capsys, [*argv, "--config", str(cfg)])
+    assert rc == EXIT_OK
+    # R = 6 m: the change lands on the next waypoint (20 m on); R = 40 m needs 23.4 m: 40 m on
+    assert base["legs"][0]["lane_changes"][0]["longitudinal_m"] == pytest.approx(20.0)
+    assert big["legs"][0]["lane_changes"][0]["longitudinal_m"] == pytest.approx(40.0)
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("vehicle:\n  min_turn_radius_mm: 4\n", encoding="utf-8")
+    assert main([*argv, "--config", str(bad)]) == EXIT_BAD_INPUT
