@@ -23,6 +23,7 @@ import numpy as np
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import FileResponse, HTMLResponse, JSONResponse, Response
+from starlette.exceptions import HTTPException as StarletteHTTPException
 
 import rndf
 from rndf import ParseError
@@ -156,6 +157,12 @@ def create_app(config: Config | None = None, state_dir: str | Path | None = None
             items.append({"loc": [str(x) if not isinstance(x, int) else x for x in e["loc"]],
                           "msg": str(e["msg"]), "type": str(e["type"])})
         return JSONResponse({"detail": items}, status_code=422)
+
+    @app.exception_handler(StarletteHTTPException)
+    async def _http(_: Request, exc: StarletteHTTPException) -> JSONResponse:
+        kind = "not_found" if exc.status_code == 404 else "http_error"
+        msg = "not found" if exc.status_code == 404 else str(exc.detail)
+        return _err(exc.status_code, ["path"], msg, kind)
 
     @app.exception_handler(ParseError)
     async def _parse(_: Request, exc: ParseError) -> JSONResponse:

@@ -56,31 +56,26 @@ class BodySizeLimit:
                     await _reject(send, 413, msg, "body")
                     return
         seen = 0
-        started = False
+        rejected = False
 
         async def guarded_send(message: dict[str, Any]) -> None:
-            nonlocal started
-            if message["type"] == "http.response.start":
-                started = True
-            await send(message)
-
-        class _TooLarge(Exception):
-            pass
+            if not rejected:  # after a 413 the app's own answer is dropped
+                await send(message)
 
         async def counting_receive() -> dict[str, Any]:
-            nonlocal seen
+            nonlocal seen, rejected
+            if rejected:
+                return {"type": "http.disconnect"}
             message = await receive()
             if message["type"] == "http.request":
                 seen += len(message.get("body", b""))
                 if seen > self.max_bytes:
-                    raise _TooLarge
+                    rejected = True
+                    await _reject(send, 413, msg, "body")
+                    return {"type": "http.disconnect"}
             return message
 
-        try:
-            await self.app(scope, counting_receive, guarded_send)
-        except _TooLarge:
-            if not started:
-                await _reject(send, 413, msg, "body")
+        await self.app(scope, counting_receive, guarded_send)
 
 
 async def run_limited(fn: Callable[[], T], limit_s: float, what: str) -> T:

@@ -79,7 +79,7 @@ class Store:
         self.config = config
         self.limits = config.service
         self.dir = state_dir
-        for sub in ("maps", "missions", "sims"):
+        for sub in ("maps", "missions", "sims", "sessions"):
             (self.dir / sub).mkdir(parents=True, exist_ok=True)
         self._lock = threading.Lock()
         self._maps: OrderedDict[str, PlannerSlot] = OrderedDict()
@@ -171,6 +171,7 @@ class Store:
         sid = f"v{self.pid}x{uuid.uuid4().hex[:16]}"
         sess = Session(sid, "", PlannerSlot(planner))
         self._remember(self._sessions, sid, sess, self.limits.max_sessions)  # type: ignore[arg-type]
+        (self.dir / "sessions" / sid).write_text(str(self.pid), "utf-8")
         return sess
 
     def session(self, sid: str) -> Session:
@@ -178,17 +179,20 @@ class Store:
             s = self._sessions.get(sid)
         if s is not None:
             return s
-        if sid.startswith("v") and "x" in sid:
-            owner = sid[1:sid.index("x")]
-            if owner.isdigit() and int(owner) != self.pid:
-                raise WrongWorker(f"session {sid!r} lives in worker process {owner}, this is "
-                                  f"{self.pid}: run the service with --workers 1 for sessions")
-        raise NotFound("session", sid)
+        try:
+            owner = (self.dir / "sessions" / sid).read_text("utf-8")
+        except OSError:
+            raise NotFound("session", sid) from None
+        if owner != str(self.pid):
+            raise WrongWorker(f"session {sid!r} lives in worker process {owner}, this is "
+                              f"{self.pid}: run the service with --workers 1 for sessions")
+        raise NotFound("session", sid)  # evicted (service.max_sessions)
 
     def drop_session(self, sid: str) -> None:
         self.session(sid)
         with self._lock:
             self._sessions.pop(sid, None)
+        (self.dir / "sessions" / sid).unlink(missing_ok=True)
 
     @property
     def n_sessions(self) -> int:
@@ -245,7 +249,9 @@ class Store:
                 return cur
             table[key] = value
             while len(table) > cap:
-                table.popitem(last=False)
+                old, _ = table.popitem(last=False)
+                if table is self._sessions:
+                    (self.dir / "sessions" / old).unlink(missing_ok=True)
             return value
 
     @staticmethod

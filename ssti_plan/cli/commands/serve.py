@@ -51,6 +51,7 @@ def _serve(args: argparse.Namespace) -> int:
     from ssti_plan.service.app import CONFIG_ENV, STATE_DIR_ENV
 
     state_dir = args.state_dir or tempfile.mkdtemp(prefix="ssti-plan-serve-")
+    os.makedirs(state_dir, exist_ok=True)
     os.environ[STATE_DIR_ENV] = state_dir
     # the workers rebuild the same effective config: write it to the state directory
     import yaml
