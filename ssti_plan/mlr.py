@@ -331,10 +331,9 @@ def _group(graph: LaneGraph, out: list[dict], group: int, vi: int, visit: Segmen
     for a, b in zip(same, same[1:], strict=False):
         out[index_of[a]]["right"] = index_of[b]
         out[index_of[b]]["left"] = index_of[a]
-    # opposing lanes among themselves: seen from their own direction, the one furthest from
-    # the route is on their left... their left-to-right order is by decreasing route offset
-    opp_lr = [lid for lid, _ in sorted(opp_off, key=lambda t: -t[1])]
-    opp_lr.reverse()
+    # opposing lanes among themselves: they head the other way, so seen in their own
+    # direction their left to right is by increasing offset from the route (left positive)
+    opp_lr = [lid for lid, _ in sorted(opp_off, key=lambda t: t[1])]
     for a, b in zip(opp_lr, opp_lr[1:], strict=False):
         out[index_of[a]]["right"] = index_of[b]
         out[index_of[b]]["left"] = index_of[a]

@@ -116,6 +116,21 @@ def _real_maps() -> list:
 _PLANNERS: dict[str, RoutePlanner] = {}
 
 
+def _laterals_beside(a, b) -> np.ndarray:
+    """Signed offsets [m] of ``a``'s waypoints (in its stretch) in ``b``'s frame, where ``b``
+    runs beside them."""
+    lo, hi = sorted((a.s_start_m, a.s_end_m))
+    st_ = a.polyline.stations
+    ss = np.concatenate(([lo, hi], st_[(st_ >= lo) & (st_ <= hi)]))
+    out = []
+    for s in ss:
+        x, y = a.polyline.point_at(float(s))
+        pr = b.polyline.project(x, y)
+        if not pr.clamped and 0.3 < abs(pr.lateral_m) <= 30.0:
+            out.append(pr.lateral_m)
+    return np.asarray(out)
+
+
 def _gaps_beside(a, b) -> np.ndarray:
     """Heading gaps [rad] between lane segment ``a`` (at its stations within its stretch) and
     lane ``b`` where ``b`` runs beside it (projection inside ``b``, within 30 m)."""
@@ -137,6 +152,9 @@ def check_invariants(m: MultiLaneRoute, route, graph) -> None:
         assert ml.index == lanes.index(ml)
         if ml.left is not None:
             assert lanes[ml.left].right == ml.index and lanes[ml.left].group == ml.group
+            lat = _laterals_beside(ml, lanes[ml.left])
+            # I am to the right of my left neighbour, in its own direction of travel
+            assert lat.size == 0 or np.median(lat) < 0.0, (ml.lane, lanes[ml.left].lane)
         if ml.right is not None:
             assert lanes[ml.right].left == ml.index and lanes[ml.right].group == ml.group
         if ml.next is not None:
