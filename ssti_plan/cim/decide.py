@@ -430,10 +430,11 @@ def _blocked(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, st: CimState,
                     target_lane=opp.furthest, signal=TurnSignal.LEFT, turnaround=req, notes=note)
 
 
-def reroute_request(mlr: MultiLaneRoute, st: CimState, beyond_m: float = 60.0) -> RerouteRequest:
+def reroute_request(mlr: MultiLaneRoute, st: CimState, beyond_m: float = 0.0) -> RerouteRequest:
     """The blocked points (decision 7): on every same-direction lane of the blocked stretch,
-    the first waypoint at or past the blockage (no route can then drive through it) and the
-    ones within ``beyond_m`` after it."""
+    the first waypoint at or past the blockage (no route can then drive through it: the
+    stretch from the waypoint before it is cut, while a route may still join the lane later
+    through an exit) and any within ``beyond_m`` [m] after the blockage."""
     if st.blocked_lane is None or st.blocked_s_m is None:
         return RerouteRequest((), ())
     lane0 = mlr[st.blocked_lane]
@@ -448,7 +449,7 @@ def reroute_request(mlr: MultiLaneRoute, st: CimState, beyond_m: float = 60.0) -
         if not ids:
             after = [w for w, sw in zip(poly.ids, poly.stations, strict=True) if sw >= s]
             ids = after[:1]
-        wps.extend(ids[:max(len(ids), 1)])
+        wps.extend(ids)
         if mlr[j].lane is not None:
             lanes.append(mlr[j].lane)
     return RerouteRequest(tuple(dict.fromkeys(wps)), tuple(lanes))

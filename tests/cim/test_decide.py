@@ -327,8 +327,8 @@ def test_reroute_request_covers_every_same_direction_lane(road):
     d = decide(mlr, CimEgo(2, 30.0, 0.0), world(done=True), st)
     lanes = {str(w.lane_id) for w in d.reroute.waypoints}
     assert lanes == {"1.1", "1.2"}
-    # waypoints every 50 m: past 45 m and within 60 m after it are those at 50 and 100 m
-    assert sorted(w.c for w in d.reroute.waypoints) == [2, 2, 3, 3]
+    # waypoints every 50 m: the first past 45 m is the one at 50 m, on both lanes
+    assert sorted(w.c for w in d.reroute.waypoints) == [2, 2]
 
 
 def test_opposing_lane_ego_just_follows_route(road):

@@ -1,0 +1,50 @@
+"""The reroute (decision 7): a new route from the ego's pose to the same destination with the
+blocked points excluded, its MLR and its drive plan."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+from ssti_plan.cim import RerouteRequest
+from ssti_plan.drive_plan import DrivePlan, DrivePlanner, PlanError
+from ssti_plan.mlr import MultiLaneRoute
+from ssti_plan.routing import Exclusion, NoRoute, Pose, Route, RoutePlanner
+from ssti_plan.routing.locate import LocateError
+
+
+@dataclass(frozen=True, eq=False)
+class Reroute:
+    """The outcome of a reroute: ``success``; the new ``route``, ``mlr`` and ``plan`` (None on
+    failure); ``exclusion`` used; ``message``; ``query_s`` the routing time [s]."""
+
+    success: bool
+    route: Route | None
+    mlr: MultiLaneRoute | None
+    plan: DrivePlan | None
+    exclusion: Exclusion
+    message: str = ""
+    query_s: float = 0.0
+
+
+def reroute(routes: RoutePlanner, paths: DrivePlanner, checkpoints: Sequence[int],
+            first_checkpoint: int, pose: Pose, request: RerouteRequest,
+            previous: Exclusion | None = None) -> Reroute:
+    """Route from ``pose`` through ``checkpoints[first_checkpoint:]`` avoiding the request's
+    waypoints (and those excluded before, ``previous``)."""
+    excl = Exclusion.of(*request.waypoints)
+    if previous is not None:
+        excl = excl | previous
+    try:
+        route = routes.mission(list(checkpoints), start=pose, exclude=excl,
+                               first_checkpoint=first_checkpoint)
+    except (NoRoute, LocateError, ValueError) as exc:
+        return Reroute(False, None, None, None, excl, f"no route around the blockage: {exc}")
+    try:
+        plan = paths.plan(route)
+    except PlanError as exc:
+        return Reroute(False, route, None, None, excl, f"the new route cannot be driven: {exc}")
+    mlr = MultiLaneRoute.build(routes.graph, route)
+    return Reroute(True, route, mlr, plan, excl,
+                   f"new route {route.length_m:.0f} m excluding {len(request.waypoints)} "
+                   "waypoint(s)", route.query_s)
