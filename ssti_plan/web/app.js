@@ -124,7 +124,9 @@ async function loadMap(body) {
   $("map").dataset.mapId = m.id;
   status(`map ${m.name}: ${m.lanes} lanes, ${m.checkpoints} checkpoints`);
   if (!$("scenario").value || $("scenario").dataset.auto === "1") {
-    $("scenario").value = `name: web\nmap: ${m.id}\nmission: [1, 2]\nend: {time_limit_s: 60, stop_after_checkpoints: 2}\n`;
+    const cp = state.geom.checkpoints.length ? state.geom.checkpoints[0].checkpoint : 1;
+    $("scenario").value = `name: web\nmap: ${m.id}\nmission: [${cp}, ${cp === 1 ? 2 : 1}]\n` +
+      "end: {time_limit_s: 300}\n";
     $("scenario").dataset.auto = "1";
   }
 }
