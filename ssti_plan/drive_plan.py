@@ -34,7 +34,7 @@ from scipy.ndimage import gaussian_filter1d
 
 from maneuvers import LaneChangeComfort, VehicleParams, lane_change_length
 from rndf import LaneId, Mission, RoadNetwork, WaypointId
-from ssti_plan.dubins import dubins_path, dubins_paths  # noqa: F401
+from ssti_plan.dubins import dubins_path, dubins_paths
 from ssti_plan.path import ReferencePath, hermite_turn, smoothstep5, wrap_angle
 from ssti_plan.routing import EdgeKind, Route
 from ssti_plan.sim.plant import Gear
@@ -64,6 +64,7 @@ class DrivePlanParams:
     turn_radius_factor: float = 1.15
     smooth_sigma_m: float = 1.5
     zone_radius_factor: float = 1.3
+    zone_edge_margin_m: float = 1.0
 
 
 @dataclass(frozen=True)
@@ -386,8 +387,22 @@ class DrivePlanner:
                     f = natural if natural is not None and natural[2] > 1.0 else None
         i0 = run.last
         if v.b == 0 and nxt is not None and nxt.a == v.a:
-            # into a zone: enter straight on (the zone step then turns inside the zone)
-            pts = self._dubins(p0, h0, p1, h0)
+            # into a zone: enter heading as far toward the next zone target as a short,
+            # curvature-feasible connection allows (else straight on); the zone step turns
+            # the rest inside the zone
+            tx, ty = self._xy(nxt)
+            want = math.atan2(ty - p1[1], tx - p1[0])
+            r = self.vehicle.min_turn_radius_m * self.params.zone_radius_factor
+            chord = math.hypot(p1[0] - p0[0], p1[1] - p0[1])
+            pts = None
+            for frac in (1.0, 0.75, 0.5, 0.25):
+                h_in = h0 + frac * wrap_angle(want - h0)
+                cand = dubins_path(p0[0], p0[1], h0, p1[0], p1[1], h_in, r)
+                if cand.length_m <= 1.5 * chord + 2.0:
+                    pts = cand.sample(self.params.ds_m)[:, :2]
+                    break
+            if pts is None:
+                pts = self._dubins(p0, h0, p1, h0)
         elif u.b == 0 or v.b == 0 or use_dubins:
             pts = self._dubins(p0, h0, p1, h1)
         else:
@@ -417,12 +432,27 @@ class DrivePlanner:
                 return pts
         if region is None:
             return cands[0].sample(self.params.ds_m)[:, :2]
-        half = 0.5 * self.vehicle.width_m
         for cand in cands:
-            pts = cand.sample(self.params.ds_m)[:, :2]
-            if region.contains(shapely.LineString(pts).buffer(half)):
-                return pts
+            pts = cand.sample(self.params.ds_m)
+            if region.contains(self._swept(pts[:, 0], pts[:, 1], pts[:, 2])):
+                return pts[:, :2]
         return cands[0].sample(self.params.ds_m)[:, :2]
+
+    def _swept(self, x: FloatArray, y: FloatArray, yaw: FloatArray,
+               reverse: bool = False) -> shapely.Geometry:
+        """The area the car's footprint sweeps along rear-axle poses (heading = direction of
+        travel, flipped in reverse); every 4th footprint, which at 0.5 m spacing leaves no
+        gap wider than a few centimetres for a 4.8 m car."""
+        v = self.vehicle
+        h = yaw + (math.pi if reverse else 0.0)
+        front, rear, half = v.length_m - v.rear_overhang_m, v.rear_overhang_m, 0.5 * v.width_m
+        corners = np.array([[front, half], [-rear, half], [-rear, -half], [front, -half]])
+        idx = np.unique(np.r_[np.arange(0, len(x), 4), len(x) - 1])
+        c, s = np.cos(h[idx]), np.sin(h[idx])
+        px = x[idx, None] + c[:, None] * corners[:, 0] - s[:, None] * corners[:, 1]
+        py = y[idx, None] + s[:, None] * corners[:, 0] + c[:, None] * corners[:, 1]
+        polys = shapely.polygons(np.stack([px, py], axis=-1))
+        return shapely.union_all(polys)
 
     def _zone_region(self, zone: int) -> shapely.Geometry | None:
         if zone not in self._zones:
@@ -432,7 +462,10 @@ class DrivePlanner:
                 self._zones[zone] = None
                 return None
             pts = [(w.x_m, w.y_m) for w in z.perimeter.points]
-            poly = shapely.Polygon(pts).buffer(0) if len(pts) >= 3 else None
+            # the footprint may reach this far past the perimeter line (the simulator's
+            # drivable region allows more: see drivable_region)
+            poly = shapely.Polygon(pts).buffer(self.params.zone_edge_margin_m) \
+                if len(pts) >= 3 else None
             if poly is not None:
                 shapely.prepare(poly)
             self._zones[zone] = poly
@@ -606,15 +639,16 @@ class DrivePlanner:
             ang = max(-self.params.max_reverse_arc_rad, min(self.params.max_reverse_arc_rad, turn))
             r = self.vehicle.min_turn_radius_m * self.params.reverse_arc_radius_factor
             region = self._zone_region(u.a)
-            half = 0.5 * self.vehicle.width_m
             chosen: FloatArray | None = None
             # the arc that turns the car furthest toward its target and stays in the zone
             for a in (ang, 0.66 * ang, 0.33 * ang):
                 if abs(a) <= math.radians(5):
                     break
                 pts = self._reverse_arc(p1, car_yaw, a, r)
+                d = np.diff(np.vstack([[p1], pts]), axis=0)
+                yaw_path = np.arctan2(d[:, 1], d[:, 0])
                 if region is None or region.contains(
-                        shapely.LineString(np.vstack([[p1], pts])).buffer(half)):
+                        self._swept(pts[:, 0], pts[:, 1], yaw_path, reverse=True)):
                     chosen, car_yaw = pts, wrap_angle(car_yaw + a)
                     break
             if chosen is not None:

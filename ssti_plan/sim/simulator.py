@@ -46,6 +46,14 @@ from ssti_plan.sim.plant import ActuatorCommand, Gear, Plant, PlantParams, Plant
 from ssti_plan.sim.scenario import PoseStart, Scenario, WaypointStart
 from ssti_plan.sim.traffic import Traffic
 
+ROAD_AREA_TOL_M2 = 0.01
+"""A footprint counts as off the road when more than this area of it [m^2] is outside the
+drivable region (smaller slivers are the polygon approximation of the lane edges)."""
+
+
+INTERSECTION_REACH_M = 12.0
+"""How far up each lane an intersection's drivable hull extends from its exit/entry point."""
+
 
 class ScenarioError(ValueError):
     """A scenario names something the map does not have; the message says what."""
@@ -155,8 +163,11 @@ def drivable_region(net: RoadNetwork, paths: DrivePlanner, default_width_m: floa
         parts.append(shapely.LineString(path.xy).buffer(half, cap_style="flat"))
         for e in lane.exits:
             into_zone = e.to_id.b == 0
+            # an intersection is wider than the lane strips leading into it: half a lane
+            # width more around its hull
             parts.append(_exit_hull(paths, e.from_id, e.to_id,
-                                    default_width_m + margin_m if into_zone else half))
+                                    default_width_m + margin_m if into_zone
+                                    else half + 0.5 * (lane.width_m or default_width_m)))
     for zone in net.zones:
         pts = [(w.x_m, w.y_m) for w in zone.perimeter.points]
         if len(pts) >= 3:
@@ -171,6 +182,13 @@ def _exit_hull(paths: DrivePlanner, u: WaypointId, v: WaypointId, half_m: float
                ) -> shapely.Geometry:
     pu, pv = paths._xy(u), paths._xy(v)
     pts = [pu, pv]
+    # the intersection box reaches a little up the lanes on both sides (a turn may start
+    # before the exit waypoint and end after the entry waypoint)
+    for w, sign in ((u, -1.0), (v, 1.0)):
+        if paths._is_lane_wp(w):
+            lane_path, s_w = paths._wp_station(w)
+            x, y, _, _ = lane_path.sample(s_w + sign * INTERSECTION_REACH_M)
+            pts.append((x, y))
     hu, hv = paths._heading_at_node(u, True), paths._heading_at_node(v, False)
     if hu is not None and hv is not None:
         d0 = np.array([math.cos(hu), math.sin(hu)])
@@ -328,11 +346,12 @@ class Simulation:
                 if len(recent) >= 2:
                     traj = Trajectory(*map(np.array, zip(*recent, strict=True)))
                     edge = self.road.check(traj)
-                    if not edge.inside and not off_road:
+                    outside = not edge.inside and edge.outside_area_m2 >= ROAD_AREA_TOL_M2
+                    if outside and not off_road:
                         road_violations += 1
                         events.append(Event(t, "road_violation", self._where(state),
                                             f"{edge.outside_area_m2:.2f} m2 outside"))
-                    off_road = not edge.inside
+                    off_road = outside
                     if boxes:
                         hit, clear = self._collide(traj, boxes)
                         min_clear = min(min_clear, clear)

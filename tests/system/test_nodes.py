@@ -1,0 +1,158 @@
+"""Each node of the closed loop with hand-made messages (no map, no routing)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from controllers import ProfileLimits, SteeringParams
+from ssti_plan.drive_plan import DrivePlan, DriveRun, Mark
+from ssti_plan.messages import EgoState, TurnSignal
+from ssti_plan.nodes.basic_mobility import BasicMobility, MobilityParams
+from ssti_plan.nodes.vehicle_controller import VehicleController
+from ssti_plan.nodes.vehicle_path import track_path, turn_signal
+from ssti_plan.path import ReferencePath
+from ssti_plan.routing import Route
+from ssti_plan.sim.plant import ActuatorCommand, Gear, Plant, PlantParams, PlantState
+
+FRONT = 3.8
+
+
+def straight_run(length_m: float = 120.0, gear: Gear = Gear.DRIVE, marks=(), cap=8.0,
+                 heading: float = 0.0) -> DriveRun:
+    pts = np.array([[0.0, 0.0], [length_m * math.cos(heading), length_m * math.sin(heading)]])
+    path = ReferencePath.from_points(pts, ds_m=0.5)
+    return DriveRun(path, gear, np.full(len(path.s_m), cap), tuple(marks))
+
+
+def plan_of(*runs: DriveRun) -> DrivePlan:
+    return DrivePlan(tuple(runs), Route(()))
+
+
+# ---- Vehicle Path ---------------------------------------------------------------------------
+def test_track_path_forward_and_reverse_conventions() -> None:
+    r = 10.0
+    a = np.linspace(0, math.pi / 2, 30)
+    path = ReferencePath.from_points(np.column_stack([r * np.sin(a), r - r * np.cos(a)]))
+    fwd = DriveRun(path, Gear.DRIVE, np.ones(len(path.s_m)), ())
+    rev = DriveRun(path, Gear.REVERSE, np.ones(len(path.s_m)), ())
+    tf, tr = track_path(fwd), track_path(rev)
+    mid = len(path.s_m) // 2
+    assert tf.curvature_1pm[mid] == pytest.approx(1 / r, rel=0.05)
+    # in reverse the car faces backwards and steers the other way for the same path
+    assert tr.curvature_1pm[mid] == pytest.approx(-1 / r, rel=0.05)
+    assert math.cos(tr.yaw_rad[mid] - tf.yaw_rad[mid]) == pytest.approx(-1.0)
+    assert set(tr.direction) == {-1} and set(tf.direction) == {1}
+
+
+def test_turn_signal_before_and_during_lane_change_only() -> None:
+    run = straight_run(marks=(Mark(50.0, "lane_change", "a->b", 80.0, "left"),
+                              Mark(100.0, "turn", "c->d", 110.0, "straight", 0.05)))
+    assert turn_signal(run, 10.0) is TurnSignal.OFF
+    assert turn_signal(run, 25.0) is TurnSignal.LEFT  # 30 m ahead of the change
+    assert turn_signal(run, 79.0) is TurnSignal.LEFT
+    assert turn_signal(run, 85.0) is TurnSignal.OFF
+    assert turn_signal(run, 105.0) is TurnSignal.OFF  # straight through: no signal
+
+
+# ---- Basic Mobility -------------------------------------------------------------------------
+def test_stop_sign_then_go_then_finish() -> None:
+    run = straight_run(marks=(Mark(60.0, "stop_sign", "1.1.3"), Mark(110.0, "checkpoint", "7")))
+    bm = BasicMobility(plan_of(run), FRONT, MobilityParams(stop_hold_s=1.0))
+    st = bm.stop_target(0.0)
+    assert st.kind == "stop_sign" and st.s_m == pytest.approx(60.0 - FRONT - 0.5)
+    # arrive and stand still: the stop event, then after the hold the stop is released
+    ev, _ = bm.update(10.0, st.s_m, 0.0)
+    assert [e.kind for e in ev] == ["stop_sign"] and "0.50 m before line" in ev[0].detail
+    bm.update(10.5, st.s_m, 0.0)
+    assert bm.stop_target(st.s_m).kind == "stop_sign"  # still holding
+    bm.update(11.1, st.s_m, 0.0)
+    fin = bm.stop_target(st.s_m)
+    assert fin.kind == "finish" and fin.s_m == pytest.approx(110.0 - FRONT + 1.0)
+    ev, _ = bm.update(20.0, fin.s_m, 3.0)
+    assert [e.kind for e in ev] == ["checkpoint"] and bm.checkpoints_reached == ["7"]
+    ev, _ = bm.update(22.0, fin.s_m, 0.0)
+    assert [e.kind for e in ev] == ["finish"] and bm.done
+
+
+def test_rolling_through_a_stop_does_not_serve_it() -> None:
+    run = straight_run(marks=(Mark(60.0, "stop_sign", "1.1.3"),))
+    bm = BasicMobility(plan_of(run, straight_run()), FRONT)
+    bm.update(5.0, 55.7, 2.0)  # at the target but moving
+    assert bm.stop_target(55.7).kind == "stop_sign"
+
+
+def test_cusp_into_reverse_run_switches_after_hold() -> None:
+    a = straight_run(60.0)
+    b = straight_run(10.0, Gear.REVERSE, heading=math.pi)
+    bm = BasicMobility(plan_of(a, b, straight_run(30.0)), FRONT, MobilityParams(shift_hold_s=0.5))
+    st = bm.stop_target(0.0)
+    assert st.kind == "cusp" and st.s_m == pytest.approx(60.0 - FRONT - 0.3)  # spot end
+    bm.update(1.0, st.s_m, 0.0)
+    ev, new = bm.update(1.6, st.s_m, 0.0)
+    assert new and bm.run.gear is Gear.REVERSE and ev[-1].kind == "gear"
+
+
+# ---- Vehicle Controller ---------------------------------------------------------------------
+def drive(ctrl: VehicleController, plant: Plant, state: PlantState, stop_s: float | None,
+          t_end: float) -> tuple[PlantState, list[float]]:
+    t, dt, speeds = 0.0, 0.02, []
+    ego = EgoState(t, state.x_m, state.y_m, state.yaw_rad, state.v_mps)
+    ctrl.start_run(ctrl.run, ego)  # type: ignore[arg-type]
+    for k in range(int(t_end / dt)):
+        if k % 5 == 0:
+            ctrl.plan(ego, stop_s, None)
+        cmd = ctrl.control(ego, dt)
+        state = plant.step(state, ActuatorCommand(cmd.steer_rad, cmd.accel_mps2, cmd.gear), dt)
+        t += dt
+        ego = EgoState(t, state.x_m, state.y_m, state.yaw_rad, state.v_mps, state.steer_rad,
+                       state.accel_mps2, state.gear)
+        speeds.append(state.v_mps)
+    return state, speeds
+
+
+def make_controller(run: DriveRun) -> VehicleController:
+    c = VehicleController(ProfileLimits(max_speed_mps=15.0), SteeringParams())
+    c.run = run
+    return c
+
+
+def test_controller_stops_on_target_with_actuator_lag() -> None:
+    run = straight_run(150.0, cap=10.0)
+    ctrl = make_controller(run)
+    final, speeds = drive(ctrl, Plant(PlantParams()), PlantState(0.0, 0.5, 0.05), 100.0, 40.0)
+    assert abs(final.v_mps) < 0.05
+    assert final.x_m == pytest.approx(100.0, abs=0.3)
+    assert max(speeds) <= 10.0 * 1.05  # the cap, within the PI's overshoot
+    assert abs(final.y_m) < 0.05  # the steering took out the 0.5 m offset
+
+
+def test_controller_respects_caps_ahead() -> None:
+    path = ReferencePath.from_points(np.array([[0.0, 0.0], [200.0, 0.0]]))
+    cap = np.where(path.s_m < 100.0, 12.0, 4.0)  # a slow stretch from 100 m on
+    run = DriveRun(path, Gear.DRIVE, cap, ())
+    ctrl = make_controller(run)
+    plant = Plant(PlantParams())
+    state = PlantState(0.0, 0.0, 0.0)
+    t, ego = 0.0, EgoState(0.0, 0.0, 0.0, 0.0, 0.0)
+    ctrl.start_run(run, ego)
+    worst = 0.0
+    for k in range(2500):
+        if k % 5 == 0:
+            ctrl.plan(ego, None, None)
+        cmd = ctrl.control(ego, 0.02)
+        state = plant.step(state, ActuatorCommand(cmd.steer_rad, cmd.accel_mps2, cmd.gear), 0.02)
+        t += 0.02
+        ego = EgoState(t, state.x_m, state.y_m, state.yaw_rad, state.v_mps, state.steer_rad,
+                       state.accel_mps2)
+        if state.x_m > 101.0:
+            worst = max(worst, state.v_mps)
+    assert 0.0 < worst <= 4.0 * 1.1
+
+
+def test_controller_before_start_is_an_error() -> None:
+    c = VehicleController(ProfileLimits(), SteeringParams())
+    with pytest.raises(RuntimeError, match="before start_run"):
+        c.control(EgoState(0, 0, 0, 0, 0), 0.02)
