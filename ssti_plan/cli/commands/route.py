@@ -36,8 +36,9 @@ def register(p: argparse.ArgumentParser) -> None:
     p.add_argument("--exclude", nargs="+", action="extend", default=[], metavar="ID",
                    help="waypoints (1.2.3) or lane stretches (1.2.3-1.2.7) never to pass")
     p.add_argument("--engine", choices=("scipy", "networkx", "astar"), default=None,
-                   help="shortest-path engine (default: the planner's)")
-    p.add_argument("--config", metavar="FILE", help="config YAML (vehicle.min_turn_radius_m)")
+                   help="shortest-path engine (default: routing.engine of the config)")
+    p.add_argument("--config", metavar="FILE",
+                   help="config YAML (the routing section, vehicle.min_turn_radius_m)")
     p.add_argument("--plot", metavar="OUT.png", help="draw the map, route and MLR lanes")
     p.add_argument("--json", action="store_true", help="print one JSON document on stdout")
     p.set_defaults(func=_run)
@@ -80,7 +81,7 @@ def _fail(args: argparse.Namespace, code: int, message: str, **extra: object) ->
 def _run(args: argparse.Namespace) -> int:
     import rndf
     from ssti_plan.mlr import MultiLaneRoute
-    from ssti_plan.routing import Exclusion, NoRoute, RndfSegments, RoutePlanner, RoutingParams
+    from ssti_plan.routing import Exclusion, NoRoute, RndfSegments, RoutePlanner
 
     try:
         net = _load(args.rndf)
@@ -97,18 +98,12 @@ def _run(args: argparse.Namespace) -> int:
             raise ValueError("the MDF has no checkpoints")
         exclude = Exclusion.of(*args.exclude)
         start = _pose(args.from_pose) if args.from_pose else args.from_id
-        radius = 6.0
-        if args.config:
-            from ssti_plan.config import load_config
+        from ssti_plan.config import load_config
+        from ssti_plan.config.adapters import routing_params
 
-            radius = load_config(args.config).config.vehicle.min_turn_radius_m
-        else:
-            from ssti_plan.config import default_config
-
-            radius = default_config().vehicle.min_turn_radius_m
-        kwargs = {} if args.engine is None else {"engine": args.engine}
-        planner = RoutePlanner(net, RoutingParams(min_turn_radius_m=radius), mission=mission,
-                               **kwargs)
+        cfg = load_config(args.config).config  # package defaults when no file is given
+        engine = args.engine or cfg.routing.engine
+        planner = RoutePlanner(net, routing_params(cfg), mission=mission, engine=engine)
     except (rndf.ParseError, ValueError, KeyError, OSError) as exc:
         return _fail(args, EXIT_BAD_INPUT, str(exc.args[0] if isinstance(exc, KeyError) else exc))
     except Exception as exc:  # config errors and the like are bad input too
