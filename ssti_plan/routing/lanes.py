@@ -55,7 +55,7 @@ class LanePolyline:
     """
 
     __slots__ = ("lane_id", "ids", "xy", "stations", "piece_heading", "heading_out_all",
-                 "width_m", "_d", "_len2")
+                 "width_m", "_d", "_len2", "_seg", "_inv_len2")
 
     def __init__(self, lane_id: LaneId, ids: tuple[WaypointId, ...], xy: np.ndarray,
                  width_m: float) -> None:
@@ -75,6 +75,9 @@ class LanePolyline:
                                 if len(self.piece_heading) else np.zeros(len(self.xy)))
         self._d = d
         self._len2 = seg * seg
+        self._seg = seg
+        self._inv_len2 = np.where(self._len2 > 0, 1.0 / np.where(self._len2 > 0, self._len2, 1.0),
+                                  0.0)
         self.width_m = float(width_m)
 
     @classmethod
@@ -112,26 +115,25 @@ class LanePolyline:
             dist = np.hypot(diff[:, 0], diff[:, 1])
             z = np.zeros(len(pts))
             return z, z.copy(), z.astype(int), dist, np.ones(len(pts), dtype=bool)
-        a = self.xy[:-1]
-        rel = pts[:, None, :] - a[None, :, :]  # (K, M, 2)
-        len2 = np.where(self._len2 > 0, self._len2, 1.0)
-        t = (rel[..., 0] * self._d[:, 0] + rel[..., 1] * self._d[:, 1]) / len2
+        dx, dy = self._d[:, 0], self._d[:, 1]
+        rx = pts[:, 0:1] - self.xy[None, :-1, 0]  # (K, M) offsets from each piece's start
+        ry = pts[:, 1:2] - self.xy[None, :-1, 1]
+        t = (rx * dx + ry * dy) * self._inv_len2
         tc = np.clip(t, 0.0, 1.0)
-        fx = a[None, :, 0] + tc * self._d[None, :, 0]
-        fy = a[None, :, 1] + tc * self._d[None, :, 1]
-        dist2 = (pts[:, None, 0] - fx) ** 2 + (pts[:, None, 1] - fy) ** 2
+        ex = rx - tc * dx
+        ey = ry - tc * dy
+        dist2 = ex * ex + ey * ey
         k = np.argmin(dist2, axis=1)
         rows = np.arange(len(pts))
         tk = tc[rows, k]
-        seg = np.sqrt(self._len2[k])
+        seg = self._seg[k]
         s = self.stations[k] + tk * seg
-        cross = self._d[k, 0] * rel[rows, k, 1] - self._d[k, 1] * rel[rows, k, 0]
+        cross = dx[k] * ry[rows, k] - dy[k] * rx[rows, k]
         lateral = np.where(seg > 0, cross / np.where(seg > 0, seg, 1.0), 0.0)
         dist = np.sqrt(dist2[rows, k])
         sign = np.where(lateral >= 0, 1.0, -1.0)
-        clamped = ((k == 0) & (t[rows, k] < 0.0)) | (
-            (k == len(a) - 1) & (t[rows, k] > 1.0)
-        )
+        m = len(self._seg)
+        clamped = ((k == 0) & (t[rows, k] < 0.0)) | ((k == m - 1) & (t[rows, k] > 1.0))
         return s, np.where(clamped, sign * dist, lateral), k, dist, clamped
 
     def project(self, x_m: float, y_m: float) -> Projection:
