@@ -463,7 +463,15 @@ class Planner:
     # ---- maneuvers -------------------------------------------------------------------------
     def plan_lane_change(self, q: LaneChangeQuery) -> LaneChangePlan:
         """Solve a lane change with the NMPC (one cached solver per vehicle and config); an
-        impossible one comes back with ``feasible`` False and the status, never raised."""
+        impossible one comes back with ``feasible`` False and the status, never raised;
+        non-finite or non-positive numbers raise PlannerError naming the field."""
+        for k in ("speed_mps", "lane_width_m"):
+            v = getattr(q, k)
+            if not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
+                raise PlannerError(f"{k} must be finite and > 0, got {v!r}", k)
+        if q.obstacle_s_m is not None and not math.isfinite(q.obstacle_s_m):
+            raise PlannerError(f"obstacle_s_m must be finite, got {q.obstacle_s_m!r}",
+                               "obstacle_s_m")
         return plan_lane_change(q.speed_mps, q.lane_width_m, q.direction,
                                 obstacle_s_m=q.obstacle_s_m, vehicle=self.vehicle,
                                 config=self._lc_config)
