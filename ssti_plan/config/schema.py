@@ -309,7 +309,7 @@ class ServiceConfig(Section):
                                        description="per-request solver wall-time limit [s]")
     max_maps: int = Field(32, ge=1, le=10000, description="maps kept per worker [-]")
     max_sessions: int = Field(256, ge=1, le=100000, description="vehicle sessions per worker [-]")
-    max_simulations: int = Field(16, ge=1, le=1000, description="simulations kept per worker [-]")
+    max_simulations: int = Field(16, ge=1, le=1000, description="simulations queued or running at once [-]")
     simulation_threads: int = Field(1, ge=1, le=16,
                                     description="simulations run at once per worker [-]")
 

@@ -1,0 +1,75 @@
+"""The config sections of every node: default.yaml == schema defaults, docs/config.md tables
+== schema, file:line:key errors in the new sections, adapters produce valid node params."""
+
+from __future__ import annotations
+
+import json
+from importlib import resources
+from pathlib import Path
+
+import pytest
+import yaml
+
+from ssti_plan.cli import main
+from ssti_plan.config import Config, ConfigError, load_config
+from ssti_plan.config import adapters as A
+from ssti_plan.config.docs import section_table
+
+DOCS = Path(__file__).resolve().parents[2] / "docs" / "config.md"
+NEW = ("routing", "lane_change", "turnaround", "acc", "profile", "steering", "speed_control",
+       "cim", "lidar", "collision", "service")
+
+
+def test_default_yaml_equals_schema_defaults() -> None:
+    text = resources.files("ssti_plan.config").joinpath("default.yaml").read_text("utf-8")
+    assert yaml.safe_load(text) == Config().model_dump(mode="json")
+
+
+@pytest.mark.parametrize("section", NEW)
+def test_docs_tables_match_schema(section: str) -> None:
+    assert section_table(section) in DOCS.read_text("utf-8"), \
+        f"docs/config.md is stale for {section}: python -m ssti_plan.config.docs {section}"
+
+
+@pytest.mark.parametrize("text, where", [
+    ("acc:\n  time_gap_s: 3.0\n", r"x\.yaml:2: acc\.time_gap_s: .*less than or equal"),
+    ("routing:\n  objective: fastest\n", r"x\.yaml:2: routing\.objective: "),
+    ("lane_change:\n  solver: ipopt\n  horizon_stepz: 3\n", r"x\.yaml:3: lane_change\.horizon_stepz: unknown key"),
+    ("service:\n  port: 70000\n", r"x\.yaml:2: service\.port"),
+    ("turnaround:\n  max_phases: 4\n", r"max_phases \(4\) must be odd"),
+    ("lidar:\n  range_min_m: 9\n  range_max_m: 5\n", r"range_min_m"),
+    ("acc:\n  safe_standstill_gap_m: 9\n", r"safe_standstill_gap_m"),
+])
+def test_new_section_errors_name_file_line_key(tmp_path: Path, text: str, where: str) -> None:
+    f = tmp_path / "x.yaml"
+    f.write_text(text)
+    with pytest.raises(ConfigError, match=where):
+        load_config(f)
+
+
+def test_adapters_build_valid_params_from_a_file(tmp_path: Path) -> None:
+    f = tmp_path / "tuned.yaml"
+    f.write_text("acc:\n  time_gap_s: 1.2\nsteering:\n  preview_time_s: 1.1\n"
+                 "speed_control:\n  kp_per_s: 2.0\nlidar:\n  range_max_m: 80\n"
+                 "lane_change:\n  horizon_steps: 40\nturnaround:\n  max_phases: 5\n"
+                 "routing:\n  straight_tolerance_deg: 90\nvehicle:\n  min_turn_radius_m: 7.0\n")
+    cfg = load_config(f).config
+    assert A.acc_params(cfg).time_gap_s == 1.2
+    assert A.steering_params(cfg).preview_time_s == 1.1
+    assert A.speed_controller_params(cfg).kp_per_s == 2.0
+    assert A.lidar_model(cfg).range_max_m == 80.0
+    assert A.lane_change_config(cfg).horizon_steps == 40
+    assert A.turnaround_config(cfg).max_phases == 5
+    rp = A.routing_params(cfg)
+    assert abs(rp.straight_tolerance_rad - 1.5707963) < 1e-6 and rp.min_turn_radius_m == 7.0
+    assert A.vehicle_params(cfg).min_turn_radius_m == 7.0
+    assert A.collision_margin_m(cfg) == 0.3
+
+
+def test_config_show_lists_new_sections(capsys) -> None:
+    assert main(["config", "show", "--json", "--set", "acc.time_gap_s=2.0"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    rows = {r["key"]: r for r in doc["sources"]}
+    assert rows["acc.time_gap_s"]["source"] == "override" and rows["acc.time_gap_s"]["value"] == 2.0
+    for s in NEW:
+        assert any(k.startswith(s + ".") for k in rows), s
