@@ -9,12 +9,14 @@ maneuver or a missing route is a 200 with ``feasible``/``ok`` false and the reas
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import math
 import os
 import re
 import tempfile
 import traceback
+from collections.abc import AsyncIterator
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -144,7 +146,12 @@ def create_app(config: Config | None = None, state_dir: str | Path | None = None
     sd = Path(state_dir or os.environ.get(STATE_DIR_ENV) or tempfile.mkdtemp(prefix="ssti-"))
     store = Store(config, sd)
     limits = config.service
-    app = FastAPI(title="ssti-plan", version=__version__,
+    @contextlib.asynccontextmanager
+    async def lifespan(_: FastAPI) -> AsyncIterator[None]:
+        yield
+        store.close()
+
+    app = FastAPI(title="ssti-plan", version=__version__, lifespan=lifespan,
                   description="SSTI urban motion planner: routing, MLR, maneuvers, vehicle "
                               "sessions, simulations. See docs/api.md.")
     app.state.store = store
@@ -531,10 +538,6 @@ def create_app(config: Config | None = None, state_dir: str | Path | None = None
         if name not in SIM_FILES or not (d / "out" / name).is_file():
             raise NotFound("simulation file", name)
         return FileResponse(d / "out" / name)
-
-    @app.on_event("shutdown")
-    async def _close() -> None:
-        store.close()
 
     app.add_middleware(BodySizeLimit, max_bytes=limits.max_body_bytes)
     return app
