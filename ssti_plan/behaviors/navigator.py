@@ -1,0 +1,361 @@
+"""Advanced Navigation in the loop: runs the CIM at the deliberative rate and turns its
+decisions into drive plans for Basic Mobility and the Vehicle Controller.
+
+Per tick: locate the ego on the MLR, place the tracked objects on its lanes, ``decide``, and
+act on a *new* decision (one whose behaviour, target lane or CIM mode differs from the last):
+
+* CHANGE_LANE / PASS out of the lane: the NMPC lane-change run; into a passing lane (an
+  avoidance or a pass, the CIM orders the way back) it continues along that lane; back into
+  the home lane (or toward the exit lane) it is spliced to a route planned from the pose
+  where the change ends, so the mission carries on;
+* BACK_UP: a reverse run, then the route from where it ends (the CIM re-checks when the
+  reverse run is done);
+* U_TURN / K_TURN: the turnaround runs (one per move, gears per move); when the last one
+  ends the CIM asks for the reroute, which gives a new route, MLR and plan;
+* STOP / WAIT: a stop target before the blockage / where the car stands; ABORT_PASS: a speed
+  cap below the mover's speed; FOLLOW: ACC on the lead (the controller already does it).
+
+Tracks younger than ``min_track_age_s`` are not acted on (the tracker's static/moving class
+needs a few scans). A behaviour that cannot be planned (solver failure, infeasible, collision, no route) is a
+safe stop (``failed=True``, event ``safe_stop``), retried after ``retry_s``.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+from maneuvers import VehicleParams
+from ssti_plan.behaviors.backup import backup_run
+from ssti_plan.behaviors.lane_change import LaneChangeBehavior, LaneChangeTarget
+from ssti_plan.behaviors.reroute import reroute
+from ssti_plan.behaviors.result import BehaviorPlan
+from ssti_plan.behaviors.runs import splice
+from ssti_plan.behaviors.turnaround import TurnaroundBehavior
+from ssti_plan.cim import (
+    CimEgo,
+    CimMode,
+    CimParams,
+    CimState,
+    Decision,
+    decide,
+    lane_room_m,
+    observe,
+    station_on,
+)
+from ssti_plan.drive_plan import DrivePlan, DrivePlanner, PlanError
+from ssti_plan.messages import BehaviorKind, EgoState, Event, TurnSignal
+from ssti_plan.mlr import MultiLaneRoute
+from ssti_plan.perception import ObstacleBox
+from ssti_plan.routing import NO_EXCLUSION, Exclusion, NoRoute, Pose, RoutePlanner
+from ssti_plan.routing.locate import LocateError
+
+EVENT_OF = {
+    BehaviorKind.PASS: "pass",
+    BehaviorKind.ABORT_PASS: "abort_pass",
+    BehaviorKind.BACK_UP: "back_up",
+    BehaviorKind.U_TURN: "u_turn",
+    BehaviorKind.K_TURN: "k_turn",
+    BehaviorKind.WAIT: "wait",
+}
+
+
+@dataclass(frozen=True, eq=False)
+class NavOutput:
+    """What one Advanced Navigation tick asks of the nodes below.
+
+    plan: a new drive plan to start now (None: keep the current one); final: whether that
+    plan's end is the mission's finish (False: hold at its end, the CIM has more to do);
+    stop_ahead_m: stop this far ahead of the rear axle [m] (None: no CIM stop);
+    speed_cap_mps: cap [m/s]; signal: turn signal override (None: from the run's marks);
+    events; behavior: the CIM's behaviour (for the trace); decision: the CIM's decision;
+    failed: a behaviour could not be planned (safe stop); plan_time_s: planning time [s];
+    reroute_mlr: the new MLR after a reroute.
+    """
+
+    plan: DrivePlan | None = None
+    final: bool = True
+    stop_ahead_m: float | None = None
+    speed_cap_mps: float | None = None
+    signal: TurnSignal | None = None
+    events: tuple[Event, ...] = ()
+    behavior: str = "drive"
+    decision: Decision | None = None
+    failed: bool = False
+    plan_time_s: float = 0.0
+
+
+@dataclass
+class _Active:
+    """The behaviour whose runs are being driven: kind, the CIM mode and target lane that
+    started it, and how many of the plan's runs belong to it."""
+
+    key: tuple[Any, ...] = ()
+    runs: int = 0
+    final: bool = True
+    failed_at_s: float | None = None
+    timings: list[tuple[str, float]] = field(default_factory=list)
+
+
+class Navigator:
+    """The CIM in the loop (see the module docstring)."""
+
+    def __init__(self, mlr: MultiLaneRoute, routes: RoutePlanner, paths: DrivePlanner,
+                 plan: DrivePlan, checkpoints: Sequence[int], vehicle: VehicleParams,
+                 params: CimParams | None = None, retry_s: float = 1.0,
+                 min_track_age_s: float = 1.0,
+                 lane_change: LaneChangeBehavior | None = None,
+                 turnaround: TurnaroundBehavior | None = None) -> None:
+        self.mlr = mlr
+        self.routes = routes
+        self.paths = paths
+        self.plan = plan
+        self.checkpoints = tuple(checkpoints)
+        self.vehicle = vehicle
+        self.params = params or CimParams(
+            front_m=vehicle.length_m - vehicle.rear_overhang_m, rear_m=vehicle.rear_overhang_m,
+            width_m=vehicle.width_m, min_turn_radius_m=vehicle.min_turn_radius_m)
+        self.retry_s = retry_s
+        self.min_track_age_s = min_track_age_s
+        self._lane_change = lane_change
+        self._turnaround = turnaround
+        self.state = CimState()
+        self.exclusion: Exclusion = NO_EXCLUSION
+        self.group = 0
+        self.active = _Active()
+        self.last: Decision | None = None
+        self.turnaround_times_s: list[float] = []
+
+    @property
+    def lane_change(self) -> LaneChangeBehavior:
+        if self._lane_change is None:  # built on first use: most missions never need it
+            self._lane_change = LaneChangeBehavior(self.vehicle, self.paths)
+        return self._lane_change
+
+    @property
+    def turnaround(self) -> TurnaroundBehavior:
+        if self._turnaround is None:
+            self._turnaround = TurnaroundBehavior(self.vehicle)
+        return self._turnaround
+
+    # ------------------------------------------------------------------------------------
+    def tick(self, ego: EgoState, tracks: Sequence[Any], run_index: int, at_run_end: bool,
+             checkpoints_done: int) -> NavOutput:
+        """One deliberative tick. ``run_index``: Basic Mobility's current run; ``at_run_end``:
+        the car stands at the end of the plan's last run; ``checkpoints_done``: mission
+        checkpoints reached so far (the next route starts at the next one)."""
+        t0 = time.perf_counter()
+        loc = self._locate(ego)
+        if loc is None:
+            return NavOutput(behavior="drive")
+        cim_ego = loc
+        ml = self.mlr[cim_ego.lane]
+        desired = (self.paths.speed_limit(ml.lane.segment) if ml.lane is not None
+                   else self.paths.params.zone_speed_mps)
+        done = self._maneuver_done(run_index, at_run_end)
+        tracks = [tr for tr in tracks if getattr(tr, "age_s", math.inf) >= self.min_track_age_s]
+        world = observe(self.mlr, cim_ego, tracks, self.params, desired, done)
+        d = decide(self.mlr, cim_ego, world, self.state, self.params)
+        prev = self.last
+        self.state = d.state
+        self.last = d
+        key = (d.kind, None if d.target_lane is None else self.mlr[d.target_lane].lane,
+               d.state.mode)
+        new = key != self.active.key
+        events: list[Event] = []
+        where = str(ml.lane) if ml.lane is not None else f"({ego.x_m:.1f}, {ego.y_m:.1f})"
+        if new and (prev is None or prev.kind is not d.kind) and d.kind in EVENT_OF:
+            events.append(Event(ego.t_s, EVENT_OF[d.kind], where, d.reason))
+        if new and d.kind is BehaviorKind.STOP and "blocked" in d.reason:
+            events.append(Event(ego.t_s, "blocked", where, d.reason))
+        out = self._act(d, ego, cim_ego, tracks, new, checkpoints_done, events, where)
+        dt = time.perf_counter() - t0
+        return NavOutput(out.plan, out.final, out.stop_ahead_m, out.speed_cap_mps, out.signal,
+                         tuple(events) + out.events, d.kind.value, d, out.failed, dt)
+
+    # ------------------------------------------------------------------------------------
+    def _locate(self, ego: EgoState) -> CimEgo | None:
+        """The ego on the MLR near the last group; None when it is in no lane of the groups
+        around it (in an intersection)."""
+        groups = sorted({ml.group for ml in self.mlr.lanes})
+        for g in (self.group, self.group + 1, self.group + 2):
+            if g not in groups:
+                continue
+            loc = self.mlr.locate(ego.x_m, ego.y_m, group=g)
+            if loc.inside:
+                self.group = g
+                return CimEgo(loc.index, loc.s_m, ego.v_mps, ego.t_s)
+        if self.state.mode in (CimMode.TURNAROUND, CimMode.REROUTE, CimMode.BACK_UP):
+            loc = self.mlr.locate(ego.x_m, ego.y_m, group=self.group)
+            return CimEgo(loc.index, loc.s_m, ego.v_mps, ego.t_s)
+        return None
+
+    def _maneuver_done(self, run_index: int, at_run_end: bool) -> bool:
+        if self.state.mode is CimMode.BACK_UP:
+            return run_index >= 1
+        if self.state.mode is CimMode.TURNAROUND:
+            return at_run_end or run_index >= self.active.runs
+        return False
+
+    def _act(self, d: Decision, ego: EgoState, cim_ego: CimEgo, tracks: Sequence[Any],
+             new: bool, done_cps: int, events: list[Event], where: str) -> NavOutput:
+        p = self.params
+        if not new and self.active.failed_at_s is not None:
+            if ego.t_s - self.active.failed_at_s < self.retry_s:
+                return NavOutput(stop_ahead_m=0.0, failed=True)
+            new = True  # retry the behaviour that failed
+        if d.kind is BehaviorKind.STOP and d.reroute is not None:
+            if not new:
+                return NavOutput(stop_ahead_m=0.0)
+            out = reroute(self.routes, self.paths, self.checkpoints,
+                          min(done_cps, len(self.checkpoints) - 1),
+                          Pose(ego.x_m, ego.y_m, ego.yaw_rad), d.reroute, self.exclusion)
+            if not out.success or out.plan is None or out.mlr is None:
+                return self._fail(ego, out.message, events, where)
+            self.exclusion = out.exclusion
+            self.mlr = out.mlr
+            self.plan = out.plan
+            self.group = 0
+            self.state = CimState(since_s=ego.t_s)
+            self.active = _Active(key=("rerouted",), runs=len(out.plan.runs), final=True)
+            events.append(Event(ego.t_s, "reroute", where, out.message))
+            return NavOutput(plan=out.plan, final=True)
+        if d.kind in (BehaviorKind.STOP, BehaviorKind.WAIT):
+            self.active.key = (d.kind, None, d.state.mode)
+            ahead = None
+            if d.lead_id is not None and d.kind is BehaviorKind.STOP:
+                obj = next((o for o in observe(self.mlr, cim_ego, tracks, p, 0.0).objects
+                            if o.id == d.lead_id and o.lane == cim_ego.lane), None)
+                if obj is not None:
+                    ahead = max(obj.s_back_m - p.front_m - 3.0, 0.0)
+            return NavOutput(stop_ahead_m=0.0 if ahead is None else ahead, speed_cap_mps=0.0
+                             if d.kind is BehaviorKind.WAIT else None, signal=d.signal
+                             if d.signal is not TurnSignal.OFF else None)
+        if d.kind is BehaviorKind.ABORT_PASS:
+            self.active.key = (d.kind, None, d.state.mode)
+            return NavOutput(speed_cap_mps=d.speed_cap_mps)
+        if d.kind in (BehaviorKind.CHANGE_LANE, BehaviorKind.PASS) and d.lane_change is not None:
+            if not new:
+                return NavOutput(signal=d.signal)
+            return self._lane_change_plan(d, ego, cim_ego, tracks, done_cps, events, where)
+        if d.kind is BehaviorKind.BACK_UP and d.backup is not None:
+            if not new:
+                return NavOutput()
+            res = backup_run(ego, self.vehicle, d.backup.distance_m, d.backup.space_behind_m)
+            if not res.success:
+                return self._fail(ego, res.message, events, where)
+            rev = res.runs[0]
+            end = (float(rev.path.x_m[-1]), float(rev.path.y_m[-1]), ego.yaw_rad)
+            fwd = self._route_from(end, done_cps)
+            plan = DrivePlan((rev,) + (fwd.runs if fwd is not None else ()), self.plan.route)
+            self.active = _Active(key=(d.kind, None, d.state.mode), runs=1,
+                                  final=fwd is not None)
+            return NavOutput(plan=plan, final=fwd is not None)
+        if d.kind in (BehaviorKind.U_TURN, BehaviorKind.K_TURN) and d.turnaround is not None:
+            if not new:
+                return NavOutput(signal=TurnSignal.LEFT)
+            t0 = time.perf_counter()
+            res = self.turnaround.plan(d.turnaround, ego)
+            self.turnaround_times_s.append(time.perf_counter() - t0)
+            if not res.success:
+                return self._fail(ego, res.message, events, where)
+            self.active = _Active(key=(d.kind, None, d.state.mode), runs=len(res.runs),
+                                  final=False)
+            events.append(Event(ego.t_s, "turnaround_plan", where,
+                                f"{res.message}, {res.solve_time_s:.2f} s"))
+            return NavOutput(plan=DrivePlan(res.runs, self.plan.route), final=False,
+                             signal=TurnSignal.LEFT)
+        if d.kind in (BehaviorKind.U_TURN, BehaviorKind.K_TURN):
+            return NavOutput(signal=TurnSignal.LEFT)
+        self.active.key = (d.kind, None, d.state.mode)
+        return NavOutput()
+
+    def _fail(self, ego: EgoState, message: str, events: list[Event], where: str) -> NavOutput:
+        d = self.last
+        if d is not None:
+            self.active = _Active(key=(d.kind, None if d.target_lane is None
+                                       else self.mlr[d.target_lane].lane, d.state.mode))
+        self.active.failed_at_s = ego.t_s
+        events.append(Event(ego.t_s, "safe_stop", where, message))
+        return NavOutput(stop_ahead_m=0.0, failed=True)
+
+    def _lane_change_plan(self, d: Decision, ego: EgoState, cim_ego: CimEgo,
+                          tracks: Sequence[Any], done_cps: int, events: list[Event],
+                          where: str) -> NavOutput:
+        order = d.lane_change
+        assert order is not None and d.target_lane is not None
+        a, b = self.mlr[cim_ego.lane].lane, self.mlr[d.target_lane].lane
+        if a is None or b is None:
+            return self._fail(ego, "lane change outside a lane", events, where)
+        v = abs(ego.v_mps)
+        cap = self.paths.speed_limit(a.segment)
+        length = max(order.end_s_m - station_on(self.mlr, order.from_lane, order.start_s_m,
+                                                order.to_lane), self.params.min_lane_change_m)
+        into_passing = d.state.mode in (CimMode.AVOID, CimMode.PASS)
+        boxes = _boxes(tracks, ego, 90.0)
+        s_b = station_on(self.mlr, cim_ego.lane, cim_ego.s_m, d.target_lane)
+        if into_passing:
+            room = lane_room_m(self.mlr, d.target_lane, s_b)
+            target = LaneChangeTarget(a, b, order.side, length, max(v, min(cap, 4.0)), cap,
+                                      continue_m=max(room - length, 20.0),
+                                      label="pass" if d.kind is BehaviorKind.PASS
+                                      else "obstacle")
+            res = self.lane_change.plan(target, ego, boxes)
+            if not res.success:
+                return self._fail(ego, res.message, events, where)
+            self._started(d, res, final=False)
+            return NavOutput(plan=DrivePlan(res.runs, self.plan.route), final=False,
+                             signal=d.signal)
+        # back into the home lane / toward the exit lane: splice the route from the end pose
+        path_b, _ = self.paths.lane_path(b)
+        s_end = path_b.project(*self.mlr[d.target_lane].polyline.point_at(s_b)).s_m + length
+        x, y, yaw, _ = path_b.sample(s_end + 3.0)
+        fwd = self._route_from((x, y, yaw), done_cps)
+        cont_to = None
+        if fwd is not None:
+            cont_to = path_b.project(float(fwd.runs[0].path.x_m[0]),
+                                     float(fwd.runs[0].path.y_m[0])).s_m
+        target = LaneChangeTarget(a, b, order.side, length, max(v, min(cap, 4.0)), cap,
+                                  continue_m=20.0, continue_to_s_m=cont_to, label="return")
+        res = self.lane_change.plan(target, ego, boxes)
+        if not res.success:
+            return self._fail(ego, res.message, events, where)
+        if fwd is None:
+            self._started(d, res, final=True)
+            return NavOutput(plan=DrivePlan(res.runs, self.plan.route), final=True,
+                             signal=d.signal)
+        plan = splice(res.runs, fwd, self.paths, cap, self.paths.params.lat_accel_mps2)
+        self._started(d, res, final=True)
+        return NavOutput(plan=plan, final=True, signal=d.signal)
+
+    def _started(self, d: Decision, res: BehaviorPlan, final: bool) -> None:
+        key = (d.kind, None if d.target_lane is None else self.mlr[d.target_lane].lane,
+               d.state.mode)
+        self.active = _Active(key=key, runs=len(res.runs), final=final)
+        self.active.timings.append((res.detail, res.solve_time_s))
+
+    def _route_from(self, pose: tuple[float, float, float], done_cps: int) -> DrivePlan | None:
+        """The drive plan of the rest of the mission from a pose (None when nothing is left
+        or there is no route)."""
+        if done_cps >= len(self.checkpoints):
+            return None
+        try:
+            route = self.routes.mission(list(self.checkpoints), start=Pose(*pose),
+                                        exclude=self.exclusion, first_checkpoint=done_cps)
+            return self.paths.plan(route)
+        except (NoRoute, LocateError, PlanError, ValueError):
+            return None
+
+
+def _boxes(tracks: Sequence[Any], ego: EgoState, range_m: float) -> list[ObstacleBox]:
+    """The tracks near the ego as obstacle boxes (the lane-change planner's obstacles)."""
+    out = []
+    for tr in tracks:
+        if math.hypot(tr.x_m - ego.x_m, tr.y_m - ego.y_m) > range_m:
+            continue
+        out.append(ObstacleBox(str(tr.id), tr.x_m, tr.y_m, tr.yaw_rad, tr.length_m, tr.width_m,
+                               tr.vx_mps, tr.vy_mps))
+    return out
