@@ -130,6 +130,12 @@ def _stretch_xy(xy: np.ndarray, stations: np.ndarray, s0_m: float, s1_m: float
     return [(float(x), float(y)) for x, y in pts]
 
 
+def _fast(model: M.Out) -> Response:
+    """The already-validated response model as JSON (skips FastAPI's second validation of the
+    return value against ``response_model``, which stays declared for the OpenAPI schema)."""
+    return Response(model.model_dump_json(), media_type="application/json")
+
+
 def _num(x: float | None) -> float | None:
     return M.finite(x)
 
@@ -282,7 +288,7 @@ def create_app(config: Config | None = None, state_dir: str | Path | None = None
         with slot.lock:
             p = slot.planner
             out = p.mission(body.start, body.exclude)
-            return route_out(p.network, p, out)
+            return _fast(route_out(p.network, p, out))
 
     # ---- routes ----------------------------------------------------------------------------
     def _route_slot(map_id: str, mission_id: str | None):
@@ -306,7 +312,7 @@ def create_app(config: Config | None = None, state_dir: str | Path | None = None
         with slot.lock:
             p = slot.planner
             out = p.route(body.goal, _start(body), body.exclude)
-            return route_out(p.network, p, out)
+            return _fast(route_out(p.network, p, out))
 
     @app.post("/api/maps/{map_id}/mlr", response_model=M.MlrOut, tags=["routes"])
     async def mlr(map_id: str, body: M.RouteIn) -> M.MlrOut:
@@ -328,7 +334,7 @@ def create_app(config: Config | None = None, state_dir: str | Path | None = None
                     s_start_m=_r(ln.s_start_m), s_end_m=_r(ln.s_end_m), left=ln.left,
                     right=ln.right, opposing=list(ln.opposing), next=ln.next, prev=ln.prev,
                     xy=[(_r(x), _r(y)) for x, y in pts]))
-            return M.MlrOut(route=ro, lanes=lanes)
+            return _fast(M.MlrOut(route=ro, lanes=lanes))
 
     # ---- maneuvers -------------------------------------------------------------------------
     def _traj(tr: Any) -> list[list[float]]:
@@ -351,7 +357,7 @@ def create_app(config: Config | None = None, state_dir: str | Path | None = None
                 solve_time_s=res.solve_time_s,
                 trajectory=_traj(res.trajectory) if plan.feasible else [])
 
-        return await run_limited(solve, limits.solver_time_limit_s, "lane change")
+        return _fast(await run_limited(solve, limits.solver_time_limit_s, "lane change"))
 
     @app.post("/api/maneuvers/turnaround", response_model=M.ManeuverOut, tags=["maneuvers"])
     async def turnaround(body: M.TurnaroundIn) -> M.ManeuverOut:
@@ -374,7 +380,7 @@ def create_app(config: Config | None = None, state_dir: str | Path | None = None
                 duration_s=_num(tr.duration_s) if tr is not None else None, cusps=res.cusps,
                 solve_time_s=res.solve_time_s, trajectory=_traj(tr))
 
-        return await run_limited(solve, limits.solver_time_limit_s, "turnaround")
+        return _fast(await run_limited(solve, limits.solver_time_limit_s, "turnaround"))
 
     # ---- vehicle sessions ------------------------------------------------------------------
     @app.post("/api/sessions", response_model=M.SessionOut, status_code=201, tags=["sessions"])
@@ -413,14 +419,14 @@ def create_app(config: Config | None = None, state_dir: str | Path | None = None
             sess.steps += 1
             n = sess.steps
         c = r.command
-        return M.StepOut(
+        return _fast(M.StepOut(
             session_id=session_id, step=n, behavior=r.behavior,
             command=M.CommandOut(steer_rad=c.steer_rad, accel_mps2=c.accel_mps2, gear=c.gear,
                                  turn_signal=c.turn_signal, source=c.source),
             trajectory=[(_r(a), _r(b), round(yw, 5), _r(v)) for a, b, yw, v in r.trajectory],
             lead_id=r.lead_id, lead_gap_m=_num(r.lead_gap_m), progress_m=r.progress_m,
             lateral_error_m=r.lateral_error_m, events=list(r.events),
-            checkpoints_reached=list(r.checkpoints_reached), done=r.done)
+            checkpoints_reached=list(r.checkpoints_reached), done=r.done))
 
     @app.delete("/api/sessions/{session_id}", status_code=204, tags=["sessions"])
     async def drop_session(session_id: str) -> Response:
