@@ -29,7 +29,7 @@ from maneuvers import (
 )
 from maneuvers import Trajectory as ManeuverTrajectory
 from ssti_plan.behaviors.result import BehaviorPlan, BehaviorStatus, failed
-from ssti_plan.behaviors.runs import make_run, smooth_path
+from ssti_plan.behaviors.runs import make_run
 from ssti_plan.cim import TurnaroundRequest
 from ssti_plan.drive_plan import DriveRun, Mark
 from ssti_plan.messages import EgoState
@@ -77,13 +77,34 @@ def split_moves(traj: ManeuverTrajectory) -> list[tuple[int, int, int]]:
     return [m for m in out if m[1] > m[0]]
 
 
+def move_path(x_m: np.ndarray, y_m: np.ndarray, heading_rad: np.ndarray, steer_rad: np.ndarray,
+              gear: int, wheelbase_m: float, ds_m: float = 0.25) -> ReferencePath | None:
+    """The path of one move, resampled every ``ds_m`` along the travelled arc: positions from
+    the trajectory, the yaw of the direction of travel (heading + pi in reverse) and the
+    curvature of the travelled path from the steering angle, tan(steer) / L (its negative
+    in reverse, where the heading turns the other way per metre travelled). None for a move
+    shorter than 5 cm."""
+    seg = np.hypot(np.diff(x_m), np.diff(y_m))
+    s = np.concatenate([[0.0], np.cumsum(seg)])
+    if s[-1] < 0.05:
+        return None
+    keep = np.concatenate([[True], seg > 1e-6])
+    s, x, y = s[keep], x_m[keep], y_m[keep]
+    yaw = np.unwrap(heading_rad[keep]) + (0.0 if gear > 0 else math.pi)
+    kappa = np.tan(steer_rad[keep]) / wheelbase_m * (1.0 if gear > 0 else -1.0)
+    n = max(int(math.ceil(s[-1] / ds_m)), 1) + 1
+    q = np.linspace(0.0, s[-1], n)
+    return ReferencePath(q, np.interp(q, s, x), np.interp(q, s, y), np.interp(q, s, yaw),
+                         np.interp(q, s, kappa))
+
+
 class TurnaroundBehavior:
     """Plans turnarounds (the OCPs are cached inside ``maneuvers`` per phase count)."""
 
     def __init__(self, vehicle: VehicleParams, config: TurnaroundConfig | None = None,
                  lat_accel_mps2: float = 2.0) -> None:
         self.vehicle = vehicle
-        self.config = config or TurnaroundConfig()
+        self.config = config or TurnaroundConfig(edge_margin_m=0.25)
         self.lat_accel_mps2 = lat_accel_mps2
         self.last: TurnaroundResult | None = None
 
@@ -109,20 +130,18 @@ class TurnaroundBehavior:
         runs: list[DriveRun] = []
         moves = split_moves(tr)
         for k, (i0, i1, gear) in enumerate(moves):
-            pts = np.column_stack([xm[i0:i1 + 1], ym[i0:i1 + 1]])
-            keep = np.concatenate([[True], np.hypot(*np.diff(pts, axis=0).T) > 0.05])
-            pts = pts[keep]
-            if len(pts) < 2:
+            path = move_path(xm[i0:i1 + 1], ym[i0:i1 + 1],
+                             np.asarray(tr.yaw_rad[i0:i1 + 1]) + frame.yaw_rad,
+                             np.asarray(tr.steer_rad[i0:i1 + 1]), gear,
+                             self.vehicle.wheelbase_m)
+            if path is None:
                 continue
-            path = (smooth_path(pts, ds_m=0.25, sigma_m=0.3) if len(pts) > 4
-                    else ReferencePath.from_points(pts, ds_m=0.25))
             g = Gear.DRIVE if gear > 0 else Gear.REVERSE
             cap = self.config.max_speed_mps if gear > 0 else self.vehicle.max_reverse_speed_mps
             cap = min(cap, float(np.max(np.abs(tr.v_mps[i0:i1 + 1]))) + 0.5)
             runs.append(make_run(path, g, cap, self.lat_accel_mps2,
                                  (Mark(0.0, "turnaround", f"{kind} move {k + 1}/{len(moves)}",
-                                       path.length_m,
-                                       "left"),)))
+                                       path.length_m, "left"),)))
         if not runs:
             return failed(BehaviorStatus.INVALID, "turnaround trajectory has no moves")
         return BehaviorPlan(BehaviorStatus.OK, tuple(runs), tr, res.solve_time_s,
