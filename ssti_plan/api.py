@@ -375,6 +375,15 @@ class Planner:
                                         engine=self.config.routing.engine)
         return self._routes
 
+    def share_routes(self, other: Planner) -> None:
+        """Use ``other``'s route planner (same map and mission): its graph is read-only once
+        built, so sessions on one map need not build their own. Raises PlannerError when the
+        maps or missions differ."""
+        if other.network is not self.network or other.mission_spec is not self.mission_spec:
+            raise PlannerError("share_routes: the planners have different maps or missions",
+                               "map")
+        self._routes = other.routes
+
     # ---- routing ---------------------------------------------------------------------------
     def _start(self, start: Start | None, field_name: str = "start") -> Start:
         if start is None:
@@ -541,6 +550,15 @@ class Planner:
                                 cfgmap.speed_controller_params(self.config),
                                 acc=cfgmap.acc_params(self.config))
         self._drive = _Drive(r, plan, BasicMobility(plan, v.length_m - v.rear_overhang_m), ctl)
+
+    def start_pose(self) -> tuple[float, float, float]:
+        """Where the drive session's path starts: x [m], y [m], yaw [rad] (starts the drive
+        along the last route if none is running)."""
+        if self._drive is None:
+            self.start_drive()
+        assert self._drive is not None
+        x, y, yaw, _ = self._drive.plan.runs[0].path.sample(0.0)
+        return float(x), float(y), float(yaw)
 
     def step(self, world: WorldState) -> StepResult:
         """One tick of the lower nodes: basic mobility (stops, cusps, finish), the vehicle

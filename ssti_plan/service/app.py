@@ -398,12 +398,11 @@ def create_app(config: Config | None = None, state_dir: str | Path | None = None
         p = Planner(store.config, map=base.network)
         if base.mission_spec is not None:
             p.load_mission(base.mission_spec)
-        p._routes = base.routes  # the graph is read-only once built: share it
+        p.share_routes(base)  # the graph is read-only once built: share it
         p.start_drive(out.route)
         sess = store.add_session(p)
         sess.map_id = body.map_id
-        run0 = p._drive.plan.runs[0].path  # type: ignore[union-attr]
-        x, y, yaw, _ = run0.sample(0.0)
+        x, y, yaw = p.start_pose()
         return M.SessionOut(id=sess.id, map_id=body.map_id, route=ro,
                             start_pose=(_r(x), _r(y), round(float(yaw), 5)))
 

@@ -167,7 +167,7 @@ def test_maneuvers_and_controllers(planner: Planner) -> None:
 
 
 def _start_world(p: Planner, v: float, objects=()) -> WorldState:
-    x, y, yaw, _ = p._drive.plan.runs[0].path.sample(0.0)  # type: ignore[union-attr]
+    x, y, yaw = p.start_pose()
     return WorldState(0.0, x, y, yaw, v, objects=tuple(objects))
 
 
