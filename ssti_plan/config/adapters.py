@@ -13,6 +13,7 @@ import math
 
 from controllers import AccParams, ProfileLimits, SpeedControllerParams, SteeringParams
 from maneuvers import LaneChangeComfort, LaneChangeConfig, TurnaroundConfig, VehicleParams
+from ssti_plan.cim import CimParams
 from ssti_plan.config.schema import Config
 from ssti_plan.perception import LidarModel, Pose2D
 from ssti_plan.routing import RoutingParams
@@ -140,6 +141,15 @@ def lidar_model(cfg: Config) -> LidarModel:
     )
 
 
+def cim_params(cfg: Config) -> CimParams:
+    """The CIM's thresholds (``cim`` section) with the footprint and turn radius of
+    ``vehicle`` (front_m / rear_m measured from the rear axle)."""
+    v = cfg.vehicle
+    return CimParams(front_m=v.length_m - v.rear_overhang_m, rear_m=v.rear_overhang_m,
+                     width_m=v.width_m, min_turn_radius_m=v.min_turn_radius_m,
+                     **cfg.cim.model_dump())
+
+
 def collision_margin_m(cfg: Config) -> float:
     """The safety check's footprint inflation [m] (``collision.safety_margin_m``)."""
     return cfg.collision.safety_margin_m
@@ -147,6 +157,7 @@ def collision_margin_m(cfg: Config) -> float:
 
 __all__ = [
     "acc_params",
+    "cim_params",
     "collision_margin_m",
     "lane_change_comfort",
     "lane_change_config",

@@ -100,16 +100,26 @@ speed_control:
   integrator_limit_mps2: 2.0
   anti_windup: true
 cim:
-  pass_min_speed_gap_mps: 2.0
-  pass_lookahead_m: 60.0
-  blocked_speed_mps: 0.3
-  blocked_wait_s: 5.0
-  opposing_clear_m: 80.0
-  opposing_clear_time_s: 8.0
-  backup_distance_m: 5.0
-  u_turn_radius_factor: 2.0
-  abort_pass_speedup_mps: 1.0
-  lane_free_gap_m: 15.0
+  view_range_m: 60.0
+  static_speed_mps: 0.5
+  faster_margin_mps: 0.3
+  lane_change_time_s: 3.0
+  min_lane_change_m: 12.0
+  obstacle_margin_m: 2.0
+  return_gap_m: 6.0
+  merge_gap_m: 4.0
+  back_clear_m: 8.0
+  exit_margin_m: 5.0
+  abort_speed_margin_mps: 1.0
+  stopped_mps: 0.1
+  backup_distance_m: 6.0
+  backup_clear_m: 2.0
+  max_space_behind_m: 15.0
+  approach_clear_s: 8.0
+  turn_area_behind_m: 12.0
+  turn_area_ahead_m: 25.0
+  turn_margin_m: 1.0
+  pass_horizon_step_s: 0.25
 lidar:
   range_max_m: 200.0
   range_min_m: 0.5

@@ -55,7 +55,8 @@ def main(argv: list[str]) -> int:
     names = argv or list(Config.model_fields)
     for n in names:
         model = type(getattr(Config(), n))
-        print(f"## `{n}`: {(model.__doc__ or '').strip().splitlines()[0]}\n")
+        para = (model.__doc__ or "").strip().split("\n\n")[0]
+        print(f"## `{n}`: {' '.join(para.split())}\n")
         print(section_table(n))
         print()
     return 0

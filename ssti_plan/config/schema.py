@@ -246,28 +246,49 @@ class SpeedControlSection(Section):
 
 
 class CimConfig(Section):
-    """The CIM (advanced navigation) decision thresholds (see docs/cim.md)."""
+    """The CIM (advanced navigation) decision thresholds; the names are those of
+    ``ssti_plan.cim.CimParams`` (docs/cim.md). The vehicle's footprint and turn radius come
+    from the ``vehicle`` section."""
 
-    pass_min_speed_gap_mps: float = Field(
-        2.0, ge=0.0, le=30.0, description="pass a mover slower than our set speed by this [m/s]")
-    pass_lookahead_m: float = Field(60.0, gt=0.0, le=500.0,
-                                    description="obstacles this far ahead are considered [m]")
-    blocked_speed_mps: float = Field(0.3, ge=0.0, le=5.0,
-                                     description="an object slower than this is static [m/s]")
-    blocked_wait_s: float = Field(5.0, ge=0.0, le=120.0,
-                                  description="wait behind a static blockage before acting [s]")
-    opposing_clear_m: float = Field(80.0, gt=0.0, le=500.0,
-                                    description="opposing lanes must be free this far [m]")
-    opposing_clear_time_s: float = Field(
-        8.0, gt=0.0, le=60.0, description="time gap to an approaching opposing mover [s]")
-    backup_distance_m: float = Field(5.0, ge=0.0, le=50.0,
-                                     description="back up this far when blocked [m]")
-    u_turn_radius_factor: float = Field(
-        2.0, ge=1.0, le=5.0, description="U-turn when opposing distance >= this x R_min [-]")
-    abort_pass_speedup_mps: float = Field(
-        1.0, ge=0.0, le=20.0, description="abort a pass if the mover speeds up by this [m/s]")
-    lane_free_gap_m: float = Field(15.0, ge=0.0, le=200.0,
-                                   description="a neighbour lane is free with this gap [m]")
+    view_range_m: float = Field(60.0, gt=0.0, le=500.0,
+                                description="objects further ahead are not acted on [m]")
+    static_speed_mps: float = Field(0.5, ge=0.0, le=5.0,
+                                    description="a mover slower than this is stationary [m/s]")
+    faster_margin_mps: float = Field(
+        0.3, ge=0.0, le=10.0, description="a mover at least (desired - this) fast: carry on [m/s]")
+    lane_change_time_s: float = Field(3.0, ge=0.0, le=30.0,
+                                      description="a lane change at v takes v times this [s]")
+    min_lane_change_m: float = Field(12.0, gt=0.0, le=200.0,
+                                     description="the shortest lane change [m]")
+    obstacle_margin_m: float = Field(
+        2.0, ge=0.0, le=50.0, description="lane change ends this far before the obstacle [m]")
+    return_gap_m: float = Field(
+        6.0, ge=0.0, le=100.0, description="rear bumper past the obstacle before returning [m]")
+    merge_gap_m: float = Field(
+        4.0, ge=0.0, le=100.0, description="gap to a mover when pulling back behind it [m]")
+    back_clear_m: float = Field(
+        8.0, ge=0.0, le=100.0, description="target lane free this far behind the rear [m]")
+    exit_margin_m: float = Field(
+        5.0, ge=0.0, le=100.0, description="last lane change ends this far before the exit [m]")
+    abort_speed_margin_mps: float = Field(
+        1.0, ge=0.0, le=20.0, description="aborting a pass: stay this much slower [m/s]")
+    stopped_mps: float = Field(0.1, ge=0.0, le=2.0, description="standstill threshold [m/s]")
+    backup_distance_m: float = Field(6.0, ge=0.0, le=50.0,
+                                     description="back up this far in front of a blockage [m]")
+    backup_clear_m: float = Field(2.0, ge=0.0, le=20.0,
+                                  description="kept free behind after backing up [m]")
+    max_space_behind_m: float = Field(
+        15.0, ge=0.0, le=100.0, description="most space behind reported for a turnaround [m]")
+    approach_clear_s: float = Field(
+        8.0, ge=0.0, le=60.0, description="wait for opposing movers reaching the turn area [s]")
+    turn_area_behind_m: float = Field(12.0, ge=0.0, le=100.0,
+                                      description="turn area behind the rear axle [m]")
+    turn_area_ahead_m: float = Field(25.0, ge=0.0, le=200.0,
+                                     description="turn area ahead of the rear axle [m]")
+    turn_margin_m: float = Field(1.0, ge=0.0, le=20.0,
+                                 description="turnaround rectangle to the blockage [m]")
+    pass_horizon_step_s: float = Field(0.25, gt=0.0, le=5.0,
+                                       description="time step of the pass-window check [s]")
 
 
 class LidarConfig(Section):

@@ -73,3 +73,22 @@ def test_config_show_lists_new_sections(capsys) -> None:
     assert rows["acc.time_gap_s"]["source"] == "override" and rows["acc.time_gap_s"]["value"] == 2.0
     for s in NEW:
         assert any(k.startswith(s + ".") for k in rows), s
+
+
+def test_cim_section_mirrors_cim_params() -> None:
+    import dataclasses
+
+    from ssti_plan.cim import CimParams
+
+    geometry = {"front_m", "rear_m", "width_m", "min_turn_radius_m"}
+    ref = CimParams()
+    fields = {f.name for f in dataclasses.fields(CimParams)} - geometry
+    cfg = load_config().config
+    assert set(cfg.cim.model_dump()) == fields
+    built = A.cim_params(cfg)
+    for name in fields:
+        assert getattr(built, name) == getattr(ref, name), name
+    v = cfg.vehicle
+    assert built.front_m == v.length_m - v.rear_overhang_m and built.width_m == v.width_m
+    tuned = load_config(overrides={"cim.view_range_m": 90.0}).config
+    assert A.cim_params(tuned).view_range_m == 90.0
