@@ -34,12 +34,17 @@ VICTORVILLE = SHARED / "cornell_victorville_1.2.rndf"
 _BUILD_S: dict[tuple[str, str], float] = {}
 
 
-@cache
 def _planner(name: str, engine: str = "scipy") -> RoutePlanner:
+    return _planner_cached(name, engine)  # one cache key per (name, engine)
+
+
+@cache
+def _planner_cached(name: str, engine: str) -> RoutePlanner:
     net = _network(name)
     t0 = time.perf_counter()
     p = RoutePlanner(net, engine=engine)  # type: ignore[arg-type]
-    _BUILD_S[(name, engine)] = time.perf_counter() - t0  # graph + contraction + matrices
+    # graph + contraction + matrices (the lane graph itself is shared between engines)
+    _BUILD_S.setdefault((name, engine), time.perf_counter() - t0)
     return p
 
 
@@ -240,7 +245,7 @@ def _scale_case(target: int, quick: bool) -> Case:
 
     def extra() -> dict:
         rec = dict(_SCALE.get(target, {}))
-        _plot_scale()
+        _plot_scale(quick)
         return rec
 
     return Case(f"route_city_{target:.0e}".replace("+0", "").replace("+", ""), measure=measure,
@@ -249,9 +254,10 @@ def _scale_case(target: int, quick: bool) -> Case:
                 description=f"synthetic city grid, about {target} waypoints (parse+build untimed)")
 
 
-def _plot_scale() -> None:
+def _plot_scale(quick: bool) -> None:
     if not _SCALE:
         return
+    stem = "routing_scale_quick" if quick else "routing_scale"
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
@@ -274,8 +280,8 @@ def _plot_scale() -> None:
     ax.legend(fontsize=8)
     RESULTS_DIR.mkdir(parents=True, exist_ok=True)
     FigureCanvasAgg(fig)
-    fig.savefig(RESULTS_DIR / "routing_scale.png", dpi=120, bbox_inches="tight")
-    (RESULTS_DIR / "routing_scale.json").write_text(
+    fig.savefig(RESULTS_DIR / f"{stem}.png", dpi=120, bbox_inches="tight")
+    (RESULTS_DIR / f"{stem}.json").write_text(
         json.dumps({str(k): v for k, v in _SCALE.items()}, indent=2) + "\n", encoding="utf-8")
 
 
