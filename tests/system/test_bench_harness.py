@@ -99,3 +99,21 @@ def test_cli_list_json_clean() -> None:
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0
     json.dumps(proc.stdout)  # plain text listing; must not crash
+
+
+def test_quick_suite_smoke_json() -> None:
+    """``--quick`` is the smoke mode: real benchmark modules run end to end and report."""
+    proc = subprocess.run([sys.executable, "-m", "benchmarks", "--quick", "--json", "parse",
+                           "controllers", "closed_loop"],
+                          capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    report = json.loads(proc.stdout)  # stdout holds exactly the report
+    names = {b["name"] for b in report["benchmarks"]}
+    assert {"acc_qp", "speed_profile", "closed_loop_default", "parse_sample"} <= names
+    for b in report["benchmarks"]:
+        assert b["n"] >= 1 and b["median_s"] > 0 and b["p99_s"] >= b["min_s"]
+        if b.get("baseline"):
+            assert b["ratio"] == pytest.approx(b["median_s"] / b["baseline"]["median_s"])
+    closed = next(b for b in report["benchmarks"] if b["name"] == "closed_loop_default")
+    assert closed["real_time_factor"] > 0
+    assert "bench:" in proc.stderr  # progress goes to stderr
