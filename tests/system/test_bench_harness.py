@@ -98,7 +98,9 @@ def test_cli_list_json_clean() -> None:
     proc = subprocess.run([sys.executable, "-m", "benchmarks", "--list"],
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0
-    json.dumps(proc.stdout)  # plain text listing; must not crash
+    rows = [line.split("\t") for line in proc.stdout.splitlines()]
+    assert ["closed_loop_default", "bench_closed_loop"] in [r[:2] for r in rows]
+    assert all(len(r) == 3 for r in rows)
 
 
 def test_quick_suite_smoke_json() -> None:
