@@ -25,7 +25,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 from maneuvers import VehicleParams
@@ -156,8 +156,12 @@ class Navigator:
         desired = (self.paths.speed_limit(ml.lane.segment) if ml.lane is not None
                    else self.paths.params.zone_speed_mps)
         done = self._maneuver_done(run_index, at_run_end)
+        young = [tr for tr in tracks if getattr(tr, "age_s", math.inf) < self.min_track_age_s]
         tracks = [tr for tr in tracks if getattr(tr, "age_s", math.inf) >= self.min_track_age_s]
         world = observe(self.mlr, cim_ego, tracks, self.params, desired, done)
+        if young:
+            pending = observe(self.mlr, cim_ego, young, self.params, desired).objects
+            world = replace(world, unconfirmed=pending)
         d = decide(self.mlr, cim_ego, world, self.state, self.params)
         prev = self.last
         self.state = d.state

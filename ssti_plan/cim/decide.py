@@ -408,16 +408,26 @@ def _blocked(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, st: CimState,
                 return Decision(BehaviorKind.WAIT,
                                 f"all lanes blocked; {o.id} stands in the turn area on lane "
                                 f"{mlr[lane].lane}: wait", replace(base, mode=CimMode.WAIT))
+    for o in world.unconfirmed:
+        if o.lane in opp.lanes and o.s_front_m > -p.turn_area_behind_m \
+                and o.s_back_m < p.turn_area_ahead_m + p.view_range_m:
+            return Decision(BehaviorKind.WAIT,
+                            f"all lanes blocked; a new object {o.id} in opposing lane "
+                            f"{mlr[o.lane].lane}: wait until it is classified",
+                            replace(base, mode=CimMode.WAIT), lead_id=o.id)
     kind = (BehaviorKind.U_TURN if opp.lateral_m >= 2.0 * p.min_turn_radius_m
             else BehaviorKind.K_TURN)
     same = mlr.same_direction(ego.lane)
     right_of_me = same[same.index(ego.lane) + 1:]
-    width = (sum(mlr[j].width_m for j in same) + sum(mlr[j].width_m for j in opp.lanes))
+    # the rectangle from the ego lane's right edge to the furthest opposing lane's far edge,
+    # in lanes of about the ego lane's width (the turnaround Road's uniform lanes)
+    lane_w = mlr[ego.lane].width_m
+    width = opp.lateral_m + 0.5 * lane_w + 0.5 * mlr[opp.furthest].width_m
     ahead = min((o.s_back_m for j in same for o in world.in_lane(j)
                  if o.s_back_m > 0.0), default=p.turn_area_ahead_m)
     req = TurnaroundRequest(
         kind=kind, lane=ego.lane, opposing_lane=opp.furthest, lateral_m=opp.lateral_m,
-        lanes_each_way=max(len(same), len(opp.lanes)), road_width_m=width,
+        lanes_each_way=max(1, round(width / (2.0 * lane_w))), road_width_m=width,
         space_ahead_m=max(min(ahead, p.turn_area_ahead_m) - p.turn_margin_m, 0.0),
         space_behind_m=max(min(free_behind + p.rear_m, p.max_space_behind_m)
                            - p.turn_margin_m, 0.0))

@@ -31,7 +31,7 @@ class CimParams:
         free behind the rear bumper after backing up [m]; max_space_behind_m: the most free
         space behind the CIM reports for a turnaround [m].
     approach_clear_s: an approaching mover in an opposing lane that reaches the turn area
-        within this is waited for [s]; turn_area_behind_m / turn_area_ahead_m: the turn area
+        within this is waited for (about a multi-point turn's duration) [s]; turn_area_behind_m / turn_area_ahead_m: the turn area
         along the road, from the ego's rear axle [m].
     turn_margin_m: kept between the turnaround rectangle and the blockage [m].
     pass_horizon_step_s: time step of the pass-window check against movers in the passing
@@ -57,7 +57,7 @@ class CimParams:
     backup_distance_m: float = 6.0
     backup_clear_m: float = 2.0
     max_space_behind_m: float = 15.0
-    approach_clear_s: float = 8.0
+    approach_clear_s: float = 30.0
     turn_area_behind_m: float = 12.0
     turn_area_ahead_m: float = 25.0
     turn_margin_m: float = 1.0

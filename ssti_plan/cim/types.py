@@ -64,11 +64,14 @@ class CimEgo:
 class CimWorld:
     """The fused objects (per MLR lane), the desired speed here [m/s] (the MDF limit) and
     whether the lower nodes finished the run of the current behaviour (``maneuver_done``:
-    the back-up or the turnaround has ended at rest)."""
+    the back-up or the turnaround has ended at rest). ``unconfirmed``: objects whose tracks
+    are too young to be classified static or moving; they are not acted on, except that a
+    turnaround waits for one in an opposing lane."""
 
     objects: tuple[SeenObject, ...] = ()
     desired_speed_mps: float = 10.0
     maneuver_done: bool = False
+    unconfirmed: tuple[SeenObject, ...] = ()
 
     def in_lane(self, mlr_lane: int) -> tuple[SeenObject, ...]:
         return tuple(o for o in self.objects if o.lane == mlr_lane)
