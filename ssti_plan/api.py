@@ -198,6 +198,10 @@ class StepResult:
     speed cap [m/s]) every ~1 m for up to 50 m; lead: the object followed (None: none);
     progress_m: station along the current drive run [m]; lateral_error_m: to the path [m];
     events: what happened this tick (checkpoint reached, ...); done: the route is finished.
+    decision / decision_reason / cim_mode: the CIM's decision this tick (a
+    ``messages.BehaviorKind`` value such as ``drive_lane``, ``go_around``, ``pass``,
+    ``u_turn``), why, and its mode; ADVISORY: ``command`` still follows the route with ACC
+    (see :meth:`Planner.step`).
     """
 
     behavior: str
@@ -210,6 +214,9 @@ class StepResult:
     events: tuple[tuple[float, str, str, str], ...]
     checkpoints_reached: tuple[str, ...]
     done: bool
+    decision: str = ""
+    decision_reason: str = ""
+    cim_mode: str = ""
 
 
 @dataclass
@@ -220,6 +227,9 @@ class _Drive:
     plan: Any
     mobility: Any
     controller: Any
+    mlr: MultiLaneRoute | None = None
+    cim_state: Any = None
+    cim_group: int | None = None
     started: bool = False
     checkpoints: list[str] = field(default_factory=list)
 
@@ -261,6 +271,7 @@ class Planner:
         self._last_route: Route | None = None
         self._last_goal: tuple[Start | None, str | None] = (None, None)
         self._drive: _Drive | None = None
+        self._cim_params: Any = None
         if map is not None:
             self.load_map(map)
         if mission is not None:
@@ -549,7 +560,13 @@ class Planner:
                                 cfgmap.steering_params(self.config),
                                 cfgmap.speed_controller_params(self.config),
                                 acc=cfgmap.acc_params(self.config))
-        self._drive = _Drive(r, plan, BasicMobility(plan, v.length_m - v.rear_overhang_m), ctl)
+        from ssti_plan.cim import CimState
+
+        self._drive = _Drive(r, plan, BasicMobility(plan, v.length_m - v.rear_overhang_m), ctl,
+                             mlr=MultiLaneRoute.build(self.routes.graph, r),
+                             cim_state=CimState())
+        if self._cim_params is None:
+            self._cim_params = cfgmap.cim_params(self.config)
 
     def start_pose(self) -> tuple[float, float, float]:
         """Where the drive session's path starts: x [m], y [m], yaw [rad] (starts the drive
@@ -565,9 +582,11 @@ class Planner:
         controller's plan (speed profile, ACC on the nearest object ahead on the path) and
         control (LQR steering, PI speed) for ``world.dt_s``.
 
-        Covers route following with stop signs and ACC car-following; it does NOT yet run the
-        CIM (no lane change / pass / turnaround decisions: objects not on the path ahead are
-        ignored).
+        Also runs the CIM (advanced navigation) on the drive's MLR and the objects, and reports
+        its decision (``decision``, ``decision_reason``, ``cim_mode``; its state carries over
+        between steps). The decision is ADVISORY so far: the command follows the route with
+        stop signs and ACC car-following; lane changes for obstacles, passes, back-ups,
+        turnarounds and reroutes the CIM asks for are not executed by ``step`` yet.
         """
         from ssti_plan.messages import EgoState
         from ssti_plan.nodes.vehicle_path import turn_signal
@@ -602,6 +621,7 @@ class Planner:
         sig = turn_signal(mob.run, ctl.s_m)
         cc = ctl.control(ego, dt, sig)
         traj = self._ahead(mob.run, ctl.s_m)
+        dec = self._cim(d, world, float(mob.run.v_cap_mps[mob.run.path.index_at(ctl.s_m)]))
         events, new_run = mob.update(world.t_s + dt, ctl.s_m, world.v_mps)
         for e in events:
             if e.kind == "checkpoint":
@@ -615,7 +635,23 @@ class Planner:
             lead_gap_m=None if lead is None else float(lead.gap_m), progress_m=float(ctl.s_m),
             lateral_error_m=float(ctl.lateral_error_m),
             events=tuple((e.t_s, e.kind, e.where, e.detail) for e in events),
-            checkpoints_reached=tuple(d.checkpoints), done=bool(mob.done))
+            checkpoints_reached=tuple(d.checkpoints), done=bool(mob.done),
+            decision=dec.kind.value if dec is not None else "",
+            decision_reason=dec.reason if dec is not None else "",
+            cim_mode=dec.state.mode.value if dec is not None else "")
+
+    def _cim(self, d: _Drive, world: WorldState, desired_mps: float) -> Any:
+        """One CIM tick on the drive's MLR (None when the ego is on no MLR lane)."""
+        from ssti_plan.cim import decide, locate_ego, observe
+
+        if d.mlr is None or len(d.mlr) == 0:
+            return None
+        ego = locate_ego(d.mlr, world.x_m, world.y_m, world.v_mps, world.t_s, d.cim_group)
+        d.cim_group = d.mlr[ego.lane].group
+        seen = observe(d.mlr, ego, world.objects, self._cim_params, desired_mps)
+        dec = decide(d.mlr, ego, seen, d.cim_state, self._cim_params)
+        d.cim_state = dec.state
+        return dec
 
     def _lead(self, ctl: Any, objects: Sequence[ObjectState]
               ) -> tuple[LeadState | None, str | None]:

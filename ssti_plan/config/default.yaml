@@ -115,7 +115,7 @@ cim:
   backup_distance_m: 6.0
   backup_clear_m: 2.0
   max_space_behind_m: 15.0
-  approach_clear_s: 8.0
+  approach_clear_s: 30.0
   turn_area_behind_m: 12.0
   turn_area_ahead_m: 25.0
   turn_margin_m: 1.0

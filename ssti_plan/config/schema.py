@@ -280,7 +280,8 @@ class CimConfig(Section):
     max_space_behind_m: float = Field(
         15.0, ge=0.0, le=100.0, description="most space behind reported for a turnaround [m]")
     approach_clear_s: float = Field(
-        8.0, ge=0.0, le=60.0, description="wait for opposing movers reaching the turn area [s]")
+        30.0, ge=0.0, le=300.0,
+        description="wait for opposing movers reaching the turn area within this [s]")
     turn_area_behind_m: float = Field(12.0, ge=0.0, le=100.0,
                                       description="turn area behind the rear axle [m]")
     turn_area_ahead_m: float = Field(25.0, ge=0.0, le=200.0,

@@ -425,7 +425,8 @@ def create_app(config: Config | None = None, state_dir: str | Path | None = None
             trajectory=[(_r(a), _r(b), round(yw, 5), _r(v)) for a, b, yw, v in r.trajectory],
             lead_id=r.lead_id, lead_gap_m=_num(r.lead_gap_m), progress_m=r.progress_m,
             lateral_error_m=r.lateral_error_m, events=list(r.events),
-            checkpoints_reached=list(r.checkpoints_reached), done=r.done))
+            checkpoints_reached=list(r.checkpoints_reached), done=r.done,
+            decision=r.decision, decision_reason=r.decision_reason, cim_mode=r.cim_mode))
 
     @app.delete("/api/sessions/{session_id}", status_code=204, tags=["sessions"])
     async def drop_session(session_id: str) -> Response:

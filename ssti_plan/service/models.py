@@ -368,6 +368,9 @@ class StepOut(Out):
     events: list[tuple[float, str, str, str]]
     checkpoints_reached: list[str]
     done: bool
+    decision: str = Field("", description="the CIM's decision (advisory, see docs/api.md)")
+    decision_reason: str = ""
+    cim_mode: str = ""
 
 
 # ---- simulations ---------------------------------------------------------------------------

@@ -216,3 +216,20 @@ def test_step_drives_to_the_finish() -> None:
     assert done
     end = NET.waypoint(rndf.WaypointId.parse("1.2.6"))
     assert math.dist((x, y), (end.x_m, end.y_m)) < 6.0
+
+
+def test_step_reports_the_cim_decision() -> None:
+    p = Planner(map="darpa_sample")
+    assert p.route("1.2.6", start="1.2.1").ok
+    x, y, yaw = p.start_pose()
+    clear = p.step(WorldState(0.0, x, y, yaw, 5.0))
+    assert clear.decision == "drive_lane" and clear.cim_mode == "route"
+    parked = ObjectState("parked-car", x + 20.0 * math.cos(yaw), y + 20.0 * math.sin(yaw), yaw)
+    blocked = p.step(WorldState(0.1, x, y, yaw, 5.0, objects=(parked,)))
+    assert blocked.decision != "drive_lane" and "parked-car" in blocked.decision_reason
+    beside = ObjectState("beside", x + 20.0 * math.cos(yaw) - 30.0 * math.sin(yaw),
+                         y + 20.0 * math.sin(yaw) + 30.0 * math.cos(yaw), yaw)
+    q = Planner(map="darpa_sample")
+    q.route("1.2.6", start="1.2.1")
+    far = q.step(WorldState(0.0, x, y, yaw, 5.0, objects=(beside,)))
+    assert far.decision == "drive_lane"  # an object 30 m to the side is on no MLR lane

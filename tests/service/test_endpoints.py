@@ -365,6 +365,7 @@ def test_session_drives_and_follows(client: httpx.Client, sample_map: str) -> No
               objects=[{"id": "lead", "x_m": tx, "y_m": ty, "yaw_rad": yaw}]).json()
     assert f["behavior"] == "follow" and f["lead_id"] == "lead" and f["lead_gap_m"] > 0
     assert f["command"]["accel_mps2"] < 0
+    assert "lead" in f["decision_reason"] and f["decision"]
     assert client.delete(f"/api/sessions/{sid}").status_code == 204
     assert _step(client, sid, t_s=t, x_m=x, y_m=y, yaw_rad=yaw, v_mps=v).status_code == 404
 
