@@ -25,7 +25,8 @@ from maneuvers import (
 from maneuvers import ReferencePath as FrenetReference
 from rndf import LaneId
 from ssti_plan.behaviors.result import BehaviorPlan, BehaviorStatus, failed
-from ssti_plan.behaviors.runs import lane_points, make_run, smooth_path, thin
+from ssti_plan.behaviors.runs import lane_points, make_run
+from ssti_plan.behaviors.turnaround import move_path
 from ssti_plan.collision import (
     CollisionChecker,
     PredictedObstacle,
@@ -131,17 +132,35 @@ class LaneChangeBehavior:
         if hit:
             return failed(BehaviorStatus.COLLISION, f"lane change collides with {hit}",
                           res.solve_time_s, traj)
-        # the run: the NMPC path up to where it settled, then the target lane
-        lc_xy = np.column_stack([traj.x_m[:k_set + 1], traj.y_m[:k_set + 1]])
-        s_b_end = path_b.project(float(lc_xy[-1, 0]), float(lc_xy[-1, 1])).s_m
+        # the run: the NMPC path (positions, headings, curvature tan(steer) / L, the whole
+        # horizon: it is centred in the target lane after settling), then the target lane
+        lc = move_path(np.asarray(traj.x_m), np.asarray(traj.y_m), np.asarray(traj.yaw_rad),
+                       np.asarray(traj.steer_rad), 1, self.vehicle.wheelbase_m, 0.5)
+        if lc is None:
+            return failed(BehaviorStatus.INVALID, "lane change run shorter than 5 cm")
+        xe, ye = float(lc.x_m[-1]), float(lc.y_m[-1])
+        s_b_end = path_b.project(xe, ye).s_m
         s_b_stop = (target.continue_to_s_m if target.continue_to_s_m is not None
                     else s_b_end + target.continue_m)
-        tail = lane_points(self.paths, target.to_lane, s_b_end + 2.0, s_b_stop, 1.0)
-        pts = np.vstack([thin(lc_xy, 1.0), tail]) if len(tail) else thin(lc_xy, 1.0)
-        if len(pts) < 2:
-            return failed(BehaviorStatus.INVALID, "lane change run has fewer than 2 points")
-        path = smooth_path(pts)
-        s_set = path.project(float(lc_xy[-1, 0]), float(lc_xy[-1, 1])).s_m
+        if s_b_stop < s_b_end - 0.5:
+            # the run must end at that station of the target lane (a plan joins there): cut
+            # the NMPC path abreast it, after the change has settled
+            xc, yc = path_b.sample(s_b_stop)[:2]
+            k_cut = lc.project(xc, yc).s_m
+            k_min = float(np.hypot(traj.x_m[k_set] - traj.x_m[0], traj.y_m[k_set] - traj.y_m[0]))
+            if k_cut < min(k_min, lc.length_m - 0.5):
+                return failed(BehaviorStatus.INVALID,
+                              "the lane change does not settle before the joining point")
+            lc = lc.slice(0.0, k_cut)
+            xe, ye = float(lc.x_m[-1]), float(lc.y_m[-1])
+            s_b_end = path_b.project(xe, ye).s_m
+        path = lc
+        if s_b_stop > s_b_end + 1.5:
+            path = lc.concat(path_b.slice(s_b_end + 0.5, min(s_b_stop, path_b.length_m)))
+        s_set = float(lc.s_m[min(k_set, len(lc.s_m) - 1)]) if k_set < len(traj.x_m) else \
+            lc.length_m
+        s_set = path.project(float(traj.x_m[k_set]), float(traj.y_m[k_set]),
+                             hint_s_m=s_set, window_m=20.0).s_m
         marks = (Mark(0.0, "lane_change", f"{target.from_lane}->{target.to_lane}", s_set,
                       target.side, s_set),)
         lanes = ((0.0, s_set, None), (s_set, path.length_m, target.to_lane))

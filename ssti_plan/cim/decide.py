@@ -94,8 +94,7 @@ def decide(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, current: CimState,
     st = current
     if st.mode is CimMode.BACK_UP:
         if not world.maneuver_done:
-            return Decision(BehaviorKind.BACK_UP, "backing up", st, backup=BackupOrder(
-                p.backup_distance_m, p.backup_distance_m + p.backup_clear_m))
+            return Decision(BehaviorKind.BACK_UP, "backing up", st)
         st = CimState(backed_up=True, since_s=ego.t_s, blocked_lane=st.blocked_lane,
                       blocked_s_m=st.blocked_s_m)
     if st.mode is CimMode.TURNAROUND:
@@ -127,7 +126,8 @@ def _evaluate(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, st: CimState,
     if blocker is None:
         return Decision(BehaviorKind.DRIVE_LANE, "lane ahead clear", keep)
     desired = world.desired_speed_mps
-    static = not blocker.moving or abs(blocker.speed_mps) < p.static_speed_mps
+    # a mover coming the wrong way in our lane is gone around like a stationary obstacle
+    static = not blocker.moving or blocker.speed_mps < p.static_speed_mps
     if not static and blocker.speed_mps >= desired - p.faster_margin_mps:
         return Decision(BehaviorKind.DRIVE_LANE,
                         f"mover {blocker.id} ahead at {blocker.speed_mps:.1f} m/s is not slower "
@@ -380,13 +380,17 @@ def _blocked(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, st: CimState,
                         base, lead_id=blocker.id, speed_cap_mps=0.0)
     behind = [o for o in world.in_lane(ego.lane) if o.s_front_m <= 0.0]
     free_behind = min((-o.s_front_m - p.rear_m for o in behind), default=math.inf)
-    if not st.backed_up and free_behind >= p.backup_distance_m + p.backup_clear_m:
+    # back up at least backup_distance_m, and enough for a lane change to fit in front
+    gap = blocker.s_back_m - p.front_m
+    want = max(p.backup_distance_m,
+               p.min_lane_change_m + p.obstacle_margin_m + p.backup_clear_m - gap)
+    dist = min(want, free_behind - p.backup_clear_m)
+    if not st.backed_up and dist >= p.backup_distance_m:
         return Decision(BehaviorKind.BACK_UP,
-                        f"all lanes blocked at {blocker.id} ({why}): back up "
-                        f"{p.backup_distance_m:.0f} m to see all lanes and gain room",
+                        f"all lanes blocked at {blocker.id} ({why}): back up {dist:.1f} m "
+                        "to see all lanes and gain room",
                         replace(base, mode=CimMode.BACK_UP, since_s=ego.t_s),
-                        backup=BackupOrder(p.backup_distance_m, min(free_behind,
-                                                                    p.max_space_behind_m)))
+                        backup=BackupOrder(dist, min(free_behind, p.max_space_behind_m)))
     opp = mlr.opposing_lanes(ego.lane, ego.s_m)
     if opp.furthest is None or opp.lateral_m is None:
         return Decision(BehaviorKind.STOP, f"all lanes blocked ({why}) and no opposing lane: "

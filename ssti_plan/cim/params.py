@@ -27,8 +27,9 @@ class CimParams:
     abort_speed_margin_mps: while aborting a pass, the ego stays this much slower than the
         mover [m/s].
     stopped_mps: standstill threshold [m/s].
-    backup_distance_m: how far to back up in front of a blockage [m]; backup_clear_m: kept
-        free behind the rear bumper after backing up [m]; max_space_behind_m: the most free
+    backup_distance_m: the shortest back-up in front of a blockage; it is longer when a lane
+        change (min_lane_change_m + obstacle_margin_m + backup_clear_m) does not fit in front
+        [m]; backup_clear_m: kept free behind the rear bumper after backing up [m]; max_space_behind_m: the most free
         space behind the CIM reports for a turnaround [m].
     approach_clear_s: an approaching mover in an opposing lane that reaches the turn area
         within this is waited for (about a multi-point turn's duration) [s]; turn_area_behind_m / turn_area_ahead_m: the turn area

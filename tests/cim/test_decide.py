@@ -255,6 +255,9 @@ def test_after_back_up_still_blocked_k_turn(darpa_mlr):
     assert d.turnaround.lateral_m == pytest.approx(4.70, abs=0.01)
     assert d.turnaround.opposing_lane == 1 and d.signal is TurnSignal.LEFT
     assert d.turnaround.space_ahead_m == pytest.approx(12.0 - P.turn_margin_m)
+    # kerb to kerb: the centre distance plus half of each lane (3.66 m wide)
+    assert d.turnaround.road_width_m == pytest.approx(4.70 + 3.6576, abs=0.01)
+    assert d.turnaround.lanes_each_way == 1
 
 
 @pytest.mark.parametrize(("r_min", "kind"), [(5.49 / 2, BehaviorKind.U_TURN),
@@ -345,3 +348,24 @@ def test_lane_change_length_grows_with_speed():
 def test_params_reject_negative_values():
     with pytest.raises(ValueError, match="return_gap_m"):
         CimParams(return_gap_m=-1.0)
+
+
+def test_back_up_far_enough_for_a_lane_change_to_fit(road):
+    # gap 5 m: the change needs 12 + 2 m and 2 m stay free behind: back up 16 - 5 = 11 m
+    d = decide(road(2, n_opp=1), CimEgo(0, 40.0, 0.0), world(box("o", 0, P.front_m + 5.0)),
+               CimState())
+    assert d.kind is BehaviorKind.BACK_UP and d.backup is not None
+    want = P.min_lane_change_m + P.obstacle_margin_m + P.backup_clear_m - 5.0
+    assert d.backup.distance_m == pytest.approx(want)
+
+
+def test_wrong_way_mover_in_our_lane_is_gone_around_like_a_static_obstacle(road):
+    d = decide(road(2), CimEgo(0, 10.0, V), world(box("ghost", 0, 50.0, -1.2)), CimState())
+    assert d.kind is BehaviorKind.CHANGE_LANE and d.state.mode is CimMode.AVOID
+
+
+def test_unconfirmed_object_in_opposing_lane_delays_the_turn(road):
+    new = box("new", 2, 40.0, 0.0)
+    w = CimWorld(_all_blocked(), V, False, (new,))
+    d = decide(road(2, n_opp=1), CimEgo(0, 30.0, 0.0), w, CimState(backed_up=True))
+    assert d.kind is BehaviorKind.WAIT and "classified" in d.reason
