@@ -9,6 +9,7 @@ maneuver or a missing route is a 200 with ``feasible``/``ok`` false and the reas
 
 from __future__ import annotations
 
+import asyncio
 import contextlib
 import logging
 import math
@@ -250,7 +251,8 @@ def create_app(config: Config | None = None, state_dir: str | Path | None = None
         if body.builtin is not None and "mdf" in body.builtin:
             return _err(422, ["body", "builtin"], f"{body.builtin!r} is an MDF, not a map",
                         "value_error")
-        mid, p = store.add_map(body.builtin, body.rndf, body.name)
+        # parsing a large upload takes a while: off the event loop
+        mid, p = await asyncio.to_thread(store.add_map, body.builtin, body.rndf, body.name)
         return _map_out(mid, p)
 
     @app.get("/api/maps/{map_id}", response_model=M.MapOut, tags=["maps"])
@@ -272,7 +274,8 @@ def create_app(config: Config | None = None, state_dir: str | Path | None = None
         if body.builtin is not None and body.builtin not in rndf.builtin_names():
             return _err(422, ["body", "builtin"], f"unknown built-in MDF {body.builtin!r}",
                         "value_error")
-        sid, cps = store.add_mission(map_id, body.builtin, body.mdf, body.checkpoints, body.name)
+        sid, cps = await asyncio.to_thread(store.add_mission, map_id, body.builtin, body.mdf,
+                                           body.checkpoints, body.name)
         return M.MissionOut(id=sid, map_id=map_id, checkpoints=list(cps))
 
     @app.get("/api/missions/{mission_id}", response_model=M.MissionOut, tags=["missions"])
