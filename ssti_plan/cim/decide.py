@@ -273,7 +273,7 @@ def _avoiding(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, st: CimState,
             return None
         return _change(mlr, ego, st.target_lane, st, f"changing lanes around {st.obstacle_id}",
                        BehaviorKind.CHANGE_LANE, p)
-    obj = next((o for o in world.in_lane(st.home_lane) if o.id == st.obstacle_id), None)
+    obj = _find(mlr, world, st.home_lane, st.obstacle_id)
     ahead = _nearest_ahead(world.in_lane(ego.lane), p)
     if ahead is not None and (obj is None or obj.s_front_m + p.rear_m + p.return_gap_m > 0):
         blocking = ahead.s_back_m - p.front_m < p.lane_change_m(ego.v_mps) + p.obstacle_margin_m
@@ -302,7 +302,7 @@ def _passing(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, st: CimState,
              p: CimParams) -> Decision:
     """Decision 4 in progress, with the abort of decision 5."""
     assert st.home_lane is not None and st.target_lane is not None
-    obj = next((o for o in world.in_lane(st.home_lane) if o.id == st.obstacle_id), None)
+    obj = _find(mlr, world, st.home_lane, st.obstacle_id)
     home = _home(mlr, ego, st.home_lane) or st.home_lane
     if obj is None:
         return _change(mlr, ego, home, CimState(CimMode.RETURN, target_lane=home,
@@ -344,7 +344,7 @@ def _aborting(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, st: CimState,
               p: CimParams) -> Decision:
     """Decision 5: slow down, let the mover go, pull back in behind it."""
     assert st.home_lane is not None
-    obj = next((o for o in world.in_lane(st.home_lane) if o.id == st.obstacle_id), None)
+    obj = _find(mlr, world, st.home_lane, st.obstacle_id)
     home = _home(mlr, ego, st.home_lane) or st.home_lane
     if same_lane(mlr, ego.lane, home):
         return Decision(BehaviorKind.DRIVE_LANE, "back in the home lane", CimState(
@@ -518,6 +518,13 @@ def _home(mlr: MultiLaneRoute, ego: CimEgo, home: int) -> int | None:
     """The home lane's MLR entry in the ego's current group (groups change along the road)."""
     want = mlr[home].lane
     return next((j for j in mlr.same_direction(ego.lane) if mlr[j].lane == want), None)
+
+
+def _find(mlr: MultiLaneRoute, world: CimWorld, lane: int, obj_id: str | None
+          ) -> SeenObject | None:
+    """The object ``obj_id`` as placed on RNDF lane ``lane`` (any group's entry of it)."""
+    return next((o for o in world.objects if o.id == obj_id and same_lane(mlr, o.lane, lane)),
+                None)
 
 
 def _nearest_ahead(objs: tuple[SeenObject, ...], p: CimParams) -> SeenObject | None:

@@ -369,3 +369,14 @@ def test_unconfirmed_object_in_opposing_lane_delays_the_turn(road):
     w = CimWorld(_all_blocked(), V, False, (new,))
     d = decide(road(2, n_opp=1), CimEgo(0, 30.0, 0.0), w, CimState(backed_up=True))
     assert d.kind is BehaviorKind.WAIT and "classified" in d.reason
+
+
+def test_avoidance_finds_its_obstacle_in_the_next_group(darpa_mlr):
+    # regression: the obstacle placed on the home lane's entry of a later MLR group was not
+    # found, so the CIM thought it passed and changed back into it
+    mlr = darpa_mlr("6.1.1", "6.1.13")  # group 0: 6.1 alone; group 1: 6.2 beside 6.1
+    home0 = 0
+    st = CimState(CimMode.AVOID, home_lane=home0, target_lane=1, obstacle_id="o")
+    home1 = next(i for i in mlr.group(1) if str(mlr[i].lane) == "6.1")
+    d = decide(mlr, CimEgo(1, 100.0, V), world(box("o", home1, 5.0)), st)
+    assert d.kind is BehaviorKind.DRIVE_LANE and "driving past" in d.reason
