@@ -76,14 +76,12 @@ def _words(d: float, a: float, b: float) -> list[tuple[str, float, float, float]
     sa, ca, sb, cb = math.sin(a), math.cos(a), math.sin(b), math.cos(b)
     cab = math.cos(a - b)
     out = []
-    p2 = 2.0 + d * d - 2.0 * cab + 2.0 * d * (sa - sb)
-    if p2 >= -_EPS:
-        tmp = math.atan2(cb - ca, d + sa - sb)
-        out.append(("LSL", _mod2pi(tmp - a), math.sqrt(max(p2, 0.0)), _mod2pi(b - tmp)))
-    p2 = 2.0 + d * d - 2.0 * cab + 2.0 * d * (sb - sa)
-    if p2 >= -_EPS:
-        tmp = math.atan2(ca - cb, d - sa + sb)
-        out.append(("RSR", _mod2pi(a - tmp), math.sqrt(max(p2, 0.0)), _mod2pi(tmp - b)))
+    # LSL and RSR always exist; p^2 = 2 + d^2 - 2 cos(a-b) +- 2 d (sin a - sin b) is the
+    # squared norm below, computed as a norm so that tiny hops do not cancel to zero
+    tmp = math.atan2(cb - ca, d + sa - sb)
+    out.append(("LSL", _mod2pi(tmp - a), math.hypot(d + sa - sb, cb - ca), _mod2pi(b - tmp)))
+    tmp = math.atan2(ca - cb, d - sa + sb)
+    out.append(("RSR", _mod2pi(a - tmp), math.hypot(d - sa + sb, ca - cb), _mod2pi(tmp - b)))
     p2 = -2.0 + d * d + 2.0 * cab + 2.0 * d * (sa + sb)
     if p2 >= -_EPS:
         p = math.sqrt(max(p2, 0.0))
@@ -96,12 +94,12 @@ def _words(d: float, a: float, b: float) -> list[tuple[str, float, float, float]
         out.append(("RSL", _mod2pi(a - tmp), p, _mod2pi(b - tmp)))
     c = (6.0 - d * d + 2.0 * cab + 2.0 * d * (sa - sb)) / 8.0
     if abs(c) <= 1.0 + _EPS:
-        p = _mod2pi(TWO_PI - math.acos(max(-1.0, min(1.0, c))))
+        p = TWO_PI - math.acos(max(-1.0, min(1.0, c)))  # the middle arc: [pi, 2 pi]
         t = _mod2pi(a - math.atan2(ca - cb, d - sa + sb) + p / 2.0)
         out.append(("RLR", t, p, _mod2pi(a - b - t + p)))
     c = (6.0 - d * d + 2.0 * cab + 2.0 * d * (sb - sa)) / 8.0
     if abs(c) <= 1.0 + _EPS:
-        p = _mod2pi(TWO_PI - math.acos(max(-1.0, min(1.0, c))))
+        p = TWO_PI - math.acos(max(-1.0, min(1.0, c)))  # the middle arc: [pi, 2 pi]
         t = _mod2pi(-a - math.atan2(ca - cb, d + sa - sb) + p / 2.0)
         out.append(("LRL", t, p, _mod2pi(b - a - t + p)))
     return out

@@ -9,6 +9,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from ssti_plan.dubins import dubins_length as _dubins_length
+
 TWO_PI = 2.0 * math.pi
 _EPS = 1e-9  # tolerance on the words' feasibility tests (tangent cases round to -1e-16)
 
@@ -28,60 +30,11 @@ def dubins_length(
     radius_m: float,
 ) -> float:
     """Length [m] of the shortest forward path from pose 0 to pose 1 with curvature at most
-    ``1 / radius_m`` (the Dubins path: the best of the six words LSL, RSR, LSR, RSL, RLR, LRL).
-
-    Written from the classical geometry (Dubins 1957; Shkel & Lumelsky 2001's normalised
-    formulation with ``d = D / R`` and the start/end angles measured from the chord).
-    """
+    ``1 / radius_m`` (the Dubins path; one implementation for the whole system, in
+    :mod:`ssti_plan.dubins`, which also samples the path)."""
     if radius_m <= 0.0:
         raise ValueError(f"radius_m must be positive, got {radius_m}")
-    dx = x1_m - x0_m
-    dy = y1_m - y0_m
-    d = math.hypot(dx, dy) / radius_m
-    th = math.atan2(dy, dx) if d > 0.0 else 0.0
-    a = _mod2pi(h0_rad - th)
-    b = _mod2pi(h1_rad - th)
-    sa, ca, sb, cb = math.sin(a), math.cos(a), math.sin(b), math.cos(b)
-    cab = math.cos(a - b)
-    best = math.inf
-
-    # LSL
-    p2 = 2.0 + d * d - 2.0 * cab + 2.0 * d * (sa - sb)
-    if p2 >= -_EPS:
-        tmp = math.atan2(cb - ca, d + sa - sb)
-        best = min(best, _mod2pi(tmp - a) + math.sqrt(max(p2, 0.0)) + _mod2pi(b - tmp))
-    # RSR
-    p2 = 2.0 + d * d - 2.0 * cab + 2.0 * d * (sb - sa)
-    if p2 >= -_EPS:
-        tmp = math.atan2(ca - cb, d - sa + sb)
-        best = min(best, _mod2pi(a - tmp) + math.sqrt(max(p2, 0.0)) + _mod2pi(tmp - b))
-    # LSR
-    p2 = -2.0 + d * d + 2.0 * cab + 2.0 * d * (sa + sb)
-    if p2 >= -_EPS:
-        p = math.sqrt(max(p2, 0.0))
-        tmp = math.atan2(-ca - cb, d + sa + sb) - math.atan2(-2.0, p)
-        best = min(best, _mod2pi(tmp - a) + p + _mod2pi(tmp - b))
-    # RSL
-    p2 = -2.0 + d * d + 2.0 * cab - 2.0 * d * (sa + sb)
-    if p2 >= -_EPS:
-        p = math.sqrt(max(p2, 0.0))
-        tmp = math.atan2(ca + cb, d - sa - sb) - math.atan2(2.0, p)
-        best = min(best, _mod2pi(a - tmp) + p + _mod2pi(b - tmp))
-    # RLR
-    c = (6.0 - d * d + 2.0 * cab + 2.0 * d * (sa - sb)) / 8.0
-    if abs(c) <= 1.0 + _EPS:
-        p = _mod2pi(TWO_PI - math.acos(max(-1.0, min(1.0, c))))
-        t = _mod2pi(a - math.atan2(ca - cb, d - sa + sb) + p / 2.0)
-        best = min(best, t + p + _mod2pi(a - b - t + p))
-    # LRL
-    c = (6.0 - d * d + 2.0 * cab + 2.0 * d * (sb - sa)) / 8.0
-    if abs(c) <= 1.0 + _EPS:
-        p = _mod2pi(TWO_PI - math.acos(max(-1.0, min(1.0, c))))
-        t = _mod2pi(-a - math.atan2(ca - cb, d + sa - sb) + p / 2.0)
-        best = min(best, t + p + _mod2pi(b - a - t + p))
-    # never below the straight line (it is a lower bound; the words' cancellation
-    # 2 + d^2 - 2 loses sub-micrometre distances)
-    return max(best * radius_m, math.hypot(dx, dy))
+    return _dubins_length(x0_m, y0_m, h0_rad, x1_m, y1_m, h1_rad, radius_m)
 
 
 @dataclass(frozen=True, slots=True)
