@@ -73,7 +73,8 @@ class NavOutput:
     speed_cap_mps: cap [m/s]; signal: turn signal override (None: from the run's marks);
     events; behavior: the CIM's behaviour (for the trace); decision: the CIM's decision;
     failed: a behaviour could not be planned (safe stop); plan_time_s: planning time [s];
-    reroute_mlr: the new MLR after a reroute.
+    own_runs: how many leading runs of ``plan`` the behaviour planned itself (the rest, and
+    a reroute's plan, come from the drive planner).
     """
 
     plan: DrivePlan | None = None
@@ -86,6 +87,7 @@ class NavOutput:
     decision: Decision | None = None
     failed: bool = False
     plan_time_s: float = 0.0
+    own_runs: int = 0
 
 
 @dataclass
@@ -177,8 +179,9 @@ class Navigator:
             events.append(Event(ego.t_s, "blocked", where, d.reason))
         out = self._act(d, ego, cim_ego, tracks, new, checkpoints_done, events, where)
         dt = time.perf_counter() - t0
+        own = 0 if out.plan is None or self.active.key == ("rerouted",) else self.active.runs
         return NavOutput(out.plan, out.final, out.stop_ahead_m, out.speed_cap_mps, out.signal,
-                         tuple(events) + out.events, d.kind.value, d, out.failed, dt)
+                         tuple(events) + out.events, d.kind.value, d, out.failed, dt, own)
 
     # ------------------------------------------------------------------------------------
     def _locate(self, ego: EgoState) -> CimEgo | None:
