@@ -7,7 +7,9 @@ waypoints), tracks where the car is on the current run, and owns the stop-and-go
   ``stop_hold_s``, then goes (a ``stop_sign`` event records how far before the line it stopped);
 * the end of a run (a cusp into reverse out of a parking spot, the last reverse move, the
   finish): stop there, shift, start the next run (``gear`` events);
-* the finish: the front bumper ``finish_past_m`` past the last checkpoint.
+* the finish: the front bumper ``finish_past_m`` past the last checkpoint; a plan that is not
+  ``final`` (a behaviour of the CIM: a turnaround, a lane change into a passing lane) ends
+  with a hold at its end instead, and the CIM hands over the next plan.
 
 It emits the events of the run as the car passes its marks (``turn``, ``lane_change``,
 ``checkpoint``, ``u_turn``, ``spot``).
@@ -44,7 +46,7 @@ class StopTarget:
     """Where the rear axle must stop (station on the current run) and why."""
 
     s_m: float
-    kind: str  # "stop_sign", "cusp", "finish"
+    kind: str  # "stop_sign", "cusp", "finish", "hold"
     label: str
     line_s_m: float  # the line / point the front bumper is measured against
 
@@ -61,13 +63,15 @@ class BasicMobility:
     """Progress along a :class:`DrivePlan`."""
 
     def __init__(self, plan: DrivePlan, front_offset_m: float,
-                 params: MobilityParams = MobilityParams()) -> None:
+                 params: MobilityParams = MobilityParams(), final: bool = True) -> None:
         self.plan = plan
+        self.final = final
         self.front_offset_m = front_offset_m
         self.params = params
         self.run_index = 0
         self._state = _RunState()
         self.done = False
+        self.held = False  # standing at the end of a non-final plan
         self.checkpoints_reached: list[str] = []
 
     @property
@@ -93,13 +97,15 @@ class BasicMobility:
             if target >= s_rear_m - p.stop_tolerance_m:
                 return StopTarget(max(target, 0.0), "stop_sign", m.label, m.s_m)
         end = run.path.length_m
+        if self.is_last_run and not self.final:
+            return StopTarget(end, "hold", "end", end)
         if self.is_last_run:
             cp = run.marks_of("checkpoint")
             line = cp[-1].s_m if cp else end
             target = min(line - self.front_offset_m + p.finish_past_m, end)
             return StopTarget(max(target, 0.0), "finish", cp[-1].label if cp else "end", line)
         nxt = self.plan.runs[self.run_index + 1]
-        if run.gear is Gear.DRIVE and nxt.gear is Gear.REVERSE:
+        if run.gear is Gear.DRIVE and nxt.gear is Gear.REVERSE and not run.marks_of("turnaround"):
             # the end of a parking spot: the front bumper stops at the spot's end
             target = end - self.front_offset_m - p.spot_margin_m
             return StopTarget(max(target, 0.0), "cusp", "spot", end)
@@ -154,6 +160,9 @@ class BasicMobility:
                 events.append(Event(t_s, "finish", stop.label))
         elif not stopped:
             st.stopped_since_s = None
+        if stop is not None and stop.kind == "hold" and stopped and \
+                s_rear_m >= stop.s_m - self.params.stop_tolerance_m:
+            self.held = True
         return events, new_run
 
     @staticmethod

@@ -27,6 +27,7 @@ import rndf
 from controllers import AccParams, LeadState, ProfileLimits, SteeringParams
 from maneuvers import VehicleParams
 from rndf import Mission, RoadNetwork, WaypointId
+from ssti_plan.behaviors.navigator import Navigator
 from ssti_plan.collision import (
     CollisionChecker,
     PredictedObstacle,
@@ -36,7 +37,8 @@ from ssti_plan.collision import (
 )
 from ssti_plan.config import Config
 from ssti_plan.drive_plan import DrivePlan, DrivePlanner, DriveRun
-from ssti_plan.messages import EgoState, Event
+from ssti_plan.messages import EgoState, Event, TurnSignal
+from ssti_plan.mlr import MultiLaneRoute
 from ssti_plan.nodes.basic_mobility import BasicMobility
 from ssti_plan.nodes.vehicle_controller import VehicleController
 from ssti_plan.nodes.vehicle_path import turn_signal
@@ -65,6 +67,7 @@ class SimParams:
     plan_hz: float = 10.0
     lidar: bool = True
     record_every: int = 1  # trace row every N control ticks
+    cim: bool = True  # Advanced Navigation (the CIM) in the loop when there is traffic
 
 
 @dataclass
@@ -90,6 +93,9 @@ class RunResult:
     network: RoadNetwork
     expectations_met: bool | None = None
     expectation_failures: list[str] = field(default_factory=list)
+    worst_cim_tick_s: float = 0.0
+    cim_curvature_ratio: float = 0.0
+    turnaround_plan_s: list[float] = field(default_factory=list)
 
     @property
     def real_time_factor(self) -> float:
@@ -111,6 +117,9 @@ class RunResult:
             "wall_time_s": round(self.wall_time_s, 3),
             "real_time_factor": round(self.real_time_factor, 2),
             "worst_plan_tick_s": round(self.worst_plan_tick_s, 5),
+            "worst_cim_tick_s": round(self.worst_cim_tick_s, 5),
+            "cim_curvature_ratio": round(self.cim_curvature_ratio, 4),
+            "turnaround_plan_s": [round(x, 4) for x in self.turnaround_plan_s],
             "vehicle": self.vehicle,
         }
         if self.expectations_met is not None:
@@ -260,6 +269,12 @@ class Simulation:
         self.tracker = Tracker()
         self.rng = np.random.default_rng(scenario.seed)
         self.collider = CollisionChecker(self.dims, safety_margin_m=0.0)
+        self.navigator: Navigator | None = None
+        if self.params.cim and scenario.traffic:
+            mlr = MultiLaneRoute.build(self.routes.graph, self.route)
+            self.navigator = Navigator(mlr, self.routes, self.paths, self.plan,
+                                       self.checkpoints, v)
+            _ = self.navigator.lane_change  # build the NMPC now, not in a tick
 
     def _start_state(self) -> PlantState:
         sc = self.scenario.start
@@ -310,14 +325,21 @@ class Simulation:
         recent: list[tuple[float, float, float, float]] = []
         tracks: list[Any] = []
         following = False
+        nav = self.navigator
+        reached_before: list[str] = []  # checkpoints reached on plans replaced by the CIM
+        plans = [self.plan]
+        cim_cap: float | None = None
+        cim_signal: TurnSignal | None = None
+        worst_cim = 0.0
+        cim_kappa = 0.0
         wall0 = time.perf_counter()
         tick = 0
         t = 0.0
         behavior = "drive"
         stop_after = self.scenario.end.stop_after_checkpoints
         while t < t_limit and not mobility.done:
-            if stop_after is not None and \
-                    int(at_first) + len(mobility.checkpoints_reached) >= stop_after:
+            n_reached = int(at_first) + len(reached_before) + len(mobility.checkpoints_reached)
+            if stop_after is not None and n_reached >= stop_after:
                 events.append(Event(t, "end", f"{stop_after} checkpoints reached"))
                 break
             if tick % every == 0:
@@ -329,13 +351,41 @@ class Simulation:
                     tracks = self.tracker.update(scan, t)
                 elif boxes:
                     tracks = boxes  # ground truth: the same fields as tracked objects
+                cim_stop: float | None = None
+                cim_behavior = None
+                if nav is not None and boxes:
+                    at_end = (mobility.is_last_run and self.controller.remaining_m < 1.0
+                              and abs(state.v_mps) < 0.1)
+                    out = nav.tick(ego, tracks, mobility.run_index, at_end or mobility.held,
+                                   n_reached)
+                    worst_cim = max(worst_cim, out.plan_time_s)
+                    events.extend(out.events)
+                    if out.plan is not None:
+                        reached_before += mobility.checkpoints_reached
+                        mobility = BasicMobility(out.plan, self.front_m, final=out.final)
+                        self.controller.start_run(mobility.run, ego)
+                        plans.append(out.plan)
+                        for r_own in out.plan.runs[:out.own_runs]:
+                            cim_kappa = max(cim_kappa, float(np.abs(r_own.path.kappa_1pm).max()))
+                        self.plan = out.plan
+                    cim_cap = out.speed_cap_mps
+                    cim_signal = out.signal
+                    if out.stop_ahead_m is not None:
+                        cim_stop = self.controller.s_m + out.stop_ahead_m
+                    if out.behavior not in ("drive_lane", "drive"):
+                        cim_behavior = out.behavior
                 lead = self._lead(tracks) if boxes else None
                 stop = mobility.stop_target(self.controller.s_m)
-                info = self.controller.plan(ego, None if stop is None else stop.s_m, lead)
+                stop_s = None if stop is None else stop.s_m
+                if cim_stop is not None:
+                    stop_s = cim_stop if stop_s is None else min(stop_s, cim_stop)
+                info = self.controller.plan(ego, stop_s, lead, cim_cap)
                 behavior = {"follow": "follow", "stop": "stop", "hold": "stop"}.get(
                     info.mode, "drive")
                 if mobility.run.gear is Gear.REVERSE:
                     behavior = "reverse"
+                if cim_behavior is not None:
+                    behavior = cim_behavior
                 if (info.mode == "follow") != following:
                     following = info.mode == "follow"
                     if following and lead is not None:
@@ -363,7 +413,7 @@ class Simulation:
                 for b in boxes:
                     obstacles_log.append((t, b.id, b.x_m, b.y_m, b.yaw_rad, b.length_m,
                                           b.width_m))
-            sig = turn_signal(mobility.run, self.controller.s_m)
+            sig = cim_signal or turn_signal(mobility.run, self.controller.s_m)
             cmd = self.controller.control(ego, dt, sig)
             state = self.plant.step(state, ActuatorCommand(cmd.steer_rad, cmd.accel_mps2,
                                                            cmd.gear), dt)
@@ -386,12 +436,13 @@ class Simulation:
                              beh_index[behavior], self.controller.lateral_error_m))
         wall = time.perf_counter() - wall0
         v = self.vehicle
-        planned = max(float(np.abs(r.path.kappa_1pm).max()) for r in self.plan.runs)
-        reached = int(at_first) + len(mobility.checkpoints_reached)
+        planned = max(float(np.abs(r.path.kappa_1pm).max()) for pl in plans for r in pl.runs)
+        all_reached = reached_before + mobility.checkpoints_reached
+        reached = int(at_first) + len(all_reached)
         result = RunResult(
             completed=mobility.done or (stop_after is not None and reached >= stop_after),
             checkpoints_reached=([str(self.checkpoints[0])] if at_first else [])
-            + mobility.checkpoints_reached,
+            + all_reached,
             events=events,
             collisions=collisions,
             road_violations=road_violations,
@@ -409,6 +460,9 @@ class Simulation:
             obstacles=obstacles_log,
             plan=self.plan,
             network=self.net,
+            worst_cim_tick_s=worst_cim,
+            cim_curvature_ratio=cim_kappa * v.min_turn_radius_m,
+            turnaround_plan_s=list(nav.turnaround_times_s) if nav is not None else [],
         )
         if self.scenario.expect is not None:
             from ssti_plan.sim.expect import check_expectations
@@ -433,13 +487,20 @@ class Simulation:
             return None
         s_ego = self.controller.s_m
         best: LeadState | None = None
+        end_s = run.path.length_m
+        xe, ye, yaw_e, _ = run.path.sample(end_s)
+        ce, se = math.cos(yaw_e), math.sin(yaw_e)
         for tr in tracks:
             pr = run.path.project(tr.x_m, tr.y_m, hint_s_m=s_ego + 60.0, window_m=80.0)
-            if pr.s_m <= s_ego or abs(pr.lateral_m) > 0.5 * (self.vehicle.width_m +
-                                                               tr.width_m) + 0.3:
+            s_tr, lat = pr.s_m, pr.lateral_m
+            if s_tr >= end_s - 1e-6:
+                # beyond the end of the run (the finish, a cusp): along the end's tangent
+                dx, dy = tr.x_m - xe, tr.y_m - ye
+                s_tr, lat = end_s + dx * ce + dy * se, -dx * se + dy * ce
+            if s_tr <= s_ego or abs(lat) > 0.5 * (self.vehicle.width_m + tr.width_m) + 0.3:
                 continue
-            gap = pr.s_m - (s_ego + self.front_m) - 0.5 * tr.length_m
-            _, _, yaw, _ = run.path.sample(pr.s_m)
+            gap = s_tr - (s_ego + self.front_m) - 0.5 * tr.length_m
+            _, _, yaw, _ = run.path.sample(min(s_tr, end_s))
             along = tr.vx_mps * math.cos(yaw) + tr.vy_mps * math.sin(yaw)
             if best is None or gap < best.gap_m:
                 best = LeadState(gap_m=max(gap, 0.0), speed_mps=max(along, 0.0))
