@@ -20,12 +20,16 @@ overlapping in the same interval is conservative: the two objects need not be at
 the same instant (the error is bounded by the per-interval displacements).
 
 The safety margin inflates the obstacles (boxes grow by the margin on every side; polygons are
-offset with mitred corners); ``set_obstacles`` builds, once per tick, the fcl objects and the
-DynamicAABBTree of the inflated static obstacles. ``check`` is two-level: boxes covering
-``group_intervals`` intervals each go through that tree, and only touching groups are checked
-interval by interval. The minimum distance (to the true, un-inflated obstacles) is found by
-branch and bound: numpy separating-axis lower bounds for all (interval, obstacle) pairs, then
-exact fcl distances in increasing order of the bound until the bound exceeds the best distance.
+offset with mitred corners); ``set_obstacles`` builds, once per tick, the fcl objects, the
+DynamicAABBTree of the inflated static obstacles and the numpy box terms used for pruning.
+``check`` prunes every (interval, obstacle) pair with one vectorised separating-axis test in
+numpy (a positive gap between an interval box and the inflated obstacle's bounding box proves
+separation), so fcl collides only the overlapping survivors; with ``tree_min_static`` or more
+static obstacles the static part goes through the tree instead (boxes covering
+``group_intervals`` intervals each, then touching groups interval by interval). The minimum
+distance (to the true, un-inflated obstacles) is found by branch and bound: the same numpy
+lower bounds for all pairs, then exact fcl distances in increasing order of the bound until the
+bound exceeds the best distance (usually one or two fcl calls).
 
 ``ShapelyCollisionChecker`` implements the same check with shapely (STRtree + polygons): the
 side-by-side baseline and an independent reference in the tests.
@@ -34,7 +38,7 @@ side-by-side baseline and an independent reference in the tests.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import fcl
@@ -185,8 +189,8 @@ class CollisionResult:
     min_distance_m: smallest distance between the un-inflated swept footprint and any
     obstacle [m] (a moving obstacle counts with its swept box over the same interval; 0 when
     they overlap; inf without obstacles). closest_obstacle_id: which.
-    n_candidates: (group or interval, obstacle) pairs the broadphase / separating-axis
-    pruning passed to the fcl narrowphase (diagnostics).
+    n_candidates: (interval or tree group, obstacle) pairs the separating-axis pruning /
+    tree broadphase passed to the fcl narrowphase (diagnostics).
     """
 
     collides: bool
@@ -381,27 +385,33 @@ def _box_terms(boxes: FloatArray) -> FloatArray:
                      0.5 * boxes[..., 3], 0.5 * boxes[..., 4]), axis=-1)
 
 
-def _sat_gap(a: FloatArray, b: FloatArray) -> FloatArray:
-    """Separating-axis lower bound [m] of the distance between boxes ``a`` and ``b``, given as
-    broadcastable ``_box_terms`` arrays: the largest gap
-    between the two projections on the four face normals, 0 when they overlap on all four.
-    Exact when the nearest features are a vertex and a face; never larger than the true
-    distance.
+def _sat_gap_soa(a: FloatArray, b: FloatArray) -> FloatArray:
+    """Separating-axis lower bound [m] of the distance between boxes ``a`` and ``b``, given
+    component first as broadcastable (6, ...) arrays of ``_box_terms`` (cx, cy, cos yaw,
+    sin yaw, half length, half width): the largest gap between the two projections on the four
+    face normals, 0 when they overlap on all four. Exact when the nearest features are a vertex
+    and a face; never larger than the true distance; a positive value proves separation.
 
     On an axis u the projection of a box is its centre's +- (half_length |u . u_box| +
     half_width |u . n_box|), so no corners are needed."""
-    dx = b[..., 0] - a[..., 0]
-    dy = b[..., 1] - a[..., 1]
-    ca, sa, hla, hwa = a[..., 2], a[..., 3], a[..., 4], a[..., 5]
-    cb, sb = b[..., 2], b[..., 3]
-    hlb, hwb = b[..., 4], b[..., 5]
+    ax, ay, ca, sa, hla, hwa = a
+    bx, by, cb, sb, hlb, hwb = b
+    dx = bx - ax
+    dy = by - ay
     cos_ab = np.abs(ca * cb + sa * sb)  # |cos(yaw_a - yaw_b)|
     sin_ab = np.abs(sa * cb - ca * sb)
-    g = np.abs(dx * ca + dy * sa) - hla - (hlb * cos_ab + hwb * sin_ab)  # a's length axis
-    g = np.maximum(g, np.abs(dy * ca - dx * sa) - hwa - (hlb * sin_ab + hwb * cos_ab))
-    g = np.maximum(g, np.abs(dx * cb + dy * sb) - hlb - (hla * cos_ab + hwa * sin_ab))
-    g = np.maximum(g, np.abs(dy * cb - dx * sb) - hwb - (hla * sin_ab + hwa * cos_ab))
-    return np.maximum(g, 0.0)
+    g = np.abs(dx * ca + dy * sa)  # a's length axis
+    g -= hla + (hlb * cos_ab + hwb * sin_ab)
+    g2 = np.abs(dy * ca - dx * sa)  # a's width axis
+    g2 -= hwa + (hlb * sin_ab + hwb * cos_ab)
+    np.maximum(g, g2, out=g)
+    g2 = np.abs(dx * cb + dy * sb)  # b's length axis
+    g2 -= hlb + (hla * cos_ab + hwa * sin_ab)
+    np.maximum(g, g2, out=g)
+    g2 = np.abs(dy * cb - dx * sb)  # b's width axis
+    g2 -= hwb + (hla * sin_ab + hwa * cos_ab)
+    np.maximum(g, g2, out=g)
+    return np.maximum(g, 0.0, out=g)
 
 
 def _bounding_box(ob: Obstacle) -> FloatArray:
@@ -434,8 +444,10 @@ class CollisionChecker:
     Per tick: ``set_obstacles(static, moving, times_s)`` builds the broadphase trees (inflated
     and plain) once; then ``check(trajectory)`` any number of times. Moving obstacles are
     ``PredictedObstacle`` sampled on ``times_s``; trajectories checked against them must be
-    sampled on (a prefix of) the same grid. group_intervals: intervals per first-level box of
-    the two-level check (see ``check``).
+    sampled on (a prefix of) the same grid. tree_min_static: from this many static obstacles on
+    the static pairs go through the DynamicAABBTree broadphase instead of the numpy
+    separating-axis pruning (which evaluates every pair, cheap for tens of obstacles);
+    group_intervals: intervals per first-level box of that tree check (see ``check``).
     """
 
     def __init__(
@@ -443,6 +455,7 @@ class CollisionChecker:
         dims: VehicleDims | None = None,
         safety_margin_m: float = 0.3,
         group_intervals: int = 6,
+        tree_min_static: int = 64,
     ) -> None:
         if not (math.isfinite(safety_margin_m) and safety_margin_m >= 0.0):
             raise ValueError(f"CollisionChecker.safety_margin_m must be >= 0, got {safety_margin_m}")
@@ -451,6 +464,11 @@ class CollisionChecker:
         self.dims = dims or VehicleDims()
         self.safety_margin_m = float(safety_margin_m)
         self.group_intervals = int(group_intervals)
+        if tree_min_static < 0:
+            raise ValueError(f"CollisionChecker.tree_min_static must be >= 0, got {tree_min_static}")
+        self.tree_min_static = int(tree_min_static)
+        self._static_terms_infl: FloatArray = np.zeros((0, 6))
+        self._soa_cache: dict[int, FloatArray] = {}
         self._static_ids: list[str] = []
         self._moving_ids: list[str] = []
         self._geom_owner: dict[int, int] = {}  # id(fcl geometry) -> obstacle index
@@ -519,13 +537,18 @@ class CollisionChecker:
         self._static_infl_objs = {}
         self._static_plain_objs = {}
         static_boxes = []
+        static_boxes_infl = []
         for k, ob in enumerate(static):
-            self._static_infl_objs[k] = self._static_objects(_inflate(ob, margin), k)
+            grown = _inflate(ob, margin)
+            self._static_infl_objs[k] = self._static_objects(grown, k)
             self._static_plain_objs[k] = self._static_objects(ob, None)
             infl.extend(self._static_infl_objs[k])
             static_boxes.append(_bounding_box(ob))
+            static_boxes_infl.append(_bounding_box(grown))
         self._static_boxes = np.array(static_boxes).reshape(-1, 5)
         self._static_terms = _box_terms(self._static_boxes)
+        self._static_terms_infl = _box_terms(np.array(static_boxes_infl).reshape(-1, 5))
+        self._soa_cache = {}
         self._static_tree = _manager(infl)
         self._keep = infl
         n_iv = max(times.size - 1, 1) if moving else 0
@@ -586,21 +609,23 @@ class CollisionChecker:
     def check(self, traj: Trajectory) -> CollisionResult:
         """Check one trajectory against the obstacles set for this tick.
 
-        Static obstacles: the interval boxes are grouped ``group_intervals`` at a time into
-        boxes that contain them; the group boxes are collided with the inflated-obstacle tree
-        (fcl DynamicAABBTree, built in ``set_obstacles``), and only the intervals of touching
-        groups are collided one by one (fcl narrowphase). Moving obstacles: interval k of the
-        ego meets interval k of each mover only, so the pairs are indexed directly; a
-        separating-axis test in numpy prunes them and fcl collides the survivors. Distance:
-        separating-axis lower bounds of all (interval, obstacle) pairs (numpy), then exact fcl
-        distances in increasing order of the bound until the bound exceeds the best distance
-        found (branch and bound: usually one or two fcl calls)."""
+        Contacts: the interval boxes of the trajectory against every inflated obstacle (static
+        bounding boxes; movers' swept boxes of the same interval only) in one numpy
+        separating-axis evaluation; fcl collides only the pairs it cannot separate. With
+        ``tree_min_static`` or more static obstacles, the static pairs instead go through the
+        inflated-obstacle DynamicAABBTree (built in ``set_obstacles``) with boxes of
+        ``group_intervals`` intervals, then interval by interval for touching groups.
+        Distance: the separating-axis lower bounds of all (interval, true obstacle) pairs,
+        then exact fcl distances in increasing order of the bound until the bound exceeds the
+        best distance found (branch and bound: usually one or two fcl calls)."""
         self._check_times(traj)
         d = self.dims
         fine = swept_boxes(traj.x_m, traj.y_m, traj.yaw_rad, d.length_m, d.width_m,
                            d.centre_offset_m)
         n_int = len(fine)
-        fine_t = _box_terms(fine)
+        n_st, n_mv = len(self._static), len(self._moving)
+        if not (n_st or n_mv):
+            return CollisionResult(False, None, math.inf, None, 0)
         fine_objs: dict[int, fcl.CollisionObject] = {}
 
         def fine_obj(k: int) -> fcl.CollisionObject:
@@ -611,46 +636,32 @@ class CollisionChecker:
         contacts: set[tuple[int, int]] = set()
         n_cand = 0
         req = fcl.CollisionRequest()
-        n_st, n_mv = len(self._static), len(self._moving)
-        if n_st:
-            g_starts = np.arange(0, n_int, self.group_intervals)
-            g_ends = np.minimum(g_starts + self.group_intervals, n_int)
-            groups = _group_boxes(fine, fine_t, g_starts)
-            gobjs = []
-            gof: dict[int, int] = {}  # id(group geometry) -> group
-            for g in range(len(groups)):
-                o, geom = _one_box(groups[g], 0.0, _BOX_HEIGHT_M)
-                gobjs.append(o)
-                gof[id(geom)] = g
-            gmgr = _manager(gobjs)
-            cd = fcl.CollisionData(request=self._req)
-            self._static_tree.collide(gmgr, cd, fcl.defaultCollisionCallback)
-            for g, owner in sorted(_pairs(cd, gof, self._geom_owner)):
-                n_cand += 1
-                for k in range(int(g_starts[g]), int(g_ends[g])):
-                    if (k, owner) in contacts:
-                        continue
-                    for ob in self._static_infl_objs[owner]:
-                        if fcl.collide(fine_obj(k), ob, req, fcl.CollisionResult()) > 0:
-                            contacts.add((k, owner))
-                            break
-        if not (n_st or n_mv):
-            return CollisionResult(False, None, math.inf, None, 0)
-        # one separating-axis evaluation for all pairs: rows = static obstacles (true boxes),
-        # moving obstacles (true swept boxes), moving obstacles (inflated swept boxes)
-        rows = [np.broadcast_to(self._static_terms[:, None, :], (n_st, n_int, 6))]
-        if n_mv:
-            rows += [self._moving_terms[:, :n_int, :], self._moving_terms_infl[:, :n_int, :]]
-        terms = np.concatenate(rows) if n_mv else rows[0]
-        gap = _sat_gap(fine_t[None, :, :], terms)  # (rows, K)
-        if n_mv:
-            for j, k in zip(*np.nonzero(gap[n_st + n_mv:] <= 0.0), strict=True):
-                n_cand += 1
-                ob = self._mover_obj(int(j), int(k), inflated=True)
-                if fcl.collide(fine_obj(int(k)), ob, req, fcl.CollisionResult()) > 0:
-                    contacts.add((int(k), n_st + int(j)))
+        use_tree = n_st > 0 and n_st >= self.tree_min_static
+        if use_tree:
+            n_cand += self._tree_contacts(fine, n_int, fine_obj, contacts, req)
+        # one separating-axis evaluation for all (obstacle, interval) pairs; rows: static
+        # (true bounding boxes), movers (true swept boxes), static inflated, movers inflated
+        fine_soa = np.stack((fine[:, 0], fine[:, 1], np.cos(fine[:, 2]), np.sin(fine[:, 2]),
+                             0.5 * fine[:, 3], 0.5 * fine[:, 4]))
+        gap = _sat_gap_soa(fine_soa[:, None, :], self._obstacle_soa(n_int))  # (rows, K)
+        n_true = n_st + n_mv
+        # narrowphase only where the inflated boxes overlap (a positive gap is a separating
+        # axis: no contact); fcl decides the survivors exactly
+        for r, k in zip(*np.nonzero(gap[n_true:] <= 0.0), strict=True):
+            owner, k = int(r), int(k)
+            if owner < n_st:
+                if use_tree:
+                    continue  # already decided by the tree path
+                objs = self._static_infl_objs[owner]
+            else:
+                objs = [self._mover_obj(owner - n_st, k, inflated=True)]
+            n_cand += 1
+            for ob in objs:
+                if fcl.collide(fine_obj(k), ob, req, fcl.CollisionResult()) > 0:
+                    contacts.add((k, owner))
+                    break
         # branch and bound on the lower bounds of the true obstacles
-        lbs = gap[: n_st + n_mv].ravel().copy()
+        lbs = gap[:n_true].ravel()  # a fresh array: _sat_gap_soa returns a new one
         best = math.inf
         closest: int | None = None
         dist_req = fcl.DistanceRequest()
@@ -677,6 +688,60 @@ class CollisionChecker:
             closest_obstacle_id=self._id_of(closest) if closest is not None else None,
             n_candidates=n_cand,
         )
+
+    def _tree_contacts(
+        self,
+        fine: FloatArray,
+        n_int: int,
+        fine_obj: Callable[[int], fcl.CollisionObject],
+        contacts: set[tuple[int, int]],
+        req: fcl.CollisionRequest,
+    ) -> int:
+        """Static contacts through the DynamicAABBTree (many static obstacles): boxes of
+        ``group_intervals`` intervals each are collided with the inflated-obstacle tree, and
+        only the intervals of touching groups one by one. Adds (interval, owner) pairs to
+        ``contacts``; returns the number of (group, obstacle) candidates."""
+        g_starts = np.arange(0, n_int, self.group_intervals)
+        g_ends = np.minimum(g_starts + self.group_intervals, n_int)
+        groups = _group_boxes(fine, _box_terms(fine), g_starts)
+        gobjs = []
+        gof: dict[int, int] = {}  # id(group geometry) -> group
+        for g in range(len(groups)):
+            o, geom = _one_box(groups[g], 0.0, _BOX_HEIGHT_M)
+            gobjs.append(o)
+            gof[id(geom)] = g
+        gmgr = _manager(gobjs)
+        cd = fcl.CollisionData(request=self._req)
+        self._static_tree.collide(gmgr, cd, fcl.defaultCollisionCallback)
+        n_cand = 0
+        for g, owner in sorted(_pairs(cd, gof, self._geom_owner)):
+            n_cand += 1
+            for k in range(int(g_starts[g]), int(g_ends[g])):
+                if (k, owner) in contacts:
+                    continue
+                for ob in self._static_infl_objs[owner]:
+                    if fcl.collide(fine_obj(k), ob, req, fcl.CollisionResult()) > 0:
+                        contacts.add((k, owner))
+                        break
+        return n_cand
+
+    def _obstacle_soa(self, n_int: int) -> FloatArray:
+        """Box terms (6, rows, n_int), component first, of every pruning row for trajectories
+        of ``n_int`` intervals: static (true bounding boxes), movers (true swept boxes), static
+        inflated, movers inflated. Built once per length after ``set_obstacles``."""
+        cached = self._soa_cache.get(n_int)
+        if cached is not None:
+            return cached
+        n_st = len(self._static)
+        rows = [np.broadcast_to(self._static_terms[:, None, :], (n_st, n_int, 6))]
+        if self._moving:
+            rows.append(self._moving_terms[:, :n_int, :])
+        rows.append(np.broadcast_to(self._static_terms_infl[:, None, :], (n_st, n_int, 6)))
+        if self._moving:
+            rows.append(self._moving_terms_infl[:, :n_int, :])
+        cached = np.ascontiguousarray(np.moveaxis(np.concatenate(rows), -1, 0))
+        self._soa_cache[n_int] = cached
+        return cached
 
     def _mover_obj(self, j: int, k: int, inflated: bool) -> fcl.CollisionObject:
         """The fcl object of mover j's swept box over interval k (created on first use)."""

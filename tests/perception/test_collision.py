@@ -277,3 +277,35 @@ def test_road_edge_check() -> None:
     assert RoadEdgeChecker(road, VehicleDims(), margin_m=0.0).check(traj).inside
     with pytest.raises(ValueError, match="margin_m"):
         RoadEdgeChecker(road, margin_m=-1.0)
+
+
+def test_tree_broadphase_and_numpy_pruning_give_the_same_verdicts() -> None:
+    """The DynamicAABBTree path (many static obstacles) and the numpy separating-axis path
+    (few) decide the same contacts, first contact and minimum distance, and agree with shapely."""
+    rng = np.random.default_rng(11)
+    t = np.arange(25) * 0.1
+    hits = 0
+    for _ in range(25):
+        static, moving = _random_scene(rng, 10, 2, t)
+        yaw = np.cumsum(rng.uniform(-0.05, 0.05, t.size))
+        x = np.concatenate(([0.0], np.cumsum(8.0 * 0.1 * np.cos(yaw[:-1]))))
+        y = rng.uniform(-3, 3) + np.concatenate(([0.0], np.cumsum(0.8 * np.sin(yaw[:-1]))))
+        traj = Trajectory(t, x, y, yaw)
+        tree = CollisionChecker(VehicleDims(), 0.3, tree_min_static=0)
+        sat = CollisionChecker(VehicleDims(), 0.3, tree_min_static=10_000)
+        ref = ShapelyCollisionChecker(VehicleDims(), 0.3)
+        for c in (tree, sat, ref):
+            c.set_obstacles(static, moving, t)
+        ra, rb, rc = tree.check(traj), sat.check(traj), ref.check(traj)
+        assert ra.collides == rb.collides == rc.collides
+        assert ra.first_contact == rb.first_contact
+        assert ra.first_contact_index == rc.first_contact_index
+        assert ra.min_distance_m == rb.min_distance_m
+        assert rb.min_distance_m == pytest.approx(rc.min_distance_m, abs=1e-4)
+        hits += ra.collides
+    assert 3 <= hits <= 22  # both verdicts exercised
+
+
+def test_tree_min_static_must_be_non_negative() -> None:
+    with pytest.raises(ValueError, match="tree_min_static"):
+        CollisionChecker(VehicleDims(), 0.3, tree_min_static=-1)
