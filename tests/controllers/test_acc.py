@@ -274,10 +274,11 @@ def test_result_carries_the_plan() -> None:
     n1 = p.horizon_steps + 1
     assert r.success
     assert r.predicted_gap_m.shape == (n1,) and r.predicted_gap_m[0] == 40.0
-    # OSQP meets the equality rows to its tolerance (eps 1e-3, relative to |Ax|)
+    # OSQP meets the equality rows and bounds to its tolerance (eps_abs, relative to |Ax|); the
+    # command is the first planned acceleration clamped to the exact jerk/acceleration bounds
     assert r.predicted_speed_mps.shape == (n1,)
     assert r.predicted_speed_mps[0] == pytest.approx(20.0, abs=0.05)
-    assert r.predicted_accel_mps2[1] == pytest.approx(r.accel_cmd_mps2, abs=1e-3)
+    assert r.predicted_accel_mps2[1] == pytest.approx(r.accel_cmd_mps2, abs=p.eps_abs)
     assert r.iterations > 0 and r.solve_time_s > 0.0
 
 
