@@ -79,7 +79,7 @@ def test_decide_is_total_and_consistent(road, objs, mode, v, s, lane, done):
         assert d.lane_change is not None and d.signal is not TurnSignal.OFF
         assert d.target_lane in mlr.same_direction(lane)
         assert d.lane_change.end_s_m > d.lane_change.start_s_m - 1e-9 or d.lane_change.count
-    if d.kind is BehaviorKind.BACK_UP:
+    if d.kind is BehaviorKind.BACK_UP and mode is not CimMode.BACK_UP:  # the order itself
         assert d.backup is not None and d.backup.distance_m > 0
     if d.kind in (BehaviorKind.U_TURN, BehaviorKind.K_TURN) and d.state.mode is not mode:
         assert d.turnaround is not None
