@@ -467,7 +467,7 @@ class CollisionChecker:
         if tree_min_static < 0:
             raise ValueError(f"CollisionChecker.tree_min_static must be >= 0, got {tree_min_static}")
         self.tree_min_static = int(tree_min_static)
-        self._static_terms_infl: FloatArray = np.zeros((0, 6))
+        self._prune_gap_m: FloatArray = np.zeros((0, 1))
         self._soa_cache: dict[int, FloatArray] = {}
         self._static_ids: list[str] = []
         self._moving_ids: list[str] = []
@@ -547,7 +547,20 @@ class CollisionChecker:
             static_boxes_infl.append(_bounding_box(grown))
         self._static_boxes = np.array(static_boxes).reshape(-1, 5)
         self._static_terms = _box_terms(self._static_boxes)
-        self._static_terms_infl = _box_terms(np.array(static_boxes_infl).reshape(-1, 5))
+        # how far the inflated obstacle's bounding box reaches beyond the true one on any side
+        # (the margin for boxes; more at a polygon's sharp mitred corners)
+        sb_true = np.array(static_boxes).reshape(-1, 5)
+        sb_infl = np.array(static_boxes_infl).reshape(-1, 5)
+        reach = np.zeros(len(static))
+        for j, ob in enumerate(static):
+            if isinstance(ob, ObstacleBox):
+                reach[j] = margin
+            else:  # both boxes axis-aligned
+                lo_t = sb_true[j, :2] - 0.5 * sb_true[j, 3:]
+                hi_t = sb_true[j, :2] + 0.5 * sb_true[j, 3:]
+                lo_i = sb_infl[j, :2] - 0.5 * sb_infl[j, 3:]
+                hi_i = sb_infl[j, :2] + 0.5 * sb_infl[j, 3:]
+                reach[j] = max(float(np.max(lo_t - lo_i)), float(np.max(hi_i - hi_t)), 0.0)
         self._soa_cache = {}
         self._static_tree = _manager(infl)
         self._keep = infl
@@ -568,6 +581,12 @@ class CollisionChecker:
             self._moving_boxes_infl = infl_b
         self._moving_terms = _box_terms(self._moving_boxes)
         self._moving_terms_infl = _box_terms(self._moving_boxes_infl)
+        # a box grown by r on every side projects at most r (|cos| + |sin|) <= sqrt(2) r wider
+        # on any axis: a separating-axis gap to the true box above sqrt(2) r proves separation
+        # from the grown one (movers' inflated swept boxes are the true ones grown by margin)
+        self._prune_gap_m = math.sqrt(2.0) * np.concatenate(
+            (reach, np.full(len(moving), margin))
+        )[:, None]
         self._mover_objs = {}
 
     def _static_objects(self, ob: Obstacle, owner: int | None) -> list[fcl.CollisionObject]:
@@ -640,14 +659,13 @@ class CollisionChecker:
         if use_tree:
             n_cand += self._tree_contacts(fine, n_int, fine_obj, contacts, req)
         # one separating-axis evaluation for all (obstacle, interval) pairs; rows: static
-        # (true bounding boxes), movers (true swept boxes), static inflated, movers inflated
+        # (true bounding boxes), movers (true swept boxes of the same interval)
         fine_soa = np.stack((fine[:, 0], fine[:, 1], np.cos(fine[:, 2]), np.sin(fine[:, 2]),
                              0.5 * fine[:, 3], 0.5 * fine[:, 4]))
         gap = _sat_gap_soa(fine_soa[:, None, :], self._obstacle_soa(n_int))  # (rows, K)
-        n_true = n_st + n_mv
-        # narrowphase only where the inflated boxes overlap (a positive gap is a separating
-        # axis: no contact); fcl decides the survivors exactly
-        for r, k in zip(*np.nonzero(gap[n_true:] <= 0.0), strict=True):
+        # narrowphase only where the inflated obstacle may overlap (see _prune_gap_m: beyond it
+        # a separating axis proves there is no contact); fcl decides the survivors exactly
+        for r, k in zip(*np.nonzero(gap <= self._prune_gap_m), strict=True):
             owner, k = int(r), int(k)
             if owner < n_st:
                 if use_tree:
@@ -661,7 +679,7 @@ class CollisionChecker:
                     contacts.add((k, owner))
                     break
         # branch and bound on the lower bounds of the true obstacles
-        lbs = gap[:n_true].ravel()  # a fresh array: _sat_gap_soa returns a new one
+        lbs = gap.ravel().copy()
         best = math.inf
         closest: int | None = None
         dist_req = fcl.DistanceRequest()
@@ -727,8 +745,8 @@ class CollisionChecker:
 
     def _obstacle_soa(self, n_int: int) -> FloatArray:
         """Box terms (6, rows, n_int), component first, of every pruning row for trajectories
-        of ``n_int`` intervals: static (true bounding boxes), movers (true swept boxes), static
-        inflated, movers inflated. Built once per length after ``set_obstacles``."""
+        of ``n_int`` intervals: static (true bounding boxes), then movers (true swept boxes).
+        Built once per length after ``set_obstacles``."""
         cached = self._soa_cache.get(n_int)
         if cached is not None:
             return cached
@@ -736,9 +754,6 @@ class CollisionChecker:
         rows = [np.broadcast_to(self._static_terms[:, None, :], (n_st, n_int, 6))]
         if self._moving:
             rows.append(self._moving_terms[:, :n_int, :])
-        rows.append(np.broadcast_to(self._static_terms_infl[:, None, :], (n_st, n_int, 6)))
-        if self._moving:
-            rows.append(self._moving_terms_infl[:, :n_int, :])
         cached = np.ascontiguousarray(np.moveaxis(np.concatenate(rows), -1, 0))
         self._soa_cache[n_int] = cached
         return cached
