@@ -58,6 +58,7 @@ from ssti_plan.perception.types import (
 _BOX_HEIGHT_M = 1.0
 _TIME_TOL_S = 1e-6
 _CONTACT_REFINE_STEPS = 12
+_FLIP_B = np.array([1.0, -1.0])  # the f = 1 footprint centre is turned the other way
 
 
 @dataclass(frozen=True)
@@ -228,48 +229,65 @@ def swept_boxes(
     The footprint is a length x width box whose centre is ``centre_offset_m`` ahead of the
     pose point, grown by ``pad_m`` on every side. See the module docstring for why the cover is
     complete under linear (x, y, yaw) interpolation."""
+    boxes, _, _ = _swept(x_m, y_m, yaw_rad, length_m, width_m, centre_offset_m, pad_m)
+    return boxes
+
+
+def _swept(
+    x_m: FloatArray,
+    y_m: FloatArray,
+    yaw_rad: FloatArray,
+    length_m: float,
+    width_m: float,
+    centre_offset_m: float,
+    pad_m: float,
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """``swept_boxes`` plus the cosine and sine of each box's yaw (..., K).
+
+    Along the mid heading (axis a) and across it (axis b) the cover spans, per axis, the
+    footprint extents at f = 0 and f = 1 (centres P0, P1, half extents E, the footprint turned
+    by -/+ dyaw/2) and at f = 1/2 (centre M, half extents H, not turned); both axes are
+    evaluated together in (2, ..., K) arrays."""
     x = np.asarray(x_m, dtype=float)
     y = np.asarray(y_m, dtype=float)
     yaw = np.asarray(yaw_rad, dtype=float)
     if x.shape[-1] == 1:
         x, y, yaw = (np.repeat(v, 2, axis=-1) for v in (x, y, yaw))
-    dyaw = np.remainder(np.diff(yaw) + math.pi, 2.0 * math.pi) - math.pi  # (..., K)
-    mid = yaw[..., :-1] + 0.5 * dyaw
+    dyaw = np.remainder((yaw[..., 1:] - yaw[..., :-1]) + math.pi, 2.0 * math.pi) - math.pi
+    half = 0.5 * dyaw
+    mid = yaw[..., :-1] + half
     c = np.cos(mid)
     s = np.sin(mid)
     hl = 0.5 * length_m + pad_m
     hw = 0.5 * width_m + pad_m
-    # poses at fractions 0, 1/2, 1 of each interval, in the frame of the mean heading:
-    # the footprint at fraction f is turned by delta = (f - 1/2) dyaw relative to that frame
-    half = 0.5 * dyaw
     ch = np.cos(half)
     sn = np.sin(half)
     sh = np.abs(sn)
-    dx = np.diff(x)
-    dy = np.diff(y)
+    dx = x[..., 1:] - x[..., :-1]
+    dy = y[..., 1:] - y[..., :-1]
+    off = centre_offset_m
     # the rear axle's displacement along (a) and across (b) the mid heading
-    a_end = c * dx + s * dy
-    b_end = c * dy - s * dx
-    # footprint extents on the mid axes at f = 0 and 1 (turned by -/+ half) and at f = 1/2
-    ea = hl * ch + hw * sh
-    eb = hl * sh + hw * ch
-    # footprint centres: f = 0 at (off ch, -off sn), f = 1/2 at (a_end/2 + off, b_end/2),
-    # f = 1 at (a_end + off ch, b_end + off sn)
-    oc = centre_offset_m * ch
-    osn = centre_offset_m * sn
-    r_max = math.hypot(abs(centre_offset_m) + hl, hw)
-    bulge = (r_max / 32.0) * dyaw * dyaw
-    a0 = np.minimum(oc + np.minimum(a_end, 0.0) - ea, 0.5 * a_end + (centre_offset_m - hl))
-    a1 = np.maximum(oc + np.maximum(a_end, 0.0) + ea, 0.5 * a_end + (centre_offset_m + hl))
-    q2 = b_end + osn
-    b0 = np.minimum(np.minimum(-osn, q2) - eb, 0.5 * b_end - hw)
-    b1 = np.maximum(np.maximum(-osn, q2) + eb, 0.5 * b_end + hw)
-    am, bm = 0.5 * (a0 + a1), 0.5 * (b0 + b1)
-    return np.stack(
-        (x[..., :-1] + c * am - s * bm, y[..., :-1] + s * am + c * bm, mid,
-         a1 - a0 + 2.0 * bulge, b1 - b0 + 2.0 * bulge),
-        axis=-1,
-    )
+    end = np.stack((c * dx + s * dy, c * dy - s * dx))
+    p0 = np.stack((off * ch, -off * sn))  # footprint centre at f = 0
+    col = (2,) + (1,) * dyaw.ndim  # per-axis constants broadcast over (..., K)
+    p1 = end + p0 * _FLIP_B.reshape(col)  # at f = 1: end + (off ch, off sn)
+    ext = np.stack((hl * ch + hw * sh, hl * sh + hw * ch))  # half extents at f = 0 and 1
+    mid_c = 0.5 * end
+    mid_c[0] += off  # centre at f = 1/2
+    hm = np.array([hl, hw]).reshape(col)  # half extents at f = 1/2
+    lo = np.minimum(np.minimum(p0, p1) - ext, mid_c - hm)
+    hi = np.maximum(np.maximum(p0, p1) + ext, mid_c + hm)
+    r_max = math.hypot(abs(off) + hl, hw)
+    bulge2 = (r_max / 16.0) * dyaw * dyaw  # twice the bulge pad (module docstring)
+    am, bm = 0.5 * (lo + hi)
+    size = hi - lo
+    out = np.empty(dyaw.shape + (5,))
+    out[..., 0] = x[..., :-1] + c * am - s * bm
+    out[..., 1] = y[..., :-1] + s * am + c * bm
+    out[..., 2] = mid
+    out[..., 3] = size[0] + bulge2
+    out[..., 4] = size[1] + bulge2
+    return out, c, s
 
 
 def _footprint_at(
@@ -639,8 +657,8 @@ class CollisionChecker:
         best distance found (branch and bound: usually one or two fcl calls)."""
         self._check_times(traj)
         d = self.dims
-        fine = swept_boxes(traj.x_m, traj.y_m, traj.yaw_rad, d.length_m, d.width_m,
-                           d.centre_offset_m)
+        fine, fine_c, fine_s = _swept(traj.x_m, traj.y_m, traj.yaw_rad, d.length_m,
+                                      d.width_m, d.centre_offset_m, 0.0)
         n_int = len(fine)
         n_st, n_mv = len(self._static), len(self._moving)
         if not (n_st or n_mv):
@@ -660,8 +678,11 @@ class CollisionChecker:
             n_cand += self._tree_contacts(fine, n_int, fine_obj, contacts, req)
         # one separating-axis evaluation for all (obstacle, interval) pairs; rows: static
         # (true bounding boxes), movers (true swept boxes of the same interval)
-        fine_soa = np.stack((fine[:, 0], fine[:, 1], np.cos(fine[:, 2]), np.sin(fine[:, 2]),
-                             0.5 * fine[:, 3], 0.5 * fine[:, 4]))
+        fine_soa = np.empty((6, n_int))
+        fine_soa[0:2] = fine[:, 0:2].T
+        fine_soa[2] = fine_c
+        fine_soa[3] = fine_s
+        np.multiply(fine[:, 3:5].T, 0.5, out=fine_soa[4:6])
         gap = _sat_gap_soa(fine_soa[:, None, :], self._obstacle_soa(n_int))  # (rows, K)
         # narrowphase only where the inflated obstacle may overlap (see _prune_gap_m: beyond it
         # a separating axis proves there is no contact); fcl decides the survivors exactly
