@@ -23,6 +23,7 @@ from maneuvers import (
     check_feasibility,
 )
 from maneuvers import ReferencePath as FrenetReference
+from maneuvers.lane_change_plan import planner_for
 from rndf import LaneId
 from ssti_plan.behaviors.result import BehaviorPlan, BehaviorStatus, failed
 from ssti_plan.behaviors.runs import lane_points, make_run
@@ -61,7 +62,8 @@ class LaneChangeTarget:
 
 
 class LaneChangeBehavior:
-    """Plans obstacle lane changes (one NMPC built at construction, reused)."""
+    """Plans obstacle lane changes (the NMPC is built once per vehicle and configuration in
+    the process and reused; every manoeuvre is a cold parameter solve)."""
 
     def __init__(self, vehicle: VehicleParams, paths: DrivePlanner,
                  config: LaneChangeConfig | None = None, lat_accel_mps2: float = 2.0) -> None:
@@ -69,7 +71,8 @@ class LaneChangeBehavior:
         self.paths = paths
         self.config = config or LaneChangeConfig(horizon_steps=60, dt_s=0.15, max_obstacles=2,
                                                  max_iterations=150)
-        self.planner = LaneChangePlanner(vehicle, self.config)
+        # one planner per (vehicle, config) in the process: built once, solved many times
+        self.planner: LaneChangePlanner = planner_for(vehicle, self.config)
         self.lat_accel_mps2 = lat_accel_mps2
         self.collider = CollisionChecker(VehicleDims(vehicle.length_m, vehicle.width_m,
                                                      vehicle.rear_overhang_m),
