@@ -267,11 +267,22 @@ def _swept(
     dy = y[..., 1:] - y[..., :-1]
     off = centre_offset_m
     # the rear axle's displacement along (a) and across (b) the mid heading
-    end = np.stack((c * dx + s * dy, c * dy - s * dx))
-    p0 = np.stack((off * ch, -off * sn))  # footprint centre at f = 0
+    shape2 = (2,) + dyaw.shape
+    end = np.empty(shape2)
+    np.multiply(c, dx, out=end[0])
+    end[0] += s * dy
+    np.multiply(c, dy, out=end[1])
+    end[1] -= s * dx
+    p0 = np.empty(shape2)  # footprint centre at f = 0
+    np.multiply(ch, off, out=p0[0])
+    np.multiply(sn, -off, out=p0[1])
     col = (2,) + (1,) * dyaw.ndim  # per-axis constants broadcast over (..., K)
     p1 = end + p0 * _FLIP_B.reshape(col)  # at f = 1: end + (off ch, off sn)
-    ext = np.stack((hl * ch + hw * sh, hl * sh + hw * ch))  # half extents at f = 0 and 1
+    ext = np.empty(shape2)  # half extents at f = 0 and 1
+    np.multiply(ch, hl, out=ext[0])
+    ext[0] += hw * sh
+    np.multiply(sh, hl, out=ext[1])
+    ext[1] += hw * ch
     mid_c = 0.5 * end
     mid_c[0] += off  # centre at f = 1/2
     hm = np.array([hl, hw]).reshape(col)  # half extents at f = 1/2
@@ -634,9 +645,7 @@ class CollisionChecker:
         if not self._moving:
             return
         n = traj.n
-        if n > self._times_s.size or float(np.max(np.abs(traj.t_s - self._times_s[:n]))) > (
-            _TIME_TOL_S
-        ):
+        if n > self._times_s.size or np.abs(traj.t_s - self._times_s[:n]).max() > _TIME_TOL_S:
             raise ValueError(
                 "check: with moving obstacles the trajectory must be sampled on (a prefix of) "
                 f"the obstacle time grid ({self._times_s.size} times from "
