@@ -1,0 +1,91 @@
+"""The Navigator's glue with hand-made inputs: run joining and splicing (known lengths and
+shifted marks), and the failure path: a lane change that cannot be planned is a safe stop,
+retried after ``retry_s``, not every tick."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import rndf
+from maneuvers import VehicleParams
+from rndf import LaneId, WaypointId
+from ssti_plan.behaviors import BehaviorStatus, failed, join_runs, make_run, splice
+from ssti_plan.behaviors.navigator import Navigator
+from ssti_plan.drive_plan import DrivePlan, DrivePlanner, Mark
+from ssti_plan.messages import EgoState
+from ssti_plan.mlr import MultiLaneRoute
+from ssti_plan.path import ReferencePath
+from ssti_plan.perception import ObstacleBox
+from ssti_plan.routing import RoutePlanner
+from ssti_plan.sim.plant import Gear
+
+V = VehicleParams()
+
+
+def _straight(x0: float, x1: float, mark: Mark | None = None):
+    path = ReferencePath.from_points(np.array([[x0, 0.0], [x1, 0.0]]), ds_m=0.5)
+    return make_run(path, Gear.DRIVE, 5.0, 2.0, (mark,) if mark else ())
+
+
+def test_join_runs_adds_lengths_and_shifts_marks():
+    a = _straight(0.0, 10.0, Mark(2.0, "lane_change", "a", 8.0, "left"))
+    b = _straight(10.0, 25.0, Mark(5.0, "checkpoint", "7"))
+    j = join_runs(a, b)
+    assert j.path.length_m == pytest.approx(25.0)
+    assert len(j.v_cap_mps) == len(j.path.s_m)
+    cp = j.marks_of("checkpoint")[0]
+    assert cp.s_m == pytest.approx(15.0)
+    assert j.marks_of("lane_change")[0].end_s_m == pytest.approx(8.0)
+
+
+def test_join_runs_refuses_a_gear_change():
+    a = _straight(0.0, 10.0)
+    path = ReferencePath.from_points(np.array([[10.0, 0.0], [0.0, 0.0]]), ds_m=0.5)
+    with pytest.raises(ValueError, match="gears differ"):
+        join_runs(a, make_run(path, Gear.REVERSE, 1.0, 2.0))
+
+
+def test_splice_bridges_a_gap_into_the_plan():
+    plan = DrivePlan((_straight(12.0, 30.0, Mark(10.0, "checkpoint", "1")),), None)  # type: ignore[arg-type]
+    out = splice([_straight(0.0, 10.0)], plan, None, 5.0, 2.0)  # type: ignore[arg-type]
+    (run,) = out.runs
+    assert run.path.length_m == pytest.approx(30.0)
+    assert run.marks_of("checkpoint")[0].s_m == pytest.approx(22.0)
+
+
+class _FailingLaneChange:
+    def __init__(self) -> None:
+        self.calls = 0
+
+    def plan(self, target, ego, obstacles):
+        self.calls += 1
+        return failed(BehaviorStatus.SOLVER_FAILED, "injected failure")
+
+
+def test_unplannable_lane_change_is_a_safe_stop_retried_after_a_second():
+    net = rndf.load_builtin("darpa_sample")
+    routes = RoutePlanner(net)
+    paths = DrivePlanner(net, None, V)
+    route = routes.mission([6], start=WaypointId(6, 2, 5))
+    plan = paths.plan(route)
+    mlr = MultiLaneRoute.build(routes.graph, route)
+    fake = _FailingLaneChange()
+    nav = Navigator(mlr, routes, paths, plan, [6], V, lane_change=fake,  # type: ignore[arg-type]
+                    min_track_age_s=0.0)
+    p62, _ = paths.lane_path(LaneId(6, 2))
+    s0 = p62.project(*paths._xy(WaypointId(6, 2, 5))).s_m
+    x, y, yaw, _ = p62.sample(s0)
+    bx, by, byaw, _ = p62.sample(s0 + 40.0)
+    parked = [ObstacleBox("parked", bx, by, byaw, 4.5, 1.8)]
+    outs = []
+    for k in range(16):  # 1.5 s at 10 Hz, standing still
+        outs.append(nav.tick(EgoState(0.1 * k, x, y, yaw, 0.0), parked, 0, False, 0))
+    assert outs[0].failed and outs[0].stop_ahead_m == 0.0 and outs[0].plan is None
+    assert [e.kind for e in outs[0].events] == ["safe_stop"]
+    assert "injected failure" in outs[0].events[0].detail
+    assert all(o.failed for o in outs)
+    assert fake.calls == 2  # at t = 0 and once more after retry_s = 1 s
+    assert math.isclose(nav.active.failed_at_s or 0.0, 1.0, abs_tol=0.051)
