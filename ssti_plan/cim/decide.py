@@ -60,8 +60,9 @@ class Candidate:
 
     lane: MLR index; side / count: the change from the ego lane; room_m: free distance along
     it before the exit (or its end) [m]; need_m: distance the manoeuvre needs [m];
-    cost_m: distance to the exit including the lane changes [m]; free: no object in the way;
-    fits: the change fits before the obstacle; reason: why it was rejected ("" if usable).
+    cost_m: distance to the exit including the lane changes [m]; reason: why it was
+    rejected ("" when usable: free, the change fits before the obstacle, room to come back);
+    pass_plan: the pass's numbers for a mover (decision 4).
     """
 
     lane: int
