@@ -14,7 +14,7 @@ from benchmarks.harness import Case
 SCENARIOS = Path(__file__).resolve().parents[1] / "ssti_plan" / "scenarios"
 QUICK = ("cim_static_lane_change", "cim_pass", "cim_k_turn")
 SKIP_EVENTS = {"stop_sign", "turn_done", "lane_change_done", "turnaround_done", "gear",
-               "start", "follow"}
+               "start"}
 
 
 def _run_all(names: list[str]) -> dict[str, Any]:
