@@ -22,6 +22,7 @@ from dataclasses import dataclass, field, replace
 import casadi as ca
 import numpy as np
 
+from maneuvers.codegen import DEFAULT_FLAGS, CompiledNlp, compiled_nlp
 from maneuvers.dynamics import N_CONTROLS, N_STATES, frenet_ode, rk4
 from maneuvers.lane_change_length import LaneChangeComfort, lane_change_length, quintic_offset
 from maneuvers.reference import ReferencePath
@@ -128,6 +129,12 @@ class LaneChangeConfig:
         when the lane change completes inside the horizon.
     w_*: cost weights (lateral tracking, heading, speed, accel, steer, steer rate, jerk,
         lateral jerk); comfort: the lane-change reference profile's limits.
+    codegen: IPOPT evaluates C code generated from the NLP and compiled with gcc (cached on
+        disk by a hash of the generated source, the CasADi version and the flags; see
+        ``maneuvers.codegen``) instead of CasADi's SX virtual machine: the same problem and
+        iterates, ~0.6x the warm tick time. The first build of a new formulation compiles
+        (~25 s at N = 50); FATROP keeps the SX functions. codegen_dir: the cache directory
+        (None = ``maneuvers.codegen.default_cache_dir()``); codegen_flags: gcc flags.
     """
 
     horizon_steps: int = 50
@@ -151,6 +158,9 @@ class LaneChangeConfig:
     w_jerk: float = 0.1
     w_lat_jerk: float = 0.05
     comfort: LaneChangeComfort = field(default_factory=LaneChangeComfort)
+    codegen: bool = False
+    codegen_dir: str | None = None
+    codegen_flags: tuple[str, ...] = DEFAULT_FLAGS
 
     def __post_init__(self) -> None:
         if self.solver not in SOLVERS:
@@ -261,6 +271,7 @@ class _NmpcCore:
                  config: LaneChangeConfig | None = None) -> None:
         self.vehicle = vehicle or VehicleParams()
         self.config = config or LaneChangeConfig()
+        self._compiled_lib: CompiledNlp | None = None
         self._build()
         self._solvers: dict[tuple[str, bool, int], ca.Function] = {}
         self._warm: dict[str, np.ndarray] | None = None
@@ -462,9 +473,26 @@ class _NmpcCore:
                 # FATROP (CasADi interface) takes no multiplier warm start: a small initial
                 # barrier parameter is what makes the shifted primal guess pay off
                 opts["fatrop"].update({"mu_init": 1e-6})
-        sol = ca.nlpsol(f"lane_change_{name}", name, self._nlp, opts)
+        nlp: dict | str = self._nlp
+        if name == "ipopt" and cfg.codegen:
+            nlp = str(self._compiled().path)
+            opts.pop("expand")  # the compiled functions replace the expanded SX ones
+        sol = ca.nlpsol(f"lane_change_{name}", name, nlp, opts)
         self._solvers[key] = sol
         return sol
+
+    def _compiled(self) -> CompiledNlp:
+        """The compiled NLP library of this formulation (built or found once per core)."""
+        if self._compiled_lib is None:
+            cfg = self.config
+            self._compiled_lib = compiled_nlp(f"lane_change_m{cfg.max_obstacles}", self._nlp,
+                                              cfg.codegen_dir, tuple(cfg.codegen_flags))
+        return self._compiled_lib
+
+    @property
+    def compiled_library(self) -> CompiledNlp | None:
+        """The ``CompiledNlp`` in use (None without ``config.codegen``)."""
+        return self._compiled() if self.config.codegen else None
 
     # ------------------------------------------------------------------ per tick
     def reset(self) -> None:
@@ -670,6 +698,12 @@ class LaneChangePlanner:
     def layout(self) -> _Layout:
         """Index layout of the full (max-obstacle) formulation."""
         return self._cores[self.config.max_obstacles].layout
+
+    @property
+    def compiled_libraries(self) -> dict[int, CompiledNlp]:
+        """Compiled NLP library per obstacle-slot count (empty without ``config.codegen``)."""
+        libs = {m: core.compiled_library for m, core in self._cores.items()}
+        return {m: lib for m, lib in libs.items() if lib is not None}
 
     def reset(self) -> None:
         """Forget the warm start (the next solve is cold)."""
