@@ -2,8 +2,10 @@
 
 Per control tick (default 50 Hz): Vehicle Controller (steering, speed, ACC cap) -> plant ->
 traffic -> Basic Mobility progress and events. Per deliberative tick (default 10 Hz): the
-LIDAR scan and tracker (when there is traffic), the lead vehicle on the path, the CIM's
-behaviour, the safety check of the predicted trajectory (FCL), and a new speed profile. The
+LIDAR scan and tracker (when there is traffic), Advanced Navigation (the CIM, through
+:class:`~ssti_plan.behaviors.navigator.Navigator`, when there is traffic: its new plans replace
+Basic Mobility's, with stop targets, speed caps and turn-signal overrides), the lead vehicle
+on the path, the safety check of the predicted trajectory (FCL), and a new speed profile. The
 deliberative work is timed: the worst tick is reported (it must stay under one control
 period for the loop to be real-time capable).
 
