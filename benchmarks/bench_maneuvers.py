@@ -1,10 +1,11 @@
 """Benchmarks of the maneuvers package: the lane-change NMPC tick and turnaround solves.
 
-``lane_change_nmpc``: warm IPOPT solves along a moving initial state (N = 50, dt = 0.1 s),
-one sample per tick; the lateral target alternates between the two lanes every 50 ticks
+``lane_change_nmpc``: warm IPOPT solves (compiled NLP functions, ``codegen``) along a moving
+initial state (N = 50, dt = 0.1 s), one sample per tick; the lateral target alternates between the two lanes every 50 ticks
 (a new lane change starts at each switch) and the measured state is the predicted one plus
 a small deterministic disturbance, so no tick is a trivial re-solve. Baseline: the same
-ticks cold. FATROP side by side (warm, baseline the IPOPT warm ticks; and cold).
+ticks cold. ``lane_change_nmpc_sx``: the same warm ticks with the NLP evaluated in CasADi's SX
+virtual machine (baseline: the compiled ticks). FATROP side by side (warm, baseline the IPOPT warm ticks; and cold).
 ``lane_change_nmpc_mover``: the warm IPOPT ticks with a slower car ahead (the formulation
 with obstacle slots; without obstacles the planner uses its obstacle-free formulation).
 ``turnaround_grid``: one sample per road of the test grid (parameter-only solves of the
@@ -14,6 +15,7 @@ cached phase problems); ``turnaround_hard_7m``: the 7 m road, R_min 6 m, 4.5 x 1
 from __future__ import annotations
 
 import math
+import statistics
 import time
 from collections.abc import Callable
 
@@ -39,9 +41,13 @@ _stats: dict[str, dict] = {}
 
 
 def _planner(solver: str) -> LaneChangePlanner:
+    """``ipopt``: compiled NLP functions (codegen, cached on disk: the first run of a new
+    formulation compiles for ~1 min); ``ipopt_sx``: the same problem in CasADi's SX virtual
+    machine; ``fatrop``: SX."""
     if solver not in _planners:
-        _planners[solver] = LaneChangePlanner(VEH, LaneChangeConfig(horizon_steps=50, dt_s=0.1,
-                                                                    solver=solver))
+        cfg = LaneChangeConfig(horizon_steps=50, dt_s=0.1, solver=solver.removesuffix("_sx"),
+                               codegen=solver == "ipopt")
+        _planners[solver] = LaneChangePlanner(VEH, cfg)
     return _planners[solver]
 
 
@@ -62,6 +68,7 @@ def _loop(solver: str, warm: bool, n: int, name: str, with_mover: bool = False) 
     state = FrenetState(0.0, 0.0, 0.0, SPEED_MPS)
     target, start_s, start_d = LANE_M, 0.0, 0.0
     times: list[float] = []
+    solver_s: list[float] = []
     iters: list[int] = []
     failures = 0
     for k in range(n):
@@ -74,6 +81,7 @@ def _loop(solver: str, warm: bool, n: int, name: str, with_mover: bool = False) 
         obs = _mover(0.1 * k) if with_mover else ()
         res = pl.solve(_ref, _request(state, target, start_s, start_d, obs), warm_start=warm)
         times.append(time.perf_counter() - t0)
+        solver_s.append(res.solve_time_s)
         iters.append(res.iterations)
         if not res.success:
             failures += 1
@@ -82,7 +90,12 @@ def _loop(solver: str, warm: bool, n: int, name: str, with_mover: bool = False) 
             continue
         z = res.frenet_states[1]
         state = FrenetState(z[0], z[1] + 0.005 * math.sin(0.7 * k), z[2], z[3], z[4], z[5])
+    # where a tick's time goes: inside the solver call vs the Python around it (parameters,
+    # warm-start shift, trajectory); both medians in milliseconds
+    glue_s = [t - s for t, s in zip(times, solver_s, strict=True)]
     _stats[name] = {"mean_iterations": sum(iters) / len(iters), "max_iterations": max(iters),
+                    "median_solver_ms": round(1e3 * statistics.median(solver_s), 3),
+                    "median_python_glue_ms": round(1e3 * statistics.median(glue_s), 3),
                     "failures": failures, "solver": solver, "warm": warm,
                     "horizon_steps": 50, "dt_s": 0.1}
     return times
@@ -161,7 +174,13 @@ def cases(quick: bool) -> list[Case]:
         Case("lane_change_nmpc", measure=_measure("ipopt", True, "lane_change_nmpc"),
              baseline="lane_change_nmpc_cold", repeats=200, quick_repeats=10,
              check=_check("ipopt"), extra=_extra("lane_change_nmpc"), goal_s=0.005,
-             description="IPOPT warm solves (shifted solution + multipliers), N=50, dt=0.1 s"),
+             description="IPOPT warm solves (shifted solution + multipliers), N=50, dt=0.1 s, "
+                         "compiled NLP functions"),
+        Case("lane_change_nmpc_sx", measure=_measure("ipopt_sx", True, "lane_change_nmpc_sx"),
+             baseline="lane_change_nmpc", repeats=200, quick_repeats=10,
+             check=_check("ipopt_sx"), extra=_extra("lane_change_nmpc_sx"),
+             description="IPOPT warm solves, the NLP in CasADi's SX virtual machine (no codegen); "
+                         "baseline = the compiled ticks"),
         Case("lane_change_nmpc_fatrop_cold",
              measure=_measure("fatrop", False, "lane_change_nmpc_fatrop_cold"),
              repeats=200, quick_repeats=10, check=_check("fatrop"),
