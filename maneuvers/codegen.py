@@ -60,9 +60,13 @@ def source_key(c_source: str, compiler: str, flags: tuple[str, ...],
 
 
 def compiled_nlp(name: str, nlp: dict, cache_dir: str | Path | None = None,
-                 flags: tuple[str, ...] = DEFAULT_FLAGS, compiler: str = "gcc") -> CompiledNlp:
+                 flags: tuple[str, ...] = DEFAULT_FLAGS, compiler: str = "gcc",
+                 plugin: str = "ipopt", plugin_options: dict | None = None) -> CompiledNlp:
     """The compiled library of ``nlp`` (a CasADi NLP dict with x, p, f, g), from the cache or
-    freshly compiled. Pass ``str(result.path)`` to ``casadi.nlpsol`` in place of the dict.
+    freshly compiled. Pass ``str(result.path)`` to ``casadi.nlpsol(name, plugin, ...)`` in
+    place of the dict. The functions a solver plugin needs differ (FATROP's gradient has other
+    outputs than IPOPT's), so the library is generated from an ``nlpsol`` of that ``plugin``
+    with ``plugin_options`` (default: IPOPT, silenced) and the plugin is part of the key.
 
     Raises RuntimeError naming the compiler when it is missing or fails (a build-time error,
     not a per-tick status).
@@ -72,9 +76,9 @@ def compiled_nlp(name: str, nlp: dict, cache_dir: str | Path | None = None,
         raise RuntimeError(f"codegen: compiler {compiler!r} not found on PATH")
     out_dir = Path(cache_dir) if cache_dir is not None else default_cache_dir()
     out_dir.mkdir(parents=True, exist_ok=True)
-    # any nlpsol over the dict generates the same functions; IPOPT is only the carrier
-    carrier = ca.nlpsol(f"{name}_gen", "ipopt", nlp,
-                        {"expand": True, "print_time": False, "ipopt": {"print_level": 0, "sb": "yes"}})
+    opts = plugin_options if plugin_options is not None else {
+        "expand": True, "print_time": False, "ipopt": {"print_level": 0, "sb": "yes"}}
+    carrier = ca.nlpsol(f"{name}_gen", plugin, nlp, opts)
     with tempfile.TemporaryDirectory(dir=out_dir) as tmp:
         cwd = os.getcwd()
         try:
@@ -83,8 +87,8 @@ def compiled_nlp(name: str, nlp: dict, cache_dir: str | Path | None = None,
         finally:
             os.chdir(cwd)
         src_path = Path(tmp) / f"{name}.c"
-        key = source_key(src_path.read_text(), exe, flags)
-        target = out_dir / f"{name}_{key}.so"
+        key = source_key(plugin + "\n" + src_path.read_text(), exe, flags)
+        target = out_dir / f"{name}_{plugin}_{key}.so"
         if target.exists():
             return CompiledNlp(target, key, compiled=False)
         tmp_so = Path(tmp) / f"{name}.so"

@@ -129,12 +129,13 @@ class LaneChangeConfig:
         when the lane change completes inside the horizon.
     w_*: cost weights (lateral tracking, heading, speed, accel, steer, steer rate, jerk,
         lateral jerk); comfort: the lane-change reference profile's limits.
-    codegen: IPOPT evaluates C code generated from the NLP and compiled with gcc (cached on
+    codegen: the solver evaluates C code generated from the NLP and compiled with gcc (cached on
         disk by a hash of the generated source, the CasADi version and the flags; see
         ``maneuvers.codegen``) instead of CasADi's SX virtual machine: the same problem and
-        iterates, ~0.6x the warm tick time. The first build of a new formulation compiles
-        (~25 s at N = 50); FATROP keeps the SX functions. codegen_dir: the cache directory
-        (None = ``maneuvers.codegen.default_cache_dir()``); codegen_flags: gcc flags.
+        iterates, 0.65-0.95x the warm tick time (IPOPT and FATROP; one library per solver).
+        The first build of a new formulation compiles (~25 s at N = 50). codegen_dir: the
+        cache directory (None = ``maneuvers.codegen.default_cache_dir()``); codegen_flags:
+        gcc flags.
     """
 
     horizon_steps: int = 50
@@ -271,7 +272,7 @@ class _NmpcCore:
                  config: LaneChangeConfig | None = None) -> None:
         self.vehicle = vehicle or VehicleParams()
         self.config = config or LaneChangeConfig()
-        self._compiled_lib: CompiledNlp | None = None
+        self._compiled_libs: dict[str, CompiledNlp] = {}
         self._build()
         self._solvers: dict[tuple[str, bool, int], ca.Function] = {}
         self._warm: dict[str, np.ndarray] | None = None
@@ -474,25 +475,28 @@ class _NmpcCore:
                 # barrier parameter is what makes the shifted primal guess pay off
                 opts["fatrop"].update({"mu_init": 1e-6})
         nlp: dict | str = self._nlp
-        if name == "ipopt" and cfg.codegen:
-            nlp = str(self._compiled().path)
+        if cfg.codegen:
+            nlp = str(self._compiled(name, opts).path)
             opts.pop("expand")  # the compiled functions replace the expanded SX ones
         sol = ca.nlpsol(f"lane_change_{name}", name, nlp, opts)
         self._solvers[key] = sol
         return sol
 
-    def _compiled(self) -> CompiledNlp:
-        """The compiled NLP library of this formulation (built or found once per core)."""
-        if self._compiled_lib is None:
+    def _compiled(self, name: str, opts: dict) -> CompiledNlp:
+        """The compiled NLP library of this formulation for solver ``name`` (built or found
+        once per core and solver; the functions do not depend on warm/cold or the cap)."""
+        lib = self._compiled_libs.get(name)
+        if lib is None:
             cfg = self.config
-            self._compiled_lib = compiled_nlp(f"lane_change_m{cfg.max_obstacles}", self._nlp,
-                                              cfg.codegen_dir, tuple(cfg.codegen_flags))
-        return self._compiled_lib
+            lib = compiled_nlp(f"lane_change_m{cfg.max_obstacles}", self._nlp, cfg.codegen_dir,
+                               tuple(cfg.codegen_flags), plugin=name, plugin_options=opts)
+            self._compiled_libs[name] = lib
+        return lib
 
     @property
     def compiled_library(self) -> CompiledNlp | None:
-        """The ``CompiledNlp`` in use (None without ``config.codegen``)."""
-        return self._compiled() if self.config.codegen else None
+        """The ``CompiledNlp`` of ``config.solver`` (None without ``config.codegen``)."""
+        return self._compiled_libs.get(self.config.solver) if self.config.codegen else None
 
     # ------------------------------------------------------------------ per tick
     def reset(self) -> None:

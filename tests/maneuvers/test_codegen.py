@@ -67,6 +67,19 @@ def test_codegen_gives_the_sx_solution(compiled_planner: LaneChangePlanner) -> N
     assert cg[-1].frenet_states[-1, 1] > 0.1
 
 
+def test_codegen_fatrop_gives_the_sx_solution(cache_dir: Path) -> None:
+    cfg = dataclasses.replace(CFG, solver="fatrop")
+    sx = _ticks(LaneChangePlanner(VEH, cfg), 3)
+    compiled = LaneChangePlanner(VEH, dataclasses.replace(cfg, codegen=True,
+                                                          codegen_dir=str(cache_dir)))
+    cg = _ticks(compiled, 3)
+    assert "fatrop" in compiled.compiled_libraries[0].path.name
+    for a, b in zip(sx, cg, strict=True):
+        assert b.iterations == a.iterations
+        np.testing.assert_allclose(b.frenet_states, a.frenet_states, atol=1e-6, rtol=0)
+        assert check_feasibility(b.trajectory, VEH, REGION) == []
+
+
 def test_cache_hit_then_invalidation(compiled_planner: LaneChangePlanner, cache_dir: Path) -> None:
     first = compiled_planner.compiled_libraries[0]
     assert first.path.exists() and first.path.parent == cache_dir
@@ -76,8 +89,7 @@ def test_cache_hit_then_invalidation(compiled_planner: LaneChangePlanner, cache_
     changed = LaneChangePlanner(VEH, dataclasses.replace(compiled_planner.config, w_lateral=2.0))
     lib = changed.compiled_libraries[0]
     assert lib.compiled and lib.key != first.key and lib.path != first.path
-    assert sorted(p.name for p in cache_dir.glob("*.so")) == sorted([first.path.name,
-                                                                     lib.path.name])
+    assert {first.path.name, lib.path.name} <= {p.name for p in cache_dir.glob("*.so")}
     # the changed planner solves its own problem (a heavier lateral weight tracks closer)
     res = changed.solve(ReferencePath.straight(1000.0),
                         LaneChangeRequest(FrenetState(0.0, 0.0, 0.0, 10.0), 3.5, 10.0, -1.75, 5.25))
