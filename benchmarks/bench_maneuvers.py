@@ -5,7 +5,7 @@ initial state (N = 50, dt = 0.1 s), one sample per tick; the lateral target alte
 (a new lane change starts at each switch) and the measured state is the predicted one plus
 a small deterministic disturbance, so no tick is a trivial re-solve. Baseline: the same
 ticks cold. ``lane_change_nmpc_sx``: the same warm ticks with the NLP evaluated in CasADi's SX
-virtual machine (baseline: the compiled ticks). FATROP side by side (warm, baseline the IPOPT warm ticks; and cold).
+virtual machine (baseline: the compiled ticks). FATROP (compiled) side by side (warm, baseline the IPOPT warm ticks; and cold).
 ``lane_change_nmpc_mover``: the warm IPOPT ticks with a slower car ahead (the formulation
 with obstacle slots; without obstacles the planner uses its obstacle-free formulation).
 ``turnaround_grid``: one sample per road of the test grid (parameter-only solves of the
@@ -41,12 +41,12 @@ _stats: dict[str, dict] = {}
 
 
 def _planner(solver: str) -> LaneChangePlanner:
-    """``ipopt``: compiled NLP functions (codegen, cached on disk: the first run of a new
-    formulation compiles for ~1 min); ``ipopt_sx``: the same problem in CasADi's SX virtual
-    machine; ``fatrop``: SX."""
+    """``ipopt`` / ``fatrop``: compiled NLP functions (codegen, cached on disk: the first run
+    of a new formulation compiles for ~1 min); ``ipopt_sx``: the same problem in CasADi's SX
+    virtual machine."""
     if solver not in _planners:
         cfg = LaneChangeConfig(horizon_steps=50, dt_s=0.1, solver=solver.removesuffix("_sx"),
-                               codegen=solver == "ipopt")
+                               codegen=not solver.endswith("_sx"))
         _planners[solver] = LaneChangePlanner(VEH, cfg)
     return _planners[solver]
 
