@@ -26,8 +26,7 @@ import numpy as np
 import shapely
 
 import rndf
-from controllers import AccParams, LeadState, ProfileLimits, SteeringParams
-from maneuvers import VehicleParams
+from controllers import LeadState
 from rndf import Mission, RoadNetwork, WaypointId
 from ssti_plan.behaviors.navigator import Navigator
 from ssti_plan.collision import (
@@ -37,15 +36,15 @@ from ssti_plan.collision import (
     Trajectory,
     VehicleDims,
 )
-from ssti_plan.config import Config
+from ssti_plan.config import Config, adapters
 from ssti_plan.drive_plan import DrivePlan, DrivePlanner, DriveRun
 from ssti_plan.messages import EgoState, Event, TurnSignal
 from ssti_plan.mlr import MultiLaneRoute
 from ssti_plan.nodes.basic_mobility import BasicMobility
 from ssti_plan.nodes.vehicle_controller import VehicleController
 from ssti_plan.nodes.vehicle_path import turn_signal
-from ssti_plan.perception import LidarModel, ObstacleBox, Pose2D, Tracker
-from ssti_plan.routing import Pose, Route, RoutePlanner, RoutingParams
+from ssti_plan.perception import ObstacleBox, Pose2D, Tracker
+from ssti_plan.routing import Pose, Route, RoutePlanner
 from ssti_plan.sim.plant import ActuatorCommand, Gear, Plant, PlantParams, PlantState
 from ssti_plan.sim.scenario import PoseStart, Scenario, WaypointStart
 from ssti_plan.sim.traffic import Traffic
@@ -128,18 +127,6 @@ class RunResult:
             out["expectations_met"] = self.expectations_met
             out["expectation_failures"] = self.expectation_failures
         return out
-
-
-def vehicle_params(cfg: Config) -> VehicleParams:
-    v = cfg.vehicle
-    return VehicleParams(
-        length_m=v.length_m, width_m=v.width_m, wheelbase_m=v.wheelbase_m,
-        rear_overhang_m=v.rear_overhang_m, min_turn_radius_m=v.min_turn_radius_m,
-        max_steer_rate_radps=v.max_steer_rate_radps, max_accel_mps2=v.max_accel_mps2,
-        max_decel_mps2=v.max_decel_mps2, max_jerk_mps3=v.max_jerk_mps3,
-        max_lat_accel_mps2=v.max_lat_accel_mps2, max_speed_mps=v.max_speed_mps,
-        max_reverse_speed_mps=v.max_reverse_speed_mps,
-    )
 
 
 def load_map(name: str, base: Any = None) -> RoadNetwork:
@@ -230,9 +217,10 @@ class Simulation:
                                 "an RNDF, not an MDF")
         self.mission = mission if isinstance(mission, Mission) else None
         self.checkpoints = mission.checkpoints if isinstance(mission, Mission) else mission
-        self.vehicle = vehicle_params(config)
+        self.vehicle = adapters.vehicle_params(config)
         v = self.vehicle
-        self.routes = RoutePlanner(self.net, RoutingParams.from_vehicle(v), mission=self.mission)
+        self.routes = RoutePlanner(self.net, adapters.routing_params(config),
+                                   mission=self.mission)
         self.paths = DrivePlanner(self.net, self.mission, v,
                                   default_lane_width_m=config.map.default_lane_width_m)
         self.start = self._start_state()
@@ -251,23 +239,17 @@ class Simulation:
         self.road = RoadEdgeChecker(drivable_region(self.net, self.paths,
                                                     config.map.default_lane_width_m),
                                     self.dims)
-        limits = ProfileLimits(
-            max_speed_mps=v.max_speed_mps, reverse_max_speed_mps=v.max_reverse_speed_mps,
-            max_accel_mps2=min(v.max_accel_mps2, 1.5), max_decel_mps2=min(v.max_decel_mps2, 2.5),
-            max_jerk_mps3=min(v.max_jerk_mps3, 1.5), max_lat_accel_mps2=2.0)
+        # every node built from the config (ssti_plan/config/adapters.py)
         self.controller = VehicleController(
-            limits,
-            SteeringParams(wheelbase_m=v.wheelbase_m, max_steer_rad=v.max_steer_rad,
-                           max_steer_rate_radps=v.max_steer_rate_radps),
-            acc=AccParams(),
-        )
+            adapters.profile_limits(config), adapters.steering_params(config),
+            speed=adapters.speed_controller_params(config), acc=adapters.acc_params(config))
         self.plant = Plant(PlantParams(
             wheelbase_m=v.wheelbase_m, max_steer_rad=v.max_steer_rad,
             max_steer_rate_radps=v.max_steer_rate_radps,
             steer_lag_s=config.sim.steer_lag_s, accel_lag_s=config.sim.accel_lag_s,
             max_speed_mps=v.max_speed_mps + 5.0,
             max_reverse_speed_mps=v.max_reverse_speed_mps + 2.0))
-        self.lidar = LidarModel(resolution_rad=math.radians(config.sim.lidar_resolution_deg))
+        self.lidar = adapters.lidar_model(config)
         self.tracker = Tracker()
         self.rng = np.random.default_rng(scenario.seed)
         self.collider = CollisionChecker(self.dims, safety_margin_m=0.0)
@@ -275,7 +257,7 @@ class Simulation:
         if self.params.cim and scenario.traffic:
             mlr = MultiLaneRoute.build(self.routes.graph, self.route)
             self.navigator = Navigator(mlr, self.routes, self.paths, self.plan,
-                                       self.checkpoints, v)
+                                       self.checkpoints, v, params=adapters.cim_params(config))
             _ = self.navigator.lane_change  # build the NMPC now, not in a tick
 
     def _start_state(self) -> PlantState:
