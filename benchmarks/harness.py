@@ -281,8 +281,8 @@ def markdown(report: dict[str, Any]) -> str:
         "",
         f"Libraries: {libs}",
         "",
-        "| benchmark | n | median | p99 | min | goal | baseline | ratio |",
-        "|---|---|---|---|---|---|---|---|",
+        "| benchmark | n | median | p99 | min | goal | baseline | ratio | other |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
 
     def ms(x: float | None) -> str:
@@ -293,9 +293,24 @@ def markdown(report: dict[str, Any]) -> str:
         lines.append(
             f"| {b['name']} | {b['n']} | {ms(b['median_s'])} | {ms(b['p99_s'])} | {ms(b['min_s'])} "
             f"| {ms(b.get('goal_s'))} | {base['name'] + ' ' + ms(base['median_s']) if base else '-'} "
-            f"| {'-' if b.get('ratio') is None else format(b['ratio'], '.2f')} |"
+            f"| {'-' if b.get('ratio') is None else format(b['ratio'], '.2f')} "
+            f"| {_others(b)} |"
         )
     return "\n".join(lines) + "\n"
+
+
+_STANDARD = {"name", "module", "n", "median_s", "p99_s", "min_s", "mean_s", "baseline",
+             "ratio", "goal_s"}
+
+
+def _others(b: dict[str, Any]) -> str:
+    """A benchmark's extra fields (e.g. real_time_factor) for the Markdown table."""
+    parts = []
+    for k, v in b.items():
+        if k in _STANDARD or isinstance(v, (dict, list)):
+            continue
+        parts.append(f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}")
+    return ", ".join(parts) if parts else "-"
 
 
 def write(report: dict[str, Any], directory: Path = RESULTS_DIR) -> tuple[Path, Path]:
