@@ -5,32 +5,15 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable
-from typing import Protocol
 
 from ssti_plan.cim.params import CimParams
 from ssti_plan.cim.types import CimEgo, CimWorld, SeenObject
 from ssti_plan.mlr import MultiLaneRoute
+from ssti_plan.perception.fusion import BoxLike
 
-
-class TrackLike(Protocol):
-    """What the CIM needs from a tracked object (``TrackedObject`` or ``ObstacleBox``)."""
-
-    @property
-    def id(self) -> int | str: ...
-    @property
-    def x_m(self) -> float: ...
-    @property
-    def y_m(self) -> float: ...
-    @property
-    def yaw_rad(self) -> float: ...
-    @property
-    def length_m(self) -> float: ...
-    @property
-    def width_m(self) -> float: ...
-    @property
-    def vx_mps(self) -> float: ...
-    @property
-    def vy_mps(self) -> float: ...
+# what the CIM needs from a tracked object (``TrackedObject`` or ``ObstacleBox``): the same
+# protocol as the map fusion's
+TrackLike = BoxLike
 
 
 def locate_ego(mlr: MultiLaneRoute, x_m: float, y_m: float, v_mps: float, t_s: float,

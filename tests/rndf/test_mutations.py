@@ -97,9 +97,12 @@ def test_mutated_files_raise_only_parse_error(text: str) -> None:
 @given(mutated())
 def test_mutated_files_strict_mode(text: str) -> None:
     try:
-        rndf.parse(text, filename="mutated", strict=True)
-    except rndf.ParseError:
-        pass
+        obj = rndf.parse(text, filename="mutated", strict=True)
+    except rndf.ParseError as e:
+        assert str(e).startswith("mutated:")  # names the file and the line
+        return
+    assert not obj.warnings  # strict mode tolerates nothing silently
+    _check_success(obj)
 
 
 @settings(max_examples=60, deadline=None)
