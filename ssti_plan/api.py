@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -221,17 +221,12 @@ class StepResult:
 
 @dataclass
 class _Drive:
-    """The mutable state of a :meth:`Planner.step` session (one drive along one route)."""
+    """The mutable state of a :meth:`Planner.step` session (one drive along one route): the
+    node pipeline shared with the simulator (:class:`ssti_plan.pipeline.Pipeline`)."""
 
     route: Route
     plan: Any
-    mobility: Any
-    controller: Any
-    mlr: MultiLaneRoute | None = None
-    cim_state: Any = None
-    cim_group: int | None = None
-    started: bool = False
-    checkpoints: list[str] = field(default_factory=list)
+    pipeline: Any
 
 
 def _looks_like_text(s: str) -> bool:
@@ -537,10 +532,12 @@ class Planner:
     # ---- one tick of the lower nodes -------------------------------------------------------
     def start_drive(self, route: Route | None = None) -> None:
         """Start a :meth:`step` session along ``route`` (default: the last route planned, or
-        the mission)."""
+        the mission): the same node pipeline the simulator drives (the CIM through the
+        Navigator, Basic Mobility, Vehicle Path, Vehicle Controller)."""
+        from ssti_plan.behaviors.navigator import Navigator
         from ssti_plan.drive_plan import DrivePlanner
-        from ssti_plan.nodes.basic_mobility import BasicMobility
         from ssti_plan.nodes.vehicle_controller import VehicleController
+        from ssti_plan.pipeline import Pipeline
 
         r = route or self._last_route
         if r is None:
@@ -560,13 +557,14 @@ class Planner:
                                 cfgmap.steering_params(self.config),
                                 cfgmap.speed_controller_params(self.config),
                                 acc=cfgmap.acc_params(self.config))
-        from ssti_plan.cim import CimState
-
-        self._drive = _Drive(r, plan, BasicMobility(plan, v.length_m - v.rear_overhang_m), ctl,
-                             mlr=MultiLaneRoute.build(self.routes.graph, r),
-                             cim_state=CimState())
         if self._cim_params is None:
             self._cim_params = cfgmap.cim_params(self.config)
+        checkpoints = [leg.checkpoint for leg in r.legs if leg.checkpoint is not None]
+        navigator = Navigator(MultiLaneRoute.build(self.routes.graph, r), self.routes,
+                              self._drive_planner, plan, checkpoints, v,
+                              params=self._cim_params)
+        pipe = Pipeline(plan, ctl, v.length_m - v.rear_overhang_m, v.width_m, navigator)
+        self._drive = _Drive(r, plan, pipe)
 
     def start_pose(self) -> tuple[float, float, float]:
         """Where the drive session's path starts: x [m], y [m], yaw [rad] (starts the drive
@@ -578,18 +576,14 @@ class Planner:
         return float(x), float(y), float(yaw)
 
     def step(self, world: WorldState) -> StepResult:
-        """One tick of the lower nodes: basic mobility (stops, cusps, finish), the vehicle
-        controller's plan (speed profile, ACC on the nearest object ahead on the path) and
-        control (LQR steering, PI speed) for ``world.dt_s``.
-
-        Also runs the CIM (advanced navigation) on the drive's MLR and the objects, and reports
-        its decision (``decision``, ``decision_reason``, ``cim_mode``; its state carries over
-        between steps). The decision is ADVISORY so far: the command follows the route with
-        stop signs and ACC car-following; lane changes for obstacles, passes, back-ups,
-        turnarounds and reroutes the CIM asks for are not executed by ``step`` yet.
+        """One tick of the node pipeline the simulator drives, for ``world.dt_s``: the CIM
+        (advanced navigation through the Navigator: obstacle lane changes, passes, abort,
+        follow, back-up, U-/K-turns and reroutes, carried out as new drive plans) when there
+        are objects, basic mobility (stop signs, cusps, finish), the vehicle controller's plan
+        (speed profile, ACC on the nearest object on the path) and control (LQR steering, PI
+        speed). ``decision``, ``decision_reason`` and ``cim_mode`` report the CIM's decision.
         """
         from ssti_plan.messages import EgoState
-        from ssti_plan.nodes.vehicle_path import turn_signal
         from ssti_plan.sim.plant import Gear
 
         for k in ("t_s", "x_m", "y_m", "yaw_rad", "v_mps", "accel_mps2", "steer_rad"):
@@ -599,81 +593,35 @@ class Planner:
             self.start_drive()
         d = self._drive
         assert d is not None
-        mob, ctl = d.mobility, d.controller
+        pipe = d.pipeline
+        ctl = pipe.controller
         dt = world.dt_s if world.dt_s is not None else 1.0 / self.config.sim.control_hz
         if not (math.isfinite(dt) and dt > 0):
             raise PlannerError(f"dt_s must be finite and > 0, got {dt}", "dt_s")
-        ego = EgoState(world.t_s, world.x_m, world.y_m, world.yaw_rad, world.v_mps,
-                       world.steer_rad, world.accel_mps2, Gear.DRIVE)
-        if mob.done:
+        gear = pipe.mobility.run.gear if pipe.started else Gear.DRIVE
+        ego = EgoState(world.t_s, world.x_m, world.y_m, world.yaw_rad,
+                       -abs(world.v_mps) if gear is Gear.REVERSE else world.v_mps,
+                       world.steer_rad, world.accel_mps2, gear)
+        if pipe.done:
             cmd = Command(0.0, -2.0, Gear.DRIVE.value, "off", "hold")
             return StepResult("done", cmd, (), None, None, ctl.s_m, 0.0, (),
-                              tuple(d.checkpoints), True)
-        if not d.started:
-            ctl.start_run(mob.run, ego)
-            d.started = True
-        lead, lead_id = self._lead(ctl, world.objects)
-        stop = mob.stop_target(ctl.s_m)
-        info = ctl.plan(ego, None if stop is None else stop.s_m, lead)
-        behavior = {"follow": "follow", "stop": "stop", "hold": "stop"}.get(info.mode, "drive")
-        if mob.run.gear is Gear.REVERSE:
-            behavior = "reverse"
-        sig = turn_signal(mob.run, ctl.s_m)
-        cc = ctl.control(ego, dt, sig)
-        traj = self._ahead(mob.run, ctl.s_m)
-        dec = self._cim(d, world, float(mob.run.v_cap_mps[mob.run.path.index_at(ctl.s_m)]))
-        events, new_run = mob.update(world.t_s + dt, ctl.s_m, world.v_mps)
-        for e in events:
-            if e.kind == "checkpoint":
-                d.checkpoints.append(e.where)
-        if new_run and not mob.done:
-            ctl.start_run(mob.run, ego)
+                              tuple(pipe.checkpoints_reached), True)
+        tp = pipe.plan_tick(ego, list(world.objects))
+        cc = pipe.control_tick(ego, dt)
+        traj = self._ahead(pipe.mobility.run, ctl.s_m)
+        events = list(tp.events) + pipe.advance(world.t_s + dt, ego)
         cmd = Command(float(cc.steer_rad), float(cc.accel_mps2), cc.gear.value,
                       cc.turn_signal.value, cc.source)
+        dec = tp.decision
         return StepResult(
-            behavior=behavior, command=cmd, trajectory=traj, lead_id=lead_id,
-            lead_gap_m=None if lead is None else float(lead.gap_m), progress_m=float(ctl.s_m),
-            lateral_error_m=float(ctl.lateral_error_m),
+            behavior=tp.behavior, command=cmd, trajectory=traj, lead_id=tp.lead_id,
+            lead_gap_m=None if tp.lead is None else float(tp.lead.gap_m),
+            progress_m=float(ctl.s_m), lateral_error_m=float(ctl.lateral_error_m),
             events=tuple((e.t_s, e.kind, e.where, e.detail) for e in events),
-            checkpoints_reached=tuple(d.checkpoints), done=bool(mob.done),
+            checkpoints_reached=tuple(pipe.checkpoints_reached), done=bool(pipe.done),
             decision=dec.kind.value if dec is not None else "",
             decision_reason=dec.reason if dec is not None else "",
             cim_mode=dec.state.mode.value if dec is not None else "")
-
-    def _cim(self, d: _Drive, world: WorldState, desired_mps: float) -> Any:
-        """One CIM tick on the drive's MLR (None when the ego is on no MLR lane)."""
-        from ssti_plan.cim import decide, locate_ego, observe
-
-        if d.mlr is None or len(d.mlr) == 0:
-            return None
-        ego = locate_ego(d.mlr, world.x_m, world.y_m, world.v_mps, world.t_s, d.cim_group)
-        d.cim_group = d.mlr[ego.lane].group
-        seen = observe(d.mlr, ego, world.objects, self._cim_params, desired_mps)
-        dec = decide(d.mlr, ego, seen, d.cim_state, self._cim_params)
-        d.cim_state = dec.state
-        return dec
-
-    def _lead(self, ctl: Any, objects: Sequence[ObjectState]
-              ) -> tuple[LeadState | None, str | None]:
-        run = ctl.run
-        if run is None or not objects:
-            return None, None
-        v = self.vehicle
-        s_ego = ctl.s_m
-        front = v.length_m - v.rear_overhang_m
-        best: LeadState | None = None
-        best_id: str | None = None
-        for ob in objects:
-            pr = run.path.project(ob.x_m, ob.y_m, hint_s_m=s_ego + 60.0, window_m=80.0)
-            if pr.s_m <= s_ego or abs(pr.lateral_m) > 0.5 * (v.width_m + ob.width_m) + 0.3:
-                continue
-            gap = pr.s_m - (s_ego + front) - 0.5 * ob.length_m
-            _, _, yaw, _ = run.path.sample(pr.s_m)
-            along = ob.vx_mps * math.cos(yaw) + ob.vy_mps * math.sin(yaw)
-            if best is None or gap < best.gap_m:
-                best = LeadState(gap_m=max(gap, 0.0), speed_mps=max(along, 0.0))
-                best_id = ob.id
-        return best, best_id
 
     @staticmethod
     def _ahead(run: Any, s_m: float, horizon_m: float = 50.0

@@ -38,14 +38,13 @@ from ssti_plan.collision import (
 )
 from ssti_plan.config import Config, adapters
 from ssti_plan.drive_plan import DrivePlan, DrivePlanner, DriveRun
-from ssti_plan.messages import EgoState, Event, TurnSignal
+from ssti_plan.messages import EgoState, Event
 from ssti_plan.mlr import MultiLaneRoute
-from ssti_plan.nodes.basic_mobility import BasicMobility
 from ssti_plan.nodes.vehicle_controller import VehicleController
-from ssti_plan.nodes.vehicle_path import turn_signal
 from ssti_plan.perception import ObstacleBox, Pose2D, Tracker
+from ssti_plan.pipeline import Pipeline, lead_on_path
 from ssti_plan.routing import Pose, Route, RoutePlanner
-from ssti_plan.sim.plant import ActuatorCommand, Gear, Plant, PlantParams, PlantState
+from ssti_plan.sim.plant import ActuatorCommand, Plant, PlantParams, PlantState
 from ssti_plan.sim.scenario import PoseStart, Scenario, WaypointStart
 from ssti_plan.sim.traffic import Traffic
 
@@ -287,11 +286,13 @@ class Simulation:
         dt = 1.0 / p.control_hz
         every = max(int(round(p.control_hz / p.plan_hz)), 1)
         t_limit = self.scenario.end.time_limit_s
-        mobility = BasicMobility(self.plan, self.front_m)
         state = self.start
         ego = self._ego(0.0, state)
-        self.controller.start_run(mobility.run, ego)
         at_first = self.scenario.start is None  # a mission starts on its first checkpoint
+        pipe = Pipeline(self.plan, self.controller, self.front_m, self.vehicle.width_m,
+                        self.navigator, at_first)
+        self.pipeline = pipe
+        pipe.start(ego)
         start_label = (f"checkpoint {self.checkpoints[0]}" if at_first
                        else str(self.route.nodes[0]))
         events: list[Event] = [Event(0.0, "start", start_label)]
@@ -308,22 +309,14 @@ class Simulation:
         max_steer = 0.0
         recent: list[tuple[float, float, float, float]] = []
         tracks: list[Any] = []
-        following = False
         nav = self.navigator
-        reached_before: list[str] = []  # checkpoints reached on plans replaced by the CIM
-        plans = [self.plan]
-        cim_cap: float | None = None
-        cim_signal: TurnSignal | None = None
-        worst_cim = 0.0
-        cim_kappa = 0.0
         wall0 = time.perf_counter()
         tick = 0
         t = 0.0
         behavior = "drive"
         stop_after = self.scenario.end.stop_after_checkpoints
-        while t < t_limit and not mobility.done:
-            n_reached = int(at_first) + len(reached_before) + len(mobility.checkpoints_reached)
-            if stop_after is not None and n_reached >= stop_after:
+        while t < t_limit and not pipe.done:
+            if stop_after is not None and pipe.n_reached >= stop_after:
                 events.append(Event(t, "end", f"{stop_after} checkpoints reached"))
                 break
             if tick % every == 0:
@@ -335,46 +328,10 @@ class Simulation:
                     tracks = self.tracker.update(scan, t)
                 elif boxes:
                     tracks = boxes  # ground truth: the same fields as tracked objects
-                cim_stop: float | None = None
-                cim_behavior = None
-                if nav is not None and boxes:
-                    at_end = (mobility.is_last_run and self.controller.remaining_m < 1.0
-                              and abs(state.v_mps) < 0.1)
-                    out = nav.tick(ego, tracks, mobility.run_index, at_end or mobility.held,
-                                   n_reached)
-                    worst_cim = max(worst_cim, out.plan_time_s)
-                    events.extend(out.events)
-                    if out.plan is not None:
-                        reached_before += mobility.checkpoints_reached
-                        mobility = BasicMobility(out.plan, self.front_m, final=out.final)
-                        self.controller.start_run(mobility.run, ego)
-                        plans.append(out.plan)
-                        for r_own in out.plan.runs[:out.own_runs]:
-                            cim_kappa = max(cim_kappa, float(np.abs(r_own.path.kappa_1pm).max()))
-                        self.plan = out.plan
-                    cim_cap = out.speed_cap_mps
-                    cim_signal = out.signal
-                    if out.stop_ahead_m is not None:
-                        cim_stop = self.controller.s_m + out.stop_ahead_m
-                    if out.behavior not in ("drive_lane", "drive"):
-                        cim_behavior = out.behavior
-                lead = self._lead(tracks) if boxes else None
-                stop = mobility.stop_target(self.controller.s_m)
-                stop_s = None if stop is None else stop.s_m
-                if cim_stop is not None:
-                    stop_s = cim_stop if stop_s is None else min(stop_s, cim_stop)
-                info = self.controller.plan(ego, stop_s, lead, cim_cap)
-                behavior = {"follow": "follow", "stop": "stop", "hold": "stop"}.get(
-                    info.mode, "drive")
-                if mobility.run.gear is Gear.REVERSE:
-                    behavior = "reverse"
-                if cim_behavior is not None:
-                    behavior = cim_behavior
-                if (info.mode == "follow") != following:
-                    following = info.mode == "follow"
-                    if following and lead is not None:
-                        events.append(Event(t, "follow", self._where(state),
-                                            f"gap {lead.gap_m:.1f} m, lead {lead.speed_mps:.1f} m/s"))
+                tp = pipe.plan_tick(ego, tracks if boxes else [], self._where(state))
+                events.extend(tp.events)
+                behavior = tp.behavior
+                self.plan = pipe.plan
                 worst_tick = max(worst_tick, time.perf_counter() - t0)
                 # metrics over the last deliberative period: swept footprints
                 if len(recent) >= 2:
@@ -397,8 +354,7 @@ class Simulation:
                 for b in boxes:
                     obstacles_log.append((t, b.id, b.x_m, b.y_m, b.yaw_rad, b.length_m,
                                           b.width_m))
-            sig = cim_signal or turn_signal(mobility.run, self.controller.s_m)
-            cmd = self.controller.control(ego, dt, sig)
+            cmd = pipe.control_tick(ego, dt)
             state = self.plant.step(state, ActuatorCommand(cmd.steer_rad, cmd.accel_mps2,
                                                            cmd.gear), dt)
             self.traffic.step(t, dt)
@@ -407,10 +363,7 @@ class Simulation:
             ego = self._ego(t, state)
             max_steer = max(max_steer, abs(state.steer_rad))
             recent.append((t, state.x_m, state.y_m, state.yaw_rad))
-            new_events, new_run = mobility.update(t, self.controller.s_m, state.v_mps)
-            events.extend(new_events)
-            if new_run:
-                self.controller.start_run(mobility.run, ego)
+            events.extend(pipe.advance(t, ego))
             if behavior not in beh_index:
                 beh_index[behavior] = len(behaviors)
                 behaviors.append(behavior)
@@ -420,11 +373,12 @@ class Simulation:
                              beh_index[behavior], self.controller.lateral_error_m))
         wall = time.perf_counter() - wall0
         v = self.vehicle
-        planned = max(float(np.abs(r.path.kappa_1pm).max()) for pl in plans for r in pl.runs)
-        all_reached = reached_before + mobility.checkpoints_reached
-        reached = int(at_first) + len(all_reached)
+        planned = max(float(np.abs(r.path.kappa_1pm).max()) for pl in pipe.plans
+                      for r in pl.runs)
+        all_reached = pipe.checkpoints_reached
+        reached = pipe.n_reached
         result = RunResult(
-            completed=mobility.done or (stop_after is not None and reached >= stop_after),
+            completed=pipe.done or (stop_after is not None and reached >= stop_after),
             checkpoints_reached=([str(self.checkpoints[0])] if at_first else [])
             + all_reached,
             events=events,
@@ -444,8 +398,8 @@ class Simulation:
             obstacles=obstacles_log,
             plan=self.plan,
             network=self.net,
-            worst_cim_tick_s=worst_cim,
-            cim_curvature_ratio=cim_kappa * v.min_turn_radius_m,
+            worst_cim_tick_s=pipe.worst_cim_s,
+            cim_curvature_ratio=pipe.cim_kappa * v.min_turn_radius_m,
             turnaround_plan_s=list(nav.turnaround_times_s) if nav is not None else [],
         )
         if self.scenario.expect is not None:
@@ -465,30 +419,9 @@ class Simulation:
         return f"{lane}" if lane is not None else f"({s.x_m:.1f}, {s.y_m:.1f})"
 
     def _lead(self, tracks: list[Any]) -> LeadState | None:
-        """The nearest tracked object on the current path ahead (within half the widths)."""
-        run = self.controller.run
-        if run is None or run.gear is Gear.REVERSE:
-            return None
-        s_ego = self.controller.s_m
-        best: LeadState | None = None
-        end_s = run.path.length_m
-        xe, ye, yaw_e, _ = run.path.sample(end_s)
-        ce, se = math.cos(yaw_e), math.sin(yaw_e)
-        for tr in tracks:
-            pr = run.path.project(tr.x_m, tr.y_m, hint_s_m=s_ego + 60.0, window_m=80.0)
-            s_tr, lat = pr.s_m, pr.lateral_m
-            if s_tr >= end_s - 1e-6:
-                # beyond the end of the run (the finish, a cusp): along the end's tangent
-                dx, dy = tr.x_m - xe, tr.y_m - ye
-                s_tr, lat = end_s + dx * ce + dy * se, -dx * se + dy * ce
-            if s_tr <= s_ego or abs(lat) > 0.5 * (self.vehicle.width_m + tr.width_m) + 0.3:
-                continue
-            gap = s_tr - (s_ego + self.front_m) - 0.5 * tr.length_m
-            _, _, yaw, _ = run.path.sample(min(s_tr, end_s))
-            along = tr.vx_mps * math.cos(yaw) + tr.vy_mps * math.sin(yaw)
-            if best is None or gap < best.gap_m:
-                best = LeadState(gap_m=max(gap, 0.0), speed_mps=max(along, 0.0))
-        return best
+        """The nearest tracked object on the current path ahead (see ``lead_on_path``)."""
+        return lead_on_path(self.controller.run, self.controller.s_m, self.front_m,
+                            self.vehicle.width_m, tracks)[0]
 
     def _collide(self, traj: Trajectory, boxes: list[ObstacleBox]) -> tuple[bool, float]:
         moving = [b for b in boxes if b.speed_mps > 0.0]

@@ -182,7 +182,9 @@ def test_step_follows_and_sessions_do_not_leak() -> None:
     lead = ObjectState("car", w.x_m + 12.0 * math.cos(w.yaw_rad),
                        w.y_m + 12.0 * math.sin(w.yaw_rad), w.yaw_rad)
     ra = a.step(WorldState(**{**w.__dict__, "objects": (lead,)}))
-    assert ra.behavior == "follow" and ra.lead_id == "car" and ra.command.accel_mps2 < 0
+    # a parked car 12 m ahead: the CIM (executed by step) stops for it, the lead is the car
+    assert ra.behavior == "stop" and ra.decision == "stop", (ra.behavior, ra.decision_reason)
+    assert ra.lead_id == "car" and ra.command.accel_mps2 < 0
     # b's first step equals a fresh planner's first step: nothing leaked from a
     rb = b.step(w)
     rf = fresh.step(w)

@@ -359,11 +359,11 @@ def test_session_drives_and_follows(client: httpx.Client, sample_map: str) -> No
         v, t = max(v + a * 0.1, 0.0), t + 0.1
     assert v > 0.3 and doc["step"] == 30 and doc["behavior"] == "drive"
     assert doc["trajectory"] and doc["progress_m"] > 0
-    # a stopped car 15 m ahead on the path: the session follows it (ACC)
+    # a stopped car 15 m ahead on the path: the CIM (carried out by the step) stops for it
     tx, ty = doc["trajectory"][min(15, len(doc["trajectory"]) - 1)][:2]
     f = _step(client, sid, t_s=t, x_m=x, y_m=y, yaw_rad=yaw, v_mps=v,
               objects=[{"id": "lead", "x_m": tx, "y_m": ty, "yaw_rad": yaw}]).json()
-    assert f["behavior"] == "follow" and f["lead_id"] == "lead" and f["lead_gap_m"] > 0
+    assert f["behavior"] == "stop" and f["lead_id"] == "lead" and f["lead_gap_m"] > 0
     assert f["command"]["accel_mps2"] < 0
     assert "lead" in f["decision_reason"] and f["decision"]
     assert client.delete(f"/api/sessions/{sid}").status_code == 204

@@ -1,0 +1,177 @@
+"""The node chain of one vehicle, shared by the simulator and the planner API's ``step``:
+Advanced Navigation (the CIM through the :class:`~ssti_plan.behaviors.navigator.Navigator`,
+when there are objects) -> Basic Mobility -> Vehicle Path -> Vehicle Controller.
+
+:meth:`Pipeline.plan_tick` is the deliberative tick (the CIM, the lead vehicle on the path,
+the next stop, a new speed profile and the ACC); :meth:`Pipeline.control_tick` the control
+tick (steering and speed commands); :meth:`Pipeline.advance` moves Basic Mobility on after the
+vehicle moved (events, the next run). The caller owns perception and the plant.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from controllers import LeadState
+from ssti_plan.drive_plan import DrivePlan, DriveRun
+from ssti_plan.messages import ControlCommand, EgoState, Event, TurnSignal
+from ssti_plan.nodes.basic_mobility import BasicMobility
+from ssti_plan.nodes.vehicle_controller import PlanInfo, VehicleController
+from ssti_plan.nodes.vehicle_path import turn_signal
+from ssti_plan.sim.plant import Gear
+
+
+@dataclass(frozen=True)
+class TickPlan:
+    """What one deliberative tick decided: the events, the behaviour (for the trace), the
+    lead vehicle (and its id), the controller's plan, the CIM's decision (None without the
+    CIM or objects) and the CIM's planning time [s]."""
+
+    events: tuple[Event, ...]
+    behavior: str
+    lead: LeadState | None
+    lead_id: str | None
+    info: PlanInfo
+    decision: Any = None
+    cim_time_s: float = 0.0
+
+
+def lead_on_path(run: DriveRun | None, s_ego_m: float, front_m: float, width_m: float,
+                 objects: Sequence[Any]) -> tuple[LeadState | None, str | None]:
+    """The nearest object on ``run`` ahead of the front bumper whose centre is within half the
+    widths (plus 0.3 m) of the path; beyond the run's end (the finish, a cusp) along the end's
+    tangent. Objects need x_m, y_m, length_m, width_m, vx_mps, vy_mps, id."""
+    if run is None or run.gear is Gear.REVERSE:
+        return None, None
+    best: LeadState | None = None
+    best_id: str | None = None
+    end_s = run.path.length_m
+    xe, ye, yaw_e, _ = run.path.sample(end_s)
+    ce, se = math.cos(yaw_e), math.sin(yaw_e)
+    for ob in objects:
+        pr = run.path.project(ob.x_m, ob.y_m, hint_s_m=s_ego_m + 60.0, window_m=80.0)
+        s_ob, lat = pr.s_m, pr.lateral_m
+        if s_ob >= end_s - 1e-6:
+            dx, dy = ob.x_m - xe, ob.y_m - ye
+            s_ob, lat = end_s + dx * ce + dy * se, -dx * se + dy * ce
+        if s_ob <= s_ego_m or abs(lat) > 0.5 * (width_m + ob.width_m) + 0.3:
+            continue
+        gap = s_ob - (s_ego_m + front_m) - 0.5 * ob.length_m
+        _, _, yaw, _ = run.path.sample(min(s_ob, end_s))
+        along = ob.vx_mps * math.cos(yaw) + ob.vy_mps * math.sin(yaw)
+        if best is None or gap < best.gap_m:
+            best = LeadState(gap_m=max(gap, 0.0), speed_mps=max(along, 0.0))
+            best_id = str(ob.id)
+    return best, best_id
+
+
+class Pipeline:
+    """One vehicle's nodes below route management, driving a drive plan."""
+
+    def __init__(self, plan: DrivePlan, controller: VehicleController, front_m: float,
+                 width_m: float, navigator: Any = None, at_first: bool = False) -> None:
+        self.controller = controller
+        self.front_m = front_m
+        self.width_m = width_m
+        self.navigator = navigator
+        self.at_first = at_first  # the mission started on its first checkpoint
+        self.mobility = BasicMobility(plan, front_m)
+        self.plan = plan
+        self.plans: list[DrivePlan] = [plan]
+        self.reached_before: list[str] = []  # checkpoints reached on plans the CIM replaced
+        self.cim_cap: float | None = None
+        self.cim_signal: TurnSignal | None = None
+        self.worst_cim_s = 0.0
+        self.cim_kappa = 0.0
+        self.following = False
+        self.started = False
+
+    def start(self, ego: EgoState) -> None:
+        self.controller.start_run(self.mobility.run, ego)
+        self.started = True
+
+    @property
+    def done(self) -> bool:
+        return self.mobility.done
+
+    @property
+    def checkpoints_reached(self) -> list[str]:
+        return self.reached_before + self.mobility.checkpoints_reached
+
+    @property
+    def n_reached(self) -> int:
+        return int(self.at_first) + len(self.checkpoints_reached)
+
+    def plan_tick(self, ego: EgoState, objects: Sequence[Any], where: str = "") -> TickPlan:
+        """The deliberative tick with the tracked ``objects`` (world frame boxes)."""
+        if not self.started:
+            self.start(ego)
+        events: list[Event] = []
+        ctl = self.controller
+        cim_stop: float | None = None
+        cim_behavior: str | None = None
+        decision = None
+        cim_t = 0.0
+        if self.navigator is not None:
+            mob = self.mobility
+            at_end = mob.is_last_run and ctl.remaining_m < 1.0 and abs(ego.v_mps) < 0.1
+            t0 = time.perf_counter()
+            out = self.navigator.tick(ego, objects, mob.run_index, at_end or mob.held,
+                                      self.n_reached)
+            cim_t = out.plan_time_s or (time.perf_counter() - t0)
+            self.worst_cim_s = max(self.worst_cim_s, out.plan_time_s)
+            events.extend(out.events)
+            decision = out.decision
+            if out.plan is not None:
+                self.reached_before += mob.checkpoints_reached
+                self.mobility = BasicMobility(out.plan, self.front_m, final=out.final)
+                ctl.start_run(self.mobility.run, ego)
+                self.plans.append(out.plan)
+                for r_own in out.plan.runs[:out.own_runs]:
+                    self.cim_kappa = max(self.cim_kappa,
+                                         float(np.abs(r_own.path.kappa_1pm).max()))
+                self.plan = out.plan
+            self.cim_cap = out.speed_cap_mps
+            self.cim_signal = out.signal
+            if out.stop_ahead_m is not None:
+                cim_stop = ctl.s_m + out.stop_ahead_m
+            if out.behavior not in ("drive_lane", "drive"):
+                cim_behavior = out.behavior
+        lead, lead_id = lead_on_path(ctl.run, ctl.s_m, self.front_m, self.width_m, objects) \
+            if objects else (None, None)
+        stop = self.mobility.stop_target(ctl.s_m)
+        stop_s = None if stop is None else stop.s_m
+        if cim_stop is not None:
+            stop_s = cim_stop if stop_s is None else min(stop_s, cim_stop)
+        info = ctl.plan(ego, stop_s, lead, self.cim_cap)
+        behavior = {"follow": "follow", "stop": "stop", "hold": "stop"}.get(info.mode, "drive")
+        if self.mobility.run.gear is Gear.REVERSE:
+            behavior = "reverse"
+        if cim_behavior is not None:
+            behavior = cim_behavior
+        if (info.mode == "follow") != self.following:
+            self.following = info.mode == "follow"
+            if self.following and lead is not None:
+                events.append(Event(ego.t_s, "follow", where,
+                                    f"gap {lead.gap_m:.1f} m, lead {lead.speed_mps:.1f} m/s"))
+        return TickPlan(tuple(events), behavior, lead, lead_id, info, decision, cim_t)
+
+    def control_tick(self, ego: EgoState, dt_s: float) -> ControlCommand:
+        """The control tick: steering and speed commands for the next ``dt_s``."""
+        if not self.started:
+            self.start(ego)
+        sig = self.cim_signal or turn_signal(self.mobility.run, self.controller.s_m)
+        return self.controller.control(ego, dt_s, sig)
+
+    def advance(self, t_s: float, ego: EgoState) -> list[Event]:
+        """Basic Mobility after the vehicle moved: events, and the next run when one starts."""
+        events, new_run = self.mobility.update(t_s, self.controller.s_m, ego.v_mps)
+        if new_run:
+            self.controller.start_run(self.mobility.run, ego)
+        return events
