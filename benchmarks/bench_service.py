@@ -125,19 +125,16 @@ class RawClient:
             await self.writer.wait_closed()
 
 
-async def _level_raw(kind: str, clients: int, n: int) -> tuple[list[float], float, int]:
-    url, mid = _server()
-    host, port = url.removeprefix("http://").split(":")
-    conns = [RawClient(host, int(port)) for _ in range(clients)]
-    for k, c in enumerate(conns):  # connect and warm up, untimed
-        await c.post(*_request(kind, k, mid))
+async def _drain(kind: str, mid: str, n: int, posts: list[Any]) -> tuple[list[float], float, int]:
+    """Send ``n`` requests, each connection (``post(path, body) -> status``) sending its next
+    one when its answer arrives; returns the latencies [s], the wall time [s], the errors."""
     queue: asyncio.Queue[int] = asyncio.Queue()
     for i in range(n):
         queue.put_nowait(i)
     lat: list[float] = []
     errors = 0
 
-    async def worker(c: RawClient) -> None:
+    async def worker(post: Any) -> None:
         nonlocal errors
         while True:
             try:
@@ -146,50 +143,47 @@ async def _level_raw(kind: str, clients: int, n: int) -> tuple[list[float], floa
                 return
             path, body = _request(kind, i, mid)
             t0 = time.perf_counter()
-            status, payload = await c.post(path, body)
-            json.loads(payload)
+            status = await post(path, body)
             lat.append(time.perf_counter() - t0)
             errors += status != 200
 
     t0 = time.perf_counter()
-    await asyncio.gather(*(worker(c) for c in conns))
-    wall = time.perf_counter() - t0
+    await asyncio.gather(*(worker(post) for post in posts))
+    return lat, time.perf_counter() - t0, errors
+
+
+async def _level_raw(kind: str, clients: int, n: int) -> tuple[list[float], float, int]:
+    url, mid = _server()
+    host, port = url.removeprefix("http://").split(":")
+    conns = [RawClient(host, int(port)) for _ in range(clients)]
+    for k, c in enumerate(conns):  # connect and warm up, untimed
+        await c.post(*_request(kind, k, mid))
+
+    def poster(c: RawClient) -> Any:
+        async def post(path: str, body: Any) -> int:
+            status, payload = await c.post(path, body)
+            json.loads(payload)
+            return status
+        return post
+
+    out = await _drain(kind, mid, n, [poster(c) for c in conns])
     for c in conns:
         await c.close()
-    return lat, wall, errors
+    return out
 
 
 async def _level(kind: str, clients: int, n: int) -> tuple[list[float], float, int]:
     url, mid = _server()
-    queue: asyncio.Queue[int] = asyncio.Queue()
-    for i in range(n):
-        queue.put_nowait(i)
-    lat: list[float] = []
-    errors = 0
     limits = httpx.Limits(max_connections=clients, max_keepalive_connections=clients)
     async with httpx.AsyncClient(base_url=url, timeout=60.0, limits=limits) as c:
-        async def worker() -> None:
-            nonlocal errors
-            while True:
-                try:
-                    i = queue.get_nowait()
-                except asyncio.QueueEmpty:
-                    return
-                path, body = _request(kind, i, mid)
-                t0 = time.perf_counter()
-                r = await c.post(path, json=body)
-                r.json()
-                lat.append(time.perf_counter() - t0)
-                if r.status_code != 200:
-                    errors += 1
+        async def post(path: str, body: Any) -> int:
+            r = await c.post(path, json=body)
+            r.json()
+            return r.status_code
 
         # one warm-up request per connection, untimed
-        await asyncio.gather(*(c.post(*_request(kind, k, mid)[:1],
-                                      json=_request(kind, k, mid)[1]) for k in range(clients)))
-        t0 = time.perf_counter()
-        await asyncio.gather(*(worker() for _ in range(clients)))
-        wall = time.perf_counter() - t0
-    return lat, wall, errors
+        await asyncio.gather(*(post(*_request(kind, k, mid)) for k in range(clients)))
+        return await _drain(kind, mid, n, [post] * clients)
 
 
 def _case(kind: str, clients: int, repeats: int, quick: int, client: str = "raw") -> Case:

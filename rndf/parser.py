@@ -140,6 +140,17 @@ class _Base:
                              expected="strict DARPA RNDF/MDF syntax")
         self.warnings.append(ParseWarning(line, code, message))
 
+    def element_count(self, owner: str, key: str, declared: tuple[int, int] | None,
+                      actual: int, line: int, unit: str = "") -> None:
+        """Warn when a header count (``declared``: its line and value) is missing or disagrees
+        with the ``actual`` number of elements of ``owner`` (opened at ``line``)."""
+        if declared is None:
+            self.warn(line, "missing_header", f"{owner} has no '{key}'")
+        elif declared[1] != actual:
+            tail = f" {unit}" if unit else ""
+            self.warn(declared[0], "count_mismatch",
+                      f"{owner}: {key} says {declared[1]} but it has {actual}{tail}")
+
     def warn_once(self, line: int, code: str, key: str, message: str) -> None:
         if key not in self._once:
             self._once.add(key)
@@ -472,11 +483,7 @@ class _RndfParser(_Base):
                                expected="lane, end_segment")
             else:
                 ext.append(self.extension(ln, ts, f"segment {sid}"))
-        if declared is None:
-            self.warn(line, "missing_header", f"segment {sid} has no 'num_lanes'")
-        elif declared[1] != len(lanes):
-            self.warn(declared[0], "count_mismatch",
-                      f"segment {sid}: num_lanes says {declared[1]} but it has {len(lanes)} lanes")
+        self.element_count(f"segment {sid}", "num_lanes", declared, len(lanes), line, "lanes")
         if not lanes:
             self.warn(line, "empty_segment", f"segment {sid} has no lanes")
         return (sid, name, lanes, ext, line)
@@ -541,11 +548,8 @@ class _RndfParser(_Base):
             else:
                 lane.ext.append(self.extension(ln, ts, label))
         pts = lane.pts = self.points(praw, owner, "waypoint")
-        if lane.declared is None:
-            self.warn(line, "missing_header", f"{label} has no 'num_waypoints'")
-        elif lane.declared != len(pts):
-            self.warn(line, "count_mismatch",
-                      f"{label}: num_waypoints says {lane.declared} but it has {len(pts)}")
+        self.element_count(label, "num_waypoints",
+                           None if lane.declared is None else (line, lane.declared), len(pts), line)
         if not pts:
             raise self.err(line, f"{label} has no waypoints", text=" ".join(toks),
                            expected="at least one waypoint line M.N.P LAT LON")
@@ -610,11 +614,7 @@ class _RndfParser(_Base):
                                expected="perimeter, spot or end_zone")
             else:
                 ext.append(self.extension(ln, ts, f"zone {zid}"))
-        if declared is None:
-            self.warn(line, "missing_header", f"zone {zid} has no 'num_spots'")
-        elif declared[1] != len(spots):
-            self.warn(declared[0], "count_mismatch",
-                      f"zone {zid}: num_spots says {declared[1]} but it has {len(spots)} spots")
+        self.element_count(f"zone {zid}", "num_spots", declared, len(spots), line, "spots")
         if perimeter is None:
             self.warn(line, "zone_without_perimeter", f"zone {zid} has no perimeter")
             perimeter = (zid, [], [], line, [])
@@ -656,11 +656,8 @@ class _RndfParser(_Base):
                 ext.append(self.extension(ln, ts, f"perimeter {zid}.0"))
         label = f"perimeter {zid}.0"
         pts = self.points(praw, owner, "perimeter point")
-        if declared is None:
-            self.warn(line, "missing_header", f"{label} has no 'num_perimeterpoints'")
-        elif declared != len(pts):
-            self.warn(line, "count_mismatch",
-                      f"{label}: num_perimeterpoints says {declared} but it has {len(pts)}")
+        self.element_count(label, "num_perimeterpoints",
+                           None if declared is None else (line, declared), len(pts), line)
         self.check_sequence(pts, label, line)
         return (zid, pts, exits, line, ext)
 
