@@ -24,6 +24,7 @@ import numpy as np
 
 from maneuvers.codegen import DEFAULT_FLAGS, CompiledNlp, compiled_nlp
 from maneuvers.dynamics import N_CONTROLS, N_STATES, frenet_ode, rk4
+from maneuvers.fastcall import BufferedFunction
 from maneuvers.lane_change_length import LaneChangeComfort, lane_change_length, quintic_offset
 from maneuvers.reference import ReferencePath
 from maneuvers.result import ManeuverResult, ManeuverStatus, status_from_ipopt
@@ -274,7 +275,7 @@ class _NmpcCore:
         self.config = config or LaneChangeConfig()
         self._compiled_libs: dict[str, CompiledNlp] = {}
         self._build()
-        self._solvers: dict[tuple[str, bool, int], ca.Function] = {}
+        self._solvers: dict[tuple[str, bool, int], BufferedFunction] = {}
         self._warm: dict[str, np.ndarray] | None = None
         # build the default solvers now so the first tick does not pay for it
         self._solver(self.config.solver, warm=False, max_iter=self.config.max_iterations)
@@ -313,7 +314,9 @@ class _NmpcCore:
         step = ca.Function(
             "step", [z_sym, u_sym, k_sym],
             [rk4(lambda z: frenet_ode(z, u_sym, k_sym, L), z_sym, dt)],
+            ["z", "u", "kappa"], ["z_next"],
         )
+        self._step = BufferedFunction(step)
 
         def lat_jerk(z: ca.SX, u: ca.SX) -> ca.SX:
             v, st, a = z[3], z[4], z[5]
@@ -442,23 +445,32 @@ class _NmpcCore:
         self._lbx = np.array(lbx, dtype=float)
         self._ubx = np.array(ubx, dtype=float)
 
-    def _solver(self, name: str, warm: bool, max_iter: int) -> ca.Function:
+    def _solver(self, name: str, warm: bool, max_iter: int) -> BufferedFunction:
         key = (name, warm, max_iter)
         sol = self._solvers.get(key) if hasattr(self, "_solvers") else None
         if sol is not None:
             return sol
         cfg = self.config
-        opts: dict = {"expand": True, "print_time": False, "error_on_fail": False}
+        # calc_lam_p: the parameter multipliers would cost a Jacobian of the Lagrangian in
+        # the parameters on every solve (~1 ms) and nobody reads them
+        opts: dict = {"expand": True, "print_time": False, "error_on_fail": False,
+                      "calc_lam_p": False}
         if name == "ipopt":
             ip = {
                 "print_level": 0, "sb": "yes", "max_iter": max_iter, "tol": cfg.tolerance,
                 "acceptable_tol": 1e-4, "acceptable_iter": 5,
+                # MUMPS redoes its analysis on every solve (CasADi rebuilds IPOPT's algorithm
+                # per call): AMD ordering and no scaling/permutation passes make that cheapest
+                # on this banded KKT system, measured 0.8x the automatic choices' solve time
+                "mumps_pivot_order": 0, "mumps_scaling": 0, "mumps_permuting_scaling": 0,
             }
             if warm:
-                # a shifted solution is near-optimal: start the barrier small and skip the
-                # gradient-based rescaling (the variables are already in SI units of O(1..100))
+                # a shifted solution is near-optimal: start the barrier small (2e-7: below
+                # tol the first Newton step usually converges, mean 1.4 iterations instead of
+                # 2.2 at 1e-6) and skip the gradient-based rescaling (the variables are
+                # already in SI units of O(1..100))
                 ip.update({
-                    "warm_start_init_point": "yes", "mu_init": 1e-6, "nlp_scaling_method": "none",
+                    "warm_start_init_point": "yes", "mu_init": 2e-7, "nlp_scaling_method": "none",
                     "warm_start_bound_push": 1e-6, "warm_start_mult_bound_push": 1e-6,
                     "warm_start_slack_bound_push": 1e-6, "warm_start_bound_frac": 1e-6,
                     "warm_start_slack_bound_frac": 1e-6,
@@ -478,7 +490,7 @@ class _NmpcCore:
         if cfg.codegen:
             nlp = str(self._compiled(name, opts).path)
             opts.pop("expand")  # the compiled functions replace the expanded SX ones
-        sol = ca.nlpsol(f"lane_change_{name}", name, nlp, opts)
+        sol = BufferedFunction(ca.nlpsol(f"lane_change_{name}", name, nlp, opts))
         self._solvers[key] = sol
         return sol
 
@@ -561,6 +573,13 @@ class _NmpcCore:
         lay = self._layout
         if self._warm is not None:
             w = self._warm["x"][self._w_shift_src]
+            # the shift repeats the last stage; the dynamics put it one step further on (a
+            # repeated stage would leave a v dt violation for the first iteration to remove)
+            n = lay.n
+            kappa_n = self._kappa_guess[n - 1] if self._kappa_guess is not None else 0.0
+            out = self._step({"z": w[self._zidx[n - 1]], "u": w[self._uidx[n - 1]],
+                              "kappa": kappa_n})
+            w[self._zidx[n]] = out["z_next"]
         else:
             # cold: a kinematically consistent guess along the lateral reference (heading
             # from its slope, steering from its curvature); an inconsistent guess (mu = 0
@@ -638,7 +657,7 @@ class _NmpcCore:
             args["lam_g0"] = self._shift_multipliers(self._warm["lam_g"], "g")
         fn = self._solver(name, use_warm, max_iterations or cfg.max_iterations)
         t_start = time.perf_counter()
-        sol = fn(**args)
+        sol = fn(args)
         elapsed = time.perf_counter() - t_start
         stats = fn.stats()
         ok = bool(stats.get("success", False))
@@ -647,18 +666,18 @@ class _NmpcCore:
             ret = str(stats.get("unified_return_status", ret))
         status = status_from_ipopt(ret, ok)
         iters = int(stats.get("iter_count", 0))
-        wopt = np.asarray(sol["x"]).ravel()
+        wopt = sol["x"].copy()  # the buffers are the next solve's
         if ok and not np.all(np.isfinite(wopt)):
             status, ok = ManeuverStatus.SOLVER_ERROR, False
         if not ok:
             self.reset()
             return ManeuverResult(status, False, float("nan"), iters, elapsed, None,
                                   f"{name}: {ret}")
-        self._warm = {"x": wopt, "lam_x": np.asarray(sol["lam_x"]).ravel(),
-                      "lam_g": np.asarray(sol["lam_g"]).ravel(), "solver": name}
+        self._warm = {"x": wopt, "lam_x": sol["lam_x"].copy(),
+                      "lam_g": sol["lam_g"].copy(), "solver": name}
         z = wopt[self._zidx]
         traj = self.to_trajectory(reference, z, t0_s)
-        return ManeuverResult(status, True, float(sol["f"]), iters, elapsed, traj,
+        return ManeuverResult(status, True, float(sol["f"][0]), iters, elapsed, traj,
                               f"{name}: {ret}; reference length "
                               f"{tick.length_m:.1f} m", frenet_states=z)
 

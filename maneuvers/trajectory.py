@@ -65,7 +65,7 @@ class Trajectory:
         gear = np.asarray(self.gear, dtype=int)
         if gear.shape != (n,):
             raise ValueError(f"Trajectory.gear must have shape ({n},), got {gear.shape}")
-        if not np.all(np.isin(gear, (FORWARD, REVERSE))):
+        if not np.all((gear == FORWARD) | (gear == REVERSE)):
             raise ValueError("Trajectory.gear values must be +1 (forward) or -1 (reverse)")
         gear.setflags(write=False)
         object.__setattr__(self, "gear", gear)

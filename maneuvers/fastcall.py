@@ -1,0 +1,61 @@
+"""Calling a CasADi Function on numpy arrays without per-call conversions.
+
+``Function.__call__`` converts every numpy input to a ``DM`` and every output back, element
+by element through SWIG: about 0.1 us per number, 0.7-0.9 ms per lane-change solve (eight
+inputs and six outputs of 150-600 numbers), a fifth of a warm tick. ``Function.buffer()``
+instead evaluates on memory it is pointed at once: here, numpy arrays allocated when the
+wrapper is built, which each call fills in place (``np.copyto``) and whose outputs it reads.
+
+The outputs returned are views of the wrapper's buffers, overwritten by the next call: copy
+what must outlive it. Not thread-safe (one buffer set per wrapper), like the solver memory
+CasADi keeps per Function anyway.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+import casadi as ca
+import numpy as np
+
+__all__ = ["BufferedFunction"]
+
+
+class BufferedFunction:
+    """A CasADi Function evaluated in preallocated numpy buffers (dense column inputs)."""
+
+    def __init__(self, fn: ca.Function) -> None:
+        self.function = fn
+        self.names_in = [fn.name_in(i) for i in range(fn.n_in())]
+        self.names_out = [fn.name_out(i) for i in range(fn.n_out())]
+        self._index_in = {name: i for i, name in enumerate(self.names_in)}
+        self._ins = [np.zeros(fn.nnz_in(i)) for i in range(fn.n_in())]
+        self._outs = [np.zeros(fn.nnz_out(i)) for i in range(fn.n_out())]
+        self._defaults = [float(fn.default_in(i)) for i in range(fn.n_in())]
+        for i in range(fn.n_in()):
+            if not fn.sparsity_in(i).is_dense():
+                raise ValueError(f"BufferedFunction: input {self.names_in[i]!r} is not dense")
+        self._buffer, self._eval = fn.buffer()
+        for i, arr in enumerate(self._ins):
+            self._buffer.set_arg(i, memoryview(arr))
+        for i, arr in enumerate(self._outs):
+            self._buffer.set_res(i, memoryview(arr))
+
+    def __call__(self, inputs: Mapping[str, np.ndarray | float]) -> dict[str, np.ndarray]:
+        """Evaluate; an input not given takes the Function's default (``default_in``: zero
+        for nlpsol's x0 and multipliers, -inf/+inf for its bounds). Raises KeyError for a
+        name the Function does not have."""
+        given = set()
+        for name, value in inputs.items():
+            i = self._index_in[name]
+            np.copyto(self._ins[i], np.ravel(value))
+            given.add(i)
+        for i, arr in enumerate(self._ins):
+            if i not in given:
+                arr.fill(self._defaults[i])
+        self._eval()
+        return dict(zip(self.names_out, self._outs, strict=True))
+
+    def stats(self) -> dict:
+        """The statistics of the last evaluation (``Function.stats`` of the buffer's memory)."""
+        return self._buffer.stats()
