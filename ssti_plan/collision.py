@@ -692,7 +692,11 @@ class CollisionChecker:
         fine_soa[2] = fine_c
         fine_soa[3] = fine_s
         np.multiply(fine[:, 3:5].T, 0.5, out=fine_soa[4:6])
-        gap = _sat_gap_soa(fine_soa[:, None, :], self._obstacle_soa(n_int))  # (rows, K)
+        obs_soa = self._obstacle_soa(n_int)
+        # the interval terms repeated for every row first: the ~30 array operations of the test
+        # then run on equal-shape contiguous arrays, measured 0.78x the broadcasting version
+        fine_rows = np.broadcast_to(fine_soa[:, None, :], obs_soa.shape).copy()
+        gap = _sat_gap_soa(fine_rows, obs_soa)  # (rows, K)
         # narrowphase only where the inflated obstacle may overlap (see _prune_gap_m: beyond it
         # a separating axis proves there is no contact); fcl decides the survivors exactly
         for r, k in zip(*np.nonzero(gap <= self._prune_gap_m), strict=True):
