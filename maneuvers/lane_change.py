@@ -15,6 +15,7 @@ parameters, warm-started from the previous solution shifted by one stage and its
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 from dataclasses import dataclass, field, replace
@@ -87,13 +88,16 @@ class Obstacle:
                          self.semi_d_m], dtype=float)
 
 
+@functools.lru_cache(maxsize=1024)
 def inflate_ellipse(a_m: float, b_m: float, r_m: float, samples: int = 720) -> tuple[float, float]:
     """Semi-axes (a + k r, b + k r), k >= 1 minimal, of an ellipse that contains the ellipse
     (a, b) grown by a disc of radius r (its Minkowski sum with the disc).
 
     k = 1 is exact for a circle but NOT conservative for an eccentric ellipse (the grown
     shape bulges beyond (a + r, b + r) near the ends of the major axis); k is found by
-    bisection on a dense boundary sample, plus 1 mm of slack.
+    bisection on a dense boundary sample, plus 1 mm of slack. Memoised: a tracked car keeps
+    its extents from tick to tick, and the bisection (~0.4 ms) would otherwise run on every
+    tick for every obstacle.
     """
     if r_m <= 0:
         return a_m, b_m
@@ -123,6 +127,11 @@ class LaneChangeConfig:
     max_obstacles: obstacle slots; n_vehicle_discs: discs covering the footprint.
     obstacle_free_variant: also build the formulation without obstacle constraints and use
         it on ticks with no obstacle.
+    count_variants: also build one formulation per obstacle count 1 .. max_obstacles - 1; a
+        tick uses the smallest formulation that holds its obstacles, so a parked slot costs
+        no constraint rows (one car ahead with two slots: 4.7 instead of 7.9 ms per warm tick,
+        1.8 instead of 2.4 iterations). Each formulation adds ~0.6 s to the planner's build
+        (and, with ``codegen``, one compiled library).
     solver: "ipopt" (default) or "fatrop". max_iterations / tolerance: solver settings.
     corridor_margin_m: kept between every footprint corner and the corridor bounds [m].
     obstacle_margin_m: added to every obstacle ellipse's semi-axes [m].
@@ -143,6 +152,7 @@ class LaneChangeConfig:
     dt_s: float = 0.1
     max_obstacles: int = 2
     obstacle_free_variant: bool = True
+    count_variants: bool = True
     n_vehicle_discs: int = 3
     solver: str = "ipopt"
     max_iterations: int = 200
@@ -696,11 +706,13 @@ class _NmpcCore:
 class LaneChangePlanner:
     """Frenet-frame lane-change NMPC: build once, ``solve`` every tick (warm-started).
 
-    Two formulations are built once: one with ``config.max_obstacles`` slots (unused slots
-    parked far to the side) and, when ``config.obstacle_free_variant``, one without obstacle
-    constraints for ticks with no obstacle (about half the constraints). The warm start moves
-    between them: the primal point and bound multipliers have the same layout, the constraint
-    multipliers are mapped row by row (obstacle rows start from zero).
+    The formulations are built once: one with ``config.max_obstacles`` slots (unused slots
+    parked far to the side), with ``config.obstacle_free_variant`` one without obstacle
+    constraints for ticks with no obstacle (about half the constraints), and with
+    ``config.count_variants`` one per count in between; each tick uses the smallest that holds
+    its obstacles. The warm start moves between them: the primal point and bound multipliers
+    have the same layout, the constraint multipliers are mapped row by row (obstacle rows start
+    from zero).
 
     The planner keeps the last solution and multipliers for the next warm start; a failed
     solve clears them (the next solve is cold). ``reset()`` clears them explicitly.
@@ -713,6 +725,8 @@ class LaneChangePlanner:
         slots = {self.config.max_obstacles}
         if self.config.obstacle_free_variant:
             slots.add(0)
+        if self.config.count_variants:
+            slots.update(range(1, self.config.max_obstacles))
         self._cores = {m: _NmpcCore(self.vehicle, replace(self.config, max_obstacles=m))
                        for m in sorted(slots)}
         self._last: _NmpcCore | None = None
@@ -744,7 +758,8 @@ class LaneChangePlanner:
         cold solve; max_iterations overrides the cap (a separate, cached solver instance);
         t0_s: time stamp of the first trajectory sample [s].
         """
-        m = 0 if (not request.obstacles and 0 in self._cores) else self.config.max_obstacles
+        n_obs = len(request.obstacles)
+        m = min((k for k in self._cores if k >= n_obs), default=self.config.max_obstacles)
         core = self._cores[m]
         last = self._last
         if warm_start and last is not None and last is not core and last._warm is not None:

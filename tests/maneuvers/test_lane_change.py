@@ -102,6 +102,34 @@ def test_moving_obstacle_in_target_lane_is_avoided(planner: LaneChangePlanner,
     assert np.all(gap_s[in_target] > 4.8)
 
 
+def test_one_obstacle_uses_the_one_slot_formulation_with_the_same_answer(
+        planner: LaneChangePlanner, ref: ReferencePath) -> None:
+    """With two slots and one car, the tick solves the 1-slot formulation (no parked slot's
+    rows); a planner with only the 2-slot formulation (second slot parked) finds the same
+    optimum, since a parked slot's constraints are inactive."""
+    from maneuvers import Obstacle
+
+    assert sorted(planner._cores) == [0, 1, 2]
+    mover = Obstacle.from_box(30.0, 3.5, 4.8, 1.9, vs_mps=8.0)
+    req = _request(FrenetState(0, 0, 0, 10.0), obstacles=(mover,))
+    planner.reset()
+    one = planner.solve(ref, req, warm_start=False)
+    assert planner._last is planner._cores[1]
+    slots_only = LaneChangePlanner(VEH, LaneChangeConfig(count_variants=False))
+    assert sorted(slots_only._cores) == [0, 2]
+    two = slots_only.solve(ref, req, warm_start=False)
+    assert slots_only._last is slots_only._cores[2]
+    assert one.success and two.success, (one.message, two.message)
+    np.testing.assert_allclose(one.frenet_states, two.frenet_states, atol=1e-4)
+    assert one.cost == pytest.approx(two.cost, rel=1e-6, abs=1e-9)
+    # the warm start moves from the 1-slot to the 2-slot formulation and back
+    two_cars = (mover, Obstacle.from_box(60.0, 0.0, 4.8, 1.9, vs_mps=9.0))
+    res = planner.solve(ref, _request(FrenetState(1.0, 0, 0, 10.0), obstacles=two_cars))
+    assert res.success and planner._last is planner._cores[2]
+    res = planner.solve(ref, _request(FrenetState(2.0, 0, 0, 10.0), obstacles=(mover,)))
+    assert res.success and planner._last is planner._cores[1]
+
+
 def test_straight_drive_at_constant_speed(planner: LaneChangePlanner, ref: ReferencePath) -> None:
     planner.reset()
     res = planner.solve(ref, LaneChangeRequest(FrenetState(5.0, 0, 0, 15.0), 0.0, 15.0,
