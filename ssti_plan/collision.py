@@ -55,7 +55,12 @@ from ssti_plan.perception.types import (
     box_corners_xy,
 )
 
-_BOX_HEIGHT_M = 1.0
+_BOX_HEIGHT_M = 1.0e-4
+"""Height of the prisms the planar problem is embedded in (every fcl object spans z in
+[-h/2, h/2]). fcl's GJK distance between two prisms can return witness points on opposite
+faces (the top of one, the bottom of the other): measured, a box and a triangle 4.945 m apart
+in the plane came back 5.045 m apart with h = 1 m, sqrt(d^2 + h^2). A thin slab bounds that
+error by sqrt(d^2 + h^2) - d <= h^2 / (2 d), below 1e-6 m beyond 5 mm and never above h."""
 _TIME_TOL_S = 1e-6
 _CONTACT_REFINE_STEPS = 12
 _FLIP_B = np.array([1.0, -1.0])  # the f = 1 footprint centre is turned the other way

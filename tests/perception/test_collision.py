@@ -306,10 +306,9 @@ def test_tree_broadphase_and_numpy_pruning_give_the_same_verdicts() -> None:
         assert ra.first_contact_index == rc.first_contact_index
         assert ra.min_distance_m == rb.min_distance_m
         assert ra.closest_obstacle_id == rb.closest_obstacle_id
-        if rc.closest_obstacle_id != "p":
-            # known, pre-existing: the fcl distance to this sharp polygon's convex pieces can
-            # exceed shapely's by ~0.1 m (seen in 1 of these 25 scenes, before this change too)
-            assert rb.min_distance_m == pytest.approx(rc.min_distance_m, abs=1e-4)
+        # including the scenes where the sharp polygon is the closest obstacle (with 1 m tall
+        # prisms fcl's GJK overestimated that distance by 0.1 m; see _BOX_HEIGHT_M)
+        assert rb.min_distance_m == pytest.approx(rc.min_distance_m, abs=1e-4)
         hits += ra.collides
     assert 3 <= hits <= 22  # both verdicts exercised
 
@@ -317,3 +316,41 @@ def test_tree_broadphase_and_numpy_pruning_give_the_same_verdicts() -> None:
 def test_tree_min_static_must_be_non_negative() -> None:
     with pytest.raises(ValueError, match="tree_min_static"):
         CollisionChecker(VehicleDims(), 0.3, tree_min_static=-1)
+
+
+def test_fcl_distance_box_to_convex_piece_matches_shapely() -> None:
+    """Box to convex polygon piece (the prisms polygons are cut into): fcl's distance equals
+    shapely's planar distance on 2,000 random pairs, including the configuration where 1 m
+    tall prisms made fcl's GJK return witness points on opposite faces (4.945 m read as
+    5.045 m)."""
+    from ssti_plan.collision import _BOX_HEIGHT_M, _one_box, _polygon_pieces, _prism_convex
+
+    def box_poly(b: np.ndarray) -> shapely.Polygon:
+        return shapely.Polygon(box_corners_xy(b[0], b[1], b[2], b[3], b[4]))
+
+    box = np.array([23.8, -2.6, 0.09, 4.8, 1.9])
+    tri = np.array([[28.95594058, -1.48435621], [27.95594058, -2.08435621],
+                    [31.95594058, -1.78435621]])
+    cases = [(box, tri)]
+    rng = np.random.default_rng(5)
+    for _ in range(2000):
+        b = np.array([rng.uniform(-5, 5), rng.uniform(-5, 5), rng.uniform(-math.pi, math.pi),
+                      rng.uniform(1, 5), rng.uniform(0.5, 2.5)])
+        pts = rng.uniform(-8, 8, (int(rng.integers(3, 7)), 2))
+        hull = shapely.MultiPoint(pts).convex_hull
+        if hull.geom_type != "Polygon" or hull.area < 0.05:
+            continue
+        cases.append((b, np.asarray(shapely.geometry.polygon.orient(hull).exterior.coords)[:-1]))
+    req = fcl.DistanceRequest()
+    checked = 0
+    for b, piece in cases:
+        bp, pp = box_poly(b), shapely.Polygon(piece)
+        truth = bp.distance(pp)
+        if truth < 1e-3:
+            continue  # touching or overlapping: the collide verdict decides, not the distance
+        assert len(_polygon_pieces(pp)) == 1  # convex: one piece
+        d = fcl.distance(_one_box(b, 0.0, _BOX_HEIGHT_M)[0],
+                         fcl.CollisionObject(_prism_convex(piece, 0.0)), req, fcl.DistanceResult())
+        assert d == pytest.approx(truth, abs=1e-4), (b, piece, d, truth)
+        checked += 1
+    assert checked > 500
