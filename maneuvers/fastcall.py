@@ -7,8 +7,10 @@ instead evaluates on memory it is pointed at once: here, numpy arrays allocated 
 wrapper is built, which each call fills in place (``np.copyto``) and whose outputs it reads.
 
 The outputs returned are views of the wrapper's buffers, overwritten by the next call: copy
-what must outlive it. Not thread-safe (one buffer set per wrapper), like the solver memory
-CasADi keeps per Function anyway.
+what must outlive it (matrix outputs come as their column-major nonzeros, flat). Not
+thread-safe: one buffer set per wrapper, and CasADi releases the GIL while it evaluates, so two
+threads calling one wrapper read each other's results; the lane-change planner serialises its
+solves with a lock.
 """
 
 from __future__ import annotations
@@ -48,7 +50,7 @@ class BufferedFunction:
         given = set()
         for name, value in inputs.items():
             i = self._index_in[name]
-            np.copyto(self._ins[i], np.ravel(value))
+            np.copyto(self._ins[i], np.ravel(value, order="F"))  # CasADi is column-major
             given.add(i)
         for i, arr in enumerate(self._ins):
             if i not in given:

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import functools
 import math
+import threading
 import time
 from dataclasses import dataclass, field, replace
 
@@ -88,17 +89,21 @@ class Obstacle:
                          self.semi_d_m], dtype=float)
 
 
-@functools.lru_cache(maxsize=1024)
 def inflate_ellipse(a_m: float, b_m: float, r_m: float, samples: int = 720) -> tuple[float, float]:
     """Semi-axes (a + k r, b + k r), k >= 1 minimal, of an ellipse that contains the ellipse
     (a, b) grown by a disc of radius r (its Minkowski sum with the disc).
 
     k = 1 is exact for a circle but NOT conservative for an eccentric ellipse (the grown
     shape bulges beyond (a + r, b + r) near the ends of the major axis); k is found by
-    bisection on a dense boundary sample, plus 1 mm of slack. Memoised: a tracked car keeps
-    its extents from tick to tick, and the bisection (~0.4 ms) would otherwise run on every
-    tick for every obstacle.
+    bisection on a dense boundary sample, plus 1 mm of slack. Memoised on the float values
+    (numpy scalars and 0-d arrays included): a tracked car keeps its extents from tick to
+    tick, and the bisection (~0.4 ms) would otherwise run on every tick for every obstacle.
     """
+    return _inflate_ellipse(float(a_m), float(b_m), float(r_m), int(samples))
+
+
+@functools.lru_cache(maxsize=1024)
+def _inflate_ellipse(a_m: float, b_m: float, r_m: float, samples: int) -> tuple[float, float]:
     if r_m <= 0:
         return a_m, b_m
     t = np.linspace(0.0, 2.0 * np.pi, samples, endpoint=False)
@@ -640,6 +645,11 @@ class _NmpcCore:
         if not np.all(np.isfinite(scalars)):
             self.reset()
             return self._fail(ManeuverStatus.INVALID_INPUT, "non-finite value in the request")
+        # a cold solve must not depend on the previous one: the predicted arc lengths of
+        # ``parameters`` follow the warm solution when there is one
+        use_warm = warm_start and self._warm is not None and self._warm.get("solver") == name
+        if not use_warm:
+            self._warm = None
         try:
             tick = self.parameters(reference, request)
         except ValueError as exc:
@@ -653,9 +663,6 @@ class _NmpcCore:
                               f"corridor {width + 2 * cfg.corridor_margin_m:.3f} m wide is narrower "
                               f"than the vehicle ({self.vehicle.width_m} m) plus margins")
         self._kappa_guess = np.concatenate([tick.kappa_1pm, tick.kappa_1pm[-1:]])
-        use_warm = warm_start and self._warm is not None and self._warm.get("solver") == name
-        if not use_warm:
-            self._warm = None
         x_init = self._initial_guess(x0, tick.d_ref_m, tick.s_pred_m, request.target_speed_mps)
         lbg = self._lbg.copy()
         ubg = self._ubg.copy()
@@ -730,6 +737,10 @@ class LaneChangePlanner:
         self._cores = {m: _NmpcCore(self.vehicle, replace(self.config, max_obstacles=m))
                        for m in sorted(slots)}
         self._last: _NmpcCore | None = None
+        # one solve at a time: the solver memory, the call buffers and the warm start are
+        # per planner, and CasADi releases the GIL while it solves (one planner shared by two
+        # threads crashed the process before this lock)
+        self._lock = threading.Lock()
 
     @property
     def layout(self) -> _Layout:
@@ -744,9 +755,10 @@ class LaneChangePlanner:
 
     def reset(self) -> None:
         """Forget the warm start (the next solve is cold)."""
-        for core in self._cores.values():
-            core.reset()
-        self._last = None
+        with self._lock:
+            for core in self._cores.values():
+                core.reset()
+            self._last = None
 
     def solve(self, reference: ReferencePath, request: LaneChangeRequest, *,
               solver: str | None = None, warm_start: bool = True,
@@ -758,6 +770,13 @@ class LaneChangePlanner:
         cold solve; max_iterations overrides the cap (a separate, cached solver instance);
         t0_s: time stamp of the first trajectory sample [s].
         """
+        with self._lock:
+            return self._solve(reference, request, solver=solver, warm_start=warm_start,
+                               max_iterations=max_iterations, t0_s=t0_s)
+
+    def _solve(self, reference: ReferencePath, request: LaneChangeRequest, *,
+               solver: str | None, warm_start: bool, max_iterations: int | None,
+               t0_s: float) -> ManeuverResult:
         n_obs = len(request.obstacles)
         m = min((k for k in self._cores if k >= n_obs), default=self.config.max_obstacles)
         core = self._cores[m]

@@ -321,7 +321,8 @@ def _footprint_at(
 
 
 def _prism_convex(poly_xy: FloatArray, z_m: float) -> fcl.Convex:
-    """A 1 m tall fcl prism over the convex polygon ``poly_xy`` (M, 2), CCW, centred at z."""
+    """An fcl prism of height ``_BOX_HEIGHT_M`` over the convex polygon ``poly_xy`` (M, 2), CCW,
+    centred at z."""
     m = len(poly_xy)
     lo = np.column_stack((poly_xy, np.full(m, z_m - 0.5 * _BOX_HEIGHT_M)))
     hi = np.column_stack((poly_xy, np.full(m, z_m + 0.5 * _BOX_HEIGHT_M)))

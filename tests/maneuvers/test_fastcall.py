@@ -68,3 +68,13 @@ def test_sparse_input_is_refused() -> None:
     x = ca.SX.sym("x", ca.Sparsity.diag(2))
     with pytest.raises(ValueError, match="not dense"):
         BufferedFunction(ca.Function("f", [x], [ca.sum1(ca.sum2(x))], ["x"], ["y"]))
+
+
+def test_matrix_inputs_are_passed_column_major() -> None:
+    """CasADi stores matrices column by column; a numpy matrix goes in as that matrix."""
+    X = ca.SX.sym("X", 2, 2)
+    f = ca.Function("pick", [X], [ca.vertcat(X[0, 1], X[1, 0])], ["X"], ["y"])
+    A = np.array([[1.0, 2.0], [3.0, 4.0]])
+    np.testing.assert_array_equal(BufferedFunction(f)({"X": A})["y"],
+                                  np.asarray(f(A)).ravel())
+    np.testing.assert_array_equal(BufferedFunction(f)({"X": A})["y"], [2.0, 3.0])

@@ -130,6 +130,47 @@ def test_one_obstacle_uses_the_one_slot_formulation_with_the_same_answer(
     assert res.success and planner._last is planner._cores[1]
 
 
+def test_a_cold_solve_does_not_depend_on_the_previous_solve(planner: LaneChangePlanner,
+                                                            ref: ReferencePath) -> None:
+    """warm_start=False gives the same answer whatever was solved before (the predicted arc
+    lengths used to follow the previous, warm solution)."""
+    a = _request(FrenetState(0, 0, 0, 10.0))
+    b = _request(FrenetState(3.0, 0.8, 0.05, 14.0), target=0.0, speed=14.0)
+    planner.reset()
+    fresh = planner.solve(ref, a, warm_start=False)
+    planner.solve(ref, b, warm_start=False)
+    planner.solve(ref, b)
+    again = planner.solve(ref, a, warm_start=False)
+    assert fresh.success and again.success
+    np.testing.assert_allclose(again.frenet_states, fresh.frenet_states, atol=1e-6)
+
+
+def test_one_planner_shared_by_threads_gives_the_serial_answers(planner: LaneChangePlanner,
+                                                                ref: ReferencePath) -> None:
+    """Solves from several threads are serialised (CasADi releases the GIL while it solves;
+    without the planner's lock two threads in one planner crashed the process)."""
+    import threading
+
+    reqs = [_request(FrenetState(0.5 * k, 0.0, 0.0, 8.0 + k)) for k in range(4)]
+    planner.reset()
+    serial = [planner.solve(ref, r, warm_start=False).frenet_states for r in reqs]
+    got: dict[tuple[int, int], np.ndarray] = {}
+
+    def work(i: int) -> None:
+        for rep in range(3):
+            k = (i + rep) % len(reqs)
+            got[(i, rep)] = planner.solve(ref, reqs[k], warm_start=False).frenet_states
+
+    threads = [threading.Thread(target=work, args=(i,)) for i in range(4)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert len(got) == 12
+    for (i, rep), z in got.items():
+        np.testing.assert_allclose(z, serial[(i + rep) % len(reqs)], atol=1e-6)
+
+
 def test_straight_drive_at_constant_speed(planner: LaneChangePlanner, ref: ReferencePath) -> None:
     planner.reset()
     res = planner.solve(ref, LaneChangeRequest(FrenetState(5.0, 0, 0, 15.0), 0.0, 15.0,
@@ -246,10 +287,10 @@ def test_fatrop_is_feasible_and_close_to_ipopt(ref: ReferencePath) -> None:
     assert a.success and b.success
     region = ref.corridor_polygon(-1.75, 5.25, -10.0, 2000.0)
     assert check_feasibility(a.trajectory, VEH, region) == []
-    # FATROP (via CasADi 3.8.2) stops ~1 % above IPOPT's optimum on this problem (its returned
-    # point is not fully stationary: see docs/maneuvers.md); never below it
-    assert b.cost <= a.cost <= 1.02 * b.cost
-    assert np.allclose(a.frenet_states[:, 1], b.frenet_states[:, 1], atol=0.05)
+    # the same problem, the same optimum (the "1 % above IPOPT" once seen here was the cold
+    # solve reading the previous solve's prediction: two different problems)
+    assert a.cost == pytest.approx(b.cost, rel=1e-8)
+    assert np.allclose(a.frenet_states, b.frenet_states, atol=1e-5)
     # warm FATROP ticks along the moving state keep succeeding
     state = FrenetState(*a.frenet_states[1])
     for _ in range(5):
