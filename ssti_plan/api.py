@@ -562,7 +562,9 @@ class Planner:
         checkpoints = [leg.checkpoint for leg in r.legs if leg.checkpoint is not None]
         navigator = Navigator(MultiLaneRoute.build(self.routes.graph, r), self.routes,
                               self._drive_planner, plan, checkpoints, v,
-                              params=self._cim_params)
+                              params=self._cim_params,
+                              lane_change_config=cfgmap.cim_lane_change_config(self.config),
+                              turnaround_config=cfgmap.cim_turnaround_config(self.config))
         pipe = Pipeline(plan, ctl, v.length_m - v.rear_overhang_m, v.width_m, navigator)
         self._drive = _Drive(r, plan, pipe)
 

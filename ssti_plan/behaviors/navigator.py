@@ -28,7 +28,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any
 
-from maneuvers import VehicleParams
+from maneuvers import LaneChangeConfig, TurnaroundConfig, VehicleParams
 from ssti_plan.behaviors.backup import backup_run
 from ssti_plan.behaviors.lane_change import LaneChangeBehavior, LaneChangeTarget
 from ssti_plan.behaviors.reroute import reroute
@@ -110,7 +110,9 @@ class Navigator:
                  params: CimParams | None = None, retry_s: float = 1.0,
                  min_track_age_s: float = 1.0,
                  lane_change: LaneChangeBehavior | None = None,
-                 turnaround: TurnaroundBehavior | None = None) -> None:
+                 turnaround: TurnaroundBehavior | None = None,
+                 lane_change_config: LaneChangeConfig | None = None,
+                 turnaround_config: TurnaroundConfig | None = None) -> None:
         self.mlr = mlr
         self.routes = routes
         self.paths = paths
@@ -124,6 +126,8 @@ class Navigator:
         self.min_track_age_s = min_track_age_s
         self._lane_change = lane_change
         self._turnaround = turnaround
+        self._lane_change_config = lane_change_config
+        self._turnaround_config = turnaround_config
         self.state = CimState()
         self.exclusion: Exclusion = NO_EXCLUSION
         self.group = 0
@@ -134,13 +138,14 @@ class Navigator:
     @property
     def lane_change(self) -> LaneChangeBehavior:
         if self._lane_change is None:  # built on first use: most missions never need it
-            self._lane_change = LaneChangeBehavior(self.vehicle, self.paths)
+            self._lane_change = LaneChangeBehavior(self.vehicle, self.paths,
+                                                   self._lane_change_config)
         return self._lane_change
 
     @property
     def turnaround(self) -> TurnaroundBehavior:
         if self._turnaround is None:
-            self._turnaround = TurnaroundBehavior(self.vehicle)
+            self._turnaround = TurnaroundBehavior(self.vehicle, self._turnaround_config)
         return self._turnaround
 
     # ------------------------------------------------------------------------------------

@@ -10,6 +10,7 @@ from the vehicle geometry) and nowhere else.
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 from controllers import AccParams, ProfileLimits, SpeedControllerParams, SteeringParams
 from maneuvers import LaneChangeComfort, LaneChangeConfig, TurnaroundConfig, VehicleParams
@@ -66,8 +67,16 @@ def lane_change_config(cfg: Config) -> LaneChangeConfig:
         obstacle_margin_m=lc.obstacle_margin_m, w_lateral=lc.w_lateral,
         w_heading=lc.w_heading, w_speed=lc.w_speed, w_accel=lc.w_accel, w_steer=lc.w_steer,
         w_steer_rate=lc.w_steer_rate, w_jerk=lc.w_jerk, w_lat_jerk=lc.w_lat_jerk,
-        comfort=lane_change_comfort(cfg),
+        comfort=lane_change_comfort(cfg), codegen=lc.codegen,
     )
+
+
+def cim_lane_change_config(cfg: Config) -> LaneChangeConfig:
+    """The NMPC of the CIM's closed-loop obstacle lane changes: the ``lane_change`` section
+    with its ``cim_*`` horizon, stage length and iteration cap (two obstacle slots)."""
+    lc = cfg.lane_change
+    return replace(lane_change_config(cfg), horizon_steps=lc.cim_horizon_steps,
+                   dt_s=lc.cim_dt_s, max_iterations=lc.cim_max_iterations, max_obstacles=2)
 
 
 def turnaround_config(cfg: Config) -> TurnaroundConfig:
@@ -79,6 +88,12 @@ def turnaround_config(cfg: Config) -> TurnaroundConfig:
         max_iterations=t.max_iterations, probe_iterations=t.probe_iterations,
         w_time=t.w_time, w_steer_rate=t.w_steer_rate, w_jerk=t.w_jerk,
     )
+
+
+def cim_turnaround_config(cfg: Config) -> TurnaroundConfig:
+    """The CIM's closed-loop turnarounds: the ``turnaround`` section with its
+    ``cim_edge_margin_m``."""
+    return replace(turnaround_config(cfg), edge_margin_m=cfg.turnaround.cim_edge_margin_m)
 
 
 def acc_params(cfg: Config) -> AccParams:
@@ -157,7 +172,9 @@ def collision_margin_m(cfg: Config) -> float:
 
 __all__ = [
     "acc_params",
+    "cim_lane_change_config",
     "cim_params",
+    "cim_turnaround_config",
     "collision_margin_m",
     "lane_change_comfort",
     "lane_change_config",

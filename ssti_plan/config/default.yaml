@@ -50,6 +50,10 @@ lane_change:
   comfort_lat_accel_mps2: 1.0
   comfort_lat_jerk_mps3: 1.0
   min_duration_s: 3.0
+  cim_horizon_steps: 60
+  cim_dt_s: 0.15
+  cim_max_iterations: 150
+  codegen: false
 turnaround:
   intervals_per_phase: 14
   u_turn_intervals: 30
@@ -61,6 +65,7 @@ turnaround:
   w_time: 1.0
   w_steer_rate: 1.0
   w_jerk: 0.1
+  cim_edge_margin_m: 0.25
 acc:
   horizon_steps: 30
   dt_s: 0.1

@@ -147,6 +147,16 @@ class LaneChangeSection(Section):
                                          description="peak lateral jerk [m/s^3]")
     min_duration_s: float = Field(3.0, gt=0.0, le=30.0,
                                   description="never plan a lane change shorter [s]")
+    cim_horizon_steps: int = Field(
+        60, ge=5, le=400, description="NMPC stages of the CIM's closed-loop lane changes [-]")
+    cim_dt_s: float = Field(0.15, gt=0.0, le=1.0,
+                            description="NMPC stage length of the closed-loop lane changes [s]")
+    cim_max_iterations: int = Field(
+        150, ge=1, le=10000, description="solver iteration cap of the closed-loop lane changes [-]")
+    codegen: bool = Field(
+        False, description="evaluate the NMPC as compiled C (gcc; cached on disk by a hash of "
+                           "the formulation; the first build compiles for ~30-60 s per "
+                           "formulation, later ticks are ~1.2-1.7x faster)")
 
 
 class TurnaroundSection(Section):
@@ -165,6 +175,9 @@ class TurnaroundSection(Section):
     w_time: float = Field(1.0, ge=0.0, le=1e4, description="duration weight [-]")
     w_steer_rate: float = Field(1.0, ge=0.0, le=1e4, description="steer rate weight [-]")
     w_jerk: float = Field(0.1, ge=0.0, le=1e4, description="jerk weight [-]")
+    cim_edge_margin_m: float = Field(
+        0.25, ge=0.0, le=2.0,
+        description="footprint to road edges of the CIM's closed-loop turnarounds [m]")
 
     @model_validator(mode="after")
     def _odd(self) -> TurnaroundSection:

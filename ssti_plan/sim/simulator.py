@@ -255,8 +255,11 @@ class Simulation:
         self.navigator: Navigator | None = None
         if self.params.cim and scenario.traffic:
             mlr = MultiLaneRoute.build(self.routes.graph, self.route)
-            self.navigator = Navigator(mlr, self.routes, self.paths, self.plan,
-                                       self.checkpoints, v, params=adapters.cim_params(config))
+            self.navigator = Navigator(
+                mlr, self.routes, self.paths, self.plan, self.checkpoints, v,
+                params=adapters.cim_params(config),
+                lane_change_config=adapters.cim_lane_change_config(config),
+                turnaround_config=adapters.cim_turnaround_config(config))
             _ = self.navigator.lane_change  # build the NMPC now, not in a tick
 
     def _start_state(self) -> PlantState:

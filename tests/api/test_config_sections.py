@@ -92,3 +92,32 @@ def test_cim_section_mirrors_cim_params() -> None:
     assert built.front_m == v.length_m - v.rear_overhang_m and built.width_m == v.width_m
     tuned = load_config(overrides={"cim.view_range_m": 90.0}).config
     assert A.cim_params(tuned).view_range_m == 90.0
+
+
+def test_closed_loop_behaviours_take_their_nmpc_settings_from_the_sections(tmp_path: Path) -> None:
+    """The CIM's lane-change NMPC and turnarounds are tuned in ``lane_change.cim_*`` and
+    ``turnaround.cim_edge_margin_m``; the defaults are what the behaviours used before the
+    keys existed, and the Navigator the simulator builds carries the file's values."""
+    from maneuvers import LaneChangeConfig, TurnaroundConfig
+    from ssti_plan.sim.scenario import load_scenario
+    from ssti_plan.sim.simulator import Simulation
+
+    d = load_config().config
+    assert A.cim_lane_change_config(d) == LaneChangeConfig(
+        horizon_steps=60, dt_s=0.15, max_obstacles=2, max_iterations=150)
+    assert A.cim_turnaround_config(d) == TurnaroundConfig(edge_margin_m=0.25)
+    f = tmp_path / "tuned.yaml"
+    f.write_text("lane_change:\n  cim_horizon_steps: 40\n  cim_dt_s: 0.2\n  w_lateral: 2.0\n"
+                 "turnaround:\n  cim_edge_margin_m: 0.3\n  max_phases: 7\n")
+    cfg = load_config(f).config
+    lc = A.cim_lane_change_config(cfg)
+    assert (lc.horizon_steps, lc.dt_s, lc.w_lateral, lc.max_obstacles) == (40, 0.2, 2.0, 2)
+    assert A.lane_change_config(cfg).horizon_steps == 50  # the one-shot query keeps its own
+    ta = A.cim_turnaround_config(cfg)
+    assert (ta.edge_margin_m, ta.max_phases) == (0.3, 7)
+    scenario, base = load_scenario(
+        Path(str(resources.files("ssti_plan.scenarios").joinpath("cim_static_lane_change.yaml"))))
+    sim = Simulation(scenario, cfg, base)
+    assert sim.navigator is not None
+    assert sim.navigator.lane_change.config.horizon_steps == 40
+    assert sim.navigator.turnaround.config.edge_margin_m == 0.3
