@@ -18,6 +18,7 @@ tried in turn and the first feasible one (the fewest cusps) is returned.
 from __future__ import annotations
 
 import math
+import threading
 import time
 from dataclasses import dataclass, field
 from enum import StrEnum
@@ -179,6 +180,7 @@ class PhaseProblem:
         self.n_int = n_phases * self.k
         self.n_nodes = self.n_int + 1
         self.directions = [FORWARD if p % 2 == 0 else REVERSE for p in range(n_phases)]
+        self._lock = threading.Lock()
         self._build()
 
     def _build(self) -> None:
@@ -352,11 +354,15 @@ class PhaseProblem:
         """Solve for ``road`` from the initial guess; returns the result and the raw w."""
         lbx, ubx, lbg, ubg = self.bounds(road)
         x_init = np.clip(x_init, lbx, ubx)
-        solver = self.solver(max_iterations or self.config.max_iterations)
-        t0 = time.perf_counter()
-        sol = solver(x0=x_init, p=self.parameters(road), lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
-        elapsed = time.perf_counter() - t0
-        st = solver.stats()
+        # one solve at a time per problem: the problems are shared by every caller in the
+        # process (``phase_problem``), the solver's stats belong to its last call, and two
+        # threads in one solver crashed the process
+        with self._lock:
+            solver = self.solver(max_iterations or self.config.max_iterations)
+            t0 = time.perf_counter()
+            sol = solver(x0=x_init, p=self.parameters(road), lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+            elapsed = time.perf_counter() - t0
+            st = solver.stats()
         ok = bool(st.get("success", False))
         status = status_from_ipopt(str(st.get("return_status", "")), ok)
         iters = int(st.get("iter_count", 0))
@@ -380,16 +386,18 @@ class PhaseProblem:
 
 
 _CACHE: dict[tuple, PhaseProblem] = {}
+_CACHE_LOCK = threading.Lock()
 
 
 def phase_problem(n_phases: int, vehicle: VehicleParams, config: TurnaroundConfig,
                   n_obstacle_slots: int = 0) -> PhaseProblem:
     """The cached P-phase problem for (P, vehicle, config, obstacle slots)."""
     key = (n_phases, vehicle, config, n_obstacle_slots)
-    prob = _CACHE.get(key)
-    if prob is None:
-        prob = PhaseProblem(n_phases, vehicle, config, n_obstacle_slots)
-        _CACHE[key] = prob
+    with _CACHE_LOCK:  # two threads must not build (and then use) two copies
+        prob = _CACHE.get(key)
+        if prob is None:
+            prob = PhaseProblem(n_phases, vehicle, config, n_obstacle_slots)
+            _CACHE[key] = prob
     return prob
 
 

@@ -223,3 +223,31 @@ def test_three_point_turn_is_minimal_when_a_u_turn_is_out_of_reach() -> None:
                           ManeuverStatus.SOLVER_ERROR)
     three = plan_turnaround(road, veh)
     assert three.n_phases == 3 and not three.u_turn_tried
+
+
+def test_threads_sharing_the_cached_problems_get_the_serial_answers() -> None:
+    """The phase problems are cached per process and shared; solves from several threads are
+    serialised per problem (two threads in one CasADi solver crashed the process)."""
+    import threading
+
+    veh = VehicleParams(min_turn_radius_m=7.0)
+    roads = [Road(10.0, 1), Road(8.0, 1), Road(14.0, 2), Road(7.5, 1)]
+    serial = [plan_turnaround(r, veh) for r in roads]
+    got: dict[tuple[int, int], object] = {}
+
+    def work(i: int) -> None:
+        for rep in range(3):
+            k = (i + rep) % len(roads)
+            got[(i, rep)] = (k, plan_turnaround(roads[k], veh))
+
+    threads = [threading.Thread(target=work, args=(i,)) for i in range(4)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert len(got) == 12
+    for k, res in got.values():
+        ref = serial[k]
+        assert (res.kind, res.feasible, res.cusps) == (ref.kind, ref.feasible, ref.cusps)
+        if ref.feasible:
+            assert res.trajectory.length_m == pytest.approx(ref.trajectory.length_m, abs=1e-6)
