@@ -40,6 +40,10 @@ from ssti_plan.perception import ObstacleBox
 from ssti_plan.sim.plant import Gear
 
 SETTLED_M = 0.25
+DEFAULT_NMPC_CONFIG = LaneChangeConfig(horizon_steps=60, dt_s=0.15, max_obstacles=2,
+                                       max_iterations=150)
+"""The closed-loop NMPC without a config file; the ``lane_change.cim_*`` defaults equal it
+(tests/api/test_config_sections.py)."""
 """The lane change counts as complete once |d - target| stays below this [m]."""
 
 
@@ -69,8 +73,7 @@ class LaneChangeBehavior:
                  config: LaneChangeConfig | None = None, lat_accel_mps2: float = 2.0) -> None:
         self.vehicle = vehicle
         self.paths = paths
-        self.config = config or LaneChangeConfig(horizon_steps=60, dt_s=0.15, max_obstacles=2,
-                                                 max_iterations=150)
+        self.config = config or DEFAULT_NMPC_CONFIG
         # one planner per (vehicle, config) in the process: built once, solved many times
         self.planner: LaneChangePlanner = planner_for(vehicle, self.config)
         self.lat_accel_mps2 = lat_accel_mps2

@@ -98,13 +98,17 @@ def move_path(x_m: np.ndarray, y_m: np.ndarray, heading_rad: np.ndarray, steer_r
                          np.interp(q, s, kappa))
 
 
+DEFAULT_TURNAROUND_CONFIG = TurnaroundConfig(edge_margin_m=0.25)
+"""The closed-loop turnarounds without a config file; ``turnaround.cim_edge_margin_m``'s
+default equals it (tests/api/test_config_sections.py)."""
+
 class TurnaroundBehavior:
     """Plans turnarounds (the OCPs are cached inside ``maneuvers`` per phase count)."""
 
     def __init__(self, vehicle: VehicleParams, config: TurnaroundConfig | None = None,
                  lat_accel_mps2: float = 2.0) -> None:
         self.vehicle = vehicle
-        self.config = config or TurnaroundConfig(edge_margin_m=0.25)
+        self.config = config or DEFAULT_TURNAROUND_CONFIG
         self.lat_accel_mps2 = lat_accel_mps2
         self.last: TurnaroundResult | None = None
 

@@ -98,14 +98,15 @@ def test_closed_loop_behaviours_take_their_nmpc_settings_from_the_sections(tmp_p
     """The CIM's lane-change NMPC and turnarounds are tuned in ``lane_change.cim_*`` and
     ``turnaround.cim_edge_margin_m``; the defaults are what the behaviours used before the
     keys existed, and the Navigator the simulator builds carries the file's values."""
-    from maneuvers import LaneChangeConfig, TurnaroundConfig
+    from ssti_plan.behaviors.lane_change import DEFAULT_NMPC_CONFIG
+    from ssti_plan.behaviors.turnaround import DEFAULT_TURNAROUND_CONFIG
     from ssti_plan.sim.scenario import load_scenario
     from ssti_plan.sim.simulator import Simulation
 
     d = load_config().config
-    assert A.cim_lane_change_config(d) == LaneChangeConfig(
-        horizon_steps=60, dt_s=0.15, max_obstacles=2, max_iterations=150)
-    assert A.cim_turnaround_config(d) == TurnaroundConfig(edge_margin_m=0.25)
+    assert A.cim_lane_change_config(d) == DEFAULT_NMPC_CONFIG
+    assert A.cim_turnaround_config(d) == DEFAULT_TURNAROUND_CONFIG
+    assert (DEFAULT_NMPC_CONFIG.horizon_steps, DEFAULT_NMPC_CONFIG.dt_s) == (60, 0.15)
     f = tmp_path / "tuned.yaml"
     f.write_text("lane_change:\n  cim_horizon_steps: 40\n  cim_dt_s: 0.2\n  w_lateral: 2.0\n"
                  "turnaround:\n  cim_edge_margin_m: 0.3\n  max_phases: 7\n")
