@@ -59,13 +59,14 @@ class QpSolver:
             hasattr(core, name) for name in ("update_data_vec", "solve", "info", "solution")
         )
         self._core = core if has_core else None
+        self._fallback_y = np.zeros(0)  # last dual solution on the public-API path
         self.n = int(self._osqp.n)
         self.m = int(self._osqp.m)
 
     def update_vectors(self, q: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> None:
         """Replace q, l, u; bounds must already lie within +-OSQP_INFTY."""
         if self._core is not None:
-            self._core.update_data_vec(q=q, l=lower, u=upper)
+            self._core.update_data_vec(q, lower, upper)  # positional: ~1 us less than keywords
         else:
             self._osqp.update(q=q, l=lower, u=upper)
 
@@ -79,6 +80,23 @@ class QpSolver:
     def warm_start(self, x: np.ndarray, y: np.ndarray) -> None:
         self._osqp.warm_start(x=x, y=y)
 
+    def solve_raw(self) -> tuple[int, int, float, np.ndarray]:
+        """Solve; (status value, iterations, objective, primal solution), no dual copy: the
+        per-tick path (a tuple, not a dataclass; :meth:`dual` reads y when it is needed)."""
+        core = self._core
+        if core is not None:
+            core.solve()
+            info = core.info
+            return info.status_val, info.iter, info.obj_val, core.solution.x
+        sol = self.solve()
+        return sol.status_val, sol.iterations, sol.objective, sol.x
+
+    def dual(self) -> np.ndarray:
+        """The dual solution of the last solve (a copy)."""
+        if self._core is not None:
+            return np.array(self._core.solution.y)
+        return self._fallback_y.copy()
+
     def solve(self, want_dual: bool = True) -> QpSolution:
         """Solve; ``want_dual=False`` skips copying the dual solution out (y is then empty)."""
         if self._core is not None:
@@ -91,6 +109,7 @@ class QpSolver:
                 sol.y if want_dual else _EMPTY,
             )
         res = self._osqp.solve(raise_error=False)
+        self._fallback_y = np.array(res.y)
         return QpSolution(
             int(res.info.status_val), int(res.info.iter), float(res.info.obj_val),
             np.array(res.x),

@@ -29,7 +29,7 @@ from __future__ import annotations
 import enum
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from functools import cached_property
 
 import numpy as np
@@ -52,6 +52,9 @@ __all__ = [
 ]
 
 TIME_GAP_RANGE_S = (0.8, 2.2)  # ISO 15622 selectable time-gap range
+# clearance [m] the reduced QP (no safe-gap rows) needs between the farthest any feasible plan
+# can reach and the safe gap; covers OSQP's tolerance on the bounds (a few cm at most)
+_REDUCED_GAP_MARGIN_M = 1.0
 
 
 class AccStatus(enum.Enum):
@@ -132,6 +135,9 @@ class AccParams:
         are then accurate to a few mm/s^2, far below what a 0.1 s tick can actuate; measured,
         12 % fewer iterations and a 30 % lower iteration p99 than 1e-3 on the benchmark).
     warm_start: reuse the previous solution (False: every solve starts cold, a baseline).
+    reduce_inactive_gap_rows: solve the QP without the safe-gap rows and their slacks on ticks
+        where no plan the hard limits allow can come near the safe gap (then both QPs have the
+        same solution; see ``AccController._gap_rows_inactive``). False: always the full QP.
     shift_warm_start: warm-start from the previous primal and dual solution shifted one step
         (default False: OSQP's own warm start from the unshifted previous solution; measured,
         the shift saves ~10 % of the iterations on the benchmark scenario, costs ~13 % more on
@@ -170,6 +176,7 @@ class AccParams:
     max_iter: int = 1000
     warm_start: bool = True
     shift_warm_start: bool = False
+    reduce_inactive_gap_rows: bool = True
     osqp_rho: float = 3.0
     eps_abs: float = 2.0e-3
     eps_rel: float = 2.0e-3
@@ -249,8 +256,8 @@ class AccResult:
     solve_time_s: wall time of the QP update and solve incl. glue [s].
     required_decel_mps2: constant deceleration needed to stop behind the lead [m/s^2].
     time_to_collision_s: gap / closing speed at constant speeds [s] (inf when not closing).
-    plan_x, plan_v0_mps, plan_gap0_m, plan_lead_rel_m: the raw QP solution and what is needed
-        to read it; use the properties predicted_gap_m / predicted_speed_mps /
+    plan_x, plan_v0_mps, plan_gap0_m, plan_lead_rel_m, plan_n_steps: the raw QP solution and
+        what is needed to read it; use the properties predicted_gap_m / predicted_speed_mps /
         predicted_accel_mps2 (k = 0..N, empty when the QP failed) and max_slack_m.
     """
 
@@ -267,6 +274,7 @@ class AccResult:
     plan_v0_mps: float = 0.0
     plan_gap0_m: float | None = None
     plan_lead_rel_m: np.ndarray | None = field(default=None, repr=False)
+    plan_n_steps: int = 0
 
     @property
     def success(self) -> bool:
@@ -275,7 +283,7 @@ class AccResult:
 
     @cached_property
     def _n1(self) -> int:
-        return (self.plan_x.size - 3) // 5 + 1 if self.plan_x.size else 0
+        return self.plan_n_steps + 1 if self.plan_x.size else 0
 
     @cached_property
     def predicted_speed_mps(self) -> np.ndarray:
@@ -303,9 +311,19 @@ class AccResult:
     def max_slack_m(self) -> float:
         """Largest safe-gap slack in the plan [m] (0 when the safe gap is kept)."""
         n1 = self._n1
-        if not n1:
-            return 0.0
-        return float(self.plan_x[3 * n1 + n1 - 1 :].max())
+        slacks = self.plan_x[3 * n1 + n1 - 1 :]  # absent when the reduced QP was solved
+        return float(slacks.max()) if slacks.size else 0.0
+
+
+_RESULT_FIELDS = tuple(f.name for f in fields(AccResult))
+
+
+def _new_result(*values: object) -> AccResult:
+    """An ``AccResult`` from all its fields in declaration order, without the frozen
+    dataclass's per-field ``object.__setattr__`` (~3 us of the ~20 us of Python per tick)."""
+    result = object.__new__(AccResult)
+    result.__dict__.update(zip(_RESULT_FIELDS, values, strict=True))
+    return result
 
 
 def braking_jerk_limit_mps3(
@@ -360,6 +378,38 @@ def time_to_collision_s(ego_speed_mps: float, lead: LeadState) -> float:
     return max(lead.gap_m, 0.0) / closing
 
 
+class _QpSlot:
+    """One OSQP problem of the controller (full or reduced) and its per-solver state.
+
+    ``nz`` / ``m`` are the leading variables and rows of the full formulation this problem
+    keeps; q, l, u are views of the controller's full vectors, P's values a prefix of the full
+    values (the dropped slack columns are the last ones of P).
+    """
+
+    __slots__ = ("solver", "nz", "m", "q", "l", "u", "P_follow", "P_cruise", "mode", "max_iter")
+
+    def __init__(self, ctrl: AccController, nz: int, m: int, settings: dict[str, object]) -> None:
+        self.nz = nz
+        self.m = m
+        self.q = ctrl._q[:nz]
+        self.l = ctrl._l[:m]
+        self.u = ctrl._u[:m]
+        P = ctrl._P[:nz, :nz].tocsc()
+        nnz = int(P.nnz)
+        if not (
+            np.array_equal(P.indices, ctrl._P.indices[:nnz])
+            and np.array_equal(P.indptr, ctrl._P.indptr[: nz + 1])
+        ):
+            raise AssertionError("the reduced P is not a prefix of the full P")
+        self.P_follow = ctrl._P_follow[:nnz]
+        self.P_cruise = ctrl._P_cruise[:nnz]
+        self.mode = AccMode.FOLLOW
+        self.max_iter = int(settings["max_iter"])  # type: ignore[call-overload]
+        self.solver = QpSolver(
+            P, np.zeros(nz), ctrl._A[:m, :nz].tocsc(), self.l, self.u, **settings
+        )
+
+
 class AccController:
     """Linear-MPC ACC. Builds the OSQP problem once; each :meth:`step` updates q, l, u only."""
 
@@ -370,15 +420,9 @@ class AccController:
         self._n = n_steps
         self._build_index()
         self._build_matrices()
-        self._mode = AccMode.FOLLOW
         self._P_follow, self._P_cruise = self._cost_values()
         self._precompute()
-        self._solver = QpSolver(
-            self._P,
-            np.zeros(self._nz),
-            self._A,
-            self._l,
-            self._u,
+        settings = dict(
             verbose=False,
             warm_starting=True,
             polishing=False,
@@ -390,12 +434,25 @@ class AccController:
             adaptive_rho_interval=10,
             rho=p.osqp_rho,
         )
-        self._max_iter = p.max_iter
+        # the full QP (safe-gap rows and their slacks) and the reduced one without them: the
+        # slacks are the last variables and the gap/slack rows the last rows, so the reduced
+        # problem's data are prefixes (views) of the full vectors and of P's values
+        self._full = _QpSlot(self, self._nz, self._m, settings)
+        self._reduced = _QpSlot(self, self._nz_reduced, self._row_gap, settings)
+        self._slot = self._full
         self._warm = p.warm_start
+        self._reduce = p.reduce_inactive_gap_rows
         self._have_good = False
         self._last_x = np.zeros(self._nz)
+        self._last_y = np.zeros(self._m)
+        self._last_v0 = 0.0
         self._in_emergency = False
         self._last_cmd = 0.0
+
+    @property
+    def _solver(self) -> QpSolver:
+        """The OSQP handle of the full problem (kept for introspection and tests)."""
+        return self._full.solver
 
     # ----------------------------------------------------------------- formulation
     def _build_index(self) -> None:
@@ -406,6 +463,7 @@ class AccController:
         self._i_u = np.arange(3 * (n + 1), 3 * (n + 1) + n)
         self._i_e = np.arange(3 * (n + 1) + n, 3 * (n + 1) + 2 * n)
         self._nz = 3 * (n + 1) + 2 * n
+        self._nz_reduced = 3 * (n + 1) + n  # without the slacks (the last n variables)
 
     def _build_matrices(self) -> None:
         p = self.params
@@ -550,9 +608,27 @@ class AccController:
         self._q_gap_v = -2.0 * wk * p.w_gap * p.time_gap_s
         self._q_rel_v = -2.0 * wk * p.w_rel_speed
         self._q_set_v = -2.0 * wk * p.w_speed
+        self._up_gap = self._u[self._r_gap]  # a view: the safe-gap rows' upper bounds
+        # a lead at constant speed: [q(s~_1..N), q(v~_0), q(v~_1..N), up_gap, rel] = M (gap,
+        # vL - v0, v0, 1), rel_k = gap + t_k (vL - v0) (see _fill_lead_terms)
+        t = self._t_k
+        ones = np.ones(n)
+        rel_rows = np.column_stack((ones, t, 0.0 * t, 0.0 * t))
+        c_rows = rel_rows - np.array((0.0, 0.0, p.time_gap_s, p.standstill_gap_m))
+        qs_rows = self._q_gap_s[:, None] * c_rows
+        qv_rows = self._q_gap_v[:, None] * c_rows
+        qv_rows[:, 1] += self._q_rel_v
+        gap_rows = rel_rows - np.array((0.0, 0.0, p.safe_time_gap_s, p.safe_standstill_gap_m))
+        self._lead_affine = np.ascontiguousarray(
+            np.vstack((qs_rows, np.zeros((1, 4)), qv_rows, gap_rows, rel_rows))
+        )
         self._zeros_x = np.zeros(self._nz)
         self._zeros_y = np.zeros(self._m)
+        self._horizon_s = p.dt_s * n
         self._bounds_relaxed = True  # forces the first fill
+        self._acc_lo1 = p.accel_min_mps2  # the first step's acceleration bounds (floats)
+        self._acc_hi1 = p.accel_max_mps2
+        self._l[1] = self._u[1] = 0.0  # v~_0 = 0: deviation from the current speed
 
     def _reachable_bounds(
         self, v0: float, a0: float, jb: float
@@ -577,7 +653,7 @@ class AccController:
             p.brake_jerk_high_speed_mps3 - p.brake_jerk_standstill_mps3
         )
 
-    def _set_state_bounds(self, v0: float, a0: float, v_set: float) -> None:
+    def _set_state_bounds(self, v0: float, a0: float, v_set: float) -> float:
         """Acceleration, speed and jerk bounds of this tick into l/u.
 
         The comfort bounds are relaxed only where the measured state makes them unreachable
@@ -601,7 +677,8 @@ class AccController:
         v_dip_hi = v0 - min(a0, 0.0) ** 2 / (2.0 * ju) - 0.05
         # speed cap: the set speed, or, above it, the highest speed the hardest braking still
         # passes through (a cap at v_set itself would force maximal braking)
-        up[self._r_spd] = max(v_set, v_peak_lo) - v0
+        v_cap = max(v_set, v_peak_lo)
+        up[self._r_spd] = v_cap - v0
         relax = relax or v_dip_hi < 0.0
         if not relax:
             lo[self._r_spd] = -v0
@@ -609,19 +686,108 @@ class AccController:
                 lo[self._r_acc] = p.accel_min_mps2
                 up[self._r_acc] = p.accel_max_mps2
                 self._bounds_relaxed = False
-            return
+            self._acc_lo1 = p.accel_min_mps2
+            self._acc_hi1 = p.accel_max_mps2
+            return v_cap
         _, v_hi, a_lo, a_hi = self._reachable_bounds(v0, a0, jb)
-        lo[self._r_acc] = np.minimum(p.accel_min_mps2, a_hi)
-        up[self._r_acc] = np.maximum(p.accel_max_mps2, a_lo)
+        acc_lo = lo[self._r_acc]
+        acc_hi = up[self._r_acc]
+        np.minimum(p.accel_min_mps2, a_hi, out=acc_lo)
+        np.maximum(p.accel_max_mps2, a_lo, out=acc_hi)
+        self._acc_lo1 = float(acc_lo[0])
+        self._acc_hi1 = float(acc_hi[0])
         # where even the fastest motion dips below 0 the car really just stops; a margin below
         # that single trajectory keeps the feasible set from collapsing onto it (OSQP cannot
         # converge on a degenerate set)
         lo[self._r_spd] = np.minimum(0.0, v_hi - p.standstill_speed_margin_mps) - v0
         self._bounds_relaxed = True
+        return v_cap
+
+    def _lead_path(self, lead: LeadState, v0: float) -> tuple[np.ndarray, np.ndarray]:
+        """The lead's predicted position relative to cruising at v0, ``sL_k - v0 t_k`` [m]
+        (k = 1..N), and the relative-speed gradient term of q (``-2 w_rel (vL_k - v0)``)."""
+        t = self._t_k
+        vl0 = max(lead.speed_mps, 0.0)
+        al = min(lead.accel_mps2, 0.0)
+        if al < -1e-9:
+            # braking: constant deceleration until it stops
+            tc = np.minimum(t, vl0 / -al)
+            rel = lead.gap_m + tc * (vl0 + 0.5 * al * tc) - v0 * t
+            return rel, self._q_rel_v * (vl0 + al * tc - v0)
+        rel = t * (vl0 - v0)
+        rel += lead.gap_m
+        return rel, (vl0 - v0) * self._q_rel_v
+
+    def _fill_lead_terms(self, lead: LeadState, v0: float) -> np.ndarray:
+        """Writes this tick's lead-dependent data (q of s~_k and v~_k, the safe-gap rows'
+        upper bounds) and returns the lead's relative path ``sL_k - v0 t_k``.
+
+        The gradient of ``w_gap (c_k - s~_k - h v~_k)^2 + w_rel (v~_k - (vL_k - v0))^2``
+        (P holds the quadratic part) with ``c_k = rel_k - d0 - h v0``. For a lead at constant
+        speed everything is affine in (gap, vL - v0, v0, 1): one product with a precomputed
+        matrix instead of eight vector operations.
+        """
+        p = self.params
+        q = self._q
+        al = min(lead.accel_mps2, 0.0)
+        if al >= -1e-9:
+            vl0 = max(lead.speed_mps, 0.0)
+            z = self._lead_affine @ np.array((lead.gap_m, vl0 - v0, v0, 1.0))
+            n = self._n
+            q[1 : 2 * n + 2] = z[: 2 * n + 1]
+            self._up_gap[:] = z[2 * n + 1 : 3 * n + 1]
+            return z[3 * n + 1 :]
+        rel, dv_rel = self._lead_path(lead, v0)
+        np.subtract(rel, p.safe_standstill_gap_m + v0 * p.safe_time_gap_s, out=self._up_gap)
+        c = rel - (p.standstill_gap_m + v0 * p.time_gap_s)
+        np.multiply(self._q_gap_s, c, out=q[self._sl_s])
+        qv = q[self._sl_v]
+        np.multiply(self._q_gap_v, c, out=qv)
+        qv += dv_rel
+        return rel
+
+    def _gap_rows_inactive(self, up_gap: np.ndarray, v0: float, a0: float, v_cap: float) -> bool:
+        """True when no trajectory the hard limits allow can reach the safe-gap constraint.
+
+        In deviation coordinates the rows read ``s~_k + h_s v~_k - eps_k <= g_k``
+        (``up_gap``, k = 1..N). Every feasible plan has ``v~_k <= b(t_k) = min(dv, A t_k)``
+        (the speed cap ``dv = v_cap - v0``; the acceleration never exceeds
+        ``A = max(a_max, a0)``, and the trapezoidal speed update then gives ``A t_k``), hence
+        ``s~_k <= F(t_k) + A dt t_k / 2`` with ``F`` the integral of ``b`` (left sums of a
+        non-decreasing function stay below its integral; the second term is the acceleration
+        part of the exact position update). ``G(t) = g(t) - F(t) - A dt t / 2 - h_s b(t)`` is
+        concave on each side of the knee ``t* = dv / A`` (g is linear, or concave for a
+        braking lead; F is convex, b linear on either side), so its minimum over the grid is at
+        the ends of the two pieces: a handful of scalar checks. When they all keep
+        ``_REDUCED_GAP_MARGIN_M`` the rows cannot bind, the slacks are 0 at the optimum, and
+        the QP without rows and slacks has the same solution. A test compares the bound with
+        an LP over the QP's own constraints.
+        """
+        p = self.params
+        dt = p.dt_s
+        n = self._n
+        acc = max(p.accel_max_mps2, a0)
+        dv = v_cap - v0
+        half_dt_acc = 0.5 * dt * acc
+        hs = p.safe_time_gap_s
+        t_knee = dv / acc
+        j = int(t_knee / dt)
+        for k in (1, j - 1, j, j + 1, j + 2, n):
+            if not 1 <= k <= n:
+                continue
+            t = k * dt
+            if t <= t_knee:
+                bound = (0.5 * t + half_dt_acc / acc + hs) * acc * t
+            else:
+                bound = dv * (t - 0.5 * t_knee + hs) + half_dt_acc * t
+            if up_gap.item(k - 1) - bound < _REDUCED_GAP_MARGIN_M:
+                return False
+        return True
 
     def reset(self) -> None:
         """Forget the warm start and the emergency latch (e.g. after a disengagement)."""
-        self._solver.warm_start(x=self._zeros_x, y=self._zeros_y)
+        for slot in (self._full, self._reduced):
+            slot.solver.warm_start(x=self._zeros_x[: slot.nz], y=self._zeros_y[: slot.m])
         self._have_good = False
         self._in_emergency = False
         self._last_cmd = 0.0
@@ -683,72 +849,59 @@ class AccController:
         q = self._q
         lo = self._l
         up = self._u
-        lo[1] = up[1] = 0.0  # speed deviation from v0
         lo[2] = up[2] = a0
-        self._set_state_bounds(v0, a0, v_set)
-        t = self._t_k
+        v_cap = self._set_state_bounds(v0, a0, v_set)
         rel = None
+        slot = self._reduced if self._reduce else self._full
         if lead is not None:
-            # the lead's predicted position relative to cruising at v0: sL_k - v0 t_k
-            vl0 = max(lead.speed_mps, 0.0)
-            al = min(lead.accel_mps2, 0.0)
-            if al < -1e-9:
-                tc = np.minimum(t, vl0 / -al)
-                rel = lead.gap_m + tc * (vl0 + 0.5 * al * tc) - v0 * t
-                dv_rel = self._q_rel_v * (vl0 + al * tc - v0)
-            else:
-                rel = t * (vl0 - v0)
-                rel += lead.gap_m
-                dv_rel = (vl0 - v0) * self._q_rel_v
-            np.subtract(rel, p.safe_standstill_gap_m + v0 * p.safe_time_gap_s, out=up[self._r_gap])
-            c = rel - (p.standstill_gap_m + v0 * p.time_gap_s)
-            # gradient of w_gap (c - s~ - h v~)^2 + w_rel (v~ - (vL - v0))^2 (P holds the rest)
-            np.multiply(self._q_gap_s, c, out=q[self._sl_s])
-            qv = q[self._sl_v]
-            np.multiply(self._q_gap_v, c, out=qv)
-            qv += dv_rel
+            rel = self._fill_lead_terms(lead, v0)
+            up_gap = self._up_gap
+            if self._reduce and not self._gap_rows_inactive(up_gap, v0, a0, v_cap):
+                slot = self._full
         else:
-            up[self._r_gap] = OSQP_INFTY
             q[self._sl_s] = 0.0
             q[self._sl_v] = self._q_set_v * (v_set - v0)
-
-        solver = self._solver
-        if mode is not self._mode:
+            if not self._reduce:
+                up[self._r_gap] = OSQP_INFTY
+        solver = slot.solver
+        if slot is not self._slot:
+            self._switch_to(slot)
+        if mode is not slot.mode:
             # same sparsity, new values: OSQP refactors once; rare (lead appears/disappears)
-            solver.update_P_values(self._P_follow if mode is AccMode.FOLLOW else self._P_cruise)
-            self._mode = mode
+            solver.update_P_values(slot.P_follow if mode is AccMode.FOLLOW else slot.P_cruise)
+            slot.mode = mode
         if max_iter is None:
             max_iter = p.max_iter
-        if max_iter != self._max_iter:
+        if max_iter != slot.max_iter:
             solver.update_settings(max_iter=int(max_iter))
-            self._max_iter = int(max_iter)
+            slot.max_iter = int(max_iter)
         if not self._warm:
-            solver.warm_start(x=self._zeros_x, y=self._zeros_y)
+            solver.warm_start(x=self._zeros_x[: slot.nz], y=self._zeros_y[: slot.m])
         elif self._have_good and p.shift_warm_start:
             x_ws, y_ws = self._shifted(v0)
-            solver.warm_start(x=x_ws, y=y_ws)
-        solver.update_vectors(q, lo, up)
-        sol = solver.solve(want_dual=p.shift_warm_start)
-        status = _OSQP_STATUS.get(sol.status_val, AccStatus.SOLVER_ERROR)
-        x = sol.x
-        if status is AccStatus.SOLVED and not math.isfinite(sol.objective + x[self._sl_a.start]):
+            solver.warm_start(x=x_ws[: slot.nz], y=y_ws[: slot.m])
+        solver.update_vectors(slot.q, slot.l, slot.u)
+        status_val, iterations, objective, x = solver.solve_raw()
+        status = _OSQP_STATUS.get(status_val, AccStatus.SOLVER_ERROR)
+        accel = x[self._sl_a.start]  # a_1: the acceleration the first step ends with
+        if status is AccStatus.SOLVED and not math.isfinite(objective + accel):
             status = AccStatus.NONFINITE_SOLUTION
         if status is not AccStatus.SOLVED:
             # the iterate of a failed solve is no warm start: restart cold next tick
             self._have_good = False
-            solver.warm_start(x=self._zeros_x, y=self._zeros_y)
-            return self._fallback(v0, a0, lead, status, sol.iterations, t0, mode)
+            solver.warm_start(x=self._zeros_x[: slot.nz], y=self._zeros_y[: slot.m])
+            return self._fallback(v0, a0, lead, status, iterations, t0, mode)
         self._last_x = x
-        self._last_y = sol.y
         self._last_v0 = v0
         self._have_good = True
+        if p.shift_warm_start:
+            self._last_y = solver.dual()
         # the first planned acceleration, clamped to this tick's hard bounds: OSQP meets them
         # only to its tolerance, and the command itself must respect the limits exactly
-        accel = float(x[self._sl_a.start])
-        k0 = self._r_acc.start
-        a_min_k = max(self._l[k0], a0 - self._jb_now * p.dt_s)
-        a_max_k = min(self._u[k0], a0 + p.jerk_max_mps3 * p.dt_s)
-        accel = min(max(accel, a_min_k), max(a_max_k, a_min_k))
+        dt = p.dt_s
+        a_min_k = max(self._acc_lo1, a0 - self._jb_now * dt)
+        a_max_k = min(self._acc_hi1, a0 + p.jerk_max_mps3 * dt)
+        accel = min(max(float(accel), a_min_k), max(a_max_k, a_min_k))
         source = AccSource.QP if mode is AccMode.FOLLOW else AccSource.CRUISE
         b_req = 0.0
         ttc = math.inf
@@ -761,27 +914,45 @@ class AccController:
         if v0 <= 0.0 and accel < 0.0 and a0 >= 0.0:
             accel = 0.0  # at standstill: hold, never plan to roll backwards
         self._last_cmd = accel
-        return AccResult(
-            accel_cmd_mps2=accel,
-            status=status,
-            source=source,
-            mode=mode,
-            iterations=sol.iterations,
-            solve_time_s=time.perf_counter() - t0,
-            required_decel_mps2=b_req,
-            time_to_collision_s=ttc,
-            plan_x=x,
-            plan_v0_mps=v0,
-            plan_gap0_m=lead.gap_m if lead is not None else None,
-            plan_lead_rel_m=rel,
+        return _new_result(
+            accel,
+            status,
+            source,
+            mode,
+            iterations,
+            time.perf_counter() - t0,
+            b_req,
+            ttc,
+            x,
+            v0,
+            lead.gap_m if lead is not None else None,
+            rel,
+            self._n,
         )
 
+    def _switch_to(self, slot: _QpSlot) -> None:
+        """Make ``slot`` the active problem; it is warm-started from the other problem's last
+        solution (the slack variables and the gap/slack duals are 0 when they come from the
+        reduced problem, and dropped when going to it)."""
+        prev = self._slot
+        self._slot = slot
+        if not (self._warm and self._have_good):
+            slot.solver.warm_start(x=self._zeros_x[: slot.nz], y=self._zeros_y[: slot.m])
+            return
+        x = np.zeros(self._nz)
+        x[: prev.nz] = self._last_x[: prev.nz]
+        y = np.zeros(self._m)
+        y[: prev.m] = prev.solver.dual()[: prev.m]
+        slot.solver.warm_start(x=x[: slot.nz], y=y[: slot.m])
+
     def _shifted(self, v0: float) -> tuple[np.ndarray, np.ndarray]:
-        """The previous primal/dual solution shifted one step (the last step repeated), the
-        deviation coordinates re-based on the new speed ``v0``."""
+        """The previous primal/dual solution (padded to the full problem's size) shifted one
+        step (the last step repeated), the deviation coordinates re-based on the new speed
+        ``v0``."""
         n = self._n
         n1 = n + 1
-        x_old = self._last_x
+        x_old = np.zeros(self._nz)
+        x_old[: self._last_x.size] = self._last_x
         x = np.empty_like(x_old)
         t = self._t_all
         # absolute displacement and speed of the old plan, one step on
@@ -795,7 +966,8 @@ class AccController:
         for lo, hi in ((2 * n1, 3 * n1), (3 * n1, 3 * n1 + n), (3 * n1 + n, 3 * n1 + 2 * n)):
             x[lo : hi - 1] = x_old[lo + 1 : hi]
             x[hi - 1] = x_old[hi - 1]
-        y_old = self._last_y
+        y_old = np.zeros(self._m)
+        y_old[: self._last_y.size] = self._last_y
         y = np.empty_like(y_old)
         y[0:3] = y_old[0:3]
         d0, d1 = self._row_dyn, self._row_acc
@@ -858,7 +1030,7 @@ class AccController:
             accel_cmd_mps2=accel,
             status=status,
             source=source,
-            mode=mode if mode is not None else self._mode,
+            mode=mode if mode is not None else self._slot.mode,
             iterations=iterations,
             solve_time_s=time.perf_counter() - t0,
             required_decel_mps2=b_req,
