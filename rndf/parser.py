@@ -188,7 +188,7 @@ class _Base:
 
     def wid(self, line: int, tok: str) -> WaypointId:
         parts = tok.split(".")
-        if (len(parts) == 3 and tok.isascii() and tok.replace(".", "").isdigit()
+        if (len(parts) == 3 and tok.isascii() and all(p.isdigit() for p in parts)
                 and max(map(len, parts)) <= _MAX_DIGITS):
             w = _new_tuple(WaypointId, (int(parts[0]), int(parts[1]), int(parts[2])))
             if w.a > 0 and w.c > 0:

@@ -42,6 +42,10 @@ RNDF_CASES = [
     ("huge_count", [("set", 10, "num_waypoints\t" + "9" * 5000)], False,
      r":10: malformed num_waypoints '9999"),
     ("zero_wp_index", [("set", 17, "1.1.0\t38\t-77")], False, r":17: malformed waypoint id '1.1.0'"),
+    # an empty part (found by the mutation test: an exit target '4.2.' used to raise a bare
+    # ValueError from int(''))
+    ("empty_wp_index", [("set", 17, "1.1.\t38\t-77")], False, r":17: malformed waypoint id '1\.1\.'"),
+    ("empty_wp_lane", [("set", 17, "1..1\t38\t-77")], False, r":17: malformed waypoint id '1\.\.1'"),
     ("wp_of_other_lane", [("set", 17, "1.2.1\t38\t-77")], False,
      r":17: waypoint 1.2.1 does not belong to 1.1"),
     ("missing_end_lane", [("del", 20)], False, r":20: missing 'end_lane' for lane 1.1 \(opened at line 9\)"),
