@@ -80,6 +80,13 @@ class QpSolver:
     def warm_start(self, x: np.ndarray, y: np.ndarray) -> None:
         self._osqp.warm_start(x=x, y=y)
 
+    def warm_start_dual(self, y: np.ndarray) -> None:
+        """Replace the dual iterate only; OSQP keeps its primal iterate."""
+        if self._core is not None:
+            self._core.warm_start(None, y)
+        else:
+            self._osqp.warm_start(y=y)
+
     def solve_raw(self) -> tuple[int, int, float, np.ndarray]:
         """Solve; (status value, iterations, objective, primal solution), no dual copy: the
         per-tick path (a tuple, not a dataclass; :meth:`dual` reads y when it is needed)."""
@@ -92,9 +99,9 @@ class QpSolver:
         return sol.status_val, sol.iterations, sol.objective, sol.x
 
     def dual(self) -> np.ndarray:
-        """The dual solution of the last solve (a copy)."""
+        """The dual solution of the last solve (a copy: the bound object returns a new array)."""
         if self._core is not None:
-            return np.array(self._core.solution.y)
+            return self._core.solution.y
         return self._fallback_y.copy()
 
     def solve(self, want_dual: bool = True) -> QpSolution:

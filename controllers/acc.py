@@ -55,6 +55,7 @@ TIME_GAP_RANGE_S = (0.8, 2.2)  # ISO 15622 selectable time-gap range
 # clearance [m] the reduced QP (no safe-gap rows) needs between the farthest any feasible plan
 # can reach and the safe gap; covers OSQP's tolerance on the bounds (a few cm at most)
 _REDUCED_GAP_MARGIN_M = 1.0
+_WARM_START_SHIFTS = ("dual", "none", "primal_dual")
 
 
 class AccStatus(enum.Enum):
@@ -138,10 +139,13 @@ class AccParams:
     reduce_inactive_gap_rows: solve the QP without the safe-gap rows and their slacks on ticks
         where no plan the hard limits allow can come near the safe gap (then both QPs have the
         same solution; see ``AccController._gap_rows_inactive``). False: always the full QP.
-    shift_warm_start: warm-start from the previous primal and dual solution shifted one step
-        (default False: OSQP's own warm start from the unshifted previous solution; measured,
-        the shift saves ~10 % of the iterations on the benchmark scenario, costs ~13 % more on
-        the braking test, and its numpy glue costs more time than it saves).
+    warm_start_shift: what the warm start moves one step along the horizon. ``"dual"``
+        (default): OSQP keeps its primal iterate and the multipliers are shifted (the active
+        jerk and acceleration limits move one step per tick, so do their multipliers);
+        ``"none"``: OSQP's own warm start from the unshifted previous solution;
+        ``"primal_dual"``: both shifted, the deviation coordinates re-based on the new speed.
+        Measured on the ``acc_qp`` scenario (interleaved): none 13.5 mean / 65 p99
+        iterations, dual 12.6 / 30, primal_dual 15.1 / 35 (see docs/controllers.md).
     """
 
     horizon_steps: int = 30
@@ -175,7 +179,7 @@ class AccParams:
     terminal_weight: float = 5.0
     max_iter: int = 1000
     warm_start: bool = True
-    shift_warm_start: bool = False
+    warm_start_shift: str = "dual"
     reduce_inactive_gap_rows: bool = True
     osqp_rho: float = 3.0
     eps_abs: float = 2.0e-3
@@ -218,6 +222,11 @@ class AccParams:
             raise ValueError(
                 f"AccParams.standstill_gap_m = {self.standstill_gap_m} must be >= "
                 f"safe_standstill_gap_m = {self.safe_standstill_gap_m}"
+            )
+        if self.warm_start_shift not in _WARM_START_SHIFTS:
+            raise ValueError(
+                f"AccParams.warm_start_shift = {self.warm_start_shift!r} must be one of "
+                f"{', '.join(map(repr, _WARM_START_SHIFTS))}"
             )
         if self.max_iter < 1:
             raise ValueError(f"AccParams.max_iter = {self.max_iter} must be >= 1")
@@ -444,7 +453,6 @@ class AccController:
         self._reduce = p.reduce_inactive_gap_rows
         self._have_good = False
         self._last_x = np.zeros(self._nz)
-        self._last_y = np.zeros(self._m)
         self._last_v0 = 0.0
         self._in_emergency = False
         self._last_cmd = 0.0
@@ -624,6 +632,20 @@ class AccController:
         )
         self._zeros_x = np.zeros(self._nz)
         self._zeros_y = np.zeros(self._m)
+        # the multipliers of the gap and slack rows while the gap rows are inactive: 0 on the
+        # gap rows, and on the rows eps_k >= 0 (at their bound) the value that cancels the
+        # linear slack cost: the warm start when the full problem takes over from the reduced
+        self._y_inactive_gap = np.zeros(self._m)
+        self._y_inactive_gap[self._row_eps :] = -p.slack_weight_linear
+        # y[_dual_shift] moves every row's multiplier one step along the horizon (the last
+        # step's repeated; the initial-state rows stay); a prefix serves the reduced problem
+        shift = np.arange(self._m)
+        d0, d1 = self._row_dyn, self._row_acc
+        shift[d0 : d1 - 3] += 3
+        for lo in (self._row_acc, self._row_spd, self._row_jerk, self._row_gap, self._row_eps):
+            shift[lo : lo + n - 1] += 1
+        self._dual_shift = shift
+        self._last_y = np.zeros(self._m)
         self._horizon_s = p.dt_s * n
         self._bounds_relaxed = True  # forces the first fill
         self._acc_lo1 = p.accel_min_mps2  # the first step's acceleration bounds (floats)
@@ -771,8 +793,10 @@ class AccController:
         half_dt_acc = 0.5 * dt * acc
         hs = p.safe_time_gap_s
         t_knee = dv / acc
-        j = int(t_knee / dt)
-        for k in (1, j - 1, j, j + 1, j + 2, n):
+        # the grid points on either side of the knee: t_j <= t_knee < t_(j+1), or, should the
+        # division round t_j just above the knee, t_(j-1) <= t_knee < t_j
+        j = int(t_knee / dt + 1e-9)
+        for k in (1, j - 1, j, j + 1, n):
             if not 1 <= k <= n:
                 continue
             t = k * dt
@@ -864,7 +888,8 @@ class AccController:
             if not self._reduce:
                 up[self._r_gap] = OSQP_INFTY
         solver = slot.solver
-        if slot is not self._slot:
+        switched = slot is not self._slot
+        if switched:
             self._switch_to(slot)
         if mode is not slot.mode:
             # same sparsity, new values: OSQP refactors once; rare (lead appears/disappears)
@@ -875,11 +900,15 @@ class AccController:
         if max_iter != slot.max_iter:
             solver.update_settings(max_iter=int(max_iter))
             slot.max_iter = int(max_iter)
+        shift = p.warm_start_shift
         if not self._warm:
             solver.warm_start(x=self._zeros_x[: slot.nz], y=self._zeros_y[: slot.m])
-        elif self._have_good and p.shift_warm_start:
-            x_ws, y_ws = self._shifted(v0)
-            solver.warm_start(x=x_ws[: slot.nz], y=y_ws[: slot.m])
+        elif self._have_good and not switched:
+            if shift == "dual":
+                solver.warm_start_dual(self._last_y[self._dual_shift[: slot.m]])
+            elif shift == "primal_dual":
+                x_ws, y_ws = self._shifted(v0)
+                solver.warm_start(x=x_ws[: slot.nz], y=y_ws[: slot.m])
         solver.update_vectors(slot.q, slot.l, slot.u)
         status_val, iterations, objective, x = solver.solve_raw()
         status = _OSQP_STATUS.get(status_val, AccStatus.SOLVER_ERROR)
@@ -894,7 +923,7 @@ class AccController:
         self._last_x = x
         self._last_v0 = v0
         self._have_good = True
-        if p.shift_warm_start:
+        if shift != "none":
             self._last_y = solver.dual()
         # the first planned acceleration, clamped to this tick's hard bounds: OSQP meets them
         # only to its tolerance, and the command itself must respect the limits exactly
@@ -941,8 +970,10 @@ class AccController:
             return
         x = np.zeros(self._nz)
         x[: prev.nz] = self._last_x[: prev.nz]
-        y = np.zeros(self._m)
+        y = self._y_inactive_gap.copy()
         y[: prev.m] = prev.solver.dual()[: prev.m]
+        if self.params.warm_start_shift == "dual":
+            y = y[self._dual_shift]
         slot.solver.warm_start(x=x[: slot.nz], y=y[: slot.m])
 
     def _shifted(self, v0: float) -> tuple[np.ndarray, np.ndarray]:

@@ -377,13 +377,38 @@ def test_any_finite_state_gives_a_finite_bounded_reported_command(
         assert r.status is AccStatus.SOLVED
 
 
-def test_shifted_warm_start_gives_the_same_commands() -> None:
+@pytest.mark.parametrize("shift", ["none", "primal_dual"])
+def test_every_warm_start_shift_gives_the_same_commands(shift: str) -> None:
+    """The warm start changes the iterations, never the answer (to solver tolerance); the
+    default shifts the multipliers, the others are OSQP's plain warm start and the full
+    primal-dual shift."""
     kwargs = dict(ego_v0=25.0, lead_v0=25.0, gap0=40.0, lead_accel=-3.0, duration_s=15.0)
-    plain = simulate(AccParams(), **kwargs)
-    shifted = simulate(AccParams(shift_warm_start=True), **kwargs)
-    assert np.allclose(plain.cmd_mps2, shifted.cmd_mps2, atol=0.05)
-    assert all(r.status.success for r in shifted.results)
-    # (iterations: not better than OSQP's unshifted warm start here, hence the default)
+    default = simulate(AccParams(), **kwargs)
+    other = simulate(AccParams(warm_start_shift=shift), **kwargs)
+    assert np.allclose(default.cmd_mps2, other.cmd_mps2, atol=0.05)
+    assert all(r.status.success for r in other.results)
+
+
+def test_unknown_warm_start_shift_is_rejected_naming_the_field() -> None:
+    with pytest.raises(ValueError, match=r"warm_start_shift = 'shifted' must be one of"):
+        AccParams(warm_start_shift="shifted")
+
+
+def test_dual_shift_moves_every_block_one_step() -> None:
+    """y[_dual_shift]: stage k takes stage k+1's multiplier in every block, the last stage
+    keeps its own, the initial-state rows stay."""
+    ctrl = AccController(AccParams())
+    n = ctrl._n
+    y = np.arange(ctrl._m, dtype=float)
+    s = y[ctrl._dual_shift]
+    assert np.array_equal(s[:3], y[:3])
+    d0, d1 = ctrl._row_dyn, ctrl._row_acc
+    assert np.array_equal(s[d0 : d1 - 3], y[d0 + 3 : d1])
+    assert np.array_equal(s[d1 - 3 : d1], y[d1 - 3 : d1])
+    for lo in (ctrl._row_acc, ctrl._row_spd, ctrl._row_jerk, ctrl._row_gap, ctrl._row_eps):
+        assert np.array_equal(s[lo : lo + n - 1], y[lo + 1 : lo + n])
+        assert s[lo + n - 1] == y[lo + n - 1]
+    assert np.all(ctrl._dual_shift[: ctrl._row_gap] < ctrl._row_gap)  # a prefix serves
 
 
 def test_time_to_collision_triggers_and_is_reported() -> None:
