@@ -395,7 +395,10 @@ class _QpSlot:
     values (the dropped slack columns are the last ones of P).
     """
 
-    __slots__ = ("solver", "nz", "m", "q", "l", "u", "P_follow", "P_cruise", "mode", "max_iter")
+    __slots__ = (
+        "solver", "nz", "m", "q", "l", "u", "P_follow", "P_cruise", "mode", "max_iter",
+        "dual_shift",
+    )
 
     def __init__(self, ctrl: AccController, nz: int, m: int, settings: dict[str, object]) -> None:
         self.nz = nz
@@ -413,6 +416,7 @@ class _QpSlot:
         self.P_follow = ctrl._P_follow[:nnz]
         self.P_cruise = ctrl._P_cruise[:nnz]
         self.mode = AccMode.FOLLOW
+        self.dual_shift = ctrl._dual_shift[:m]
         self.max_iter = int(settings["max_iter"])  # type: ignore[call-overload]
         self.solver = QpSolver(
             P, np.zeros(nz), ctrl._A[:m, :nz].tocsc(), self.l, self.u, **settings
@@ -754,7 +758,7 @@ class AccController:
         al = min(lead.accel_mps2, 0.0)
         if al >= -1e-9:
             vl0 = max(lead.speed_mps, 0.0)
-            z = self._lead_affine @ np.array((lead.gap_m, vl0 - v0, v0, 1.0))
+            z = np.dot(self._lead_affine, np.array((lead.gap_m, vl0 - v0, v0, 1.0)))
             n = self._n
             q[1 : 2 * n + 2] = z[: 2 * n + 1]
             self._up_gap[:] = z[2 * n + 1 : 3 * n + 1]
@@ -905,7 +909,7 @@ class AccController:
             solver.warm_start(x=self._zeros_x[: slot.nz], y=self._zeros_y[: slot.m])
         elif self._have_good and not switched:
             if shift == "dual":
-                solver.warm_start_dual(self._last_y[self._dual_shift[: slot.m]])
+                solver.warm_start_dual(self._last_y[slot.dual_shift])
             elif shift == "primal_dual":
                 x_ws, y_ws = self._shifted(v0)
                 solver.warm_start(x=x_ws[: slot.nz], y=y_ws[: slot.m])
