@@ -78,7 +78,10 @@ class QpSolver:
         self._osqp.update_settings(**settings)
 
     def warm_start(self, x: np.ndarray, y: np.ndarray) -> None:
-        self._osqp.warm_start(x=x, y=y)
+        if self._core is not None:
+            self._core.warm_start(x, y)
+        else:
+            self._osqp.warm_start(x=x, y=y)
 
     def warm_start_dual(self, y: np.ndarray) -> None:
         """Replace the dual iterate only; OSQP keeps its primal iterate."""

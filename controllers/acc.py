@@ -55,7 +55,7 @@ TIME_GAP_RANGE_S = (0.8, 2.2)  # ISO 15622 selectable time-gap range
 # clearance [m] the reduced QP (no safe-gap rows) needs between the farthest any feasible plan
 # can reach and the safe gap; covers OSQP's tolerance on the bounds (a few cm at most)
 _REDUCED_GAP_MARGIN_M = 1.0
-_WARM_START_SHIFTS = ("dual", "none", "primal_dual")
+_WARM_START_SHIFTS = ("dual", "inputs", "none", "primal_dual")
 
 
 class AccStatus(enum.Enum):
@@ -139,13 +139,16 @@ class AccParams:
     reduce_inactive_gap_rows: solve the QP without the safe-gap rows and their slacks on ticks
         where no plan the hard limits allow can come near the safe gap (then both QPs have the
         same solution; see ``AccController._gap_rows_inactive``). False: always the full QP.
-    warm_start_shift: what the warm start moves one step along the horizon. ``"dual"``
-        (default): OSQP keeps its primal iterate and the multipliers are shifted (the active
-        jerk and acceleration limits move one step per tick, so do their multipliers);
+    warm_start_shift: what the warm start moves one step along the horizon.
+        ``"inputs"`` (default): the primal iterate is the last plan's jerks (and slacks)
+        shifted one step, the states re-simulated from the measured state (so the dynamics
+        rows hold exactly), and the multipliers shifted one step (the active jerk and
+        acceleration limits move one step per tick, so do their multipliers);
+        ``"dual"``: OSQP keeps its own primal iterate, the multipliers shifted;
         ``"none"``: OSQP's own warm start from the unshifted previous solution;
-        ``"primal_dual"``: both shifted, the deviation coordinates re-based on the new speed.
-        Measured on the ``acc_qp`` scenario (interleaved): none 13.5 mean / 65 p99
-        iterations, dual 12.6 / 30, primal_dual 15.1 / 35 (see docs/controllers.md).
+        ``"primal_dual"``: the whole solution shifted, positions re-based on the new speed.
+        Measured on the ``acc_qp`` scenario: mean iterations inputs 9.9, dual 12.7, none 14.0,
+        primal_dual 15.1 (see docs/controllers.md).
     """
 
     horizon_steps: int = 30
@@ -179,7 +182,7 @@ class AccParams:
     terminal_weight: float = 5.0
     max_iter: int = 1000
     warm_start: bool = True
-    warm_start_shift: str = "dual"
+    warm_start_shift: str = "inputs"
     reduce_inactive_gap_rows: bool = True
     osqp_rho: float = 3.0
     eps_abs: float = 2.0e-3
@@ -649,6 +652,28 @@ class AccController:
         for lo in (self._row_acc, self._row_spd, self._row_jerk, self._row_gap, self._row_eps):
             shift[lo : lo + n - 1] += 1
         self._dual_shift = shift
+        # x = _resim (a0, u_0..u_(N-1)): the plan from the measured state (s~_0 = v~_0 = 0,
+        # a_0 = a0) under the jerks u by the exact triple integrator, slacks 0 ("inputs" warm
+        # start); _u_shift_idx picks the last plan's jerks one step on (the last one held)
+        dt = p.dt_s
+        step_a = np.array([[1.0, dt, 0.5 * dt * dt], [0.0, 1.0, dt], [0.0, 0.0, 1.0]])
+        step_b = np.array([dt**3 / 6.0, 0.5 * dt * dt, dt])
+        resim = np.zeros((self._nz, n + 1))
+        phi = np.eye(3)
+        gam = np.zeros((3, n))
+        for k in range(n + 1):
+            for i, block in enumerate((self._i_s, self._i_v, self._i_a)):
+                resim[block[k], 0] = phi[i, 2]  # only a0 is non-zero in the initial state
+                resim[block[k], 1:] = gam[i]
+            if k < n:
+                phi = step_a @ phi
+                gam = step_a @ gam
+                gam[:, k] += step_b
+        resim[self._i_u, 1 + np.arange(n)] = 1.0
+        self._resim = resim
+        self._resim_theta = np.zeros(n + 1)
+        self._u_shift_idx = np.minimum(self._i_u + 1, self._i_u[-1])
+        self._e_shift_idx = np.minimum(self._i_e + 1, self._i_e[-1])
         self._last_y = np.zeros(self._m)
         self._horizon_s = p.dt_s * n
         self._bounds_relaxed = True  # forces the first fill
@@ -910,6 +935,16 @@ class AccController:
         elif self._have_good and not switched:
             if shift == "dual":
                 solver.warm_start_dual(self._last_y[slot.dual_shift])
+            elif shift == "inputs":
+                theta = self._resim_theta
+                theta[0] = a0
+                np.take(self._last_x, self._u_shift_idx, out=theta[1:])
+                x_ws = np.dot(self._resim[: slot.nz], theta)
+                if slot.nz > self._nz_reduced:
+                    # the slacks one step on (zeros in the resimulation would restart an
+                    # active slack from nothing: 25-55 iterations after a cut-in)
+                    np.take(self._last_x, self._e_shift_idx, out=x_ws[self._nz_reduced :])
+                solver.warm_start(x_ws, self._last_y[slot.dual_shift])
             elif shift == "primal_dual":
                 x_ws, y_ws = self._shifted(v0)
                 solver.warm_start(x=x_ws[: slot.nz], y=y_ws[: slot.m])

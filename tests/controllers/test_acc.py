@@ -377,11 +377,11 @@ def test_any_finite_state_gives_a_finite_bounded_reported_command(
         assert r.status is AccStatus.SOLVED
 
 
-@pytest.mark.parametrize("shift", ["none", "primal_dual"])
+@pytest.mark.parametrize("shift", ["dual", "none", "primal_dual"])
 def test_every_warm_start_shift_gives_the_same_commands(shift: str) -> None:
-    """The warm start changes the iterations, never the answer (to solver tolerance); the
-    default shifts the multipliers, the others are OSQP's plain warm start and the full
-    primal-dual shift."""
+    """The warm start changes the iterations, never the answer (to solver tolerance): the
+    default (shifted jerks, re-simulated states, shifted multipliers) against the shifted
+    multipliers alone, OSQP's plain warm start and the shifted whole solution."""
     kwargs = dict(ego_v0=25.0, lead_v0=25.0, gap0=40.0, lead_accel=-3.0, duration_s=15.0)
     default = simulate(AccParams(), **kwargs)
     other = simulate(AccParams(warm_start_shift=shift), **kwargs)
@@ -392,6 +392,29 @@ def test_every_warm_start_shift_gives_the_same_commands(shift: str) -> None:
 def test_unknown_warm_start_shift_is_rejected_naming_the_field() -> None:
     with pytest.raises(ValueError, match=r"warm_start_shift = 'shifted' must be one of"):
         AccParams(warm_start_shift="shifted")
+
+
+@settings(max_examples=30, deadline=None)
+@given(
+    a0=st.floats(-6.0, 3.0),
+    jerks=st.lists(st.floats(-5.0, 5.0), min_size=30, max_size=30),
+)
+def test_resimulated_warm_start_satisfies_the_dynamics_rows(a0: float, jerks: list) -> None:
+    """x = _resim (a0, u): the initial-state and dynamics rows of A hold exactly (the rows
+    are the reference), the jerks are copied, the slacks are 0."""
+    ctrl = AccController(AccParams())
+    theta = np.array([a0, *jerks])
+    x = ctrl._resim @ theta
+    rows = slice(0, ctrl._row_acc)
+    residual = ctrl._A[rows] @ x
+    expected = np.zeros(ctrl._row_acc)
+    expected[2] = a0  # a_0 = a0; every other row is an equality to 0
+    assert np.allclose(residual, expected, atol=1e-12)
+    assert np.array_equal(x[ctrl._i_u], theta[1:])
+    assert np.all(x[ctrl._i_e] == 0.0)
+    # the shift picks u_1..u_(N-1) and holds the last
+    assert np.array_equal(ctrl._u_shift_idx[:-1], ctrl._i_u[1:])
+    assert ctrl._u_shift_idx[-1] == ctrl._i_u[-1]
 
 
 def test_dual_shift_moves_every_block_one_step() -> None:
