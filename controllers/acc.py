@@ -135,6 +135,10 @@ class AccParams:
     max_iter, osqp_rho, eps_abs, eps_rel: OSQP settings (eps 2e-3: the plan's accelerations
         are then accurate to a few mm/s^2, far below what a 0.1 s tick can actuate; measured,
         12 % fewer iterations and a 30 % lower iteration p99 than 1e-3 on the benchmark).
+    osqp_alpha: ADMM relaxation (OSQP's default 1.6). With the re-simulated warm start less
+        over-relaxation pays: on the ``acc_qp`` scenario 1.4 needs 6.4 warm iterations (mean,
+        79 % of the ticks done at the first check) against 9.9 at 1.6, and 15.7 cold against
+        22; commands stay within 0.006 m/s^2 of a 1e-7-tolerance solve.
     warm_start: reuse the previous solution (False: every solve starts cold, a baseline).
     reduce_inactive_gap_rows: solve the QP without the safe-gap rows and their slacks on ticks
         where no plan the hard limits allow can come near the safe gap (then both QPs have the
@@ -185,6 +189,7 @@ class AccParams:
     warm_start_shift: str = "inputs"
     reduce_inactive_gap_rows: bool = True
     osqp_rho: float = 3.0
+    osqp_alpha: float = 1.4
     eps_abs: float = 2.0e-3
     eps_rel: float = 2.0e-3
 
@@ -230,6 +235,10 @@ class AccParams:
             raise ValueError(
                 f"AccParams.warm_start_shift = {self.warm_start_shift!r} must be one of "
                 f"{', '.join(map(repr, _WARM_START_SHIFTS))}"
+            )
+        if not 0.0 < self.osqp_alpha < 2.0:
+            raise ValueError(
+                f"AccParams.osqp_alpha = {self.osqp_alpha} must be in (0, 2) (ADMM relaxation)"
             )
         if self.max_iter < 1:
             raise ValueError(f"AccParams.max_iter = {self.max_iter} must be >= 1")
@@ -449,6 +458,7 @@ class AccController:
             adaptive_rho=True,
             adaptive_rho_interval=10,
             rho=p.osqp_rho,
+            alpha=p.osqp_alpha,
         )
         # the full QP (safe-gap rows and their slacks) and the reduced one without them: the
         # slacks are the last variables and the gap/slack rows the last rows, so the reduced

@@ -389,6 +389,47 @@ def test_every_warm_start_shift_gives_the_same_commands(shift: str) -> None:
     assert all(r.status.success for r in other.results)
 
 
+@pytest.mark.parametrize("alpha", [0.0, 2.0, -1.0])
+def test_alpha_outside_the_admm_range_is_rejected_naming_the_field(alpha: float) -> None:
+    with pytest.raises(ValueError, match="osqp_alpha"):
+        AccParams(osqp_alpha=alpha)
+
+
+def test_commands_match_a_tight_solve_along_the_benchmark_scenario() -> None:
+    """The default settings (warm start, alpha, eps 2e-3) against the same controller solving
+    every tick to 1e-7 on the same states: a weaving, braking, vanishing and cutting-in lead."""
+    ctrl = AccController(AccParams())
+    tight = AccController(AccParams(eps_abs=1e-7, eps_rel=1e-7, max_iter=50000))
+    x, v, a, xl, vl = 0.0, 20.0, 0.0, 45.0, 20.0
+    errors = []
+    for k in range(700):
+        t = k * 0.1
+        if t < 30.0:
+            vl, al = 20.0 + 3.0 * math.sin(0.3 * t), 0.9 * math.cos(0.3 * t)
+        elif t < 34.0:
+            vl, al = max(vl - 0.3, 8.0), -3.0
+        elif t < 50.0:
+            vl, al = min(vl + 0.1, 18.0), 1.0
+        else:
+            vl, al = 15.0, 0.0
+        if k == 600:
+            xl = x + 25.0  # a cut-in at a short gap
+        lead = None if 500 <= k < 600 else LeadState(xl - x, vl, al)
+        r = ctrl.step(v, a, 25.0, lead)
+        rt = tight.step(v, a, 25.0, lead)
+        assert r.status is AccStatus.SOLVED and rt.status is AccStatus.SOLVED
+        errors.append(abs(r.accel_cmd_mps2 - rt.accel_cmd_mps2))
+        a = r.accel_cmd_mps2
+        x += v * 0.1 + 0.005 * a
+        v = max(v + a * 0.1, 0.0)
+        xl += vl * 0.1
+    errors = np.array(errors)
+    # measured: max 0.004-0.006, p99 0.0014 m/s^2; eps 0.1 (max 0.026) or OSQP's unshifted
+    # warm start (max 0.029, p99 0.009) fail this
+    assert errors.max() < 0.01
+    assert np.percentile(errors, 99) < 0.004
+
+
 def test_unknown_warm_start_shift_is_rejected_naming_the_field() -> None:
     with pytest.raises(ValueError, match=r"warm_start_shift = 'shifted' must be one of"):
         AccParams(warm_start_shift="shifted")
