@@ -681,12 +681,20 @@ class AccController:
                 gam[:, k] += step_b
         resim[self._i_u, 1 + np.arange(n)] = 1.0
         self._resim = resim
-        self._resim_theta = np.zeros(n + 1)
         self._u_shift_idx = np.minimum(self._i_u + 1, self._i_u[-1])
+        # the same with the shift folded in: x = _resim_u u_last + a0 _resim_a0 (u_last: the
+        # last plan's jerks, a contiguous slice, no gather)
+        shift_u = np.zeros((n, n))
+        shift_u[np.arange(n), self._u_shift_idx - self._i_u[0]] = 1.0
+        self._resim_u = np.ascontiguousarray(resim[:, 1:] @ shift_u)
+        self._resim_a0 = np.ascontiguousarray(resim[:, 0])
+        self._sl_u = slice(int(self._i_u[0]), int(self._i_u[-1]) + 1)
         self._e_shift_idx = np.minimum(self._i_e + 1, self._i_e[-1])
         self._last_y = np.zeros(self._m)
         self._horizon_s = p.dt_s * n
         self._bounds_relaxed = True  # forces the first fill
+        self._lo_jerk = self._l[self._r_jerk]  # a view
+        self._jb_now = math.nan  # forces the first fill
         self._acc_lo1 = p.accel_min_mps2  # the first step's acceleration bounds (floats)
         self._acc_hi1 = p.accel_max_mps2
         self._l[1] = self._u[1] = 0.0  # v~_0 = 0: deviation from the current speed
@@ -726,10 +734,12 @@ class AccController:
         p = self.params
         lo, up = self._l, self._u
         jb = self._braking_jerk(v0)
-        self._jb_now = jb
         # the jerk bound of the first step is the one applied; later steps use it too, which is
-        # conservative while braking (the limit grows as the speed falls)
-        lo[self._r_jerk] = -jb
+        # conservative while braking (the limit grows as the speed falls); constant above
+        # brake_jerk_speed_mps, so the fill is skipped while it does not change
+        if jb != self._jb_now:
+            self._lo_jerk.fill(-jb)
+            self._jb_now = jb
         ju = p.jerk_max_mps3
         relax = not (p.accel_min_mps2 <= a0 <= p.accel_max_mps2)
         # peak of the hardest-braking speed (it still rises while a > 0) and dip of the
@@ -832,6 +842,15 @@ class AccController:
         half_dt_acc = 0.5 * dt * acc
         hs = p.safe_time_gap_s
         t_knee = dv / acc
+        # the bound grows with t and g's minimum is at an end (g linear or concave): when the
+        # smaller end clears the bound at the horizon's end, every row does
+        t_end = n * dt
+        if t_end <= t_knee:
+            bound_end = (0.5 * t_end + half_dt_acc / acc + hs) * acc * t_end
+        else:
+            bound_end = dv * (t_end - 0.5 * t_knee + hs) + half_dt_acc * t_end
+        if min(up_gap.item(0), up_gap.item(n - 1)) - bound_end >= _REDUCED_GAP_MARGIN_M:
+            return True
         # the grid points on either side of the knee: t_j <= t_knee < t_(j+1), or, should the
         # division round t_j just above the knee, t_(j-1) <= t_knee < t_j
         j = int(t_knee / dt + 1e-9)
@@ -946,10 +965,8 @@ class AccController:
             if shift == "dual":
                 solver.warm_start_dual(self._last_y[slot.dual_shift])
             elif shift == "inputs":
-                theta = self._resim_theta
-                theta[0] = a0
-                np.take(self._last_x, self._u_shift_idx, out=theta[1:])
-                x_ws = np.dot(self._resim[: slot.nz], theta)
+                x_ws = np.dot(self._resim_u[: slot.nz], self._last_x[self._sl_u])
+                x_ws += a0 * self._resim_a0[: slot.nz]
                 if slot.nz > self._nz_reduced:
                     # the slacks one step on (zeros in the resimulation would restart an
                     # active slack from nothing: 25-55 iterations after a cut-in)

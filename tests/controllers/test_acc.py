@@ -456,6 +456,12 @@ def test_resimulated_warm_start_satisfies_the_dynamics_rows(a0: float, jerks: li
     # the shift picks u_1..u_(N-1) and holds the last
     assert np.array_equal(ctrl._u_shift_idx[:-1], ctrl._i_u[1:])
     assert ctrl._u_shift_idx[-1] == ctrl._i_u[-1]
+    # and the per-tick form (shift folded into the matrix) is the same map
+    last = np.zeros(ctrl._nz)
+    last[ctrl._i_u] = theta[1:]
+    shifted = np.concatenate(([a0], last[ctrl._u_shift_idx]))
+    folded = ctrl._resim_u @ last[ctrl._sl_u] + a0 * ctrl._resim_a0
+    assert np.allclose(folded, ctrl._resim @ shifted, atol=1e-12)
 
 
 def test_dual_shift_moves_every_block_one_step() -> None:
