@@ -127,8 +127,9 @@ class AccParams:
         (the brakes hold the car) [m/s].
     standstill_speed_margin_mps: slack on the relaxed speed lower bound while stopping [m/s].
     standstill_hold_decel_mps2: brake command holding the car when stopped too close [m/s^2].
-    standstill_creep_margin_m: stopped behind a stopped lead within d0 + this, the car is held;
-        farther away the QP creeps up to d0 [m].
+    standstill_creep_margin_m: stopped behind a stopped lead within d0 + this, or behind any
+        lead within safe_standstill_gap_m + this, the car is held; farther away the QP creeps
+        up to d0 [m].
     fallback_decel_mps2: braking used when the QP fails (positive) [m/s^2].
     w_*: cost weights; slack_weight is quadratic, slack_weight_linear linear (exact penalty).
     terminal_weight: multiplier on the tracking terms of the last step.
@@ -151,8 +152,8 @@ class AccParams:
         ``"dual"``: OSQP keeps its own primal iterate, the multipliers shifted;
         ``"none"``: OSQP's own warm start from the unshifted previous solution;
         ``"primal_dual"``: the whole solution shifted, positions re-based on the new speed.
-        Measured on the ``acc_qp`` scenario: mean iterations inputs 9.9, dual 12.7, none 14.0,
-        primal_dual 15.1 (see docs/controllers.md).
+        Measured on the ``acc_qp`` scenario (alpha 1.4): mean iterations inputs 6.4, dual
+        10.4, none 11.4, primal_dual 10.3 (see docs/controllers.md).
     """
 
     horizon_steps: int = 30
@@ -216,6 +217,8 @@ class AccParams:
             "w_jerk",
             "slack_weight",
         )
+        if self.safe_time_gap_s < 0.0:
+            raise ValueError(f"AccParams.safe_time_gap_s = {self.safe_time_gap_s} must be >= 0")
         for name in positive:
             if not getattr(self, name) > 0.0:
                 raise ValueError(f"AccParams.{name} = {getattr(self, name)} must be > 0")
@@ -909,13 +912,20 @@ class AccController:
         if (
             lead is not None
             and v0 <= p.standstill_speed_mps
-            and lead.speed_mps <= p.standstill_speed_mps
-            and lead.gap_m <= p.standstill_gap_m + p.standstill_creep_margin_m
+            and (
+                lead.gap_m <= p.safe_standstill_gap_m + p.standstill_creep_margin_m
+                or (
+                    lead.speed_mps <= p.standstill_speed_mps
+                    and lead.gap_m <= p.standstill_gap_m + p.standstill_creep_margin_m
+                )
+            )
         ):
-            # stopped behind a stopped lead at (or inside) the standstill gap: the QP could only
-            # ask to stay or to reverse (the v >= 0 bound, and closer than the safe gap also
-            # the slack, active on every step: a degenerate problem OSQP needs hundreds of
-            # iterations for); hold the brake instead. Farther away the QP creeps up.
+            # stopped behind a stopped lead at (or inside) the standstill gap, or stopped
+            # inside the safe standstill gap behind any lead: the QP could only ask to stay (the
+            # v >= 0 bound, and inside the safe gap also the slack, active on every step: a
+            # degenerate problem OSQP needs hundreds of iterations for, up to its cap behind a
+            # lead creeping off at a few cm/s); hold the brake instead until the lead has
+            # opened the gap. Farther away the QP creeps up.
             self._last_cmd = -p.standstill_hold_decel_mps2
             self._in_emergency = False
             return AccResult(

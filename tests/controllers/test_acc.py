@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from controllers import (
@@ -117,6 +117,8 @@ def test_other_invalid_params_name_the_field() -> None:
         AccParams(horizon_steps=1)
     with pytest.raises(ValueError, match="emergency_decel_mps2"):
         AccParams(emergency_decel_mps2=2.0)
+    with pytest.raises(ValueError, match="safe_time_gap_s"):
+        AccParams(safe_time_gap_s=-0.5)
 
 
 def test_braking_jerk_limit_is_speed_dependent() -> None:
@@ -385,7 +387,7 @@ def test_every_warm_start_shift_gives_the_same_commands(shift: str) -> None:
     kwargs = dict(ego_v0=25.0, lead_v0=25.0, gap0=40.0, lead_accel=-3.0, duration_s=15.0)
     default = simulate(AccParams(), **kwargs)
     other = simulate(AccParams(warm_start_shift=shift), **kwargs)
-    assert np.allclose(default.cmd_mps2, other.cmd_mps2, atol=0.05)
+    assert np.allclose(default.cmd_mps2, other.cmd_mps2, atol=0.01)  # measured <= 0.0031
     assert all(r.status.success for r in other.results)
 
 
@@ -551,9 +553,30 @@ def test_stopped_too_close_behind_a_stopped_lead_holds_without_the_qp() -> None:
     assert r.status is AccStatus.STANDSTILL_HOLD and r.success
     assert r.source is AccSource.HOLD and r.iterations == 0
     assert r.accel_cmd_mps2 == -p.standstill_hold_decel_mps2
-    # the lead drives off: the QP takes over and the car follows
-    go = ctrl.step(0.0, 0.0, 13.0, LeadState(1.5, 2.0, 1.0))
+    # the lead drives off: held while inside the safe standstill gap (+ margin), then the QP
+    # takes over and the car follows
+    inside = ctrl.step(0.0, 0.0, 13.0, LeadState(1.5, 2.0, 1.0))
+    assert inside.status is AccStatus.STANDSTILL_HOLD
+    go = ctrl.step(0.0, 0.0, 13.0, LeadState(3.0, 2.0, 1.0))
     assert go.status is AccStatus.SOLVED and go.source is AccSource.QP
+
+
+@pytest.mark.parametrize("lead_speed", [0.063, 0.3, 1.0])
+def test_stopped_inside_the_safe_gap_behind_a_creeping_lead_holds(lead_speed: float) -> None:
+    """Found by the random closed-loop test: stopped 1.79 m behind a lead creeping off at
+    6 cm/s (above standstill_speed_mps, so not 'stopped'), the QP was degenerate (the speed
+    bound and the slack active on every step) and hit its iteration cap; inside the safe
+    standstill gap a stopped car now holds the brake until the lead has opened the gap."""
+    p = AccParams()
+    r = AccController(p).step(0.0, 0.0, 10.0, LeadState(1.794, lead_speed, 0.0))
+    assert r.status is AccStatus.STANDSTILL_HOLD and r.source is AccSource.HOLD
+    assert r.accel_cmd_mps2 == -p.standstill_hold_decel_mps2
+    # just beyond the hold zone the QP solves and does not push towards the lead
+    beyond = AccController(p).step(
+        0.0, 0.0, 10.0, LeadState(p.safe_standstill_gap_m + p.standstill_creep_margin_m + 0.1,
+                                  lead_speed, 0.0)
+    )
+    assert beyond.status is AccStatus.SOLVED and beyond.accel_cmd_mps2 < 0.2
 
 
 @settings(max_examples=15, deadline=None)
@@ -566,6 +589,8 @@ def test_stopped_too_close_behind_a_stopped_lead_holds_without_the_qp() -> None:
         st.tuples(st.floats(1.0, 8.0), st.floats(-7.0, 2.0)), min_size=3, max_size=6
     ),
 )
+@example(v0=22.5, vl0=6.0, gap0=62.0, v_set=10.0,
+         segments=[(1.0, 0.0), (1.0, -6.0), (2.0, 0.03125), (4.0, 0.0)])  # creeping lead
 def test_random_lead_closed_loop_never_falls_back_and_avoids_avoidable_collisions(
     v0, vl0, gap0, v_set, segments
 ) -> None:

@@ -12,7 +12,7 @@ from dataclasses import fields
 
 import numpy as np
 import pytest
-from hypothesis import assume, given, settings
+from hypothesis import assume, event, given, settings
 from hypothesis import strategies as st
 from scipy.optimize import linprog
 
@@ -28,6 +28,13 @@ from controllers import (
 from controllers.acc import _REDUCED_GAP_MARGIN_M, _new_result
 
 TIGHT = dict(eps_abs=1e-7, eps_rel=1e-7, max_iter=20000)
+# the clearance the tests require of every dropped row: a literal, not the module's constant
+# (a test against the constant itself would pass whatever value it had)
+CLEARANCE_M = 1.0
+
+
+def test_the_reduction_margin_covers_the_solver_tolerance() -> None:
+    assert _REDUCED_GAP_MARGIN_M >= CLEARANCE_M
 
 
 def _lp_max_reach_m(ctrl: AccController) -> np.ndarray:
@@ -82,7 +89,8 @@ def test_rows_are_dropped_only_when_no_feasible_plan_reaches_them(
         inactive = ctrl._gap_rows_inactive(g, v0, a0, v_cap)
         decided.append(inactive)
         if inactive:
-            assert np.all(reach <= g - _REDUCED_GAP_MARGIN_M + 1e-6), (gap, reach - g)
+            assert np.all(reach <= g - CLEARANCE_M + 1e-6), (gap, reach - g)
+    event(f"rows dropped for {sum(decided)} of {len(decided)} leads")
 
 
 def test_reachability_test_drops_the_rows_in_most_following_states() -> None:
@@ -97,16 +105,18 @@ def test_reachability_test_drops_the_rows_in_most_following_states() -> None:
             v_cap = ctrl._set_state_bounds(v0, a0, v0 + 3.0)
             reach = _lp_max_reach_m(ctrl)
             for gap in np.linspace(5.0, 60.0, 12):
-                rel, _ = ctrl._lead_path(LeadState(float(gap), v0, 0.0), v0)
-                g = rel - (p.safe_standstill_gap_m + v0 * p.safe_time_gap_s)
-                if ctrl._gap_rows_inactive(g, v0, a0, v_cap):
-                    dropped += 1
-                    assert np.all(reach <= g - _REDUCED_GAP_MARGIN_M + 1e-6)
-                else:
-                    kept += 1
-                    # kept for a reason: the LP comes within a few metres of some row
-                    assert np.any(reach >= g - _REDUCED_GAP_MARGIN_M - 8.0)
-    assert dropped >= 0.4 * (dropped + kept)
+                for lead_accel in (0.0, -2.0):  # constant speed (g linear), braking (concave)
+                    lead = LeadState(float(gap), v0, lead_accel)
+                    rel, _ = ctrl._lead_path(lead, v0)
+                    g = rel - (p.safe_standstill_gap_m + v0 * p.safe_time_gap_s)
+                    if ctrl._gap_rows_inactive(g, v0, a0, v_cap):
+                        dropped += 1
+                        assert np.all(reach <= g - CLEARANCE_M + 1e-6)
+                    else:
+                        kept += 1
+                        # kept for a reason: the LP comes within a few metres of some row
+                        assert np.any(reach >= g - CLEARANCE_M - 8.0)
+    assert dropped >= 0.35 * (dropped + kept)
     assert kept > 0
 
 
@@ -148,10 +158,10 @@ def test_reduced_qp_gives_the_full_qps_plan(
     assert np.allclose(reduced.predicted_gap_m, full.predicted_gap_m, atol=1e-3)
     # the full plan keeps the safe gap with the margin the switch promised
     safe = AccParams().safe_gap_m(full.predicted_speed_mps[1:])
-    assert np.all(full.predicted_gap_m[1:] - safe >= _REDUCED_GAP_MARGIN_M - 1e-3)
+    assert np.all(full.predicted_gap_m[1:] - safe >= CLEARANCE_M - 1e-3)
 
 
-@pytest.mark.parametrize("lead_accel", [0.0, -3.0, -6.0])
+@pytest.mark.parametrize("lead_accel", [-1.0, -3.0, -6.0])
 def test_closed_loop_with_and_without_the_reduced_qp_agree(lead_accel: float) -> None:
     """A lead that brakes and stops: the controller switches between the two problems (warm
     starts carried across); the commands match the always-full controller's to solver
@@ -179,7 +189,7 @@ def test_closed_loop_with_and_without_the_reduced_qp_agree(lead_accel: float) ->
     assert s_full == {5 * 30 + 3}
     if lead_accel < 0.0:
         assert s_red == {4 * 30 + 3, 5 * 30 + 3}  # both problems were used
-    assert np.abs(c_red - c_full).max() < 0.05
+    assert np.abs(c_red - c_full).max() < 0.01  # measured <= 0.005
 
 
 def test_fast_result_constructor_equals_the_dataclass_one() -> None:
