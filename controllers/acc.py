@@ -637,19 +637,25 @@ class AccController:
         self._q_rel_v = -2.0 * wk * p.w_rel_speed
         self._q_set_v = -2.0 * wk * p.w_speed
         self._up_gap = self._u[self._r_gap]  # a view: the safe-gap rows' upper bounds
-        # a lead at constant speed: [q(s~_1..N), q(v~_0), q(v~_1..N), up_gap, rel] = M (gap,
-        # vL - v0, v0, 1), rel_k = gap + t_k (vL - v0) (see _fill_lead_terms)
+        # a lead that does not stop within the horizon: [q(s~_1..N), q(v~_0), q(v~_1..N),
+        # up_gap, rel] = M (gap, vL - v0, v0, 1, aL) with rel_k = gap + t_k (vL - v0) +
+        # aL t_k^2 / 2 and vL_k - v0 = (vL - v0) + aL t_k (see _fill_lead_terms)
         t = self._t_k
         ones = np.ones(n)
-        rel_rows = np.column_stack((ones, t, 0.0 * t, 0.0 * t))
-        c_rows = rel_rows - np.array((0.0, 0.0, p.time_gap_s, p.standstill_gap_m))
+        zeros = np.zeros(n)
+        rel_rows = np.column_stack((ones, t, zeros, zeros, 0.5 * t * t))
+        c_rows = rel_rows - np.array((0.0, 0.0, p.time_gap_s, p.standstill_gap_m, 0.0))
         qs_rows = self._q_gap_s[:, None] * c_rows
         qv_rows = self._q_gap_v[:, None] * c_rows
         qv_rows[:, 1] += self._q_rel_v
-        gap_rows = rel_rows - np.array((0.0, 0.0, p.safe_time_gap_s, p.safe_standstill_gap_m))
-        self._lead_affine = np.ascontiguousarray(
-            np.vstack((qs_rows, np.zeros((1, 4)), qv_rows, gap_rows, rel_rows))
+        qv_rows[:, 4] += self._q_rel_v * t
+        gap_rows = rel_rows - np.array(
+            (0.0, 0.0, p.safe_time_gap_s, p.safe_standstill_gap_m, 0.0)
         )
+        self._lead_affine = np.ascontiguousarray(
+            np.vstack((qs_rows, np.zeros((1, 5)), qv_rows, gap_rows, rel_rows))
+        )
+        self._horizon_end_s = float(t[-1])
         self._zeros_x = np.zeros(self._nz)
         self._zeros_y = np.zeros(self._m)
         # the multipliers of the gap and slack rows while the gap rows are inactive: 0 on the
@@ -694,7 +700,6 @@ class AccController:
         self._sl_u = slice(int(self._i_u[0]), int(self._i_u[-1]) + 1)
         self._e_shift_idx = np.minimum(self._i_e + 1, self._i_e[-1])
         self._last_y = np.zeros(self._m)
-        self._horizon_s = p.dt_s * n
         self._bounds_relaxed = True  # forces the first fill
         self._lo_jerk = self._l[self._r_jerk]  # a view
         self._jb_now = math.nan  # forces the first fill
@@ -797,16 +802,19 @@ class AccController:
         upper bounds) and returns the lead's relative path ``sL_k - v0 t_k``.
 
         The gradient of ``w_gap (c_k - s~_k - h v~_k)^2 + w_rel (v~_k - (vL_k - v0))^2``
-        (P holds the quadratic part) with ``c_k = rel_k - d0 - h v0``. For a lead at constant
-        speed everything is affine in (gap, vL - v0, v0, 1): one product with a precomputed
+        (P holds the quadratic part) with ``c_k = rel_k - d0 - h v0``. Unless the lead stops
+        within the horizon (constant speed, or braking that does not reach 0 by t_N)
+        everything is affine in (gap, vL - v0, v0, 1, aL): one product with a precomputed
         matrix instead of eight vector operations.
         """
         p = self.params
         q = self._q
         al = min(lead.accel_mps2, 0.0)
-        if al >= -1e-9:
-            vl0 = max(lead.speed_mps, 0.0)
-            z = np.dot(self._lead_affine, np.array((lead.gap_m, vl0 - v0, v0, 1.0)))
+        vl0 = max(lead.speed_mps, 0.0)
+        if al >= -1e-9 or vl0 + al * self._horizon_end_s >= 0.0:
+            if al >= -1e-9:
+                al = 0.0
+            z = np.dot(self._lead_affine, np.array((lead.gap_m, vl0 - v0, v0, 1.0, al)))
             n = self._n
             q[1 : 2 * n + 2] = z[: 2 * n + 1]
             self._up_gap[:] = z[2 * n + 1 : 3 * n + 1]

@@ -216,3 +216,30 @@ def test_fast_result_constructor_equals_the_dataclass_one() -> None:
         assert (np.array_equal(a, b) if isinstance(a, np.ndarray) else a == b), name
     with pytest.raises(ValueError):
         _new_result(*list(values.values())[:-1])  # a missing field is an error, not a default
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    v0=st.floats(0.0, 35.0),
+    gap=st.floats(0.5, 150.0),
+    vl=st.floats(0.0, 35.0),
+    al=st.floats(-8.0, 2.0),
+)
+def test_affine_lead_terms_equal_the_explicit_prediction(
+    v0: float, gap: float, vl: float, al: float
+) -> None:
+    """q of s~/v~ and the gap rows' bounds from the precomputed affine map (a lead that does
+    not stop within the horizon) or the explicit path (one that stops) against the formulas
+    written out from the lead's predicted path (``_lead_path``)."""
+    ctrl = AccController(AccParams())
+    p = ctrl.params
+    lead = LeadState(gap, vl, al)
+    rel = ctrl._fill_lead_terms(lead, v0)
+    ref_rel, dv_rel = ctrl._lead_path(lead, v0)
+    c = ref_rel - (p.standstill_gap_m + v0 * p.time_gap_s)
+    assert np.allclose(rel, ref_rel, rtol=1e-12, atol=1e-9)
+    assert np.allclose(ctrl._q[ctrl._sl_s], ctrl._q_gap_s * c, rtol=1e-12, atol=1e-9)
+    assert np.allclose(ctrl._q[ctrl._sl_v], ctrl._q_gap_v * c + dv_rel, rtol=1e-12, atol=1e-9)
+    assert ctrl._q[p.horizon_steps + 1] == 0.0  # v~_0 has no linear cost
+    ref_up = ref_rel - (p.safe_standstill_gap_m + v0 * p.safe_time_gap_s)
+    assert np.allclose(ctrl._u[ctrl._r_gap], ref_up, rtol=1e-12, atol=1e-9)
