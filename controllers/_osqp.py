@@ -17,7 +17,6 @@ import osqp
 import scipy.sparse as sp
 
 OSQP_INFTY = 1.0e30  # OSQP treats |bound| >= 1e30 as infinite
-_EMPTY = np.zeros(0)
 
 __all__ = ["OSQP_INFTY", "QpSolution", "QpSolver"]
 
@@ -98,8 +97,12 @@ class QpSolver:
             core.solve()
             info = core.info
             return info.status_val, info.iter, info.obj_val, core.solution.x
-        sol = self.solve()
-        return sol.status_val, sol.iterations, sol.objective, sol.x
+        res = self._osqp.solve(raise_error=False)
+        self._fallback_y = np.array(res.y)
+        return (
+            int(res.info.status_val), int(res.info.iter), float(res.info.obj_val),
+            np.array(res.x),
+        )
 
     def dual(self) -> np.ndarray:
         """The dual solution of the last solve (a copy: the bound object returns a new array)."""
@@ -107,21 +110,7 @@ class QpSolver:
             return self._core.solution.y
         return self._fallback_y.copy()
 
-    def solve(self, want_dual: bool = True) -> QpSolution:
-        """Solve; ``want_dual=False`` skips copying the dual solution out (y is then empty)."""
-        if self._core is not None:
-            core = self._core
-            core.solve()
-            info = core.info
-            sol = core.solution
-            return QpSolution(
-                int(info.status_val), int(info.iter), float(info.obj_val), sol.x,
-                sol.y if want_dual else _EMPTY,
-            )
-        res = self._osqp.solve(raise_error=False)
-        self._fallback_y = np.array(res.y)
-        return QpSolution(
-            int(res.info.status_val), int(res.info.iter), float(res.info.obj_val),
-            np.array(res.x),
-            np.array(res.y),
-        )
+    def solve(self) -> QpSolution:
+        """Solve; status, iterations, objective, primal and dual solution."""
+        status_val, iterations, objective, x = self.solve_raw()
+        return QpSolution(int(status_val), int(iterations), float(objective), x, self.dual())

@@ -1056,7 +1056,7 @@ class AccController:
         x[: prev.nz] = self._last_x[: prev.nz]
         y = self._y_inactive_gap.copy()
         y[: prev.m] = prev.solver.dual()[: prev.m]
-        if self.params.warm_start_shift == "dual":
+        if self.params.warm_start_shift != "none":  # as on every other tick
             y = y[self._dual_shift]
         slot.solver.warm_start(x=x[: slot.nz], y=y[: slot.m])
 
