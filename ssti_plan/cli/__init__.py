@@ -7,33 +7,68 @@ Each sub-command is a module in :mod:`ssti_plan.cli.commands` defining::
     def register(parser: argparse.ArgumentParser) -> None: ...   # adds its arguments
                                                                   # and sets defaults(func=...)
 
-``func(args) -> int`` returns the exit code. Exit codes (documented in docs/cli.md):
-0 success, 1 unexpected internal error, 2 bad input (parse error, bad arguments),
-3 no route, 4 infeasible maneuver / no turnaround, 5 mission not completed / expectations unmet.
+``func(args) -> int`` returns the exit code, or raises
+:class:`~ssti_plan.cli.errors.CliError` (or a typed project error: ParseError, ConfigError,
+NoRoute, ...). Exit codes (documented in docs/cli.md): 0 success, 1 unexpected internal error,
+2 bad input (parse error, bad arguments), 3 no route, 4 infeasible maneuver / no turnaround,
+5 mission not completed / expectations unmet, 130 interrupted.
 
-With ``--json`` a command prints exactly one JSON document on stdout; logs and progress go
-to stderr.
+With ``--json`` a command prints exactly one JSON document on stdout, on error too
+(``{"error": {"code", "type", "message", "field"/"file"/"line"}}``); logs, progress and the
+human error message go to stderr. No input makes a traceback: an unexpected exception is exit 1
+with a "please report" line (``SSTI_PLAN_DEBUG=1`` adds the traceback).
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
+import io
+import json
+import os
 import pkgutil
+import re
 import sys
+import traceback
+from typing import NoReturn
 
-EXIT_OK = 0
-EXIT_INTERNAL = 1
-EXIT_BAD_INPUT = 2
-EXIT_NO_ROUTE = 3
-EXIT_INFEASIBLE = 4
-EXIT_NOT_COMPLETED = 5
+from ssti_plan.cli.errors import (
+    EXIT_BAD_INPUT,
+    EXIT_INFEASIBLE,
+    EXIT_INTERNAL,
+    EXIT_INTERRUPTED,
+    EXIT_NO_ROUTE,
+    EXIT_NOT_COMPLETED,
+    EXIT_OK,
+    CliError,
+    as_cli_error,
+    internal_error,
+)
+
+__all__ = ["EXIT_BAD_INPUT", "EXIT_INFEASIBLE", "EXIT_INTERNAL", "EXIT_INTERRUPTED",
+           "EXIT_NOT_COMPLETED", "EXIT_NO_ROUTE", "EXIT_OK", "CliError", "build_parser", "main"]
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse that raises a usage :class:`CliError` instead of exiting (sub-parsers are of
+    the same class), so ``main`` reports it like every other error."""
+
+    def error(self, message: str) -> NoReturn:
+        m = re.match(r"argument ([^:]+): ", message)
+        field = None
+        if m:
+            names = m.group(1).split("/")
+            field = next((n for n in names if n.startswith("--")), names[0])
+        err = CliError(message, type="usage", field=field, usage=self.format_usage())
+        err.prog = self.prog
+        raise err
 
 
 def build_parser() -> argparse.ArgumentParser:
     from ssti_plan.cli import commands
 
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="ssti-plan",
         description="Urban motion planner after SwRI's SSTI system (RNDF/MDF maps).",
     )
@@ -50,15 +85,56 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _wants_json(argv: list[str]) -> bool:
+    """``--json`` among the options (before a ``--``), for errors found while parsing."""
+    return "--json" in (argv[:argv.index("--")] if "--" in argv else argv)
+
+
+def _report(err: CliError, prog: str, want_json: bool) -> int:
+    prog = getattr(err, "prog", prog)
+    if err.usage:
+        sys.stderr.write(err.usage)
+    if err.type == "usage":
+        print(f"{prog}: error: {err.message}", file=sys.stderr)
+    else:
+        print(err.message if err.plain else f"{prog}: {err.message}", file=sys.stderr)
+    if err.hint:
+        print(f"{prog}: {err.hint}", file=sys.stderr)
+    if want_json:
+        print(json.dumps(err.document()))
+    return err.code
+
+
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    """Run ``ssti-plan`` with ``argv`` (default ``sys.argv[1:]``); returns the exit code."""
+    argv = list(sys.argv[1:] if argv is None else argv)
     try:
-        return int(args.func(args))
+        args = build_parser().parse_args(argv)
+    except CliError as err:
+        return _report(err, "ssti-plan", _wants_json(argv))
+    want_json = bool(getattr(args, "json", False))
+    prog = f"ssti-plan {args.command}"
+    # with --json the command's stdout is held back: an error replaces it with one document
+    held = io.StringIO() if want_json else None
+    try:
+        with contextlib.redirect_stdout(held) if held is not None else contextlib.nullcontext():
+            code = int(args.func(args))
     except KeyboardInterrupt:
-        return 130
+        return _report(CliError("interrupted", code=EXIT_INTERRUPTED, type="interrupted"),
+                       prog, want_json)
     except BrokenPipeError:
         return EXIT_OK
+    except Exception as exc:  # every failure is reported, a bug as exit 1 without a traceback
+        err = as_cli_error(exc)
+        if err is None:
+            err = internal_error(exc)
+            if os.environ.get("SSTI_PLAN_DEBUG"):
+                traceback.print_exc()
+        return _report(err, prog, want_json)
+    if held is not None:
+        sys.stdout.write(held.getvalue())
+        sys.stdout.flush()
+    return code
 
 
 if __name__ == "__main__":

@@ -51,7 +51,9 @@ def test_info_several_files_with_a_failure(capsys, tmp_path: Path) -> None:
     doc = json.loads(out)
     assert [d["file"] for d in doc] == ["darpa_sample", str(bad), "ucfe_mdf_2"]
     assert set(doc[0]) == RNDF_KEYS | {"file"} and set(doc[2]) == MDF_KEYS | {"file"}
-    assert doc[1]["error"] == f"{bad}:5: non-numeric longitude 'x' (expected a decimal number)"
+    assert doc[1]["error"] == {
+        "code": 2, "type": "parse_error", "file": str(bad), "line": 5,
+        "message": f"{bad}:5: non-numeric longitude 'x' (expected a decimal number)"}
     assert set(doc[1]) == {"file", "error"}
     assert f"{bad}:5: non-numeric longitude" in err
 
@@ -75,7 +77,9 @@ def test_info_strict(capsys) -> None:
 def test_info_unknown_file(capsys) -> None:
     code, out, err = run(["map", "info", "no_such_map", "--json"], capsys)
     assert code == EXIT_BAD_INPUT
-    assert json.loads(out)["error"].startswith("no_such_map:0: no such file or built-in map")
+    err = json.loads(out)["error"]
+    assert err["message"].startswith("no_such_map: no such file or built-in map")
+    assert (err["code"], err["type"], err["file"]) == (2, "bad_file", "no_such_map")
 
 
 def test_check(capsys, tmp_path: Path) -> None:
@@ -162,6 +166,5 @@ def test_console_script_json_only_on_stdout() -> None:
 
 @pytest.mark.parametrize("argv", [["map"], ["map", "plot", "darpa_sample"]])
 def test_bad_arguments(argv: list[str], capsys) -> None:
-    with pytest.raises(SystemExit) as e:
-        main(argv)
-    assert e.value.code == 2
+    assert main(argv) == 2  # a usage error is returned, not raised as SystemExit
+    assert "usage: ssti-plan map" in capsys.readouterr().err

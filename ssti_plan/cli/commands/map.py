@@ -2,7 +2,7 @@
 
 FILE may be a path or the name of a built-in map (``rndf.builtin_names()``: darpa_sample,
 darpa_sample_mdf, ucfe, ucfe_mdf_1..3). Parse errors exit 2 with ``FILE:LINE: message`` on
-stderr.
+stderr. A FILE path must be a regular file of at most 64 MiB (``MAX_MAP_BYTES``).
 """
 
 from __future__ import annotations
@@ -10,13 +10,18 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from pathlib import Path
 from typing import Any
 
 from ssti_plan.cli import EXIT_BAD_INPUT, EXIT_OK
+from ssti_plan.cli.checks import PLOT_FORMATS, kind_of, load_map, number, output_file, writing
+from ssti_plan.cli.errors import CliError, as_cli_error
 
 NAME = "map"
 HELP = "inspect, check, plot and export RNDF/MDF maps"
+
+
+LANE_WIDTH = number(1.5, 10.0, lo_open=True)
+"""``--lane-width``: the range of the config's ``map.default_lane_width_m``."""
 
 
 def register(p: argparse.ArgumentParser) -> None:
@@ -39,7 +44,7 @@ def register(p: argparse.ArgumentParser) -> None:
     plot = sub.add_parser("plot", help="draw the map to an image")
     plot.add_argument("file", metavar="FILE")
     plot.add_argument("-o", "--output", required=True, metavar="OUT.png")
-    plot.add_argument("--lane-width", type=float, default=None, metavar="M",
+    plot.add_argument("--lane-width", type=LANE_WIDTH, default=None, metavar="M",
                       help="default lane width [m] where the file gives none")
     plot.add_argument("--json", action="store_true", help="print one JSON document on stdout")
     plot.set_defaults(func=_plot)
@@ -49,7 +54,7 @@ def register(p: argparse.ArgumentParser) -> None:
     export.add_argument("-o", "--output", required=True, metavar="OUT.geojson")
     export.add_argument("--frame", choices=("wgs84", "local"), default="wgs84",
                         help="WGS84 lon/lat (default, as GeoJSON requires) or local metres")
-    export.add_argument("--lane-width", type=float, default=None, metavar="M",
+    export.add_argument("--lane-width", type=LANE_WIDTH, default=None, metavar="M",
                         help="default lane width [m] where the file gives none")
     export.add_argument("--json", action="store_true", help="print one JSON document on stdout")
     export.set_defaults(func=_export)
@@ -60,8 +65,6 @@ def register(p: argparse.ArgumentParser) -> None:
 
 def _default_lane_width(args: argparse.Namespace) -> float:
     if getattr(args, "lane_width", None) is not None:
-        if not args.lane_width > 0:
-            raise ValueError(f"--lane-width must be > 0, got {args.lane_width}")
         return float(args.lane_width)
     from ssti_plan.config import default_config
 
@@ -73,21 +76,6 @@ def _strict(args: argparse.Namespace) -> bool:
     from ssti_plan.config import default_config
 
     return bool(args.strict) or bool(default_config().map.strict)
-
-
-def _load(name: str, strict: bool):
-    """A path, else a built-in map name; ParseError otherwise."""
-    import rndf
-
-    path = Path(name)
-    if path.exists():
-        return rndf.load(path, strict=strict)
-    if name in rndf.builtin_names():
-        return rndf.load_builtin(name, strict=strict)
-    raise rndf.ParseError(
-        "no such file or built-in map", file=name, line=0, text=name,
-        expected="a file path or one of " + ", ".join(rndf.builtin_names()), code="io_error",
-    )
 
 
 def _warnings_json(ws) -> list[dict[str, Any]]:
@@ -148,17 +136,18 @@ def _print_text(file: str, obj, rec: dict[str, Any]) -> None:
 
 
 def _info(args: argparse.Namespace) -> int:
-    import rndf
-
     results: list[dict[str, Any]] = []
     status = EXIT_OK
     strict = _strict(args)
     for f in args.files:
         try:
-            obj = _load(f, strict)
-        except rndf.ParseError as e:
-            print(str(e), file=sys.stderr)
-            results.append({"file": f, "error": str(e)})
+            obj = load_map(f, strict=strict, field="FILE")
+        except Exception as exc:
+            err = as_cli_error(exc)
+            if err is None or len(args.files) == 1:
+                raise  # one file: main reports it (a bug stays a bug)
+            print(err.message if err.plain else f"ssti-plan map: {err.message}", file=sys.stderr)
+            results.append({"file": f, "error": err.to_json()})
             status = EXIT_BAD_INPUT
             continue
         rec = info_record(obj)
@@ -166,47 +155,57 @@ def _info(args: argparse.Namespace) -> int:
             _print_text(f, obj, rec)
         results.append({"file": f, **rec})
     if args.json:
-        if len(args.files) == 1:
-            doc: Any = results[0]
-            if "error" not in doc:
-                doc = {k: v for k, v in doc.items() if k != "file"}
-        else:
-            doc = results
+        doc: Any = results if len(args.files) > 1 else {
+            k: v for k, v in results[0].items() if k != "file"}
         print(json.dumps(doc, indent=2))
     return status
+
+
+def _typed(obj, want: type, name: str, field: str):
+    """``obj`` when it is a ``want`` (RNDF or MDF), else a bad-file error naming it."""
+    import rndf
+
+    if not isinstance(obj, want):
+        expected = "an RNDF" if want is rndf.RoadNetwork else "an MDF"
+        raise CliError(f"{name}: is {kind_of(obj)}, expected {expected} as {field}",
+                       type="bad_file", file=name, field=field)
+    return obj
 
 
 def _check(args: argparse.Namespace) -> int:
     import rndf
 
+    strict = _strict(args)
+    context = {"rndf": args.rndf, "mdf": args.mdf, "ok": False}
     try:
-        strict = _strict(args)
-        net = _load(args.rndf, strict)
-        mission = _load(args.mdf, strict)
-        if not isinstance(net, rndf.RoadNetwork):
-            raise rndf.ParseError("expected an RNDF as the first argument, got an MDF",
-                                  file=args.rndf, line=0, expected="an RNDF")
-        if not isinstance(mission, rndf.Mission):
-            raise rndf.ParseError("expected an MDF as the second argument, got an RNDF",
-                                  file=args.mdf, line=0, expected="an MDF")
+        net = _typed(load_map(args.rndf, strict=strict, field="RNDF"), rndf.RoadNetwork,
+                     args.rndf, "RNDF")
+        mission = _typed(load_map(args.mdf, strict=strict, field="MDF"), rndf.Mission,
+                         args.mdf, "MDF")
         result = rndf.check_mission(net, mission, strict=strict)
-    except rndf.ParseError as e:
-        print(str(e), file=sys.stderr)
-        if args.json:
-            print(json.dumps({"rndf": args.rndf, "mdf": args.mdf, "ok": False,
-                              "error": str(e)}, indent=2))
-        return EXIT_BAD_INPUT
+    except Exception as exc:
+        err = as_cli_error(exc)
+        if err is None:
+            raise
+        err.context.update(context)
+        raise err from None
     for p in result.errors:
         print(f"{args.mdf}:{p.line}: error[{p.code}]: {p.message}", file=sys.stderr)
     for p in result.warnings:
         print(f"{args.mdf}:{p.line}: warning[{p.code}]: {p.message}", file=sys.stderr)
     if args.json:
-        print(json.dumps({
-            "rndf": args.rndf, "mdf": args.mdf, "ok": result.ok,
+        doc: dict[str, Any] = {
+            **context, "ok": result.ok,
             "checkpoints": len(mission.checkpoints),
             "errors": _warnings_json(result.errors),
             "warnings": _warnings_json(result.warnings),
-        }, indent=2))
+        }
+        if not result.ok:
+            first = result.errors[0]
+            doc["error"] = CliError(
+                f"{len(result.errors)} error(s) in the mission, first: {first.message}",
+                type="mission_check", file=args.mdf, line=first.line or None).to_json()
+        print(json.dumps(doc, indent=2))
     else:
         verdict = "ok" if result.ok else f"{len(result.errors)} error(s)"
         print(f"{args.mdf} against {args.rndf}: {verdict}, {len(result.warnings)} warning(s)")
@@ -216,25 +215,17 @@ def _check(args: argparse.Namespace) -> int:
 def _network(args: argparse.Namespace):
     import rndf
 
-    obj = _load(args.file, False)
-    if not isinstance(obj, rndf.RoadNetwork):
-        raise rndf.ParseError("this is an MDF; plot/export need an RNDF", file=args.file,
-                              line=0, expected="an RNDF")
-    return obj
+    return _typed(load_map(args.file, field="FILE"), rndf.RoadNetwork, args.file, "FILE")
 
 
 def _plot(args: argparse.Namespace) -> int:
-    import rndf
-
-    try:
-        width = _default_lane_width(args)
-        net = _network(args)
-    except (rndf.ParseError, ValueError) as e:
-        print(str(e), file=sys.stderr)
-        return EXIT_BAD_INPUT
+    out = output_file(args.output, "--output", PLOT_FORMATS)
+    width = _default_lane_width(args)
+    net = _network(args)
     from ssti_plan.plotting.map import plot_network
 
-    path = plot_network(net, args.output, default_lane_width_m=width)
+    with writing(out, "--output"):
+        path = plot_network(net, out, default_lane_width_m=width)
     print(f"wrote {path}", file=sys.stderr)
     if args.json:
         print(json.dumps({"file": args.file, "output": str(path)}))
@@ -242,19 +233,19 @@ def _plot(args: argparse.Namespace) -> int:
 
 
 def _export(args: argparse.Namespace) -> int:
-    import rndf
     from rndf.geojson import to_geojson
 
+    out = output_file(args.output, "--output")
+    width = _default_lane_width(args)
+    net = _network(args)
     try:
-        width = _default_lane_width(args)
-        net = _network(args)
         doc = to_geojson(net, frame=args.frame, default_lane_width_m=width)
-    except (rndf.ParseError, ValueError) as e:
-        print(str(e), file=sys.stderr)
-        return EXIT_BAD_INPUT
-    out = Path(args.output)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(doc) + "\n", encoding="utf-8")
+    except ValueError as exc:  # a local-metre map asked for WGS84
+        if "frame" not in str(exc):
+            raise
+        raise CliError(str(exc), field="--frame") from None
+    with writing(out, "--output"):
+        out.write_text(json.dumps(doc) + "\n", encoding="utf-8")
     print(f"wrote {out} ({len(doc['features'])} features, frame {args.frame})", file=sys.stderr)
     if args.json:
         print(json.dumps({"file": args.file, "output": str(out), "frame": args.frame,
