@@ -3,26 +3,43 @@
 The shortest route on a map: one leg (``--to``) or a whole MDF mission (its checkpoints in order;
 without ``--from`` it starts at the first checkpoint). RNDF/MDF are paths or built-in names.
 ``--exclude`` takes waypoint ids (``1.2.3``) or lane stretches (``1.2.3-1.2.7``). ``--from-pose``
-is x, y [m] in the map's local frame and yaw [rad] counter-clockwise from east.
+is x, y [m] in the map's local frame and yaw [rad] counter-clockwise from east (finite,
+|x|, |y| <= 1e7 m, |yaw| <= 1000 rad).
 
 JSON (``--json``): ``legs`` (each ``from``, ``to``, ``length_m``, ``path`` node ids in order,
 ``lane_changes``, ``travel_time_s``, ``checkpoint``), ``length_m``, ``travel_time_s``,
 ``segments`` (lane ids of the RNDF Segments: route, passing, opposing), ``query_ms``,
 ``excluded``, ``engine``. No route: exit 3 with the leg and the reason on stderr (and, with
-``--json``, an ``error`` document on stdout).
+``--json``, a document with ``leg``, ``from``, ``to``, ``reason`` and the ``error`` object).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import sys
-from pathlib import Path
 
-from ssti_plan.cli import EXIT_BAD_INPUT, EXIT_NO_ROUTE, EXIT_OK
+from ssti_plan.cli import EXIT_OK
+from ssti_plan.cli.checks import (
+    PLOT_FORMATS,
+    check_config_file,
+    load_map,
+    number,
+    output_file,
+    writing,
+)
+from ssti_plan.cli.errors import CliError, as_cli_error
 
 NAME = "route"
 HELP = "shortest route (a leg or a whole MDF mission) with exclusions; JSON and a plot"
+
+
+POSE_LIMITS = (1e7, 1e7, 1e3)
+"""``--from-pose`` bounds: |x|, |y| [m] (a local frame spans far less) and |yaw| [rad]."""
+
+
+def _bad(exc: Exception, field: str | None) -> CliError:
+    text = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
+    return CliError(str(text), field=field)
 
 
 def register(p: argparse.ArgumentParser) -> None:
@@ -30,7 +47,7 @@ def register(p: argparse.ArgumentParser) -> None:
     p.add_argument("mdf", metavar="MDF", nargs="?", help="MDF path or built-in name")
     src = p.add_mutually_exclusive_group()
     src.add_argument("--from", dest="from_id", metavar="ID", help="start waypoint, e.g. 1.1.1")
-    src.add_argument("--from-pose", metavar="X,Y,YAW",
+    src.add_argument("--from-pose", metavar="X,Y,YAW", type=_pose,
                      help="start pose: x, y [m] local frame, yaw [rad] from east")
     p.add_argument("--to", dest="to_id", metavar="ID", help="goal waypoint (a single leg)")
     p.add_argument("--exclude", nargs="+", action="extend", default=[], metavar="ID",
@@ -44,89 +61,67 @@ def register(p: argparse.ArgumentParser) -> None:
     p.set_defaults(func=_run)
 
 
-def _load(name: str):
-    import rndf
-
-    path = Path(name)
-    if path.exists():
-        return rndf.load(path)
-    if name in rndf.builtin_names():
-        return rndf.load_builtin(name)
-    raise rndf.ParseError(
-        "no such file or built-in map", file=name, line=0, text=name,
-        expected="a file path or one of " + ", ".join(rndf.builtin_names()), code="io_error",
-    )
-
-
-def _pose(text: str):
-    from ssti_plan.routing import Pose
-
+def _pose(text: str) -> tuple[float, float, float]:
+    """``--from-pose X,Y,YAW``: finite, |x|, |y| <= 1e7 m, |yaw| <= 1000 rad."""
     parts = text.split(",")
     if len(parts) != 3:
-        raise ValueError(f"--from-pose {text!r}: expected X,Y,YAW (three numbers)")
-    try:
-        x, y, yaw = (float(v) for v in parts)
-    except ValueError:
-        raise ValueError(f"--from-pose {text!r}: X, Y and YAW must be numbers") from None
-    return Pose(x, y, yaw)
-
-
-def _fail(args: argparse.Namespace, code: int, message: str, **extra: object) -> int:
-    print(f"ssti-plan route: {message}", file=sys.stderr)
-    if args.json:
-        print(json.dumps({"error": message, **extra}))
-    return code
+        raise argparse.ArgumentTypeError(f"expected X,Y,YAW (three numbers), got {text!r}")
+    values = []
+    for name, part, limit in zip(("X", "Y", "YAW"), parts, POSE_LIMITS, strict=True):
+        try:
+            values.append(number(-limit, limit)(part))
+        except argparse.ArgumentTypeError as exc:
+            raise argparse.ArgumentTypeError(f"{name} {exc}") from None
+    x, y, yaw = values
+    return x, y, yaw
 
 
 def _run(args: argparse.Namespace) -> int:
     import rndf
     from ssti_plan.mlr import MultiLaneRoute
-    from ssti_plan.routing import Exclusion, NoRoute, RndfSegments, RoutePlanner
+    from ssti_plan.routing import Exclusion, Pose, RndfSegments, RoutePlanner
 
+    plot = output_file(args.plot, "--plot", PLOT_FORMATS) if args.plot else None
+    check_config_file(args.config)
+    net = load_map(args.rndf, field="RNDF")
+    if not isinstance(net, rndf.RoadNetwork):
+        raise CliError(f"{args.rndf}: is an MDF, expected an RNDF first", type="bad_file",
+                       file=args.rndf, field="RNDF")
+    mission = load_map(args.mdf, field="MDF") if args.mdf else None
+    if mission is not None and not isinstance(mission, rndf.Mission):
+        raise CliError(f"{args.mdf}: is an RNDF, expected an MDF", type="bad_file",
+                       file=args.mdf, field="MDF")
+    if mission is None and args.to_id is None:
+        raise CliError("give an MDF (a mission) or --to ID (a single leg)", field="--to")
+    if args.to_id is None and args.from_id is None and args.from_pose is None and not (
+        mission is not None and mission.checkpoints
+    ):
+        raise CliError("the MDF has no checkpoints", type="bad_file", file=args.mdf)
+    from ssti_plan.config import load_config
+    from ssti_plan.config.adapters import routing_params
+
+    cfg = load_config(args.config).config  # package defaults when no file is given
     try:
-        net = _load(args.rndf)
-        if not isinstance(net, rndf.RoadNetwork):
-            raise ValueError(f"{args.rndf}: is an MDF, expected an RNDF first")
-        mission = _load(args.mdf) if args.mdf else None
-        if mission is not None and not isinstance(mission, rndf.Mission):
-            raise ValueError(f"{args.mdf}: is an RNDF, expected an MDF")
-        if mission is None and args.to_id is None:
-            raise ValueError("give an MDF (a mission) or --to ID (a single leg)")
-        if args.to_id is None and args.from_id is None and args.from_pose is None and not (
-            mission is not None and mission.checkpoints
-        ):
-            raise ValueError("the MDF has no checkpoints")
         exclude = Exclusion.of(*args.exclude)
-        start = _pose(args.from_pose) if args.from_pose else args.from_id
-        from ssti_plan.config import load_config
-        from ssti_plan.config.adapters import routing_params
-
-        cfg = load_config(args.config).config  # package defaults when no file is given
-        engine = args.engine or cfg.routing.engine
-        planner = RoutePlanner(net, routing_params(cfg), mission=mission, engine=engine)
-    except (rndf.ParseError, ValueError, KeyError, OSError) as exc:
-        return _fail(args, EXIT_BAD_INPUT, str(exc.args[0] if isinstance(exc, KeyError) else exc))
-    except Exception as exc:  # config errors and the like are bad input too
-        if type(exc).__name__ == "ConfigError":
-            return _fail(args, EXIT_BAD_INPUT, str(exc))
-        raise
+    except (KeyError, ValueError) as exc:
+        raise _bad(exc, "--exclude") from None
+    start = Pose(*args.from_pose) if args.from_pose else args.from_id
     try:
+        planner = RoutePlanner(net, routing_params(cfg), mission=mission,
+                               engine=args.engine or cfg.routing.engine)
         if args.to_id is not None:
             if start is None:
                 if mission is None:
-                    raise ValueError("--to needs --from or --from-pose (or an MDF to start at "
-                                     "its first checkpoint)")
+                    raise CliError("--to needs --from or --from-pose (or an MDF to start at "
+                                   "its first checkpoint)", field="--from")
                 start = net.checkpoint(mission.checkpoints[0])
             route = planner.route(start, args.to_id, exclude)
         else:
             route = planner.mission(mission, start=start, exclude=exclude)
-    except NoRoute as exc:
-        return _fail(args, EXIT_NO_ROUTE, str(exc), leg=exc.leg,
-                     **{"from": None if exc.from_id is None else str(exc.from_id),
-                        "to": None if exc.to_id is None else str(exc.to_id)},
-                     reason=exc.reason)
-    except (KeyError, ValueError) as exc:
-        return _fail(args, EXIT_BAD_INPUT, str(exc.args[0] if isinstance(exc, KeyError) else exc))
+    except (KeyError, ValueError) as exc:  # unknown ids, a waypoint id that does not parse
+        if as_cli_error(exc) is not None:
+            raise
+        raise _bad(exc, None) from None
     segments = RndfSegments.from_route(planner.graph, route)
     doc = {
         "rndf": net.name,
@@ -140,11 +135,12 @@ def _run(args: argparse.Namespace) -> int:
         "excluded": sorted(str(w) for w in exclude.node_ids()),
         "query_ms": round(route.query_s * 1e3, 4),
     }
-    if args.plot:
+    if plot is not None:
         from ssti_plan.plotting.route import plot_route
 
         mlr = MultiLaneRoute.build(planner.graph, route, segments)
-        doc["plot"] = str(plot_route(planner.graph, route, args.plot, mlr))
+        with writing(plot, "--plot"):
+            doc["plot"] = str(plot_route(planner.graph, route, plot, mlr))
     if args.json:
         print(json.dumps(doc))
         return EXIT_OK
