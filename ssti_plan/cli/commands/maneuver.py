@@ -1,7 +1,8 @@
 """``ssti-plan maneuver turnaround|lane-change``: solve one maneuver and report it.
 
 With ``--json`` stdout holds one JSON document (the keys of docs/maneuvers.md); exit 0 when
-feasible, 4 when no maneuver exists (the reason on stderr and in the JSON), 2 on bad input.
+feasible, 4 when no maneuver exists (the reason on stderr and in the JSON, which then has an
+``error`` object too), 2 on bad input (the options' ranges are in their help and docs/cli.md).
 """
 
 from __future__ import annotations
@@ -12,38 +13,67 @@ import math
 import sys
 from typing import Any
 
-from ssti_plan.cli import EXIT_BAD_INPUT, EXIT_INFEASIBLE, EXIT_OK
+from ssti_plan.cli import EXIT_INFEASIBLE, EXIT_OK
+from ssti_plan.cli.checks import PLOT_FORMATS, number, output_file, writing
+from ssti_plan.cli.errors import CliError
 
 NAME = "maneuver"
 HELP = "plan a turnaround (U-turn / K-point turn) or a lane change with the CasADi NMPC"
+
+
+# option bounds: the config's vehicle section where it has one (docs/cli.md)
+LENGTH = number(1.0, 20.0, lo_open=True)
+WIDTH = number(0.5, 4.0, lo_open=True)
+WHEELBASE = number(0.5, 10.0, lo_open=True)
+OVERHANG = number(0.0, 5.0, lo_open=True)
+RADIUS = number(1.0, 50.0, lo_open=True)
+ROAD_WIDTH = number(0.0, 100.0, lo_open=True)
+LANES = number(1, 8, integer=True)
+SPACE = number(0.0, 1000.0, lo_open=True)
+SPEED = number(0.0, 70.0, lo_open=True)
+LANE_WIDTH = number(1.5, 10.0, lo_open=True)
+OBSTACLE_S = number(0.0, 1000.0, lo_open=True)
+
+
+TURN_OPTIONS = (  # option, type, metavar, default (None: required), help
+    ("--road-width", ROAD_WIDTH, "W", None, "kerb to kerb [m]"),
+    ("--lanes-each-way", LANES, "N", None, "lanes in each direction"),
+    ("--radius", RADIUS, "R", None, "minimum turn radius [m]"),
+    ("--vehicle-length", LENGTH, "L", "vehicle", "[m]"),
+    ("--vehicle-width", WIDTH, "B", "vehicle", "[m]"),
+    ("--wheelbase", WHEELBASE, "WB", "vehicle", "[m]"),
+    ("--rear-overhang", OVERHANG, "O", "vehicle", "[m]"),
+    ("--space-ahead-m", SPACE, "A", 30.0, "free road ahead of the rear axle [m]"),
+    ("--space-behind-m", SPACE, "B", 10.0, "free road behind the rear axle [m]"),
+)
+"""The turnaround's numeric options; "vehicle": the default of ``maneuvers.VehicleParams``."""
+
+
+def _add_numbers(p: argparse.ArgumentParser, options: tuple) -> None:
+    for option, kind, metavar, default, text in options:
+        shown = "required" if default is None else (
+            "default: the vehicle's" if default == "vehicle" else f"default {default:g}")
+        p.add_argument(option, type=kind, metavar=metavar, required=default is None,
+                       default=None if default == "vehicle" else default,
+                       help=f"{text} ({kind.range_text}; {shown})")
 
 
 def register(p: argparse.ArgumentParser) -> None:
     sub = p.add_subparsers(dest="maneuver_command", metavar="KIND")
     sub.required = True
     t = sub.add_parser("turnaround", help="U-turn or multi-point turn on a straight road")
-    t.add_argument("--road-width", type=float, required=True, metavar="W", help="kerb to kerb [m]")
-    t.add_argument("--lanes-each-way", type=int, required=True, metavar="N")
-    t.add_argument("--radius", type=float, required=True, metavar="R", help="minimum turn radius [m]")
-    t.add_argument("--vehicle-length", type=float, default=None, metavar="L", help="[m]")
-    t.add_argument("--vehicle-width", type=float, default=None, metavar="B", help="[m]")
-    t.add_argument("--wheelbase", type=float, default=None, metavar="WB", help="[m]")
-    t.add_argument("--rear-overhang", type=float, default=None, metavar="O", help="[m]")
-    t.add_argument("--space-ahead-m", type=float, default=30.0, metavar="A",
-                   help="free road ahead of the rear axle [m] (default 30)")
-    t.add_argument("--space-behind-m", type=float, default=10.0, metavar="B",
-                   help="free road behind the rear axle [m] (default 10)")
+    _add_numbers(t, TURN_OPTIONS)
     t.add_argument("--json", action="store_true", help="one JSON document on stdout")
     t.add_argument("--plot", metavar="OUT.png", help="write a figure of the maneuver")
     t.set_defaults(func=_turnaround)
     lc = sub.add_parser("lane-change", help="lane change to the adjacent lane on a straight road")
-    lc.add_argument("--speed", type=float, required=True, metavar="V", help="[m/s]")
-    lc.add_argument("--lane-width", type=float, required=True, metavar="W", help="[m]")
+    _add_numbers(lc, (("--speed", SPEED, "V", None, "[m/s], at most --max-speed-mps"),
+                      ("--lane-width", LANE_WIDTH, "W", None, "[m]")))
     lc.add_argument("--direction", choices=("left", "right"), required=True)
-    lc.add_argument("--obstacle-s", type=float, default=None, metavar="S",
-                    help="a parked car in the current lane, S metres ahead")
-    lc.add_argument("--max-speed-mps", type=float, default=35.0,
-                    help="the vehicle's speed limit [m/s] (default 35)")
+    lc.add_argument("--obstacle-s", type=OBSTACLE_S, default=None, metavar="S",
+                    help=f"a parked car in the current lane, S metres ahead "
+                         f"({OBSTACLE_S.range_text}; default none)")
+    _add_numbers(lc, (("--max-speed-mps", SPEED, "V", 35.0, "the vehicle's speed limit [m/s]"),))
     lc.add_argument("--solver", choices=("ipopt", "fatrop"), default="ipopt")
     lc.add_argument("--json", action="store_true", help="one JSON document on stdout")
     lc.add_argument("--plot", metavar="OUT.png", help="write a figure of the maneuver")
@@ -59,9 +89,21 @@ def _err(msg: str) -> None:
     print(f"ssti-plan maneuver: {msg}", file=sys.stderr)
 
 
+def _plot_path(args: argparse.Namespace):
+    return output_file(args.plot, "--plot", PLOT_FORMATS) if args.plot else None
+
+
+def _infeasible(doc: dict[str, Any], message: str) -> int:
+    """Exit 4: the reason on stderr; the JSON document gets the ``error`` object."""
+    _err(message)
+    doc["error"] = CliError(message, code=EXIT_INFEASIBLE, type="infeasible").to_json()
+    return EXIT_INFEASIBLE
+
+
 def _turnaround(args: argparse.Namespace) -> int:
     from maneuvers import Road, VehicleParams, plan_turnaround
 
+    plot = _plot_path(args)
     overrides = {
         "length_m": args.vehicle_length, "width_m": args.vehicle_width,
         "wheelbase_m": args.wheelbase, "rear_overhang_m": args.rear_overhang,
@@ -71,8 +113,7 @@ def _turnaround(args: argparse.Namespace) -> int:
         vehicle = VehicleParams(**{k: v for k, v in overrides.items() if v is not None})
         road = Road(args.road_width, args.lanes_each_way, args.space_ahead_m, args.space_behind_m)
     except (TypeError, ValueError) as exc:
-        _err(str(exc))
-        return EXIT_BAD_INPUT
+        raise CliError(str(exc)) from None
     res = plan_turnaround(road, vehicle)
     tr = res.trajectory
     doc: dict[str, Any] = {
@@ -90,37 +131,31 @@ def _turnaround(args: argparse.Namespace) -> int:
         "phases_tried": [a.n_phases for a in res.attempts],
         "reason": res.reason,
     }
-    if args.plot:
+    if plot is not None:
         from ssti_plan.plotting.maneuver import plot_turnaround
 
-        plot_turnaround(res, road, vehicle, args.plot)
+        with writing(plot, "--plot"):
+            plot_turnaround(res, road, vehicle, plot)
+    code = EXIT_OK if res.feasible else _infeasible(doc, f"no turnaround: {res.reason}")
     if args.json:
         print(json.dumps(doc))
     elif res.feasible:
         print(f"{res.kind.value}: {res.cusps} cusps (lower bound {res.moves_lower_bound} moves), "
               f"{doc['length_m']:.2f} m, {tr.duration_s:.1f} s, solved in {res.solve_time_s:.3f} s")
-    if not res.feasible:
-        _err(f"no turnaround: {res.reason}")
-        return EXIT_INFEASIBLE
-    return EXIT_OK
+    return code
 
 
 def _lane_change(args: argparse.Namespace) -> int:
     from maneuvers import VehicleParams, plan_lane_change
 
+    plot = _plot_path(args)
     try:
         vehicle = VehicleParams(max_speed_mps=args.max_speed_mps)
     except (TypeError, ValueError) as exc:
-        _err(str(exc))
-        return EXIT_BAD_INPUT
-    bad = [n for n in ("speed", "lane_width") if not (math.isfinite(getattr(args, n))
-                                                      and getattr(args, n) > 0)]
-    if bad:
-        _err(f"--{bad[0].replace('_', '-')} must be finite and > 0")
-        return EXIT_BAD_INPUT
+        raise CliError(str(exc), field="--max-speed-mps") from None
     if args.speed > vehicle.max_speed_mps:
-        _err(f"--speed {args.speed} exceeds --max-speed-mps {vehicle.max_speed_mps}")
-        return EXIT_BAD_INPUT
+        raise CliError(f"--speed {args.speed:g} exceeds --max-speed-mps "
+                       f"{vehicle.max_speed_mps:g}", field="--speed")
     plan = plan_lane_change(args.speed, args.lane_width, args.direction,
                             obstacle_s_m=args.obstacle_s, vehicle=vehicle, solver=args.solver)
     res = plan.result
@@ -139,17 +174,17 @@ def _lane_change(args: argparse.Namespace) -> int:
         "target_offset_m": plan.target_offset_m,
         "message": res.message,
     }
-    if args.plot:
+    if plot is not None:
         from ssti_plan.plotting.maneuver import plot_lane_change
 
-        plot_lane_change(plan, vehicle, args.plot)
+        with writing(plot, "--plot"):
+            plot_lane_change(plan, vehicle, plot)
+    code = EXIT_OK if plan.feasible else _infeasible(
+        doc, f"no lane change: {res.status.value}: {res.message}")
     if args.json:
         print(json.dumps(doc))
     elif plan.feasible:
         print(f"lane change {args.direction}: {plan.length_m:.1f} m in {plan.duration_s:.1f} s, "
               f"max lat accel {plan.max_lat_accel_mps2:.2f} m/s^2, max lat jerk "
               f"{plan.max_lat_jerk_mps3:.2f} m/s^3, solved in {res.solve_time_s * 1e3:.1f} ms")
-    if not plan.feasible:
-        _err(f"no lane change: {res.status.value}: {res.message}")
-        return EXIT_INFEASIBLE
-    return EXIT_OK
+    return code
