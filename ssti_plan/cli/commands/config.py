@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 
-from ssti_plan.cli import EXIT_BAD_INPUT, EXIT_OK
+from ssti_plan.cli import EXIT_OK
+from ssti_plan.cli.checks import check_config_file
+from ssti_plan.cli.errors import as_cli_error
 
 NAME = "config"
 HELP = "show the effective configuration (with the source of each value) or check a file"
@@ -38,13 +39,10 @@ def _flat(d: dict, prefix: str = "") -> list[tuple[str, object]]:
 
 
 def _show(args: argparse.Namespace) -> int:
-    from ssti_plan.config import ConfigError, load_config
+    from ssti_plan.config import load_config
 
-    try:
-        lc = load_config(args.config, args.set)
-    except ConfigError as exc:
-        print(f"ssti-plan config: {exc}", file=sys.stderr)
-        return EXIT_BAD_INPUT
+    check_config_file(args.config)
+    lc = load_config(args.config, args.set)
     values = lc.config.model_dump(mode="json")
     if args.json:
         rows = [{"key": k, "value": v, "source": lc.sources.get(k, "default")}
@@ -58,17 +56,19 @@ def _show(args: argparse.Namespace) -> int:
 
 
 def _check(args: argparse.Namespace) -> int:
-    from ssti_plan.config import ConfigError, load_config
+    from ssti_plan.config import load_config
 
     try:
+        check_config_file(args.file, "FILE")
         load_config(args.file)
-    except ConfigError as exc:
-        if args.json:
-            print(json.dumps({"file": args.file, "valid": False, "error": str(exc),
-                              "key": exc.key}))
-        else:
-            print(f"ssti-plan config: {exc}", file=sys.stderr)
-        return EXIT_BAD_INPUT
+    except Exception as exc:
+        err = as_cli_error(exc)
+        if err is None:
+            raise
+        # the document of a failed check keeps its keys (file, valid, key) next to the error
+        err.context.update(file=args.file, valid=False,
+                           key=err.field if err.type == "config_error" else None)
+        raise err from None
     if args.json:
         print(json.dumps({"file": args.file, "valid": True}))
     else:

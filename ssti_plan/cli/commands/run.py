@@ -5,11 +5,22 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from importlib import resources
 from pathlib import Path
 
-from ssti_plan.cli import EXIT_BAD_INPUT, EXIT_NO_ROUTE, EXIT_NOT_COMPLETED, EXIT_OK
+from ssti_plan.cli import EXIT_NOT_COMPLETED, EXIT_OK
+from ssti_plan.cli.checks import (
+    check_config_file,
+    finite_numbers,
+    kind_of,
+    load_map,
+    output_dir,
+    read_text,
+    writing,
+)
+from ssti_plan.cli.errors import CliError
 
 NAME = "run"
 HELP = "drive a mission in closed-loop simulation and write run.json, traces and figures"
@@ -36,49 +47,81 @@ def builtin_scenarios() -> dict[str, str]:
             for f in folder.iterdir() if f.name.endswith(".yaml")}
 
 
+def _scenario(args: argparse.Namespace):
+    """The scenario (built-in name or a bounded UTF-8 YAML file) and its folder."""
+    from ssti_plan.sim.scenario import parse_scenario
+
+    builtins = builtin_scenarios()
+    name = args.scenario or "default"
+    if name in builtins and not os.path.lexists(name):
+        return parse_scenario(builtins[name], f"<builtin {name}>"), None
+    if not os.path.lexists(name):
+        raise CliError(f"{name}: no such scenario file or built-in scenario (see --list)",
+                       type="bad_file", file=name, field="SCENARIO")
+    scenario = parse_scenario(read_text(name, "scenario file", "SCENARIO"), name)
+    return scenario, Path(name).parent
+
+
+def _check_scenario(scenario, base: Path | None, source: str) -> None:
+    """What the simulator would trip over: non-finite numbers, a map that is an MDF, a
+    mission that is an RNDF, map files that are not bounded regular files."""
+    import rndf
+
+    bad = finite_numbers(scenario.model_dump(mode="python"))
+    if bad is not None:
+        raise CliError(f"{source}: {bad}: must be a finite number", type="config_error",
+                       file=None if base is None else source, field=bad)
+    for key, spec, want, label in (("map", scenario.map, rndf.RoadNetwork, "an RNDF"),
+                                   ("mission", scenario.mission, rndf.Mission, "an MDF")):
+        if not isinstance(spec, str):
+            continue  # a mission given as a list of checkpoint ids
+        obj = load_map(spec, base=base, field=key, builtin_first=True)
+        if not isinstance(obj, want):
+            raise CliError(f"{source}: {key}: {spec!r} is {kind_of(obj)}, expected {label}",
+                           type="config_error", file=None if base is None else source,
+                           field=key)
+
+
 def _run(args: argparse.Namespace) -> int:
-    from rndf import ParseError
-    from ssti_plan.config import ConfigError, load_config
-    from ssti_plan.routing import NoRoute
+    from ssti_plan.config import load_config
     from ssti_plan.sim.record import timeline, write_outputs
-    from ssti_plan.sim.scenario import load_scenario, parse_scenario
-    from ssti_plan.sim.simulator import ScenarioError, Simulation
-    from ssti_plan.sim.traffic import TrafficError
+    from ssti_plan.sim.simulator import Simulation
 
     if args.list:
         for name, text in sorted(builtin_scenarios().items()):
             first = next((ln for ln in text.splitlines() if ln.startswith("name:")), name)
             print(f"{name}\t{first.split(':', 1)[1].strip()}")
         return EXIT_OK
+    out = output_dir(args.out, "--out")
+    check_config_file(args.config)
+    scenario, base = _scenario(args)
+    _check_scenario(scenario, base, args.scenario or "<builtin default>")
+    overrides = dict(scenario.config)
+    loaded = load_config(args.config, overrides or None)
+    if args.set:
+        loaded = load_config(args.config, [f"{k}={json.dumps(v)}" for k, v in
+                                           overrides.items()] + list(args.set))
     try:
-        builtins = builtin_scenarios()
-        name = args.scenario or "default"
-        if name in builtins and not Path(name).exists():
-            scenario, base = parse_scenario(builtins[name], f"<builtin {name}>"), None
-        else:
-            scenario, base = load_scenario(name)
-        overrides = dict(scenario.config)
-        loaded = load_config(args.config, overrides or None)
-        if args.set:
-            loaded = load_config(args.config, [f"{k}={json.dumps(v)}" for k, v in
-                                               overrides.items()] + list(args.set))
         sim = Simulation(scenario, loaded.config, base)
-    except (ConfigError, ParseError, ScenarioError, TrafficError, KeyError, OSError) as exc:
-        print(f"ssti-plan run: {exc}", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    except NoRoute as exc:
-        print(f"ssti-plan run: {exc}", file=sys.stderr)
-        return EXIT_NO_ROUTE
+    except KeyError as exc:  # an unknown waypoint or lane id in the scenario
+        raise CliError(f"{scenario.name}: {exc.args[0] if exc.args else exc}",
+                       type="config_error") from None
     print(f"ssti-plan run: {scenario.name}: {len(sim.plan.runs)} runs, "
           f"{sim.plan.length_m:.0f} m planned; simulating ...", file=sys.stderr)
     result = sim.run()
-    out = Path(args.out)
-    write_outputs(result, out, gif=args.gif)
+    with writing(out, "--out", folder=True):
+        write_outputs(result, out, gif=args.gif)
+    ok = result.completed if result.expectations_met is None else result.expectations_met
+    doc = result.to_json()
+    if not ok:
+        what = ("expectations not met: " + "; ".join(result.expectation_failures)
+                if result.expectations_met is False else "mission not completed")
+        print(f"ssti-plan run: {scenario.name}: {what}", file=sys.stderr)
+        doc["error"] = CliError(what, code=EXIT_NOT_COMPLETED, type="not_completed").to_json()
     if args.json:
-        print(json.dumps(result.to_json(), indent=2))
+        print(json.dumps(doc, indent=2))
     else:
         print(timeline(result))
         print(f"outputs in {out}/: run.json run.png traces.png trace.csv obstacles.csv "
               f"map.geojson{' run.gif' if args.gif else ''}")
-    ok = result.completed if result.expectations_met is None else result.expectations_met
     return EXIT_OK if ok else EXIT_NOT_COMPLETED
