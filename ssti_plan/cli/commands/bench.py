@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 
+from ssti_plan.cli.errors import CliError
+
 NAME = "bench"
 HELP = "run the benchmark suite (medians, p99, ratios to baselines; JSON + Markdown)"
 
@@ -16,6 +18,12 @@ def register(p: argparse.ArgumentParser) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
+    from benchmarks import harness
     from benchmarks.cli import run_args
 
+    if not args.list:
+        try:  # unknown names: exit 2 before anything runs (and a JSON error document)
+            harness.select(harness.discover(), args.names, args.quick)
+        except KeyError as exc:
+            raise CliError(str(exc.args[0] if exc.args else exc), field="NAME") from None
     return run_args(args)
