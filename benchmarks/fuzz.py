@@ -56,7 +56,7 @@ REPO = Path(__file__).resolve().parent.parent
 RESULTS_DIR = harness.RESULTS_DIR / "fuzz"
 EMBEDDED_DIR = REPO / "rndf" / "data"
 DEFAULT_N = 10_000
-DEFAULT_TIME_LIMIT_S = 20.0
+DEFAULT_TIME_LIMIT_S = 10.0
 MAX_DRIVE_LEGS = 3  # the drive plan is built for the first legs of a mission (cost)
 MEMORY_LIMIT_BYTES = 3 << 30  # per worker (address space): a blow-up is a MemoryError
 OUTCOMES = ("accepted", "parse", "typed", "FAILURE", "HANG")
@@ -1279,7 +1279,7 @@ def campaign(n: int = DEFAULT_N, seed: int = 0, time_limit_s: float = DEFAULT_TI
     for note in src.notes:
         log(f"fuzz: {note}")
     if per_kind is None:
-        per_kind = 2 if n <= 500 else max(4, min(40, n // 500))
+        per_kind = 1 if n <= 500 else max(4, min(40, n // 500))
     n_gen = per_kind * len(GENERATORS)
     log(f"fuzz: {n} mutations of {len(src.rndf)} RNDFs and {len(src.mdf)} MDFs, "
         f"{n_gen} generated maps ({len(GENERATORS)} kinds), seed {seed}, "

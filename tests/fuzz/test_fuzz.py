@@ -118,7 +118,7 @@ def test_regression_case(case: str) -> None:
     inp = fuzz.FuzzInput(rpath.stem, "case", rpath.stem, "rndf",
                          rpath.read_text(encoding="utf-8"),
                          mpath.read_text(encoding="utf-8") if mpath.is_file() else None)
-    (_, res), = fuzz.run_inputs([inp], fuzz.pipeline, workers=1, time_limit_s=20)
+    (_, res), = fuzz.run_inputs([inp], fuzz.pipeline, workers=1, time_limit_s=10)
     assert res["outcome"] not in ("FAILURE", "HANG"), (
         f"{res['outcome']} {res.get('error')} at {res.get('where')} [{res.get('stage')}]: "
         f"{res.get('message', '')}")
