@@ -378,6 +378,26 @@ class _RndfParser(_Base):
                           f"{label}: point {self.ids[idx]} is number {k} in the list")
                 return
 
+    def check_distinct(self, idxs: list[int], label: str, line: int) -> None:
+        """A lane needs two distinct positions (a direction and a length): ParseError naming
+        the lane's line otherwise. A waypoint at the same position as the one before it is
+        kept and warned ``duplicate_consecutive_points`` (later stages skip the empty piece)."""
+        c1, c2 = self.c1, self.c2
+        dup = [k for k in range(1, len(idxs))
+               if c1[idxs[k]] == c1[idxs[k - 1]] and c2[idxs[k]] == c2[idxs[k - 1]]]
+        if len(idxs) - len(dup) < 2:
+            n = len(idxs)
+            what = "a single waypoint" if n == 1 else f"{n} waypoints all at one position"
+            raise self.err(line, f"{label} has {what}: a lane needs two distinct positions "
+                           "to have a direction and a length", text=f"lane {label[5:]}",
+                           expected="at least two waypoints at different positions",
+                           code="degenerate_lane")
+        if dup:
+            first = idxs[dup[0]]
+            self.warn(self.lines[first], "duplicate_consecutive_points",
+                      f"{label}: {len(dup)} waypoint(s) at the same position as the one before "
+                      f"(first {self.ids[first]}); the empty piece is skipped")
+
     # -- structure -------------------------------------------------------------------------
     def parse(self) -> RoadNetwork:
         header: dict[str, tuple[int, str]] = {}
@@ -557,6 +577,7 @@ class _RndfParser(_Base):
             self.warn(line, "missing_lane_width",
                       f"{label} has no lane_width (the default width is used)")
         self.check_sequence(pts, label, line)
+        self.check_distinct(pts, label, line)
         return lane
 
     def width(self, line: int, tok: str, label: str) -> float:

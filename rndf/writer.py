@@ -41,8 +41,13 @@ def _ext(out: list[str], e: Extension) -> None:
         out.append(STANFORD_BLOCKS[e.keyword])
 
 
-def _is_block(e: Extension) -> bool:
-    return e.keyword in STANFORD_BLOCKS
+def _split_at_block(exts: tuple[Extension, ...]) -> tuple[tuple[Extension, ...],
+                                                          tuple[Extension, ...]]:
+    """(the extensions before the first block, the rest in file order): the first go in the
+    element's header, the rest after its lanes / segments, so the order survives a round
+    trip even when a single-line extension follows a block."""
+    k = next((i for i, e in enumerate(exts) if e.keyword in STANFORD_BLOCKS), len(exts))
+    return exts[:k], exts[k:]
 
 
 def _point(out: list[str], w: Waypoint) -> None:
@@ -131,28 +136,26 @@ def write_rndf(net: RoadNetwork) -> str:
         out.append(_line("format_version", net.format_version))
     if net.creation_date is not None:
         out.append(_line("creation_date", net.creation_date))
-    for x in net.extensions:
-        if not _is_block(x):
-            _ext(out, x)
+    net_head, net_tail = _split_at_block(net.extensions)
+    for x in net_head:
+        _ext(out, x)
     for seg in net.segments:
         out.append(_line("segment", str(seg.id)))
         out.append(_line("num_lanes", str(len(seg.lanes))))
         if seg.name is not None:
             out.append(_line("segment_name", seg.name))
-        for x in seg.extensions:
-            if not _is_block(x):
-                _ext(out, x)
+        head, tail = _split_at_block(seg.extensions)
+        for x in head:
+            _ext(out, x)
         for lane in seg.lanes:
             _lane(out, lane)
-        for x in seg.extensions:
-            if _is_block(x):
-                _ext(out, x)
+        for x in tail:
+            _ext(out, x)
         out.append("end_segment")
     for zone in net.zones:
         _zone(out, zone)
-    for x in net.extensions:
-        if _is_block(x):
-            _ext(out, x)
+    for x in net_tail:
+        _ext(out, x)
     out.append("end_file")
     return "\n".join(out) + "\n"
 

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -45,6 +45,23 @@ from ssti_plan.config import Config, load_config
 from ssti_plan.config import adapters as cfgmap
 from ssti_plan.mlr import MultiLaneRoute
 from ssti_plan.routing import Exclusion, NoRoute, Pose, Route, RoutePlanner
+from ssti_plan.validation import (
+    MAX_ACCEL_MPS2,
+    MAX_ANGLE_RAD,
+    MAX_COORD_M,
+    MAX_DISTANCE_M,
+    MAX_DT_S,
+    MAX_SIZE_M,
+    MAX_SPEED_MPS,
+    MAX_TIME_S,
+    FieldError,
+)
+from ssti_plan.validation import instance as _instance
+from ssti_plan.validation import integer as _integer
+from ssti_plan.validation import number as _number
+from ssti_plan.validation import one_of as _one_of
+from ssti_plan.validation import optional as _optional
+from ssti_plan.validation import sequence as _sequence
 
 MapSource = str | Path | RoadNetwork
 """A built-in map name (``"darpa_sample"``), a path to an RNDF file, RNDF text, or a parsed
@@ -54,13 +71,10 @@ MissionSource = str | Path | Mission | Sequence[int]
 Start = str | WaypointId | Pose
 
 
-class PlannerError(ValueError):
-    """A bad request to the Planner (unknown id, no map loaded, ...); the message says which
-    argument and why. ``field`` names the argument."""
-
-    def __init__(self, message: str, field: str = "") -> None:
-        super().__init__(message)
-        self.field = field
+class PlannerError(FieldError):
+    """A bad request to the Planner (unknown id, no map loaded, a non-finite or out-of-range
+    number, ...); the message says which argument and why. ``field`` names the argument.
+    Every bad input to a Planner method raises this, never another exception type."""
 
 
 @dataclass(frozen=True)
@@ -285,6 +299,9 @@ class Planner:
             net = rndf.load_builtin(source)
         elif isinstance(source, str) and _looks_like_text(source):
             net = rndf.parse_rndf(source, filename=name, strict=self.config.map.strict)
+        elif not isinstance(source, str | Path):
+            raise PlannerError(f"map must be a built-in name, a path, RNDF text or a "
+                               f"RoadNetwork, got {type(source).__name__}", "map")
         else:
             p = Path(source)
             if not p.is_file():
@@ -331,7 +348,9 @@ class Planner:
             mission = loaded
         else:
             mission = None
-            cps = tuple(int(c) for c in source)
+            items = _sequence(source, "mission", PlannerError)
+            cps = tuple(_integer(c, f"mission[{i}]", lo=1, hi=10**9, error=PlannerError)
+                        for i, c in enumerate(items))
             if not cps:
                 raise PlannerError("mission: the checkpoint list is empty", "mission")
             self._check_checkpoints(cps)
@@ -399,11 +418,25 @@ class Planner:
             return self._net().checkpoint(self.checkpoints[0])
         if isinstance(start, str):
             return self._wp(start, field_name)
-        return start
+        if isinstance(start, Pose):
+            _number(start.x_m, f"{field_name}.x_m", lo=-MAX_COORD_M, hi=MAX_COORD_M,
+                    error=PlannerError)
+            _number(start.y_m, f"{field_name}.y_m", lo=-MAX_COORD_M, hi=MAX_COORD_M,
+                    error=PlannerError)
+            _number(start.yaw_rad, f"{field_name}.yaw_rad", lo=-MAX_ANGLE_RAD, hi=MAX_ANGLE_RAD,
+                    error=PlannerError)
+            return start
+        if isinstance(start, WaypointId):
+            return self._wp(start, field_name)
+        raise PlannerError(f"{field_name} must be a waypoint id or a Pose, got "
+                           f"{type(start).__name__}", field_name)
 
     def _wp(self, s: str | WaypointId, field_name: str) -> WaypointId:
         if isinstance(s, WaypointId):
             wid = s
+        elif not isinstance(s, str):
+            raise PlannerError(f"{field_name} must be a waypoint id like '1.2.3', got "
+                               f"{type(s).__name__}", field_name)
         else:
             try:
                 wid = WaypointId.parse(s)
@@ -480,23 +513,37 @@ class Planner:
         """Solve a lane change with the NMPC (one cached solver per vehicle and config); an
         impossible one comes back with ``feasible`` False and the status, never raised;
         non-finite or non-positive numbers raise PlannerError naming the field."""
-        for k in ("speed_mps", "lane_width_m"):
-            v = getattr(q, k)
-            if not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
-                raise PlannerError(f"{k} must be finite and > 0, got {v!r}", k)
-        if q.obstacle_s_m is not None and not math.isfinite(q.obstacle_s_m):
-            raise PlannerError(f"obstacle_s_m must be finite, got {q.obstacle_s_m!r}",
-                               "obstacle_s_m")
-        return plan_lane_change(q.speed_mps, q.lane_width_m, q.direction,
-                                obstacle_s_m=q.obstacle_s_m, vehicle=self.vehicle,
-                                config=self._lc_config)
+        _instance(q, "query", LaneChangeQuery, PlannerError)
+        speed = _number(q.speed_mps, "speed_mps", lo=0.0, lo_open=True, hi=MAX_SPEED_MPS,
+                        error=PlannerError)
+        width = _number(q.lane_width_m, "lane_width_m", lo=0.0, lo_open=True, hi=MAX_SIZE_M,
+                        error=PlannerError)
+        direction = _one_of(q.direction, "direction", ("left", "right"), PlannerError)
+        obstacle = (None if q.obstacle_s_m is None else
+                    _number(q.obstacle_s_m, "obstacle_s_m", lo=0.0, lo_open=True,
+                            hi=MAX_DISTANCE_M, error=PlannerError))
+        return plan_lane_change(speed, width, direction, obstacle_s_m=obstacle,
+                                vehicle=self.vehicle, config=self._lc_config)
 
     def plan_turnaround(self, q: TurnaroundQuery) -> TurnaroundResult:
         """Decide and solve a U-turn or K-point turn (the paper's rule); raises PlannerError
         for a malformed road, returns ``feasible`` False when none exists."""
+        _instance(q, "query", TurnaroundQuery, PlannerError)
+        width = _number(q.road_width_m, "road_width_m", lo=0.0, lo_open=True, hi=MAX_SIZE_M,
+                        error=PlannerError)
+        lanes = _integer(q.lanes_each_way, "lanes_each_way", lo=1, hi=16, error=PlannerError)
+        ahead = _number(q.space_ahead_m, "space_ahead_m", lo=0.0, hi=MAX_DISTANCE_M,
+                        error=PlannerError)
+        behind = _number(q.space_behind_m, "space_behind_m", lo=0.0, hi=MAX_DISTANCE_M,
+                         error=PlannerError)
+        boxes = _sequence(q.obstacles, "obstacles", PlannerError, max_len=1000)
+        for i, b in enumerate(boxes):
+            _instance(b, f"obstacles[{i}]", Box, PlannerError)
+            for k in ("x_min_m", "y_min_m", "x_max_m", "y_max_m"):
+                _number(getattr(b, k), f"obstacles[{i}].{k}", lo=-MAX_COORD_M, hi=MAX_COORD_M,
+                        error=PlannerError)
         try:
-            road = Road(q.road_width_m, q.lanes_each_way, q.space_ahead_m, q.space_behind_m,
-                        tuple(q.obstacles))
+            road = Road(width, lanes, ahead, behind, boxes)
         except (TypeError, ValueError) as exc:
             raise PlannerError(f"road: {exc}", "road") from None
         return plan_turnaround(road, self.vehicle, self._ta_config)
@@ -504,30 +551,50 @@ class Planner:
     # ---- controllers -----------------------------------------------------------------------
     def acc(self, q: AccQuery) -> AccResult:
         """One ACC tick on the Planner's OSQP instance (warm-started from the previous tick)."""
-        vals = {"ego_speed_mps": q.ego_speed_mps, "ego_accel_mps2": q.ego_accel_mps2,
-                "set_speed_mps": q.set_speed_mps}
-        for k, v in vals.items():
-            if not math.isfinite(v):
-                raise PlannerError(f"{k} must be finite, got {v}", k)
+        _instance(q, "query", AccQuery, PlannerError)
+        v = _number(q.ego_speed_mps, "ego_speed_mps", lo=-MAX_SPEED_MPS, hi=MAX_SPEED_MPS,
+                    error=PlannerError)
+        a = _number(q.ego_accel_mps2, "ego_accel_mps2", lo=-MAX_ACCEL_MPS2, hi=MAX_ACCEL_MPS2,
+                    error=PlannerError)
+        vset = _number(q.set_speed_mps, "set_speed_mps", lo=0.0, hi=MAX_SPEED_MPS,
+                       error=PlannerError)
+        lead = q.lead
+        if lead is not None:
+            _instance(lead, "lead", LeadState, PlannerError)
+            lead = LeadState(
+                _number(lead.gap_m, "lead.gap_m", lo=-MAX_DISTANCE_M, hi=MAX_DISTANCE_M,
+                        error=PlannerError),
+                _number(lead.speed_mps, "lead.speed_mps", lo=-MAX_SPEED_MPS, hi=MAX_SPEED_MPS,
+                        error=PlannerError),
+                _number(lead.accel_mps2, "lead.accel_mps2", lo=-MAX_ACCEL_MPS2,
+                        hi=MAX_ACCEL_MPS2, error=PlannerError))
         if self._acc is None:
             self._acc = AccController(cfgmap.acc_params(self.config))
-        return self._acc.step(q.ego_speed_mps, q.ego_accel_mps2, q.set_speed_mps, q.lead)
+        return self._acc.step(v, a, vset, lead)
 
     def speed_profile(self, q: ProfileQuery) -> SpeedProfile:
         """A jerk-limited ruckig profile (limits from ``profile`` capped by ``vehicle``)."""
+        _instance(q, "query", ProfileQuery, PlannerError)
+        kind = _one_of(q.kind, "kind", ("set_speed", "stop"), PlannerError)
+        v0 = _number(q.v0_mps, "v0_mps", lo=0.0, hi=MAX_SPEED_MPS, error=PlannerError)
+        a0 = _number(q.a0_mps2, "a0_mps2", lo=-MAX_ACCEL_MPS2, hi=MAX_ACCEL_MPS2,
+                     error=PlannerError)
         if self._profiler is None:
             self._profiler = SpeedProfiler(cfgmap.profile_limits(self.config))
         pr = self._profiler
-        if q.kind == "set_speed":
+        if kind == "set_speed":
             if q.target_speed_mps is None:
                 raise PlannerError("target_speed_mps is required for kind set_speed",
                                    "target_speed_mps")
-            return pr.set_speed(q.target_speed_mps, q.v0_mps, q.a0_mps2)
-        if q.kind == "stop":
-            if q.distance_m is None:
-                raise PlannerError("distance_m is required for kind stop", "distance_m")
-            return pr.stop(q.distance_m, q.v0_mps, q.a0_mps2, cruise_speed_mps=q.cruise_speed_mps)
-        raise PlannerError(f"kind must be set_speed or stop, got {q.kind!r}", "kind")
+            target = _number(q.target_speed_mps, "target_speed_mps", lo=0.0, hi=MAX_SPEED_MPS,
+                             error=PlannerError)
+            return pr.set_speed(target, v0, a0)
+        if q.distance_m is None:
+            raise PlannerError("distance_m is required for kind stop", "distance_m")
+        dist = _number(q.distance_m, "distance_m", lo=0.0, hi=MAX_DISTANCE_M, error=PlannerError)
+        cruise = _optional(q.cruise_speed_mps, "cruise_speed_mps", lo=0.0, lo_open=True,
+                           hi=MAX_SPEED_MPS, error=PlannerError)
+        return pr.stop(dist, v0, a0, cruise_speed_mps=cruise)
 
     # ---- one tick of the lower nodes -------------------------------------------------------
     def start_drive(self, route: Route | None = None) -> None:
@@ -535,8 +602,9 @@ class Planner:
         the mission): the same node pipeline the simulator drives (the CIM through the
         Navigator, Basic Mobility, Vehicle Path, Vehicle Controller)."""
         from ssti_plan.behaviors.navigator import Navigator
-        from ssti_plan.drive_plan import DrivePlanner
+        from ssti_plan.drive_plan import DrivePlanner, PlanError
         from ssti_plan.nodes.vehicle_controller import VehicleController
+        from ssti_plan.path import PathError
         from ssti_plan.pipeline import Pipeline
 
         r = route or self._last_route
@@ -551,7 +619,10 @@ class Planner:
                 self._net(), self.mission_spec, self.vehicle,
                 comfort=cfgmap.lane_change_comfort(self.config),
                 default_lane_width_m=self.config.map.default_lane_width_m)
-        plan = self._drive_planner.plan(r)
+        try:
+            plan = self._drive_planner.plan(r)
+        except (PlanError, PathError) as exc:
+            raise PlannerError(f"route: cannot be driven: {exc}", "route") from None
         v = self.vehicle
         ctl = VehicleController(cfgmap.profile_limits(self.config),
                                 cfgmap.steering_params(self.config),
@@ -588,9 +659,7 @@ class Planner:
         from ssti_plan.messages import EgoState
         from ssti_plan.sim.plant import Gear
 
-        for k in ("t_s", "x_m", "y_m", "yaw_rad", "v_mps", "accel_mps2", "steer_rad"):
-            if not math.isfinite(getattr(world, k)):
-                raise PlannerError(f"{k} must be finite, got {getattr(world, k)}", k)
+        world = _checked_world(world)
         if self._drive is None:
             self.start_drive()
         d = self._drive
@@ -598,8 +667,6 @@ class Planner:
         pipe = d.pipeline
         ctl = pipe.controller
         dt = world.dt_s if world.dt_s is not None else 1.0 / self.config.sim.control_hz
-        if not (math.isfinite(dt) and dt > 0):
-            raise PlannerError(f"dt_s must be finite and > 0, got {dt}", "dt_s")
         gear = pipe.mobility.run.gear if pipe.started else Gear.DRIVE
         ego = EgoState(world.t_s, world.x_m, world.y_m, world.yaw_rad,
                        -abs(world.v_mps) if gear is Gear.REVERSE else world.v_mps,
@@ -685,3 +752,40 @@ __all__ = [
     "TurnaroundQuery",
     "WorldState",
 ]
+
+
+def _checked_world(world: Any) -> WorldState:
+    """``world`` with every number checked (finite, in physical range) and its objects as a
+    tuple of checked :class:`ObjectState`; PlannerError naming the field otherwise."""
+    _instance(world, "world", WorldState, PlannerError)
+
+    def num(v: Any, field: str, bound: float, lo: float | None = None) -> float:
+        return _number(v, field, lo=-bound if lo is None else lo, hi=bound, error=PlannerError)
+
+    num(world.t_s, "t_s", MAX_TIME_S)
+    num(world.x_m, "x_m", MAX_COORD_M)
+    num(world.y_m, "y_m", MAX_COORD_M)
+    num(world.yaw_rad, "yaw_rad", MAX_ANGLE_RAD)
+    num(world.v_mps, "v_mps", MAX_SPEED_MPS)
+    num(world.accel_mps2, "accel_mps2", MAX_ACCEL_MPS2)
+    num(world.steer_rad, "steer_rad", math.pi)
+    if world.dt_s is not None:
+        _number(world.dt_s, "dt_s", lo=0.0, lo_open=True, hi=MAX_DT_S, error=PlannerError)
+    objs = _sequence(world.objects, "objects", PlannerError, max_len=10_000)
+    for i, o in enumerate(objs):
+        f = f"objects[{i}]"
+        _instance(o, f, ObjectState, PlannerError)
+        if not isinstance(o.id, str | int) or isinstance(o.id, bool):
+            raise PlannerError(f"{f}.id must be a string, got {type(o.id).__name__}", f"{f}.id")
+        num(o.x_m, f"{f}.x_m", MAX_COORD_M)
+        num(o.y_m, f"{f}.y_m", MAX_COORD_M)
+        num(o.yaw_rad, f"{f}.yaw_rad", MAX_ANGLE_RAD)
+        _number(o.length_m, f"{f}.length_m", lo=0.0, lo_open=True, hi=MAX_SIZE_M,
+                error=PlannerError)
+        _number(o.width_m, f"{f}.width_m", lo=0.0, lo_open=True, hi=MAX_SIZE_M,
+                error=PlannerError)
+        num(o.vx_mps, f"{f}.vx_mps", MAX_SPEED_MPS)
+        num(o.vy_mps, f"{f}.vy_mps", MAX_SPEED_MPS)
+    if not isinstance(world.objects, tuple):
+        world = replace(world, objects=objs)
+    return world

@@ -197,6 +197,8 @@ class DrivePlanner:
         self.comfort = comfort or LaneChangeComfort()
         self.default_lane_width_m = default_lane_width_m
         self._lanes: dict[LaneId, tuple[ReferencePath, FloatArray]] = {}
+        self._lane_pos: dict[LaneId, dict[WaypointId, int]] = {}
+        self._segment_ids = frozenset(seg.id for seg in self.net.segments)
         self._skip: dict[LaneId, float] = {}  # lane -> station the next along step starts at
         self._end_yaw = 0.0  # the car's heading at the end of the last reverse-out
         self._zones: dict[int, shapely.Geometry | None] = {}
@@ -226,13 +228,15 @@ class DrivePlanner:
         return self._lanes[lid]
 
     def _is_lane_wp(self, w: WaypointId) -> bool:
-        return w.b != 0 and w.a in {s.id for s in self.net.segments} and self.net.has_lane(
-            w.lane_id)
+        return w.b != 0 and w.a in self._segment_ids and self.net.has_lane(w.lane_id)
 
     def _wp_station(self, w: WaypointId) -> tuple[ReferencePath, float]:
         path, knots = self.lane_path(w.lane_id)
-        lane = self.net.lane(w.lane_id)
-        idx = next((i for i, p in enumerate(lane.waypoints) if p.id == w), None)
+        pos = self._lane_pos.get(w.lane_id)
+        if pos is None:
+            lane = self.net.lane(w.lane_id)
+            pos = self._lane_pos[w.lane_id] = {p.id: i for i, p in enumerate(lane.waypoints)}
+        idx = pos.get(w)
         if idx is None:
             raise PlanError(f"waypoint {w} is not on lane {w.lane_id}")
         return path, float(knots[idx])
@@ -324,16 +328,22 @@ class DrivePlanner:
     def _along(self, run: _RunBuilder, u: WaypointId, v: WaypointId) -> None:
         path, su = self._wp_station(u)
         _, sv = self._wp_station(v)
-        if sv <= su:
+        if sv < su - 1e-9:
             raise PlanError(f"along-lane step {u}->{v} goes backwards on lane {u.lane_id}")
         cap = self.speed_limit(u.a)
         su = max(su, self._skip.pop(u.lane_id, su)) if u.lane_id in self._skip else su
         if su >= sv - 1e-6:
-            return
-        part_idx = (path.s_m > su + 1e-6) & (path.s_m < sv - 1e-6)
-        for s in np.concatenate([path.s_m[part_idx], [sv]]):
-            x, y, _, _ = path.sample(float(s))
-            run.add(_Point(x, y, u.lane_id, float(s), u.a, cap))
+            return  # an empty step (a repeated waypoint) or one already driven
+        # the path's own samples strictly inside (su, sv), then sv itself (interpolated)
+        i0 = int(np.searchsorted(path.s_m, su + 1e-6, side="right"))
+        i1 = int(np.searchsorted(path.s_m, sv - 1e-6, side="left"))
+        xe, ye, _, _ = path.sample(sv)
+        xs = path.x_m[i0:i1].tolist() + [xe]
+        ys = path.y_m[i0:i1].tolist() + [ye]
+        ss = path.s_m[i0:i1].tolist() + [sv]
+        lane, area, add = u.lane_id, u.a, run.add
+        for x, y, st in zip(xs, ys, ss, strict=True):
+            add(_Point(x, y, lane, st, area, cap))
 
     def _heading_at_node(self, w: WaypointId, incoming: bool) -> float | None:
         if self._is_lane_wp(w):

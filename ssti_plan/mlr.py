@@ -24,7 +24,7 @@ from typing import Literal
 
 import numpy as np
 
-from rndf import LaneId, WaypointId
+from rndf import LaneId
 from ssti_plan.routing.graph import LaneGraph
 from ssti_plan.routing.lanes import LanePolyline
 from ssti_plan.routing.segments import RndfSegments, RouteRun, SegmentVisit
@@ -298,13 +298,13 @@ def _group(graph: LaneGraph, out: list[dict], group: int, vi: int, visit: Segmen
     def add(lid: LaneId, role: str) -> int:
         poly = lanes.polyline(lid)
         if lid == run.lane:
-            s0 = float(p_route.stations[run.nodes[0].c - 1])
-            s1 = float(p_route.stations[run.nodes[-1].c - 1])
+            s0 = float(p_route.stations[p_route.index_of(run.nodes[0])])
+            s1 = float(p_route.stations[p_route.index_of(run.nodes[-1])])
         else:
             s0 = poly.project(float(a_xy[0]), float(a_xy[1])).s_m
             s1 = poly.project(float(b_xy[0]), float(b_xy[1])).s_m
         if visit.exit_lane == lid:
-            se = float(poly.stations[_wp_pos(visit.exit_id)])
+            se = float(poly.stations[poly.index_of(visit.exit_id)])
         else:
             se = poly.project(float(exit_xy[0]), float(exit_xy[1])).s_m
         i = len(out)
@@ -358,10 +358,6 @@ def _left_to_right(builder: list[dict], i: int) -> list[int]:
         out.append(k)
         k = builder[k]["right"]
     return out
-
-
-def _wp_pos(w: WaypointId) -> int:
-    return w.c - 1
 
 
 def heading_gap_rad(a: MlrLane, b: MlrLane, s_a_m: float) -> float:

@@ -327,8 +327,8 @@ def build_lane_graph(
         fa, fb = ex.from_id, ex.to_id
         if kinds[a] == NODE_LANE and kinds[b] == NODE_LANE:
             pa, pb = lanes.polyline(fa.lane_id), lanes.polyline(fb.lane_id)
-            h0 = pa.heading_in(fa.c - 1)
-            h1 = pb.heading_out(fb.c - 1)
+            h0 = pa.heading_in(pa.index_of(fa))
+            h1 = pb.heading_out(pb.index_of(fb))
             length = max(dubins_length(xy[a, 0], xy[a, 1], h0, xy[b, 0], xy[b, 1], h1, R),
                          dist(a, b))
             if lanes.are_opposing(fa.lane_id, fb.lane_id):

@@ -47,6 +47,19 @@ class Projection:
     clamped: bool
 
 
+def _fill_empty_pieces(heading: np.ndarray, seg: np.ndarray) -> np.ndarray:
+    """Headings of zero-length pieces (a waypoint repeating the one before it) taken from the
+    nearest non-empty piece, the one before first: ``atan2(0, 0)`` would say east."""
+    empty = seg <= 1e-9
+    if not empty.any() or empty.all():
+        return heading
+    idx = np.where(~empty, np.arange(len(seg)), -1)
+    np.maximum.accumulate(idx, out=idx)
+    first = int(np.argmax(~empty))
+    idx[idx < 0] = first
+    return heading[idx]
+
+
 class LanePolyline:
     """The centreline of one lane through its waypoints (immutable after construction).
 
@@ -55,7 +68,7 @@ class LanePolyline:
     """
 
     __slots__ = ("lane_id", "ids", "xy", "stations", "piece_heading", "heading_out_all",
-                 "width_m", "_d", "_len2", "_seg", "_inv_len2")
+                 "width_m", "_d", "_len2", "_seg", "_inv_len2", "_pos")
 
     def __init__(self, lane_id: LaneId, ids: tuple[WaypointId, ...], xy: np.ndarray,
                  width_m: float) -> None:
@@ -69,7 +82,7 @@ class LanePolyline:
         seg = np.hypot(d[:, 0], d[:, 1])
         self.stations = np.concatenate(([0.0], np.cumsum(seg)))
         self.stations.setflags(write=False)
-        self.piece_heading = np.arctan2(d[:, 1], d[:, 0])
+        self.piece_heading = _fill_empty_pieces(np.arctan2(d[:, 1], d[:, 0]), seg)
         #: (N,) heading leaving each waypoint (the last piece's at the last waypoint) [rad]
         self.heading_out_all = (np.concatenate((self.piece_heading, self.piece_heading[-1:]))
                                 if len(self.piece_heading) else np.zeros(len(self.xy)))
@@ -79,6 +92,7 @@ class LanePolyline:
         self._inv_len2 = np.where(self._len2 > 0, 1.0 / np.where(self._len2 > 0, self._len2, 1.0),
                                   0.0)
         self.width_m = float(width_m)
+        self._pos: dict[WaypointId, int] | None = None
 
     @classmethod
     def of_lane(cls, lane: Lane, default_width_m: float) -> LanePolyline:
@@ -93,6 +107,17 @@ class LanePolyline:
 
     def __len__(self) -> int:
         return len(self.ids)
+
+    def index_of(self, wid: WaypointId) -> int:
+        """The position of waypoint ``wid`` in the lane's list (file order; ids need not be
+        numbered 1..N). KeyError for a waypoint of another lane."""
+        pos = self._pos
+        if pos is None:
+            pos = self._pos = {w: i for i, w in enumerate(self.ids)}
+        try:
+            return pos[wid]
+        except KeyError:
+            raise KeyError(f"waypoint {wid} is not on lane {self.lane_id}") from None
 
     def heading_in(self, i: int) -> float:
         """Heading arriving at waypoint ``i`` [rad] (the first piece's heading at ``i = 0``)."""

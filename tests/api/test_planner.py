@@ -144,15 +144,16 @@ def test_maneuvers_and_controllers(planner: Planner) -> None:
     with pytest.raises(PlannerError) as e:
         planner.plan_lane_change(LaneChangeQuery(float("nan"), 3.5, "left"))
     assert e.value.field == "speed_mps"
-    bad = planner.plan_lane_change(LaneChangeQuery(8.0, 3.5, "up"))
-    assert not bad.feasible and bad.result.status.value == "invalid_input"
+    with pytest.raises(PlannerError) as e:
+        planner.plan_lane_change(LaneChangeQuery(8.0, 3.5, "up"))
+    assert e.value.field == "direction"
     fast = planner.plan_lane_change(LaneChangeQuery(60.0, 3.5, "left"))
     assert not fast.feasible and "max_speed_mps" in fast.result.message
     ta = planner.plan_turnaround(TurnaroundQuery(3.0))
     assert not ta.feasible and ta.reason
     with pytest.raises(PlannerError) as e:
         planner.plan_turnaround(TurnaroundQuery(-1.0))
-    assert e.value.field == "road"
+    assert e.value.field == "road_width_m"
     a = planner.acc(AccQuery(10.0, 0.0, 12.0, LeadState(12.0, 5.0)))
     assert a.accel_cmd_mps2 < 0
     free = planner.acc(AccQuery(10.0, 0.0, 12.0, None))

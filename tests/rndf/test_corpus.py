@@ -38,24 +38,50 @@ def test_every_file_loads_tolerantly(path: Path) -> None:
         assert w.line >= 0 and w.code and w.message
 
 
+def _count_cell(cell: str) -> tuple[int, int | None]:
+    """An INVENTORY count cell: the parsed elements, and the file's lines where the two differ.
+
+    ``"10"`` -> (10, None); ``"10 (11 lines; line 79 names the unknown waypoint 1.1.18)"``
+    -> (10, 11). The inventory counts parsed elements; a note gives the line count when a
+    reference to a missing waypoint was dropped.
+    """
+    m = re.fullmatch(r"(\d+)(?: \((\d+) lines;[^)]*\))?", cell)
+    assert m is not None, f"unexpected INVENTORY cell {cell!r}"
+    return int(m.group(1)), None if m.group(2) is None else int(m.group(2))
+
+
+def test_count_cells_read_both_inventory_forms() -> None:
+    assert _count_cell("10") == (10, None)
+    assert _count_cell("10 (11 lines; line 79 names the unknown waypoint 1.1.18)") == (10, 11)
+    with pytest.raises(AssertionError):
+        _count_cell("ten")
+
+
 @pytest.mark.parametrize("path", RNDFS, ids=lambda p: p.name)
 def test_rndf_counts_match_inventory(path: Path, inventory) -> None:
     row = inventory[path.name]
     net = parsed(path)
     c = net.counts()
-    exits, from_perimeter = re.fullmatch(r"(\d+) \((\d+)\)", row["exits (from perimeter)"]).groups()
+    m = re.fullmatch(r"(\d+) \((\d+)(?:; (\d+) exit lines,[^)]*)?\)",
+                     row["exits (from perimeter)"])
+    assert m is not None, row["exits (from perimeter)"]
+    exits, from_perimeter = int(m.group(1)), int(m.group(2))
+    exit_lines = exits if m.group(3) is None else int(m.group(3))
     with_width, lanes_total = row["lane_width"].split("/")
-    # INVENTORY counts lines; the model drops a reference to a missing waypoint (with a warning)
+    # INVENTORY counts parsed elements; the model drops a reference to a missing waypoint
+    # (with a warning), and the note gives the file's line count where that happened
     assert c.segments == int(row["seg"])
     assert c.lanes == int(row["lanes"]) == int(lanes_total)
     assert c.waypoints == int(row["waypoints"])
     assert c.zones == int(row["zones"])
     assert c.spots == int(row["spots"])
     assert c.perimeter_points == int(row["perim pts"])
-    assert c.exits + _dropped(net, "exit") == int(exits)
-    assert c.perimeter_exits == int(from_perimeter)
-    assert c.stops + _dropped(net, "stop") == int(row["stops"])
-    assert c.checkpoints + _dropped(net, "checkpoint") == int(row["checkpoints"])
+    assert c.exits == exits and c.exits + _dropped(net, "exit") == exit_lines
+    assert c.perimeter_exits == from_perimeter
+    for what, count in (("stop", c.stops), ("checkpoint", c.checkpoints)):
+        parsed_n, lines_n = _count_cell(row[what + "s"])
+        assert count == parsed_n
+        assert count + _dropped(net, what) == (parsed_n if lines_n is None else lines_n)
     assert c.lanes_with_width == int(with_width)
     version = row["format_version"]
     assert net.format_version == (None if version == "-" else version)
