@@ -1,10 +1,16 @@
 """The FastAPI application: maps, missions, routes, maneuvers, vehicle sessions, simulations,
 health, and the web page at ``/`` (see docs/api.md for every endpoint).
 
-Errors: 422 with the field and the reason (an RNDF/MDF ParseError with its line), 404 for
-unknown ids, 409 for a session owned by another worker, 413 for an oversize body, 503 when a
-solver runs past ``service.solver_time_limit_s``, and a 500 only with a message. An infeasible
-maneuver or a missing route is a 200 with ``feasible``/``ok`` false and the reason.
+Errors, all ``{"detail": [{"loc", "msg", "type"}]}``: 400 for a body that is not UTF-8 JSON,
+422 with the field and the reason (an RNDF/MDF ParseError with its line), 404 for unknown ids,
+405 with ``Allow``, 409 for a session owned by another worker, 413 for an oversize body, 429
+for too many simulations, 503 when a solver runs past ``service.solver_time_limit_s``, and a
+500 only with a message. An infeasible maneuver or a missing route is a 200 with
+``feasible``/``ok`` false and the reason.
+
+Text fields are text: RNDF/MDF/scenario text is parsed as text, built-in names are names, and
+nothing a client sends is opened as a path. Every handler that computes runs in a worker
+thread (the event loop only routes), maneuvers through the solver gate (``limits``).
 """
 
 from __future__ import annotations
@@ -16,6 +22,7 @@ import math
 import os
 import re
 import tempfile
+import threading
 import traceback
 from collections.abc import AsyncIterator
 from importlib import resources
@@ -42,8 +49,9 @@ from ssti_plan.api import (
 )
 from ssti_plan.config import Config, ConfigError, default_config
 from ssti_plan.routing import Pose
+from ssti_plan.service import limits as L
 from ssti_plan.service import models as M
-from ssti_plan.service.limits import BodySizeLimit, SolverTimeout, run_limited
+from ssti_plan.service.limits import BodySizeLimit, ClientGone, SolverGate, SolverTimeout
 from ssti_plan.service.sessions import NotFound, Store, WrongWorker
 
 log = logging.getLogger("ssti_plan.service")
@@ -131,14 +139,48 @@ def _stretch_xy(xy: np.ndarray, stations: np.ndarray, s0_m: float, s1_m: float
     return [(float(x), float(y)) for x, y in pts]
 
 
-def _fast(model: M.Out) -> Response:
+def _fast(model: M.Out, status: int = 200) -> Response:
     """The already-validated response model as JSON (skips FastAPI's second validation of the
     return value against ``response_model``, which stays declared for the OpenAPI schema)."""
-    return Response(model.model_dump_json(), media_type="application/json")
+    return Response(model.model_dump_json(), status_code=status, media_type="application/json")
 
 
 def _num(x: float | None) -> float | None:
     return M.finite(x)
+
+
+_DESCRIPTIONS = {
+    400: "the body is not UTF-8 JSON",
+    404: "unknown id",
+    409: "the session lives in another worker process",
+    413: "the body is larger than service.max_body_bytes",
+    422: "bad input: loc names the field, msg the reason",
+    429: "service.max_simulations already queued or running",
+    503: "a solver ran past service.solver_time_limit_s, or waited too long for its turn",
+}
+
+
+def _responses(*codes: int) -> dict[int | str, dict[str, Any]]:
+    """The OpenAPI ``responses`` of the error statuses a route can answer."""
+    return {c: {"model": M.ErrorOut, "description": _DESCRIPTIONS[c]} for c in codes}
+
+
+BODY_ERRORS = (400, 413, 422)
+"""What any route with a JSON body can answer besides its own statuses."""
+
+
+def _no_yaml_aliases(text: str) -> None:
+    """Refuse YAML anchors/aliases in a client's scenario (a few lines of aliases expand to
+    an exponentially large document)."""
+    import yaml
+
+    try:
+        for tok in yaml.scan(text, Loader=yaml.SafeLoader):
+            if isinstance(tok, yaml.AliasToken | yaml.AnchorToken):
+                raise PlannerError("scenario: YAML anchors and aliases are not accepted",
+                                   "scenario")
+    except yaml.YAMLError:
+        return  # parse_scenario reports it with its line
 
 
 def create_app(config: Config | None = None, state_dir: str | Path | None = None) -> FastAPI:
@@ -153,8 +195,27 @@ def create_app(config: Config | None = None, state_dir: str | Path | None = None
     sd = Path(state_dir or os.environ.get(STATE_DIR_ENV) or tempfile.mkdtemp(prefix="ssti-"))
     store = Store(config, sd)
     limits = config.service
+    gate = SolverGate(store.maneuver_lock, limits.solver_time_limit_s)
+    warmed = threading.Event()
+
+    def warm_solvers() -> None:
+        """Build the lane-change NMPC and the turnaround problems once, under the maneuver
+        lock, so that no request pays for (or times out on) the build."""
+        try:
+            with store.maneuver_lock:
+                p = store.maneuvers.planner
+                p.plan_lane_change(LaneChangeQuery(8.0, 3.5, "left"))
+                p.plan_turnaround(TurnaroundQuery(7.0))  # the K-turn phase problems
+                p.plan_turnaround(TurnaroundQuery(16.0, 2))  # the U-turn
+        except Exception:  # a failed warm-up only costs the first request the build
+            log.error("solver warm-up failed: %s", traceback.format_exc())
+        finally:
+            warmed.set()
+
     @contextlib.asynccontextmanager
     async def lifespan(_: FastAPI) -> AsyncIterator[None]:
+        # in a thread: the server answers (health first of all) while the solvers build
+        threading.Thread(target=warm_solvers, name="ssti-warm", daemon=True).start()
         yield
         store.close()
 
@@ -162,6 +223,8 @@ def create_app(config: Config | None = None, state_dir: str | Path | None = None
                   description="SSTI urban motion planner: routing, MLR, maneuvers, vehicle "
                               "sessions, simulations. See docs/api.md.")
     app.state.store = store
+    app.state.gate = gate
+    app.state.warmed = warmed
 
     # ---- error handling --------------------------------------------------------------------
     @app.exception_handler(RequestValidationError)
@@ -174,9 +237,17 @@ def create_app(config: Config | None = None, state_dir: str | Path | None = None
 
     @app.exception_handler(StarletteHTTPException)
     async def _http(_: Request, exc: StarletteHTTPException) -> JSONResponse:
-        kind = "not_found" if exc.status_code == 404 else "http_error"
-        msg = "not found" if exc.status_code == 404 else str(exc.detail)
-        return _err(exc.status_code, ["path"], msg, kind)
+        if exc.status_code == 400:  # FastAPI: the body is not decodable (not UTF-8, ...)
+            r = _err(400, ["body"], f"the body is not UTF-8 JSON ({exc.detail})",
+                     "invalid_body")
+        else:
+            kind = {404: "not_found", 405: "method_not_allowed"}.get(exc.status_code,
+                                                                     "http_error")
+            msg = "not found" if exc.status_code == 404 else str(exc.detail)
+            r = _err(exc.status_code, ["path"], msg, kind)
+        for k, v in (exc.headers or {}).items():  # 405: Allow
+            r.headers[k] = v
+        return r
 
     @app.exception_handler(ParseError)
     async def _parse(_: Request, exc: ParseError) -> JSONResponse:
@@ -201,6 +272,12 @@ def create_app(config: Config | None = None, state_dir: str | Path | None = None
     @app.exception_handler(SolverTimeout)
     async def _timeout(_: Request, exc: SolverTimeout) -> JSONResponse:
         return _err(503, ["body"], str(exc), "solver_time_limit")
+
+    @app.exception_handler(ClientGone)
+    async def _gone(_: Request, exc: ClientGone) -> JSONResponse:
+        # nobody reads it: the client disconnected before its solve started
+        return _err(499, ["request"], f"{exc}: client disconnected, not solved",
+                    "client_gone")
 
     @app.exception_handler(OverflowError)
     async def _busy(_: Request, exc: OverflowError) -> JSONResponse:
@@ -243,55 +320,69 @@ def create_app(config: Config | None = None, state_dir: str | Path | None = None
         return M.MapOut(id=mid, name=i.name, segments=i.segments, lanes=i.lanes, zones=i.zones,
                         waypoints=i.waypoints, checkpoints=i.checkpoints, bounds_m=i.bounds_m)
 
-    @app.post("/api/maps", response_model=M.MapOut, status_code=201, tags=["maps"])
+    @app.post("/api/maps", response_model=M.MapOut, status_code=201, tags=["maps"],
+              responses=_responses(*BODY_ERRORS))
     async def add_map(body: M.MapIn) -> M.MapOut:
-        if body.builtin is not None and body.builtin not in rndf.builtin_names():
-            return _err(422, ["body", "builtin"], f"unknown built-in map {body.builtin!r}; "
-                        f"known: {', '.join(rndf.builtin_names())}", "value_error")
-        if body.builtin is not None and "mdf" in body.builtin:
-            return _err(422, ["body", "builtin"], f"{body.builtin!r} is an MDF, not a map",
-                        "value_error")
-        # parsing a large upload takes a while: off the event loop
-        mid, p = await asyncio.to_thread(store.add_map, body.builtin, body.rndf, body.name)
-        return _map_out(mid, p)
+        def work() -> Response:
+            mid, p = store.add_map(body.builtin, body.rndf, body.name)
+            return _fast(_map_out(mid, p), 201)
 
-    @app.get("/api/maps/{map_id}", response_model=M.MapOut, tags=["maps"])
+        return await asyncio.to_thread(work)
+
+    @app.get("/api/maps/{map_id}", response_model=M.MapOut, tags=["maps"],
+             responses=_responses(404))
     async def get_map(map_id: str) -> M.MapOut:
-        slot = store.map_slot(_check_id("map", map_id))
-        return _map_out(map_id, slot.planner)
+        def work() -> Response:
+            slot = store.map_slot(_check_id("map", map_id))
+            return _fast(_map_out(map_id, slot.planner))
 
-    @app.get("/api/maps/{map_id}/geometry", response_model=M.MapGeometryOut, tags=["maps"])
+        return await asyncio.to_thread(work)
+
+    @app.get("/api/maps/{map_id}/geometry", response_model=M.MapGeometryOut, tags=["maps"],
+             responses=_responses(404))
     async def map_geometry(map_id: str) -> M.MapGeometryOut:
-        slot = store.map_slot(_check_id("map", map_id))
-        with slot.lock:
-            return geometry_out(map_id, slot.planner)
+        def work() -> Response:
+            slot = store.map_slot(_check_id("map", map_id))
+            with slot.lock:
+                return _fast(geometry_out(map_id, slot.planner))
+
+        return await asyncio.to_thread(work)
 
     # ---- missions --------------------------------------------------------------------------
     @app.post("/api/maps/{map_id}/missions", response_model=M.MissionOut, status_code=201,
-              tags=["missions"])
+              tags=["missions"], responses=_responses(404, *BODY_ERRORS))
     async def add_mission(map_id: str, body: M.MissionIn) -> M.MissionOut:
         _check_id("map", map_id)
-        if body.builtin is not None and body.builtin not in rndf.builtin_names():
-            return _err(422, ["body", "builtin"], f"unknown built-in MDF {body.builtin!r}",
-                        "value_error")
-        sid, cps = await asyncio.to_thread(store.add_mission, map_id, body.builtin, body.mdf,
-                                           body.checkpoints, body.name)
-        return M.MissionOut(id=sid, map_id=map_id, checkpoints=list(cps))
 
-    @app.get("/api/missions/{mission_id}", response_model=M.MissionOut, tags=["missions"])
+        def work() -> Response:
+            sid, cps = store.add_mission(map_id, body.builtin, body.mdf, body.checkpoints,
+                                         body.name)
+            return _fast(M.MissionOut(id=sid, map_id=map_id, checkpoints=list(cps)), 201)
+
+        return await asyncio.to_thread(work)
+
+    @app.get("/api/missions/{mission_id}", response_model=M.MissionOut, tags=["missions"],
+             responses=_responses(404))
     async def get_mission(mission_id: str) -> M.MissionOut:
-        spec = store.mission_spec(_check_id("mission", mission_id))
-        slot = store.mission_slot(mission_id)
-        return M.MissionOut(id=mission_id, map_id=spec["map_id"],
-                            checkpoints=list(slot.planner.checkpoints))
+        def work() -> Response:
+            spec = store.mission_spec(_check_id("mission", mission_id))
+            slot = store.mission_slot(mission_id)
+            return _fast(M.MissionOut(id=mission_id, map_id=spec["map_id"],
+                                      checkpoints=list(slot.planner.checkpoints)))
 
-    @app.post("/api/missions/{mission_id}/route", response_model=M.RouteOut, tags=["routes"])
+        return await asyncio.to_thread(work)
+
+    @app.post("/api/missions/{mission_id}/route", response_model=M.RouteOut, tags=["routes"],
+              responses=_responses(404, *BODY_ERRORS))
     async def mission_route(mission_id: str, body: M.MissionRouteIn) -> M.RouteOut:
-        slot = store.mission_slot(_check_id("mission", mission_id))
-        with slot.lock:
-            p = slot.planner
-            out = p.mission(body.start, body.exclude)
-            return _fast(route_out(p.network, p, out))
+        def work() -> Response:
+            slot = store.mission_slot(_check_id("mission", mission_id))
+            with slot.lock:
+                p = slot.planner
+                out = p.mission(body.start, body.exclude)
+                return _fast(route_out(p.network, p, out))
+
+        return await asyncio.to_thread(work)
 
     # ---- routes ----------------------------------------------------------------------------
     def _route_slot(map_id: str, mission_id: str | None):
@@ -309,23 +400,31 @@ def create_app(config: Config | None = None, state_dir: str | Path | None = None
             return Pose(body.start.x_m, body.start.y_m, body.start.yaw_rad)
         return body.start
 
-    @app.post("/api/maps/{map_id}/routes", response_model=M.RouteOut, tags=["routes"])
+    @app.post("/api/maps/{map_id}/routes", response_model=M.RouteOut, tags=["routes"],
+              responses=_responses(404, *BODY_ERRORS))
     async def route(map_id: str, body: M.RouteIn) -> M.RouteOut:
-        slot = _route_slot(map_id, body.mission_id)
-        with slot.lock:
-            p = slot.planner
-            out = p.route(body.goal, _start(body), body.exclude)
-            return _fast(route_out(p.network, p, out))
+        def work() -> Response:
+            slot = _route_slot(map_id, body.mission_id)
+            with slot.lock:
+                p = slot.planner
+                out = p.route(body.goal, _start(body), body.exclude)
+                return _fast(route_out(p.network, p, out))
 
-    @app.post("/api/maps/{map_id}/mlr", response_model=M.MlrOut, tags=["routes"])
+        return await asyncio.to_thread(work)
+
+    @app.post("/api/maps/{map_id}/mlr", response_model=M.MlrOut, tags=["routes"],
+              responses=_responses(404, *BODY_ERRORS))
     async def mlr(map_id: str, body: M.RouteIn) -> M.MlrOut:
+        return await asyncio.to_thread(_mlr, map_id, body)
+
+    def _mlr(map_id: str, body: M.RouteIn) -> Response:
         slot = _route_slot(map_id, body.mission_id)
         with slot.lock:
             p = slot.planner
             out = p.route(body.goal, _start(body), body.exclude)
             ro = route_out(p.network, p, out)
             if not out.ok:
-                return M.MlrOut(route=ro, lanes=[])
+                return _fast(M.MlrOut(route=ro, lanes=[]))
             m = p.mlr(out.route)
             lanes = []
             for ln in m.lanes:
@@ -345,13 +444,13 @@ def create_app(config: Config | None = None, state_dir: str | Path | None = None
             return []
         return [[round(v, 4) for v in row] for row in tr.to_list()]
 
-    @app.post("/api/maneuvers/lane-change", response_model=M.ManeuverOut, tags=["maneuvers"])
-    async def lane_change(body: M.LaneChangeIn) -> M.ManeuverOut:
+    @app.post("/api/maneuvers/lane-change", response_model=M.ManeuverOut, tags=["maneuvers"],
+              responses=_responses(503, *BODY_ERRORS))
+    async def lane_change(body: M.LaneChangeIn, request: Request) -> M.ManeuverOut:
         q = LaneChangeQuery(body.speed_mps, body.lane_width_m, body.direction, body.obstacle_s_m)
 
         def solve() -> M.ManeuverOut:
-            with store.maneuver_lock:
-                plan = store.maneuvers.planner.plan_lane_change(q)
+            plan = store.maneuvers.planner.plan_lane_change(q)  # under the gate's lock
             res = plan.result
             return M.ManeuverOut(
                 kind="lane_change", feasible=plan.feasible, status=res.status.value,
@@ -360,10 +459,11 @@ def create_app(config: Config | None = None, state_dir: str | Path | None = None
                 solve_time_s=res.solve_time_s,
                 trajectory=_traj(res.trajectory) if plan.feasible else [])
 
-        return _fast(await run_limited(solve, limits.solver_time_limit_s, "lane change"))
+        return _fast(await gate.run(solve, "lane change", request.receive))
 
-    @app.post("/api/maneuvers/turnaround", response_model=M.ManeuverOut, tags=["maneuvers"])
-    async def turnaround(body: M.TurnaroundIn) -> M.ManeuverOut:
+    @app.post("/api/maneuvers/turnaround", response_model=M.ManeuverOut, tags=["maneuvers"],
+              responses=_responses(503, *BODY_ERRORS))
+    async def turnaround(body: M.TurnaroundIn, request: Request) -> M.ManeuverOut:
         from maneuvers import Box
 
         try:
@@ -374,8 +474,7 @@ def create_app(config: Config | None = None, state_dir: str | Path | None = None
                             body.space_behind_m, boxes)
 
         def solve() -> M.ManeuverOut:
-            with store.maneuver_lock:
-                res = store.maneuvers.planner.plan_turnaround(q)
+            res = store.maneuvers.planner.plan_turnaround(q)  # under the gate's lock
             tr = res.trajectory
             return M.ManeuverOut(
                 kind=res.kind.value, feasible=res.feasible, status=res.result.status.value,
@@ -383,11 +482,15 @@ def create_app(config: Config | None = None, state_dir: str | Path | None = None
                 duration_s=_num(tr.duration_s) if tr is not None else None, cusps=res.cusps,
                 solve_time_s=res.solve_time_s, trajectory=_traj(tr))
 
-        return _fast(await run_limited(solve, limits.solver_time_limit_s, "turnaround"))
+        return _fast(await gate.run(solve, "turnaround", request.receive))
 
     # ---- vehicle sessions ------------------------------------------------------------------
-    @app.post("/api/sessions", response_model=M.SessionOut, status_code=201, tags=["sessions"])
+    @app.post("/api/sessions", response_model=M.SessionOut, status_code=201, tags=["sessions"],
+              responses=_responses(404, *BODY_ERRORS))
     async def add_session(body: M.SessionIn) -> M.SessionOut:
+        return await asyncio.to_thread(_add_session, body)
+
+    def _add_session(body: M.SessionIn) -> Response:
         slot = _route_slot(body.map_id, body.mission_id)
         with slot.lock:
             base = slot.planner
@@ -398,6 +501,10 @@ def create_app(config: Config | None = None, state_dir: str | Path | None = None
             ro = route_out(base.network, base, out)
         if not out.ok or out.route is None:
             return _err(422, ["body", "goal"], f"no route: {out.reason}", "no_route")
+        if out.route.length_m > L.MAX_SESSION_ROUTE_M:
+            return _err(422, ["body", "goal" if body.goal is not None else "mission_id"],
+                        f"the route is {out.route.length_m / 1000:.1f} km long; a session "
+                        f"drives at most {L.MAX_SESSION_ROUTE_M / 1000:g} km", "route_too_long")
         p = Planner(store.config, map=base.network)
         if base.mission_spec is not None:
             p.load_mission(base.mission_spec)
@@ -406,11 +513,15 @@ def create_app(config: Config | None = None, state_dir: str | Path | None = None
         sess = store.add_session(p)
         sess.map_id = body.map_id
         x, y, yaw = p.start_pose()
-        return M.SessionOut(id=sess.id, map_id=body.map_id, route=ro,
-                            start_pose=(_r(x), _r(y), round(float(yaw), 5)))
+        return _fast(M.SessionOut(id=sess.id, map_id=body.map_id, route=ro,
+                                  start_pose=(_r(x), _r(y), round(float(yaw), 5))), 201)
 
-    @app.post("/api/sessions/{session_id}/step", response_model=M.StepOut, tags=["sessions"])
+    @app.post("/api/sessions/{session_id}/step", response_model=M.StepOut, tags=["sessions"],
+              responses=_responses(404, 409, *BODY_ERRORS))
     async def step(session_id: str, body: M.StepIn) -> M.StepOut:
+        return await asyncio.to_thread(_step, session_id, body)
+
+    def _step(session_id: str, body: M.StepIn) -> Response:
         sess = store.session(_check_id("session", session_id))
         objs = tuple(ObjectState(o.id, o.x_m, o.y_m, o.yaw_rad, o.length_m, o.width_m,
                                  o.vx_mps, o.vy_mps) for o in body.objects)
@@ -431,9 +542,10 @@ def create_app(config: Config | None = None, state_dir: str | Path | None = None
             checkpoints_reached=list(r.checkpoints_reached), done=r.done,
             decision=r.decision, decision_reason=r.decision_reason, cim_mode=r.cim_mode))
 
-    @app.delete("/api/sessions/{session_id}", status_code=204, tags=["sessions"])
+    @app.delete("/api/sessions/{session_id}", status_code=204, tags=["sessions"],
+                responses=_responses(404, 409))
     async def drop_session(session_id: str) -> Response:
-        store.drop_session(_check_id("session", session_id))
+        await asyncio.to_thread(store.drop_session, _check_id("session", session_id))
         return Response(status_code=204)
 
     # ---- simulations -----------------------------------------------------------------------
@@ -441,21 +553,24 @@ def create_app(config: Config | None = None, state_dir: str | Path | None = None
         from ssti_plan.sim.scenario import parse_scenario
 
         if body.builtin is not None:
-            pkg = resources.files("ssti_plan.scenarios")
-            f = pkg.joinpath(f"{body.builtin}.yaml")
-            if not f.is_file():
-                names = sorted(p.name[:-5] for p in pkg.iterdir() if p.name.endswith(".yaml"))
-                raise PlannerError(f"unknown built-in scenario {body.builtin!r}; known: "
-                                   f"{', '.join(names)}", "builtin")
-            text = f.read_text("utf-8")
+            if body.builtin not in M.BUILTIN_SCENARIOS:
+                raise PlannerError(f"unknown built-in scenario {body.builtin!r}", "builtin")
+            text = resources.files("ssti_plan.scenarios").joinpath(
+                f"{body.builtin}.yaml").read_text("utf-8")
         else:
             text = body.scenario or ""
+            _no_yaml_aliases(text)
         return parse_scenario(text, "scenario"), None
 
     def _resolve_sources(sc: Any, d: Path) -> Any:
         """Scenario map/mission: built-in names, or ids uploaded to this service (written
         into the run directory). A path is refused (no server-side paths from clients)."""
         upd: dict[str, Any] = {}
+        if sc.map in M.BUILTIN_MDFS:
+            raise PlannerError(f"scenario map {sc.map!r} is an MDF, not a map", "scenario.map")
+        if isinstance(sc.mission, str) and sc.mission in M.BUILTIN_MAPS:
+            raise PlannerError(f"scenario mission {sc.mission!r} is an RNDF, not an MDF",
+                               "scenario.mission")
         if sc.map not in rndf.builtin_names():
             spec = store.map_spec(sc.map) if _SAFE_ID.match(sc.map) else None
             if spec is None:
@@ -481,8 +596,11 @@ def create_app(config: Config | None = None, state_dir: str | Path | None = None
         return sc.model_copy(update=upd) if upd else sc
 
     @app.post("/api/simulations", response_model=M.SimulationOut, status_code=202,
-              tags=["simulations"])
+              tags=["simulations"], responses=_responses(429, *BODY_ERRORS))
     async def start_simulation(body: M.SimulationIn) -> M.SimulationOut:
+        return await asyncio.to_thread(_start_simulation, body)
+
+    def _start_simulation(body: M.SimulationIn) -> Response:
         try:
             sc, _ = _scenario(body)
         except ConfigError as exc:
@@ -519,29 +637,34 @@ def create_app(config: Config | None = None, state_dir: str | Path | None = None
                 store.set_status(d, "failed", error=f"{type(exc).__name__}: {exc}")
 
         store.submit(work)
-        return M.SimulationOut(id=sim_id, status="queued")
+        return _fast(M.SimulationOut(id=sim_id, status="queued"), 202)
 
-    @app.get("/api/simulations/{sim_id}", response_model=M.SimulationOut, tags=["simulations"])
+    @app.get("/api/simulations/{sim_id}", response_model=M.SimulationOut, tags=["simulations"],
+             responses=_responses(404))
     async def get_simulation(sim_id: str) -> M.SimulationOut:
         st = store.status(_check_id("simulation", sim_id))
         return M.SimulationOut(id=sim_id, status=st.get("status", "failed"),
                                error=st.get("error", ""), result=st.get("result"),
                                files=st.get("files", []))
 
-    @app.get("/api/simulations/{sim_id}/path", response_model=M.PathOut, tags=["simulations"])
+    @app.get("/api/simulations/{sim_id}/path", response_model=M.PathOut, tags=["simulations"],
+             responses=_responses(404))
     async def sim_path(sim_id: str) -> M.PathOut:
-        d = store.sim_dir(_check_id("simulation", sim_id))
-        f = d / "path.npy"
-        if not f.is_file():
-            raise NotFound("finished simulation", sim_id)
-        xy = np.load(f)
-        step = max(1, len(xy) // 4000)
-        return M.PathOut(id=sim_id, xy=[(_r(x), _r(y)) for x, y in xy[::step].tolist()
-                                        if math.isfinite(x) and math.isfinite(y)])
+        def work() -> Response:
+            d = store.sim_dir(_check_id("simulation", sim_id))
+            f = d / "path.npy"
+            if not f.is_file():
+                raise NotFound("finished simulation", sim_id)
+            xy = np.load(f, allow_pickle=False)
+            step = max(1, len(xy) // 4000)
+            return _fast(M.PathOut(id=sim_id, xy=[(_r(x), _r(y)) for x, y in xy[::step].tolist()
+                                                  if math.isfinite(x) and math.isfinite(y)]))
+
+        return await asyncio.to_thread(work)
 
     @app.get("/api/simulations/{sim_id}/files/{name}", tags=["simulations"],
              responses={200: {"content": {"application/json": {}, "image/png": {},
-                                          "text/csv": {}}}})
+                                          "text/csv": {}}}, **_responses(404)})
     async def sim_file(sim_id: str, name: str) -> FileResponse:
         d = store.sim_dir(_check_id("simulation", sim_id))
         if name not in SIM_FILES or not (d / "out" / name).is_file():

@@ -1,10 +1,25 @@
-"""Request limits: the body size cap (an ASGI middleware answering 413) and the per-request
-solver wall-time limit (answering 503)."""
+"""Request limits: what one request may ask of a worker and what a worker keeps.
+
+* the body size cap (an ASGI middleware answering 413 with the JSON error);
+* caps on the size of what a request may upload or ask for (the constants below, enforced by
+  the request models with 422 naming the field, or by the handlers after parsing);
+* the per-worker memory budget of kept maps and missions (:data:`MAX_HELD_SOURCE_BYTES`,
+  least recently used evicted; see ``sessions.Store``);
+* the maneuver solver gate: requests queue on the event loop (no thread is held while
+  waiting), one solve runs at a time per worker, a request whose client has gone before its
+  turn is not solved, and the wall-time limit (503) counts the solve, not the wait for the
+  solver or its build.
+
+Every CPU-bound handler body runs in a worker thread (``asyncio.to_thread``), so that
+``GET /api/health`` and light requests are answered while a heavy one computes.
+"""
 
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import json
+import threading
 from collections.abc import Awaitable, Callable
 from typing import Any, TypeVar
 
@@ -14,18 +29,64 @@ Scope = dict[str, Any]
 Receive = Callable[[], Awaitable[dict[str, Any]]]
 Send = Callable[[dict[str, Any]], Awaitable[None]]
 
+# ---- what one request may upload or ask for ---------------------------------------------
+MAX_RNDF_CHARS = 1_000_000
+"""RNDF text of one uploaded map [characters] (the DARPA UCFE map is 57 kB)."""
+MAX_MDF_CHARS = 200_000
+"""MDF text of one uploaded mission [characters]."""
+MAX_SCENARIO_CHARS = 200_000
+"""Scenario YAML/JSON text of one simulation [characters]."""
+MAX_CHECKPOINTS = 2_000
+"""Checkpoints of one mission (a list or an MDF): a mission route costs one search per leg."""
+MAX_EXCLUDE = 1_000
+"""Excluded waypoints or lane stretches of one route query."""
+MAX_OBJECTS = 1_000
+"""Objects of one session step."""
+MAX_MAP_EXTENT_M = 50_000.0
+"""Width and height of an uploaded map's waypoint bounding box [m]: the drive geometry is
+sampled along the lanes, so a map with far outliers would make every session on it huge."""
+MAX_SESSION_ROUTE_M = 100_000.0
+"""Route length of one vehicle session [m] (its drive plan is sampled along the route)."""
+
+# ---- what one worker keeps ---------------------------------------------------------------
+MAX_HELD_SOURCE_BYTES = 8_000_000
+"""Summed RNDF/MDF source sizes of the maps and missions one worker keeps parsed [bytes]
+(with ``service.max_maps`` as the count cap); the least recently used are evicted and
+re-parsed from the state directory when asked for again. A parsed map and its lane graph
+take about 30 to 50 times its source size (docs/api.md)."""
+
+# ---- the maneuver solver -----------------------------------------------------------------
+SOLVER_WAIT_FACTOR = 6.0
+"""A maneuver request waits for its turn at the solver (other requests, the start-up build)
+at most this many times ``service.solver_time_limit_s`` before a 503."""
+
 
 class SolverTimeout(Exception):
-    """A solver ran past the per-request limit; the answer is 503 naming the limit."""
+    """A solver ran past the per-request limit, or the request waited too long for its turn;
+    the answer is 503 naming the limit."""
 
-    def __init__(self, limit_s: float, what: str) -> None:
-        super().__init__(f"{what}: solver time limit of {limit_s:g} s exceeded "
-                         "(service.solver_time_limit_s)")
+    def __init__(self, limit_s: float, what: str, waiting: bool = False) -> None:
+        if waiting:
+            msg = (f"{what}: waited {limit_s:g} s for the solver (busy; "
+                   f"{SOLVER_WAIT_FACTOR:g} x service.solver_time_limit_s)")
+        else:
+            msg = (f"{what}: solver time limit of {limit_s:g} s exceeded "
+                   "(service.solver_time_limit_s)")
+        super().__init__(msg)
         self.limit_s = limit_s
 
 
+class ClientGone(Exception):
+    """The client disconnected before its solve started: the solve is skipped."""
+
+
+def error_body(status_loc: list[str | int], msg: str, typ: str) -> bytes:
+    """The JSON error body (``{"detail": [{"loc", "msg", "type"}]}``) as bytes."""
+    return json.dumps({"detail": [{"loc": status_loc, "msg": msg, "type": typ}]}).encode()
+
+
 async def _reject(send: Send, status: int, msg: str, loc: str) -> None:
-    body = json.dumps({"detail": [{"loc": [loc], "msg": msg, "type": "body_too_large"}]}).encode()
+    body = error_body([loc], msg, "body_too_large")
     await send({"type": "http.response.start", "status": status,
                 "headers": [(b"content-type", b"application/json"),
                             (b"content-length", str(len(body)).encode()),
@@ -81,10 +142,109 @@ class BodySizeLimit:
 async def run_limited(fn: Callable[[], T], limit_s: float, what: str) -> T:
     """Run blocking ``fn`` in a worker thread; raise :class:`SolverTimeout` after ``limit_s``.
 
-    The solver thread cannot be killed: it finishes in the background (holding its solver's
-    lock), and the client already has its 503.
+    The solver thread cannot be killed: it finishes in the background, and the client already
+    has its 503.
     """
     try:
         return await asyncio.wait_for(asyncio.to_thread(fn), timeout=limit_s)
     except TimeoutError:
         raise SolverTimeout(limit_s, what) from None
+
+
+async def _watch_disconnect(receive: Receive, gone: asyncio.Event) -> None:
+    """Set ``gone`` when the client disconnects (the request body is already read, so the
+    next ASGI message is the disconnect)."""
+    while True:
+        message = await receive()
+        if message.get("type") == "http.disconnect":
+            gone.set()
+            return
+
+
+class SolverGate:
+    """One worker's maneuver solvers: shared, built once, one solve at a time.
+
+    Requests queue on the event loop (an ``asyncio.Lock``), so a waiting request holds no
+    thread. The solve runs in a thread under ``lock`` (a ``threading.Lock`` also held by the
+    start-up build and by a timed-out solve still finishing). A request whose client
+    disconnects, or whose wait ran out, before its solve starts is not solved. The time limit
+    starts when the solve starts: neither the wait nor the solver build counts.
+
+    ``solved`` and ``skipped`` count solves run and skipped (for tests and health).
+    """
+
+    def __init__(self, lock: threading.Lock, limit_s: float) -> None:
+        self.lock = lock
+        self.limit_s = limit_s
+        self.wait_s = SOLVER_WAIT_FACTOR * limit_s
+        self.solved = 0
+        self.skipped = 0
+        self._queue: asyncio.Lock | None = None
+
+    async def run(self, fn: Callable[[], T], what: str, receive: Receive | None = None) -> T:
+        loop = asyncio.get_running_loop()
+        if self._queue is None:
+            self._queue = asyncio.Lock()
+        gone = asyncio.Event()
+        watcher = (asyncio.ensure_future(_watch_disconnect(receive, gone))
+                   if receive is not None else None)
+        gone_wait = asyncio.ensure_future(gone.wait())
+        deadline = loop.time() + self.wait_s
+        cancel = threading.Event()
+        started = asyncio.Event()
+        try:
+            turn = asyncio.ensure_future(self._queue.acquire())
+            await asyncio.wait({turn, gone_wait}, timeout=max(0.0, deadline - loop.time()),
+                               return_when=asyncio.FIRST_COMPLETED)
+            if not turn.done() or gone.is_set():
+                turn.cancel()
+                with contextlib.suppress(asyncio.CancelledError):
+                    await turn
+                if turn.done() and not turn.cancelled():
+                    self._queue.release()
+                self.skipped += 1
+                if gone.is_set():
+                    raise ClientGone(what)
+                raise SolverTimeout(self.wait_s, what, waiting=True)
+            try:
+                return await self._solve(fn, what, loop, deadline, cancel, started, gone_wait)
+            finally:
+                self._queue.release()
+        finally:
+            gone_wait.cancel()
+            if watcher is not None:
+                watcher.cancel()
+
+    async def _solve(self, fn: Callable[[], T], what: str, loop: asyncio.AbstractEventLoop,
+                     deadline: float, cancel: threading.Event, started: asyncio.Event,
+                     gone_wait: asyncio.Future) -> T:
+        def body() -> tuple[bool, Any]:
+            with self.lock:  # the start-up build or a timed-out solve may still hold it
+                if cancel.is_set():
+                    return False, None
+                loop.call_soon_threadsafe(started.set)
+                return True, fn()
+
+        job = asyncio.ensure_future(asyncio.to_thread(body))
+        start_wait = asyncio.ensure_future(started.wait())
+        try:
+            await asyncio.wait({job, start_wait, gone_wait},
+                               timeout=max(0.0, deadline - loop.time()),
+                               return_when=asyncio.FIRST_COMPLETED)
+            if not started.is_set() and not job.done():
+                cancel.set()  # checked by the thread once it has the lock: not solved
+                self.skipped += 1
+                if gone_wait.done():
+                    raise ClientGone(what)
+                raise SolverTimeout(self.wait_s, what, waiting=True)
+            done, _ = await asyncio.wait({job}, timeout=self.limit_s)
+            if not done:
+                raise SolverTimeout(self.limit_s, what)
+            ran, value = job.result()
+            if not ran:  # pragma: no cover - cancel is only set above
+                self.skipped += 1
+                raise ClientGone(what)
+            self.solved += 1
+            return value
+        finally:
+            start_wait.cancel()

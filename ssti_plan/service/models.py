@@ -1,12 +1,25 @@
 """Request and response bodies of the HTTP service (pydantic; the OpenAPI schema comes from
-these). Every quantity is SI with its unit in the field name; unknown fields are rejected."""
+these). Every quantity is SI with its unit in the field name; unknown fields are rejected.
+
+Request bodies are strict: a number field takes a JSON number (``true`` and ``"8"`` are
+rejected, NaN and infinities too), an integer field a JSON integer, a boolean a JSON boolean.
+Fixed-length rows (points, bounds, poses) are arrays with ``minItems`` = ``maxItems``.
+Which fields go together ("exactly one of builtin or rndf") is in the schema too (``oneOf`` /
+``anyOf``), so a schema-valid body is only rejected for what a schema cannot say: text that
+does not parse, ids that are not in the map, a box whose corners are swapped.
+"""
 
 from __future__ import annotations
 
 import math
-from typing import Literal
+from collections.abc import Callable
+from importlib import resources
+from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+import rndf
+from ssti_plan.service import limits as L
 
 WP_PATTERN = r"^\d+\.\d+\.\d+$"
 """A waypoint id ``segment.lane.waypoint`` (``zone.0.k`` perimeter, ``zone.spot.k`` spot)."""
@@ -14,13 +27,45 @@ EXCL_PATTERN = r"^\d+\.\d+\.\d+(-\d+\.\d+\.\d+)?$"
 """A waypoint id or a lane stretch ``1.2.3-1.2.5``."""
 ID_PATTERN = r"^[A-Za-z0-9_-]{1,64}$"
 
-MAX_LIST = 10_000
+BUILTIN_MAPS = tuple(n for n in rndf.builtin_names() if "mdf" not in n)
+BUILTIN_MDFS = tuple(n for n in rndf.builtin_names() if "mdf" in n)
+BUILTIN_SCENARIOS = tuple(sorted(
+    f.name[:-5] for f in resources.files("ssti_plan.scenarios").iterdir()
+    if f.name.endswith(".yaml")))
+
+BuiltinMap = Literal[BUILTIN_MAPS]  # type: ignore[valid-type]
+BuiltinMdf = Literal[BUILTIN_MDFS]  # type: ignore[valid-type]
+BuiltinScenario = Literal[BUILTIN_SCENARIOS]  # type: ignore[valid-type]
+
+Point = Annotated[list[float], Field(min_length=2, max_length=2)]
+"""x [m], y [m]."""
+Bounds = Annotated[list[float], Field(min_length=4, max_length=4,
+                                      description="x_min, y_min, x_max, y_max [m]")]
+Pose3 = Annotated[list[float], Field(min_length=3, max_length=3,
+                                     description="x [m], y [m], yaw [rad]")]
+Row4 = Annotated[list[float], Field(min_length=4, max_length=4)]
+
+
+def _groups(kind: str, *groups: tuple[str, ...]) -> Callable[[dict[str, Any]], None]:
+    """A JSON-schema extra: ``kind`` ("oneOf": exactly one, "anyOf": at least one) of the
+    field groups is given (all of its fields present and not null); with "oneOf" the fields
+    of the other groups are then absent or null."""
+    def extra(schema: dict[str, Any]) -> None:
+        branches = []
+        for g in groups:
+            props: dict[str, Any] = {f: {"not": {"type": "null"}} for f in g}
+            if kind == "oneOf":
+                props.update({f: {"type": "null"} for h in groups if h is not g for f in h
+                              if f not in g})
+            branches.append({"required": list(g), "properties": props})
+        schema[kind] = branches
+    return extra
 
 
 class Body(BaseModel):
-    """Base of every request body: unknown fields rejected, floats must be finite."""
+    """Base of every request body: unknown fields rejected, strict types, finite floats."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, strict=True)
 
 
 class Out(BaseModel):
@@ -67,8 +112,11 @@ class MapIn(Body):
     """A map: exactly one of ``builtin`` (a built-in name) or ``rndf`` (RNDF text). The
     service never reads a server-side path."""
 
-    builtin: str | None = Field(None, min_length=1, max_length=64)
-    rndf: str | None = Field(None, min_length=1)
+    model_config = ConfigDict(json_schema_extra=_groups("oneOf", ("builtin",), ("rndf",)))
+
+    builtin: BuiltinMap | None = None
+    rndf: str | None = Field(None, min_length=1, max_length=L.MAX_RNDF_CHARS,
+                             description="RNDF text (never a path)")
     name: str = Field("upload.rndf", min_length=1, max_length=128,
                       description="file name used in parse errors")
 
@@ -87,13 +135,13 @@ class MapOut(Out):
     zones: int
     waypoints: int
     checkpoints: int
-    bounds_m: tuple[float, float, float, float]
+    bounds_m: Bounds
 
 
 class LaneGeom(Out):
     id: str
     width_m: float
-    xy: list[tuple[float, float]]
+    xy: list[Point]
 
 
 class PointGeom(Out):
@@ -108,8 +156,8 @@ class CheckpointGeom(PointGeom):
 
 class ZoneGeom(Out):
     id: str
-    perimeter: list[tuple[float, float]]
-    spots: list[list[tuple[float, float]]]
+    perimeter: list[Point]
+    spots: list[list[Point]]
 
 
 class MapGeometryOut(Out):
@@ -117,7 +165,7 @@ class MapGeometryOut(Out):
     and every routable node (for picking a destination)."""
 
     id: str
-    bounds_m: tuple[float, float, float, float]
+    bounds_m: Bounds
     lanes: list[LaneGeom]
     stops: list[PointGeom]
     checkpoints: list[CheckpointGeom]
@@ -129,9 +177,15 @@ class MissionIn(Body):
     """A mission: exactly one of ``builtin`` (built-in MDF name), ``mdf`` (MDF text) or
     ``checkpoints`` (checkpoint numbers in order)."""
 
-    builtin: str | None = Field(None, min_length=1, max_length=64)
-    mdf: str | None = Field(None, min_length=1)
-    checkpoints: list[int] | None = Field(None, min_length=1, max_length=MAX_LIST)
+    model_config = ConfigDict(json_schema_extra=_groups("oneOf", ("builtin",), ("mdf",),
+                                                        ("checkpoints",)))
+
+    builtin: BuiltinMdf | None = None
+    mdf: str | None = Field(None, min_length=1, max_length=L.MAX_MDF_CHARS,
+                            description="MDF text (never a path); at most "
+                                        f"{L.MAX_CHECKPOINTS} checkpoints")
+    checkpoints: list[Annotated[int, Field(ge=1)]] | None = Field(
+        None, min_length=1, max_length=L.MAX_CHECKPOINTS)
     name: str = Field("upload.mdf", min_length=1, max_length=128)
 
     @model_validator(mode="after")
@@ -139,13 +193,6 @@ class MissionIn(Body):
         if sum(x is not None for x in (self.builtin, self.mdf, self.checkpoints)) != 1:
             raise ValueError("give exactly one of builtin, mdf or checkpoints")
         return self
-
-    @field_validator("checkpoints")
-    @classmethod
-    def _positive(cls, v: list[int] | None) -> list[int] | None:
-        if v is not None and any(c < 1 for c in v):
-            raise ValueError("checkpoint numbers are >= 1")
-        return v
 
 
 class MissionOut(Out):
@@ -168,30 +215,13 @@ class RouteIn(Body):
     mission's first checkpoint when ``mission_id`` is given); ``exclude`` blocked waypoints or
     lane stretches (a reroute)."""
 
+    model_config = ConfigDict(json_schema_extra=_groups("anyOf", ("start",), ("mission_id",)))
+
     goal: str = Field(..., pattern=WP_PATTERN)
-    start: str | PoseIn | None = None
-    exclude: list[str] = Field(default_factory=list, max_length=MAX_LIST)
+    start: Annotated[str, Field(pattern=WP_PATTERN)] | PoseIn | None = None
+    exclude: list[Annotated[str, Field(pattern=EXCL_PATTERN)]] = Field(
+        default_factory=list, max_length=L.MAX_EXCLUDE)
     mission_id: str | None = Field(None, pattern=ID_PATTERN)
-
-    @field_validator("start")
-    @classmethod
-    def _start(cls, v: str | PoseIn | None) -> str | PoseIn | None:
-        import re
-
-        if isinstance(v, str) and not re.match(WP_PATTERN, v):
-            raise ValueError(f"{v!r} is not a waypoint id like 1.2.3")
-        return v
-
-    @field_validator("exclude")
-    @classmethod
-    def _excl(cls, v: list[str]) -> list[str]:
-        import re
-
-        for x in v:
-            if not re.match(EXCL_PATTERN, x):
-                raise ValueError(f"{x!r} is not a waypoint id (1.2.3) or lane stretch "
-                                 "(1.2.3-1.2.5)")
-        return v
 
 
 class MissionRouteIn(Body):
@@ -199,9 +229,8 @@ class MissionRouteIn(Body):
     ``exclude``)."""
 
     start: str | None = Field(None, pattern=WP_PATTERN)
-    exclude: list[str] = Field(default_factory=list, max_length=MAX_LIST)
-
-    _excl = field_validator("exclude")(RouteIn._excl.__func__)  # type: ignore[attr-defined]
+    exclude: list[Annotated[str, Field(pattern=EXCL_PATTERN)]] = Field(
+        default_factory=list, max_length=L.MAX_EXCLUDE)
 
 
 class LegOut(Out):
@@ -224,8 +253,8 @@ class RouteOut(Out):
     cost: float | None = None
     nodes: list[str] = Field(default_factory=list)
     kinds: list[str] = Field(default_factory=list)
-    xy: list[tuple[float, float]] = Field(default_factory=list,
-                                          description="node positions, local frame [m]")
+    xy: list[Point] = Field(default_factory=list,
+                            description="node positions, local frame [m]")
     legs: list[LegOut] = Field(default_factory=list)
     excluded: list[str] = Field(default_factory=list)
     query_s: float = 0.0
@@ -244,7 +273,7 @@ class MlrLaneOut(Out):
     opposing: list[int]
     next: int | None
     prev: int | None
-    xy: list[tuple[float, float]]
+    xy: list[Point]
 
 
 class MlrOut(Out):
@@ -261,10 +290,12 @@ class LaneChangeIn(Body):
 
 
 class BoxIn(Body):
-    x_min_m: float = fin()
-    y_min_m: float = fin()
-    x_max_m: float = fin()
-    y_max_m: float = fin()
+    """An obstacle box in the turnaround frame [m]."""
+
+    x_min_m: float = fin(ge=-1e6, le=1e6)
+    y_min_m: float = fin(ge=-1e6, le=1e6)
+    x_max_m: float = fin(ge=-1e6, le=1e6)
+    y_max_m: float = fin(ge=-1e6, le=1e6)
 
     @model_validator(mode="after")
     def _order(self) -> BoxIn:
@@ -301,6 +332,9 @@ class SessionIn(Body):
     """A vehicle session drives one route: the mission (``mission_id``) or ``start`` ->
     ``goal`` on ``map_id``."""
 
+    model_config = ConfigDict(json_schema_extra=_groups("anyOf", ("mission_id",),
+                                                        ("start", "goal")))
+
     map_id: str = Field(..., pattern=ID_PATTERN)
     mission_id: str | None = Field(None, pattern=ID_PATTERN)
     start: str | None = Field(None, pattern=WP_PATTERN)
@@ -317,8 +351,8 @@ class SessionOut(Out):
     id: str
     map_id: str
     route: RouteOut
-    start_pose: tuple[float, float, float] = Field(
-        ..., description="x [m], y [m], yaw [rad] where the route starts")
+    start_pose: Pose3 = Field(..., description="x [m], y [m], yaw [rad] where the route "
+                                               "starts")
 
 
 class ObjectIn(Body):
@@ -335,7 +369,7 @@ class ObjectIn(Body):
 class StepIn(Body):
     """The ego state (rear axle, local frame) and the objects around it."""
 
-    t_s: float = fin(ge=0.0)
+    t_s: float = fin(ge=0.0, le=1e9)
     x_m: float = fin(ge=-1e7, le=1e7)
     y_m: float = fin(ge=-1e7, le=1e7)
     yaw_rad: float = fin(ge=-100.0, le=100.0)
@@ -343,7 +377,7 @@ class StepIn(Body):
     accel_mps2: float = fin(0.0, ge=-30.0, le=30.0)
     steer_rad: float = fin(0.0, ge=-1.6, le=1.6)
     dt_s: float | None = fin(None, gt=0.0, le=1.0)
-    objects: list[ObjectIn] = Field(default_factory=list, max_length=1000)
+    objects: list[ObjectIn] = Field(default_factory=list, max_length=L.MAX_OBJECTS)
 
 
 class CommandOut(Out):
@@ -359,7 +393,7 @@ class StepOut(Out):
     step: int
     behavior: str
     command: CommandOut
-    trajectory: list[tuple[float, float, float, float]] = Field(
+    trajectory: list[Row4] = Field(
         ..., description="rows x [m], y [m], yaw [rad], speed cap [m/s] ahead")
     lead_id: str | None
     lead_gap_m: float | None
@@ -380,8 +414,10 @@ class SimulationIn(Body):
     map is a built-in name or a map id uploaded here; its mission a built-in MDF name, a
     mission id uploaded here, or a checkpoint list."""
 
-    builtin: str | None = Field(None, pattern=r"^[a-z0-9_]{1,64}$")
-    scenario: str | None = Field(None, min_length=1)
+    model_config = ConfigDict(json_schema_extra=_groups("oneOf", ("builtin",), ("scenario",)))
+
+    builtin: BuiltinScenario | None = None
+    scenario: str | None = Field(None, min_length=1, max_length=L.MAX_SCENARIO_CHARS)
     images: bool = Field(True, description="render run.png and traces.png")
 
     @model_validator(mode="after")
@@ -403,7 +439,7 @@ class PathOut(Out):
     """The driven path of a finished simulation: rear-axle xy every control tick [m]."""
 
     id: str
-    xy: list[tuple[float, float]]
+    xy: list[Point]
 
 
 def finite(x: float | None) -> float | None:

@@ -11,24 +11,37 @@ answered 409 naming the owner (use one worker for sessions; see docs/api.md).
 Within a worker, each map/mission Planner has its own lock (one thread at a time per
 Planner, as the API requires); the maneuver solvers are shared per process and guarded by
 one lock; each session has its own Planner and lock, so no state is shared between sessions.
+
+Text is text: an uploaded map or mission is parsed here with ``rndf.parse_rndf`` /
+``rndf.parse_mdf`` and the Planner gets the parsed object; a built-in is loaded by its name.
+Nothing a client sends is ever opened as a path.
+
+Memory: besides the count caps (``service.max_maps`` each for maps and missions,
+``service.max_sessions``), the kept maps and missions are weighed by their source size and
+the least recently used are evicted while the sum passes ``limits.MAX_HELD_SOURCE_BYTES``
+(an evicted one is parsed again from the state directory when next asked for).
 """
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import os
+import queue
 import threading
 import time
 import uuid
 from collections import OrderedDict
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ssti_plan.api import Planner
+import rndf
+from rndf.builtin import builtin_text
+from ssti_plan.api import Planner, PlannerError
 from ssti_plan.config import Config
+from ssti_plan.service import limits as L
 
 
 class NotFound(KeyError):
@@ -85,10 +98,12 @@ class Store:
         self._maps: OrderedDict[str, PlannerSlot] = OrderedDict()
         self._missions: OrderedDict[str, PlannerSlot] = OrderedDict()
         self._sessions: OrderedDict[str, Session] = OrderedDict()
+        # maps and missions by last use, with their weights [bytes] (the memory budget)
+        self._held: OrderedDict[tuple[str, str], int] = OrderedDict()
+        self.held_bytes = 0
         self.maneuver_lock = threading.Lock()
         self.maneuvers = PlannerSlot(Planner(config))
-        self._sim_pool = ThreadPoolExecutor(max_workers=self.limits.simulation_threads,
-                                            thread_name_prefix="ssti-sim")
+        self._sim_pool: _DaemonPool | None = None  # made on the first simulation
         self.pid = os.getpid()
 
     # ---- maps ------------------------------------------------------------------------------
@@ -102,26 +117,35 @@ class Store:
         if slot is None:
             slot = PlannerSlot(self._planner_from_spec(spec))
             self._write(self.dir / "maps" / f"{mid}.json", spec)
-            self._remember(self._maps, mid, slot, self.limits.max_maps)
+            slot = self._remember(self._maps, mid, slot, self.limits.max_maps,
+                                  _map_weight(spec))
         return mid, slot.planner
 
     def _planner_from_spec(self, spec: dict[str, Any]) -> Planner:
+        """A Planner with the map of ``spec`` loaded: a built-in by its name, text parsed as
+        RNDF text (never opened as a path)."""
         p = Planner(self.config)
         if spec.get("builtin") is not None:
-            p.load_map(spec["builtin"])
+            name = spec["builtin"]
+            if name not in rndf.builtin_names() or "mdf" in name:
+                raise PlannerError(f"unknown built-in map {name!r}", "builtin")
+            net = rndf.load_builtin(name, strict=self.config.map.strict)
         else:
-            p.load_map(spec["rndf"], name=spec.get("name", "upload.rndf"))
+            net = rndf.parse_rndf(spec["rndf"], filename=spec.get("name", "upload.rndf"),
+                                  strict=self.config.map.strict)
+            _check_extent(net)
+        p.load_map(net)
         return p
 
     def map_slot(self, mid: str) -> PlannerSlot:
         with self._lock:
             slot = self._maps.get(mid)
             if slot is not None:
-                self._maps.move_to_end(mid)
+                self.touch(self._maps, mid)
                 return slot
         spec = self._read(self.dir / "maps" / f"{mid}.json", "map", mid)
         slot = PlannerSlot(self._planner_from_spec(spec))
-        return self._remember(self._maps, mid, slot, self.limits.max_maps)
+        return self._remember(self._maps, mid, slot, self.limits.max_maps, _map_weight(spec))
 
     def map_spec(self, mid: str) -> dict[str, Any]:
         return self._read(self.dir / "maps" / f"{mid}.json", "map", mid)
@@ -138,30 +162,54 @@ class Store:
         if slot is None:
             slot = PlannerSlot(self._mission_planner(spec, base))
             self._write(self.dir / "missions" / f"{sid}.json", spec)
-            self._remember(self._missions, sid, slot, self.limits.max_maps)
+            slot = self._remember(self._missions, sid, slot, self.limits.max_maps,
+                                  self._mission_weight(spec))
         return sid, slot.planner.checkpoints
 
     def _mission_planner(self, spec: dict[str, Any], base: PlannerSlot | None = None
                          ) -> Planner:
+        """A Planner with the map and the mission of ``spec``: a built-in MDF by its name, MDF
+        text parsed as text (never opened as a path), or checkpoint numbers."""
         base = base or self.map_slot(spec["map_id"])
         p = Planner(self.config, map=base.planner.network)
+        source: Any
         if spec.get("builtin") is not None:
-            p.load_mission(spec["builtin"])
+            name = spec["builtin"]
+            source = (rndf.load_builtin(name, strict=self.config.map.strict)
+                      if name in rndf.builtin_names() else None)
+            if not isinstance(source, rndf.Mission):
+                raise PlannerError(f"unknown built-in MDF {name!r}", "builtin")
         elif spec.get("mdf") is not None:
-            p.load_mission(spec["mdf"], name=spec.get("name", "upload.mdf"))
+            source = rndf.parse_mdf(spec["mdf"], filename=spec.get("name", "upload.mdf"),
+                                    strict=self.config.map.strict)
         else:
-            p.load_mission(list(spec["checkpoints"]))
+            source = [int(c) for c in spec["checkpoints"]]
+        n = len(source) if isinstance(source, list) else len(source.checkpoints)
+        if n > L.MAX_CHECKPOINTS:
+            raise PlannerError(f"the mission has {n} checkpoints; at most {L.MAX_CHECKPOINTS} "
+                               "(a mission route searches once per leg)",
+                               "mdf" if spec.get("mdf") is not None else "checkpoints")
+        p.load_mission(source)
         return p
+
+    def _mission_weight(self, spec: dict[str, Any]) -> int:
+        """A mission's own lane graph is as large as its map's: weigh it like the map."""
+        try:
+            base = _map_weight(self.map_spec(spec["map_id"]))
+        except NotFound:
+            base = 0
+        return base + len((spec.get("mdf") or "").encode("utf-8"))
 
     def mission_slot(self, sid: str) -> PlannerSlot:
         with self._lock:
             slot = self._missions.get(sid)
             if slot is not None:
-                self._missions.move_to_end(sid)
+                self.touch(self._missions, sid)
                 return slot
         spec = self.mission_spec(sid)
         slot = PlannerSlot(self._mission_planner(spec))
-        return self._remember(self._missions, sid, slot, self.limits.max_maps)
+        return self._remember(self._missions, sid, slot, self.limits.max_maps,
+                              self._mission_weight(spec))
 
     def mission_spec(self, sid: str) -> dict[str, Any]:
         return self._read(self.dir / "missions" / f"{sid}.json", "mission", sid)
@@ -202,6 +250,10 @@ class Store:
     def n_maps(self) -> int:
         return len(self._maps)
 
+    @property
+    def n_missions(self) -> int:
+        return len(self._missions)
+
     # ---- simulations -----------------------------------------------------------------------
     def sim_dir(self, sim_id: str) -> Path:
         d = self.dir / "sims" / sim_id
@@ -222,7 +274,12 @@ class Store:
         return sim_id, d
 
     def submit(self, fn: Any) -> None:
-        self._sim_pool.submit(fn)
+        """Queue a simulation for the worker's simulation threads (daemon threads: a run in
+        progress does not hold up the process's exit)."""
+        with self._lock:
+            if self._sim_pool is None:  # the first one, or the first after close()
+                self._sim_pool = _DaemonPool(self.limits.simulation_threads)
+            self._sim_pool.submit(fn)
 
     def set_status(self, d: Path, status: str, **extra: Any) -> None:
         self._write(d / "status.json", {"status": status, **extra})
@@ -242,7 +299,11 @@ class Store:
             return {}
 
     # ---- helpers ---------------------------------------------------------------------------
-    def _remember(self, table: OrderedDict, key: str, value: Any, cap: int) -> Any:
+    def _remember(self, table: OrderedDict, key: str, value: Any, cap: int,
+                  weight: int | None = None) -> Any:
+        """Keep ``value`` under ``key`` (the one already kept wins), evicting the least
+        recently used past ``cap``; maps and missions (``weight`` given) also past
+        ``limits.MAX_HELD_SOURCE_BYTES`` in total."""
         with self._lock:
             cur = table.get(key)
             if cur is not None:
@@ -252,7 +313,28 @@ class Store:
                 old, _ = table.popitem(last=False)
                 if table is self._sessions:
                     (self.dir / "sessions" / old).unlink(missing_ok=True)
+                else:
+                    self._forget(table, old)
+            if weight is not None:
+                hk = (self._kind(table), key)
+                self._held[hk] = weight
+                self.held_bytes += weight
+                while self.held_bytes > L.MAX_HELD_SOURCE_BYTES and len(self._held) > 1:
+                    kind, old = next(iter(self._held))
+                    if (kind, old) == hk:
+                        break
+                    other = self._maps if kind == "map" else self._missions
+                    other.pop(old, None)
+                    self._forget(other, old)
             return value
+
+    def _kind(self, table: OrderedDict) -> str:
+        return "map" if table is self._maps else "mission"
+
+    def _forget(self, table: OrderedDict, key: str) -> None:
+        w = self._held.pop((self._kind(table), key), None)
+        if w is not None:
+            self.held_bytes -= w
 
     @staticmethod
     def _write(path: Path, doc: dict[str, Any]) -> None:
@@ -267,5 +349,61 @@ class Store:
         except (OSError, ValueError):
             raise NotFound(kind, ident) from None
 
+    def touch(self, table: OrderedDict, key: str) -> None:
+        """Mark a kept map or mission as just used (under ``self._lock``)."""
+        table.move_to_end(key)
+        hk = (self._kind(table), key)
+        if hk in self._held:
+            self._held.move_to_end(hk)
+
     def close(self) -> None:
-        self._sim_pool.shutdown(wait=False, cancel_futures=True)
+        with self._lock:
+            pool, self._sim_pool = self._sim_pool, None
+        if pool is not None:
+            pool.shutdown()
+
+
+class _DaemonPool:
+    """``n`` daemon threads running queued jobs; ``shutdown`` drops the jobs not started."""
+
+    def __init__(self, n: int) -> None:
+        self._jobs: queue.SimpleQueue[Any] = queue.SimpleQueue()
+        for i in range(n):
+            threading.Thread(target=self._run, name=f"ssti-sim-{i}", daemon=True).start()
+
+    def submit(self, fn: Any) -> None:
+        self._jobs.put(fn)
+
+    def _run(self) -> None:
+        while (fn := self._jobs.get()) is not None:
+            fn()  # a simulation reports its own failure in its status
+
+    def shutdown(self) -> None:
+        with contextlib.suppress(queue.Empty):
+            while True:
+                self._jobs.get_nowait()
+        for _ in range(64):
+            self._jobs.put(None)
+
+
+def _map_weight(spec: dict[str, Any]) -> int:
+    """A map's weight in the memory budget: its RNDF source size [bytes]."""
+    if spec.get("builtin") is not None:
+        try:
+            return len(builtin_text(spec["builtin"]).encode("utf-8"))
+        except rndf.ParseError:
+            return 0
+    return len(spec.get("rndf", "").encode("utf-8"))
+
+
+def _check_extent(net: rndf.RoadNetwork) -> None:
+    """Refuse a map whose waypoints spread over more than ``limits.MAX_MAP_EXTENT_M``."""
+    xs = [w.x_m for w in net.waypoints()]
+    ys = [w.y_m for w in net.waypoints()]
+    if not xs:
+        return
+    w, h = max(xs) - min(xs), max(ys) - min(ys)
+    if not (w <= L.MAX_MAP_EXTENT_M and h <= L.MAX_MAP_EXTENT_M):
+        raise PlannerError(f"the map spans {w:.0f} m x {h:.0f} m; at most "
+                           f"{L.MAX_MAP_EXTENT_M:.0f} m each way (far outlying waypoints?)",
+                           "rndf")
