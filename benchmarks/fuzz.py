@@ -884,23 +884,20 @@ def generated_inputs(per_kind: int, seed: int) -> Iterator[FuzzInput]:
 
 # ---- the pipeline and the classifier --------------------------------------------------------
 def typed_errors() -> tuple[type[BaseException], ...]:
-    """The project's typed error classes: a rejection with one of these is not a failure.
+    """The errors a caller of the Planner API may see for bad input: a rejection with one of
+    these is not a failure.
 
-    ``ssti_plan.PlannerError`` (the API's one boundary error), the routing ``NoRoute`` (no
-    path; the Planner turns it into ``RouteOutcome.ok`` False) and ``LocateError`` (a pose
-    off every lane), ``ssti_plan.drive_plan.PlanError`` (a route that cannot become a path),
-    ``ssti_plan.path.PathError`` (a degenerate reference path), ``ConfigError``.
-    ``rndf.ParseError`` is its own outcome class. The service maps only ParseError,
-    PlannerError and ConfigError to 4xx: a PlanError / PathError / LocateError that escapes
-    the Planner is a 500 there (issue 14, item 3), which the report shows per type.
+    The campaign drives the pipeline through the Planner, whose contract is one boundary error:
+    ``ssti_plan.PlannerError`` (a bad map, mission, route or drive request, naming the field)
+    and ``ConfigError``; "no route" is an answer (``RouteOutcome.ok`` False), counted as
+    typed:NoRoute. ``rndf.ParseError`` is its own outcome class. Anything else escaping the
+    Planner (the routing ``NoRoute`` or ``LocateError``, ``PlanError``, ``PathError``, ...)
+    would be a 500 in the service and a traceback in the CLI, so it is a FAILURE here.
     """
     from ssti_plan.api import PlannerError
     from ssti_plan.config.loader import ConfigError
-    from ssti_plan.drive_plan import PlanError
-    from ssti_plan.path import PathError
-    from ssti_plan.routing import LocateError, NoRoute
 
-    return (PlannerError, NoRoute, LocateError, PlanError, PathError, ConfigError)
+    return (PlannerError, ConfigError)
 
 
 class Probe:

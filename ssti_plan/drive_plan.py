@@ -50,7 +50,10 @@ class DrivePlanParams:
     ds_m: path sample spacing [m]; default_speed_mps: where the MDF gives no limit [m/s];
     zone_speed_mps: cap inside zones [m/s]; spot_speed_mps: cap in and out of parking spots;
     reverse_arc_radius_factor: radius of the backward arc out of a spot / R_min;
-    max_reverse_arc_rad: the most that arc turns; lat_accel_mps2: curve speed limit.
+    max_reverse_arc_rad: the most that arc turns; lat_accel_mps2: curve speed limit;
+    max_lane_length_m / max_route_length_m: the longest lane and route a plan is built for
+    (a plan holds a sample every ``ds_m``: beyond these a mistyped waypoint thousands of
+    kilometres away would exhaust the memory); a longer one is a PlanError naming it.
     """
 
     ds_m: float = 0.5
@@ -65,6 +68,8 @@ class DrivePlanParams:
     smooth_sigma_m: float = 1.5
     zone_radius_factor: float = 1.3
     zone_edge_margin_m: float = 1.0
+    max_lane_length_m: float = 100_000.0
+    max_route_length_m: float = 300_000.0
 
 
 @dataclass(frozen=True)
@@ -224,6 +229,12 @@ class DrivePlanner:
             xy = np.array([(w.x_m, w.y_m) for w in lane.waypoints])
             if len(xy) < 2:
                 raise PlanError(f"lane {lid} has fewer than two waypoints")
+            length = float(np.hypot(*np.diff(xy, axis=0).T).sum())
+            if not length <= self.params.max_lane_length_m:
+                raise PlanError(f"lane {lid} is {length / 1000:.1f} km long; drive plans are "
+                                f"built for lanes of at most "
+                                f"{self.params.max_lane_length_m / 1000:g} km (is a waypoint of "
+                                "it mistyped? see the map's outlier_coordinate warnings)")
             self._lanes[lid] = ReferencePath.filleted(xy, ds_m=self.params.ds_m)
         return self._lanes[lid]
 
@@ -261,6 +272,10 @@ class DrivePlanner:
         nodes, kinds = route.nodes, route.kinds
         if len(nodes) < 2:
             raise PlanError("a route needs at least two nodes to drive")
+        if not route.length_m <= self.params.max_route_length_m:
+            raise PlanError(f"the route is {route.length_m / 1000:.1f} km long; drive plans "
+                            f"are built for at most {self.params.max_route_length_m / 1000:g} "
+                            "km (is a waypoint mistyped?)")
         leg_end_positions: dict[int, str] = {}
         pos = 0
         for leg in route.legs:

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -47,6 +48,10 @@ class Projection:
     clamped: bool
 
 
+#: point x piece pairs up to which projections compare every pair (beyond: a k-d tree)
+_DENSE_PAIRS = 200_000
+
+
 def _fill_empty_pieces(heading: np.ndarray, seg: np.ndarray) -> np.ndarray:
     """Headings of zero-length pieces (a waypoint repeating the one before it) taken from the
     nearest non-empty piece, the one before first: ``atan2(0, 0)`` would say east."""
@@ -68,7 +73,7 @@ class LanePolyline:
     """
 
     __slots__ = ("lane_id", "ids", "xy", "stations", "piece_heading", "heading_out_all",
-                 "width_m", "_d", "_len2", "_seg", "_inv_len2", "_pos")
+                 "width_m", "_d", "_len2", "_seg", "_inv_len2", "_pos", "_tree")
 
     def __init__(self, lane_id: LaneId, ids: tuple[WaypointId, ...], xy: np.ndarray,
                  width_m: float) -> None:
@@ -93,6 +98,7 @@ class LanePolyline:
                                   0.0)
         self.width_m = float(width_m)
         self._pos: dict[WaypointId, int] | None = None
+        self._tree: Any = None  # scipy cKDTree of the waypoints, built on first large query
 
     @classmethod
     def of_lane(cls, lane: Lane, default_width_m: float) -> LanePolyline:
@@ -140,26 +146,66 @@ class LanePolyline:
             dist = np.hypot(diff[:, 0], diff[:, 1])
             z = np.zeros(len(pts))
             return z, z.copy(), z.astype(int), dist, np.ones(len(pts), dtype=bool)
-        dx, dy = self._d[:, 0], self._d[:, 1]
-        rx = pts[:, 0:1] - self.xy[None, :-1, 0]  # (K, M) offsets from each piece's start
-        ry = pts[:, 1:2] - self.xy[None, :-1, 1]
-        t = (rx * dx + ry * dy) * self._inv_len2
+        m = len(self._seg)
+        if len(pts) * m <= _DENSE_PAIRS:
+            # every point against every piece: (K, M) arrays
+            dx, dy = self._d[:, 0], self._d[:, 1]
+            rx = pts[:, 0:1] - self.xy[None, :-1, 0]  # offsets from each piece's start
+            ry = pts[:, 1:2] - self.xy[None, :-1, 1]
+            t = (rx * dx + ry * dy) * self._inv_len2
+            tc = np.clip(t, 0.0, 1.0)
+            ex = rx - tc * dx
+            ey = ry - tc * dy
+            dist2 = ex * ex + ey * ey
+            k = np.argmin(dist2, axis=1)
+            rows = np.arange(len(pts))
+            t_k, rx_k, ry_k, d2_k = t[rows, k], rx[rows, k], ry[rows, k], dist2[rows, k]
+        else:
+            k, t_k, rx_k, ry_k, d2_k = self._nearest_pieces(pts)
+        tk = np.clip(t_k, 0.0, 1.0)
+        seg = self._seg[k]
+        s = self.stations[k] + tk * seg
+        cross = self._d[k, 0] * ry_k - self._d[k, 1] * rx_k
+        lateral = np.where(seg > 0, cross / np.where(seg > 0, seg, 1.0), 0.0)
+        dist = np.sqrt(d2_k)
+        sign = np.where(lateral >= 0, 1.0, -1.0)
+        clamped = ((k == 0) & (t_k < 0.0)) | ((k == m - 1) & (t_k > 1.0))
+        return s, np.where(clamped, sign * dist, lateral), k, dist, clamped
+
+    def _nearest_pieces(self, pts: np.ndarray) -> tuple[np.ndarray, ...]:
+        """The nearest piece of each point without the (K, M) arrays: a point of a piece of
+        length L is within L/2 of one of its ends, so every piece closer to ``q`` than q's
+        nearest waypoint d has an end within d + L_max/2 of q. Only the pieces at the
+        waypoints a k-d tree finds in that ball are compared; ties go to the lower piece
+        index, as in the dense comparison. Returns (piece, t, rx, ry, dist2) per point."""
+        from scipy.spatial import cKDTree
+
+        tree = self._tree
+        if tree is None:
+            tree = self._tree = cKDTree(self.xy)
+        d_v, _ = tree.query(pts)
+        radius = d_v + 0.5 * float(self._seg.max()) + 1e-9
+        balls = tree.query_ball_point(pts, radius)
+        counts = np.fromiter(map(len, balls), dtype=np.intp, count=len(pts))
+        verts = np.fromiter((j for b in balls for j in b), dtype=np.intp, count=int(counts.sum()))
+        owner = np.repeat(np.arange(len(pts)), counts)
+        m = len(self._seg)
+        # the pieces on either side of each waypoint found
+        piece = np.concatenate((verts - 1, np.minimum(verts, m - 1)))
+        owner = np.concatenate((owner, owner))
+        keep = piece >= 0
+        piece, owner = piece[keep], owner[keep]
+        dx, dy = self._d[piece, 0], self._d[piece, 1]
+        rx = pts[owner, 0] - self.xy[piece, 0]
+        ry = pts[owner, 1] - self.xy[piece, 1]
+        t = (rx * dx + ry * dy) * self._inv_len2[piece]
         tc = np.clip(t, 0.0, 1.0)
         ex = rx - tc * dx
         ey = ry - tc * dy
         dist2 = ex * ex + ey * ey
-        k = np.argmin(dist2, axis=1)
-        rows = np.arange(len(pts))
-        tk = tc[rows, k]
-        seg = self._seg[k]
-        s = self.stations[k] + tk * seg
-        cross = dx[k] * ry[rows, k] - dy[k] * rx[rows, k]
-        lateral = np.where(seg > 0, cross / np.where(seg > 0, seg, 1.0), 0.0)
-        dist = np.sqrt(dist2[rows, k])
-        sign = np.where(lateral >= 0, 1.0, -1.0)
-        m = len(self._seg)
-        clamped = ((k == 0) & (t[rows, k] < 0.0)) | ((k == m - 1) & (t[rows, k] > 1.0))
-        return s, np.where(clamped, sign * dist, lateral), k, dist, clamped
+        order = np.lexsort((piece, dist2, owner))
+        first = order[np.r_[True, owner[order][1:] != owner[order][:-1]]]
+        return piece[first], t[first], rx[first], ry[first], dist2[first]
 
     def project(self, x_m: float, y_m: float) -> Projection:
         """Project one point (see :class:`Projection`)."""
