@@ -105,6 +105,14 @@ def _report(err: CliError, prog: str, want_json: bool) -> int:
     return err.code
 
 
+def _closed_stdout() -> int:
+    """The reader went away (``| head``): not an error; silence the flush at exit."""
+    with contextlib.suppress(OSError, ValueError, AttributeError):
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    return EXIT_OK
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run ``ssti-plan`` with ``argv`` (default ``sys.argv[1:]``); returns the exit code."""
     argv = list(sys.argv[1:] if argv is None else argv)
@@ -123,7 +131,7 @@ def main(argv: list[str] | None = None) -> int:
         return _report(CliError("interrupted", code=EXIT_INTERRUPTED, type="interrupted"),
                        prog, want_json)
     except BrokenPipeError:
-        return EXIT_OK
+        return _closed_stdout()
     except Exception as exc:  # every failure is reported, a bug as exit 1 without a traceback
         err = as_cli_error(exc)
         if err is None:
@@ -132,8 +140,11 @@ def main(argv: list[str] | None = None) -> int:
                 traceback.print_exc()
         return _report(err, prog, want_json)
     if held is not None:
-        sys.stdout.write(held.getvalue())
-        sys.stdout.flush()
+        try:
+            sys.stdout.write(held.getvalue())
+            sys.stdout.flush()
+        except BrokenPipeError:
+            return _closed_stdout()
     return code
 
 

@@ -381,3 +381,31 @@ def test_exit_codes_in_docs_match_the_constants() -> None:
         assert f"| {getattr(errors, name)} |" in table, name
     for kind in errors.ERROR_TYPES:
         assert f"`{kind}`" in table, kind
+
+
+def test_debug_env_adds_the_traceback(monkeypatch, capsys) -> None:
+    from ssti_plan.cli.commands import map as map_cmd
+
+    monkeypatch.setattr(map_cmd, "info_record", lambda *_: 1 / 0)
+    monkeypatch.setenv("SSTI_PLAN_DEBUG", "1")
+    assert main(["map", "info", "darpa_sample"]) == 1
+    assert "Traceback" in capsys.readouterr().err
+
+
+def test_serve_port_in_use_names_the_port(capsys) -> None:
+    import socket
+
+    with socket.socket() as busy:
+        busy.bind(("127.0.0.1", 0))
+        busy.listen()
+        port = busy.getsockname()[1]
+        assert main(["serve", "--port", str(port)]) == 2
+    err = capsys.readouterr().err
+    assert f"cannot listen on 127.0.0.1:{port}" in err and "Traceback" not in err
+
+
+@pytest.mark.parametrize("argv", [["run", "--list", "--json"], ["bench", "--list", "--json"]])
+def test_list_with_json_is_one_document(argv: list[str], capsys) -> None:
+    assert main(argv) == 0
+    rows = json.loads(capsys.readouterr().out)
+    assert rows and all("name" in r for r in rows)

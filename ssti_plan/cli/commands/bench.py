@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import json
 
 from ssti_plan.cli.errors import CliError
 
@@ -21,6 +22,11 @@ def _run(args: argparse.Namespace) -> int:
     from benchmarks import harness
     from benchmarks.cli import run_args
 
+    if args.list and args.json:  # one JSON document, as --json promises
+        print(json.dumps([{"name": case.name, "module": mod, "description": case.description}
+                          for mod, case, _ in harness.select(harness.discover(), (),
+                                                             args.quick)]))
+        return 0
     if not args.list:
         try:  # unknown names: exit 2 before anything runs (and a JSON error document)
             harness.select(harness.discover(), args.names, args.quick)

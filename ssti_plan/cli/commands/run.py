@@ -88,9 +88,14 @@ def _run(args: argparse.Namespace) -> int:
     from ssti_plan.sim.simulator import Simulation
 
     if args.list:
+        rows = []
         for name, text in sorted(builtin_scenarios().items()):
             first = next((ln for ln in text.splitlines() if ln.startswith("name:")), name)
-            print(f"{name}\t{first.split(':', 1)[1].strip()}")
+            rows.append({"name": name, "title": first.split(":", 1)[-1].strip()})
+        if args.json:
+            print(json.dumps(rows))
+        for row in rows if not args.json else ():
+            print(f"{row['name']}\t{row['title']}")
         return EXIT_OK
     out = output_dir(args.out, "--out")
     check_config_file(args.config)
