@@ -57,8 +57,10 @@ take about 30 to 50 times its source size (docs/api.md)."""
 
 # ---- the maneuver solver -----------------------------------------------------------------
 SOLVER_WAIT_FACTOR = 6.0
+SOLVER_MIN_WAIT_S = 30.0
 """A maneuver request waits for its turn at the solver (other requests, the start-up build)
-at most this many times ``service.solver_time_limit_s`` before a 503."""
+at most ``max(SOLVER_MIN_WAIT_S, SOLVER_WAIT_FACTOR * service.solver_time_limit_s)`` before
+a 503."""
 
 
 class SolverTimeout(Exception):
@@ -67,8 +69,9 @@ class SolverTimeout(Exception):
 
     def __init__(self, limit_s: float, what: str, waiting: bool = False) -> None:
         if waiting:
-            msg = (f"{what}: waited {limit_s:g} s for the solver (busy; "
-                   f"{SOLVER_WAIT_FACTOR:g} x service.solver_time_limit_s)")
+            msg = (f"{what}: waited {limit_s:g} s for the solver (busy; the wait is bounded "
+                   f"by max({SOLVER_MIN_WAIT_S:g} s, {SOLVER_WAIT_FACTOR:g} x "
+                   "service.solver_time_limit_s))")
         else:
             msg = (f"{what}: solver time limit of {limit_s:g} s exceeded "
                    "(service.solver_time_limit_s)")
@@ -176,7 +179,7 @@ class SolverGate:
     def __init__(self, lock: threading.Lock, limit_s: float) -> None:
         self.lock = lock
         self.limit_s = limit_s
-        self.wait_s = SOLVER_WAIT_FACTOR * limit_s
+        self.wait_s = max(SOLVER_MIN_WAIT_S, SOLVER_WAIT_FACTOR * limit_s)
         self.solved = 0
         self.skipped = 0
         self._queue: asyncio.Lock | None = None
