@@ -310,11 +310,11 @@ class Store:
                 return cur
             table[key] = value
             while len(table) > cap:
-                old, _ = table.popitem(last=False)
+                old, gone = table.popitem(last=False)
                 if table is self._sessions:
                     (self.dir / "sessions" / old).unlink(missing_ok=True)
                 else:
-                    self._forget(table, old)
+                    self._forget(table, old, gone)
             if weight is not None:
                 hk = (self._kind(table), key)
                 self._held[hk] = weight
@@ -324,17 +324,26 @@ class Store:
                     if (kind, old) == hk:
                         break
                     other = self._maps if kind == "map" else self._missions
-                    other.pop(old, None)
-                    self._forget(other, old)
+                    self._forget(other, old, other.pop(old, None))
             return value
 
     def _kind(self, table: OrderedDict) -> str:
         return "map" if table is self._maps else "mission"
 
-    def _forget(self, table: OrderedDict, key: str) -> None:
+    def _forget(self, table: OrderedDict, key: str, slot: Any = None) -> None:
+        """Drop the weight of an evicted map/mission (``slot``: the evicted one), and the
+        routing module's cached lane graph of its network when nothing kept here uses that
+        network any more (under ``self._lock``)."""
         w = self._held.pop((self._kind(table), key), None)
         if w is not None:
             self.held_bytes -= w
+        net = getattr(getattr(slot, "planner", None), "network", None)
+        if net is None:
+            return
+        for other in (*self._maps.values(), *self._missions.values()):
+            if other.planner.network is net:
+                return
+        _drop_lane_graphs(net)
 
     @staticmethod
     def _write(path: Path, doc: dict[str, Any]) -> None:
@@ -361,6 +370,24 @@ class Store:
             pool, self._sim_pool = self._sim_pool, None
         if pool is not None:
             pool.shutdown()
+
+
+def _drop_lane_graphs(net: Any) -> None:
+    """Drop the routing module's cached lane graphs of ``net``.
+
+    ``ssti_plan.routing.graph`` caches each network's graph until the network is collected,
+    but the cached graph itself refers to the network, so an evicted map would never be freed
+    (measured: +28 MB resident per evicted 0.9 MB map). A cache entry may always be dropped
+    (the next query rebuilds it); the Planners still using the graph keep their own reference.
+    """
+    from ssti_plan.routing import graph
+
+    cache, lock = getattr(graph, "_CACHE", None), getattr(graph, "_CACHE_LOCK", None)
+    if cache is None or lock is None:
+        return
+    with lock:
+        for k in [k for k, (ref, _) in cache.items() if ref() is net]:
+            cache.pop(k, None)
 
 
 class _DaemonPool:

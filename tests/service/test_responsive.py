@@ -6,9 +6,11 @@ the kept maps are bounded in bytes and an evicted map still answers."""
 
 from __future__ import annotations
 
+import gc
 import socket
 import threading
 import time
+import weakref
 from collections.abc import Iterator
 from concurrent.futures import ThreadPoolExecutor
 from importlib import resources
@@ -201,13 +203,20 @@ def test_kept_maps_bounded_in_bytes(tmp_path, monkeypatch) -> None:
     app = create_app(load_config().config, tmp_path)
     store = app.state.store
     with TestClient(app) as c:
-        ids = []
+        ids, nets = [], []
         for i in range(6):  # distinct names: distinct content-addressed maps
             r = c.post("/api/maps", json={"rndf": ucfe, "name": f"u{i}.rndf"})
             assert r.status_code == 201, r.text
             ids.append(r.json()["id"])
+            route = c.post(f"/api/maps/{ids[-1]}/routes", json={"start": "1.1.1",
+                                                                 "goal": "1.1.2"})
+            assert route.status_code == 200  # the lane graph is built (and cached)
+            nets.append(weakref.ref(store.map_slot(ids[-1]).planner.network))
             assert store.held_bytes <= budget
         assert store.n_maps == 3  # the three least recently used were evicted
+        gc.collect()
+        # an evicted map is freed: nothing (the lane-graph cache included) keeps it alive
+        assert [n() is None for n in nets] == [True] * 3 + [False] * 3
         again = c.get(f"/api/maps/{ids[0]}")  # evicted: parsed again from the state dir
         assert again.status_code == 200 and again.json()["lanes"] > 21
         assert store.held_bytes <= budget and store.n_maps == 3
