@@ -510,7 +510,7 @@ def create_app(config: Config | None = None, state_dir: str | Path | None = None
             p.load_mission(base.mission_spec)
         p.share_routes(base)  # the graph is read-only once built: share it
         p.start_drive(out.route)
-        sess = store.add_session(p)
+        sess = store.add_session(p, out.route.length_m)
         sess.map_id = body.map_id
         x, y, yaw = p.start_pose()
         return _fast(M.SessionOut(id=sess.id, map_id=body.map_id, route=ro,

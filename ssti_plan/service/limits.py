@@ -55,6 +55,11 @@ MAX_HELD_SOURCE_BYTES = 8_000_000
 re-parsed from the state directory when asked for again. A parsed map and its lane graph
 take about 30 to 50 times its source size (docs/api.md)."""
 
+MAX_HELD_SESSION_ROUTE_M = 2_000_000.0
+"""Summed route lengths of the vehicle sessions one worker keeps [m] (with
+``service.max_sessions`` as the count cap); the least recently used (stepped) are evicted. A
+session holds about 0.2 MB per km of route (its drive plan)."""
+
 # ---- the maneuver solver -----------------------------------------------------------------
 SOLVER_WAIT_FACTOR = 6.0
 SOLVER_MIN_WAIT_S = 30.0

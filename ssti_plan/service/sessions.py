@@ -83,6 +83,7 @@ class Session:
     slot: PlannerSlot
     steps: int = 0
     created_s: float = field(default_factory=time.time)
+    route_m: float = 0.0
 
 
 class Store:
@@ -101,6 +102,7 @@ class Store:
         # maps and missions by last use, with their weights [bytes] (the memory budget)
         self._held: OrderedDict[tuple[str, str], int] = OrderedDict()
         self.held_bytes = 0
+        self.session_route_m = 0.0  # summed route lengths of the kept sessions [m]
         self.maneuver_lock = threading.Lock()
         self.maneuvers = PlannerSlot(Planner(config))
         self._sim_pool: _DaemonPool | None = None  # made on the first simulation
@@ -215,16 +217,34 @@ class Store:
         return self._read(self.dir / "missions" / f"{sid}.json", "mission", sid)
 
     # ---- sessions --------------------------------------------------------------------------
-    def add_session(self, planner: Planner) -> Session:
+    def add_session(self, planner: Planner, route_m: float = 0.0) -> Session:
+        """Keep a new session driving a route of ``route_m``; the least recently used are
+        evicted past ``service.max_sessions`` or past ``limits.MAX_HELD_SESSION_ROUTE_M`` of
+        routes in total (a session's drive plan grows with its route)."""
         sid = f"v{self.pid}x{uuid.uuid4().hex[:16]}"
-        sess = Session(sid, "", PlannerSlot(planner))
-        self._remember(self._sessions, sid, sess, self.limits.max_sessions)  # type: ignore[arg-type]
+        sess = Session(sid, "", PlannerSlot(planner), route_m=route_m)
         (self.dir / "sessions" / sid).write_text(str(self.pid), "utf-8")
+        self._remember(self._sessions, sid, sess, self.limits.max_sessions)  # type: ignore[arg-type]
+        with self._lock:
+            self.session_route_m += route_m
+            while self.session_route_m > L.MAX_HELD_SESSION_ROUTE_M and len(self._sessions) > 1:
+                old = next(iter(self._sessions))
+                if old == sid:
+                    break
+                self._drop_session_locked(old)
         return sess
+
+    def _drop_session_locked(self, sid: str) -> None:
+        gone = self._sessions.pop(sid, None)
+        if gone is not None:
+            self.session_route_m -= gone.route_m
+        (self.dir / "sessions" / sid).unlink(missing_ok=True)
 
     def session(self, sid: str) -> Session:
         with self._lock:
             s = self._sessions.get(sid)
+            if s is not None:
+                self._sessions.move_to_end(sid)  # least recently used go first
         if s is not None:
             return s
         try:
@@ -234,13 +254,12 @@ class Store:
         if owner != str(self.pid):
             raise WrongWorker(f"session {sid!r} lives in worker process {owner}, this is "
                               f"{self.pid}: run the service with --workers 1 for sessions")
-        raise NotFound("session", sid)  # evicted (service.max_sessions)
+        raise NotFound("session", sid)  # evicted (max_sessions, MAX_HELD_SESSION_ROUTE_M)
 
     def drop_session(self, sid: str) -> None:
         self.session(sid)
         with self._lock:
-            self._sessions.pop(sid, None)
-        (self.dir / "sessions" / sid).unlink(missing_ok=True)
+            self._drop_session_locked(sid)
 
     @property
     def n_sessions(self) -> int:
@@ -310,11 +329,11 @@ class Store:
                 return cur
             table[key] = value
             while len(table) > cap:
-                old, gone = table.popitem(last=False)
+                old = next(iter(table))
                 if table is self._sessions:
-                    (self.dir / "sessions" / old).unlink(missing_ok=True)
+                    self._drop_session_locked(old)
                 else:
-                    self._forget(table, old, gone)
+                    self._forget(table, old, table.pop(old))
             if weight is not None:
                 hk = (self._kind(table), key)
                 self._held[hk] = weight

@@ -220,3 +220,30 @@ def test_kept_maps_bounded_in_bytes(tmp_path, monkeypatch) -> None:
         again = c.get(f"/api/maps/{ids[0]}")  # evicted: parsed again from the state dir
         assert again.status_code == 200 and again.json()["lanes"] > 21
         assert store.held_bytes <= budget and store.n_maps == 3
+
+
+def test_kept_sessions_bounded_by_route_length(tmp_path, monkeypatch) -> None:
+    app = create_app(load_config().config, tmp_path)
+    store = app.state.store
+    with TestClient(app) as c:
+        mid = c.post("/api/maps", json={"builtin": "darpa_sample"}).json()["id"]
+
+        def new() -> dict:
+            r = c.post("/api/sessions", json={"map_id": mid, "start": "1.2.1", "goal": "6.1.3"})
+            assert r.status_code == 201, r.text
+            return r.json()
+
+        first = new()
+        length = first["route"]["length_m"]
+        # room for two such sessions
+        monkeypatch.setattr(L, "MAX_HELD_SESSION_ROUTE_M", 2.5 * length)
+        second = new()
+        x, y, yaw = first["start_pose"]
+        step = {"t_s": 0.0, "x_m": x, "y_m": y, "yaw_rad": yaw, "v_mps": 0.0}
+        assert c.post(f"/api/sessions/{first['id']}/step", json=step).status_code == 200
+        new()  # the least recently used (the second, not the stepped first) goes
+        assert store.n_sessions == 2 and store.session_route_m <= 2.5 * length
+        assert c.post(f"/api/sessions/{second['id']}/step", json=step).status_code == 404
+        assert c.post(f"/api/sessions/{first['id']}/step", json=step).status_code == 200
+        assert c.delete(f"/api/sessions/{first['id']}").status_code == 204
+        assert store.n_sessions == 1 and abs(store.session_route_m - length) < 0.01  # rounded
