@@ -642,10 +642,13 @@ def create_app(config: Config | None = None, state_dir: str | Path | None = None
     @app.get("/api/simulations/{sim_id}", response_model=M.SimulationOut, tags=["simulations"],
              responses=_responses(404))
     async def get_simulation(sim_id: str) -> M.SimulationOut:
-        st = store.status(_check_id("simulation", sim_id))
-        return M.SimulationOut(id=sim_id, status=st.get("status", "failed"),
-                               error=st.get("error", ""), result=st.get("result"),
-                               files=st.get("files", []))
+        def work() -> Response:  # a finished run's status holds its whole run.json
+            st = store.status(_check_id("simulation", sim_id))
+            return _fast(M.SimulationOut(id=sim_id, status=st.get("status", "failed"),
+                                         error=st.get("error", ""), result=st.get("result"),
+                                         files=st.get("files", [])))
+
+        return await asyncio.to_thread(work)
 
     @app.get("/api/simulations/{sim_id}/path", response_model=M.PathOut, tags=["simulations"],
              responses=_responses(404))
