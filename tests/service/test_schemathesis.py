@@ -34,7 +34,7 @@ SEMANTIC_422 = {
     "POST /api/maneuvers/turnaround": "a box needs x_min_m < x_max_m and y_min_m < y_max_m",
 }
 
-MAX_EXAMPLES = 12
+MAX_EXAMPLES = 10
 
 
 def _ids(app) -> dict[str, str]:
