@@ -52,7 +52,7 @@ def number(lo: float | None = None, hi: float | None = None, *, lo_open: bool = 
             value = int(text) if integer else float(text)
         except ValueError:
             raise argparse.ArgumentTypeError(f"expected {wanted}, got {text!r}") from None
-        if not math.isfinite(value) or (
+        if (not integer and not math.isfinite(value)) or (
             lo is not None and (value <= lo if lo_open else value < lo)) or (
             hi is not None and (value >= hi if hi_open else value > hi)
         ):
@@ -92,12 +92,33 @@ def _bad_file(name: str, message: str, field: str | None) -> CliError:
     return CliError(f"{name}: {message}", type="bad_file", file=name, field=field)
 
 
+def path_text(name: str, field: str | None, type: str = "bad_file") -> str:
+    """``name`` is usable as a path: not empty, no NUL byte (the OS cannot take them)."""
+    problem = "an empty path" if not name else ("a NUL byte in the path" if "\0" in name
+                                                  else None)
+    if problem is not None:
+        raise CliError(f"{name!r}: {problem}", type=type, file=name, field=field)
+    return name
+
+
+def _stat(path: Path, name: str, field: str) -> os.stat_result | None:
+    """``os.stat`` of an output path; None when it does not exist; exit 2 when it cannot be
+    used at all (too long, a loop of links, no permission to look)."""
+    try:
+        return os.stat(path)
+    except (FileNotFoundError, NotADirectoryError):
+        return None
+    except OSError as exc:
+        raise _bad_output(name, f"cannot use this path: {exc.strerror or exc}", field) from None
+
+
 def read_input(name: str, what: str, limit: int, field: str | None = None,
                *, keep: bool = True) -> bytes:
     """The bytes of regular file ``name`` of at most ``limit`` bytes (``what``: "map",
     "config file", ... for the message). Opening never blocks (a FIFO is rejected), reading
     never goes past ``limit + 1`` bytes. ``keep=False`` only checks (reads nothing when the
     file's size is known) and returns ``b""``."""
+    path_text(name, field)
     try:
         fd = os.open(name, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0))
     except FileNotFoundError:
@@ -157,6 +178,7 @@ def load_map(name: str, *, strict: bool = False, field: str | None = None,
     def builtin():
         return rndf.load_builtin(name, strict=strict)
 
+    path_text(name, field)
     if builtin_first and name in rndf.builtin_names():
         return builtin()
     path = Path(name) if base is None or Path(name).is_absolute() else Path(base) / name
@@ -178,17 +200,12 @@ def kind_of(obj: Any) -> str:
 # ------------------------------------------------------------------------------- outputs
 
 
-def _existing_ancestor(path: Path) -> Path:
-    p = path.absolute().parent
-    while not p.exists() and p != p.parent:
-        p = p.parent
-    return p
-
-
 def _writable_place(path: Path, name: str, field: str) -> None:
     """The nearest existing folder above ``path`` is a writable directory."""
-    anc = _existing_ancestor(path)
-    if not anc.is_dir():
+    anc = path.absolute().parent
+    while (st := _stat(anc, name, field)) is None and anc != anc.parent:
+        anc = anc.parent
+    if st is None or not stat.S_ISDIR(st.st_mode):
         raise _bad_output(name, f"cannot create it: {anc} is not a directory", field)
     if not os.access(anc, os.W_OK | os.X_OK):
         raise _bad_output(name, f"cannot create it: {anc} is not writable", field)
@@ -201,33 +218,33 @@ def _bad_output(name: str, message: str, field: str) -> CliError:
 def output_file(name: str, field: str, formats: tuple[str, ...] | None = None) -> Path:
     """An output file path: a known format (``formats``: endings), not a directory or other
     non-regular file, writable or creatable (the folders are made when it is written)."""
-    path = Path(name)
+    path = Path(path_text(name, field, "bad_output"))
     if formats is not None and path.suffix.lower() not in formats:
         ending = f"{path.suffix!r}" if path.suffix else "no file ending"
         raise _bad_output(name, f"unknown figure format ({ending}); use one of "
                                 + " ".join(formats), field)
-    if path.exists():
-        if path.is_dir():
-            raise _bad_output(name, "is a directory, expected an output file", field)
-        if not path.is_file():
-            raise _bad_output(name, "exists and is not a regular file", field)
-        if not os.access(path, os.W_OK):
-            raise _bad_output(name, "is not writable", field)
-    else:
+    st = _stat(path, name, field)
+    if st is None:
         _writable_place(path, name, field)
+    elif stat.S_ISDIR(st.st_mode):
+        raise _bad_output(name, "is a directory, expected an output file", field)
+    elif not stat.S_ISREG(st.st_mode):
+        raise _bad_output(name, "exists and is not a regular file", field)
+    elif not os.access(path, os.W_OK):
+        raise _bad_output(name, "is not writable", field)
     return path
 
 
 def output_dir(name: str, field: str) -> Path:
     """An output folder: an existing writable directory or one that can be created."""
-    path = Path(name)
-    if path.exists():
-        if not path.is_dir():
-            raise _bad_output(name, "exists and is not a directory", field)
-        if not os.access(path, os.W_OK | os.X_OK):
-            raise _bad_output(name, "is not writable", field)
-    else:
+    path = Path(path_text(name, field, "bad_output"))
+    st = _stat(path, name, field)
+    if st is None:
         _writable_place(path / "x", name, field)
+    elif not stat.S_ISDIR(st.st_mode):
+        raise _bad_output(name, "exists and is not a directory", field)
+    elif not os.access(path, os.W_OK | os.X_OK):
+        raise _bad_output(name, "is not writable", field)
     return path
 
 

@@ -145,6 +145,8 @@ CASES = [
          field="--lanes-each-way"),
     Case("maneuver turnaround --road-width 7 --lanes-each-way 1.5 --radius 6",
          field="--lanes-each-way"),
+    Case("maneuver turnaround --road-width 7 --lanes-each-way 1" + "0" * 400 + " --radius 6",
+         field="--lanes-each-way"),  # an integer too large for a float
     Case(TURN + " --radius 6 --vehicle-length nan", field="--vehicle-length"),
     Case(TURN + " --radius 6 --wheelbase 1e308", field="--wheelbase"),
     Case(TURN + " --radius 6 --space-ahead-m 0", field="--space-ahead-m"),
@@ -209,6 +211,16 @@ CASES = [
     Case("serve --state-dir {under_file_dir}", json=False, field="--state-dir"),
     Case("serve --config {binary}", json=False, file="binary", type="bad_file"),
     Case("serve --config {zero}", json=False, file="zero", **H),
+    # paths the OS cannot take: empty, a NUL byte, too long
+    Case("map info", extra=("",), field="FILE", type="bad_file"),
+    Case("map info", extra=("a\0b",), field="FILE", type="bad_file"),
+    Case("config check", extra=("",), field="FILE", type="bad_file"),
+    Case("run --out {tmp}/o", extra=("",), field="SCENARIO", type="bad_file"),
+    Case("run --out", extra=("",), field="--out", type="bad_output"),
+    Case("map plot darpa_sample -o", extra=("a\0b.png",), field="--output", type="bad_output"),
+    Case("map export darpa_sample -o", extra=("x" * 5000 + ".geojson",), field="--output",
+         type="bad_output"),
+    Case("serve --host 192.0.2.1 --state-dir", extra=("",), json=False, field="--state-dir"),
     # usage errors of the top level
     Case("", type="usage"),
     Case("no-such-command", type="usage"),

@@ -17,6 +17,7 @@ from ssti_plan.cli.checks import (
     kind_of,
     load_map,
     output_dir,
+    path_text,
     read_text,
     writing,
 )
@@ -52,7 +53,7 @@ def _scenario(args: argparse.Namespace):
     from ssti_plan.sim.scenario import parse_scenario
 
     builtins = builtin_scenarios()
-    name = args.scenario or "default"
+    name = "default" if args.scenario is None else path_text(args.scenario, "SCENARIO")
     if name in builtins and not os.path.lexists(name):
         return parse_scenario(builtins[name], f"<builtin {name}>"), None
     if not os.path.lexists(name):

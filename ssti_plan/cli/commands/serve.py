@@ -43,7 +43,6 @@ def _state_dir(name: str | None) -> str:
     """The workers' state directory, made and proven writable (a file is created in it)."""
     if name is None:
         return tempfile.mkdtemp(prefix="ssti-plan-serve-")
-    output_dir(name, "--state-dir")
     with writing(name, "--state-dir", folder=True):
         with tempfile.NamedTemporaryFile(dir=name, prefix=".probe-"):
             pass
@@ -58,6 +57,8 @@ def _serve(args: argparse.Namespace) -> int:
         if val is not None:
             overrides.append(f"service.{key}={json.dumps(val)}")
     check_config_file(args.config)
+    if args.state_dir is not None:
+        output_dir(args.state_dir, "--state-dir")  # before binding: no side effects yet
     cfg = load_config(args.config, overrides).config
     s = cfg.service
     host_field = "--host" if args.host is not None else "service.host"
