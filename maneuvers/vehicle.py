@@ -7,6 +7,12 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
+#: physical upper bounds of the parameters (a 1e308 m turn radius overflowed the solvers)
+_UPPER = {"length_m": 30.0, "width_m": 5.0, "wheelbase_m": 25.0, "rear_overhang_m": 10.0,
+          "min_turn_radius_m": 100.0, "max_steer_rate_radps": 10.0, "max_accel_mps2": 20.0,
+          "max_decel_mps2": 20.0, "max_jerk_mps3": 100.0, "max_lat_accel_mps2": 20.0,
+          "max_speed_mps": 100.0, "max_reverse_speed_mps": 30.0}
+
 
 @dataclass(frozen=True)
 class VehicleParams:
@@ -49,6 +55,10 @@ class VehicleParams:
                 raise TypeError(f"VehicleParams.{f.name} must be a number, got {value!r}")
             if not math.isfinite(value) or value <= 0.0:
                 raise ValueError(f"VehicleParams.{f.name} must be finite and > 0, got {value!r}")
+            hi = _UPPER.get(f.name)
+            if hi is not None and value > hi:
+                raise ValueError(f"VehicleParams.{f.name} must be at most {hi:g}, got {value!r} "
+                                 "(no road vehicle is that big or that fast)")
         if self.wheelbase_m + self.rear_overhang_m > self.length_m:
             raise ValueError(
                 "VehicleParams: wheelbase_m + rear_overhang_m "

@@ -71,6 +71,9 @@ _MDF_KEYWORDS = frozenset(
 )
 
 _HEADER_SCAN_LINES = 50
+MAX_WARNINGS_PER_CODE = 1000
+"""Warnings listed per code; one more says the rest are not (a file repeating one deviation
+100,000 times must not hold 100,000 warning objects)."""
 _MAX_DIGITS = 9
 """Longest accepted integer token (ids and counts); longer ones are malformed, which also keeps
 Python's int() digit limit from ever raising."""
@@ -127,6 +130,7 @@ class _Base:
         self.strict = strict
         self.warnings = warnings
         self._once: set[str] = set()
+        self._per_code: dict[str, int] = {}
 
     # -- diagnostics -----------------------------------------------------------------------
     def err(self, line: int, message: str, text: str = "", expected: str = "",
@@ -138,7 +142,14 @@ class _Base:
         if self.strict:
             raise ParseError(f"{message} [{code}]", file=self.file, line=line, code=code,
                              expected="strict DARPA RNDF/MDF syntax")
-        self.warnings.append(ParseWarning(line, code, message))
+        n = self._per_code.get(code, 0) + 1
+        self._per_code[code] = n
+        if n <= MAX_WARNINGS_PER_CODE:
+            self.warnings.append(ParseWarning(line, code, message))
+        elif n == MAX_WARNINGS_PER_CODE + 1:
+            self.warnings.append(ParseWarning(
+                line, code, f"more {code} warnings from this line on are not listed (the "
+                f"first {MAX_WARNINGS_PER_CODE} are)"))
 
     def element_count(self, owner: str, key: str, declared: tuple[int, int] | None,
                       actual: int, line: int, unit: str = "") -> None:
@@ -1074,15 +1085,57 @@ def parse(text: str, *, filename: str = "<string>", strict: bool = False
                      expected="'RNDF_name' or 'MDF_name' near the start", code="not_rndf")
 
 
-def read_text(path: str | Path) -> tuple[str, list[ParseWarning]]:
-    """Read a file as text (UTF-8, falling back to Latin-1 with a warning)."""
-    p = Path(path)
+MAX_FILE_BYTES = 64 * 1024 * 1024
+"""Largest RNDF/MDF file :func:`read_text` reads (the biggest real one is under 1 MB)."""
+
+
+def read_bounded(path: str | Path, max_bytes: int = MAX_FILE_BYTES) -> bytes:
+    """The bytes of a regular file of at most ``max_bytes``; ParseError (code ``io_error``,
+    line 0) otherwise.
+
+    A device (``/dev/zero``), a FIFO or a directory is refused at once, without blocking or
+    reading forever, and so is a larger file. The file is opened non-blocking and read with a
+    bound, so a file that changes after the check is still read no further than the limit.
+    """
+    import os
+    import stat
+
+    name = str(path)
+    flags = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_NOCTTY", 0)
     try:
-        data = p.read_bytes()
+        fd = os.open(name, flags)
+    except (OSError, ValueError) as e:
+        msg = e.strerror if isinstance(e, OSError) and e.strerror else str(e)
+        raise ParseError(f"cannot read file: {msg}", file=name, line=0, code="io_error") from None
+    try:
+        st = os.fstat(fd)
+        if not stat.S_ISREG(st.st_mode):
+            raise ParseError("not a regular file (a device, FIFO or directory)", file=name,
+                             line=0, code="io_error")
+        if st.st_size > max_bytes:
+            raise ParseError(f"file is {st.st_size:,} bytes; at most {max_bytes:,} are read",
+                             file=name, line=0, code="io_error")
+        with os.fdopen(fd, "rb", closefd=True) as fh:
+            fd = -1
+            data = fh.read(max_bytes + 1)
     except OSError as e:
-        raise ParseError(f"cannot read file: {e.strerror or e}", file=str(path), line=0,
+        raise ParseError(f"cannot read file: {e.strerror or e}", file=name, line=0,
                          code="io_error") from None
-    text, fallback = _decode(data, str(path))
+    finally:
+        if fd >= 0:
+            os.close(fd)
+    if len(data) > max_bytes:
+        raise ParseError(f"file is larger than {max_bytes:,} bytes", file=name, line=0,
+                         code="io_error")
+    return data
+
+
+def read_text(path: str | Path, *, max_bytes: int = MAX_FILE_BYTES
+              ) -> tuple[str, list[ParseWarning]]:
+    """Read a map file as text (UTF-8, falling back to Latin-1 with a warning); only a
+    regular file of at most ``max_bytes`` (see :func:`read_bounded`)."""
+    name = str(path)
+    text, fallback = _decode(read_bounded(path, max_bytes), name)
     extra = [ParseWarning(1, "non_utf8", "file is not UTF-8; decoded as Latin-1")] if fallback \
         else []
     return text, extra

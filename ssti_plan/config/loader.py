@@ -138,6 +138,31 @@ def _nest(key: str, value: Any) -> dict[str, Any]:
     return out
 
 
+MAX_YAML_BYTES = 1024 * 1024
+"""Largest config or scenario file read (real ones are a few kB)."""
+
+
+def read_yaml_file(path: str | Path, what: str, max_bytes: int = MAX_YAML_BYTES) -> str:
+    """The UTF-8 text of a config or scenario file: a regular file of at most ``max_bytes``
+    (a device or FIFO is refused without blocking), ConfigError naming the file otherwise."""
+    from rndf import ParseError
+    from rndf.parser import read_bounded
+
+    try:
+        data = read_bounded(path, max_bytes)
+    except ParseError as exc:
+        msg = str(exc).split(":0: ", 1)[-1]
+        raise ConfigError(f"{path}: cannot read {what}: {msg}", str(path)) from None
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"{path}: {what} is not UTF-8 text (byte {exc.start})",
+                          str(path)) from None
+    if "\x00" in text:
+        raise ConfigError(f"{path}: {what} contains a NUL byte (a binary file?)", str(path))
+    return text
+
+
 def load_config(
     path: str | Path | None = None,
     overrides: Mapping[str, Any] | Iterable[str] | None = None,
@@ -153,10 +178,7 @@ def load_config(
     line_sources: dict[str, str] = {}  # key -> "file:line" for error messages
     if path is not None:
         p = Path(path)
-        try:
-            text = p.read_text(encoding="utf-8")
-        except OSError as exc:
-            raise ConfigError(f"{p}: cannot read config file: {exc.strerror}", str(p)) from exc
+        text = read_yaml_file(p, "config file")
         lines = _key_lines(text)
         layer = _read_yaml(text, str(p))
         line_sources.update({k: f"{p}:{n}" for k, n in lines.items()})

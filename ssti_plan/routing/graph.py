@@ -32,6 +32,7 @@ from __future__ import annotations
 import math
 import threading
 import weakref
+from collections import OrderedDict
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Literal
@@ -418,8 +419,12 @@ def _points(network: RoadNetwork):
 
 
 # ---- the per-map cache ---------------------------------------------------------------------
-_CACHE: dict[tuple[int, RoutingParams, tuple[tuple[int, float], ...]],
-             tuple[weakref.ref, LaneGraph]] = {}
+#: graphs kept for reuse by later planners of the same network (least recently used first
+#: out). A cached graph refers to its network, so the cache holds both alive: it must be
+#: bounded, or every map a long-running service ever loaded would stay in memory.
+CACHE_SIZE = 8
+_CACHE: OrderedDict[tuple[int, RoutingParams, tuple[tuple[int, float], ...]],
+                    tuple[weakref.ref, LaneGraph]] = OrderedDict()
 _CACHE_LOCK = threading.Lock()
 
 
@@ -430,29 +435,33 @@ def lane_graph(
 ) -> LaneGraph:
     """The lane graph of ``network``, built on first request and cached per network object and
     parameters (speed limits only matter, and only key the cache, for ``objective="time"``).
-    The entry is dropped when the network is garbage-collected."""
+    The cache keeps the :data:`CACHE_SIZE` most recently used graphs; a planner holding a
+    graph keeps it alive on its own."""
     limits = dict(speed_limits or {})
     lkey = tuple(sorted(limits.items())) if params.objective == "time" else ()
     key = (id(network), params, lkey)
     with _CACHE_LOCK:
         hit = _CACHE.get(key)
         if hit is not None and hit[0]() is network:
+            _CACHE.move_to_end(key)
             g = hit[1]
             if params.objective == "distance" and limits and limits != g.speed_limits_mps:
                 g = _with_limits(g, limits)
             return g
     g = build_lane_graph(network, params, limits)
     with _CACHE_LOCK:
-        ref = weakref.ref(network, lambda _r, k=key: _forget(k))
-        _CACHE[key] = (ref, g)
+        _CACHE[key] = (weakref.ref(network), g)
+        _CACHE.move_to_end(key)
+        while len(_CACHE) > CACHE_SIZE:
+            _CACHE.popitem(last=False)
     return g
 
 
-def _forget(key: tuple) -> None:
-    """Drop a cache entry when its network dies (module globals may be gone at shutdown)."""
-    cache = globals().get("_CACHE")
-    if cache is not None:
-        cache.pop(key, None)
+def drop_cached(network: RoadNetwork) -> None:
+    """Forget the cached graphs of ``network`` (a service evicting a map frees it at once)."""
+    with _CACHE_LOCK:
+        for key in [k for k, (ref, _) in _CACHE.items() if ref() is network]:
+            del _CACHE[key]
 
 
 def _with_limits(g: LaneGraph, limits: dict[int, float]) -> LaneGraph:

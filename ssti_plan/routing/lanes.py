@@ -73,7 +73,7 @@ class LanePolyline:
     """
 
     __slots__ = ("lane_id", "ids", "xy", "stations", "piece_heading", "heading_out_all",
-                 "width_m", "_d", "_len2", "_seg", "_inv_len2", "_pos", "_tree")
+                 "width_m", "_d", "_len2", "_seg", "_inv_len2", "_pos", "_tree", "box_lo", "box_hi")
 
     def __init__(self, lane_id: LaneId, ids: tuple[WaypointId, ...], xy: np.ndarray,
                  width_m: float) -> None:
@@ -99,6 +99,9 @@ class LanePolyline:
         self.width_m = float(width_m)
         self._pos: dict[WaypointId, int] | None = None
         self._tree: Any = None  # scipy cKDTree of the waypoints, built on first large query
+        #: the bounding box of the waypoints [m]
+        self.box_lo = self.xy.min(axis=0)
+        self.box_hi = self.xy.max(axis=0)
 
     @classmethod
     def of_lane(cls, lane: Lane, default_width_m: float) -> LanePolyline:
@@ -124,6 +127,13 @@ class LanePolyline:
             return pos[wid]
         except KeyError:
             raise KeyError(f"waypoint {wid} is not on lane {self.lane_id}") from None
+
+    def apart(self, lo: np.ndarray, hi: np.ndarray, gap_m: float) -> bool:
+        """True when the box ``lo``..``hi`` lies more than ``gap_m`` from this lane's box in x
+        or y: then no point in it projects within ``gap_m`` of the lane (a cheap exact skip
+        before :meth:`project_many`)."""
+        return bool((lo[0] - self.box_hi[0] > gap_m) or (self.box_lo[0] - hi[0] > gap_m)
+                    or (lo[1] - self.box_hi[1] > gap_m) or (self.box_lo[1] - hi[1] > gap_m))
 
     def heading_in(self, i: int) -> float:
         """Heading arriving at waypoint ``i`` [rad] (the first piece's heading at ``i = 0``)."""
@@ -282,11 +292,23 @@ def _relations_of_segment(
             i = parent[i]
         return i
 
-    for i in range(n):
-        for j in range(i + 1, n):
-            if find(i) != find(j) and (_alongside(polys[i], polys[j])
-                                       or _alongside(polys[j], polys[i])):
-                parent[find(i)] = find(j)
+    # only lanes whose boxes, grown by the reach of _alongside, overlap can lie alongside:
+    # a vectorised box test keeps a segment of many lanes from comparing every pair
+    if n > 1:
+        lo = np.array([p.xy.min(axis=0) for p in polys])
+        hi = np.array([p.xy.max(axis=0) for p in polys])
+        reach = np.array([max(MAX_ALONGSIDE_M, 4.0 * p.width_m) for p in polys])
+        grow = np.maximum(reach[:, None], reach[None, :])  # (n, n)
+        apart = ((lo[:, None, 0] - hi[None, :, 0] > grow) | (lo[None, :, 0] - hi[:, None, 0] > grow)
+                 | (lo[:, None, 1] - hi[None, :, 1] > grow)
+                 | (lo[None, :, 1] - hi[:, None, 1] > grow))
+        pairs = np.argwhere(np.triu(~apart, k=1)).tolist()
+    else:
+        pairs = []
+    for i, j in pairs:
+        if find(i) != find(j) and (_alongside(polys[i], polys[j])
+                                   or _alongside(polys[j], polys[i])):
+            parent[find(i)] = find(j)
     groups: dict[int, list[LanePolyline]] = {}
     for i, p in enumerate(polys):
         groups.setdefault(find(i), []).append(p)
@@ -392,11 +414,14 @@ class LaneTable:
         opp: list[tuple[LaneId, float]] = []
         me = self.polylines[lane]
         my_head = self._own_heading(me, pts)
+        if len(pts) == 0:
+            return same, opp
+        lo, hi = pts.min(axis=0), pts.max(axis=0)
         for c in (*rel.same_direction, *rel.opposing):
             if c == lane:
                 continue
             poly = self.polylines[c]
-            if len(poly) < 2:
+            if len(poly) < 2 or poly.apart(lo, hi, reach_m):
                 continue
             _, lat, k, _, clamped = poly.project_many(pts)
             parallel = np.abs(np.cos(poly.piece_heading[k] - my_head)) >= math.cos(
@@ -420,10 +445,13 @@ class LaneTable:
         pts = np.asarray(pts, dtype=float).reshape(-1, 2)
         my_head = self._own_heading(self.polylines[lane], pts)
         cols: list[tuple[LaneId, bool, np.ndarray, np.ndarray]] = []
+        lo, hi = (pts.min(axis=0), pts.max(axis=0)) if len(pts) else (None, None)
         for c in (*rel.same_direction, *rel.opposing):
             if c == lane or len(self.polylines[c]) < 2:
                 continue
             poly = self.polylines[c]
+            if lo is None or poly.apart(lo, hi, reach_m):
+                continue
             _, lat, k, _, clamped = poly.project_many(pts)
             parallel = np.abs(np.cos(poly.piece_heading[k] - my_head)) >= math.cos(
                 MAX_PARALLEL_RAD)
@@ -467,9 +495,11 @@ class LaneTable:
         my_head = self._own_heading(me, me.xy)
         for ci, c in enumerate(cands):
             poly = self.polylines[c]
+            lim = MAX_NEIGHBOUR_WIDTHS * max(me.width_m, poly.width_m)
+            if poly.apart(me.box_lo, me.box_hi, lim):
+                continue
             _, lat, k, _, clamped = poly.project_many(me.xy)
             off = -lat  # the neighbour's offset from my waypoints, left positive
-            lim = MAX_NEIGHBOUR_WIDTHS * max(me.width_m, poly.width_m)
             parallel = np.abs(np.cos(poly.piece_heading[k] - my_head)) >= math.cos(
                 MAX_PARALLEL_RAD)
             ok = (~clamped & (np.abs(off) > MIN_SIDE_OFFSET_M) & (np.abs(off) <= lim)

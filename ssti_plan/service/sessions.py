@@ -392,21 +392,11 @@ class Store:
 
 
 def _drop_lane_graphs(net: Any) -> None:
-    """Drop the routing module's cached lane graphs of ``net``.
+    """Free the routing module's cached lane graphs of an evicted map at once (the cache is
+    bounded anyway; the Planners still using a graph keep their own reference)."""
+    from ssti_plan.routing.graph import drop_cached
 
-    ``ssti_plan.routing.graph`` caches each network's graph until the network is collected,
-    but the cached graph itself refers to the network, so an evicted map would never be freed
-    (measured: +28 MB resident per evicted 0.9 MB map). A cache entry may always be dropped
-    (the next query rebuilds it); the Planners still using the graph keep their own reference.
-    """
-    from ssti_plan.routing import graph
-
-    cache, lock = getattr(graph, "_CACHE", None), getattr(graph, "_CACHE_LOCK", None)
-    if cache is None or lock is None:
-        return
-    with lock:
-        for k in [k for k, (ref, _) in cache.items() if ref() is net]:
-            cache.pop(k, None)
+    drop_cached(net)
 
 
 class _DaemonPool:

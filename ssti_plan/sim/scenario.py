@@ -13,11 +13,11 @@ from typing import Annotated, Any, Literal
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
-from ssti_plan.config.loader import ConfigError, _key_lines
+from ssti_plan.config.loader import ConfigError, _key_lines, read_yaml_file
 
 
 class _Model(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
 
 def _check_wp_id(v: str) -> str:
@@ -155,10 +155,7 @@ class Scenario(_Model):
 def load_scenario(path: str | Path) -> tuple[Scenario, Path]:
     """Read and validate a scenario file; relative map/mission paths resolve against it."""
     p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ConfigError(f"{p}: cannot read scenario: {exc.strerror}", str(p)) from exc
+    text = read_yaml_file(p, "scenario")
     return parse_scenario(text, str(p)), p.parent
 
 

@@ -37,6 +37,7 @@ from ssti_plan.collision import (
     VehicleDims,
 )
 from ssti_plan.config import Config, adapters
+from ssti_plan.config.loader import ConfigError
 from ssti_plan.drive_plan import DrivePlan, DrivePlanner, DriveRun
 from ssti_plan.messages import EgoState, Event
 from ssti_plan.mlr import MultiLaneRoute
@@ -128,7 +129,7 @@ class RunResult:
         return out
 
 
-def load_map(name: str, base: Any = None) -> RoadNetwork:
+def _load_file(name: str, base: Any) -> RoadNetwork | Mission:
     if name in rndf.builtin_names():
         return rndf.load_builtin(name)
     from pathlib import Path
@@ -139,10 +140,23 @@ def load_map(name: str, base: Any = None) -> RoadNetwork:
     return rndf.load(p)
 
 
+def load_map(name: str, base: Any = None) -> RoadNetwork:
+    """A scenario's ``map``: a built-in name or an RNDF file (ConfigError for an MDF)."""
+    obj = _load_file(name, base)
+    if not isinstance(obj, RoadNetwork):
+        raise ConfigError(f"scenario map {name!r} is an MDF, not an RNDF", name, "map")
+    return obj
+
+
 def load_mission(spec: str | tuple[int, ...], base: Any = None) -> Mission | tuple[int, ...]:
+    """A scenario's ``mission``: checkpoint numbers, or a built-in name or MDF file
+    (ConfigError for an RNDF)."""
     if not isinstance(spec, str):
         return tuple(spec)
-    return load_map(spec, base)  # type: ignore[return-value]  # load() dispatches on content
+    obj = _load_file(spec, base)
+    if not isinstance(obj, Mission):
+        raise ConfigError(f"scenario mission {spec!r} is an RNDF, not an MDF", spec, "mission")
+    return obj
 
 
 def drivable_region(net: RoadNetwork, paths: DrivePlanner, default_width_m: float,

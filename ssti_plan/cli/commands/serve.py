@@ -85,8 +85,12 @@ def _serve(args: argparse.Namespace) -> int:
     print(f"ssti-plan serve: http://{s.host}:{s.port}/ ({s.workers} worker(s), state "
           f"{state_dir})", file=sys.stderr)
     try:
+        from ssti_plan.service.protocol import HTTP_PROTOCOL
+
+        # HTTP_PROTOCOL: uvicorn's own 400s (bad header, bad Content-Length) as the JSON error
         uvicorn.run("ssti_plan.service.app:app_factory", factory=True, host=s.host, port=s.port,
-                    workers=s.workers, log_level=args.log_level, access_log=False)
+                    workers=s.workers, log_level=args.log_level, access_log=False,
+                    http=HTTP_PROTOCOL)
     except SystemExit as exc:  # uvicorn exits 3 when the app or the socket fails to start
         if exc.code in (None, 0):
             return EXIT_OK
