@@ -319,7 +319,10 @@ class DrivePlanner:
                 heading = math.atan2(b.y - a.y, b.x - a.x)
                 if cur.gear is Gear.REVERSE:
                     heading = wrap_angle(heading + math.pi)
-        return DrivePlan(tuple(self._finish(r) for r in runs if len(r.pts) >= 2), route)
+        done = tuple(self._finish(r) for r in runs if len(r.pts) >= 2)
+        if not done:
+            raise PlanError("the route has no length to drive (its nodes all lie at one point)")
+        return DrivePlan(done, route)
 
     def _initial_heading(self, a: WaypointId, b: WaypointId,
                          start: tuple[float, float, float] | None) -> float:
@@ -385,8 +388,8 @@ class DrivePlanner:
         if f is not None and (f[0] > 0 or f[1] > 0):
             retract, extend, _ = f
             retract = min(retract, self._room_behind(run, u))
-            if self._is_lane_wp(v):
-                extend = min(extend, self._room_ahead(v, nxt))
+            # the turn may end past v only along v's lane (a perimeter point or a spot has none)
+            extend = min(extend, self._room_ahead(v, nxt)) if self._is_lane_wp(v) else 0.0
             if retract > 0 and run.pts[-1].lane is not None:
                 self._retract_to(run, run.pts[-1].lane, (run.pts[-1].lane_s or 0.0) - retract)
                 p0 = (run.pts[-1].x, run.pts[-1].y)
