@@ -7,6 +7,7 @@ tests check. The schema is documented in docs/scenarios.md.
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
@@ -17,7 +18,7 @@ from ssti_plan.config.loader import ConfigError, _key_lines, read_yaml_file
 
 
 class _Model(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+    model_config = ConfigDict(extra="forbid", frozen=True)
 
 
 def _check_wp_id(v: str) -> str:
@@ -121,6 +122,9 @@ class Expectations(_Model):
     """What must happen; a run meets its expectations when all hold."""
 
     completed: bool | None = None
+    outcome: Literal["completed", "unreachable", "time_limit"] | None = Field(
+        None, description="how the run ends: completed, unreachable (no route around a "
+        "blockage: exit 3) or time_limit")
     events_in_order: tuple[str, ...] = Field((), description="event kinds, as a subsequence")
     events_absent: tuple[str, ...] = ()
     min_checkpoints: int | None = Field(None, ge=0)
@@ -167,7 +171,7 @@ def parse_scenario(text: str, source: str = "<scenario>") -> Scenario:
     if not isinstance(data, dict):
         raise ConfigError(f"{source}: a scenario must be a mapping", source)
     try:
-        return Scenario.model_validate(data)
+        sc = Scenario.model_validate(data)
     except ValidationError as exc:
         errs = sorted(exc.errors(), key=lambda e: e["type"] != "extra_forbidden")
         err = errs[0]  # a typo explains a "missing" key, so report it first
@@ -186,3 +190,23 @@ def parse_scenario(text: str, source: str = "<scenario>") -> Scenario:
         where = f"{source}:{line}" if line else source
         msg = "unknown key (typo?)" if err["type"] == "extra_forbidden" else err["msg"]
         raise ConfigError(f"{where}: {key}: {msg}", source, key) from exc
+    bad = _non_finite(sc.model_dump(mode="python"))
+    if bad is not None:
+        line = _key_lines(text).get(bad)
+        where = f"{source}:{line}" if line else source
+        raise ConfigError(f"{where}: {bad}: must be a finite number", source, bad)
+    return sc
+
+
+def _non_finite(obj: Any, prefix: str = "") -> str | None:
+    """The dotted key of the first NaN or infinite number in a dumped scenario (after the
+    union is resolved, so the key is the field as written: ``start.x_m``)."""
+    if isinstance(obj, float):
+        return None if math.isfinite(obj) else prefix or "value"
+    items = obj.items() if isinstance(obj, dict) else (
+        enumerate(obj) if isinstance(obj, list | tuple) else ())
+    for key, value in items:
+        bad = _non_finite(value, f"{prefix}.{key}" if prefix else str(key))
+        if bad is not None:
+            return bad
+    return None

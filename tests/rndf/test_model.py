@@ -169,5 +169,5 @@ def test_load_encodings(tmp_path, tiny_rndf_text: str) -> None:
     assert ("non_utf8", 1) in {(w.code, w.line) for w in net.warnings}
     with pytest.raises(ParseError, match=r"latin\.rndf:1: file is not UTF-8"):
         rndf.load(latin, strict=True)
-    with pytest.raises(ParseError, match=r":0: cannot read file"):
+    with pytest.raises(ParseError, match=r":0: not a regular file"):
         rndf.load(tmp_path)                                   # a directory
