@@ -8,6 +8,7 @@ the whole maneuver, and reports the figures the CIM and the CLI need.
 from __future__ import annotations
 
 import math
+import threading
 from dataclasses import dataclass
 
 import numpy as np
@@ -33,6 +34,7 @@ SETTLED_M = 0.1
 """The lane change counts as done once |d - target| stays below this [m]."""
 
 _PLANNERS: dict[tuple[VehicleParams, LaneChangeConfig], LaneChangePlanner] = {}
+_PLANNERS_LOCK = threading.Lock()
 
 
 def planner_for(vehicle: VehicleParams, config: LaneChangeConfig) -> LaneChangePlanner:
@@ -40,8 +42,13 @@ def planner_for(vehicle: VehicleParams, config: LaneChangeConfig) -> LaneChangeP
     key = (vehicle, config)
     pl = _PLANNERS.get(key)
     if pl is None:
-        pl = LaneChangePlanner(vehicle, config)
-        _PLANNERS[key] = pl
+        # one build per key, one build at a time: two threads building CasADi solvers at once
+        # (a service's warm-up and a simulation's first lane change) is not safe
+        with _PLANNERS_LOCK:
+            pl = _PLANNERS.get(key)
+            if pl is None:
+                pl = LaneChangePlanner(vehicle, config)
+                _PLANNERS[key] = pl
     return pl
 
 
