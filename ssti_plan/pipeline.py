@@ -91,6 +91,7 @@ class Pipeline:
         self.cim_kappa = 0.0
         self.following = False
         self.started = False
+        self.unreachable: Any = None  # the Navigator's Unreachable: the mission ends
 
     def start(self, ego: EgoState) -> None:
         self.controller.start_run(self.mobility.run, ego)
@@ -122,8 +123,12 @@ class Pipeline:
             mob = self.mobility
             at_end = mob.is_last_run and ctl.remaining_m < 1.0 and abs(ego.v_mps) < 0.1
             t0 = time.perf_counter()
+            ahead = lead_on_path(ctl.run, ctl.s_m, self.front_m, self.width_m, objects) \
+                if objects else (None, None)
             out = self.navigator.tick(ego, objects, mob.run_index, at_end or mob.held,
-                                      self.n_reached)
+                                      self.n_reached, lead=ahead)
+            if out.unreachable is not None:
+                self.unreachable = out.unreachable
             cim_t = out.plan_time_s or (time.perf_counter() - t0)
             self.worst_cim_s = max(self.worst_cim_s, out.plan_time_s)
             events.extend(out.events)

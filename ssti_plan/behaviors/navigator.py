@@ -44,6 +44,7 @@ from ssti_plan.cim import (
     decide,
     lane_room_m,
     observe,
+    reroute_request,
     station_on,
 )
 from ssti_plan.drive_plan import DrivePlan, DrivePlanner, PlanError
@@ -74,7 +75,9 @@ class NavOutput:
     events; behavior: the CIM's behaviour (for the trace); decision: the CIM's decision;
     failed: a behaviour could not be planned (safe stop); plan_time_s: planning time [s];
     own_runs: how many leading runs of ``plan`` the behaviour planned itself (the rest, and
-    a reroute's plan, come from the drive planner).
+    a reroute's plan, come from the drive planner); unreachable: set when Route Management
+    found no route to the rest of the mission around the blocked points (the mission
+    ends: outcome ``unreachable``).
     """
 
     plan: DrivePlan | None = None
@@ -88,6 +91,35 @@ class NavOutput:
     failed: bool = False
     plan_time_s: float = 0.0
     own_runs: int = 0
+    unreachable: Unreachable | None = None
+
+
+@dataclass(frozen=True)
+class Unreachable:
+    """The goal cannot be reached: ``leg`` (index in the rerouted mission), ``from_id`` (the
+    leg's start, None for the car's pose), ``checkpoint`` (the mission checkpoint it was for,
+    None when unknown) and ``to_id`` (its waypoint), the ``excluded`` waypoints, ``reason``
+    (Route Management's words) and ``t_s`` when it was found [s]."""
+
+    leg: int
+    from_id: str | None
+    to_id: str | None
+    checkpoint: int | None
+    excluded: tuple[str, ...]
+    reason: str
+    t_s: float
+
+    def to_json(self) -> dict[str, Any]:
+        return {"leg": self.leg, "from": self.from_id or "the car's pose",
+                "to": self.to_id, "checkpoint": self.checkpoint,
+                "excluded": list(self.excluded), "reason": self.reason,
+                "t": round(self.t_s, 3)}
+
+    def sentence(self) -> str:
+        cp = "" if self.checkpoint is None else f" checkpoint {self.checkpoint}"
+        return (f"no route for leg {self.leg} ({self.from_id or 'the car'} ->{cp} "
+                f"{self.to_id}) excluding {', '.join(self.excluded) or 'nothing'}: "
+                f"{self.reason}")
 
 
 @dataclass
@@ -112,7 +144,8 @@ class Navigator:
                  lane_change: LaneChangeBehavior | None = None,
                  turnaround: TurnaroundBehavior | None = None,
                  lane_change_config: LaneChangeConfig | None = None,
-                 turnaround_config: TurnaroundConfig | None = None) -> None:
+                 turnaround_config: TurnaroundConfig | None = None,
+                 max_reroute_failures: int = 3) -> None:
         self.mlr = mlr
         self.routes = routes
         self.paths = paths
@@ -134,6 +167,12 @@ class Navigator:
         self.active = _Active()
         self.last: Decision | None = None
         self.turnaround_times_s: list[float] = []
+        self.max_reroute_failures = max_reroute_failures
+        self.reroute_failures = 0
+        self.unreachable: Unreachable | None = None
+        self._stall_since: float | None = None  # at rest behind a stationary lead since
+        self._stall_group: int | None = None    # the group of the lead declared a blockage
+        self._turn_lane: int | None = None      # the MLR lane the turnaround turns into
 
     @property
     def lane_change(self) -> LaneChangeBehavior:
@@ -150,11 +189,16 @@ class Navigator:
 
     # ------------------------------------------------------------------------------------
     def tick(self, ego: EgoState, tracks: Sequence[Any], run_index: int, at_run_end: bool,
-             checkpoints_done: int) -> NavOutput:
+             checkpoints_done: int, lead: tuple[Any, str | None] | None = None) -> NavOutput:
         """One deliberative tick. ``run_index``: Basic Mobility's current run; ``at_run_end``:
         the car stands at the end of the plan's last run; ``checkpoints_done``: mission
-        checkpoints reached so far (the next route starts at the next one)."""
+        checkpoints reached so far (the next route starts at the next one); ``lead``: the
+        nearest object on the path ahead (a ``LeadState`` with ``gap_m`` and ``speed_mps``,
+        and its id), for the stopped-lead timeout."""
         t0 = time.perf_counter()
+        if self.unreachable is not None:
+            return NavOutput(stop_ahead_m=0.0, behavior="stop", unreachable=self.unreachable)
+        stalled = self._stalled(ego, lead, tracks)
         loc = self._locate(ego)
         if loc is None:
             return NavOutput(behavior="drive")
@@ -169,6 +213,8 @@ class Navigator:
         if young:
             pending = observe(self.mlr, cim_ego, young, self.params, desired).objects
             world = replace(world, unconfirmed=pending)
+        if stalled is not None:
+            world = replace(world, stalled_id=stalled)
         d = decide(self.mlr, cim_ego, world, self.state, self.params)
         prev = self.last
         self.state = d.state
@@ -186,12 +232,50 @@ class Navigator:
         dt = time.perf_counter() - t0
         own = 0 if out.plan is None or self.active.key == ("rerouted",) else self.active.runs
         return NavOutput(out.plan, out.final, out.stop_ahead_m, out.speed_cap_mps, out.signal,
-                         tuple(events) + out.events, d.kind.value, d, out.failed, dt, own)
+                         tuple(events) + out.events, d.kind.value, d, out.failed, dt, own,
+                         out.unreachable)
 
     # ------------------------------------------------------------------------------------
+    def _stalled(self, ego: EgoState, lead: tuple[Any, str | None] | None,
+                 tracks: Sequence[Any]) -> str | None:
+        """The id of the stationary lead the car has stood behind for longer than
+        ``stopped_lead_timeout_s`` (None: not stalled). When the CIM did not see it as a
+        blockage (just after an exit, from inside an intersection), the CIM is moved to the
+        MLR group of the lane it stands in, so that decision 6 applies there."""
+        p = self.params
+        obj, lead_id = lead if lead is not None else (None, None)
+        calm = self.state.mode in (CimMode.ROUTE, CimMode.FOLLOW)
+        if (obj is None or lead_id is None or abs(ego.v_mps) > p.stopped_mps or not calm
+                or obj.speed_mps >= p.static_speed_mps
+                or obj.gap_m > p.min_lane_change_m + p.obstacle_margin_m):
+            self._stall_since = None
+            return None
+        if self._stall_since is None:
+            self._stall_since = ego.t_s
+        if ego.t_s - self._stall_since < p.stopped_lead_timeout_s:
+            return None
+        tr = next((t for t in tracks if str(t.id) == lead_id), None)
+        if tr is not None and self._stall_group is None:
+            for g in (self.group, self.group + 1, self.group + 2):
+                if g not in {ml.group for ml in self.mlr.lanes}:
+                    continue
+                loc = self.mlr.locate(tr.x_m, tr.y_m, group=g)
+                if loc.inside and self.mlr[loc.index].role != "opposing":
+                    self._stall_group = g
+                    self.group = g
+                    break
+        return lead_id
+
     def _locate(self, ego: EgoState) -> CimEgo | None:
         """The ego on the MLR near the last group; None when it is in no lane of the groups
-        around it (in an intersection)."""
+        around it (in an intersection). While a blockage found by the stopped-lead timeout
+        is being handled, the ego is placed on the group of that blockage's lane."""
+        if self._stall_group is not None:
+            if self.state.blocked_since_s is None and self.state.mode is CimMode.ROUTE \
+                    and self._stall_since is None:
+                self._stall_group = None
+            else:
+                return self._locate_in(ego, self._stall_group)
         groups = sorted({ml.group for ml in self.mlr.lanes})
         for g in (self.group, self.group + 1, self.group + 2):
             if g not in groups:
@@ -205,9 +289,22 @@ class Navigator:
             return CimEgo(loc.index, loc.s_m, ego.v_mps, ego.t_s)
         return None
 
+    def _locate_in(self, ego: EgoState, group: int) -> CimEgo:
+        """The ego on the nearest same-direction lane of ``group`` (even when outside it)."""
+        loc = self.mlr.locate(ego.x_m, ego.y_m, group=group)
+        i = loc.index
+        if self.mlr[i].role == "opposing" and self.state.mode is not CimMode.TURNAROUND \
+                and self.state.mode is not CimMode.REROUTE:
+            i = self.mlr.route_lane(i)
+            return CimEgo(i, self.mlr[i].polyline.project(ego.x_m, ego.y_m).s_m, ego.v_mps,
+                          ego.t_s)
+        return CimEgo(i, loc.s_m, ego.v_mps, ego.t_s)
+
     def _maneuver_done(self, run_index: int, at_run_end: bool) -> bool:
         if self.state.mode is CimMode.BACK_UP:
-            return run_index >= 1
+            # the reverse run is done when the next run starts, or when it was the last one
+            # (no route on from where it ends)
+            return run_index >= 1 or at_run_end
         if self.state.mode is CimMode.TURNAROUND:
             return at_run_end or run_index >= self.active.runs
         return False
@@ -222,11 +319,23 @@ class Navigator:
         if d.kind is BehaviorKind.STOP and d.reroute is not None:
             if not new:
                 return NavOutput(stop_ahead_m=0.0)
-            out = reroute(self.routes, self.paths, self.checkpoints,
-                          min(done_cps, len(self.checkpoints) - 1),
-                          Pose(ego.x_m, ego.y_m, ego.yaw_rad), d.reroute, self.exclusion)
+            first = min(done_cps, len(self.checkpoints) - 1)
+            out = None
+            for pose in self._reroute_poses(ego, cim_ego):
+                out = reroute(self.routes, self.paths, self.checkpoints, first, pose,
+                              d.reroute, self.exclusion)
+                if out.success:
+                    break
+            assert out is not None
             if not out.success or out.plan is None or out.mlr is None:
+                self.reroute_failures += 1
+                if out.unreachable or self.reroute_failures >= self.max_reroute_failures:
+                    return self._unreachable(ego, out, first, events, where)
                 return self._fail(ego, out.message, events, where)
+            self.reroute_failures = 0
+            self._stall_group = None
+            self._stall_since = None
+            self._turn_lane = None
             self.exclusion = out.exclusion
             self.mlr = out.mlr
             self.plan = out.plan
@@ -269,6 +378,9 @@ class Navigator:
         if d.kind in (BehaviorKind.U_TURN, BehaviorKind.K_TURN) and d.turnaround is not None:
             if not new:
                 return NavOutput(signal=TurnSignal.LEFT)
+            gone = self._precheck(d, ego, done_cps, events, where)
+            if gone is not None:
+                return gone
             t0 = time.perf_counter()
             res = self.turnaround.plan(d.turnaround, ego)
             self.turnaround_times_s.append(time.perf_counter() - t0)
@@ -276,6 +388,7 @@ class Navigator:
                 return self._fail(ego, res.message, events, where)
             self.active = _Active(key=(d.kind, None, d.state.mode), runs=len(res.runs),
                                   final=False)
+            self._turn_lane = d.turnaround.opposing_lane
             events.append(Event(ego.t_s, "turnaround_plan", where,
                                 f"{res.message}, {res.solve_time_s:.2f} s"))
             return NavOutput(plan=DrivePlan(res.runs, self.plan.route), final=False,
@@ -284,6 +397,59 @@ class Navigator:
             return NavOutput(signal=TurnSignal.LEFT)
         self.active.key = (d.kind, None, d.state.mode)
         return NavOutput()
+
+    def _precheck(self, d: Decision, ego: EgoState, done_cps: int, events: list[Event],
+                  where: str) -> NavOutput | None:
+        """Before turning around: would the reroute after it find a route? From the car's
+        position placed on the lane it would turn into (that lane's heading), with the
+        blocked points excluded. None: it would (or the question cannot be answered here),
+        turn; else the mission ends as unreachable now instead of after the turnaround."""
+        assert d.turnaround is not None
+        lane = d.turnaround.opposing_lane
+        first = min(done_cps, len(self.checkpoints) - 1)
+        pose = self._on_lane(ego, lane)
+        out = reroute(self.routes, self.paths, self.checkpoints, first, pose,
+                      reroute_request(self.mlr, d.state), self.exclusion)
+        if out.unreachable:
+            events[:] = [e for e in events if e.kind not in ("u_turn", "k_turn")]
+            return self._unreachable(ego, out, first, events, where)
+        return None
+
+    def _on_lane(self, ego: EgoState, lane: int) -> Pose:
+        """The car's position projected on MLR lane ``lane``, with that lane's heading."""
+        poly = self.mlr[lane].polyline
+        s = poly.project(ego.x_m, ego.y_m).s_m
+        s0, s1 = (s, s + 1.0) if s + 1.0 <= poly.length_m else (s - 1.0, s)
+        (x0, y0), (x1, y1) = poly.point_at(s0), poly.point_at(s1)
+        x, y = poly.point_at(s)
+        return Pose(float(x), float(y), math.atan2(y1 - y0, x1 - x0))
+
+    def _reroute_poses(self, ego: EgoState, cim_ego: CimEgo) -> list[Pose]:
+        """Where the reroute starts: the car's pose, then the same point placed on the lane
+        the car is really in (after a turnaround the lane it turned into; else the CIM's
+        lane), with that lane's heading, for a pose the locator places elsewhere or nowhere
+        (the car's heading after the last move of a K-turn is not the lane's)."""
+        poses = [Pose(ego.x_m, ego.y_m, ego.yaw_rad)]
+        lane = self._turn_lane if self._turn_lane is not None else cim_ego.lane
+        if 0 <= lane < len(self.mlr):
+            poses.append(self._on_lane(ego, lane))
+        return poses
+
+    def _unreachable(self, ego: EgoState, out: Any, first: int, events: list[Event],
+                     where: str) -> NavOutput:
+        """No route to the rest of the mission around the blocked points: the mission ends."""
+        nr = out.no_route
+        leg = nr.leg if nr is not None else 0
+        cp_index = first + leg
+        cp = self.checkpoints[cp_index] if cp_index < len(self.checkpoints) else None
+        excluded = tuple(str(w) for w in sorted(out.exclusion.node_ids()))
+        self.unreachable = Unreachable(
+            leg=cp_index, from_id=None if nr is None or nr.from_id is None else str(nr.from_id),
+            to_id=None if nr is None or nr.to_id is None else str(nr.to_id), checkpoint=cp,
+            excluded=excluded, reason=nr.reason if nr is not None else out.message,
+            t_s=ego.t_s)
+        events.append(Event(ego.t_s, "unreachable", where, self.unreachable.sentence()))
+        return NavOutput(stop_ahead_m=0.0, unreachable=self.unreachable)
 
     def _fail(self, ego: EgoState, message: str, events: list[Event], where: str) -> NavOutput:
         d = self.last

@@ -16,7 +16,10 @@ from ssti_plan.routing.locate import LocateError
 @dataclass(frozen=True, eq=False)
 class Reroute:
     """The outcome of a reroute: ``success``; the new ``route``, ``mlr`` and ``plan`` (None on
-    failure); ``exclusion`` used; ``message``; ``query_s`` the routing time [s]."""
+    failure); ``exclusion`` used; ``message``; ``query_s`` the routing time [s];
+    ``no_route``: the routing's answer when it placed the pose on a lane and found no route
+    through the graph with the exclusions (the goal cannot be reached from here: end the
+    mission); a pose that could not be placed is a failure without ``no_route``."""
 
     success: bool
     route: Route | None
@@ -25,6 +28,11 @@ class Reroute:
     exclusion: Exclusion
     message: str = ""
     query_s: float = 0.0
+    no_route: NoRoute | None = None
+
+    @property
+    def unreachable(self) -> bool:
+        return self.no_route is not None
 
 
 def reroute(routes: RoutePlanner, paths: DrivePlanner, checkpoints: Sequence[int],
@@ -36,9 +44,16 @@ def reroute(routes: RoutePlanner, paths: DrivePlanner, checkpoints: Sequence[int
     if previous is not None:
         excl = excl | previous
     try:
+        routes.locator.locate(pose.x_m, pose.y_m, pose.yaw_rad)
+    except LocateError as exc:
+        return Reroute(False, None, None, None, excl, f"the car's pose is on no lane: {exc}")
+    try:
         route = routes.mission(list(checkpoints), start=pose, exclude=excl,
                                first_checkpoint=first_checkpoint)
-    except (NoRoute, LocateError, ValueError) as exc:
+    except NoRoute as exc:
+        return Reroute(False, None, None, None, excl, f"no route around the blockage: {exc}",
+                       no_route=exc)
+    except (LocateError, ValueError) as exc:
         return Reroute(False, None, None, None, excl, f"no route around the blockage: {exc}")
     try:
         plan = paths.plan(route)

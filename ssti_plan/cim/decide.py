@@ -86,7 +86,7 @@ def decide(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, current: CimState,
     ml = mlr[ego.lane]
     if ml.role == "opposing" or ml.lane is None:
         if current.mode is CimMode.TURNAROUND:
-            return _turnaround_progress(mlr, ego, world, current)
+            return _turnaround_progress(mlr, ego, world, current, params)
         if current.mode is CimMode.REROUTE:
             return Decision(BehaviorKind.STOP, "waiting for the new route", current)
         where = "a zone" if ml.lane is None else "an opposing lane"
@@ -94,12 +94,12 @@ def decide(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, current: CimState,
                         CimState(since_s=ego.t_s))
     st = current
     if st.mode is CimMode.BACK_UP:
-        if not world.maneuver_done:
+        if not world.maneuver_done and ego.t_s - st.since_s < p.maneuver_timeout_s:
             return Decision(BehaviorKind.BACK_UP, "backing up", st)
         st = CimState(backed_up=True, since_s=ego.t_s, blocked_lane=st.blocked_lane,
-                      blocked_s_m=st.blocked_s_m)
+                      blocked_s_m=st.blocked_s_m, blocked_since_s=st.blocked_since_s)
     if st.mode is CimMode.TURNAROUND:
-        return _turnaround_progress(mlr, ego, world, st)
+        return _turnaround_progress(mlr, ego, world, st, p)
     if st.mode is CimMode.REROUTE:
         return Decision(BehaviorKind.STOP, "waiting for the new route", st)
     if st.mode is CimMode.RETURN and st.target_lane is not None:
@@ -125,10 +125,13 @@ def _evaluate(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, st: CimState,
     blocker = _nearest_ahead(world.in_lane(ego.lane), p)
     keep = replace(st, mode=CimMode.ROUTE) if st.mode in (CimMode.FOLLOW, CimMode.WAIT) else st
     if blocker is None:
-        return Decision(BehaviorKind.DRIVE_LANE, "lane ahead clear", keep)
+        return Decision(BehaviorKind.DRIVE_LANE, "lane ahead clear",
+                        replace(keep, blocked_since_s=None))
     desired = world.desired_speed_mps
-    # a mover coming the wrong way in our lane is gone around like a stationary obstacle
-    static = not blocker.moving or blocker.speed_mps < p.static_speed_mps
+    # a mover coming the wrong way in our lane is gone around like a stationary obstacle; a
+    # lead the ego has stood behind for longer than stopped_lead_timeout_s is a blockage
+    static = (not blocker.moving or blocker.speed_mps < p.static_speed_mps
+              or blocker.id == world.stalled_id)
     if not static and blocker.speed_mps >= desired - p.faster_margin_mps:
         return Decision(BehaviorKind.DRIVE_LANE,
                         f"mover {blocker.id} ahead at {blocker.speed_mps:.1f} m/s is not slower "
@@ -361,9 +364,9 @@ def _aborting(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, st: CimState,
 
 
 def _turnaround_progress(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld,
-                         st: CimState) -> Decision:
+                         st: CimState, p: CimParams = DEFAULT_PARAMS) -> Decision:
     kind = st.turn or BehaviorKind.K_TURN
-    if not world.maneuver_done:
+    if not world.maneuver_done and ego.t_s - st.since_s < p.maneuver_timeout_s:
         return Decision(kind, f"{kind.value} in progress", st, signal=TurnSignal.LEFT)
     req = reroute_request(mlr, st)
     return Decision(BehaviorKind.STOP, f"{kind.value} done: reroute around the blockage",
@@ -375,7 +378,17 @@ def _blocked(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, st: CimState,
              blocker: SeenObject, cands: list[Candidate], p: CimParams) -> Decision:
     why = "; ".join(f"{mlr[c.lane].lane}: {c.reason}" for c in cands) or "no other lane"
     blocked_s = ego.s_m + blocker.s_back_m  # station on the ego lane (same-direction lane)
-    base = replace(st, mode=CimMode.ROUTE, blocked_lane=ego.lane, blocked_s_m=blocked_s)
+    since = ego.t_s if st.blocked_since_s is None else st.blocked_since_s
+    base = replace(st, mode=CimMode.ROUTE, blocked_lane=ego.lane, blocked_s_m=blocked_s,
+                   blocked_since_s=since)
+    # a WAIT (for the turn area to clear) lasts at most blocked_timeout_s
+    wait_since = st.since_s if st.mode is CimMode.WAIT else ego.t_s
+    if ego.t_s - wait_since > p.blocked_timeout_s:
+        why_wait = (f"all lanes blocked ({why}); the turn area did not clear in "
+                    f"{ego.t_s - wait_since:.0f} s (blocked_timeout_s "
+                    f"{p.blocked_timeout_s:.0f} s)")
+    else:
+        why_wait = ""
     if abs(ego.v_mps) > p.stopped_mps:
         return Decision(BehaviorKind.STOP, f"all lanes blocked at {blocker.id} ({why}): stop",
                         base, lead_id=blocker.id, speed_cap_mps=0.0)
@@ -385,41 +398,54 @@ def _blocked(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, st: CimState,
     gap = blocker.s_back_m - p.front_m
     want = max(p.backup_distance_m,
                p.min_lane_change_m + p.obstacle_margin_m + p.backup_clear_m - gap)
-    dist = min(want, free_behind - p.backup_clear_m)
+    dist = min(want, free_behind - p.backup_clear_m, p.max_space_behind_m - p.backup_clear_m)
+    opp = mlr.opposing_lanes(ego.lane, ego.s_m)
+    if not cands and (opp.furthest is None or opp.lateral_m is None):
+        # one lane and nowhere to turn: backing up gains nothing; only another route can
+        return _reroute_now(mlr, base, ego, "the only lane is blocked at "
+                            f"{blocker.id} and there is no opposing lane to turn into")
     if not st.backed_up and dist >= p.backup_distance_m:
         return Decision(BehaviorKind.BACK_UP,
                         f"all lanes blocked at {blocker.id} ({why}): back up {dist:.1f} m "
                         "to see all lanes and gain room",
                         replace(base, mode=CimMode.BACK_UP, since_s=ego.t_s),
                         backup=BackupOrder(dist, min(free_behind, p.max_space_behind_m)))
-    opp = mlr.opposing_lanes(ego.lane, ego.s_m)
     if opp.furthest is None or opp.lateral_m is None:
-        return Decision(BehaviorKind.STOP, f"all lanes blocked ({why}) and no opposing lane: "
-                        "stop", base)
+        # nowhere to turn: the only way on is another route (decision 7) or none
+        return _reroute_now(mlr, base, ego, f"all lanes blocked ({why}) and no opposing lane "
+                            "to turn into")
+    wait = replace(base, mode=CimMode.WAIT, since_s=wait_since)
+
+    def waiting(reason: str, lead_id: str | None = None) -> Decision:
+        if why_wait:  # waited long enough: the next step is another route (or none)
+            return _reroute_now(mlr, base, ego, why_wait)
+        return Decision(BehaviorKind.WAIT, reason, wait, lead_id=lead_id)
+
+    closure: list[SeenObject] = []
     for lane in opp.lanes:
         for o in world.in_lane(lane):
             if o.s_front_m < -p.turn_area_behind_m:
                 continue  # behind the turn area (gone, or going away)
+            if (not o.moving or abs(o.speed_mps) < p.static_speed_mps) \
+                    and o.s_back_m >= blocker.s_back_m - 1.0:
+                closure.append(o)  # abreast the blockage or beyond: part of the closure
+                continue
             in_area = o.s_back_m < p.turn_area_ahead_m
             approaching = o.moving and o.speed_mps < -p.static_speed_mps
             if approaching:
                 t_in = max(o.s_back_m - p.turn_area_ahead_m, 0.0) / -o.speed_mps
                 if t_in < p.approach_clear_s:
-                    return Decision(BehaviorKind.WAIT,
-                                    f"all lanes blocked; {o.id} approaching in opposing lane "
-                                    f"{mlr[lane].lane} (in the turn area in {t_in:.1f} s): wait",
-                                    replace(base, mode=CimMode.WAIT), lead_id=o.id)
+                    return waiting(f"all lanes blocked; {o.id} approaching in opposing lane "
+                                   f"{mlr[lane].lane} (in the turn area in {t_in:.1f} s): "
+                                   "wait", o.id)
             elif in_area:
-                return Decision(BehaviorKind.WAIT,
-                                f"all lanes blocked; {o.id} stands in the turn area on lane "
-                                f"{mlr[lane].lane}: wait", replace(base, mode=CimMode.WAIT))
+                return waiting(f"all lanes blocked; {o.id} stands in the turn area on lane "
+                               f"{mlr[lane].lane}: wait")
     for o in world.unconfirmed:
         if o.lane in opp.lanes and o.s_front_m > -p.turn_area_behind_m \
                 and o.s_back_m < p.turn_area_ahead_m + p.view_range_m:
-            return Decision(BehaviorKind.WAIT,
-                            f"all lanes blocked; a new object {o.id} in opposing lane "
-                            f"{mlr[o.lane].lane}: wait until it is classified",
-                            replace(base, mode=CimMode.WAIT), lead_id=o.id)
+            return waiting(f"all lanes blocked; a new object {o.id} in opposing lane "
+                           f"{mlr[o.lane].lane}: wait until it is classified", o.id)
     kind = (BehaviorKind.U_TURN if opp.lateral_m >= 2.0 * p.min_turn_radius_m
             else BehaviorKind.K_TURN)
     same = mlr.same_direction(ego.lane)
@@ -428,8 +454,9 @@ def _blocked(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, st: CimState,
     # in lanes of about the ego lane's width (the turnaround Road's uniform lanes)
     lane_w = mlr[ego.lane].width_m
     width = opp.lateral_m + 0.5 * lane_w + 0.5 * mlr[opp.furthest].width_m
-    ahead = min((o.s_back_m for j in same for o in world.in_lane(j)
-                 if o.s_back_m > 0.0), default=p.turn_area_ahead_m)
+    ahead = min([o.s_back_m for j in same for o in world.in_lane(j) if o.s_back_m > 0.0]
+                + [o.s_back_m for o in closure if o.s_back_m > 0.0],
+                default=p.turn_area_ahead_m)
     req = TurnaroundRequest(
         kind=kind, lane=ego.lane, opposing_lane=opp.furthest, lateral_m=opp.lateral_m,
         lanes_each_way=max(1, round(width / (2.0 * lane_w))), road_width_m=width,
@@ -443,6 +470,14 @@ def _blocked(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, st: CimState,
                     f"{2 * p.min_turn_radius_m:.1f} m)",
                     replace(base, mode=CimMode.TURNAROUND, turn=kind, since_s=ego.t_s),
                     target_lane=opp.furthest, signal=TurnSignal.LEFT, turnaround=req, notes=note)
+
+
+def _reroute_now(mlr: MultiLaneRoute, base: CimState, ego: CimEgo, why: str) -> Decision:
+    """Decision 7 without a turnaround: ask for a route from where the car stands that
+    avoids the blocked points (none: the goal is unreachable)."""
+    st = replace(base, mode=CimMode.REROUTE, since_s=ego.t_s)
+    return Decision(BehaviorKind.STOP, f"{why}: reroute around the blockage", st,
+                    reroute=reroute_request(mlr, st))
 
 
 def reroute_request(mlr: MultiLaneRoute, st: CimState, beyond_m: float = 0.0) -> RerouteRequest:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import ClassVar
 
 
 @dataclass(frozen=True)
@@ -37,6 +38,15 @@ class CimParams:
     turn_margin_m: kept between the turnaround rectangle and the blockage [m].
     pass_horizon_step_s: time step of the pass-window check against movers in the passing
         lane [s].
+    stopped_lead_timeout_s: standing behind a stationary object ahead on the path (a stopped
+        "lead" the CIM did not see as a blockage: just after an exit, inside an
+        intersection) for longer than this makes it a blockage (decision 6) [s] (config
+        ``cim.stopped_lead_timeout_s``).
+    blocked_timeout_s (class constant): every waiting state of decision 6 ends after this (measured from when
+        the blockage was declared): a WAIT for the turn area, a STOP with no opposing lane,
+        becomes a reroute request excluding the blocked points [s].
+    maneuver_timeout_s (class constant): a back-up or a turnaround not finished after this is taken as done
+        (the CIM re-checks / reroutes from where the car is) [s].
     """
 
     front_m: float = 3.8
@@ -63,6 +73,10 @@ class CimParams:
     turn_area_ahead_m: float = 25.0
     turn_margin_m: float = 1.0
     pass_horizon_step_s: float = 0.25
+    stopped_lead_timeout_s: float = 8.0
+    # fixed (not in the config): the waiting states' ends
+    blocked_timeout_s: ClassVar[float] = 60.0
+    maneuver_timeout_s: ClassVar[float] = 120.0
 
     def __post_init__(self) -> None:
         for name, value in vars(self).items():

@@ -66,12 +66,15 @@ class CimWorld:
     whether the lower nodes finished the run of the current behaviour (``maneuver_done``:
     the back-up or the turnaround has ended at rest). ``unconfirmed``: objects whose tracks
     are too young to be classified static or moving; they are not acted on, except that a
-    turnaround waits for one in an opposing lane."""
+    turnaround waits for one in an opposing lane. ``stalled_id``: the object the ego has
+    stood behind, at rest, for longer than ``stopped_lead_timeout_s``: a blockage whatever
+    its class."""
 
     objects: tuple[SeenObject, ...] = ()
     desired_speed_mps: float = 10.0
     maneuver_done: bool = False
     unconfirmed: tuple[SeenObject, ...] = ()
+    stalled_id: str | None = None
 
     def in_lane(self, mlr_lane: int) -> tuple[SeenObject, ...]:
         return tuple(o for o in self.objects if o.lane == mlr_lane)
@@ -102,7 +105,8 @@ class CimState:
     front of this blockage (decision 6 re-check); since_s: when the mode began [s];
     blocked_s_m: route-coordinate station (on ``home_lane``'s own centreline) of the blockage
     for the reroute exclusion; blocked_lane: that lane; turn: the turnaround in progress
-    (U_TURN / K_TURN).
+    (U_TURN / K_TURN); blocked_since_s: when the current blockage was declared (the waiting
+    states' timeout counts from it) [s].
     """
 
     mode: CimMode = CimMode.ROUTE
@@ -114,6 +118,7 @@ class CimState:
     blocked_s_m: float | None = None
     blocked_lane: int | None = None
     turn: BehaviorKind | None = None
+    blocked_since_s: float | None = None
 
 
 @dataclass(frozen=True)

@@ -303,6 +303,9 @@ class CimConfig(Section):
                                  description="turnaround rectangle to the blockage [m]")
     pass_horizon_step_s: float = Field(0.25, gt=0.0, le=5.0,
                                        description="time step of the pass-window check [s]")
+    stopped_lead_timeout_s: float = Field(
+        8.0, ge=0.0, le=600.0,
+        description="at rest behind a stationary lead this long: it is a blockage [s]")
 
 
 class LidarConfig(Section):

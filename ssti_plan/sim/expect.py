@@ -15,6 +15,8 @@ def check_expectations(expect: Expectations, result: RunResult) -> list[str]:
     fails: list[str] = []
     if expect.completed is not None and result.completed != expect.completed:
         fails.append(f"completed is {result.completed}, expected {expect.completed}")
+    if expect.outcome is not None and result.outcome != expect.outcome:
+        fails.append(f"outcome is {result.outcome}, expected {expect.outcome}")
     kinds = [e.kind for e in result.events]
     pos = 0
     for want in expect.events_in_order:

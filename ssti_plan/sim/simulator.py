@@ -58,6 +58,15 @@ INTERSECTION_REACH_M = 12.0
 """How far up each lane an intersection's drivable hull extends from its exit/entry point."""
 
 
+OUTCOME_COMPLETED = "completed"
+"""The mission's finish (or ``stop_after_checkpoints``) was reached."""
+OUTCOME_UNREACHABLE = "unreachable"
+"""Route Management found no route to the next checkpoint around the blocked points: the run
+ended there (``RunResult.unreachable`` names the leg and the excluded points)."""
+OUTCOME_TIME_LIMIT = "time_limit"
+"""The simulated time limit ended the run before the finish."""
+
+
 class ScenarioError(ValueError):
     """A scenario names something the map does not have; the message says what."""
 
@@ -97,6 +106,12 @@ class RunResult:
     worst_cim_tick_s: float = 0.0
     cim_curvature_ratio: float = 0.0
     turnaround_plan_s: list[float] = field(default_factory=list)
+    outcome: str = ""
+    unreachable: dict[str, Any] | None = None
+
+    def __post_init__(self) -> None:
+        if not self.outcome:
+            self.outcome = OUTCOME_COMPLETED if self.completed else OUTCOME_TIME_LIMIT
 
     @property
     def real_time_factor(self) -> float:
@@ -104,6 +119,7 @@ class RunResult:
 
     def to_json(self) -> dict[str, Any]:
         out: dict[str, Any] = {
+            "outcome": self.outcome,
             "completed": self.completed,
             "checkpoints_reached": self.checkpoints_reached,
             "events": [{"t": round(e.t_s, 3), "kind": e.kind, "where": e.where,
@@ -123,6 +139,8 @@ class RunResult:
             "turnaround_plan_s": [round(x, 4) for x in self.turnaround_plan_s],
             "vehicle": self.vehicle,
         }
+        if self.unreachable is not None:
+            out["unreachable"] = self.unreachable
         if self.expectations_met is not None:
             out["expectations_met"] = self.expectations_met
             out["expectation_failures"] = self.expectation_failures
@@ -336,6 +354,9 @@ class Simulation:
             if stop_after is not None and pipe.n_reached >= stop_after:
                 events.append(Event(t, "end", f"{stop_after} checkpoints reached"))
                 break
+            if pipe.unreachable is not None:
+                events.append(Event(t, "end", "unreachable: " + pipe.unreachable.sentence()))
+                break
             if tick % every == 0:
                 t0 = time.perf_counter()
                 boxes = self.traffic.boxes()
@@ -418,6 +439,9 @@ class Simulation:
             worst_cim_tick_s=pipe.worst_cim_s,
             cim_curvature_ratio=pipe.cim_kappa * v.min_turn_radius_m,
             turnaround_plan_s=list(nav.turnaround_times_s) if nav is not None else [],
+            outcome=(OUTCOME_UNREACHABLE if pipe.unreachable is not None and not pipe.done
+                     else ""),
+            unreachable=None if pipe.unreachable is None else pipe.unreachable.to_json(),
         )
         if self.scenario.expect is not None:
             from ssti_plan.sim.expect import check_expectations

@@ -10,7 +10,7 @@ import sys
 from importlib import resources
 from pathlib import Path
 
-from ssti_plan.cli import EXIT_NOT_COMPLETED, EXIT_OK
+from ssti_plan.cli import EXIT_NO_ROUTE, EXIT_NOT_COMPLETED, EXIT_OK
 from ssti_plan.cli.checks import (
     check_config_file,
     finite_numbers,
@@ -119,7 +119,19 @@ def _run(args: argparse.Namespace) -> int:
         write_outputs(result, out, gif=args.gif)
     ok = result.completed if result.expectations_met is None else result.expectations_met
     doc = result.to_json()
-    if not ok:
+    code = EXIT_OK if ok else EXIT_NOT_COMPLETED
+    if result.outcome == "unreachable" and result.unreachable is not None:
+        # the goal cannot be reached around the blockage: exit 3 (no route), whatever the
+        # expectations (they say whether this was the expected end)
+        u = result.unreachable
+        what = (f"unreachable: no route for leg {u['leg']} ({u['from']} -> checkpoint "
+                f"{u['checkpoint']} {u['to']}) excluding {', '.join(u['excluded']) or 'nothing'}"
+                f": {u['reason']} (at t = {u['t']:.1f} s)")
+        print(f"ssti-plan run: {scenario.name}: {what}", file=sys.stderr)
+        doc["error"] = CliError(what, code=EXIT_NO_ROUTE, type="no_route",
+                                details=dict(u)).to_json()
+        code = EXIT_NO_ROUTE
+    elif not ok:
         what = ("expectations not met: " + "; ".join(result.expectation_failures)
                 if result.expectations_met is False else "mission not completed")
         print(f"ssti-plan run: {scenario.name}: {what}", file=sys.stderr)
@@ -130,4 +142,4 @@ def _run(args: argparse.Namespace) -> int:
         print(timeline(result))
         print(f"outputs in {out}/: run.json run.png traces.png trace.csv obstacles.csv "
               f"map.geojson{' run.gif' if args.gif else ''}")
-    return EXIT_OK if ok else EXIT_NOT_COMPLETED
+    return code

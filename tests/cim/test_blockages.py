@@ -1,0 +1,89 @@
+"""Issue 15 in closed loop: road blocks on the real built-in maps with the default car end in a
+completed mission or, when the goal really is unreachable, promptly in outcome
+``unreachable`` (exit 3 from ``ssti-plan run``, the leg and the excluded points in run.json
+and on stderr); never by the time limit. The scenario schema has no jitter, so each case
+is run with its obstacles at three offsets along the lane (the file's and two others)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from ssti_plan.cli import main
+from ssti_plan.config import load_config
+from ssti_plan.sim.scenario import load_scenario
+from ssti_plan.sim.simulator import Simulation
+
+SCENARIOS = Path(__file__).resolve().parents[2] / "ssti_plan" / "scenarios"
+
+# scenario file: (outcome, obstacle offsets along the lane [m], the file's first, the
+# longest acceptable time to resolve [s]: from the start to the "unreachable" event, or from
+# the first sign of the blockage to the reroute)
+CASES = {
+    "block_closure_unreachable": ("unreachable", (60.0, 45.0, 80.0), 60.0),
+    "block_ucfe_dead_end": ("unreachable", (8.0, 5.0, 12.0), 60.0),
+    "block_after_exit": ("completed", (6.0, 4.0, 9.0), 60.0),
+    "cim_k_turn": ("completed", (40.0, 30.0, 55.0), 60.0),
+}
+
+
+def _run(name: str, offset: float):
+    scenario, base = load_scenario(SCENARIOS / f"{name}.yaml")
+    shift = offset - scenario.traffic[0].offset_m
+    traffic = tuple(t.model_copy(update={"offset_m": t.offset_m + shift})
+                    for t in scenario.traffic)
+    scenario = scenario.model_copy(update={"traffic": traffic})
+    cfg = load_config(None, dict(scenario.config) or None).config
+    return scenario, Simulation(scenario, cfg, base).run()
+
+
+def _first(res, *kinds: str) -> float | None:
+    return next((e.t_s for e in res.events if e.kind in kinds), None)
+
+
+@pytest.mark.parametrize(("name", "k"), [(n, k) for n in CASES for k in range(3)])
+def test_blockage_ends_in_completed_or_unreachable(name, k):
+    outcome, offsets, resolve_s = CASES[name]
+    scenario, res = _run(name, offsets[k])
+    limit = scenario.end.time_limit_s
+    assert res.outcome == outcome, (res.outcome, [(e.t_s, e.kind, e.detail)
+                                                  for e in res.events][-8:])
+    assert res.collisions == 0
+    assert res.outcome != "time_limit" and res.sim_time_s < limit
+    if outcome == "unreachable":
+        t = _first(res, "unreachable")
+        assert t is not None and t <= resolve_s and res.sim_time_s < 0.5 * limit
+        assert res.unreachable is not None and res.unreachable["excluded"]
+        assert res.unreachable["checkpoint"] == scenario.mission[0]
+        assert not res.completed and res.events[-1].kind == "end"
+    else:
+        assert res.completed and res.road_violations == 0
+        t0 = _first(res, "blocked", "back_up")
+        t1 = _first(res, "reroute")
+        assert t0 is not None and t1 is not None and t1 - t0 <= resolve_s
+        assert _first(res, "unreachable") is None
+
+
+@pytest.mark.parametrize("name", ["block_closure_unreachable", "block_ucfe_dead_end"])
+def test_run_exits_3_naming_the_leg_and_the_excluded_points(name, tmp_path, capsys):
+    code = main(["run", str(SCENARIOS / f"{name}.yaml"), "--out", str(tmp_path), "--json"])
+    cap = capsys.readouterr()
+    assert code == 3
+    doc = json.loads(cap.out)
+    assert doc["outcome"] == "unreachable" and doc["expectations_met"] is True
+    u = doc["unreachable"]
+    assert u["excluded"] and u["leg"] == 0 and u["to"]
+    assert doc["error"]["code"] == 3 and doc["error"]["type"] == "no_route"
+    assert "unreachable" in cap.err and u["excluded"][0] in cap.err and u["to"] in cap.err
+    saved = json.loads((tmp_path / "run.json").read_text("utf-8"))
+    assert saved["outcome"] == "unreachable" and saved["unreachable"] == u
+    assert doc["sim_time_s"] < 0.5 * 300.0
+
+
+def test_completed_run_still_exits_0_with_outcome_completed(tmp_path, capsys):
+    code = main(["run", str(SCENARIOS / "block_after_exit.yaml"), "--out", str(tmp_path),
+                 "--json"])
+    doc = json.loads(capsys.readouterr().out)
+    assert code == 0 and doc["outcome"] == "completed" and "unreachable" not in doc

@@ -1,0 +1,87 @@
+"""Issue 15 (decisions 6-7 with an end): every waiting state of a blockage has a timeout and a
+next step, the part of a closure in the opposing lane is the blockage itself, and a stopped
+"lead" the ego has stood behind too long is a blockage. Pure ``decide`` on the synthetic
+road (stations = x)."""
+
+from __future__ import annotations
+
+from ssti_plan.cim import CimEgo, CimMode, CimParams, CimState, CimWorld, SeenObject, decide
+from ssti_plan.messages import BehaviorKind
+
+P = CimParams()
+V = 10.0
+
+
+def box(id_: str, lane: int, s_back: float, speed: float = 0.0, moving: bool | None = None,
+        length: float = 1.0) -> SeenObject:
+    return SeenObject(id_, lane, s_back, s_back + length, speed,
+                      speed != 0.0 if moving is None else moving)
+
+
+def test_one_lane_no_opposing_lane_asks_for_a_route_at_once(road):
+    # nowhere to change, nowhere to turn: no back-up, no endless STOP; the reroute request
+    # names the blocked point (the first waypoint past the blockage at 50 + 15 m)
+    d = decide(road(1), CimEgo(0, 50.0, 0.0), CimWorld((box("b", 0, 15.0),), V), CimState())
+    assert d.kind is BehaviorKind.STOP and d.state.mode is CimMode.REROUTE
+    assert d.reroute is not None and [str(w) for w in d.reroute.waypoints] == ["1.1.3"]
+    assert "no opposing lane" in d.reason
+
+
+def test_several_lanes_blocked_no_opposing_lane_reroutes_after_backing_up(road):
+    objs = CimWorld((box("b0", 0, 15.0), box("b1", 1, 15.0)), V)
+    d = decide(road(2), CimEgo(0, 30.0, 0.0), objs, CimState(backed_up=True))
+    assert d.state.mode is CimMode.REROUTE and d.reroute is not None
+    assert {str(w.lane_id) for w in d.reroute.waypoints} == {"1.1", "1.2"}
+
+
+def test_closure_part_in_the_opposing_lane_is_not_waited_for(road):
+    # a barrier across both directions: its half in the opposing lane stands abreast the
+    # blockage, it is the blockage itself: turn (the turn area ends before it)
+    objs = CimWorld((box("b0", 0, 15.0), box("b1", 1, 15.0), box("b2", 2, 15.0)), V)
+    d = decide(road(2, n_opp=1), CimEgo(0, 30.0, 0.0), objs, CimState(backed_up=True))
+    assert d.kind in (BehaviorKind.K_TURN, BehaviorKind.U_TURN), d.reason
+    assert d.turnaround is not None
+    assert d.turnaround.space_ahead_m <= 15.0 - P.turn_margin_m + 1e-9
+
+
+def test_wait_ends_after_the_blocked_timeout(road):
+    # a static object in the turn area, before the blockage: wait, but not for ever
+    objs = CimWorld((box("b0", 0, 15.0), box("b1", 1, 15.0), box("x", 2, 3.0)), V)
+    st = CimState(backed_up=True)
+    first = decide(road(2, n_opp=1), CimEgo(0, 30.0, 0.0, t_s=100.0), objs, st)
+    assert first.kind is BehaviorKind.WAIT
+    later = decide(road(2, n_opp=1), CimEgo(0, 30.0, 0.0, t_s=100.0 + P.blocked_timeout_s
+                                            - 1.0), objs, first.state)
+    assert later.kind is BehaviorKind.WAIT
+    end = decide(road(2, n_opp=1), CimEgo(0, 30.0, 0.0, t_s=100.0 + P.blocked_timeout_s
+                                          + 0.5), objs, later.state)
+    assert end.state.mode is CimMode.REROUTE and end.reroute is not None
+    assert "blocked_timeout_s" in end.reason and end.state.blocked_since_s is not None
+
+
+def test_back_up_and_turnaround_that_never_finish_are_taken_as_done(road):
+    objs = CimWorld((box("b0", 0, 15.0), box("b1", 1, 15.0)), V)
+    backing = CimState(CimMode.BACK_UP, since_s=0.0, blocked_lane=0, blocked_s_m=45.0,
+                       blocked_since_s=0.0)
+    still = decide(road(2, n_opp=1), CimEgo(0, 30.0, 0.0, t_s=10.0), objs, backing)
+    assert still.kind is BehaviorKind.BACK_UP
+    over = decide(road(2, n_opp=1), CimEgo(0, 30.0, 0.0, t_s=P.maneuver_timeout_s + 1.0),
+                  objs, backing)
+    assert over.kind is not BehaviorKind.BACK_UP
+    turning = CimState(CimMode.TURNAROUND, since_s=0.0, blocked_lane=0, blocked_s_m=45.0,
+                       turn=BehaviorKind.K_TURN)
+    over = decide(road(2, n_opp=1), CimEgo(2, 30.0, 0.0, t_s=P.maneuver_timeout_s + 1.0),
+                  CimWorld((), V), turning)
+    assert over.state.mode is CimMode.REROUTE and over.reroute is not None
+
+
+def test_a_stalled_lead_is_a_blockage(road):
+    # a "mover" standing still just under the static threshold would be followed; once the
+    # Navigator reports the ego stalled behind it, it is gone around or declared blocked
+    lead = box("lead", 0, 6.0, speed=0.6, moving=True)
+    follow = decide(road(1, n_opp=1), CimEgo(0, 30.0, 0.0), CimWorld((lead,), V), CimState())
+    assert follow.kind is BehaviorKind.FOLLOW
+    stalled = CimWorld((lead,), V, stalled_id="lead")
+    d = decide(road(1, n_opp=1), CimEgo(0, 30.0, 0.0), stalled, CimState())
+    assert d.kind in (BehaviorKind.BACK_UP, BehaviorKind.K_TURN, BehaviorKind.U_TURN), d.reason
+    assert d.state.blocked_since_s == 0.0
