@@ -44,7 +44,7 @@ from rndf import Mission, RoadNetwork, WaypointId
 from ssti_plan.config import Config, load_config
 from ssti_plan.config import adapters as cfgmap
 from ssti_plan.mlr import MultiLaneRoute
-from ssti_plan.routing import Exclusion, NoRoute, Pose, Route, RoutePlanner
+from ssti_plan.routing import Exclusion, LaneStretch, NoRoute, Pose, Route, RoutePlanner
 from ssti_plan.validation import (
     MAX_ACCEL_MPS2,
     MAX_ANGLE_RAD,
@@ -493,13 +493,31 @@ class Planner:
         return self.route(goal, start, excluded)
 
     def _exclusion(self, exclude: Sequence[str] | Exclusion) -> Exclusion:
+        """``exclude`` as an Exclusion whose every waypoint is a node of the map (PlannerError
+        on ``exclude`` otherwise, never the routing's KeyError)."""
         if isinstance(exclude, Exclusion):
-            return exclude
-        items = list(exclude)
-        try:
-            return Exclusion.of(*items) if items else Exclusion()
-        except ValueError as exc:
-            raise PlannerError(f"exclude: {exc}", "exclude") from None
+            excl = exclude
+        else:
+            items = _sequence(exclude, "exclude", PlannerError)
+            for i, it in enumerate(items):
+                if not isinstance(it, str | WaypointId | LaneStretch):
+                    raise PlannerError(f"exclude[{i}] must be a waypoint id '1.2.3' or a "
+                                       f"stretch '1.2.3-1.2.6', got {type(it).__name__}",
+                                       "exclude")
+            try:
+                excl = Exclusion.of(*items) if items else Exclusion()
+            except ValueError as exc:
+                raise PlannerError(f"exclude: {exc}", "exclude") from None
+        index = self.routes.graph.index
+        for w in excl.waypoints:
+            if w not in index:
+                raise PlannerError(f"exclude: {w} is not a node of the map", "exclude")
+        for st in excl.stretches:
+            for w in (st.first, st.last):
+                if w not in index:
+                    raise PlannerError(f"exclude: {w} (of the stretch {st.first}-{st.last}) is "
+                                       "not a node of the map", "exclude")
+        return excl
 
     def mlr(self, route: Route | None = None) -> MultiLaneRoute:
         """The Multi-Lane Route of ``route`` (default: the last route planned)."""

@@ -36,6 +36,7 @@ from ssti_plan.routing.types import (
     EdgeKind,
     Exclusion,
     LaneChange,
+    LaneStretch,
     Leg,
     NodeId,
     NoRoute,
@@ -166,12 +167,26 @@ class RoutePlanner:
 
     def _excluded(self, exclude: Exclusion) -> frozenset[int]:
         out = set()
-        for wid in exclude.node_ids():
+        ids = set(exclude.waypoints)
+        for st in exclude.stretches:
+            ids.update(self._stretch_nodes(st))
+        for wid in ids:
             i = self.graph.index.get(wid)
             if i is None:
                 raise KeyError(f"excluded waypoint {wid} is not in RNDF {self.network.name!r}")
             out.add(i)
         return frozenset(out)
+
+    def _stretch_nodes(self, st: LaneStretch) -> tuple[WaypointId, ...]:
+        """The waypoints of a stretch by their positions in the lane's list (file order),
+        so lanes numbered 1, 5, 9 or out of order exclude exactly what lies between."""
+        try:
+            poly = self.graph.lanes.polyline(st.lane)
+            i, j = sorted((poly.index_of(st.first), poly.index_of(st.last)))
+        except KeyError:
+            raise KeyError(f"excluded stretch {st.first}-{st.last} is not on a lane of RNDF "
+                           f"{self.network.name!r}") from None
+        return poly.ids[i:j + 1]
 
     def _leg(self, index: int, start: Start, goal: WaypointId, excl: frozenset[int],
              checkpoint: int | None, loop: bool = False) -> Leg:

@@ -86,6 +86,12 @@ CASES = [
     (lambda p: Planner(map="darpa_sample").load_mission(["a"]), "mission[0]"),
     (lambda p: Planner(map="darpa_sample").load_mission([1, True]), "mission[1]"),
     (lambda p: Planner(map=123), "map"),
+    (lambda p: p.mission(exclude=["99.9.9"]), "exclude"),
+    (lambda p: p.reroute(["99.9.9"]), "exclude"),
+    (lambda p: p.route("6.1.3", start="1.1.1", exclude=["99.9.9"]), "exclude"),
+    (lambda p: p.route("6.1.3", start="1.1.1", exclude=[5]), "exclude"),
+    (lambda p: p.route("6.1.3", start="1.1.1", exclude="1.1.2"), "exclude"),
+    (lambda p: p.route("6.1.3", start="1.1.1", exclude=["1.1.2-1.1.99"]), "exclude"),
 ]
 
 

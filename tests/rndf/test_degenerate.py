@@ -98,6 +98,28 @@ def test_waypoint_numbers_need_not_be_1_to_n(numbers) -> None:
     assert seg.s_start_m == pytest.approx(0.0) and seg.s_end_m == pytest.approx(130.0, abs=0.5)
 
 
+@pytest.mark.parametrize("numbers,stretch,inside", [
+    ((1, 5, 9), "1.1.5-1.1.9", {"1.1.5", "1.1.9"}),
+    ((1, 3, 2), "1.1.3-1.1.2", {"1.1.3", "1.1.2"}),
+], ids=["gaps", "out_of_order"])
+def test_an_excluded_stretch_is_the_waypoints_between_its_ends_in_the_list(
+        numbers, stretch, inside) -> None:
+    """Not the id numbers between them: 1.1.5-1.1.9 on a lane numbered 1, 5, 9 used to ask
+    for 1.1.6 (KeyError); on one numbered 1, 3, 2 the stretch 1.1.3-1.1.2 is the last two."""
+    pts = [(n, d, 0.0) for n, d in zip(numbers, (0.0, 60.0, 130.0), strict=True)]
+    p, _ = drive(one_lane(pts, ((numbers[0], 1), (numbers[-1], 2))))
+    out = p.route(f"1.1.{numbers[-1]}", start="1.1.1", exclude=[stretch])
+    assert not out.ok
+    excluded = p.routes._stretch_nodes(rndf_stretch(stretch))
+    assert {str(w) for w in excluded} == inside
+
+
+def rndf_stretch(text: str):
+    from ssti_plan.routing import Exclusion
+
+    return Exclusion.of(text).stretches[0]
+
+
 def test_a_long_lane_plans_in_linear_time() -> None:
     """A 40 km lane (the drive plan used to sample it point by point through the scalar
     interpolation): the plan holds every metre and ends where the lane ends."""
