@@ -94,3 +94,17 @@ def sequence(value: Any, field: str, error: type[FieldError] = FieldError,
     if len(value) > max_len:
         raise error(f"{field} has {len(value)} items; at most {max_len} are accepted", field)
     return tuple(value)
+
+
+def first_non_finite(obj: Any, prefix: str = "") -> str | None:
+    """The dotted key of the first NaN or infinite float inside nested dicts, lists and
+    tuples (``start.x_m``, ``traffic.0.speed.1.v_mps``), or None."""
+    if isinstance(obj, float):
+        return None if math.isfinite(obj) else prefix or "value"
+    items: Any = obj.items() if isinstance(obj, dict) else (
+        enumerate(obj) if isinstance(obj, list | tuple) else ())
+    for key, value in items:
+        bad = first_non_finite(value, f"{prefix}.{key}" if prefix else str(key))
+        if bad is not None:
+            return bad
+    return None

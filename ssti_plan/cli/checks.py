@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from ssti_plan.cli.errors import CliError
+from ssti_plan.validation import first_non_finite
 
 MAX_MAP_BYTES = 64 * 2**20
 """The largest RNDF/MDF file the command line reads (64 MiB; the real maps are < 1 MiB)."""
@@ -64,17 +65,7 @@ def number(lo: float | None = None, hi: float | None = None, *, lo_open: bool = 
     return parse
 
 
-def finite_numbers(obj: Any, prefix: str = "") -> str | None:
-    """The dotted key of the first NaN or infinite float inside nested dicts and lists."""
-    if isinstance(obj, float):
-        return None if math.isfinite(obj) else prefix or "value"
-    items: Any = obj.items() if isinstance(obj, dict) else (
-        enumerate(obj) if isinstance(obj, list | tuple) else ())
-    for key, value in items:
-        bad = finite_numbers(value, f"{prefix}.{key}" if prefix else str(key))
-        if bad is not None:
-            return bad
-    return None
+finite_numbers = first_non_finite  # the dotted key of the first NaN/inf in nested data
 
 
 # ------------------------------------------------------------------------------- input files

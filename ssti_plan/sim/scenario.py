@@ -7,7 +7,6 @@ tests check. The schema is documented in docs/scenarios.md.
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
@@ -15,6 +14,7 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from ssti_plan.config.loader import ConfigError, _key_lines, read_yaml_file
+from ssti_plan.validation import first_non_finite
 
 
 class _Model(BaseModel):
@@ -190,23 +190,9 @@ def parse_scenario(text: str, source: str = "<scenario>") -> Scenario:
         where = f"{source}:{line}" if line else source
         msg = "unknown key (typo?)" if err["type"] == "extra_forbidden" else err["msg"]
         raise ConfigError(f"{where}: {key}: {msg}", source, key) from exc
-    bad = _non_finite(sc.model_dump(mode="python"))
+    bad = first_non_finite(sc.model_dump(mode="python"))
     if bad is not None:
         line = _key_lines(text).get(bad)
         where = f"{source}:{line}" if line else source
         raise ConfigError(f"{where}: {bad}: must be a finite number", source, bad)
     return sc
-
-
-def _non_finite(obj: Any, prefix: str = "") -> str | None:
-    """The dotted key of the first NaN or infinite number in a dumped scenario (after the
-    union is resolved, so the key is the field as written: ``start.x_m``)."""
-    if isinstance(obj, float):
-        return None if math.isfinite(obj) else prefix or "value"
-    items = obj.items() if isinstance(obj, dict) else (
-        enumerate(obj) if isinstance(obj, list | tuple) else ())
-    for key, value in items:
-        bad = _non_finite(value, f"{prefix}.{key}" if prefix else str(key))
-        if bad is not None:
-            return bad
-    return None
