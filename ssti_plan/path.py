@@ -211,12 +211,13 @@ class ReferencePath:
         )
 
     def index_at(self, s_m: float) -> int:
-        return int(np.clip(np.searchsorted(self.s_m, s_m), 0, len(self.s_m) - 1))
+        return min(max(int(np.searchsorted(self.s_m, s_m)), 0), len(self.s_m) - 1)
 
     def sample(self, s_m: float) -> tuple[float, float, float, float]:
         """(x, y, yaw, kappa) at station ``s_m`` (clamped to the path), linear interpolation."""
-        s = float(np.clip(s_m, 0.0, self.s_m[-1]))
-        i = int(np.clip(np.searchsorted(self.s_m, s) - 1, 0, len(self.s_m) - 2))
+        # scalar min/max: np.clip on a scalar costs more than the rest of the call
+        s = min(max(float(s_m), 0.0), float(self.s_m[-1]))
+        i = min(max(int(np.searchsorted(self.s_m, s)) - 1, 0), len(self.s_m) - 2)
         s0, s1 = self.s_m[i], self.s_m[i + 1]
         w = 0.0 if s1 <= s0 else (s - s0) / (s1 - s0)
 
