@@ -425,15 +425,15 @@ class Navigator:
         return Pose(float(x), float(y), math.atan2(y1 - y0, x1 - x0))
 
     def _reroute_poses(self, ego: EgoState, cim_ego: CimEgo) -> list[Pose]:
-        """Where the reroute starts: the car's pose, then the same point placed on the lane
-        the car is really in (after a turnaround the lane it turned into; else the CIM's
-        lane), with that lane's heading, for a pose the locator places elsewhere or nowhere
-        (the car's heading after the last move of a K-turn is not the lane's)."""
-        poses = [Pose(ego.x_m, ego.y_m, ego.yaw_rad)]
-        lane = self._turn_lane if self._turn_lane is not None else cim_ego.lane
-        if 0 <= lane < len(self.mlr):
-            poses.append(self._on_lane(ego, lane))
-        return poses
+        """Where the reroute starts. After a turnaround: the car's position placed on the lane
+        it turned into, with that lane's heading (the heading after the last move of a K-turn
+        is not the lane's: the locator would place the raw pose on another lane, or
+        nowhere), then the raw pose. Otherwise the raw pose, then the position placed on the
+        CIM's lane."""
+        raw = Pose(ego.x_m, ego.y_m, ego.yaw_rad)
+        if self._turn_lane is not None and 0 <= self._turn_lane < len(self.mlr):
+            return [self._on_lane(ego, self._turn_lane), raw]
+        return [raw, self._on_lane(ego, cim_ego.lane)]
 
     def _unreachable(self, ego: EgoState, out: Any, first: int, events: list[Event],
                      where: str) -> NavOutput:

@@ -89,3 +89,41 @@ def test_unplannable_lane_change_is_a_safe_stop_retried_after_a_second():
     assert all(o.failed for o in outs)
     assert fake.calls == 2  # at t = 0 and once more after retry_s = 1 s
     assert math.isclose(nav.active.failed_at_s or 0.0, 1.0, abs_tol=0.051)
+
+
+def test_reroute_after_a_turnaround_starts_on_the_lane_turned_into():
+    # issue 15: the car ends a K-turn on 4.2 with its heading 80 deg off the lane (more than
+    # the locator's 60 deg tolerance for both 4.1 and 4.2): the reroute from the raw pose
+    # cannot place it; from the same point on the lane it turned into a route exists
+    from ssti_plan.cim import CimMode, CimState
+    from ssti_plan.messages import BehaviorKind
+
+    net = rndf.load_builtin("darpa_sample")
+    routes = RoutePlanner(net)
+    paths = DrivePlanner(net, None, V)
+    route = routes.mission([13], start=WaypointId(4, 1, 5))
+    plan = paths.plan(route)
+    mlr = MultiLaneRoute.build(routes.graph, route)
+    nav = Navigator(mlr, routes, paths, plan, [13], V, min_track_age_s=0.0)
+    ego_lane = next(i for i, m in enumerate(mlr.lanes) if m.lane == LaneId(4, 1))
+    opp = next(i for i, m in enumerate(mlr.lanes) if m.lane == LaneId(4, 2)
+               and m.group == mlr[ego_lane].group)
+    p41, _ = paths.lane_path(LaneId(4, 1))
+    s5 = p41.project(*paths._xy(WaypointId(4, 1, 5))).s_m
+    bx, by, byaw, _ = p41.sample(s5 + 40.0)
+    barrier = [ObstacleBox("barrier", bx, by, byaw, 2.0, 3.0)]
+    p42, _ = paths.lane_path(LaneId(4, 2))
+    s = p42.project(*p41.sample(s5 + 25.0)[:2]).s_m
+    x, y, yaw42, _ = p42.sample(s)
+    nav.state = CimState(CimMode.TURNAROUND, blocked_lane=ego_lane,
+                         blocked_s_m=mlr[ego_lane].polyline.project(bx, by).s_m - 1.0,
+                         turn=BehaviorKind.K_TURN, since_s=0.0,
+                         blocked_since_s=0.0)
+    nav.active.key = (BehaviorKind.K_TURN, None, CimMode.TURNAROUND)
+    nav._turn_lane = opp
+    out = nav.tick(EgoState(30.0, x, y, yaw42 + math.radians(80.0), 0.0), barrier, 5, True, 0)
+    kinds = [e.kind for e in out.events]
+    assert "reroute" in kinds and out.plan is not None and out.unreachable is None, out.events
+    assert nav.mlr is not mlr and nav.exclusion.node_ids()
+    # from where the car is, on 4.2 (the raw pose would be placed on 13.1, 37 m away)
+    assert nav.mlr[nav.mlr.route_order[0]].lane == LaneId(4, 2)
