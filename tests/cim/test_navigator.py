@@ -65,13 +65,17 @@ class _FailingLaneChange:
         return failed(BehaviorStatus.SOLVER_FAILED, "injected failure")
 
 
-def test_unplannable_lane_change_is_a_safe_stop_retried_after_a_second():
+def _darpa(checkpoint: int, start: WaypointId):
+    """Route planner, drive planner, drive plan and MLR of a one-checkpoint DARPA mission."""
     net = rndf.load_builtin("darpa_sample")
     routes = RoutePlanner(net)
     paths = DrivePlanner(net, None, V)
-    route = routes.mission([6], start=WaypointId(6, 2, 5))
-    plan = paths.plan(route)
-    mlr = MultiLaneRoute.build(routes.graph, route)
+    route = routes.mission([checkpoint], start=start)
+    return routes, paths, paths.plan(route), MultiLaneRoute.build(routes.graph, route)
+
+
+def test_unplannable_lane_change_is_a_safe_stop_retried_after_a_second():
+    routes, paths, plan, mlr = _darpa(6, WaypointId(6, 2, 5))
     fake = _FailingLaneChange()
     nav = Navigator(mlr, routes, paths, plan, [6], V, lane_change=fake,  # type: ignore[arg-type]
                     min_track_age_s=0.0)
@@ -93,17 +97,12 @@ def test_unplannable_lane_change_is_a_safe_stop_retried_after_a_second():
 
 def test_reroute_after_a_turnaround_starts_on_the_lane_turned_into():
     # issue 15: the car ends a K-turn on 4.2 with its heading 80 deg off the lane (more than
-    # the locator's 60 deg tolerance for both 4.1 and 4.2): the reroute from the raw pose
-    # cannot place it; from the same point on the lane it turned into a route exists
+    # the locator's 60 deg tolerance for both 4.1 and 4.2): the locator places the raw pose
+    # on 13.1, 37 m away; the reroute must start on the lane the car turned into
     from ssti_plan.cim import CimMode, CimState
     from ssti_plan.messages import BehaviorKind
 
-    net = rndf.load_builtin("darpa_sample")
-    routes = RoutePlanner(net)
-    paths = DrivePlanner(net, None, V)
-    route = routes.mission([13], start=WaypointId(4, 1, 5))
-    plan = paths.plan(route)
-    mlr = MultiLaneRoute.build(routes.graph, route)
+    routes, paths, plan, mlr = _darpa(13, WaypointId(4, 1, 5))
     nav = Navigator(mlr, routes, paths, plan, [13], V, min_track_age_s=0.0)
     ego_lane = next(i for i, m in enumerate(mlr.lanes) if m.lane == LaneId(4, 1))
     opp = next(i for i, m in enumerate(mlr.lanes) if m.lane == LaneId(4, 2)
