@@ -303,8 +303,9 @@ class Navigator:
     def _maneuver_done(self, run_index: int, at_run_end: bool) -> bool:
         if self.state.mode is CimMode.BACK_UP:
             # the reverse run is done when the next run starts, or when it was the last one
-            # (no route on from where it ends)
-            return run_index >= 1 or at_run_end
+            # (no route on from where it ends); a back-up that could not be planned is
+            # skipped (the CIM goes on to the next step instead of retrying it for ever)
+            return run_index >= 1 or at_run_end or self.active.failed_at_s is not None
         if self.state.mode is CimMode.TURNAROUND:
             return at_run_end or run_index >= self.active.runs
         return False

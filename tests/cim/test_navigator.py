@@ -126,3 +126,22 @@ def test_reroute_after_a_turnaround_starts_on_the_lane_turned_into():
     assert nav.mlr is not mlr and nav.exclusion.node_ids()
     # from where the car is, on 4.2 (the raw pose would be placed on 13.1, 37 m away)
     assert nav.mlr[nav.mlr.route_order[0]].lane == LaneId(4, 2)
+
+
+def test_a_back_up_that_cannot_be_planned_is_skipped_not_retried_for_ever():
+    from ssti_plan.cim import CimMode, CimState
+    from ssti_plan.messages import BehaviorKind
+
+    routes, paths, plan, mlr = _darpa(13, WaypointId(4, 1, 5))
+    nav = Navigator(mlr, routes, paths, plan, [13], V, min_track_age_s=0.0)
+    p41, _ = paths.lane_path(LaneId(4, 1))
+    s5 = p41.project(*paths._xy(WaypointId(4, 1, 5))).s_m
+    bx, by, byaw, _ = p41.sample(s5 + 20.0)
+    barrier = [ObstacleBox("barrier", bx, by, byaw, 2.0, 3.0)]
+    x, y, yaw, _ = p41.sample(s5 + 5.0)
+    nav.state = CimState(CimMode.BACK_UP, since_s=0.0, blocked_since_s=0.0)
+    nav.active.key = (BehaviorKind.BACK_UP, None, CimMode.BACK_UP)
+    nav.active.failed_at_s = 0.0  # the back-up's planning failed at t = 0
+    out = nav.tick(EgoState(2.0, x, y, yaw, 0.0), barrier, 0, False, 0)
+    assert out.decision is not None and out.decision.kind is not BehaviorKind.BACK_UP
+    assert out.decision.state.backed_up
