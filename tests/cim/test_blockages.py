@@ -25,6 +25,9 @@ CASES = {
     "block_closure_unreachable": ("unreachable", (60.0, 45.0, 80.0), 60.0),
     "block_ucfe_dead_end": ("unreachable", (8.0, 5.0, 12.0), 60.0),
     "block_after_exit": ("completed", (6.0, 4.0, 9.0), 60.0),
+    # (at 20 m it completes too, with one 0.04 m2 road-edge violation rejoining 24.2 after
+    # the K-turn: turnaround quality, issue 15.2, not the escalation)
+    "block_ucfe_closure": ("completed", (30.0, 38.0, 45.0), 60.0),
     "cim_k_turn": ("completed", (40.0, 30.0, 55.0), 60.0),
 }
 
