@@ -215,7 +215,9 @@ class StepResult:
     decision / decision_reason / cim_mode: the CIM's decision this tick (a
     ``messages.BehaviorKind`` value such as ``drive_lane``, ``go_around``, ``pass``,
     ``u_turn``), why, and its mode; ADVISORY: ``command`` still follows the route with ACC
-    (see :meth:`Planner.step`).
+    (see :meth:`Planner.step`); unreachable: when Route Management found no route around
+    the blocked points, the sentence naming the leg and the excluded points (then
+    ``behavior`` is "unreachable", ``done`` is True and the command holds the car).
     """
 
     behavior: str
@@ -231,6 +233,7 @@ class StepResult:
     decision: str = ""
     decision_reason: str = ""
     cim_mode: str = ""
+    unreachable: str = ""
 
 
 @dataclass
@@ -689,6 +692,11 @@ class Planner:
         ego = EgoState(world.t_s, world.x_m, world.y_m, world.yaw_rad,
                        -abs(world.v_mps) if gear is Gear.REVERSE else world.v_mps,
                        world.steer_rad, world.accel_mps2, gear)
+        if pipe.unreachable is not None:
+            cmd = Command(0.0, -2.0, pipe.mobility.run.gear.value, "off", "hold")
+            return StepResult("unreachable", cmd, (), None, None, ctl.s_m, 0.0, (),
+                              tuple(pipe.checkpoints_reached), True,
+                              unreachable=pipe.unreachable.sentence())
         if pipe.done:
             cmd = Command(0.0, -2.0, Gear.DRIVE.value, "off", "hold")
             return StepResult("done", cmd, (), None, None, ctl.s_m, 0.0, (),
@@ -705,10 +713,12 @@ class Planner:
             lead_gap_m=None if tp.lead is None else float(tp.lead.gap_m),
             progress_m=float(ctl.s_m), lateral_error_m=float(ctl.lateral_error_m),
             events=tuple((e.t_s, e.kind, e.where, e.detail) for e in events),
-            checkpoints_reached=tuple(pipe.checkpoints_reached), done=bool(pipe.done),
+            checkpoints_reached=tuple(pipe.checkpoints_reached),
+            done=bool(pipe.done) or pipe.unreachable is not None,
             decision=dec.kind.value if dec is not None else "",
             decision_reason=dec.reason if dec is not None else "",
-            cim_mode=dec.state.mode.value if dec is not None else "")
+            cim_mode=dec.state.mode.value if dec is not None else "",
+            unreachable="" if pipe.unreachable is None else pipe.unreachable.sentence())
 
     @staticmethod
     def _ahead(run: Any, s_m: float, horizon_m: float = 50.0

@@ -236,3 +236,21 @@ def test_step_reports_the_cim_decision() -> None:
     q.route("1.2.6", start="1.2.1")
     far = q.step(WorldState(0.0, x, y, yaw, 5.0, objects=(beside,)))
     assert far.decision == "drive_lane"  # an object 30 m to the side is on no MLR lane
+
+
+def test_step_reports_an_unreachable_goal_and_holds() -> None:
+    """When the Navigator finds no route around the blocked points, step says so (behavior
+    "unreachable", done, the sentence naming the leg and the exclusions) and holds the car."""
+    from ssti_plan.api import WorldState
+    from ssti_plan.behaviors.navigator import Unreachable
+
+    p = Planner(map="darpa_sample", mission="darpa_sample_mdf")
+    x, y, yaw = p.start_pose()
+    first = p.step(WorldState(0.0, x, y, yaw, 0.0))
+    assert first.behavior != "unreachable" and not first.unreachable and not first.done
+    assert p._drive is not None
+    p._drive.pipeline.unreachable = Unreachable(0, "4.2.3", "4.2.7", 2, ("4.1.4", "4.2.4"),
+                                                "the goal is excluded", 1.0)
+    r = p.step(WorldState(0.1, x, y, yaw, 0.0))
+    assert r.behavior == "unreachable" and r.done and r.command.accel_mps2 < 0
+    assert "4.1.4" in r.unreachable and "leg 0" in r.unreachable
