@@ -24,6 +24,7 @@ is the direction of travel; in a reverse run the vehicle heading is yaw + pi.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 
@@ -95,6 +96,9 @@ class DriveRun:
     marks: tuple[Mark, ...]
     nodes: tuple[tuple[WaypointId, float], ...] = ()
     lanes: tuple[tuple[float, float, LaneId | None], ...] = ()  # (s0, s1, lane or None)
+    #: road beyond the path's end [m]: the rest of the lane it ends on, unbounded where an
+    #: exit leaves from there; 0 at a dead end (the finish must not put the bumper past it)
+    room_after_m: float = math.inf
 
     def marks_of(self, kind: str) -> tuple[Mark, ...]:
         return tuple(m for m in self.marks if m.kind == kind)
@@ -322,7 +326,23 @@ class DrivePlanner:
         done = tuple(self._finish(r) for r in runs if len(r.pts) >= 2)
         if not done:
             raise PlanError("the route has no length to drive (its nodes all lie at one point)")
+        room = self._room_after(nodes[-1])
+        if math.isfinite(room):
+            done = done[:-1] + (dataclasses.replace(done[-1], room_after_m=room),)
         return DrivePlan(done, route)
+
+    def _room_after(self, w: WaypointId) -> float:
+        """Road beyond node ``w`` at the end of a route [m]: the rest of its lane, unbounded
+        where the lane goes on through an exit from its last waypoint or ``w`` is not a lane
+        waypoint (a zone's perimeter or a spot has its own margins)."""
+        if not self._is_lane_wp(w):
+            return math.inf
+        lane = self.net.lane(w.lane_id)
+        last = lane.waypoints[-1].id
+        if any(e.from_id == last for e in lane.exits):
+            return math.inf
+        path, s = self._wp_station(w)
+        return max(path.length_m - s, 0.0)
 
     def _initial_heading(self, a: WaypointId, b: WaypointId,
                          start: tuple[float, float, float] | None) -> float:

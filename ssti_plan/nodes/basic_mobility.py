@@ -30,7 +30,9 @@ class MobilityParams:
     sign [s]; shift_hold_s: wait at a cusp before shifting [s]; finish_past_m: front bumper
     past the final checkpoint [m]; spot_margin_m: front bumper to the end of a parking spot
     [m]; stopped_mps: standstill threshold [m/s]; stop_tolerance_m: a stop counts within this
-    of its target [m]."""
+    of its target [m]; end_margin_m: front bumper to the end of a dead-end lane, or to the
+    stop line of the final checkpoint, at the finish [m] (less than the half metre from
+    which a checkpoint counts)."""
 
     stop_margin_m: float = 0.5
     stop_hold_s: float = 1.0
@@ -39,6 +41,7 @@ class MobilityParams:
     spot_margin_m: float = 0.3
     stopped_mps: float = 0.05
     stop_tolerance_m: float = 1.0
+    end_margin_m: float = 0.3
 
 
 @dataclass(frozen=True)
@@ -103,6 +106,12 @@ class BasicMobility:
             cp = run.marks_of("checkpoint")
             line = cp[-1].s_m if cp else end
             target = min(line - self.front_offset_m + p.finish_past_m, end)
+            # the front bumper stays on the road: short of a dead end's end, and behind a stop
+            # line at the final checkpoint (a checkpoint counts from half a metre before it)
+            target = min(target, end + run.room_after_m - self.front_offset_m - p.end_margin_m)
+            for m in run.marks_of("stop_sign"):
+                if abs(m.s_m - line) < 1.0:
+                    target = min(target, m.s_m - self.front_offset_m - p.end_margin_m)
             return StopTarget(max(target, 0.0), "finish", cp[-1].label if cp else "end", line)
         nxt = self.plan.runs[self.run_index + 1]
         if run.gear is Gear.DRIVE and nxt.gear is Gear.REVERSE and not run.marks_of("turnaround"):
