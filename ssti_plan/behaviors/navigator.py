@@ -122,6 +122,11 @@ class Unreachable:
                 f"{self.reason}")
 
 
+#: standing this long at the end of a non-final plan with nothing to do ends in a new plan of
+#: the rest of the mission from the car's pose [s]
+RESUME_AFTER_S = 3.0
+
+
 @dataclass
 class _Active:
     """The behaviour whose runs are being driven: kind, the CIM mode and target lane that
@@ -165,6 +170,7 @@ class Navigator:
         self.exclusion: Exclusion = NO_EXCLUSION
         self.group = 0
         self.active = _Active()
+        self._held_since: float | None = None  # standing at the end of a non-final plan
         self.last: Decision | None = None
         self.turnaround_times_s: list[float] = []
         self.max_reroute_failures = max_reroute_failures
@@ -189,7 +195,8 @@ class Navigator:
 
     # ------------------------------------------------------------------------------------
     def tick(self, ego: EgoState, tracks: Sequence[Any], run_index: int, at_run_end: bool,
-             checkpoints_done: int, lead: tuple[Any, str | None] | None = None) -> NavOutput:
+             checkpoints_done: int, lead: tuple[Any, str | None] | None = None,
+             held: bool = False) -> NavOutput:
         """One deliberative tick. ``run_index``: Basic Mobility's current run; ``at_run_end``:
         the car stands at the end of the plan's last run; ``checkpoints_done``: mission
         checkpoints reached so far (the next route starts at the next one); ``lead``: the
@@ -200,7 +207,12 @@ class Navigator:
             return NavOutput(stop_ahead_m=0.0, behavior="stop", unreachable=self.unreachable)
         stalled = self._stalled(ego, lead, tracks)
         loc = self._locate(ego)
-        if loc is None:
+        if loc is None:  # in no lane of the route near the car (an intersection, a plan's end)
+            where = f"({ego.x_m:.1f}, {ego.y_m:.1f})"
+            events: list[Event] = []
+            resumed = self._resume(ego, held, checkpoints_done, events, where)
+            if resumed is not None:
+                return replace(resumed, events=tuple(events))
             return NavOutput(behavior="drive")
         cim_ego = loc
         ml = self.mlr[cim_ego.lane]
@@ -222,13 +234,17 @@ class Navigator:
         key = (d.kind, None if d.target_lane is None else self.mlr[d.target_lane].lane,
                d.state.mode)
         new = key != self.active.key
-        events: list[Event] = []
+        events = []
         where = str(ml.lane) if ml.lane is not None else f"({ego.x_m:.1f}, {ego.y_m:.1f})"
         if new and (prev is None or prev.kind is not d.kind) and d.kind in EVENT_OF:
             events.append(Event(ego.t_s, EVENT_OF[d.kind], where, d.reason))
         if new and d.kind is BehaviorKind.STOP and "blocked" in d.reason:
             events.append(Event(ego.t_s, "blocked", where, d.reason))
         out = self._act(d, ego, cim_ego, tracks, new, checkpoints_done, events, where)
+        if out.plan is None and d.kind in (BehaviorKind.DRIVE_LANE, BehaviorKind.FOLLOW):
+            out = self._resume(ego, held, checkpoints_done, events, where) or out
+        else:
+            self._held_since = None
         dt = time.perf_counter() - t0
         own = 0 if out.plan is None or self.active.key == ("rerouted",) else self.active.runs
         return NavOutput(out.plan, out.final, out.stop_ahead_m, out.speed_cap_mps, out.signal,
@@ -515,6 +531,30 @@ class Navigator:
                d.state.mode)
         self.active = _Active(key=key, runs=len(res.runs), final=final)
         self.active.timings.append((res.detail, res.solve_time_s))
+
+    def _resume(self, ego: EgoState, held: bool, done_cps: int, events: list[Event],
+                where: str) -> NavOutput | None:
+        """A way out of standing at the end of a plan that was not final (a pass aborted
+        after its lane change, a manoeuvre whose follow-up never came) while the CIM sees
+        nothing to do: after ``RESUME_AFTER_S`` the rest of the mission is planned from the
+        car's pose (a reroute without new exclusions)."""
+        if not held:
+            self._held_since = None
+            return None
+        if self._held_since is None:
+            self._held_since = ego.t_s
+        if ego.t_s - self._held_since < RESUME_AFTER_S:
+            return None
+        self._held_since = None
+        fwd = self._route_from((ego.x_m, ego.y_m, ego.yaw_rad), done_cps)
+        if fwd is None:
+            return None
+        self.plan = fwd
+        self.active = _Active(key=("resumed",), runs=len(fwd.runs), final=True)
+        events.append(Event(ego.t_s, "resume", where,
+                            "standing at the end of a non-final plan: the mission goes on "
+                            "from here"))
+        return NavOutput(plan=fwd, final=True)
 
     def _route_from(self, pose: tuple[float, float, float], done_cps: int) -> DrivePlan | None:
         """The drive plan of the rest of the mission from a pose (None when nothing is left
