@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from maneuvers.road import Road
+from maneuvers.road import Box, Road
 from maneuvers.trajectory import FORWARD, REVERSE
 from maneuvers.vehicle import VehicleParams, footprint_corners
 
@@ -60,34 +60,56 @@ def arc_pose(start: tuple[float, float, float], kappa: float, ds: np.ndarray | f
 
 
 def _fits(road: Road, vehicle: VehicleParams, x, y, yaw, margin_m: float) -> np.ndarray:
+    """Per pose: the footprint grown by ``margin_m`` inside the rectangle and clear of every
+    obstacle box (exact: a separating-axis test of the oriented footprint and the box)."""
     c = footprint_corners(x, y, yaw, vehicle, margin_m)
     x_min, y_min, x_max, y_max = road.bounds
     ok = np.all((c[..., 0] >= x_min) & (c[..., 0] <= x_max)
                 & (c[..., 1] >= y_min) & (c[..., 1] <= y_max), axis=1)
     for b in road.obstacles:
-        # corners inside the box, or box corners inside the footprint: approximate by
-        # testing the footprint corners and edge midpoints against the box
-        mids = 0.5 * (c + np.roll(c, -1, axis=1))
-        pts = np.concatenate([c, mids], axis=1)
-        inside = ((pts[..., 0] > b.x_min_m - margin_m) & (pts[..., 0] < b.x_max_m + margin_m)
-                  & (pts[..., 1] > b.y_min_m - margin_m) & (pts[..., 1] < b.y_max_m + margin_m))
-        ok &= ~np.any(inside, axis=1)
+        ok &= ~boxes_overlap(c, b)
     return ok
+
+
+def boxes_overlap(corners: np.ndarray, box: Box) -> np.ndarray:
+    """Whether each oriented rectangle (corners, shape (n, 4, 2), in order around it) overlaps
+    the axis-aligned ``box`` (separating-axis test; touching counts as clear)."""
+    bx = np.array([[box.x_min_m, box.y_min_m], [box.x_max_m, box.y_min_m],
+                   [box.x_max_m, box.y_max_m], [box.x_min_m, box.y_max_m]])
+    sep = ((corners[..., 0].max(axis=1) <= box.x_min_m) | (corners[..., 0].min(axis=1) >= box.x_max_m)
+           | (corners[..., 1].max(axis=1) <= box.y_min_m) | (corners[..., 1].min(axis=1) >= box.y_max_m))
+    for k in (0, 1):  # the rectangle's own two edge directions
+        axis = corners[:, k + 1] - corners[:, k]                      # (n, 2)
+        own = np.einsum("nij,nj->ni", corners, axis)                  # (n, 4)
+        other = axis @ bx.T                                           # (n, 4)
+        sep |= (own.max(axis=1) <= other.min(axis=1)) | (other.max(axis=1) <= own.min(axis=1))
+    return ~sep
+
+
+def _arc_search(road: Road, vehicle: VehicleParams, start, kappa: float, direction: int,
+                max_dyaw: float, margin_m: float, step_rad: float) -> tuple[float, bool]:
+    """(longest fitting signed arc length in heading steps of ``step_rad`` up to
+    ``max_dyaw``, whether the start fits)."""
+    n = max(2, int(math.ceil(max_dyaw / step_rad)) + 1)
+    ds = direction * np.linspace(0.0, max_dyaw / abs(kappa), n)
+    x, y, yaw = arc_pose(start, kappa, ds)
+    ok = _fits(road, vehicle, x, y, yaw, margin_m)
+    if not ok[0]:
+        return 0.0, False
+    bad = np.flatnonzero(~ok)
+    return float(ds[n - 1 if bad.size == 0 else int(bad[0]) - 1]), True
 
 
 def _longest_arc(road: Road, vehicle: VehicleParams, start, kappa: float, direction: int,
                  max_dyaw: float, margin_m: float, step_rad: float = math.radians(0.5)) -> float:
-    """Longest signed arc length from ``start`` keeping the footprint inside (<= max_dyaw)."""
-    max_len = max_dyaw / abs(kappa)
-    n = max(2, int(math.ceil(max_dyaw / step_rad)) + 1)
-    ds = direction * np.linspace(0.0, max_len, n)
-    x, y, yaw = arc_pose(start, kappa, ds)
-    ok = _fits(road, vehicle, x, y, yaw, margin_m)
-    if not ok[0]:
-        return 0.0
-    bad = np.flatnonzero(~ok)
-    last = n - 1 if bad.size == 0 else int(bad[0]) - 1
-    return float(ds[last])
+    """Longest signed arc length from ``start`` keeping the footprint inside (<= max_dyaw).
+    When not even one heading step fits, that step is searched again at 1/20 of it: a car
+    wedged across a narrow road gains little heading per move, and the moves must go on."""
+    ds, fits = _arc_search(road, vehicle, start, kappa, direction, max_dyaw, margin_m, step_rad)
+    if ds == 0.0 and fits:
+        ds, _ = _arc_search(road, vehicle, start, kappa, direction,
+                            min(max_dyaw, step_rad), margin_m, step_rad / 20.0)
+    return ds
 
 
 def construct(road: Road, vehicle: VehicleParams, *, margin_m: float = 0.05,
@@ -142,3 +164,22 @@ def seed_moves(road: Road, vehicle: VehicleParams, n_phases: int,
     remaining = max(math.pi - pose[2], 0.05)
     moves.append(ArcMove(pose, remaining / kappa, kappa))
     return tuple(moves)
+
+
+def turn_room_shortfall(road: Road, vehicle: VehicleParams, margin_m: float = 0.05) -> str:
+    """Why the car can never turn around in the rectangle ("" when it may).
+
+    Turning from heading 0 to pi, the heading passes atan(L / w) (L, w: length and width
+    grown by ``margin_m`` on every side), where the footprint spans its diagonal
+    sqrt(L^2 + w^2) across the road, and atan(w / L), where it spans the diagonal along it:
+    the road's width and its free length (behind plus ahead) must both hold the diagonal.
+    A necessary condition (obstacles aside), exact for the rectangle.
+    """
+    diag = math.hypot(vehicle.length_m + 2.0 * margin_m, vehicle.width_m + 2.0 * margin_m)
+    room = {"width": road.width_m, "free length": road.space_ahead_m + road.space_behind_m}
+    for what, metres in room.items():
+        if diag > metres:
+            return (f"the car cannot stand across the road at every heading a turn passes: "
+                    f"its diagonal with {margin_m:.2f} m margins ({diag:.2f} m) exceeds the "
+                    f"road's {what} ({metres:.2f} m)")
+    return ""

@@ -27,7 +27,14 @@ import casadi as ca
 import numpy as np
 
 from maneuvers.dynamics import N_CONTROLS, N_STATES, cartesian_ode, rk4
-from maneuvers.geometric import ArcMove, arc_pose, construct, seed_moves
+from maneuvers.geometric import (
+    ArcMove,
+    arc_pose,
+    boxes_overlap,
+    construct,
+    seed_moves,
+    turn_room_shortfall,
+)
 from maneuvers.result import ManeuverResult, ManeuverStatus, status_from_ipopt
 from maneuvers.road import Road
 from maneuvers.trajectory import FORWARD, REVERSE, Trajectory
@@ -51,7 +58,10 @@ class TurnaroundConfig:
 
     intervals_per_phase: K, RK4 intervals per phase of a K-turn.
     u_turn_intervals: intervals of the one-phase U-turn.
-    max_phases: the largest phase count tried (odd).
+    max_phases: the largest phase count of the regular sequence 3, 5, ..., max_phases (odd).
+    phase_limit: the largest phase count ever tried (odd, >= max_phases): when the geometric
+        construction needs more moves than max_phases (a narrow road, a large R_min), its
+        move count and the next odd count are tried as well, up to this limit.
     edge_margin_m: kept between the footprint and the road edges/boxes at the nodes [m]
         (covers the footprint's motion between nodes).
     max_speed_mps: forward speed limit during a turnaround (min with the vehicle's) [m/s].
@@ -73,6 +83,7 @@ class TurnaroundConfig:
     intervals_per_phase: int = 14
     u_turn_intervals: int = 30
     max_phases: int = 9
+    phase_limit: int = 25
     edge_margin_m: float = 0.05
     max_speed_mps: float = 3.0
     min_phase_s: float = 0.5
@@ -93,6 +104,9 @@ class TurnaroundConfig:
             raise ValueError("TurnaroundConfig: intervals_per_phase and u_turn_intervals must be >= 2")
         if self.max_phases < 1 or self.max_phases % 2 == 0:
             raise ValueError(f"TurnaroundConfig.max_phases must be odd and >= 1, got {self.max_phases}")
+        if self.phase_limit < self.max_phases or self.phase_limit % 2 == 0:
+            raise ValueError("TurnaroundConfig.phase_limit must be odd and >= max_phases, got "
+                             f"{self.phase_limit} (max_phases {self.max_phases})")
         if not (0 < self.min_phase_s and 0 < self.max_interval_s):
             raise ValueError("TurnaroundConfig: min_phase_s > 0 and max_interval_s > 0 required")
         if self.edge_margin_m < 0 or self.max_speed_mps <= 0:
@@ -435,12 +449,30 @@ def u_turn_seed(road: Road, vehicle: VehicleParams, tight: bool = False,
     return (tuple(chain),)
 
 
-def _start_fits(road: Road, vehicle: VehicleParams, margin_m: float) -> bool:
+def _start_problem(road: Road, vehicle: VehicleParams, margin_m: float) -> str:
+    """Why the start pose cannot be planned from ("" when it can)."""
     c = footprint_corners(np.array([0.0]), np.array([road.start_y_m]), np.array([0.0]),
-                          vehicle, margin_m)[0]
+                          vehicle, margin_m)
     x_min, y_min, x_max, y_max = road.bounds
-    return bool(np.all((c[:, 0] >= x_min) & (c[:, 0] <= x_max)
-                       & (c[:, 1] >= y_min) & (c[:, 1] <= y_max)))
+    if not np.all((c[..., 0] >= x_min) & (c[..., 0] <= x_max)
+                  & (c[..., 1] >= y_min) & (c[..., 1] <= y_max)):
+        return "the vehicle's footprint at the start does not fit the road"
+    for j, b in enumerate(road.obstacles):
+        if boxes_overlap(footprint_corners(np.array([0.0]), np.array([road.start_y_m]),
+                                           np.array([0.0]), vehicle), b)[0]:
+            return f"the vehicle's footprint at the start overlaps obstacle box {j}"
+    return turn_room_shortfall(road, vehicle, margin_m)
+
+
+def phase_sequence(config: TurnaroundConfig, geometric_moves: int | None) -> tuple[int, ...]:
+    """The K-turn phase counts tried in order: 3, 5, ..., max_phases, then, when the
+    geometric construction needs more moves than max_phases, its count and the next odd one
+    (capped at ``phase_limit``; a construction beyond the limit gives the limit alone)."""
+    regular = tuple(range(3, config.max_phases + 1, 2))
+    if geometric_moves is None or geometric_moves <= config.max_phases:
+        return regular
+    n = min(geometric_moves, config.phase_limit)
+    return regular + tuple(k for k in (n, n + 2) if k <= config.phase_limit)
 
 
 def plan_turnaround(road: Road, vehicle: VehicleParams | None = None,
@@ -448,15 +480,19 @@ def plan_turnaround(road: Road, vehicle: VehicleParams | None = None,
                     phase_counts: tuple[int, ...] | None = None) -> TurnaroundResult:
     """Decide and solve the turnaround on ``road`` (never raises for an infeasible road).
 
-    phase_counts: override the K-turn sequence (default 3, 5, ..., config.max_phases);
-        the U-turn attempt still follows the paper's rule.
+    phase_counts: override the K-turn sequence (default ``phase_sequence``); the U-turn
+        attempt still follows the paper's rule.
+    The work is bounded: at most one U-turn and len(phase_counts) K-turn solves, each with
+    an iteration cap; a road the car cannot turn in at all (``turn_room_shortfall``) fails
+    before any solve.
     """
     vehicle = vehicle or VehicleParams()
     config = config or TurnaroundConfig()
     dist = road.opposing_distance_m
     bound = moves_lower_bound(road, vehicle)
     u_tried = dist >= 2.0 * vehicle.min_turn_radius_m
-    geo = construct(road, vehicle, margin_m=config.edge_margin_m)
+    geo = construct(road, vehicle, margin_m=config.edge_margin_m,
+                    max_moves=2 * config.phase_limit)
     geo_moves = geo.n_moves if geo.reached_heading else None
     attempts: list[PhaseAttempt] = []
     slots = config.max_obstacles if road.obstacles else 0
@@ -465,8 +501,8 @@ def plan_turnaround(road: Road, vehicle: VehicleParams | None = None,
                               f"{len(road.obstacles)} obstacles, {config.max_obstacles} slots")
         return TurnaroundResult(TurnaroundKind.NONE, fail, 0, bound, u_tried, dist, geo_moves,
                                 (), fail.message)
-    if not _start_fits(road, vehicle, config.edge_margin_m):
-        reason = "the vehicle's footprint at the start does not fit the road"
+    reason = _start_problem(road, vehicle, config.edge_margin_m)
+    if reason:
         fail = ManeuverResult(ManeuverStatus.INFEASIBLE, False, float("nan"), 0, 0.0, None, reason)
         return TurnaroundResult(TurnaroundKind.NONE, fail, 0, bound, u_tried, dist, geo_moves,
                                 (), reason)
@@ -484,10 +520,11 @@ def plan_turnaround(road: Road, vehicle: VehicleParams | None = None,
         if res.success:
             return TurnaroundResult(TurnaroundKind.U_TURN, res, 1, bound, True, dist, geo_moves,
                                     tuple(attempts))
-    counts = phase_counts or tuple(range(3, config.max_phases + 1, 2))
+    counts = phase_counts or phase_sequence(config, geo_moves)
+    supported_from = None if geo_moves is None else min(geo_moves, config.phase_limit)
     last = None
     for n in counts:
-        supported = geo_moves is not None and n >= geo_moves
+        supported = supported_from is not None and n >= supported_from
         res = attempt(n, seed_moves(road, vehicle, n, config.edge_margin_m), supported)
         last = res
         if res.success:
@@ -495,6 +532,12 @@ def plan_turnaround(road: Road, vehicle: VehicleParams | None = None,
                                     geo_moves, tuple(attempts))
     reason = (f"no feasible turnaround with up to {max(counts)} phases"
               f"{' (U-turn infeasible too)' if u_tried else ''}")
+    if geo_moves is None:
+        reason += (f"; the geometric construction stalls at heading "
+                   f"{math.degrees(geo.final_yaw_rad):.0f} deg after {geo.n_moves} moves")
+    elif geo_moves > config.phase_limit:
+        reason += (f"; the geometric construction needs {geo_moves} moves, more than "
+                   f"phase_limit {config.phase_limit}")
     total_iters = sum(a.iterations for a in attempts)
     total_t = sum(a.solve_time_s for a in attempts)
     status = ManeuverStatus.INFEASIBLE
