@@ -1,7 +1,13 @@
 """``python -m benchmarks [NAME ...] [--quick] [--json]``; ``python -m benchmarks fuzz ...``
-runs the fuzz campaign (benchmarks/fuzz.py)."""
+runs the fuzz campaign (benchmarks/fuzz.py), ``python -m benchmarks blockages ...`` the
+road-block campaign (benchmarks/blockages.py)."""
 
 import sys
+
+if sys.argv[1:2] == ["blockages"]:
+    from benchmarks.blockages import main as blockages_main
+
+    sys.exit(blockages_main(sys.argv[2:]))
 
 if sys.argv[1:2] == ["fuzz"]:
     from benchmarks.fuzz import main as fuzz_main

@@ -7,6 +7,7 @@ import argparse
 import json
 import os
 import sys
+from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 
@@ -83,6 +84,66 @@ def _check_scenario(scenario, base: Path | None, source: str) -> None:
                            field=key)
 
 
+@dataclass(frozen=True)
+class _Ev:
+    t_s: float
+    kind: str
+    where: str
+    detail: str = ""
+
+
+@dataclass
+class _StartResult:
+    """What check_expectations reads of a run that ended before the car moved."""
+
+    events: list[_Ev] = field(default_factory=list)
+    completed: bool = False
+    outcome: str = "unreachable"
+    checkpoints_reached: list[str] = field(default_factory=list)
+    collisions: int = 0
+    road_violations: int = 0
+
+
+def _unreachable_at_start(scenario, base: Path | None, exc, out: Path, as_json: bool) -> int:
+    """No route exists before the car moves: the run ends at t = 0 with outcome
+    ``unreachable`` (exit 3). run.json is written as for any run (nothing was driven, so there
+    are no traces or figures), the leg and its checkpoint named in it and on stderr."""
+    from ssti_plan.sim.expect import check_expectations
+    from ssti_plan.sim.simulator import load_mission
+
+    mission = load_mission(scenario.mission, base)
+    cps = list(getattr(mission, "checkpoints", mission))
+    idx = exc.leg if scenario.start is not None else exc.leg + 1
+    cp = cps[idx] if 0 <= idx < len(cps) else None
+    u = {"leg": exc.leg, "from": "the start" if exc.from_id is None else str(exc.from_id),
+         "to": None if exc.to_id is None else str(exc.to_id), "checkpoint": cp,
+         "excluded": [], "reason": exc.reason, "t": 0.0}
+
+    start = u["from"]
+    res = _StartResult([_Ev(0.0, "start", start), _Ev(0.0, "unreachable", start, str(exc)),
+                   _Ev(0.0, "end", start, "unreachable")])
+    fails = check_expectations(scenario.expect, res) if scenario.expect is not None else None
+    what = (f"unreachable: no route for leg {u['leg']} ({u['from']} -> checkpoint {cp} "
+            f"{u['to']}) before the car moved: {u['reason']}")
+    doc = {"outcome": "unreachable", "completed": False, "checkpoints_reached": [],
+           "events": [{"t": e.t_s, "kind": e.kind, "where": e.where, "detail": e.detail}
+                      for e in res.events],
+           "collisions": 0, "road_violations": 0, "sim_time_s": 0.0, "unreachable": u,
+           "expectations_met": None if fails is None else not fails,
+           "expectation_failures": fails or [],
+           "note": "no route at the start: nothing was driven (no traces or figures)"}
+    with writing(out, "--out", folder=True):
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "run.json").write_text(json.dumps(doc, indent=2) + "\n", "utf-8")
+    print(f"ssti-plan run: {scenario.name}: {what}", file=sys.stderr)
+    doc["error"] = CliError(what, code=EXIT_NO_ROUTE, type="no_route", details=dict(u)).to_json()
+    if as_json:
+        print(json.dumps(doc, indent=2))
+    else:
+        print(f"outputs in {out}/: run.json")
+    return EXIT_NO_ROUTE
+
+
 def _run(args: argparse.Namespace) -> int:
     from ssti_plan.config import load_config
     from ssti_plan.sim.record import timeline, write_outputs
@@ -107,11 +168,15 @@ def _run(args: argparse.Namespace) -> int:
     if args.set:
         loaded = load_config(args.config, [f"{k}={json.dumps(v)}" for k, v in
                                            overrides.items()] + list(args.set))
+    from ssti_plan.routing.types import NoRoute
+
     try:
         sim = Simulation(scenario, loaded.config, base)
     except KeyError as exc:  # an unknown waypoint or lane id in the scenario
         raise CliError(f"{scenario.name}: {exc.args[0] if exc.args else exc}",
                        type="config_error") from None
+    except NoRoute as exc:  # the goal is cut off before the car moves
+        return _unreachable_at_start(scenario, base, exc, out, args.json)
     print(f"ssti-plan run: {scenario.name}: {len(sim.plan.runs)} runs, "
           f"{sim.plan.length_m:.0f} m planned; simulating ...", file=sys.stderr)
     result = sim.run()

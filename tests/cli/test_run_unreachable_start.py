@@ -1,0 +1,50 @@
+"""A goal cut off before the car moves (issue 15.3): ``ssti-plan run`` ends at t = 0 with
+outcome ``unreachable``, exit 3, and still writes run.json naming the leg and checkpoint."""
+
+from __future__ import annotations
+
+import json
+
+from ssti_plan.cli import EXIT_NO_ROUTE, main
+
+# 4.1 (Pit Ln on the UC final-event map) is a one-way dead end without exits: from its last
+# waypoint nothing is reachable
+SCENARIO = """\
+name: start-unreachable
+map: ucfe
+mission: [23]
+start: {waypoint: 4.1.2}
+end: {time_limit_s: 100}
+"""
+
+
+def _run(tmp_path, text: str, capsys):
+    f = tmp_path / "s.yaml"
+    f.write_text(text)
+    code = main(["run", str(f), "--out", str(tmp_path / "out"), "--json"])
+    return code, capsys.readouterr()
+
+
+def test_unreachable_at_start_writes_run_json_and_exits_3(tmp_path, capsys):
+    code, cap = _run(tmp_path, SCENARIO, capsys)
+    assert code == EXIT_NO_ROUTE == 3
+    doc = json.loads(cap.out)  # exactly one JSON document on stdout
+    assert doc["outcome"] == "unreachable" and doc["completed"] is False
+    assert doc["unreachable"]["leg"] == 0 and doc["unreachable"]["checkpoint"] == 23
+    assert doc["unreachable"]["from"] == "4.1.2" and doc["unreachable"]["to"] == "15.2.4"
+    assert [e["kind"] for e in doc["events"]] == ["start", "unreachable", "end"]
+    assert doc["error"]["type"] == "no_route"
+    written = json.loads((tmp_path / "out" / "run.json").read_text())
+    assert written["outcome"] == "unreachable" and "error" not in written
+    assert "checkpoint 23" in cap.err and "before the car moved" in cap.err
+
+
+def test_expectations_are_checked_at_start(tmp_path, capsys):
+    met = SCENARIO + "expect: {outcome: unreachable, completed: false}\n"
+    code, cap = _run(tmp_path, met, capsys)
+    assert code == 3 and json.loads(cap.out)["expectations_met"] is True
+    unmet = SCENARIO + "expect: {outcome: completed}\n"
+    code, cap = _run(tmp_path, unmet, capsys)
+    doc = json.loads(cap.out)
+    assert code == 3 and doc["expectations_met"] is False
+    assert doc["expectation_failures"] == ["outcome is unreachable, expected completed"]
