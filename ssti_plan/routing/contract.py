@@ -247,11 +247,40 @@ class ContractedGraph:
         ch = self.node_chain[ex]
         return np.unique(ch[ch >= 0])
 
+    def cut_positions(self, cut: Collection[tuple[int, int]]) -> dict[int, list[int]]:
+        """Where the excluded steps ``(u, v)`` lie: chain -> positions of ``u`` along it (-1
+        for the chain's source, k for its k-th interior node). A pair that is not a step of
+        any chain is ignored (it cannot be driven anyway)."""
+        out: dict[int, list[int]] = {}
+        by_src = self._lazy.get("by_src")
+        if by_src is None:
+            by_src = {}
+            for c, u in enumerate(self.chain_src.tolist()):
+                by_src.setdefault(u, []).append(c)
+            self._lazy["by_src"] = by_src
+        for u, v in cut:
+            c = int(self.node_chain[u])
+            if c >= 0:
+                inner = self.chain_interior(c)
+                k = _pos(inner, u)
+                nxt = int(inner[k + 1]) if k + 1 < len(inner) else int(self.chain_dst[c])
+                if nxt == v:
+                    out.setdefault(c, []).append(k)
+                continue
+            for c in by_src.get(u, ()):
+                inner = self.chain_interior(c)
+                first = int(inner[0]) if len(inner) else int(self.chain_dst[c])
+                if first == v:
+                    out.setdefault(c, []).append(-1)
+        return out
+
     def shortest(
         self, s: int, t: int, excluded: Collection[int] = (), engine: Engine = "networkx",
-        two_sided: bool | None = None,
+        two_sided: bool | None = None, cut: Collection[tuple[int, int]] = (),
     ) -> NodePath:
-        """Shortest path from node ``s`` to node ``t`` avoiding ``excluded`` nodes.
+        """Shortest path from node ``s`` to node ``t`` avoiding ``excluded`` nodes and the
+        ``cut`` steps (node-index pairs ``(u, v)``: the chain holding the step is unusable
+        past it).
 
         two_sided: for the scipy engine, search from both ends (None: when the graph has at
         least :data:`BIDIRECTIONAL_MIN_NODES` decision nodes).
@@ -270,8 +299,14 @@ class ContractedGraph:
         if s == t:
             return NodePath((s,), 0.0)
         bad_chains = set(self.excluded_chains(excl).tolist())
+        cuts = self.cut_positions(cut) if cut else {}
+        bad_chains.update(cuts)
         cs = int(self.node_chain[s])
         ct = int(self.node_chain[t])
+
+        def cut_between(c: int, lo: int, hi: int) -> bool:  # a cut step from position lo..hi
+            return any(lo <= k <= hi for k in cuts.get(c, ()))
+
         # s before t on the same chain: the direct stretch is optimal
         if cs >= 0 and cs == ct:
             inner = self.chain_interior(cs)
@@ -279,6 +314,9 @@ class ContractedGraph:
             if ps < pt:
                 between = inner[ps:pt + 1]
                 blocked = [int(x) for x in between if int(x) in excl]
+                if not blocked and cut_between(cs, ps, pt - 1):
+                    raise Unreachable(f"a cut step lies on the only way from {ids[s]} to "
+                                      f"{ids[t]}")
                 if not blocked:
                     return NodePath(tuple(int(x) for x in between),
                                     float(self.prefix_cost[t] - self.prefix_cost[s]))
@@ -296,6 +334,8 @@ class ContractedGraph:
             if blocked or end in excl:
                 where = ids[blocked[0]] if blocked else ids[end]
                 raise Unreachable(f"{where} is excluded on the only way on from {ids[s]}")
+            if cut_between(cs, _pos(inner, s), len(inner)):
+                raise Unreachable(f"a cut step lies on the only way on from {ids[s]}")
             head = [s, *rest.tolist(), end]
             head_cost = float(self.suffix_cost[s])
             a = end
@@ -310,6 +350,8 @@ class ContractedGraph:
             if blocked or begin in excl:
                 where = ids[blocked[0]] if blocked else ids[begin]
                 raise Unreachable(f"{where} is excluded on the only way into {ids[t]}")
+            if cut_between(ct, -1, _pos(inner, t) - 1):
+                raise Unreachable(f"a cut step lies on the only way into {ids[t]}")
             tail = [begin, *before.tolist(), t]
             tail_cost = float(self.prefix_cost[t])
             b = begin

@@ -103,7 +103,7 @@ class RoutePlanner:
         """
         t0 = time.perf_counter()
         excl = self._excluded(exclude)
-        leg = self._leg(0, start, self._id(goal), excl, None)
+        leg = self._leg(0, start, self._id(goal), excl, None, cut=self._cut(exclude))
         return Route((leg,), exclude, time.perf_counter() - t0)
 
     reroute = route
@@ -128,6 +128,7 @@ class RoutePlanner:
             raise ValueError(f"first_checkpoint {first_checkpoint} outside 0..{len(cps) - 1}")
         targets = [(cp, self._checkpoint_node(cp)) for cp in cps[first_checkpoint:]]
         excl = self._excluded(exclude)
+        cut = self._cut(exclude)
         legs: list[Leg] = []
         cur: Start
         if start is None:
@@ -138,7 +139,8 @@ class RoutePlanner:
         for cp, node in targets:
             # the same checkpoint twice in a row is a loop; a start already at the first
             # target is a leg of length 0
-            leg = self._leg(len(legs), cur, node, excl, cp, loop=bool(legs) or start is None)
+            leg = self._leg(len(legs), cur, node, excl, cp, loop=bool(legs) or start is None,
+                            cut=cut)
             legs.append(leg)
             cur = node
         if not legs:  # a one-checkpoint mission without a start: nothing to drive
@@ -177,6 +179,18 @@ class RoutePlanner:
             out.add(i)
         return frozenset(out)
 
+    def _cut(self, exclude: Exclusion) -> frozenset[tuple[int, int]]:
+        """The excluded steps as node-index pairs (KeyError naming an unknown waypoint, or a
+        pair that is not a step of the graph)."""
+        out = set()
+        g = self.graph
+        for a, b in exclude.edges:
+            ia, ib = g.index.get(a), g.index.get(b)
+            if ia is None or ib is None:
+                raise KeyError(f"excluded step {a}>{b} is not in RNDF {self.network.name!r}")
+            out.add((ia, ib))
+        return frozenset(out)
+
     def _stretch_nodes(self, st: LaneStretch) -> tuple[WaypointId, ...]:
         """The waypoints of a stretch by their positions in the lane's list (file order),
         so lanes numbered 1, 5, 9 or out of order exclude exactly what lies between."""
@@ -189,7 +203,8 @@ class RoutePlanner:
         return poly.ids[i:j + 1]
 
     def _leg(self, index: int, start: Start, goal: WaypointId, excl: frozenset[int],
-             checkpoint: int | None, loop: bool = False) -> Leg:
+             checkpoint: int | None, loop: bool = False,
+             cut: frozenset[tuple[int, int]] = frozenset()) -> Leg:
         g = self.graph
         t = g.index[goal]
         offset: StartOffset | None = None
@@ -205,23 +220,24 @@ class RoutePlanner:
         s = g.index[s_id]
         try:
             if s == t and loop and offset is None:
-                path = self._loop(s, excl)
+                path = self._loop(s, excl, cut)
             else:
-                path = g.contracted.shortest(s, t, excl, self.engine)
+                path = g.contracted.shortest(s, t, excl, self.engine, cut=cut)
         except Unreachable as exc:
             raise NoRoute(index, s_id if offset is None else None, goal, exc.reason) from None
         return self._make_leg(index, path, checkpoint, offset)
 
-    def _loop(self, s: int, excl: frozenset[int]) -> NodePath:
+    def _loop(self, s: int, excl: frozenset[int],
+              cut: frozenset[tuple[int, int]] = frozenset()) -> NodePath:
         """Leave ``s`` and come back: the cheapest cycle through ``s``."""
         g = self.graph
         best: NodePath | None = None
         reasons = []
         for (a, b), e in _out_edges(g, s):
-            if b in excl:
+            if b in excl or (a, b) in cut:
                 continue
             try:
-                p = g.contracted.shortest(b, s, excl, self.engine)
+                p = g.contracted.shortest(b, s, excl, self.engine, cut=cut)
             except Unreachable as exc:
                 reasons.append(exc.reason)
                 continue

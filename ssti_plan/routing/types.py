@@ -83,11 +83,15 @@ class LaneStretch:
 class Exclusion:
     """Points a route must never pass through (the reroute request of the CIM).
 
-    waypoints: excluded nodes (any node kind); stretches: excluded lane stretches.
+    waypoints: excluded nodes (any node kind); stretches: excluded lane stretches; edges:
+    excluded steps ``(from, to)`` between two consecutive waypoints of a lane, the nodes
+    themselves staying usable (a closure just past an intersection cuts the lane there while
+    the intersection's exits before it and entries after it remain).
     """
 
     waypoints: frozenset[WaypointId] = frozenset()
     stretches: tuple[LaneStretch, ...] = ()
+    edges: frozenset[tuple[WaypointId, WaypointId]] = frozenset()
 
     @classmethod
     def of(cls, *items: WaypointId | LaneStretch | str) -> Exclusion:
@@ -115,10 +119,16 @@ class Exclusion:
         return frozenset(out)
 
     def __bool__(self) -> bool:
-        return bool(self.waypoints or self.stretches)
+        return bool(self.waypoints or self.stretches or self.edges)
 
     def __or__(self, other: Exclusion) -> Exclusion:
-        return Exclusion(self.waypoints | other.waypoints, self.stretches + other.stretches)
+        return Exclusion(self.waypoints | other.waypoints, self.stretches + other.stretches,
+                         self.edges | other.edges)
+
+    def names(self) -> tuple[str, ...]:
+        """Everything excluded, for people: waypoints ``1.2.3`` and steps ``1.2.3>1.2.4``."""
+        return tuple(sorted(str(w) for w in self.node_ids())) + tuple(
+            sorted(f"{a}>{b}" for a, b in self.edges))
 
 
 NO_EXCLUSION = Exclusion()

@@ -117,3 +117,60 @@ def test_time_objective_matches_scipy_and_prefers_fast_roads() -> None:
         assert leg.cost == pytest.approx(expect, rel=1e-9, abs=1e-9)
         # the cost is the travel time plus the penalties (converted to seconds)
         assert leg.cost >= leg.travel_time_s - 1e-9
+
+
+@pytest.mark.parametrize("load", _maps())
+def test_cut_steps_match_scipy_without_those_edges(load) -> None:
+    """Excluded steps (``Exclusion.edges``: a closure cutting a lane between two waypoints,
+    both staying usable) give the shortest path of the edge list without those edges, for
+    every engine; the route never takes a cut step, and it still passes through their ends
+    where that is shorter."""
+    from ssti_plan.routing import Exclusion
+
+    net = load()
+    planners = {e: RoutePlanner(net, engine=e) for e in ENGINES}
+    g = planners["scipy"].graph
+    rng = random.Random(15)
+    edges = list(zip(g.src.tolist(), g.dst.tolist(), strict=True))
+    through_ends = 0
+    for k in range(150):
+        cut = {edges[rng.randrange(len(edges))] for _ in range(1 + k % 3)}
+        keep = np.array([(a, b) not in cut for a, b in edges])
+        m = sp.csr_matrix((g.cost[keep], (g.src[keep], g.dst[keep])),
+                          shape=(g.n_nodes, g.n_nodes))
+        # start just before a cut step half of the time: the case the reroute meets
+        s = next(iter(cut))[0] if k % 2 else rng.randrange(g.n_nodes)
+        t = rng.randrange(g.n_nodes)
+        expect = float(dijkstra(m, indices=s)[t])
+        engine = ENGINES[k % len(ENGINES)]
+        excl = Exclusion(edges=frozenset((g.ids[a], g.ids[b]) for a, b in cut))
+        try:
+            leg = planners[engine].route(g.ids[s], g.ids[t], exclude=excl).legs[0]
+        except NoRoute:
+            assert not np.isfinite(expect), (engine, g.ids[s], g.ids[t], excl.names())
+            continue
+        assert leg.cost == pytest.approx(expect, rel=1e-9, abs=1e-6), (engine, excl.names())
+        idx = [g.index[n] for n in leg.nodes]
+        steps = set(zip(idx, idx[1:], strict=False))
+        assert not steps & cut
+        through_ends += bool({u for u, _ in cut} & set(idx[1:-1]) or
+                             {v for _, v in cut} & set(idx[1:-1]))
+    assert through_ends > 0  # the ends of cut steps stay usable
+
+
+def test_cut_step_keeps_the_intersection_past_a_closure() -> None:
+    """NQE, Washington St: a closure between 10.1.4 and 10.1.5, where 10.1.5 is entered from
+    12.1.11 / 12.2.11. Excluding the waypoint 10.1.5 leaves checkpoint 7 (10.1.7) unreachable;
+    cutting the step 10.1.4 -> 10.1.5 finds the way round through that intersection."""
+    from rndf import WaypointId as W
+    from ssti_plan.routing import Exclusion
+
+    p = RoutePlanner(shared_map("darpa_nqe_rndf.rndf"))
+    with pytest.raises(NoRoute, match="10.1.5 is excluded"):
+        p.mission([7], start="10.1.2", exclude=Exclusion.of("10.1.5"))
+    leg = p.mission([7], start="10.1.2",
+                    exclude=Exclusion(edges=frozenset({(W(10, 1, 4), W(10, 1, 5))}))).legs[0]
+    names = [str(n) for n in leg.nodes]
+    assert names[:3] == ["10.1.2", "10.1.3", "10.1.4"] and "12.2.12" in names
+    assert names[-3:] == ["10.1.5", "10.1.6", "10.1.7"]
+    assert ("10.1.4", "10.1.5") not in set(zip(names, names[1:], strict=False))
