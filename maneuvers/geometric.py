@@ -47,6 +47,18 @@ class GeometricTurnaround:
     def n_moves(self) -> int:
         return len(self.moves)
 
+    def x_range_m(self, vehicle: VehicleParams, margin_m: float = 0.0,
+                  samples_per_move: int = 24) -> tuple[float, float]:
+        """The least and greatest x [m] the footprint (grown by ``margin_m``) reaches over
+        the moves: the length of road the construction turns in."""
+        corners = [footprint_corners(np.array([0.0]), np.array([0.0]), np.array([0.0]),
+                                     vehicle, margin_m)]
+        for m in self.moves:
+            x, y, yaw = arc_pose(m.start, m.kappa_1pm, np.linspace(0.0, m.ds_m, samples_per_move))
+            corners.append(footprint_corners(x, y, yaw, vehicle, margin_m))
+        xs = np.concatenate([c[..., 0].ravel() for c in corners])
+        return float(xs.min()), float(xs.max())
+
 
 def arc_pose(start: tuple[float, float, float], kappa: float, ds: np.ndarray | float):
     """Pose(s) after driving a signed distance ``ds`` at curvature ``kappa`` from ``start``."""

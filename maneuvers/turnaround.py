@@ -477,11 +477,15 @@ def phase_sequence(config: TurnaroundConfig, geometric_moves: int | None) -> tup
 
 def plan_turnaround(road: Road, vehicle: VehicleParams | None = None,
                     config: TurnaroundConfig | None = None, *,
-                    phase_counts: tuple[int, ...] | None = None) -> TurnaroundResult:
+                    phase_counts: tuple[int, ...] | None = None,
+                    iterations: int | None = None) -> TurnaroundResult:
     """Decide and solve the turnaround on ``road`` (never raises for an infeasible road).
 
     phase_counts: override the K-turn sequence (default ``phase_sequence``); the U-turn
         attempt still follows the paper's rule.
+    iterations: the IPOPT iteration cap of every attempt (default: ``max_iterations`` for
+        the attempts the construction supports or ``exhaustive``, else ``probe_iterations``);
+        a per-call budget that needs no other cached problem (the config is the cache key).
     The work is bounded: at most one U-turn and len(phase_counts) K-turn solves, each with
     an iteration cap; a road the car cannot turn in at all (``turn_room_shortfall``) fails
     before any solve.
@@ -509,7 +513,8 @@ def plan_turnaround(road: Road, vehicle: VehicleParams | None = None,
 
     def attempt(n: int, moves: tuple, supported: bool) -> ManeuverResult:
         prob = phase_problem(n, vehicle, config, slots)
-        cap = config.max_iterations if supported or config.exhaustive else config.probe_iterations
+        full = supported or config.exhaustive
+        cap = iterations or (config.max_iterations if full else config.probe_iterations)
         res, _ = prob.solve(road, prob.seed(moves), cap)
         attempts.append(PhaseAttempt(n, res.status, res.iterations, res.solve_time_s, res.message))
         return res
