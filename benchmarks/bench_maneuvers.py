@@ -9,7 +9,9 @@ virtual machine (baseline: the compiled ticks). FATROP (compiled) side by side (
 ``lane_change_nmpc_mover``: the warm IPOPT ticks with a slower car ahead (the formulation
 with obstacle slots; without obstacles the planner uses its obstacle-free formulation).
 ``turnaround_grid``: one sample per road of the test grid (parameter-only solves of the
-cached phase problems); ``turnaround_hard_7m``: the 7 m road, R_min 6 m, 4.5 x 1.8 m car.
+cached phase problems); ``turnaround_hard_7m``: the 7 m road, R_min 6 m, 4.5 x 1.8 m car;
+``turnaround_narrow_6m``: the 6 m road, R_min 7 m, 4.9 x 1.9 m car (more moves than the
+regular 9: the probes 3-9, then the geometric construction's count).
 """
 
 from __future__ import annotations
@@ -165,6 +167,15 @@ def _hard() -> None:
     assert res.feasible and res.cusps == 4
 
 
+NARROW = (Road(6.0, 1), VehicleParams(length_m=4.9, width_m=1.9, wheelbase_m=2.85,
+                                      rear_overhang_m=1.0, min_turn_radius_m=7.0))
+
+
+def _narrow() -> None:
+    res = plan_turnaround(*NARROW)
+    assert res.feasible and res.n_phases > 9
+
+
 def cases(quick: bool) -> list[Case]:
     return [
         Case("lane_change_nmpc_cold", measure=_measure("ipopt", False, "lane_change_nmpc_cold"),
@@ -199,4 +210,6 @@ def cases(quick: bool) -> list[Case]:
              goal_s=0.3, description="plan_turnaround over the test grid (cached problems)"),
         Case("turnaround_hard_7m", fn=_hard, repeats=10, quick_repeats=2, warmup=1, goal_s=0.3,
              description="7 m road, R_min 6 m, 4.5 x 1.8 m car: 5 moves, 4 cusps"),
+        Case("turnaround_narrow_6m", fn=_narrow, repeats=5, quick_repeats=1, warmup=1,
+             description="6 m road, R_min 7 m, 4.9 x 1.9 m car: 17 moves after the 3-9 probes"),
     ]
