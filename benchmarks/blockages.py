@@ -33,6 +33,7 @@ stderr.
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import math
 import platform
@@ -367,22 +368,32 @@ def judge(case: Case, res: Any) -> tuple[bool, str]:
     return True, ""
 
 
-def prepare(case: Case, seed: int) -> tuple[dict[str, Any], str] | None:
-    """The scenario document of a case and seed (None when its map is absent); checks that
-    the first route passes every blockage."""
-    from shapely.geometry import LineString, Point
-
+@functools.lru_cache(maxsize=64)
+def _unblocked(case: Case) -> Any:
+    """The case's mission without its blockages, planned once (routes, drive plan, map)."""
     from ssti_plan.config import default_config
     from ssti_plan.sim.scenario import parse_scenario
     from ssti_plan.sim.simulator import Simulation
 
     mv = map_source(case)
+    assert mv is not None
+    return Simulation(parse_scenario(yaml.safe_dump(scenario_doc(case, 0, [], mv)), case.name),
+                      default_config())
+
+
+def prepare(case: Case, seed: int) -> tuple[dict[str, Any], str] | None:
+    """The scenario document of a case and seed (None when its map is absent); checks that
+    the first route passes every blockage and that the document is a valid scenario."""
+    from shapely.geometry import LineString, Point
+
+    from ssti_plan.config import ConfigError
+    from ssti_plan.sim.scenario import parse_scenario
+
+    mv = map_source(case)
     if mv is None:
         return None
-    cfg = default_config()
-    base = Simulation(parse_scenario(yaml.safe_dump(scenario_doc(case, seed, [], mv)),
-                                     case.name), cfg)
-    traffic = place(case, seed, base.paths, base.net, cfg.map.default_lane_width_m)
+    base = _unblocked(case)
+    traffic = place(case, seed, base.paths, base.net, base.cfg.map.default_lane_width_m)
     pts = np.vstack([np.column_stack([r.path.x_m, r.path.y_m]) for r in base.plan.runs])
     route = LineString(pts)
     for k in range(len(case.blocks)):
@@ -391,26 +402,21 @@ def prepare(case: Case, seed: int) -> tuple[dict[str, Any], str] | None:
         if off > 3.0:
             raise CaseError(f"{case.name}: blockage {k} ({case.blocks[k].at}) is {off:.1f} m "
                             "off the first route: the case tests nothing")
-    return scenario_doc(case, seed, traffic, mv), mv
+    doc = scenario_doc(case, seed, traffic, mv)
+    try:
+        parse_scenario(yaml.safe_dump(doc), case.name)
+    except ConfigError as exc:
+        raise CaseError(f"{case.name}: not a valid scenario: {exc}") from exc
+    return doc, mv
 
 
 def route_lanes(case: Case) -> frozenset[Any]:
     """The lanes of the case's first route (unblocked), for :func:`reference_reachable`."""
-    from ssti_plan.config import default_config
-    from ssti_plan.sim.scenario import parse_scenario
-    from ssti_plan.sim.simulator import Simulation
-
-    mv = map_source(case)
-    sim = Simulation(parse_scenario(yaml.safe_dump(scenario_doc(case, 0, [], mv)), case.name),
-                     default_config())
     from rndf import LaneId
 
-    return frozenset(LaneId(n.a, n.b) for leg in sim.route.legs for n in leg.nodes
-                     if net_has_lane(sim.net, LaneId(n.a, n.b)))
-
-
-def net_has_lane(net: Any, lid: Any) -> bool:
-    return bool(net.has_lane(lid))
+    base = _unblocked(case)
+    return frozenset(LaneId(n.a, n.b) for leg in base.route.legs for n in leg.nodes
+                     if base.net.has_lane(LaneId(n.a, n.b)))
 
 
 def run_one(case: Case, seed: int, out_dir: str | None = None) -> Outcome | None:

@@ -215,6 +215,9 @@ class RoutePlanner:
                 raise NoRoute(index, None, goal, str(exc)) from None
             offset = StartOffset(start, loc.lane, loc.s_m, loc.lateral_m, loc.to_next_m)
             s_id = loc.next_id
+            if (self.graph.index[loc.prev_id], self.graph.index[s_id]) in cut:
+                raise NoRoute(index, None, goal, f"the car stands on the cut step "
+                                                 f"{loc.prev_id}>{s_id}")
         else:
             s_id = self._id(start)
         s = g.index[s_id]

@@ -3,6 +3,7 @@ same edge list) for 1,000 random pairs per map, for every engine."""
 
 from __future__ import annotations
 
+import math
 import random
 
 import numpy as np
@@ -174,3 +175,19 @@ def test_cut_step_keeps_the_intersection_past_a_closure() -> None:
     assert names[:3] == ["10.1.2", "10.1.3", "10.1.4"] and "12.2.12" in names
     assert names[-3:] == ["10.1.5", "10.1.6", "10.1.7"]
     assert ("10.1.4", "10.1.5") not in set(zip(names, names[1:], strict=False))
+
+
+def test_a_pose_on_a_cut_step_has_no_route_through_it() -> None:
+    """A car standing between the two waypoints of a cut step (in front of the closure) cannot
+    drive on to the step's end: no route, even to that very waypoint."""
+    from rndf import WaypointId as W
+    from ssti_plan.routing import Exclusion, Pose
+
+    net = rndf.load_builtin("ucfe")
+    p = RoutePlanner(net)
+    a, b = net.waypoint("4.1.1"), net.waypoint("4.1.2")
+    pose = Pose(a.x_m + 0.3 * (b.x_m - a.x_m), a.y_m + 0.3 * (b.y_m - a.y_m),
+                math.atan2(b.y_m - a.y_m, b.x_m - a.x_m))
+    assert p.route(pose, "4.1.2").legs[0].nodes[-1] == W(4, 1, 2)
+    with pytest.raises(NoRoute, match="cut step 4.1.1>4.1.2"):
+        p.route(pose, "4.1.2", exclude=Exclusion(edges=frozenset({(W(4, 1, 1), W(4, 1, 2))})))
