@@ -125,8 +125,8 @@ default equals it (tests/api/test_config_sections.py)."""
 STATIC_MAX_SPEED_MPS = 0.5
 """Obstacles faster than this are traffic to wait for, not turn-area geometry [m/s]."""
 MAX_OBSTACLE_SLOTS = 4
-"""Obstacle boxes the OCP takes at most (the config's slots, else this many; the closest
-boxes beyond it are merged into their bounding box)."""
+"""Obstacle boxes the OCP takes at most when the config's slots are too few (beyond it the
+pairs whose bounding box adds the least area are merged)."""
 MAX_SHIFT_OPTIONS = 4
 """Turning earlier / later: the options tried at most (the smaller shifts first)."""
 MORE_MOVES_ITERATIONS = 100
@@ -191,17 +191,38 @@ def _area_m2(b: Box) -> float:
     return (b.x_max_m - b.x_min_m) * (b.y_max_m - b.y_min_m)
 
 
-def merge_boxes(boxes: tuple[AreaBox, ...], n: int) -> tuple[AreaBox, ...]:
+def merge_boxes(boxes: tuple[AreaBox, ...], n: int, keep_clear: Box | None = None
+                ) -> tuple[AreaBox, ...]:
     """At most ``n`` boxes: the pair whose bounding box adds the least area is merged until
-    they are few enough (conservative: a merged box covers both)."""
+    they are few enough (conservative: a merged box covers both); pairs whose bounding box
+    would overlap ``keep_clear`` (the car where it stands) are merged only when no other
+    pair is left."""
+
+    def cost(p: tuple[int, int]) -> tuple[bool, float]:
+        u = _union(out[p[0]], out[p[1]]).box
+        covers = keep_clear is not None and _overlap(u, keep_clear)
+        return covers, _area_m2(u) - _area_m2(out[p[0]].box) - _area_m2(out[p[1]].box)
+
     out = list(boxes)
     while len(out) > n:
-        pairs = [(i, j) for i in range(len(out)) for j in range(i + 1, len(out))]
-        i, j = min(pairs, key=lambda p: _area_m2(_union(out[p[0]], out[p[1]]).box)
-                   - _area_m2(out[p[0]].box) - _area_m2(out[p[1]].box))
+        i, j = min(((i, j) for i in range(len(out)) for j in range(i + 1, len(out))), key=cost)
         merged = _union(out[i], out[j])
         out = [b for k, b in enumerate(out) if k not in (i, j)] + [merged]
     return tuple(out)
+
+
+def _overlap(a: Box, b: Box) -> bool:
+    return (a.x_min_m < b.x_max_m and b.x_min_m < a.x_max_m
+            and a.y_min_m < b.y_max_m and b.y_min_m < a.y_max_m)
+
+
+def _car_box(road: Road, vehicle: VehicleParams, from_x_m: float = 0.0, to_x_m: float = 0.0
+             ) -> Box:
+    """The road-frame box the car covers standing in its lane between rear-axle positions
+    ``from_x_m`` and ``to_x_m``."""
+    half = 0.5 * vehicle.width_m
+    return Box(min(from_x_m, to_x_m) - vehicle.rear_overhang_m, road.start_y_m - half,
+               max(from_x_m, to_x_m) + vehicle.front_length_m, road.start_y_m + half)
 
 
 def usable_range(road: Road, boxes: tuple[AreaBox, ...], vehicle: VehicleParams
@@ -259,16 +280,12 @@ def _sweep_blocker(road: Road, vehicle: VehicleParams, to_x_m: float,
                    boxes: tuple[AreaBox, ...]) -> str:
     """Why the straight move to ``to_x_m`` cannot be driven ("" when it can): the footprint
     swept along the lane (no margin: the car stands where it stands, and moves straight)."""
-    lo = min(0.0, to_x_m) - vehicle.rear_overhang_m
-    hi = max(0.0, to_x_m) + vehicle.front_length_m
-    half = 0.5 * vehicle.width_m
+    swept = _car_box(road, vehicle, 0.0, to_x_m)
     x_min, _, x_max, _ = road.bounds
-    if lo < x_min or hi > x_max:
+    if swept.x_min_m < x_min or swept.x_max_m > x_max:
         return "no room for the straight move"
     for a in boxes:
-        b = a.box
-        if (b.x_min_m < hi and b.x_max_m > lo and b.y_min_m < road.start_y_m + half
-                and b.y_max_m > road.start_y_m - half):
+        if _overlap(a.box, swept):
             return f"the straight move is blocked by {a.name}"
     return ""
 
@@ -350,7 +367,7 @@ class TurnaroundBehavior:
         every = turn_area_boxes(obstacles, road, frame)
         x_lo, x_hi, boxes = usable_range(road, every, self.vehicle)
         if len(boxes) > self.config.max_obstacles:
-            boxes = merge_boxes(boxes, MAX_OBSTACLE_SLOTS)
+            boxes = merge_boxes(boxes, MAX_OBSTACLE_SLOTS, _car_box(road, self.vehicle))
         config = self.config if len(boxes) <= self.config.max_obstacles else replace(
             self.config, max_obstacles=MAX_OBSTACLE_SLOTS)
         region = Road(road.width_m, road.lanes_each_way, road.space_ahead_m, road.space_behind_m,

@@ -16,7 +16,7 @@ import shapely
 from maneuvers import VehicleParams
 from ssti_plan.behaviors import TurnaroundBehavior, road_for
 from ssti_plan.behaviors.result import BehaviorStatus
-from ssti_plan.behaviors.turnaround import turn_area_boxes
+from ssti_plan.behaviors.turnaround import merge_boxes, turn_area_boxes
 from ssti_plan.cim import TurnaroundRequest
 from ssti_plan.messages import BehaviorKind, EgoState
 from ssti_plan.perception import ObstacleBox
@@ -149,3 +149,15 @@ def test_an_obstacle_that_leaves_no_turn_fails_naming_it() -> None:
     assert "more moves" in plan.message
     # without it the same request turns
     assert beh.plan(REQ, EGO).success
+
+
+def test_more_boxes_than_slots_are_merged_and_all_avoided() -> None:
+    # five cones, two of them 1 m apart behind the car: those two share a box (the least
+    # added area), the OCP gets 4 boxes, and the turn clears every cone
+    spots = [(13.25, 5.5), (14.75, 6.15), (16.25, 5.05), (-7.25, 5.55), (-8.25, 6.45)]
+    cones = [_obstacle(f"cone{k}", x, y, 0.5, 0.5) for k, (x, y) in enumerate(spots)]
+    merged = merge_boxes(turn_area_boxes(cones, ROAD, FRAME), 4)
+    assert sorted(a.ids for a in merged) == [("cone0",), ("cone1",), ("cone2",),
+                                             ("cone3", "cone4")]
+    plan = TurnaroundBehavior(V).plan(REQ, EGO, obstacles=cones)
+    _assert_clear_turn(plan, cones)
