@@ -35,13 +35,17 @@ from scipy.ndimage import gaussian_filter1d
 
 from maneuvers import LaneChangeComfort, VehicleParams, lane_change_length
 from rndf import LaneId, Mission, RoadNetwork, WaypointId
-from ssti_plan.dubins import dubins_path, dubins_paths
+from ssti_plan.dubins import DubinsPath, dubins_path, dubins_paths
 from ssti_plan.path import ReferencePath, hermite_turn, smoothstep5, wrap_angle
 from ssti_plan.routing import EdgeKind, Route
 from ssti_plan.sim.plant import Gear
 
 FloatArray = NDArray[np.float64]
 MPH_TO_MPS = 0.44704
+
+LOOP_SLACK_RAD = math.pi / 3
+"""A Dubins turn path may turn by at most this much more than the exit's heading change
+(more is a loop around, off the intersection) [rad]."""
 
 
 @dataclass(frozen=True)
@@ -404,7 +408,7 @@ class DrivePlanner:
         dh = wrap_angle(h1 - h0)
         r_turn = self.vehicle.min_turn_radius_m * self.params.turn_radius_factor
         f = fillet(p0, h0, p1, h1, r_turn) if kind == "turn" else None
-        use_dubins = False
+        use_dubins: DubinsPath | None = None
         if f is not None and (f[0] > 0 or f[1] > 0):
             retract, extend, _ = f
             retract = min(retract, self._room_behind(run, u))
@@ -428,8 +432,11 @@ class DrivePlanner:
                 # the car's curvature limit whenever it does not loop around
                 dub = dubins_path(p0[0], p0[1], h0, p1[0], p1[1], h1, r_turn)
                 chord = math.hypot(p1[0] - p0[0], p1[1] - p0[1])
-                if dub.length_m < 1.5 * chord + r_turn:
-                    use_dubins = True
+                # (not one that loops around outside the intersection: a turn by much more
+                # than the heading change, as a 100 deg left turn made as a 270 deg loop)
+                if dub.length_m < 1.5 * chord + r_turn and \
+                        dub.turning_rad <= abs(dh) + LOOP_SLACK_RAD:
+                    use_dubins = dub
                 else:
                     natural = fillet(p0, h0, p1, h1, 1e-3)
                     f = natural if natural is not None and natural[2] > 1.0 else None
@@ -451,7 +458,9 @@ class DrivePlanner:
                     break
             if pts is None:
                 pts = self._dubins(p0, h0, p1, h0)
-        elif u.b == 0 or v.b == 0 or use_dubins:
+        elif use_dubins is not None and u.b != 0 and v.b != 0:
+            pts = use_dubins.sample(self.params.ds_m)[:, :2]  # the path that was checked
+        elif u.b == 0 or v.b == 0:
             pts = self._dubins(p0, h0, p1, h1)
         else:
             pts = self._turn_points(p0, h0, p1, h1, f)

@@ -41,6 +41,13 @@ class DubinsPath:
     def length_m(self) -> float:
         return (self.t + self.p + self.q) * self.radius_m
 
+    @property
+    def turning_rad(self) -> float:
+        """Total heading change along the arcs, both directions counted [rad] (a path that
+        loops around turns by much more than the heading difference of its ends)."""
+        return sum(a for kind, a in zip(self.word, (self.t, self.p, self.q), strict=True)
+                   if kind != "S")
+
     def sample(self, ds_m: float = 0.5) -> NDArray[np.float64]:
         """Points (N x 3: x, y, heading) every ``ds_m`` along the path, both ends included."""
         n = max(int(math.ceil(self.length_m / ds_m)), 1)

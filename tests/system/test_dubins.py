@@ -52,3 +52,21 @@ def test_sampled_path_ends_at_goal_and_respects_radius(x, y, h0, h1, r) -> None:
 def test_bad_radius() -> None:
     with pytest.raises(ValueError, match="radius_m"):
         dubins_path(0, 0, 0, 1, 1, 0, 0.0)
+
+
+def test_turning_counts_every_arc_and_flags_a_loop() -> None:
+    """``turning_rad`` is the sum of the arc angles: a quarter-circle left turn turns pi/2;
+    reaching a point just behind-left of the start takes a loop turning far more than the
+    heading change of the ends (what the drive plan refuses for an exit)."""
+    import math
+
+    from ssti_plan.dubins import dubins_path
+
+    r = 6.0
+    quarter = dubins_path(0.0, 0.0, 0.0, r, r, math.pi / 2, r)
+    assert quarter.turning_rad == pytest.approx(math.pi / 2, abs=1e-6)
+    assert quarter.length_m == pytest.approx(math.pi / 2 * r, abs=1e-6)
+    straight = dubins_path(0.0, 0.0, 0.0, 20.0, 0.0, 0.0, r)
+    assert straight.turning_rad == pytest.approx(0.0, abs=1e-9)
+    loop = dubins_path(0.0, 0.0, 0.0, -2.0, 3.0, math.pi / 2, r)
+    assert loop.turning_rad > math.pi / 2 + math.pi / 3
