@@ -197,6 +197,7 @@ def drivable_region(net: RoadNetwork, paths: DrivePlanner, default_width_m: floa
             parts.append(_exit_hull(paths, e.from_id, e.to_id,
                                     default_width_m + margin_m if into_zone
                                     else half + 0.5 * (lane.width_m or default_width_m)))
+    parts.extend(_between_lanes(net, paths, default_width_m))
     for zone in net.zones:
         pts = [(w.x_m, w.y_m) for w in zone.perimeter.points]
         if len(pts) >= 3:
@@ -205,6 +206,44 @@ def drivable_region(net: RoadNetwork, paths: DrivePlanner, default_width_m: floa
             # a zone exit has no lane on one side: allow a full lane width around it
             parts.append(_exit_hull(paths, e.from_id, e.to_id, default_width_m + margin_m))
     return shapely.union_all(parts).buffer(0)
+
+
+def _between_lanes(net: RoadNetwork, paths: DrivePlanner, default_width_m: float
+                   ) -> list[shapely.Geometry]:
+    """The ground between neighbouring lanes of a segment (same-direction neighbours, and
+    opposing lanes without a median: centres at most 1.6 lane widths apart), which is road
+    however far apart the RNDF puts the centrelines (Victorville's lanes are 5.3 m apart with
+    3.66 m widths: a lane change crossed a sliver outside every lane strip): the quads
+    between each lane's samples and their projections on the neighbour, where the neighbour
+    runs alongside."""
+    geo = net.geometry(default_width_m)
+    out = []
+    done: set[frozenset] = set()
+    for lane in net.lanes():
+        if len(lane.waypoints) < 2:
+            continue
+        nb = geo.neighbors(lane.id)
+        w = lane.width_m or default_width_m
+        others = [o for o in (nb.left, nb.right) if o is not None] + [
+            o for o in nb.opposing if abs(nb.offsets_m.get(o, math.inf)) <= 1.6 * w]
+        if not others:
+            continue
+        path, _ = paths.lane_path(lane.id)
+        xy = path.xy[:: max(len(path.xy) // 400, 1)]
+        for o in others:
+            if frozenset((o, lane.id)) in done:
+                continue
+            done.add(frozenset((o, lane.id)))
+            line = shapely.LineString(paths.lane_path(o)[0].xy).simplify(0.05)
+            d = shapely.line_locate_point(line, shapely.points(xy))
+            proj = shapely.get_coordinates(shapely.line_interpolate_point(line, d))
+            ok = (np.hypot(*(proj - xy).T) <= 1.6 * w) & (d > 1e-6) & (d < line.length - 1e-6)
+            k = np.flatnonzero(ok[:-1] & ok[1:])
+            if len(k):
+                rings = np.stack([xy[k], xy[k + 1], proj[k + 1], proj[k], xy[k]], axis=1)
+                quads = shapely.make_valid(shapely.polygons(rings))
+                out.append(shapely.union_all(quads).buffer(0.05))
+    return out
 
 
 def _exit_hull(paths: DrivePlanner, u: WaypointId, v: WaypointId, half_m: float
