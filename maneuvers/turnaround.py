@@ -60,8 +60,8 @@ class TurnaroundConfig:
     u_turn_intervals: intervals of the one-phase U-turn.
     max_phases: the largest phase count of the regular sequence 3, 5, ..., max_phases (odd).
     phase_limit: the largest phase count ever tried (odd, >= max_phases): when the geometric
-        construction needs more moves than max_phases (a narrow road, a large R_min), its
-        move count and the next odd count are tried as well, up to this limit.
+        construction needs more moves than max_phases (a narrow road, a large R_min) but no
+        more than this, its move count and the next odd count are tried as well.
     edge_margin_m: kept between the footprint and the road edges/boxes at the nodes [m]
         (covers the footprint's motion between nodes).
     max_speed_mps: forward speed limit during a turnaround (min with the vehicle's) [m/s].
@@ -83,7 +83,7 @@ class TurnaroundConfig:
     intervals_per_phase: int = 14
     u_turn_intervals: int = 30
     max_phases: int = 9
-    phase_limit: int = 25
+    phase_limit: int = 41
     edge_margin_m: float = 0.05
     max_speed_mps: float = 3.0
     min_phase_s: float = 0.5
@@ -466,12 +466,13 @@ def _start_problem(road: Road, vehicle: VehicleParams, margin_m: float) -> str:
 
 def phase_sequence(config: TurnaroundConfig, geometric_moves: int | None) -> tuple[int, ...]:
     """The K-turn phase counts tried in order: 3, 5, ..., max_phases, then, when the
-    geometric construction needs more moves than max_phases, its count and the next odd one
-    (capped at ``phase_limit``; a construction beyond the limit gives the limit alone)."""
+    geometric construction needs more moves than max_phases but no more than
+    ``phase_limit``, its count and the next odd one (within the limit). A construction
+    beyond the limit adds nothing: the road needs more moves than the planner may take."""
     regular = tuple(range(3, config.max_phases + 1, 2))
-    if geometric_moves is None or geometric_moves <= config.max_phases:
+    n = geometric_moves
+    if n is None or n <= config.max_phases or n > config.phase_limit:
         return regular
-    n = min(geometric_moves, config.phase_limit)
     return regular + tuple(k for k in (n, n + 2) if k <= config.phase_limit)
 
 
@@ -526,10 +527,9 @@ def plan_turnaround(road: Road, vehicle: VehicleParams | None = None,
             return TurnaroundResult(TurnaroundKind.U_TURN, res, 1, bound, True, dist, geo_moves,
                                     tuple(attempts))
     counts = phase_counts or phase_sequence(config, geo_moves)
-    supported_from = None if geo_moves is None else min(geo_moves, config.phase_limit)
     last = None
     for n in counts:
-        supported = supported_from is not None and n >= supported_from
+        supported = geo_moves is not None and n >= geo_moves
         res = attempt(n, seed_moves(road, vehicle, n, config.edge_margin_m), supported)
         last = res
         if res.success:

@@ -118,7 +118,7 @@ def test_construction_beyond_the_phase_limit_is_a_typed_failure() -> None:
     cfg = mv.TurnaroundConfig(phase_limit=11)
     res = mv.plan_turnaround(NARROW, CAR, cfg)
     assert not res.feasible and res.result.status is mv.ManeuverStatus.INFEASIBLE
-    assert [a.n_phases for a in res.attempts] == [3, 5, 7, 9, 11]
+    assert [a.n_phases for a in res.attempts] == [3, 5, 7, 9]
     assert f"needs {res.geometric_moves} moves, more than phase_limit 11" in res.reason
 
 
@@ -138,8 +138,9 @@ def test_phase_sequence() -> None:
     assert phase_sequence(cfg, None) == (3, 5, 7, 9)
     assert phase_sequence(cfg, 5) == (3, 5, 7, 9)
     assert phase_sequence(cfg, 17) == (3, 5, 7, 9, 17, 19)
-    assert phase_sequence(cfg, 25) == (3, 5, 7, 9, 25)
-    assert phase_sequence(cfg, 31) == (3, 5, 7, 9, 25)
+    assert phase_sequence(cfg, 39) == (3, 5, 7, 9, 39, 41)
+    assert phase_sequence(cfg, 41) == (3, 5, 7, 9, 41)
+    assert phase_sequence(cfg, 43) == (3, 5, 7, 9)
     with pytest.raises(ValueError, match="phase_limit"):
         mv.TurnaroundConfig(phase_limit=7)
     with pytest.raises(ValueError, match="phase_limit"):
@@ -160,3 +161,23 @@ def test_box_overlap_agrees_with_shapely(x, y, yaw, bx, by, hx, hy) -> None:
         assert got
     elif not poly.buffer(1e-6).intersects(rect):
         assert not got
+
+
+def test_closed_loop_behaviour_turns_on_a_narrow_road_with_its_margin() -> None:
+    """The CIM's turnaround (0.25 m edge margin, the default 4.8 m car, R_min 6 m) on a 6.5 m
+    road: more than 9 moves, one drive run per move, gears alternating from drive."""
+    from ssti_plan.behaviors import TurnaroundBehavior
+    from ssti_plan.cim import TurnaroundRequest
+    from ssti_plan.messages import BehaviorKind, EgoState
+    from ssti_plan.sim.plant import Gear
+
+    veh = mv.VehicleParams()
+    req = TurnaroundRequest(BehaviorKind.K_TURN, 0, 1, 3.25, 1, 6.5, 20.0, 10.0)
+    plan = TurnaroundBehavior(veh).plan(req, EgoState(0.0, 0.0, 0.0, 0.0, 0.0))
+    assert plan.success, plan.message
+    road = mv.Road(6.5, 1, 20.0, 10.0)
+    tr = plan.trajectory  # the road frame: the ego's rear axle at (0, 1.625) heading +x
+    assert tr.n_cusps + 1 > 9 and len(plan.runs) == tr.n_cusps + 1
+    assert [r.gear for r in plan.runs] == [Gear.DRIVE if k % 2 == 0 else Gear.REVERSE
+                                           for k in range(len(plan.runs))]
+    assert _outside(road, veh, *_dense(tr.x_m, tr.y_m, np.unwrap(tr.yaw_rad))) == []
