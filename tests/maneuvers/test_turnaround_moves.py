@@ -181,3 +181,19 @@ def test_closed_loop_behaviour_turns_on_a_narrow_road_with_its_margin() -> None:
     assert [r.gear for r in plan.runs] == [Gear.DRIVE if k % 2 == 0 else Gear.REVERSE
                                            for k in range(len(plan.runs))]
     assert _outside(road, veh, *_dense(tr.x_m, tr.y_m, np.unwrap(tr.yaw_rad))) == []
+
+
+def test_closed_loop_behaviour_fails_promptly_where_the_car_cannot_stand_across() -> None:
+    from ssti_plan.behaviors import TurnaroundBehavior
+    from ssti_plan.behaviors.result import BehaviorStatus
+    from ssti_plan.cim import TurnaroundRequest
+    from ssti_plan.messages import BehaviorKind, EgoState
+
+    # 5.6 m kerb to kerb: the default car's diagonal with the 0.25 m margins is 5.82 m
+    assert _diagonal(mv.VehicleParams(), 0.25) > 5.6
+    beh = TurnaroundBehavior(mv.VehicleParams())
+    plan = beh.plan(TurnaroundRequest(BehaviorKind.K_TURN, 0, 1, 2.8, 1, 5.6, 20.0, 10.0),
+                    EgoState(0.0, 0.0, 0.0, 0.0, 0.0))
+    assert plan.status is BehaviorStatus.SOLVER_FAILED and plan.runs == ()
+    assert "diagonal" in plan.message and "width" in plan.message
+    assert beh.last is not None and beh.last.attempts == ()  # no OCP was solved
