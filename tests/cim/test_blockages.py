@@ -7,16 +7,12 @@ is run with its obstacles at three offsets along the lane (the file's and two ot
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 import pytest
 
 from ssti_plan.cli import main
-from ssti_plan.config import load_config
 from ssti_plan.sim.scenario import load_scenario
-from ssti_plan.sim.simulator import Simulation
-
-SCENARIOS = Path(__file__).resolve().parents[2] / "ssti_plan" / "scenarios"
+from tests.cim.scenario_runs import SCENARIOS, run_scenario
 
 # scenario file: (outcome, obstacle offsets along the lane [m], the file's first, the
 # longest acceptable time to resolve [s]: from the start to the "unreachable" event, or from
@@ -33,13 +29,8 @@ CASES = {
 
 
 def _run(name: str, offset: float):
-    scenario, base = load_scenario(SCENARIOS / f"{name}.yaml")
-    shift = offset - scenario.traffic[0].offset_m
-    traffic = tuple(t.model_copy(update={"offset_m": t.offset_m + shift})
-                    for t in scenario.traffic)
-    scenario = scenario.model_copy(update={"traffic": traffic})
-    cfg = load_config(None, dict(scenario.config) or None).config
-    return scenario, Simulation(scenario, cfg, base).run()
+    scenario, _ = load_scenario(SCENARIOS / f"{name}.yaml")
+    return run_scenario(name, shift_m=offset - scenario.traffic[0].offset_m)
 
 
 def _first(res, *kinds: str) -> float | None:
