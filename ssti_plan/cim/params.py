@@ -42,6 +42,16 @@ class CimParams:
         "lead" the CIM did not see as a blockage: just after an exit, inside an
         intersection) for longer than this makes it a blockage (decision 6) [s] (config
         ``cim.stopped_lead_timeout_s``).
+    max_cut_in_decel_mps2: gap acceptance (ssti_plan.cim.gap): no lane change may make a car
+        in the target lane (or the ego behind a slower one) brake harder than this, with
+        everything at constant speed over the change [m/s^2] (config
+        ``cim.max_cut_in_decel_mps2``); the gaps must also stay at least ``merge_gap_m``.
+    lane_change_min_speed_mps (class constant): the lowest speed a lane change is driven at
+        (the Navigator's NMPC target speed when slower); the gap check's ego speed [m/s].
+    turn_hold_margin_s (class constant): during a turnaround, an approaching mover in an
+        opposing lane that reaches the turn area within the remaining moves' time plus this
+        makes the car hold at the current cusp [s]; turn_hold_timeout_s (class constant): such
+        a hold ends after this, the remaining moves go on [s].
     blocked_timeout_s (class constant): every waiting state of decision 6 ends after this (measured from when
         the blockage was declared): a WAIT for the turn area, a STOP with no opposing lane,
         becomes a reroute request excluding the blocked points [s].
@@ -74,9 +84,13 @@ class CimParams:
     turn_margin_m: float = 1.0
     pass_horizon_step_s: float = 0.25
     stopped_lead_timeout_s: float = 8.0
+    max_cut_in_decel_mps2: float = 2.0
     # fixed (not in the config): the waiting states' ends
     blocked_timeout_s: ClassVar[float] = 60.0
     maneuver_timeout_s: ClassVar[float] = 120.0
+    lane_change_min_speed_mps: ClassVar[float] = 4.0
+    turn_hold_margin_s: ClassVar[float] = 3.0
+    turn_hold_timeout_s: ClassVar[float] = 60.0
 
     def __post_init__(self) -> None:
         for name, value in vars(self).items():

@@ -126,6 +126,7 @@ cim:
   turn_margin_m: 1.0
   pass_horizon_step_s: 0.25
   stopped_lead_timeout_s: 8.0
+  max_cut_in_decel_mps2: 2.0
 lidar:
   range_max_m: 200.0
   range_min_m: 0.5

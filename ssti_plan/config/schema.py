@@ -306,6 +306,9 @@ class CimConfig(Section):
     stopped_lead_timeout_s: float = Field(
         8.0, ge=0.0, le=600.0,
         description="at rest behind a stationary lead this long: it is a blockage [s]")
+    max_cut_in_decel_mps2: float = Field(
+        2.0, gt=0.0, le=10.0,
+        description="gap acceptance: no lane change makes a car brake harder [m/s^2]")
 
 
 class LidarConfig(Section):
