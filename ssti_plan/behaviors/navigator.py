@@ -28,6 +28,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any
 
+import numpy as np
+
 from maneuvers import LaneChangeConfig, TurnaroundConfig, VehicleParams
 from ssti_plan.behaviors.backup import backup_run
 from ssti_plan.behaviors.lane_change import LaneChangeBehavior, LaneChangeTarget
@@ -53,6 +55,7 @@ from ssti_plan.mlr import MultiLaneRoute
 from ssti_plan.perception import ObstacleBox
 from ssti_plan.routing import NO_EXCLUSION, Exclusion, NoRoute, Pose, RoutePlanner
 from ssti_plan.routing.locate import LocateError
+from ssti_plan.sim.plant import Gear
 
 EVENT_OF = {
     BehaviorKind.PASS: "pass",
@@ -125,6 +128,17 @@ class Unreachable:
 #: standing this long at the end of a non-final plan with nothing to do ends in a new plan of
 #: the rest of the mission from the car's pose [s]
 RESUME_AFTER_S = 3.0
+#: the car this far before the start of a route planned from its pose is on its first lane [m]
+ROUTE_START_SLACK_M = 10.0
+#: a lane no change could be planned into counts as blocked until the car is this far away [m]
+UNPLANNABLE_M = 5.0
+#: a turnaround holds for an oncoming mover at a cusp where the car leaves this much room
+#: beside the mover's path [m]
+HOLD_CLEAR_M = 0.3
+#: the average speed of a turnaround move as a share of its speed cap, and the stand at each
+#: cusp [s] (the remaining time of a turnaround)
+MOVE_SPEED_SHARE = 0.5
+CUSP_STAND_S = 1.5
 
 
 @dataclass
@@ -136,6 +150,7 @@ class _Active:
     runs: int = 0
     final: bool = True
     failed_at_s: float | None = None
+    soft: bool = False  # the failure keeps the current plan (no stop): a lane change
     timings: list[tuple[str, float]] = field(default_factory=list)
 
 
@@ -150,7 +165,7 @@ class Navigator:
                  turnaround: TurnaroundBehavior | None = None,
                  lane_change_config: LaneChangeConfig | None = None,
                  turnaround_config: TurnaroundConfig | None = None,
-                 max_reroute_failures: int = 3) -> None:
+                 max_reroute_failures: int = 3, max_lane_change_failures: int = 3) -> None:
         self.mlr = mlr
         self.routes = routes
         self.paths = paths
@@ -175,10 +190,18 @@ class Navigator:
         self.turnaround_times_s: list[float] = []
         self.max_reroute_failures = max_reroute_failures
         self.reroute_failures = 0
+        self.max_lane_change_failures = max_lane_change_failures
+        self.lane_change_failures = 0           # in a row, of the same change
+        self._failed_change: tuple[Any, ...] = ()
+        # lanes no change could be planned into, standing where: they count as blocked there
+        self._unplannable: dict[Any, tuple[float, float]] = {}
         self.unreachable: Unreachable | None = None
         self._stall_since: float | None = None  # at rest behind a stationary lead since
         self._stall_group: int | None = None    # the group of the lead declared a blockage
         self._turn_lane: int | None = None      # the MLR lane the turnaround turns into
+        self._turn_runs: tuple[Any, ...] = ()   # the turnaround's moves
+        self._hold_run: int | None = None       # holding at the start of this move
+        self._run_index = 0
 
     @property
     def lane_change(self) -> LaneChangeBehavior:
@@ -227,6 +250,15 @@ class Navigator:
             world = replace(world, unconfirmed=pending)
         if stalled is not None:
             world = replace(world, stalled_id=stalled)
+        if self._changing():
+            world = replace(world, changing=True)
+        self._run_index = run_index
+        if self.state.mode is CimMode.TURNAROUND and self._turn_runs:
+            world = replace(world, turn_remaining_s=_moves_time_s(self._turn_runs[run_index:]))
+        self._unplannable = {k: xy for k, xy in self._unplannable.items()
+                             if math.hypot(ego.x_m - xy[0], ego.y_m - xy[1]) < UNPLANNABLE_M}
+        if self._unplannable:
+            world = replace(world, unplannable=tuple(self._unplannable))
         d = decide(self.mlr, cim_ego, world, self.state, self.params)
         prev = self.last
         self.state = d.state
@@ -236,7 +268,8 @@ class Navigator:
         new = key != self.active.key
         events = []
         where = str(ml.lane) if ml.lane is not None else f"({ego.x_m:.1f}, {ego.y_m:.1f})"
-        if new and (prev is None or prev.kind is not d.kind) and d.kind in EVENT_OF:
+        if new and (prev is None or prev.kind is not d.kind) and d.kind in EVENT_OF \
+                and not (d.kind is BehaviorKind.WAIT and d.state.mode is CimMode.TURNAROUND):
             events.append(Event(ego.t_s, EVENT_OF[d.kind], where, d.reason))
         if new and d.kind is BehaviorKind.STOP and "blocked" in d.reason:
             events.append(Event(ego.t_s, "blocked", where, d.reason))
@@ -246,7 +279,8 @@ class Navigator:
         else:
             self._held_since = None
         dt = time.perf_counter() - t0
-        own = 0 if out.plan is None or self.active.key == ("rerouted",) else self.active.runs
+        own = 0 if out.plan is None or self.active.key in (("rerouted",), ("replanned",)) \
+            else self.active.runs
         return NavOutput(out.plan, out.final, out.stop_ahead_m, out.speed_cap_mps, out.signal,
                          tuple(events) + out.events, d.kind.value, d, out.failed, dt, own,
                          out.unreachable)
@@ -303,6 +337,17 @@ class Navigator:
         if self.state.mode in (CimMode.TURNAROUND, CimMode.REROUTE, CimMode.BACK_UP):
             loc = self.mlr.locate(ego.x_m, ego.y_m, group=self.group)
             return CimEgo(loc.index, loc.s_m, ego.v_mps, ego.t_s)
+        if self.group == 0 and 0 in groups:
+            # a route planned from the car's pose starts at the lane point ahead of it: the
+            # car, in that lane a few metres before the route's start, is on it
+            loc = self.mlr.locate(ego.x_m, ego.y_m, group=0)
+            ml = self.mlr[loc.index]
+            lo = min(ml.s_start_m, ml.s_end_m) if ml.heading_sign > 0 else \
+                max(ml.s_start_m, ml.s_end_m)
+            before_m = ml.heading_sign * (lo - loc.s_m)
+            if ml.role != "opposing" and abs(loc.lateral_m) <= 0.5 * ml.width_m \
+                    and 0.0 <= before_m <= ROUTE_START_SLACK_M:
+                return CimEgo(loc.index, loc.s_m, ego.v_mps, ego.t_s)
         return None
 
     def _locate_in(self, ego: EgoState, group: int) -> CimEgo:
@@ -329,8 +374,18 @@ class Navigator:
     def _act(self, d: Decision, ego: EgoState, cim_ego: CimEgo, tracks: Sequence[Any],
              new: bool, done_cps: int, events: list[Event], where: str) -> NavOutput:
         p = self.params
+        if d.state.mode is CimMode.TURNAROUND and self._turn_runs:
+            if d.kind is BehaviorKind.WAIT:
+                return self._turn_hold(d, ego, tracks, events, where)
+            if self._hold_run is not None:
+                self._hold_run = None
+                events.append(Event(ego.t_s, "turn_resume", where,
+                                    "turn area clear: the remaining moves go on"))
         if not new and self.active.failed_at_s is not None:
             if ego.t_s - self.active.failed_at_s < self.retry_s:
+                if self.active.soft:  # drive on with the current plan
+                    return NavOutput(failed=True, signal=d.signal if d.signal
+                                     is not TurnSignal.OFF else None)
                 return NavOutput(stop_ahead_m=0.0, failed=True)
             new = True  # retry the behaviour that failed
         if d.kind is BehaviorKind.STOP and d.reroute is not None:
@@ -353,6 +408,8 @@ class Navigator:
             self._stall_group = None
             self._stall_since = None
             self._turn_lane = None
+            self._turn_runs = ()
+            self._hold_run = None
             self.exclusion = out.exclusion
             self.mlr = out.mlr
             self.plan = out.plan
@@ -399,13 +456,20 @@ class Navigator:
             if gone is not None:
                 return gone
             t0 = time.perf_counter()
-            res = self.turnaround.plan(d.turnaround, ego)
+            # the static objects in and near the turn area are the planner's obstacles (it
+            # turns around them: more moves, turning earlier); movers are the CIM's
+            near = p.turn_area_ahead_m + p.turn_area_behind_m
+            statics = [b for b in _boxes(tracks, ego, near)
+                       if b.speed_mps < p.static_speed_mps]
+            res = self.turnaround.plan(d.turnaround, ego, statics)
             self.turnaround_times_s.append(time.perf_counter() - t0)
             if not res.success:
                 return self._fail(ego, res.message, events, where)
             self.active = _Active(key=(d.kind, None, d.state.mode), runs=len(res.runs),
                                   final=False)
             self._turn_lane = d.turnaround.opposing_lane
+            self._turn_runs = res.runs
+            self._hold_run = None
             events.append(Event(ego.t_s, "turnaround_plan", where,
                                 f"{res.message}, {res.solve_time_s:.2f} s"))
             return NavOutput(plan=DrivePlan(res.runs, self.plan.route), final=False,
@@ -413,7 +477,63 @@ class Navigator:
         if d.kind in (BehaviorKind.U_TURN, BehaviorKind.K_TURN):
             return NavOutput(signal=TurnSignal.LEFT)
         self.active.key = (d.kind, None, d.state.mode)
-        return NavOutput()
+        # e.g. waiting for a gap: the signal toward the lane it will change into
+        return NavOutput(signal=None if d.signal is TurnSignal.OFF else d.signal)
+
+    def _turn_hold(self, d: Decision, ego: EgoState, tracks: Sequence[Any],
+                   events: list[Event], where: str) -> NavOutput:
+        """Hold the turnaround at a cusp for an approaching mover (issue 15.5). The cusp is
+        chosen once, when the hold begins: where the car stands when it is at rest (at a
+        cusp), else the end of the current move, or of the next one when the car there
+        leaves the mover's lane free and at the first it does not (a K-turn's forward moves
+        end across the opposing lane, its reverse moves back in the ego's lane). The car
+        drives to that cusp and stands there (speed 0) until the CIM releases the hold."""
+        k = self._run_index
+        if self._hold_run is None:
+            at_rest = abs(ego.v_mps) <= self.params.stopped_mps
+            options = ([k] if at_rest else []) + [k + 1, k + 2]
+            options = [j for j in options if j <= len(self._turn_runs)]
+            tr = next((t for t in tracks if str(t.id) == d.lead_id), None)
+            half = 0.5 * (tr.width_m if tr is not None else self.vehicle.width_m)
+            clear = [self._cusp_clearance_m(j, ego, d.target_lane, half) for j in options]
+            pick = next((j for j, c in zip(options, clear, strict=True)
+                         if c >= HOLD_CLEAR_M), None)
+            if pick is None:
+                pick = options[max(range(len(options)), key=lambda i: (clear[i], -i))]
+            self._hold_run = pick
+            c = clear[options.index(pick)]
+            events.append(Event(ego.t_s, "turn_hold", where,
+                                f"{d.reason}: at the cusp before move {pick + 1} "
+                                f"({c:.1f} m clear of its path)"))
+        if k >= self._hold_run:
+            return NavOutput(stop_ahead_m=0.0, speed_cap_mps=0.0, signal=TurnSignal.LEFT)
+        return NavOutput(signal=TurnSignal.LEFT)
+
+    def _cusp_clearance_m(self, j: int, ego: EgoState, lane: int | None,
+                          half_width_m: float) -> float:
+        """How far the car's footprint at the start of move ``j`` (where it stands now when
+        ``j`` is the current move; ``j`` = the number of moves: the end) stays from the
+        centreline of MLR lane ``lane`` (the mover's path), less the mover's half width [m];
+        negative when it reaches across; inf without a lane."""
+        if lane is None or not 0 <= lane < len(self.mlr):
+            return math.inf
+        if j == 0 or j == self._run_index and abs(ego.v_mps) <= self.params.stopped_mps:
+            x, y, heading = ego.x_m, ego.y_m, ego.yaw_rad
+        else:
+            run = self._turn_runs[j - 1]
+            x, y = float(run.path.x_m[-1]), float(run.path.y_m[-1])
+            heading = float(run.path.yaw_rad[-1]) + (math.pi if run.gear is Gear.REVERSE
+                                                     else 0.0)
+        poly = self.mlr[lane].polyline
+        v = self.vehicle
+        c, s = math.cos(heading), math.sin(heading)
+        lats = []
+        for a in (-v.rear_overhang_m, v.length_m - v.rear_overhang_m):
+            for b in (-0.5 * v.width_m, 0.5 * v.width_m):
+                lats.append(poly.project(x + a * c - b * s, y + a * s + b * c).lateral_m)
+        if min(lats) < 0.0 < max(lats):
+            return -half_width_m - min(-min(lats), max(lats))  # across its path
+        return min(abs(q) for q in lats) - half_width_m
 
     def _precheck(self, d: Decision, ego: EgoState, done_cps: int, events: list[Event],
                   where: str) -> NavOutput | None:
@@ -500,7 +620,8 @@ class Navigator:
                                       else "obstacle")
             res = self.lane_change.plan(target, ego, boxes)
             if not res.success:
-                return self._fail(ego, res.message, events, where)
+                return self._lane_change_failed(d, ego, res.message, events, where, done_cps,
+                                                returning=False)
             self._started(d, res, final=False)
             return NavOutput(plan=DrivePlan(res.runs, self.plan.route), final=False,
                              signal=d.signal)
@@ -517,7 +638,8 @@ class Navigator:
                                   continue_m=20.0, continue_to_s_m=cont_to, label="return")
         res = self.lane_change.plan(target, ego, boxes)
         if not res.success:
-            return self._fail(ego, res.message, events, where)
+            return self._lane_change_failed(d, ego, res.message, events, where, done_cps,
+                                            returning=True)
         if fwd is None:
             self._started(d, res, final=True)
             return NavOutput(plan=DrivePlan(res.runs, self.plan.route), final=True,
@@ -531,6 +653,68 @@ class Navigator:
                d.state.mode)
         self.active = _Active(key=key, runs=len(res.runs), final=final)
         self.active.timings.append((res.detail, res.solve_time_s))
+        self.lane_change_failures = 0
+
+    def _changing(self) -> bool:
+        """Whether the lower nodes drive a lane change the CIM ordered (its plan was made)."""
+        k = self.active.key
+        return (bool(k) and k[0] in (BehaviorKind.CHANGE_LANE, BehaviorKind.PASS)
+                and self.active.failed_at_s is None and self.active.runs > 0)
+
+    def _lane_change_failed(self, d: Decision, ego: EgoState, message: str,
+                            events: list[Event], where: str, done_cps: int,
+                            returning: bool) -> NavOutput:
+        """A lane change that could not be planned never leaves the car standing in a live
+        lane (issue 15.4, the Stanford traffic-circle livelock: the same change back was
+        solved from the same standing pose, and failed, hundreds of times). At rest before an
+        obstacle (not a change back) it is the safe stop, retried after ``retry_s``;
+        otherwise the car drives on with its current plan (stays in the passing lane, follows
+        its lead) and the change is re-checked (gap) and retried after ``retry_s``, further
+        along; after ``max_lane_change_failures`` failures in a row the change is given up:
+        the rest of the mission is planned from the car's pose (new route and MLR, the CIM
+        starts afresh), so the car carries on in the lane it is in."""
+        key = (d.kind, None if d.target_lane is None else self.mlr[d.target_lane].lane,
+               d.state.mode)
+        self.lane_change_failures = (self.lane_change_failures + 1
+                                     if key == self._failed_change else 1)
+        self._failed_change = key
+        given_up = self.lane_change_failures >= self.max_lane_change_failures
+        if abs(ego.v_mps) <= self.params.stopped_mps and not returning:
+            if given_up and key[1] is not None:
+                # the same problem from the same pose fails the same way: the lane counts
+                # as blocked from here (the CIM escalates: back up, turn around, reroute)
+                self._unplannable[key[1]] = (ego.x_m, ego.y_m)
+                self.lane_change_failures = 0
+                message += f"; lane {key[1]} counts as blocked from here"
+            return self._fail(ego, message, events, where)
+        if given_up:
+            out = self._replan_from_pose(ego, done_cps, events, where,
+                                         f"lane change given up after "
+                                         f"{self.lane_change_failures} failed plans "
+                                         f"({message}): the mission goes on from this lane")
+            if out is not None:
+                return out
+        self.active = _Active(key=key, failed_at_s=ego.t_s, soft=True)
+        events.append(Event(ego.t_s, "lane_change_failed", where,
+                            f"{message}: driving on, retry in {self.retry_s:.1f} s"))
+        return NavOutput(failed=True, signal=None if d.signal is TurnSignal.OFF else d.signal)
+
+    def _replan_from_pose(self, ego: EgoState, done_cps: int, events: list[Event],
+                          where: str, why: str) -> NavOutput | None:
+        """The rest of the mission from the car's pose, with a new MLR; the CIM starts afresh
+        (None: no plan from here)."""
+        fwd = self._route_from((ego.x_m, ego.y_m, ego.yaw_rad), done_cps)
+        if fwd is None or fwd.route is None:
+            return None
+        self.mlr = MultiLaneRoute.build(self.routes.graph, fwd.route)
+        self.plan = fwd
+        self.group = 0
+        self.state = CimState(since_s=ego.t_s)
+        self.lane_change_failures = 0
+        self._failed_change = ()
+        self.active = _Active(key=("replanned",), runs=len(fwd.runs), final=True)
+        events.append(Event(ego.t_s, "replan", where, why))
+        return NavOutput(plan=fwd, final=True)
 
     def _resume(self, ego: EgoState, held: bool, done_cps: int, events: list[Event],
                 where: str) -> NavOutput | None:
@@ -567,6 +751,15 @@ class Navigator:
             return self.paths.plan(route)
         except (NoRoute, LocateError, PlanError, ValueError):
             return None
+
+
+def _moves_time_s(runs: Sequence[Any]) -> float:
+    """About how long the turnaround moves ``runs`` take [s]."""
+    t = 0.0
+    for r in runs:
+        v = max(MOVE_SPEED_SHARE * float(np.max(r.v_cap_mps)), 0.3)
+        t += r.path.length_m / v + CUSP_STAND_S
+    return t
 
 
 def _boxes(tracks: Sequence[Any], ego: EgoState, range_m: float) -> list[ObstacleBox]:

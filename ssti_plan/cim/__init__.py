@@ -8,12 +8,14 @@ from ssti_plan.cim.decide import (
     Candidate,
     candidates,
     decide,
+    lane_change_gap,
     lane_room_m,
     reroute_request,
     room_to_exit,
     same_lane,
     station_on,
 )
+from ssti_plan.cim.gap import GapCheck, braking_needed_mps2, check_gap
 from ssti_plan.cim.observe import locate_ego, observe
 from ssti_plan.cim.params import CimParams
 from ssti_plan.cim.types import (
@@ -39,13 +41,17 @@ __all__ = [
     "CimState",
     "CimWorld",
     "Decision",
+    "GapCheck",
     "LaneChangeOrder",
     "PassPlan",
     "RerouteRequest",
     "SeenObject",
     "TurnaroundRequest",
+    "braking_needed_mps2",
     "candidates",
+    "check_gap",
     "decide",
+    "lane_change_gap",
     "lane_room_m",
     "locate_ego",
     "observe",

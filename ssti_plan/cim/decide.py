@@ -19,10 +19,15 @@ The decisions of the paper, in the order they are tried each deliberative tick:
 6. every same-direction lane blocked: stop, back up once if the space behind is free (to see
    all lanes and gain room), re-check (a lane found open: change into it); still blocked:
    wait while an approaching mover in an opposing lane would reach the turn area within
-   ``approach_clear_s`` or a static object stands in it, then a U-turn into the furthest
-   opposing lane when it is >= 2 R_min away, else a multi-point turn;
+   ``approach_clear_s`` or a mover stands in it (a static object there is the turnaround
+   planner's obstacle), then a U-turn into the furthest opposing lane when it is >= 2 R_min
+   away, else a multi-point turn; during it, hold at a cusp for a mover that would reach
+   the turn area before the remaining moves are done;
 7. after the turnaround: request a route to the same destination excluding the blocked
    points (the caller builds a new MLR and resets the state).
+
+Every lane change is gap-checked first (:mod:`ssti_plan.cim.gap`): a lane refused only for
+its gap is waited for (follow, signal, re-check every tick), not treated as blocked.
 
 The function never mutates anything: the next state is part of the returned
 :class:`~ssti_plan.cim.types.Decision`.
@@ -33,6 +38,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, replace
 
+from ssti_plan.cim.gap import GapCheck, check_gap
 from ssti_plan.cim.params import CimParams
 from ssti_plan.cim.types import (
     BackupOrder,
@@ -104,9 +110,20 @@ def decide(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, current: CimState,
         return Decision(BehaviorKind.STOP, "waiting for the new route", st)
     if st.mode is CimMode.RETURN and st.target_lane is not None:
         if not same_lane(mlr, ego.lane, st.target_lane):
+            home = _home(mlr, ego, st.target_lane)
+            if home is not None and not world.changing:
+                # not being driven yet (its plan failed, or it waits): re-check the gap
+                wait = _wait_for_gap(mlr, ego, world, home, st, p)
+                if wait is not None:
+                    return wait
             return _change(mlr, ego, st.target_lane, st, "changing back into the home lane",
                            BehaviorKind.CHANGE_LANE, p)
         st = CimState(since_s=ego.t_s)
+    if st.mode in (CimMode.AVOID, CimMode.PASS) and st.target_lane is not None \
+            and mlr[st.target_lane].lane in world.unplannable \
+            and not same_lane(mlr, ego.lane, st.target_lane):
+        # the change into it cannot be planned from here: evaluate afresh (it is blocked)
+        st = CimState(backed_up=st.backed_up, since_s=ego.t_s)
     if st.mode is CimMode.PASS:
         return _passing(mlr, ego, world, st, p)
     if st.mode is CimMode.ABORT:
@@ -126,7 +143,7 @@ def _evaluate(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, st: CimState,
     keep = replace(st, mode=CimMode.ROUTE) if st.mode in (CimMode.FOLLOW, CimMode.WAIT) else st
     if blocker is None:
         return Decision(BehaviorKind.DRIVE_LANE, "lane ahead clear",
-                        replace(keep, blocked_since_s=None))
+                        replace(keep, blocked_since_s=None, gap_since_s=None))
     desired = world.desired_speed_mps
     # a mover coming the wrong way in our lane is gone around like a stationary obstacle; a
     # lead the ego has stood behind for longer than stopped_lead_timeout_s is a blockage
@@ -167,14 +184,29 @@ def _evaluate(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, st: CimState,
                     f"{mlr[best.lane].lane} ({best.need_m:.0f} of {best.room_m:.0f} m)",
                     BehaviorKind.PASS, p)
         return replace(d, pass_plan=best.pass_plan)
+    why = "; ".join(f"{mlr[c.lane].lane}: {c.reason}" for c in cands) or "no other lane"
+    # a lane that is only refused for its gap (a mover in it): stay behind the obstacle in this
+    # lane, signal, re-check every tick (a static one: for at most blocked_timeout_s, then
+    # decision 6)
+    gap_lane = next((c for c in cands if c.reason.startswith(GAP)), None)
+    gap_since = ego.t_s if st.gap_since_s is None else st.gap_since_s
+    if gap_lane is None:
+        gap_since = None
+    signal = TurnSignal.OFF if gap_lane is None else _signal(gap_lane.side)
     if not static:
-        why = "; ".join(f"{mlr[c.lane].lane}: {c.reason}" for c in cands) or "no other lane"
         return Decision(BehaviorKind.FOLLOW,
                         f"slower mover {blocker.id} at {blocker.speed_mps:.1f} m/s, no room to "
                         f"pass ({why}): follow it", replace(keep, mode=CimMode.FOLLOW,
-                                                            obstacle_id=blocker.id),
-                        lead_id=blocker.id)
-    return _blocked(mlr, ego, world, st, blocker, cands, p)
+                                                            obstacle_id=blocker.id,
+                                                            gap_since_s=gap_since),
+                        lead_id=blocker.id, signal=signal)
+    if gap_since is not None and ego.t_s - gap_since <= p.blocked_timeout_s:
+        return Decision(BehaviorKind.FOLLOW,
+                        f"stationary obstacle {blocker.id} ahead, waiting for a gap ({why}): "
+                        "stay behind it", replace(keep, mode=CimMode.FOLLOW,
+                                                  obstacle_id=blocker.id, gap_since_s=gap_since),
+                        lead_id=blocker.id, signal=signal)
+    return _blocked(mlr, ego, world, replace(st, gap_since_s=None), blocker, cands, p)
 
 
 def candidates(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, blocker: SeenObject,
@@ -225,7 +257,13 @@ def _candidate(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, blocker: SeenO
         if hit is not None:
             reason = f"blocked: lane {mlr[mid].lane} on the way has {hit.id}"
             break
-    if not reason:
+    if not reason and mlr[lane].lane in world.unplannable:
+        reason = f"blocked: no lane change into {mlr[lane].lane} could be planned from here"
+    if not reason:  # the change itself: gap acceptance against the lane's movers
+        verdict = lane_change_gap(ego, world, lane, p, count)
+        if not verdict.accepted:
+            reason = f"{GAP}{verdict.reason}"
+    if not reason:  # the lane over the manoeuvre: statics, and movers over a pass
         hit = _lane_conflict(world.in_lane(lane), need if passing else
                              max(need, blocker.s_front_m + p.return_gap_m), v_pass, p,
                              need / v_pass if plan else None)
@@ -296,7 +334,10 @@ def _avoiding(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, st: CimState,
     if hit is not None and hit.id != st.obstacle_id:
         return Decision(BehaviorKind.DRIVE_LANE,
                         f"past {st.obstacle_id}, home lane not clear ({hit.id}): stay", st,
-                        target_lane=ego.lane)
+                        target_lane=ego.lane, signal=_signal(_side(mlr, ego.lane, home)))
+    wait = _wait_for_gap(mlr, ego, world, home, st, p)
+    if wait is not None:
+        return wait
     return _change(mlr, ego, home, CimState(CimMode.RETURN, target_lane=home, since_s=ego.t_s),
                    f"past {st.obstacle_id}: change back into lane {mlr[home].lane}",
                    BehaviorKind.CHANGE_LANE, p)
@@ -314,10 +355,12 @@ def _passing(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, st: CimState,
                        f"{st.obstacle_id} no longer seen: change back", BehaviorKind.CHANGE_LANE,
                        p)
     rel = obj.s_front_m + p.rear_m + p.return_gap_m
+    back_wait: Decision | None = None
     if rel <= 0:
         lc = p.lane_change_m(ego.v_mps)
         hit = _first_in(world.in_lane(home), -p.rear_m - p.return_gap_m + 0.01, p.front_m + lc)
-        if hit is None or hit.id == obj.id:
+        back_wait = _wait_for_gap(mlr, ego, world, home, st, p)
+        if (hit is None or hit.id == obj.id) and back_wait is None:
             return _change(mlr, ego, home, CimState(CimMode.RETURN, target_lane=home,
                                                     since_s=ego.t_s),
                            f"passed {obj.id}: change back in front of it",
@@ -338,6 +381,9 @@ def _passing(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, st: CimState,
                         replace(st, mode=CimMode.ABORT, since_s=ego.t_s), target_lane=ego.lane,
                         speed_cap_mps=cap, pass_plan=plan)
     side = _side(mlr, home, lane)
+    if back_wait is not None:  # stay in the passing lane and re-check every tick
+        return Decision(BehaviorKind.PASS, f"passed {obj.id}; {back_wait.reason}", st,
+                        target_lane=lane, signal=back_wait.signal, pass_plan=plan)
     return Decision(BehaviorKind.PASS, f"passing {obj.id}", st, target_lane=lane,
                     signal=_signal(side), pass_plan=plan,
                     lane_change=None if same_lane(mlr, ego.lane, lane) else _order(mlr, ego, lane,
@@ -353,11 +399,16 @@ def _aborting(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, st: CimState,
     if same_lane(mlr, ego.lane, home):
         return Decision(BehaviorKind.DRIVE_LANE, "back in the home lane", CimState(
             since_s=ego.t_s))
-    if obj is None or obj.s_back_m >= p.front_m + p.merge_gap_m:
+    wait = _wait_for_gap(mlr, ego, world, home, st, p)
+    if (obj is None or obj.s_back_m >= p.front_m + p.merge_gap_m) and wait is None:
         return _change(mlr, ego, home, CimState(CimMode.RETURN, target_lane=home,
                                                 since_s=ego.t_s),
                        f"{st.obstacle_id} is ahead: pull back into lane {mlr[home].lane} "
                        "behind it", BehaviorKind.CHANGE_LANE, p)
+    if obj is None:  # gone, but no gap to return into yet: keep the lane and slow down
+        assert wait is not None
+        return Decision(BehaviorKind.ABORT_PASS, f"aborting the pass; {wait.reason}", st,
+                        target_lane=ego.lane, speed_cap_mps=None, signal=wait.signal)
     cap = max(obj.speed_mps - p.abort_speed_margin_mps, 0.0)
     return Decision(BehaviorKind.ABORT_PASS, f"aborting the pass: let {obj.id} go ahead", st,
                     target_lane=ego.lane, speed_cap_mps=cap)
@@ -365,12 +416,76 @@ def _aborting(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, st: CimState,
 
 def _turnaround_progress(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld,
                          st: CimState, p: CimParams = DEFAULT_PARAMS) -> Decision:
+    """A turnaround in progress (issue 15.5): the turn area is re-checked every tick, at the
+    cusps and during the moves; a mover approaching it (in an opposing lane from ahead, or
+    in a same-direction lane from behind) that reaches it within the remaining moves' time
+    (plus ``turn_hold_margin_s``) makes the car hold at a cusp (``WAIT`` in mode
+    ``TURNAROUND``: the Navigator chooses the cusp) until it has passed, has stopped, or the
+    hold has lasted ``turn_hold_timeout_s``; then the remaining moves go on."""
     kind = st.turn or BehaviorKind.K_TURN
     if not world.maneuver_done and ego.t_s - st.since_s < p.maneuver_timeout_s:
+        mover = turn_area_mover(mlr, ego, world, p)
+        since = ego.t_s if st.hold_since_s is None else st.hold_since_s
+        if ego.t_s - since <= p.turn_hold_timeout_s:
+            if mover is not None:
+                o, t_in = mover
+                v = abs(o.speed_mps)
+                t_out = ((o.s_front_m + p.turn_area_behind_m) if o.speed_mps < 0.0
+                         else (p.turn_area_ahead_m - o.s_back_m)) / v
+                return Decision(BehaviorKind.WAIT,
+                                f"{kind.value}: {o.id} approaching in lane "
+                                f"{mlr[o.lane].lane} (in the turn area in {t_in:.1f} s): "
+                                "hold at the cusp",
+                                replace(st, hold_since_s=since,
+                                        hold_until_s=ego.t_s + max(t_out, 0.0)),
+                                target_lane=o.lane, signal=TurnSignal.LEFT, lead_id=o.id,
+                                speed_cap_mps=0.0)
+            if st.hold_until_s is not None and ego.t_s < st.hold_until_s \
+                    and not _seen_standing(world, p):
+                # its track is lost for a moment: it has not passed yet at constant speed
+                return Decision(BehaviorKind.WAIT,
+                                f"{kind.value}: the mover held for passes the turn area in "
+                                f"{st.hold_until_s - ego.t_s:.1f} s: hold at the cusp", st,
+                                signal=TurnSignal.LEFT, speed_cap_mps=0.0)
+        st = replace(st, hold_since_s=None, hold_until_s=None)
         return Decision(kind, f"{kind.value} in progress", st, signal=TurnSignal.LEFT)
     req = reroute_request(mlr, st)
     return Decision(BehaviorKind.STOP, f"{kind.value} done: reroute around the blockage",
                     replace(st, mode=CimMode.REROUTE, since_s=ego.t_s), reroute=req)
+
+
+def turn_area_mover(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld,
+                    p: CimParams = DEFAULT_PARAMS) -> tuple[SeenObject, float] | None:
+    """The mover that will reach the turn area before the turnaround is over, with when [s]:
+    approaching it at constant speed (from ahead in an opposing lane, not yet past the turn
+    area; from behind in a same-direction lane, its rear behind the ego's rear axle),
+    reaching it within ``world.turn_remaining_s`` (unknown:
+    ``approach_clear_s``) plus ``turn_hold_margin_s``; the soonest. One that has passed,
+    stands (slower than ``static_speed_mps``) or drives away is not waited for."""
+    horizon = (p.approach_clear_s if world.turn_remaining_s is None
+               else world.turn_remaining_s) + p.turn_hold_margin_s
+    best: tuple[SeenObject, float] | None = None
+    # young tracks do not count: a new or split track of a static object can show several
+    # m/s; a mover whose track is re-created while it passes is covered by the prediction
+    # of the hold (``hold_until_s``)
+    for o in world.objects:
+        if not o.moving or abs(o.speed_mps) < HOLD_MOVER_MPS:
+            continue
+        if o.speed_mps < 0.0 and o.s_front_m > -p.turn_area_behind_m:      # from ahead
+            t_in = max(o.s_back_m - p.turn_area_ahead_m, 0.0) / -o.speed_mps
+        elif o.speed_mps > 0.0 and o.s_back_m < 0.0:                       # from behind
+            t_in = max(-p.turn_area_behind_m - o.s_front_m, 0.0) / o.speed_mps
+        else:
+            continue
+        if t_in <= horizon and (best is None or t_in < best[1]):
+            best = (o, t_in)
+    return best
+
+
+def _seen_standing(world: CimWorld, p: CimParams) -> bool:
+    """Whether a tracked object that moved has come to a stop (a mover that stopped far
+    away ends a hold)."""
+    return any(o.moving and abs(o.speed_mps) < p.static_speed_mps for o in world.objects)
 
 
 # ---- decision 6 ------------------------------------------------------------------------------
@@ -438,7 +553,10 @@ def _blocked(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, st: CimState,
                     return waiting(f"all lanes blocked; {o.id} approaching in opposing lane "
                                    f"{mlr[lane].lane} (in the turn area in {t_in:.1f} s): "
                                    "wait", o.id)
-            elif in_area:
+            elif in_area and o.moving:
+                # a mover standing or driving in the turn area will leave: wait for it; a
+                # static object there is an obstacle for the turnaround planner (it turns
+                # around it), not something to wait for
                 return waiting(f"all lanes blocked; {o.id} stands in the turn area on lane "
                                f"{mlr[lane].lane}: wait")
     for o in world.unconfirmed:
@@ -503,6 +621,41 @@ def reroute_request(mlr: MultiLaneRoute, st: CimState, beyond_m: float = 0.0) ->
         if mlr[j].lane is not None:
             lanes.append(mlr[j].lane)
     return RerouteRequest(tuple(dict.fromkeys(wps)), tuple(lanes))
+
+
+# ---- gap acceptance (issue 15.4) ---------------------------------------------------------------
+#: during a turnaround, a mover is held for from this speed [m/s]: a split track of a static
+#: object can show 0.7 m/s, a car coming at walking pace is not in a hurry
+HOLD_MOVER_MPS = 2.0
+#: the reason prefix of a lane refused only for its gap (a mover in it): waited for, not a block
+GAP = "gap: "
+
+
+def lane_change_gap(ego: CimEgo, world: CimWorld, lane: int, p: CimParams = DEFAULT_PARAMS,
+                    count: int = 1) -> GapCheck:
+    """Gap acceptance of a change from the ego's lane into MLR lane ``lane`` (``count`` lanes
+    over): the movers in it, ahead and behind, at constant speed over the change, driven at
+    the ego's speed (at least ``lane_change_min_speed_mps``, or the desired speed when that
+    is lower) over ``count`` lane-change lengths (:func:`ssti_plan.cim.gap.check_gap`)."""
+    v = max(abs(ego.v_mps), min(world.desired_speed_mps, p.lane_change_min_speed_mps), 0.5)
+    movers = [o for o in world.in_lane(lane)
+              if o.moving and abs(o.speed_mps) >= p.static_speed_mps]
+    return check_gap(movers, count * p.lane_change_m(v), v, p.front_m, p.rear_m, p.merge_gap_m,
+                     p.max_cut_in_decel_mps2)
+
+
+def _wait_for_gap(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, lane: int, st: CimState,
+                  p: CimParams) -> Decision | None:
+    """None when the change into ``lane`` has an acceptable gap; else stay in the current lane
+    with the signal on (the state kept: re-checked next tick)."""
+    if lane == ego.lane or lane not in mlr.same_direction(ego.lane):
+        return None
+    gap = lane_change_gap(ego, world, lane, p)
+    if gap.accepted:
+        return None
+    return Decision(BehaviorKind.DRIVE_LANE,
+                    f"waiting for a gap to change into lane {mlr[lane].lane}: {gap.reason}", st,
+                    target_lane=ego.lane, signal=_signal(_side(mlr, ego.lane, lane)))
 
 
 # ---- helpers ---------------------------------------------------------------------------------

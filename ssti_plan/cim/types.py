@@ -68,13 +68,20 @@ class CimWorld:
     are too young to be classified static or moving; they are not acted on, except that a
     turnaround waits for one in an opposing lane. ``stalled_id``: the object the ego has
     stood behind, at rest, for longer than ``stopped_lead_timeout_s``: a blockage whatever
-    its class."""
+    its class. ``changing``: the lower nodes are driving a lane change the CIM ordered (its
+    plan was made); until then a change back is re-checked for its gap every tick.
+    ``turn_remaining_s``: during a turnaround, the time the moves not yet finished take
+    (None: unknown) [s]. ``unplannable``: RNDF lanes the lower nodes could not plan a lane
+    change into from where the car stands (they count as blocked)."""
 
     objects: tuple[SeenObject, ...] = ()
     desired_speed_mps: float = 10.0
     maneuver_done: bool = False
     unconfirmed: tuple[SeenObject, ...] = ()
     stalled_id: str | None = None
+    changing: bool = False
+    turn_remaining_s: float | None = None
+    unplannable: tuple[LaneId, ...] = ()
 
     def in_lane(self, mlr_lane: int) -> tuple[SeenObject, ...]:
         return tuple(o for o in self.objects if o.lane == mlr_lane)
@@ -106,7 +113,11 @@ class CimState:
     blocked_s_m: route-coordinate station (on ``home_lane``'s own centreline) of the blockage
     for the reroute exclusion; blocked_lane: that lane; turn: the turnaround in progress
     (U_TURN / K_TURN); blocked_since_s: when the current blockage was declared (the waiting
-    states' timeout counts from it) [s].
+    states' timeout counts from it) [s]; gap_since_s: since when a lane change around
+    ``obstacle_id`` waits for a gap in the target lane [s]; hold_since_s: since when a
+    turnaround holds at a cusp for an oncoming mover [s]; hold_until_s: when that mover,
+    at constant speed, will have passed the turn area (the hold lasts until then even when
+    its track is lost for a while) [s].
     """
 
     mode: CimMode = CimMode.ROUTE
@@ -119,6 +130,9 @@ class CimState:
     blocked_lane: int | None = None
     turn: BehaviorKind | None = None
     blocked_since_s: float | None = None
+    gap_since_s: float | None = None
+    hold_since_s: float | None = None
+    hold_until_s: float | None = None
 
 
 @dataclass(frozen=True)
