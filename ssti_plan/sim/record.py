@@ -6,10 +6,12 @@ from __future__ import annotations
 
 import csv
 import json
+import math
 from pathlib import Path
 
 import numpy as np
 
+from ssti_plan.sim.metrics import RunMetrics
 from ssti_plan.sim.simulator import RunResult
 
 GEAR_NAMES = {1.0: "drive", -1.0: "reverse", 0.0: "park"}
@@ -68,10 +70,35 @@ def timeline(result: RunResult) -> str:
         f"({j['real_time_factor']:.1f}x real time), worst planning tick "
         f"{j['worst_plan_tick_s'] * 1e3:.1f} ms, curvature ratio driven "
         f"{j['max_curvature_ratio']:.2f} / planned {j['planned_curvature_ratio']:.2f}")
+    if result.metrics is not None:
+        lines.extend(metrics_summary(result.metrics))
     if result.expectations_met is not None:
         lines.append("expectations: " + ("met" if result.expectations_met else
                                          "NOT met: " + "; ".join(result.expectation_failures)))
     return "\n".join(lines)
+
+
+def metrics_summary(m: RunMetrics) -> list[str]:
+    """The strict metrics' headline numbers (reported, not judged)."""
+    c, r, k, tr, f, p = m.curvature, m.road, m.clearance, m.tracking, m.comfort, m.physics
+    clear = "none" if math.isinf(k.min_clearance_m) else f"{k.min_clearance_m:.2f} m"
+    ttc = "none" if math.isinf(k.min_ttc_s) else f"{k.min_ttc_s:.1f} s"
+    return [
+        f"strict: curvature ratio {c.max_ratio:.2f} ({c.time_over_s:.1f} s over, steering "
+        f"saturated {c.steer_saturated_s:.1f} s); off road {r.time_outside_s:.1f} s in "
+        f"{r.outside_episodes} episodes (max {r.max_outside_area_m2:.2f} m2)",
+        f"strict: opposing lane {r.opposing_lane_s:.1f} s ({r.opposing_unauthorised_s:.1f} s "
+        f"unauthorised), no lane {r.no_lane_s:.1f} s; clearance {clear} (margin "
+        f"{k.safety_margin_m:.2f} m: {k.time_below_margin_s:.1f} s below, "
+        f"{k.margin_violations} episodes), min TTC {ttc}, cut-in "
+        f"{k.max_cut_in_decel_mps2:.1f} m/s2",
+        f"strict: lateral error max {tr.max_lateral_error_m:.2f} m rms "
+        f"{tr.rms_lateral_error_m:.2f} m; accel long {f.max_long_accel_mps2:.1f} lat "
+        f"{f.max_lat_accel_mps2:.1f} m/s2, jerk long {f.max_long_jerk_mps3:.1f} lat "
+        f"{f.max_lat_jerk_mps3:.1f} m/s3; gear changes moving {p.gear_changes_moving}, "
+        f"accel beyond limits {p.accel_over_limit_samples}, speed beyond limits "
+        f"{p.speed_over_limit_samples} samples",
+    ]
 
 
 def trace_columns(result: RunResult) -> dict[str, np.ndarray]:

@@ -45,6 +45,7 @@ from ssti_plan.nodes.vehicle_controller import VehicleController
 from ssti_plan.perception import ObstacleBox, Pose2D, Tracker
 from ssti_plan.pipeline import Pipeline, lead_on_path
 from ssti_plan.routing import Pose, Route, RoutePlanner
+from ssti_plan.sim.metrics import RunMetrics, run_metrics
 from ssti_plan.sim.plant import ActuatorCommand, Plant, PlantParams, PlantState
 from ssti_plan.sim.scenario import PoseStart, Scenario, WaypointStart
 from ssti_plan.sim.traffic import Traffic
@@ -108,6 +109,7 @@ class RunResult:
     turnaround_plan_s: list[float] = field(default_factory=list)
     outcome: str = ""
     unreachable: dict[str, Any] | None = None
+    metrics: RunMetrics | None = None  # the strict post-hoc metrics (ssti_plan/sim/metrics.py)
 
     def __post_init__(self) -> None:
         if not self.outcome:
@@ -141,6 +143,8 @@ class RunResult:
         }
         if self.unreachable is not None:
             out["unreachable"] = self.unreachable
+        if self.metrics is not None:
+            out["metrics"] = self.metrics.to_json()
         if self.expectations_met is not None:
             out["expectations_met"] = self.expectations_met
             out["expectation_failures"] = self.expectation_failures
@@ -488,6 +492,7 @@ class Simulation:
             fails = check_expectations(self.scenario.expect, result)
             result.expectations_met = not fails
             result.expectation_failures = fails
+        result.metrics = run_metrics(result, self.cfg, self.paths, self.plant.params)
         return result
 
     def _ego(self, t: float, s: PlantState) -> EgoState:
