@@ -47,25 +47,11 @@ from typing import Any, Literal
 import numpy as np
 import yaml
 
+from ssti_plan.sim import generate
+from ssti_plan.sim.generate import Block
+
 REPO = Path(__file__).resolve().parents[1]
 Expect = Literal["completed", "unreachable"]
-
-
-@dataclass(frozen=True)
-class Block:
-    """One blockage: ``kind`` "closure" (a barrier across every lane of the segment abreast
-    the point) or "lane" (one barrier in the lane); at ``offset_m`` along the lane from
-    waypoint ``at`` (the seed adds up to +-``jitter_m``); ``lateral_m`` left of the lane centre
-    (lane blocks only); ``length_m`` along the lane; ``width_m`` across it (default: the lane's
-    width + 0.3 m for a closure, 3.0 m for a lane block)."""
-
-    at: str
-    offset_m: float
-    kind: Literal["closure", "lane"] = "closure"
-    jitter_m: float = 5.0
-    lateral_m: float = 0.0
-    length_m: float = 1.0
-    width_m: float | None = None
 
 
 @dataclass(frozen=True)
@@ -166,146 +152,33 @@ CASES: tuple[Case, ...] = (
 
 
 # ---------------------------------------------------------------------------------------------
-def shared_dir() -> Path | None:
-    from benchmarks.fuzz import shared_data_dir
-
-    return shared_data_dir()
-
-
 def map_source(case: Case) -> str | None:
     """The scenario's ``map`` value: the built-in name, or the absolute path of the shared
     file (None when ../shared is absent)."""
-    if not case.map.startswith("shared:"):
-        return case.map
-    d = shared_dir()
-    if d is None:
-        return None
-    return str(d / case.map.split(":", 1)[1])
+    return generate.map_source(case.map)
 
 
 class CaseError(ValueError):
     """A case inconsistent with its map (names the case)."""
 
 
-def _barrier(bid: str, x: float, y: float, yaw: float, length: float, width: float
-             ) -> dict[str, Any]:
-    return {"kind": "static", "id": bid, "x_m": round(x, 3), "y_m": round(y, 3),
-            "yaw_rad": round(yaw, 5), "length_m": round(length, 3), "width_m": round(width, 3)}
-
-
 def place(case: Case, seed: int, paths: Any, net: Any, default_width_m: float
           ) -> list[dict[str, Any]]:
     """The case's blockages for one seed as scenario ``traffic`` entries (map-frame boxes)."""
-    from rndf import SegmentId, WaypointId
-
     rng = np.random.default_rng([seed, sum(map(ord, case.name))])
-    geo = net.geometry(default_width_m)
-    out: list[dict[str, Any]] = []
-    for k, b in enumerate(case.blocks):
-        wid = WaypointId.parse(b.at)
-        try:
-            path, s0 = paths._wp_station(wid)
-        except Exception as exc:
-            raise CaseError(f"{case.name}: block {k} at {b.at}: not a lane waypoint") from exc
-        s = float(np.clip(s0 + b.offset_m + rng.uniform(-b.jitter_m, b.jitter_m),
-                          0.5, path.length_m - 0.5))
-        x, y, yaw, _ = path.sample(s)
-        if b.kind == "lane":
-            lat = b.lateral_m + rng.uniform(-0.3, 0.3)
-            nx, ny = -math.sin(yaw), math.cos(yaw)
-            out.append(_barrier(f"{case.name}_b{k}", x + lat * nx, y + lat * ny, yaw,
-                                b.length_m, b.width_m or 3.0))
-            continue
-        seg = net.segment(SegmentId(wid.a))
-        for lane in seg.lanes:
-            lp, _ = paths.lane_path(lane.id)
-            pr = lp.project(x, y)
-            lx, ly, lyaw, _ = lp.sample(pr.s_m)
-            if math.hypot(lx - x, ly - y) > 30.0:  # not abreast (another part of the road)
-                continue
-            w = min(b.width_m or geo.lane(lane.id).width_m + 0.3, 5.0)
-            out.append(_barrier(f"{case.name}_b{k}_{lane.id}", lx, ly, lyaw, b.length_m, w))
-    return out
+    try:
+        return generate.place_blocks(case.blocks, rng, paths, net, default_width_m, case.name)
+    except ValueError as exc:
+        raise CaseError(str(exc)) from exc
 
 
 def reference_reachable(case: Case, traffic: list[dict[str, Any]], net: Any,
                         default_width_m: float, route_lanes: frozenset[Any] = frozenset()
                         ) -> bool:
-    """An independent answer to "can the mission be completed around these blockages?",
-    from the raw RNDF (networkx, none of the planner's routing): waypoints joined along lanes,
-    by exits, by lane changes to same-direction neighbours, and through zones (every
-    perimeter point and spot of a zone joined to every other); each lane piece a barrier
-    stands on is cut (with the lane changes that leave or enter it); a turnaround is an edge
-    from the waypoint before a cut piece to the next waypoint of an opposing lane of the
-    same segment abreast the barrier. True when every checkpoint can be reached in order."""
-    import networkx as nx
-    from shapely.geometry import LineString, Point
-
-    geo = net.geometry(default_width_m)
-    g = nx.DiGraph()
-    lanes = list(net.lanes())
-    lines = {la.id: LineString(geo.centerline(la.id)) for la in lanes}
-    ids = {la.id: [str(w.id) for w in la.waypoints] for la in lanes}
-    cut: dict[Any, list[float]] = {}  # lane -> stations of the barriers on it
-    turns: list[tuple[str, str]] = []
-    for t in traffic:
-        pt = Point(t["x_m"], t["y_m"])
-        half = max(t["length_m"], t["width_m"]) / 2
-        for la in lanes:
-            line = lines[la.id]
-            if line.distance(pt) > geo.lane(la.id).width_m / 2 + half * 0.5:
-                continue
-            s_b = line.project(pt)
-            cut.setdefault(la.id, []).append(s_b)
-            st = geo.lane(la.id).stations_m
-            k = int(np.clip(np.searchsorted(st, s_b) - 1, 0, len(st) - 2))
-            for opp in geo.neighbors(la.id).opposing if la.id in route_lanes else ():
-                o_line = lines[opp]
-                if o_line.distance(pt) > 15.0:
-                    continue
-                o_st = geo.lane(opp).stations_m
-                j = int(np.searchsorted(o_st, o_line.project(pt)))
-                if j < len(o_st):
-                    turns.append((ids[la.id][k], ids[opp][j]))
-
-    def free(lane: Any, s0: float, s1: float) -> bool:
-        return not any(s0 - 0.5 <= b <= s1 + 0.5 for b in cut.get(lane, ()))
-
-    change_m = 12.0  # the shortest lane change (CIM min_lane_change_m)
-    for la in lanes:
-        wp = ids[la.id]
-        st = geo.lane(la.id).stations_m
-        g.add_nodes_from(wp)
-        for k in range(len(wp) - 1):
-            if free(la.id, st[k], st[k + 1]):
-                g.add_edge(wp[k], wp[k + 1])
-        for e in la.exits:
-            g.add_edge(str(e.from_id), str(e.to_id))
-        for other in geo.neighbors(la.id).same_direction:
-            o_line, o_st = lines[other], geo.lane(other).stations_m
-            for k in range(len(wp)):
-                s_end = min(st[k] + change_m, st[-1])
-                if not free(la.id, st[k], s_end):
-                    continue
-                s_o = o_line.project(lines[la.id].interpolate(s_end))
-                j = int(np.searchsorted(o_st, s_o))
-                if j < len(o_st) and free(other, s_o, o_st[j]):
-                    g.add_edge(wp[k], ids[other][j])
-    g.add_edges_from(turns)
-    for z in net.zones:
-        pts = [str(p.id) for p in z.perimeter.points] + [
-            str(w.id) for sp in z.spots for w in sp.waypoints]
-        g.add_edges_from((a, b) for a in pts for b in pts if a != b)
-        for e in z.perimeter.exits:
-            g.add_edge(str(e.from_id), str(e.to_id))
-    here = case.start
-    for cp in case.mission:
-        goal = str(net.checkpoint(cp))
-        if here != goal and not (g.has_node(here) and g.has_node(goal)
-                                 and nx.has_path(g, here, goal)):
-            return False
-        here = goal
-    return True
+    """The independent reachability answer (:func:`ssti_plan.sim.generate.reference_reachable`)
+    for the case's start and mission."""
+    return generate.reference_reachable(case.start, case.mission, traffic, net,
+                                        default_width_m, route_lanes)
 
 
 def scenario_doc(case: Case, seed: int, traffic: list[dict[str, Any]], map_value: str,

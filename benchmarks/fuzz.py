@@ -87,11 +87,10 @@ class FuzzInput:
 
 
 def shared_data_dir() -> Path | None:
-    env = os.environ.get("SSTI_SHARED_DATA")
-    for cand in ([Path(env)] if env else []) + [REPO.parent / "shared" / "data" / "rndf"]:
-        if cand.is_dir():
-            return cand
-    return None
+    """``$SSTI_SHARED_DATA`` or ``../shared/data/rndf`` (None: absent)."""
+    from ssti_plan.sim.generate import shared_dir
+
+    return shared_dir()
 
 
 def _read(p: Path) -> str:

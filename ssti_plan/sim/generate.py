@@ -1,0 +1,502 @@
+"""Seeded scenario generation on the real maps (issue 16), and the independent reachability
+answer the blockage cases are judged against.
+
+``generate(seed)`` draws a map, a kind and a short local episode (a route of 120-700 m, a
+minute or two of simulated time): a random start waypoint and goal checkpoint, then traffic
+by kind - one blocked lane, a closure across every lane of a segment (the DARPA road block),
+a barrier just after an exit or just before the goal checkpoint, a parked car, a slow mover,
+a car that stops and goes, oncoming traffic, a speeder from behind. The same seed gives the
+same scenario document (a plain scenario file: ``ssti-plan run`` runs it alone) and, the
+simulator being deterministic, the same run.json.
+
+Blockages are placed as map-frame boxes (``place_blocks``): at an offset along a lane from a
+waypoint, moved by the seed; a closure covers every lane of the segment abreast the point.
+``reference_reachable`` answers "can the mission be completed around these blockages?" from
+the raw RNDF with networkx, without the planner's routing: the expected outcome of a blocked
+scenario (``completed`` or ``unreachable``).
+
+Maps: ``darpa_sample`` and ``ucfe`` ship in the package; the others are files of
+``../shared/data/rndf`` (``$SSTI_SHARED_DATA``), skipped when absent (:func:`available_maps`).
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+import os
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+
+#: generated maps: name -> built-in name or a file of ../shared/data/rndf
+MAPS: dict[str, str] = {
+    "darpa_sample": "darpa_sample",
+    "ucfe": "ucfe",
+    "nqe": "shared:darpa_nqe_rndf.rndf",
+    "victorville": "shared:cornell_victorville_1.2.rndf",
+    "utaustin_prc": "shared:utaustin_prc_large.rndf",
+    "stanford_shoreline": "shared:stanford_shoreline.rndf",
+}
+
+KINDS: tuple[str, ...] = ("mission", "lane_block", "closure", "exit_block",
+                          "checkpoint_block", "parked", "slow_mover", "stop_and_go",
+                          "oncoming", "speeder")
+BLOCKING_KINDS = frozenset({"lane_block", "closure", "exit_block", "checkpoint_block"})
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def shared_dir() -> Path | None:
+    """``$SSTI_SHARED_DATA`` or ``../shared/data/rndf`` beside the checkout (None: absent)."""
+    env = os.environ.get("SSTI_SHARED_DATA")
+    for cand in ([Path(env)] if env else []) + [REPO.parent / "shared" / "data" / "rndf"]:
+        if cand.is_dir():
+            return cand
+    return None
+
+
+def map_source(spec: str) -> str | None:
+    """A scenario ``map`` value for a map spec (a built-in name, or ``shared:FILE``): the name,
+    or the shared file's absolute path (None when ../shared is absent)."""
+    if not spec.startswith("shared:"):
+        return spec
+    d = shared_dir()
+    return None if d is None else str(d / spec.split(":", 1)[1])
+
+
+def available_maps(names: Sequence[str] | None = None) -> list[str]:
+    """The generator's maps (of ``names``) whose files are present."""
+    return [n for n in (list(MAPS) if names is None else names)
+            if n in MAPS and map_source(MAPS[n]) is not None]
+
+
+# ---------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Block:
+    """One blockage: ``kind`` "closure" (a barrier across every lane of the segment abreast
+    the point) or "lane" (one barrier in the lane); at ``offset_m`` along the lane from
+    waypoint ``at`` (the seed adds up to +-``jitter_m``); ``lateral_m`` left of the lane centre
+    (lane blocks only); ``length_m`` along the lane; ``width_m`` across it (default: the lane's
+    width + 0.3 m for a closure, 3.0 m for a lane block)."""
+
+    at: str
+    offset_m: float
+    kind: Literal["closure", "lane"] = "closure"
+    jitter_m: float = 5.0
+    lateral_m: float = 0.0
+    length_m: float = 1.0
+    width_m: float | None = None
+
+
+def _barrier(bid: str, x: float, y: float, yaw: float, length: float, width: float
+             ) -> dict[str, Any]:
+    return {"kind": "static", "id": bid, "x_m": round(x, 3), "y_m": round(y, 3),
+            "yaw_rad": round(yaw, 5), "length_m": round(length, 3), "width_m": round(width, 3)}
+
+
+def place_blocks(blocks: Sequence[Block], rng: np.random.Generator, paths: Any, net: Any,
+                 default_width_m: float, prefix: str) -> list[dict[str, Any]]:
+    """The blockages as scenario ``traffic`` entries (map-frame boxes, ids ``{prefix}_b{k}``
+    and, for a closure, ``_{lane}`` per lane). ValueError naming a bad waypoint."""
+    from rndf import SegmentId, WaypointId
+
+    geo = net.geometry(default_width_m)
+    out: list[dict[str, Any]] = []
+    for k, b in enumerate(blocks):
+        wid = WaypointId.parse(b.at)
+        try:
+            path, s0 = paths._wp_station(wid)
+        except Exception as exc:
+            raise ValueError(f"{prefix}: block {k} at {b.at}: not a lane waypoint") from exc
+        s = float(np.clip(s0 + b.offset_m + rng.uniform(-b.jitter_m, b.jitter_m),
+                          0.5, path.length_m - 0.5))
+        x, y, yaw, _ = path.sample(s)
+        if b.kind == "lane":
+            lat = b.lateral_m + rng.uniform(-0.3, 0.3)
+            nx, ny = -math.sin(yaw), math.cos(yaw)
+            out.append(_barrier(f"{prefix}_b{k}", x + lat * nx, y + lat * ny, yaw,
+                                b.length_m, b.width_m or 3.0))
+            continue
+        for lane in net.segment(SegmentId(wid.a)).lanes:
+            lp, _ = paths.lane_path(lane.id)
+            lx, ly, lyaw, _ = lp.sample(lp.project(x, y).s_m)
+            if math.hypot(lx - x, ly - y) > 30.0:  # not abreast (another part of the road)
+                continue
+            w = min(b.width_m or geo.lane(lane.id).width_m + 0.3, 5.0)
+            out.append(_barrier(f"{prefix}_b{k}_{lane.id}", lx, ly, lyaw, b.length_m, w))
+    return out
+
+
+def reference_reachable(start: str, mission: Sequence[int], traffic: Sequence[dict[str, Any]],
+                        net: Any, default_width_m: float,
+                        route_lanes: frozenset[Any] = frozenset()) -> bool:
+    """An independent answer to "can the mission be completed around these blockages?",
+    from the raw RNDF (networkx, none of the planner's routing): waypoints joined along lanes,
+    by exits, by lane changes to same-direction neighbours (a change takes 12 m), and through
+    zones (every perimeter point and spot of a zone joined to every other); each lane is cut
+    where a static box stands on it; a turnaround is an edge from the waypoint before a cut
+    on a lane of the first route (``route_lanes``: where the car meets the blockage) to the
+    next waypoint of an opposing lane of the same segment abreast the barrier. True when
+    every checkpoint can be reached in order from ``start``."""
+    import networkx as nx
+    from shapely.geometry import LineString, Point
+
+    geo = net.geometry(default_width_m)
+    g = nx.DiGraph()
+    lanes = [la for la in net.lanes() if len(la.waypoints) >= 2]
+    lines = {la.id: LineString(geo.centerline(la.id)) for la in lanes}
+    ids = {la.id: [str(w.id) for w in la.waypoints] for la in lanes}
+    cut: dict[Any, list[float]] = {}  # lane -> stations of the barriers on it
+    turns: list[tuple[str, str]] = []
+    for t in traffic:
+        if t.get("kind") != "static" or "x_m" not in t:
+            continue
+        pt = Point(t["x_m"], t["y_m"])
+        half = max(t["length_m"], t["width_m"]) / 2
+        for la in lanes:
+            line = lines[la.id]
+            if line.distance(pt) > geo.lane(la.id).width_m / 2 + half * 0.5:
+                continue
+            s_b = line.project(pt)
+            cut.setdefault(la.id, []).append(s_b)
+            st = geo.lane(la.id).stations_m
+            k = int(np.clip(np.searchsorted(st, s_b) - 1, 0, len(st) - 2))
+            for opp in geo.neighbors(la.id).opposing if la.id in route_lanes else ():
+                o_line = lines.get(opp)
+                if o_line is None or o_line.distance(pt) > 15.0:
+                    continue
+                o_st = geo.lane(opp).stations_m
+                j = int(np.searchsorted(o_st, o_line.project(pt)))
+                if j < len(o_st):
+                    turns.append((ids[la.id][k], ids[opp][j]))
+
+    def free(lane: Any, s0: float, s1: float) -> bool:
+        return not any(s0 - 0.5 <= b <= s1 + 0.5 for b in cut.get(lane, ()))
+
+    change_m = 12.0  # the shortest lane change (CIM min_lane_change_m)
+    for la in lanes:
+        wp = ids[la.id]
+        st = geo.lane(la.id).stations_m
+        g.add_nodes_from(wp)
+        for k in range(len(wp) - 1):
+            if free(la.id, st[k], st[k + 1]):
+                g.add_edge(wp[k], wp[k + 1])
+        for e in la.exits:
+            g.add_edge(str(e.from_id), str(e.to_id))
+        for other in geo.neighbors(la.id).same_direction:
+            if other not in lines:
+                continue
+            o_line, o_st = lines[other], geo.lane(other).stations_m
+            for k in range(len(wp)):
+                s_end = min(st[k] + change_m, st[-1])
+                if not free(la.id, st[k], s_end):
+                    continue
+                s_o = o_line.project(lines[la.id].interpolate(s_end))
+                j = int(np.searchsorted(o_st, s_o))
+                if j < len(o_st) and free(other, s_o, o_st[j]):
+                    g.add_edge(wp[k], ids[other][j])
+    g.add_edges_from(turns)
+    for z in net.zones:
+        pts = [str(p.id) for p in z.perimeter.points] + [
+            str(w.id) for sp in z.spots for w in sp.waypoints]
+        g.add_edges_from((a, b) for a in pts for b in pts if a != b)
+        for e in z.perimeter.exits:
+            g.add_edge(str(e.from_id), str(e.to_id))
+    here = start
+    for cp in mission:
+        goal = str(net.checkpoint(cp))
+        if here != goal and not (g.has_node(here) and g.has_node(goal)
+                                 and nx.has_path(g, here, goal)):
+            return False
+        here = goal
+    return True
+
+
+# ---------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Generated:
+    """One generated scenario: its seed, map name, kind, the scenario document (a dict that
+    ``yaml.safe_dump`` writes as a scenario file) and, for a blocking kind, the outcome the
+    independent reachability answer expects (None for the others: ``completed``)."""
+
+    seed: int
+    map: str
+    kind: str
+    doc: dict[str, Any]
+    expect: str
+
+    @property
+    def name(self) -> str:
+        return str(self.doc["name"])
+
+
+@dataclass(frozen=True)
+class _MapContext:
+    net: Any
+    routes: Any
+    paths: Any
+    width_m: float
+    checkpoints: tuple[int, ...]
+    lane_wps: tuple[Any, ...]  # lane waypoints that are not the last of their lane
+    cp_xy: dict[int, tuple[float, float]]  # checkpoint -> position [m]
+
+
+@functools.lru_cache(maxsize=8)
+def _context(spec: str) -> _MapContext:
+    from ssti_plan.config import adapters, default_config
+    from ssti_plan.drive_plan import DrivePlanner
+    from ssti_plan.routing import RoutePlanner
+    from ssti_plan.sim.simulator import load_map
+
+    src = map_source(spec)
+    if src is None:
+        raise FileNotFoundError(f"map {spec}: ../shared absent (set SSTI_SHARED_DATA)")
+    cfg = default_config()
+    net = load_map(src)
+    routes = RoutePlanner(net, adapters.routing_params(cfg))
+    paths = DrivePlanner(net, None, adapters.vehicle_params(cfg),
+                         default_lane_width_m=cfg.map.default_lane_width_m)
+    cps = tuple(sorted(c.checkpoint_id for c in net.checkpoints()))
+    wps = tuple(w.id for la in net.lanes() if len(la.waypoints) >= 2
+                for w in la.waypoints[:-1])
+    xy = {c: (net.waypoint(net.checkpoint(c)).x_m, net.waypoint(net.checkpoint(c)).y_m)
+          for c in cps}
+    return _MapContext(net, routes, paths, cfg.map.default_lane_width_m, cps, wps, xy)
+
+
+class GenerateError(RuntimeError):
+    """No valid episode found for a seed (names the seed, map and kind)."""
+
+
+def generate(seed: int, maps: Sequence[str] | None = None,
+             kinds: Sequence[str] | None = None, tries: int = 40) -> Generated:
+    """The scenario of ``seed`` (see the module docstring). ``maps`` / ``kinds`` restrict the
+    draw (default: every available map, every kind)."""
+    rng = np.random.default_rng([seed, 16])
+    names = available_maps(maps)
+    if not names:
+        raise GenerateError(f"seed {seed}: none of the maps "
+                            f"{list(MAPS) if maps is None else list(maps)} is available")
+    mname = names[int(rng.integers(len(names)))]
+    kind_list = list(kinds or KINDS)
+    unknown = [k for k in kind_list if k not in KINDS]
+    if unknown:
+        raise ValueError(f"unknown scenario kind(s) {unknown}; known: {', '.join(KINDS)}")
+    kind = kind_list[int(rng.integers(len(kind_list)))]
+    order = [mname] + [m for m in names if m != mname]
+    for mname in order:  # a map without the kind's kind of road: the next one
+        ctx = _context(MAPS[mname])
+        starts = _starts(ctx, kind)
+        if starts:
+            break
+    else:
+        raise GenerateError(f"seed {seed}: no map of {names} has a road for {kind}")
+    for _ in range(tries):
+        ep = _episode(ctx, rng, starts)
+        if ep is None:
+            continue
+        start, cp, route, plan = ep
+        traffic = _traffic(kind, ctx, rng, route, plan, start, cp, f"g{seed}")
+        if traffic is None:
+            continue
+        expect = "completed"
+        if kind in BLOCKING_KINDS:
+            lanes = _route_lanes(route, ctx.net)
+            reach = reference_reachable(start, (cp,), traffic, ctx.net, ctx.width_m, lanes)
+            expect = "completed" if reach else "unreachable"
+        length = plan.length_m
+        doc: dict[str, Any] = {
+            "name": f"gen-{seed}-{mname}-{kind}",
+            "description": f"generated (ssti_plan.sim.generate, seed {seed}): {kind} on "
+                           f"{mname}, {length:.0f} m from {start} to checkpoint {cp}; "
+                           f"expected {expect}",
+            "map": map_source(MAPS[mname]),
+            "mission": [int(cp)],
+            "start": {"waypoint": start},
+            "end": {"time_limit_s": float(round(min(max(90.0, length / 2.5 + 80.0),
+                                                    300.0)))},
+            "seed": int(seed),
+        }
+        if traffic:
+            doc["traffic"] = traffic
+        return Generated(seed, mname, kind, doc, expect)
+    raise GenerateError(f"seed {seed}: no valid {kind} episode on {mname} in {tries} tries")
+
+
+def _route_lanes(route: Any, net: Any) -> frozenset[Any]:
+    from rndf import LaneId
+
+    return frozenset(LaneId(n.a, n.b) for leg in route.legs for n in leg.nodes
+                     if net.has_lane(LaneId(n.a, n.b)))
+
+
+def _starts(ctx: _MapContext, kind: str) -> tuple[Any, ...]:
+    """Start waypoints that suit the kind: beside a same-direction lane for a speeder, on a
+    two-way road for oncoming traffic, anywhere else."""
+    if kind not in ("speeder", "oncoming"):
+        return ctx.lane_wps
+    geo = ctx.net.geometry(ctx.width_m)
+    from rndf import LaneId
+
+    def fits(w: Any) -> bool:
+        nb = geo.neighbors(LaneId(w.a, w.b))
+        return bool(nb.same_direction if kind == "speeder" else nb.opposing)
+
+    return tuple(w for w in ctx.lane_wps if fits(w))
+
+
+def _episode(ctx: _MapContext, rng: np.random.Generator, starts: Sequence[Any]
+             ) -> tuple[str, int, Any, Any] | None:
+    """A start waypoint and a goal checkpoint 120-700 m of driving apart (None: try again)."""
+    from ssti_plan.routing import NoRoute
+
+    if not starts or not ctx.checkpoints:
+        return None
+    start = starts[int(rng.integers(len(starts)))]
+    w0 = ctx.net.waypoint(start)
+    near = [c for c in ctx.checkpoints
+            if 60.0 <= math.hypot(*(np.subtract(ctx.cp_xy[c], (w0.x_m, w0.y_m)))) <= 500.0]
+    if not near:
+        return None
+    cp = near[int(rng.integers(len(near)))]
+    if ctx.net.checkpoint(cp) == start:
+        return None
+    try:
+        route = ctx.routes.mission([cp], start=start)
+        plan = ctx.paths.plan(route)
+    except (NoRoute, ValueError, KeyError):
+        return None
+    except Exception:  # a drive plan the map's geometry does not allow (PlanError)
+        return None
+    if not 120.0 <= plan.length_m <= 700.0 or len(plan.runs) != 1:
+        return None
+    return str(start), int(cp), route, plan
+
+
+def _along(plan: Any, s_m: float) -> tuple[float, float, float]:
+    path = plan.runs[0].path
+    x, y, yaw, _ = path.sample(float(np.clip(s_m, 0.0, path.length_m)))
+    return float(x), float(y), float(yaw)
+
+
+def _lane_at(ctx: _MapContext, x: float, y: float, yaw: float) -> tuple[Any, str, float] | None:
+    """The lane under a point of the route heading its way: (lane id, the waypoint at or
+    before the point, offset from it along the lane [m])."""
+    try:
+        loc = ctx.routes.locator.locate(x, y, yaw)
+    except Exception:
+        return None
+    if abs(loc.lateral_m) > 1.0:
+        return None  # in an intersection or a zone
+    path, s_prev = ctx.paths._wp_station(loc.prev_id)
+    return loc.lane, str(loc.prev_id), float(path.project(x, y).s_m - s_prev)
+
+
+def _route_waypoints(route: Any) -> list[str]:
+    return [str(n) for leg in route.legs for n in leg.nodes if n.b != 0]
+
+
+def _traffic(kind: str, ctx: _MapContext, rng: np.random.Generator, route: Any, plan: Any,
+             start: str, cp: int, prefix: str) -> list[dict[str, Any]] | None:
+    """The kind's traffic for the episode (None: the episode does not suit the kind)."""
+    length = plan.length_m
+    if kind == "mission":
+        return []
+    if kind in ("lane_block", "closure", "parked"):
+        s = rng.uniform(45.0, max(50.0, min(0.6 * length, 250.0)))
+        here = _lane_at(ctx, *_along(plan, s))
+        if here is None:
+            return None
+        _, wp, off = here
+        if kind == "parked":
+            w = ctx.net.lane(".".join(wp.split(".")[:2])).width_m or ctx.width_m
+            block = Block(wp, off, "lane", 3.0, lateral_m=-(0.5 * w - 1.1), length_m=4.5,
+                          width_m=1.8)
+        elif kind == "lane_block":
+            block = Block(wp, off, "lane", 3.0, length_m=1.0, width_m=3.0)
+        else:
+            block = Block(wp, off, "closure", 3.0)
+        return place_blocks([block], rng, ctx.paths, ctx.net, ctx.width_m, prefix)
+    if kind == "exit_block":
+        marks = [m for m in plan.runs[0].marks if m.kind == "turn" and m.end_s_m > 30.0]
+        if not marks:
+            return None
+        m = marks[int(rng.integers(len(marks)))]
+        here = _lane_at(ctx, *_along(plan, m.end_s_m + rng.uniform(4.0, 12.0)))
+        if here is None:
+            return None
+        return place_blocks([Block(here[1], here[2], "lane", 1.0, width_m=3.0)], rng,
+                            ctx.paths, ctx.net, ctx.width_m, prefix)
+    if kind == "checkpoint_block":
+        here = _lane_at(ctx, *_along(plan, length - rng.uniform(8.0, 20.0)))
+        if here is None or length < 60.0:
+            return None
+        return place_blocks([Block(here[1], here[2], "closure", 1.0)], rng, ctx.paths,
+                            ctx.net, ctx.width_m, prefix)
+    wps = _route_waypoints(route)
+    if kind in ("slow_mover", "stop_and_go"):
+        if len(wps) < 4:
+            return None
+        j = int(rng.integers(1, max(2, len(wps) // 3)))
+        if kind == "slow_mover":
+            speed = [{"t_s": 0.0, "v_mps": round(float(rng.uniform(1.5, 4.0)), 2)}]
+        else:
+            v = round(float(rng.uniform(4.0, 7.0)), 2)
+            t1 = round(float(rng.uniform(8.0, 20.0)), 1)
+            speed = [{"t_s": 0.0, "v_mps": v}, {"t_s": t1, "v_mps": v},
+                     {"t_s": t1 + 3.0, "v_mps": 0.0}, {"t_s": t1 + 13.0, "v_mps": 0.0},
+                     {"t_s": t1 + 16.0, "v_mps": v}]
+        return [{"kind": "mover", "id": f"{prefix}_m", "start": wps[j],
+                 "start_offset_m": round(float(rng.uniform(0.0, 10.0)), 2),
+                 "via": [wps[-1]], "speed": speed}]
+    if kind == "oncoming":
+        return _oncoming(ctx, rng, route, prefix)
+    if kind == "speeder":
+        return _speeder(ctx, rng, start, route, prefix)
+    raise ValueError(f"unknown scenario kind {kind!r}")
+
+
+def _oncoming(ctx: _MapContext, rng: np.random.Generator, route: Any, prefix: str
+              ) -> list[dict[str, Any]] | None:
+    """A car in an opposing lane of a route segment, driving toward the ego."""
+    geo = ctx.net.geometry(ctx.width_m)
+    lanes = sorted(_route_lanes(route, ctx.net))
+    opts = [o for la in lanes for o in geo.neighbors(la).opposing]
+    if not opts:
+        return None
+    opp = opts[int(rng.integers(len(opts)))]
+    wps = ctx.net.lane(str(opp)).waypoints
+    if len(wps) < 2:
+        return None
+    v = round(float(rng.uniform(5.0, 10.0)), 2)
+    return [{"kind": "mover", "id": f"{prefix}_o", "start": str(wps[0].id),
+             "via": [str(wps[-1].id)], "speed": [{"t_s": 0.0, "v_mps": v}]}]
+
+
+def _speeder(ctx: _MapContext, rng: np.random.Generator, start: str, route: Any, prefix: str
+             ) -> list[dict[str, Any]] | None:
+    """A fast car coming up from behind in a same-direction lane beside the ego's (scripted
+    traffic does not brake, so one in the ego's own lane would only test who is rear-ended):
+    the gap acceptance of the route's lane changes and passes. None when the start lane has
+    no same-direction neighbour."""
+    from rndf import LaneId
+
+    geo = ctx.net.geometry(ctx.width_m)
+    lane = LaneId(*map(int, start.split(".")[:2]))
+    side = [o for o in geo.neighbors(lane).same_direction if ctx.net.has_lane(o)]
+    if not side:
+        return None
+    other = side[int(rng.integers(len(side)))]
+    me = ctx.net.waypoint(start)
+    wps = ctx.net.lane(str(other)).waypoints
+    if len(wps) < 2:
+        return None
+    # the neighbour's waypoint nearest the ego's start, then one or two back
+    k = min(range(len(wps)), key=lambda i: math.hypot(wps[i].x_m - me.x_m, wps[i].y_m - me.y_m))
+    back = max(k - int(rng.integers(1, 3)), 0)
+    v = round(float(rng.uniform(11.0, 15.0)), 2)
+    return [{"kind": "mover", "id": f"{prefix}_s", "start": str(wps[back].id),
+             "via": [str(wps[-1].id)], "speed": [{"t_s": 0.0, "v_mps": v}]}]

@@ -1,0 +1,62 @@
+"""The seeded scenario generator (issue 16): the same seed gives the same scenario file, every
+kind can be drawn on the embedded maps, and what it writes is a valid scenario whose
+blockages lie on the route."""
+
+from __future__ import annotations
+
+import pytest
+import yaml
+
+from ssti_plan.sim import generate as G
+from ssti_plan.sim.scenario import parse_scenario
+
+
+def test_same_seed_same_file_and_seeds_differ() -> None:
+    a, b = G.generate(7), G.generate(7)
+    assert yaml.safe_dump(a.doc) == yaml.safe_dump(b.doc)
+    docs = {yaml.safe_dump(G.generate(s).doc) for s in range(6)}
+    assert len(docs) == 6
+
+
+@pytest.mark.parametrize("kind", G.KINDS)
+def test_every_kind_on_the_embedded_maps(kind) -> None:
+    g = G.generate(3, maps=["darpa_sample", "ucfe"], kinds=[kind])
+    sc = parse_scenario(yaml.safe_dump(g.doc), g.name)  # a valid scenario file
+    assert g.kind == kind and g.map in ("darpa_sample", "ucfe")
+    assert sc.start is not None and len(sc.mission) == 1
+    assert 90.0 <= sc.end.time_limit_s <= 300.0  # a short local episode
+    if kind == "mission":
+        assert not sc.traffic
+    else:
+        assert sc.traffic
+    assert g.expect in ("completed", "unreachable")
+    if kind not in G.BLOCKING_KINDS:
+        assert g.expect == "completed"
+
+
+def test_blockages_lie_on_the_route_and_the_expectation_is_the_reference() -> None:
+    """Each blocking kind puts a box within a lane of the first route, and its expected
+    outcome is the independent reachability answer for that placement."""
+    from shapely.geometry import LineString, Point
+
+    for seed in range(4):
+        for kind in ("lane_block", "closure", "checkpoint_block"):
+            g = G.generate(seed, maps=["darpa_sample", "ucfe"], kinds=[kind])
+            ctx = G._context(G.MAPS[g.map])
+            route = ctx.routes.mission(g.doc["mission"], start=g.doc["start"]["waypoint"])
+            plan = ctx.paths.plan(route)
+            line = LineString([(x, y) for r in plan.runs
+                               for x, y in zip(r.path.x_m, r.path.y_m, strict=True)])
+            near = min(line.distance(Point(t["x_m"], t["y_m"])) for t in g.doc["traffic"])
+            assert near < 2.5, (seed, kind, near)
+            reach = G.reference_reachable(g.doc["start"]["waypoint"], g.doc["mission"],
+                                          g.doc["traffic"], ctx.net, ctx.width_m,
+                                          G._route_lanes(route, ctx.net))
+            assert g.expect == ("completed" if reach else "unreachable")
+
+
+def test_bad_requests() -> None:
+    with pytest.raises(ValueError, match="unknown scenario kind"):
+        G.generate(1, maps=["darpa_sample"], kinds=["teleport"])
+    with pytest.raises(G.GenerateError, match="none of the maps"):
+        G.generate(1, maps=[])
