@@ -132,15 +132,18 @@ def place_blocks(blocks: Sequence[Block], rng: np.random.Generator, paths: Any, 
 
 def reference_reachable(start: str, mission: Sequence[int], traffic: Sequence[dict[str, Any]],
                         net: Any, default_width_m: float,
-                        route_lanes: frozenset[Any] = frozenset()) -> bool:
+                        route_lanes: frozenset[Any] = frozenset(),
+                        car_diagonal_m: float = math.hypot(4.8, 1.9) + 0.5) -> bool:
     """An independent answer to "can the mission be completed around these blockages?",
     from the raw RNDF (networkx, none of the planner's routing): waypoints joined along lanes,
     by exits, by lane changes to same-direction neighbours (a change takes 12 m), and through
     zones (every perimeter point and spot of a zone joined to every other); each lane is cut
     where a static box stands on it; a turnaround is an edge from the waypoint before a cut
     on a lane of the first route (``route_lanes``: where the car meets the blockage) to the
-    next waypoint of an opposing lane of the same segment abreast the barrier. True when
-    every checkpoint can be reached in order from ``start``."""
+    next waypoint of an opposing lane of the same segment abreast the barrier, where the road
+    (kerb to kerb) is at least ``car_diagonal_m`` wide (default: the default car's diagonal
+    and 0.25 m each side; no turn fits a narrower road). True when every checkpoint can be
+    reached in order from ``start``."""
     import networkx as nx
     from shapely.geometry import LineString, Point
 
@@ -164,9 +167,15 @@ def reference_reachable(start: str, mission: Sequence[int], traffic: Sequence[di
             cut.setdefault(la.id, []).append(s_b)
             st = geo.lane(la.id).stations_m
             k = int(np.clip(np.searchsorted(st, s_b) - 1, 0, len(st) - 2))
-            for opp in geo.neighbors(la.id).opposing if la.id in route_lanes else ():
+            nb = geo.neighbors(la.id)
+            for opp in nb.opposing if la.id in route_lanes else ():
                 o_line = lines.get(opp)
                 if o_line is None or o_line.distance(pt) > 15.0:
+                    continue
+                # the car must fit across the road: kerb to kerb at least its diagonal
+                road_w = (abs(nb.offsets_m.get(opp, 0.0)) + 0.5 * geo.lane(la.id).width_m
+                          + 0.5 * geo.lane(opp).width_m)
+                if road_w < car_diagonal_m:
                     continue
                 o_st = geo.lane(opp).stations_m
                 j = int(np.searchsorted(o_st, o_line.project(pt)))
