@@ -325,14 +325,22 @@ def generate(seed: int, maps: Sequence[str] | None = None,
             "map": map_source(MAPS[mname]),
             "mission": [int(cp)],
             "start": {"waypoint": start},
-            "end": {"time_limit_s": float(round(min(max(90.0, length / 2.5 + 80.0),
-                                                    300.0)))},
+            "end": {"time_limit_s": _time_limit_s(kind, length)},
             "seed": int(seed),
         }
         if traffic:
             doc["traffic"] = traffic
         return Generated(seed, mname, kind, doc, expect)
     raise GenerateError(f"seed {seed}: no valid {kind} episode on {mname} in {tries} tries")
+
+
+def _time_limit_s(kind: str, length_m: float) -> float:
+    """The episode's time limit [s]: the route at 2.5 m/s plus 80 s (90-300 s); a blocking
+    kind has room for the wait, the turnaround and a detour three times the route (at most
+    600 s)."""
+    if kind in BLOCKING_KINDS:
+        return float(round(min(max(150.0, 3.0 * length_m / 2.5 + 120.0), 600.0)))
+    return float(round(min(max(90.0, length_m / 2.5 + 80.0), 300.0)))
 
 
 def _route_lanes(route: Any, net: Any) -> frozenset[Any]:
@@ -460,7 +468,7 @@ def _traffic(kind: str, ctx: _MapContext, rng: np.random.Generator, route: Any, 
                      {"t_s": t1 + 16.0, "v_mps": v}]
         return [{"kind": "mover", "id": f"{prefix}_m", "start": wps[j],
                  "start_offset_m": round(float(rng.uniform(0.0, 10.0)), 2),
-                 "via": [wps[-1]], "speed": speed}]
+                 "via": [wps[-1]], "speed": speed, "at_end": "leave"}]
     if kind == "oncoming":
         return _oncoming(ctx, rng, route, prefix)
     if kind == "speeder":
@@ -482,7 +490,7 @@ def _oncoming(ctx: _MapContext, rng: np.random.Generator, route: Any, prefix: st
         return None
     v = round(float(rng.uniform(5.0, 10.0)), 2)
     return [{"kind": "mover", "id": f"{prefix}_o", "start": str(wps[0].id),
-             "via": [str(wps[-1].id)], "speed": [{"t_s": 0.0, "v_mps": v}]}]
+             "via": [str(wps[-1].id)], "speed": [{"t_s": 0.0, "v_mps": v}], "at_end": "leave"}]
 
 
 def _speeder(ctx: _MapContext, rng: np.random.Generator, start: str, route: Any, prefix: str
@@ -508,4 +516,4 @@ def _speeder(ctx: _MapContext, rng: np.random.Generator, start: str, route: Any,
     back = max(k - int(rng.integers(1, 3)), 0)
     v = round(float(rng.uniform(11.0, 15.0)), 2)
     return [{"kind": "mover", "id": f"{prefix}_s", "start": str(wps[back].id),
-             "via": [str(wps[-1].id)], "speed": [{"t_s": 0.0, "v_mps": v}]}]
+             "via": [str(wps[-1].id)], "speed": [{"t_s": 0.0, "v_mps": v}], "at_end": "leave"}]

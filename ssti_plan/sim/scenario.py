@@ -96,6 +96,8 @@ class Mover(_Model):
     speed: tuple[SpeedPoint, ...] = Field(..., min_length=1)
     length_m: float = Field(4.5, gt=0.1, le=30.0)
     width_m: float = Field(1.8, gt=0.1, le=5.0)
+    at_end: Literal["stop", "leave"] = Field(
+        "stop", description="at the end of its path: stop there, or leave the map")
 
     @field_validator("start")
     @classmethod

@@ -3,7 +3,9 @@
 A mover follows the route (on the lane graph) from its start waypoint through its ``via``
 waypoints, along the same smooth paths the ego drives; its speed is piecewise linear in time
 (``t_s`` knots) or in distance along its path (``s_m`` knots), so it may speed up, slow down
-or stop. Its box centre is on the path. At the end of its path it stops.
+or stop. Its box centre is on the path. At the end of its path it stops there (``at_end:
+stop``, the default) or leaves the map (``at_end: leave``: it turns off the road and is no
+longer an obstacle).
 """
 
 from __future__ import annotations
@@ -116,6 +118,8 @@ class Traffic:
         """Every obstacle now (movers with their velocity)."""
         out = list(self.static)
         for m in self.movers:
+            if m.spec.at_end == "leave" and m.s_m >= m.path.length_m:
+                continue
             x, y, yaw, _ = m.path.sample(m.s_m)
             out.append(ObstacleBox(m.spec.id, x, y, yaw, m.spec.length_m, m.spec.width_m,
                                    m.v_mps * math.cos(yaw), m.v_mps * math.sin(yaw)))

@@ -24,7 +24,7 @@ def test_every_kind_on_the_embedded_maps(kind) -> None:
     sc = parse_scenario(yaml.safe_dump(g.doc), g.name)  # a valid scenario file
     assert g.kind == kind and g.map in ("darpa_sample", "ucfe")
     assert sc.start is not None and len(sc.mission) == 1
-    assert 90.0 <= sc.end.time_limit_s <= 300.0  # a short local episode
+    assert 90.0 <= sc.end.time_limit_s <= 600.0  # a short local episode
     if kind == "mission":
         assert not sc.traffic
     else:
@@ -60,3 +60,27 @@ def test_bad_requests() -> None:
         G.generate(1, maps=["darpa_sample"], kinds=["teleport"])
     with pytest.raises(G.GenerateError, match="none of the maps"):
         G.generate(1, maps=[])
+
+
+def test_a_mover_that_leaves_is_no_obstacle_after_its_path() -> None:
+    """``at_end: leave``: the generated movers turn off the map at their path's end instead of
+    standing there for ever (a mover ending on the ego's goal spot made a run stuck)."""
+    import rndf
+    from ssti_plan.config import adapters, default_config
+    from ssti_plan.drive_plan import DrivePlanner
+    from ssti_plan.routing import RoutePlanner
+    from ssti_plan.sim.scenario import Mover
+    from ssti_plan.sim.traffic import Traffic
+
+    net = rndf.load_builtin("darpa_sample")
+    cfg = default_config()
+    routes = RoutePlanner(net, adapters.routing_params(cfg))
+    paths = DrivePlanner(net, None, adapters.vehicle_params(cfg))
+    spec = dict(start="4.1.2", via=("4.1.3",), speed=({"t_s": 0.0, "v_mps": 10.0},))
+    stay = Traffic(net, routes, paths, (Mover(id="stay", **spec),))
+    leave = Traffic(net, routes, paths, (Mover(id="leave", at_end="leave", **spec),))
+    for tr in (stay, leave):
+        for k in range(600):  # 60 s at 10 m/s: far past the 4.1.2 -> 4.1.3 stretch
+            tr.step(k * 0.1, 0.1)
+    assert [b.id for b in stay.boxes()] == ["stay"] and stay.boxes()[0].vx_mps == 0.0
+    assert leave.boxes() == []
