@@ -446,13 +446,15 @@ def _obstacle_arrays(obstacles: Sequence[tuple[float, str, float, float, float, 
                      ) -> tuple[FloatArray, np.ndarray, FloatArray, FloatArray]:
     """The log as arrays: t, id, (x, y, yaw, length, width), and each row's velocity (vx, vy)
     from its neighbours in time (same id)."""
-    t = np.array([r[0] for r in obstacles], float)
-    ids = np.array([r[1] for r in obstacles], dtype=object)
-    box = np.array([r[2:] for r in obstacles], float).reshape(-1, 5)
+    rows = np.array(obstacles, dtype=object).reshape(-1, 7)
+    t = rows[:, 0].astype(float)
+    ids = rows[:, 1]
+    box = rows[:, 2:].astype(float)
     vel = np.zeros((len(t), 2))
     if len(t) == 0:
         return t, ids, box, vel
-    _, code = np.unique(ids.astype(str), return_inverse=True)
+    index: dict[str, int] = {}
+    code = np.array([index.setdefault(i, len(index)) for i in ids.tolist()])
     order = np.lexsort((t, code))
     c, ts, xy = code[order], t[order], box[order, :2]
     same = c[1:] == c[:-1]
@@ -490,41 +492,38 @@ def clearance_metrics(trace: FloatArray, obstacles: Sequence[Any], dims: Vehicle
     ev = np.interp(ot, tt, trace[:, _COL["v"]])
     off = dims.centre_offset_m
     c, s = np.cos(eyaw), np.sin(eyaw)
-    # exact distances (shapely) only where the lower bound (centre distance minus both
-    # circumradii) can matter: below the margin, or below the best of the most promising rows
-    dc = np.hypot(box[:, 0] - ex - off * c, box[:, 1] - ey - off * s)
-    lb = dc - 0.5 * math.hypot(dims.length_m, dims.width_m) - 0.5 * np.hypot(box[:, 3], box[:, 4])
+    ego = np.column_stack([ex + off * c, ey + off * s, eyaw, np.full_like(ex, dims.length_m),
+                           np.full_like(ex, dims.width_m)])
+    ego_xy = box_corners_xy(*ego.T)
+    corners = box_corners_xy(*box.T)  # (N, 4, 2)
+    proj = _projections(ego, box)
+    # exact distances (shapely) only where the separating-axis lower bound can matter: below
+    # the margin, or below the best of the most promising rows
+    lb = np.maximum(proj[3] - proj[2], proj[1] - proj[4]).max(-1)
     dist = np.full(len(ot), np.inf)
 
     def exact(rows: np.ndarray) -> None:
-        ego = shapely.polygons(box_corners_xy(ex[rows] + off * c[rows], ey[rows] + off * s[rows],
-                                              eyaw[rows], dims.length_m, dims.width_m))
-        dist[rows] = shapely.distance(ego, shapely.polygons(box_corners_xy(*box[rows].T)))
+        dist[rows] = shapely.distance(shapely.polygons(ego_xy[rows]),
+                                      shapely.polygons(corners[rows]))
 
-    first = np.argsort(lb)[:64]
-    exact(first)
-    rest = np.flatnonzero(((lb < dist.min()) | (lb < margin)) & np.isinf(dist))
+    exact(np.argsort(lb)[:64])
+    rest = np.flatnonzero(((lb < dist.min() - 1e-9) | (lb < margin)) & np.isinf(dist))
     if len(rest):
         exact(rest)
     times = np.unique(ot)
     below_t = np.unique(ot[dist < margin])
-    flag = np.isin(times, below_t)
-    _, n_viol = _episodes(flag)
+    _, n_viol = _episodes(np.isin(times, below_t))
     tick = float(np.median(np.diff(times))) if len(times) > 1 else 0.0
     # the obstacle in the ego's frame (x forward from the rear axle, y left), direction of travel
     fwd = np.where(ev < 0, -1.0, 1.0)
-    corners = box_corners_xy(*box.T)  # (N, 4, 2)
     rx, ry = corners[..., 0] - ex[:, None], corners[..., 1] - ey[:, None]
     lx = (rx * c[:, None] + ry * s[:, None]) * fwd[:, None]
     ly = -rx * s[:, None] + ry * c[:, None]
-    front = np.where(ev < 0, dims.rear_overhang_m, dims.length_m - dims.rear_overhang_m)
-    back = dims.length_m - front
-    ux = ((vel[:, 0] - ev * c) * c + (vel[:, 1] - ev * s) * s) * fwd
-    uy = -(vel[:, 0] - ev * c) * s + (vel[:, 1] - ev * s) * c
-    ttc = _interval_ttc(lx.min(1), lx.max(1), ly.min(1), ly.max(1), ux, uy, -back, front,
-                        0.5 * dims.width_m)
-    ahead = lx.min(1) > 0.0
-    min_ttc = float(ttc[ahead].min()) if ahead.any() else math.inf
+    back = np.where(ev < 0, dims.length_m - dims.rear_overhang_m, dims.rear_overhang_m)
+    ahead = np.flatnonzero(lx.min(1) > 0.0)
+    rel = vel[ahead] - np.column_stack([ev * c, ev * s])[ahead]
+    ttc = _sat_ttc(tuple(q[ahead] for q in proj), rel)
+    min_ttc = float(ttc.min()) if len(ahead) else math.inf
     cut = 0.0
     if road is not None and own_lane is not None:
         cut = _cut_in(road, tt, own_lane, ot, box, vel, ev, c, s, lx, ly, back, dims)
@@ -534,24 +533,50 @@ def clearance_metrics(trace: FloatArray, obstacles: Sequence[Any], dims: Vehicle
         min_ttc_s=min_ttc, max_cut_in_decel_mps2=cut)
 
 
-def _interval_ttc(x0: FloatArray, x1: FloatArray, y0: FloatArray, y1: FloatArray,
-                  ux: FloatArray, uy: FloatArray, ex0: FloatArray, ex1: FloatArray,
-                  half_w: float) -> FloatArray:
-    """First time [s] the obstacle's extent [x0, x1] x [y0, y1] in the ego frame, moving at
-    (ux, uy) relative to the ego, overlaps the ego box [ex0, ex1] x [-half_w, half_w] (inf:
-    never). Constant velocities."""
-    def window(a0: FloatArray, a1: FloatArray, b0: Any, b1: Any, u: FloatArray
-               ) -> tuple[FloatArray, FloatArray]:
-        with np.errstate(divide="ignore", invalid="ignore"):
-            t_in = np.where(u > 0, (b0 - a1) / u, np.where(u < 0, (b1 - a0) / u, -np.inf))
-            t_out = np.where(u > 0, (b1 - a0) / u, np.where(u < 0, (b0 - a1) / u, np.inf))
-        still_apart = (u == 0) & ((a1 < b0) | (a0 > b1))
-        return np.where(still_apart, np.inf, t_in), np.where(still_apart, -np.inf, t_out)
+def _window(a0: FloatArray, a1: FloatArray, b0: FloatArray, b1: FloatArray, u: FloatArray
+            ) -> tuple[FloatArray, FloatArray]:
+    """When [a0, a1] moving at u overlaps the fixed [b0, b1]: (entry, exit) times [s]
+    (-inf / inf when always overlapping, inf / -inf when never)."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t_in = np.where(u > 0, (b0 - a1) / u, np.where(u < 0, (b1 - a0) / u, -np.inf))
+        t_out = np.where(u > 0, (b1 - a0) / u, np.where(u < 0, (b0 - a1) / u, np.inf))
+    apart = (u == 0) & ((a1 < b0) | (a0 > b1))
+    return np.where(apart, np.inf, t_in), np.where(apart, -np.inf, t_out)
 
-    xi, xo = window(x0, x1, ex0, ex1, ux)
-    yi, yo = window(y0, y1, -half_w, half_w, uy)
-    t_in = np.maximum(np.maximum(xi, yi), 0.0)
-    return np.where(t_in <= np.minimum(xo, yo), t_in, np.inf)
+
+def _projections(ego: FloatArray, obs: FloatArray
+                 ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
+    """The separating axes of two boxes ((N, 5) each: centre x, y, yaw, length, width): the
+    edge directions of each, (N, 4, 2), and both boxes' projections on them (closed form:
+    centre . n -/+ l/2 |u . n| + w/2 |v . n|): ego min, max, obstacle min, max (N, 4)."""
+    ce, se, co, so = np.cos(ego[:, 2]), np.sin(ego[:, 2]), np.cos(obs[:, 2]), np.sin(obs[:, 2])
+    ax = np.stack([ce, -se, co, -so], axis=1)  # (N, 4) x and y of each axis
+    ay = np.stack([se, ce, so, co], axis=1)
+
+    def span(b: FloatArray, c: FloatArray, s: FloatArray) -> tuple[FloatArray, FloatArray]:
+        mid = b[:, 0, None] * ax + b[:, 1, None] * ay
+        r = 0.5 * (b[:, 3, None] * np.abs(c[:, None] * ax + s[:, None] * ay)
+                   + b[:, 4, None] * np.abs(-s[:, None] * ax + c[:, None] * ay))
+        return mid - r, mid + r
+
+    e0, e1 = span(ego, ce, se)
+    o0, o1 = span(obs, co, so)
+    return np.stack([ax, ay], axis=-1), e0, e1, o0, o1
+
+
+def _sat_ttc(proj: tuple[FloatArray, ...], rel_v: FloatArray) -> FloatArray:
+    axes, e0, e1, o0, o1 = proj
+    t_in, t_out = _window(o0, o1, e0, e1, np.einsum("nk,nak->na", rel_v, axes))
+    first = np.maximum(t_in.max(-1), 0.0)
+    return np.where(first <= t_out.min(-1), first, np.inf)
+
+
+def sat_ttc(ego: FloatArray, obs: FloatArray, rel_v: FloatArray) -> FloatArray:
+    """Constant-velocity time to collision [s] of two boxes ((N, 5) each: centre x, y, yaw,
+    length, width), the obstacle moving at ``rel_v`` (N, 2) relative to the ego, neither
+    turning: the first time their projections overlap on all four separating axes (the
+    boxes' edge directions). 0 when they overlap now, inf when they never will."""
+    return _sat_ttc(_projections(ego, obs), rel_v)
 
 
 def _cut_in(road: StrictRoad, tt: FloatArray, own_lane: FloatArray, ot: FloatArray,

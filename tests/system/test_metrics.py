@@ -215,13 +215,19 @@ def test_time_to_collision_to_an_obstacle_ahead() -> None:
     assert math.isinf(M.clearance_metrics(tr, beside, DIMS, LIM).min_ttc_s)
 
 
-def test_interval_ttc_closed_form() -> None:
-    # an obstacle 10 m ahead closing at 5 m/s, and one crossing from the side
-    t = M._interval_ttc(np.array([10.0, 5.0]), np.array([12.0, 6.0]), np.array([-1.0, 8.0]),
-                        np.array([1.0, 9.0]), np.array([-5.0, 0.0]), np.array([0.0, -2.0]),
-                        np.array([-1.0, -1.0]), np.array([3.8, 3.8]), 0.95)
-    assert t[0] == pytest.approx((10.0 - 3.8) / 5.0)
-    assert math.isinf(t[1])  # x never overlaps: it passes ahead
+def test_time_to_collision_closed_form() -> None:
+    """Boxes (x, y, yaw, length, width): one 10 m ahead closing at 5 m/s; one crossing 1 m
+    ahead of the bumper (it passes); one beside, turned 45 deg and drifting in at 1 m/s (its
+    corner leads); one overlapping now."""
+    ego = np.tile([0.0, 0.0, 0.0, 4.0, 2.0], (4, 1))  # x in +-2, y in +-1
+    obs = np.array([[13.0, 0.0, 0.0, 2.0, 2.0], [4.0, -10.0, math.pi / 2, 2.0, 2.0],
+                    [0.0, 4.0, math.pi / 4, 2.0, 2.0], [1.0, 0.5, 0.0, 2.0, 2.0]])
+    rel = np.array([[-5.0, 0.0], [0.0, 8.0], [0.0, -1.0], [0.0, 0.0]])
+    t = M.sat_ttc(ego, obs, rel)
+    assert t[0] == pytest.approx((12.0 - 2.0) / 5.0)
+    assert math.isinf(t[1])
+    assert t[2] == pytest.approx(4.0 - math.sqrt(2.0) - 1.0)
+    assert t[3] == 0.0
 
 
 def test_cut_in_severity(darpa) -> None:
