@@ -132,6 +132,9 @@ RESUME_AFTER_S = 3.0
 ROUTE_START_SLACK_M = 10.0
 #: a lane no change could be planned into counts as blocked until the car is this far away [m]
 UNPLANNABLE_M = 5.0
+#: after a turnaround, the car counts as turned into the opposing lane when its heading is
+#: within this of that lane's (after a K-turn's last move it can be 80 deg off) [rad]
+TURNED_MAX_RAD = math.radians(120.0)
 #: a turnaround holds for an oncoming mover at a cusp where the car leaves this much room
 #: beside the mover's path [m]
 HOLD_CLEAR_M = 0.3
@@ -569,7 +572,12 @@ class Navigator:
         CIM's lane."""
         raw = Pose(ego.x_m, ego.y_m, ego.yaw_rad)
         if self._turn_lane is not None and 0 <= self._turn_lane < len(self.mlr):
-            return [self._on_lane(ego, self._turn_lane), raw]
+            turned = self._on_lane(ego, self._turn_lane)
+            # a turnaround that timed out before the car turned: it still faces the way it
+            # came, so the lane it would have turned into is not where it goes on from
+            if abs(math.remainder(turned.yaw_rad - ego.yaw_rad, 2 * math.pi)) \
+                    < TURNED_MAX_RAD:
+                return [turned, raw]
         return [raw, self._on_lane(ego, cim_ego.lane)]
 
     def _unreachable(self, ego: EgoState, out: Any, first: int, events: list[Event],
