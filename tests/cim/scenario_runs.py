@@ -16,10 +16,12 @@ SCENARIOS = Path(__file__).resolve().parents[2] / "ssti_plan" / "scenarios"
 
 
 def jitter_m(seed: int, spread_m: float) -> float:
-    """A seeded shift in [-spread_m, spread_m] [m] (seed 0: none, the file's positions)."""
+    """A seeded shift of half to all of ``spread_m`` [m], forward for odd seeds and back for
+    even ones (seed 0: none, the file's positions), so three seeds cover both sides."""
     if seed == 0:
         return 0.0
-    return float(np.random.default_rng(seed).uniform(-spread_m, spread_m))
+    size = float(np.random.default_rng(seed).uniform(0.5, 1.0)) * spread_m
+    return size if seed % 2 else -size
 
 
 def run_scenario(path: Path | str, shift_m: float = 0.0, seed: int | None = None,
