@@ -296,8 +296,15 @@ def test_opposing_mover_gone_past_does_not_delay(road):
     assert d.kind is BehaviorKind.K_TURN
 
 
-def test_static_object_in_turn_area_is_waited_for(road):
+def test_a_static_object_in_the_turn_area_is_turned_around_not_waited_for(road):
+    """Issue 15.2: a parked car in the turn area is an obstacle for the turnaround planner
+    (it picks another turn), not traffic to wait for; a car that stopped there (a mover at
+    rest) will leave and is waited for."""
     d = decide(road(2, n_opp=1), CimEgo(0, 30.0, 0.0), world(*_all_blocked(), box("x", 2, 5.0)),
+               CimState(backed_up=True))
+    assert d.kind in (BehaviorKind.K_TURN, BehaviorKind.U_TURN)
+    stopped = SeenObject("x", 2, 5.0, 9.5, 0.0, True)
+    d = decide(road(2, n_opp=1), CimEgo(0, 30.0, 0.0), world(*_all_blocked(), stopped),
                CimState(backed_up=True))
     assert d.kind is BehaviorKind.WAIT and "turn area" in d.reason
 

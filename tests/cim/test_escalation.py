@@ -45,8 +45,9 @@ def test_closure_part_in_the_opposing_lane_is_not_waited_for(road):
 
 
 def test_wait_ends_after_the_blocked_timeout(road):
-    # a static object in the turn area, before the blockage: wait, but not for ever
-    objs = CimWorld((box("b0", 0, 15.0), box("b1", 1, 15.0), box("x", 2, 3.0)), V)
+    # a car stopped in the turn area, before the blockage: wait, but not for ever
+    objs = CimWorld((box("b0", 0, 15.0), box("b1", 1, 15.0),
+                     SeenObject("x", 2, 3.0, 7.5, 0.0, True)), V)
     st = CimState(backed_up=True)
     first = decide(road(2, n_opp=1), CimEgo(0, 30.0, 0.0, t_s=100.0), objs, st)
     assert first.kind is BehaviorKind.WAIT

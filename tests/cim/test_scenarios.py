@@ -32,6 +32,8 @@ CASES = {
     "cim_ucfe_static_lane_change": (("change_lane",), "finish"),
     "cim_ucfe_pass": (("pass",), "finish"),
     "cim_ucfe_k_turn": (("back_up", "k_turn"), "finish"),
+    "cim_gap_pass_fast_rear": (("follow", "pass"), "finish"),
+    "cim_turn_hold_oncoming": (("k_turn", "turn_hold", "turn_resume"), "finish"),
 }
 
 
