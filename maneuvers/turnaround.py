@@ -464,22 +464,36 @@ def _start_problem(road: Road, vehicle: VehicleParams, margin_m: float) -> str:
     return turn_room_shortfall(road, vehicle, margin_m)
 
 
-def phase_sequence(config: TurnaroundConfig, geometric_moves: int | None) -> tuple[int, ...]:
-    """The K-turn phase counts tried in order: 3, 5, ..., max_phases, then, when the
-    geometric construction needs more moves than max_phases but no more than
-    ``phase_limit``, its count and the next odd one (within the limit). A construction
-    beyond the limit adds nothing: the road needs more moves than the planner may take."""
-    regular = tuple(range(3, config.max_phases + 1, 2))
+def phase_sequence(config: TurnaroundConfig, geometric_moves: int | None,
+                   probes: bool = True) -> tuple[int, ...]:
+    """The K-turn phase counts tried in order.
+
+    The construction needs at most ``max_phases`` moves, or stalls (no information): the
+    regular sequence 3, 5, ..., max_phases (the counts below the construction's are cheap
+    probes). It needs more than ``max_phases`` but no more than ``phase_limit``: its count
+    and the next odd one (within the limit) only, as the probes 3..max_phases would be
+    spent on counts it already rules out. Beyond the limit: nothing (the road needs more
+    moves than the planner may take).
+
+    probes=False (the fallbacks of a caller that already spent its probes): no count below
+    the construction's: its count (at least 3) and the next odd one, within the limit;
+    nothing when the construction stalls.
+    """
     n = geometric_moves
-    if n is None or n <= config.max_phases or n > config.phase_limit:
-        return regular
-    return regular + tuple(k for k in (n, n + 2) if k <= config.phase_limit)
+    if n is not None and n > config.phase_limit:
+        return ()
+    if n is not None and (n > config.max_phases or not probes):
+        n = max(n, 3)
+        return tuple(k for k in (n, n + 2) if k <= config.phase_limit)
+    if probes:
+        return tuple(range(3, config.max_phases + 1, 2))
+    return ()
 
 
 def plan_turnaround(road: Road, vehicle: VehicleParams | None = None,
                     config: TurnaroundConfig | None = None, *,
                     phase_counts: tuple[int, ...] | None = None,
-                    iterations: int | None = None) -> TurnaroundResult:
+                    iterations: int | None = None, probes: bool = True) -> TurnaroundResult:
     """Decide and solve the turnaround on ``road`` (never raises for an infeasible road).
 
     phase_counts: override the K-turn sequence (default ``phase_sequence``); the U-turn
@@ -487,6 +501,8 @@ def plan_turnaround(road: Road, vehicle: VehicleParams | None = None,
     iterations: the IPOPT iteration cap of every attempt (default: ``max_iterations`` for
         the attempts the construction supports or ``exhaustive``, else ``probe_iterations``);
         a per-call budget that needs no other cached problem (the config is the cache key).
+    probes: False skips the K-turn counts below the construction's (``phase_sequence``);
+        with ``phase_counts`` given it has no effect.
     The work is bounded: at most one U-turn and len(phase_counts) K-turn solves, each with
     an iteration cap; a road the car cannot turn in at all (``turn_room_shortfall``) fails
     before any solve.
@@ -526,7 +542,7 @@ def plan_turnaround(road: Road, vehicle: VehicleParams | None = None,
         if res.success:
             return TurnaroundResult(TurnaroundKind.U_TURN, res, 1, bound, True, dist, geo_moves,
                                     tuple(attempts))
-    counts = phase_counts or phase_sequence(config, geo_moves)
+    counts = phase_counts or phase_sequence(config, geo_moves, probes)
     last = None
     for n in counts:
         supported = geo_moves is not None and n >= geo_moves
@@ -536,7 +552,9 @@ def plan_turnaround(road: Road, vehicle: VehicleParams | None = None,
             return TurnaroundResult(TurnaroundKind.K_TURN, res, n, bound, u_tried, dist,
                                     geo_moves, tuple(attempts))
     reason = (f"no feasible turnaround with up to {max(counts)} phases"
-              f"{' (U-turn infeasible too)' if u_tried else ''}")
+              f"{' (U-turn infeasible too)' if u_tried else ''}" if counts else
+              "no feasible turnaround" + (" (U-turn infeasible)" if u_tried else "")
+              + ", no K-turn phase count left to try")
     if geo_moves is None:
         reason += (f"; the geometric construction stalls at heading "
                    f"{math.degrees(geo.final_yaw_rad):.0f} deg after {geo.n_moves} moves")

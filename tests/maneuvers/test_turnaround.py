@@ -149,16 +149,21 @@ def test_obstacle_box_ahead_is_respected_and_costs_moves() -> None:
     _assert_valid_turnaround(res, blocked, veh)
 
 
-@pytest.mark.parametrize("road", [
-    Road(5.4, 1),                                  # too narrow for any turnaround
-    Road(7.0, 1, space_ahead_m=4.5, space_behind_m=1.2),  # too little space ahead and behind
+@pytest.mark.parametrize(("road", "solved"), [
+    # too narrow for any turnaround: the construction needs 71 moves (> phase_limit 41),
+    # so no phase count is solved
+    (Road(5.4, 1), []),
+    # too little space ahead and behind: the construction stalls, every probe fails
+    (Road(7.0, 1, space_ahead_m=4.5, space_behind_m=1.2), [3, 5, 7, 9]),
 ])
-def test_no_turnaround_is_a_typed_failure(road: Road) -> None:
+def test_no_turnaround_is_a_typed_failure(road: Road, solved: list[int]) -> None:
     res = plan_turnaround(road, VehicleParams())
     assert not res.feasible and res.kind is TurnaroundKind.NONE
     assert res.result.status is ManeuverStatus.INFEASIBLE and res.trajectory is None
     assert res.cusps == 0 and "no feasible turnaround" in res.reason
-    assert [a.n_phases for a in res.attempts] == [3, 5, 7, 9]
+    assert [a.n_phases for a in res.attempts] == solved
+    if not solved:
+        assert res.geometric_moves == 71 and "more than phase_limit 41" in res.reason
 
 
 def test_start_that_does_not_fit_is_a_typed_failure() -> None:

@@ -52,10 +52,12 @@ def test_narrow_road_k_turn_takes_more_than_nine_moves() -> None:
     res = mv.plan_turnaround(NARROW, CAR)
     assert res.feasible, res.reason
     assert res.kind is mv.TurnaroundKind.K_TURN and res.n_phases > 9
-    # the regular sequence was tried first and failed at every count up to 9
-    regular = [a for a in res.attempts if a.n_phases <= 9]
-    assert [a.n_phases for a in regular] == [3, 5, 7, 9]
-    assert all(a.status is not mv.ManeuverStatus.SOLVED for a in regular)
+    # the construction needs more than 9 moves: its count first, no probe of 3..9 phases
+    assert res.geometric_moves is not None and res.geometric_moves > 9
+    assert [a.n_phases for a in res.attempts][:1] == [res.geometric_moves]
+    # the skipped probes would have failed: 3..9 phases, asked for explicitly
+    probed = mv.plan_turnaround(NARROW, CAR, phase_counts=(3, 5, 7, 9))
+    assert not probed.feasible and [a.n_phases for a in probed.attempts] == [3, 5, 7, 9]
     tr = res.trajectory
     assert mv.check_feasibility(tr, CAR, NARROW.region()) == []
     # independent: every footprint (6 poses per interval) inside the 6 m x 40 m rectangle
@@ -118,7 +120,7 @@ def test_construction_beyond_the_phase_limit_is_a_typed_failure() -> None:
     cfg = mv.TurnaroundConfig(phase_limit=11)
     res = mv.plan_turnaround(NARROW, CAR, cfg)
     assert not res.feasible and res.result.status is mv.ManeuverStatus.INFEASIBLE
-    assert [a.n_phases for a in res.attempts] == [3, 5, 7, 9]
+    assert res.attempts == ()  # the construction rules out every count: nothing solved
     assert f"needs {res.geometric_moves} moves, more than phase_limit 11" in res.reason
 
 
@@ -137,10 +139,18 @@ def test_phase_sequence() -> None:
     cfg = mv.TurnaroundConfig()
     assert phase_sequence(cfg, None) == (3, 5, 7, 9)
     assert phase_sequence(cfg, 5) == (3, 5, 7, 9)
-    assert phase_sequence(cfg, 17) == (3, 5, 7, 9, 17, 19)
-    assert phase_sequence(cfg, 39) == (3, 5, 7, 9, 39, 41)
-    assert phase_sequence(cfg, 41) == (3, 5, 7, 9, 41)
-    assert phase_sequence(cfg, 43) == (3, 5, 7, 9)
+    # more than max_phases: the probes of fewer phases than the construction are skipped
+    assert phase_sequence(cfg, 17) == (17, 19)
+    assert phase_sequence(cfg, 39) == (39, 41)
+    assert phase_sequence(cfg, 41) == (41,)
+    assert phase_sequence(cfg, 43) == ()
+    # without probes (a caller's fallbacks): from the construction's count, nothing if it
+    # stalls
+    assert phase_sequence(cfg, None, probes=False) == ()
+    assert phase_sequence(cfg, 1, probes=False) == (3, 5)
+    assert phase_sequence(cfg, 7, probes=False) == (7, 9)
+    assert phase_sequence(cfg, 9, probes=False) == (9, 11)
+    assert phase_sequence(cfg, 41, probes=False) == (41,)
     with pytest.raises(ValueError, match="phase_limit"):
         mv.TurnaroundConfig(phase_limit=7)
     with pytest.raises(ValueError, match="phase_limit"):
