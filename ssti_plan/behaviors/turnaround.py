@@ -16,13 +16,23 @@ the alternatives are tried in order: more moves, then turning earlier (backing u
 first, into the room before an obstacle) or later (driving straight ahead first, into the
 room after it), the smaller shift first. The plan's message says which one was taken; a
 failure names the obstacles that the turn without them would have hit.
+
+The real road (``plan(..., region=...)``): the rectangle is straight, the road may bend, so
+its corners can leave the road. Given the drivable area near the car in the map frame
+(``turn_region``: the ego lane's and the opposing lanes' polygons, the ground between them,
+grown by a margin), the car's oriented box at every sample of the plan (4 poses per
+interval) must lie inside it; a plan that leaves it is not returned. The alternatives are
+then, in order: a shorter rectangle (the part of the road around the car where the
+rectangle stays inside the region), then, in that part, more moves and turning earlier /
+later. A failure says where the rectangle leaves the region.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Hashable, Sequence
 from dataclasses import dataclass, replace
+from typing import Protocol
 
 import numpy as np
 import shapely
@@ -132,6 +142,22 @@ MAX_SHIFT_OPTIONS = 4
 MORE_MOVES_ITERATIONS = 100
 """The iteration cap of the "more moves" attempts (their seeds, from a construction that an
 obstacle stopped, are rough; a full budget for two long problems cost seconds)."""
+TURN_REGION_MARGIN_M = 0.5
+"""``turn_region``'s default growth of the lane polygons [m]: the lane markings are not
+walls (the simulator's road check allows 0.75 m, ``sim.simulator.drivable_region``); 0.25 m
+of that is left to the controller's tracking error."""
+REGION_TOLERANCE_M2 = 1e-4
+"""A footprint or strip counts as inside the region when less than this lies outside [m^2]
+(floating point at a shared edge)."""
+REGION_POSES_PER_STEP = 4
+"""Footprint poses per trajectory interval in the region check (linear in x, y, yaw)."""
+STRIP_M = 0.1
+"""The length of the road-frame strips that measure the straight part of the road [m]."""
+JOIN_MAX_GAP_M = 15.0
+"""``lanes_region``: centrelines further apart than this are not joined [m] (a turn spans
+at most a few lanes)."""
+JOIN_STEP_M = 1.0
+"""``lanes_region``: the spacing of the samples joined to the neighbouring centreline [m]."""
 
 
 @dataclass(frozen=True)
@@ -151,8 +177,9 @@ class AreaBox:
 class TurnOption:
     """One way of turning: ``name`` for the message; the turn starts at ``start_x_m`` in the
     road frame (reached from the rear axle at x = 0 by a straight move: negative backs up,
-    positive drives ahead) and stays within ``x_min_m <= x <= x_max_m`` [m]; ``phase_counts``
-    and ``iterations`` as in ``plan_turnaround``."""
+    positive drives ahead) and stays within ``x_min_m <= x <= x_max_m`` [m]; ``phase_counts``,
+    ``iterations`` and ``probes`` as in ``plan_turnaround`` (the alternatives skip the probes:
+    the first attempt spent them)."""
 
     name: str
     start_x_m: float
@@ -160,6 +187,10 @@ class TurnOption:
     x_max_m: float
     phase_counts: tuple[int, ...] | None = None
     iterations: int | None = None
+    probes: bool = True
+    base: bool = False
+    """The turn from where the car stands over the whole range (the one that "more moves"
+    continues)."""
 
 
 def turn_area_boxes(obstacles: Sequence[ObstacleBox], road: Road, frame: RoadFrame
@@ -277,11 +308,15 @@ def straight_move(road: Road, vehicle: VehicleParams, to_x_m: float) -> Maneuver
 
 
 def _sweep_blocker(road: Road, vehicle: VehicleParams, to_x_m: float,
-                   boxes: tuple[AreaBox, ...]) -> str:
+                   boxes: tuple[AreaBox, ...], x_range_m: tuple[float, float] | None = None
+                   ) -> str:
     """Why the straight move to ``to_x_m`` cannot be driven ("" when it can): the footprint
-    swept along the lane (no margin: the car stands where it stands, and moves straight)."""
+    swept along the lane (no margin: the car stands where it stands, and moves straight)
+    within ``x_range_m`` (default: the rectangle)."""
     swept = _car_box(road, vehicle, 0.0, to_x_m)
     x_min, _, x_max, _ = road.bounds
+    if x_range_m is not None:
+        x_min, x_max = x_range_m
     if swept.x_min_m < x_min or swept.x_max_m > x_max:
         return "no room for the straight move"
     for a in boxes:
@@ -294,38 +329,59 @@ def _nearest(value: float, lo: float, hi: float) -> float:
     return min(max(value, lo), hi)
 
 
+def room_start(road: Road, vehicle: VehicleParams, config: TurnaroundConfig, r_lo: float,
+               r_hi: float) -> float | None:
+    """Where a turn in the room ``r_lo..r_hi`` (road frame [m]) starts: the shift nearest zero
+    that gives the obstacle-free rectangle's construction its length, else the middle of
+    the room, within the starts where the car fits (None when it fits nowhere)."""
+    m = config.edge_margin_m
+    first, last = r_lo + vehicle.rear_overhang_m + m, r_hi - vehicle.front_length_m - m
+    if first > last:
+        return None
+    free = Road(road.width_m, road.lanes_each_way, road.space_ahead_m, road.space_behind_m)
+    geo = construct(free, vehicle, margin_m=m, max_moves=2 * config.phase_limit)
+    e_lo, e_hi = geo.x_range_m(vehicle, m)
+    lo_s, hi_s = r_lo - e_lo, r_hi - e_hi
+    s = _nearest(0.0, lo_s, hi_s) if lo_s <= hi_s else 0.5 * (lo_s + hi_s)
+    return _nearest(s, first, last)
+
+
 def shift_options(road: Road, vehicle: VehicleParams, config: TurnaroundConfig,
                   x_lo: float, x_hi: float, boxes: tuple[AreaBox, ...]) -> list[TurnOption]:
     """Turning earlier (in the room before a box) and later (in the room after it): per box,
     the turn's start is the shift nearest zero that gives the free road's construction its
-    length, else the middle of the room, within the starts where the car fits; the smaller
-    shifts first, at most ``MAX_SHIFT_OPTIONS``."""
+    length, else the middle of the room, within the starts where the car fits. Ordered by
+    the moves the geometric construction needs in each option's room (the fewest first: a
+    room it turns in with fewer moves is solved sooner and gives the shorter turn; one it
+    stalls in last), then the smaller shift; at most ``MAX_SHIFT_OPTIONS``."""
     m = config.edge_margin_m
-    free = Road(road.width_m, road.lanes_each_way, road.space_ahead_m, road.space_behind_m)
-    geo = construct(free, vehicle, margin_m=m, max_moves=2 * config.phase_limit)
-    e_lo, e_hi = geo.x_range_m(vehicle, m)
     out: list[TurnOption] = []
     for a in boxes:
         for r_lo, r_hi, when, place in ((x_lo, a.box.x_min_m, "earlier", "before"),
                                         (a.box.x_max_m, x_hi, "later", "after")):
-            first, last = r_lo + vehicle.rear_overhang_m + m, r_hi - vehicle.front_length_m - m
-            if first > last:
+            s = room_start(road, vehicle, config, r_lo, r_hi)
+            if s is None:
                 continue
-            lo_s, hi_s = r_lo - e_lo, r_hi - e_hi
-            s = _nearest(0.0, lo_s, hi_s) if lo_s <= hi_s else 0.5 * (lo_s + hi_s)
-            s = _nearest(s, first, last)
             how = ("backing up first" if s < 0 else "driving ahead first") if abs(s) > 1e-3 \
                 else "from where it stands"
             out.append(TurnOption(f"turning {abs(s):.1f} m {when} ({how}, {place} {a.name})",
-                                  s, r_lo, r_hi))
-    out.sort(key=lambda o: abs(o.start_x_m))
+                                  s, r_lo, r_hi, probes=False))
+
+    def moves(o: TurnOption) -> float:
+        g = construct(option_road(road, o, boxes), vehicle, margin_m=m,
+                      max_moves=2 * config.phase_limit)
+        return g.n_moves if g.reached_heading and g.n_moves <= config.phase_limit else math.inf
+
+    out.sort(key=lambda o: (moves(o), abs(o.start_x_m)))
     return out[:MAX_SHIFT_OPTIONS]
 
 
 def _more_moves(config: TurnaroundConfig, res: TurnaroundResult) -> tuple[int, ...]:
     """The next two odd phase counts after the largest one tried (within phase_limit); none
-    when nothing was solved (the start or the room ruled the turn out)."""
-    if not res.attempts:
+    when nothing was solved (the start or the room ruled the turn out) or when the
+    construction stalled (an obstacle or the room stopped it short of heading pi: more
+    moves from its rough seed cost seconds and were not seen to succeed)."""
+    if not res.attempts or res.geometric_moves is None:
         return ()
     top = max(a.n_phases for a in res.attempts)
     return tuple(n for n in (top + 2, top + 4) if n <= config.phase_limit)
@@ -338,6 +394,233 @@ def _hit_boxes(tr: ManeuverTrajectory, vehicle: VehicleParams, boxes: tuple[Area
     swept = shapely.union_all(shapely.polygons(np.concatenate([c, c[:, :1]], axis=1)))
     return tuple(a for a in boxes if swept.intersects(shapely.box(
         a.box.x_min_m, a.box.y_min_m, a.box.x_max_m, a.box.y_max_m)))
+
+
+# ---- the real road around the rectangle ---------------------------------------------------
+
+
+class LaneAreas(Protocol):
+    """What ``turn_region`` reads of a map: ``rndf.geometry.NetworkGeometry`` (from
+    ``net.geometry(default_lane_width_m)``) has both."""
+
+    def polygon(self, lane_id: Hashable) -> shapely.Geometry: ...
+
+    def centerline(self, lane_id: Hashable) -> np.ndarray: ...
+
+
+def _between(a: np.ndarray, b: np.ndarray, max_gap_m: float) -> shapely.Geometry | None:
+    """The ground between centrelines ``a`` and ``b`` (N x 2 [m]) where ``b`` runs alongside
+    ``a``: quads between ``a``'s samples (every ``JOIN_STEP_M``) and their projections on
+    ``b``, where the projection is inside ``b`` and at most ``max_gap_m`` away."""
+    if len(a) < 2 or len(b) < 2:
+        return None
+    la, lb = shapely.LineString(a), shapely.LineString(b)
+    n = max(int(math.ceil(la.length / JOIN_STEP_M)), 1) + 1
+    pa = shapely.line_interpolate_point(la, np.linspace(0.0, la.length, n))
+    d = shapely.line_locate_point(lb, pa)
+    xy = shapely.get_coordinates(pa)
+    proj = shapely.get_coordinates(shapely.line_interpolate_point(lb, d))
+    ok = (np.hypot(*(proj - xy).T) <= max_gap_m) & (d > 1e-6) & (d < lb.length - 1e-6)
+    k = np.flatnonzero(ok[:-1] & ok[1:])
+    if not len(k):
+        return None
+    rings = np.stack([xy[k], xy[k + 1], proj[k + 1], proj[k], xy[k]], axis=1)
+    return shapely.union_all(shapely.make_valid(shapely.polygons(rings)))
+
+
+def lanes_region(polygons: Sequence[shapely.Geometry], centerlines: Sequence[np.ndarray] = (),
+                 margin_m: float = TURN_REGION_MARGIN_M, max_gap_m: float = JOIN_MAX_GAP_M
+                 ) -> shapely.Geometry:
+    """The drivable area of a few lanes (map frame): the union of their ``polygons``, the
+    ground between every pair of ``centerlines`` (N x 2 [m] each; RNDF lanes of one road
+    can lie further apart than their widths), grown by ``margin_m`` [m]."""
+    if margin_m < 0 or not math.isfinite(margin_m):
+        raise ValueError(f"lanes_region: margin_m must be finite and >= 0, got {margin_m}")
+    parts = [p for p in polygons if not p.is_empty]
+    lines = [np.asarray(c, dtype=float) for c in centerlines]
+    for i in range(len(lines)):
+        for j in range(len(lines)):
+            if i != j:
+                q = _between(lines[i], lines[j], max_gap_m)
+                if q is not None:
+                    parts.append(q)
+    if not parts:
+        raise ValueError("lanes_region: no lane polygon")
+    return shapely.union_all(parts).buffer(margin_m)
+
+
+def turn_region(geometry: LaneAreas, lane_ids: Sequence[Hashable],
+                margin_m: float = TURN_REGION_MARGIN_M) -> shapely.Geometry:
+    """The region to pass to ``TurnaroundBehavior.plan(..., region=...)``: the lanes the
+    turn rectangle spans (the ego's lane and every opposing lane of its segment, and any
+    lane between them), their polygons and the ground between their centrelines, grown by
+    ``margin_m`` [m] (``lanes_region``). ``geometry``: the map's ``NetworkGeometry``."""
+    ids = list(lane_ids)
+    if not ids:
+        raise ValueError("turn_region: no lane ids")
+    return lanes_region([geometry.polygon(i) for i in ids],
+                        [geometry.centerline(i) for i in ids], margin_m)
+
+
+@dataclass(frozen=True)
+class RegionMiss:
+    """Where a plan's swept footprint leaves the region: ``area_m2`` outside, the outside
+    part's centroid (``x_m``, ``y_m``, map frame) and the first sample time outside."""
+
+    area_m2: float
+    x_m: float
+    y_m: float
+    t_s: float
+
+    def describe(self) -> str:
+        return (f"the footprint leaves the drivable region by {self.area_m2:.2f} m2 near "
+                f"({self.x_m:.1f}, {self.y_m:.1f}) at t {self.t_s:.1f} s")
+
+
+def _centroid(g: shapely.Geometry) -> tuple[float, float]:
+    c = g.centroid
+    return float(c.x), float(c.y)
+
+
+def map_footprints(tr: ManeuverTrajectory, frame: RoadFrame, vehicle: VehicleParams,
+                   per_step: int = REGION_POSES_PER_STEP) -> tuple[np.ndarray, np.ndarray]:
+    """(polygons, times [s]): the car's oriented box at ``per_step`` poses per interval of the
+    road-frame trajectory ``tr`` (linear in x, y and unwrapped yaw), in the map frame."""
+    n = len(tr.t_s)
+    yaw = np.unwrap(np.asarray(tr.yaw_rad))
+    if n > 1:
+        f = np.arange(per_step) / per_step
+
+        def lerp(a: np.ndarray) -> np.ndarray:
+            a = np.asarray(a, dtype=float)
+            return np.concatenate([(a[:-1, None] + f * np.diff(a)[:, None]).ravel(), a[-1:]])
+
+        x, y, w, t = lerp(tr.x_m), lerp(tr.y_m), lerp(yaw), lerp(tr.t_s)
+    else:
+        x, y, w, t = (np.asarray(v, dtype=float) for v in (tr.x_m, tr.y_m, yaw, tr.t_s))
+    mx, my = frame.to_map(x, y)
+    c = footprint_corners(mx, my, w + frame.yaw_rad, vehicle)
+    return shapely.polygons(np.concatenate([c, c[:, :1]], axis=1)), t
+
+
+def footprint_outside(tr: ManeuverTrajectory, frame: RoadFrame, vehicle: VehicleParams,
+                      region: shapely.Geometry) -> RegionMiss | None:
+    """Where the swept footprint of ``tr`` (road frame) leaves ``region`` (map frame,
+    prepared by the caller); None when it stays inside."""
+    polys, t = map_footprints(tr, frame, vehicle)
+    inside = shapely.covers(region, polys)
+    if bool(np.all(inside)):
+        return None
+    idx = np.flatnonzero(~inside)
+    out = shapely.difference(shapely.union_all(polys[idx]), region)
+    if out.is_empty or out.area < REGION_TOLERANCE_M2:
+        return None
+    each = shapely.area(shapely.difference(polys[idx], region))
+    sel = np.flatnonzero(each >= 0.1 * REGION_TOLERANCE_M2)
+    first = idx[sel[0]] if len(sel) else idx[int(np.argmax(each))]
+    x, y = _centroid(out)
+    return RegionMiss(float(out.area), x, y, float(t[first]))
+
+
+@dataclass(frozen=True)
+class StraightPart:
+    """The part of the rectangle that lies inside the region, where a turn planned in the
+    rectangle stays on the road: road-frame ``x_min_m..x_max_m`` [m], a run of strips of
+    ``STRIP_M`` (full width) inside the region, the one around the car, or when the
+    rectangle leaves the region beside the car itself (``beside_xy``, map frame) the
+    nearest one long enough for the car's diagonal, reached by a straight move (empty,
+    ``x_min_m == x_max_m``, when there is none). ``behind_xy`` / ``ahead_xy``: where the
+    rectangle leaves the region just behind / ahead of that part (map frame; None where it
+    does not)."""
+
+    x_min_m: float
+    x_max_m: float
+    behind_xy: tuple[float, float] | None
+    ahead_xy: tuple[float, float] | None
+    beside_xy: tuple[float, float] | None = None
+
+    @property
+    def empty(self) -> bool:
+        return self.x_max_m <= self.x_min_m
+
+    @property
+    def at_car(self) -> bool:
+        """The car stands in the part (the turn may start where it stands)."""
+        return self.beside_xy is None and not self.empty
+
+    def describe(self, road: Road) -> str:
+        def at(x: float, xy: tuple[float, float]) -> str:
+            return (f"{abs(x):.1f} m {'behind' if x < 0 else 'ahead of'} the rear axle, near "
+                    f"({xy[0]:.1f}, {xy[1]:.1f})")
+
+        where = []
+        if self.beside_xy is not None:
+            where.append(f"beside the car itself, near ({self.beside_xy[0]:.1f}, "
+                         f"{self.beside_xy[1]:.1f})")
+        for x, xy in ((self.x_min_m, self.behind_xy), (self.x_max_m, self.ahead_xy)):
+            if xy is not None and not self.empty and xy != self.beside_xy:
+                where.append(at(x, xy))
+        text = (f"the {road.width_m:.1f} m wide turn rectangle leaves the drivable region "
+                + (" and ".join(where) if where else "nowhere"))
+        if self.empty:
+            text += "; no part of it along the road inside the region holds the car's diagonal"
+        elif self.beside_xy is not None:
+            text += f"; the nearest part inside it is x {self.x_min_m:.1f}..{self.x_max_m:.1f} m"
+        return text
+
+
+def straight_part(road: Road, frame: RoadFrame, vehicle: VehicleParams,
+                  region: shapely.Geometry, x_lo_m: float, x_hi_m: float,
+                  margin_m: float = 0.0) -> StraightPart:
+    """How far behind and ahead of the car the rectangle (kerb to kerb, between ``x_lo_m``
+    and ``x_hi_m``) stays inside ``region`` (map frame, prepared by the caller): the road is
+    straight enough there for a turn planned in the rectangle to stay on it. Where the
+    rectangle leaves the region beside the car, the nearest run of strips inside it at least
+    the car's diagonal (with ``margin_m`` on every side) long."""
+    n = max(int(math.ceil((x_hi_m - x_lo_m) / STRIP_M - 1e-9)), 1)
+    e = np.linspace(x_lo_m, x_hi_m, n + 1)
+    x0, x1 = e[:-1], e[1:]
+    rx = np.stack([x0, x1, x1, x0, x0], axis=1)
+    ry = np.broadcast_to(np.array([0.0, 0.0, road.width_m, road.width_m, 0.0]), rx.shape)
+    mx, my = frame.to_map(rx, ry)
+    strips = shapely.polygons(np.stack([mx, my], axis=-1))
+    ok = shapely.covers(region, strips)
+    if not np.all(ok):
+        bad = np.flatnonzero(~ok)
+        ok[bad] = shapely.area(shapely.difference(strips[bad], region)) < REGION_TOLERANCE_M2
+
+    def leaves(k: int) -> tuple[float, float] | None:
+        return _centroid(shapely.difference(strips[k], region)) if 0 <= k < n else None
+
+    car_lo, car_hi = -vehicle.rear_overhang_m, vehicle.front_length_m
+    where = np.flatnonzero((x1 > car_lo) & (x0 < car_hi))
+    if np.all(ok[where]):
+        i0, i1 = int(where[0]), int(where[-1])
+        while i0 > 0 and ok[i0 - 1]:
+            i0 -= 1
+        while i1 < n - 1 and ok[i1 + 1]:
+            i1 += 1
+        return StraightPart(float(e[i0]), float(e[i1 + 1]), leaves(i0 - 1), leaves(i1 + 1))
+    beside = leaves(int(where[~ok[where]][0]))
+    # the runs of strips inside the region, the nearest one that holds the diagonal
+    edges = np.diff(np.concatenate([[0], ok.astype(int), [0]]))
+    starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1
+    need = math.hypot(vehicle.length_m + 2 * margin_m, vehicle.width_m + 2 * margin_m)
+    runs = [(int(a), int(b)) for a, b in zip(starts, ends, strict=True)
+            if e[b + 1] - e[a] >= need]
+    if not runs:
+        return StraightPart(0.0, 0.0, None, None, beside)
+    a, b = min(runs, key=lambda r: max(e[r[0]] - car_hi, car_lo - e[r[1] + 1], 0.0))
+    return StraightPart(float(e[a]), float(e[b + 1]), leaves(a - 1), leaves(b + 1), beside)
+
+
+def _within(option: TurnOption, lo: float, hi: float, vehicle: VehicleParams,
+            margin_m: float) -> TurnOption | None:
+    """``option`` limited to ``lo..hi`` (None when its start no longer holds the car)."""
+    s = option.start_x_m
+    if s - vehicle.rear_overhang_m - margin_m < lo or s + vehicle.front_length_m + margin_m > hi:
+        return None
+    return replace(option, x_min_m=max(option.x_min_m, lo), x_max_m=min(option.x_max_m, hi))
 
 
 class TurnaroundBehavior:
@@ -353,13 +636,22 @@ class TurnaroundBehavior:
         """The options of the last ``plan``, in order, each with its outcome."""
 
     def plan(self, request: TurnaroundRequest, ego: EgoState,
-             obstacles: Sequence[ObstacleBox] = ()) -> BehaviorPlan:
+             obstacles: Sequence[ObstacleBox] = (), *,
+             region: shapely.Geometry | None = None) -> BehaviorPlan:
         """One run per move (see the module docstring); a typed failure when no turnaround
         is feasible or the solution leaves the rectangle.
 
         obstacles: map-frame boxes in or near the turn area; the static ones (speed <=
         ``STATIC_MAX_SPEED_MPS``) are avoided, the others ignored (traffic is the CIM's).
+        region: the drivable area near the car, map frame (``turn_region``); when given the
+        plan's swept footprint lies inside it (``shapely.prepare`` is applied to it). None:
+        the rectangle alone.
+
+        The work is bounded: at most 1 + 1 (shorter rectangle) + 1 (more moves) +
+        ``MAX_SHIFT_OPTIONS`` calls of ``plan_turnaround``, each with its attempt count and
+        iteration caps; the alternatives skip the phase counts below the construction's.
         """
+        self.tried = ()
         try:
             road, frame = road_for(request, ego)
         except ValueError as exc:
@@ -370,60 +662,123 @@ class TurnaroundBehavior:
             boxes = merge_boxes(boxes, MAX_OBSTACLE_SLOTS, _car_box(road, self.vehicle))
         config = self.config if len(boxes) <= self.config.max_obstacles else replace(
             self.config, max_obstacles=MAX_OBSTACLE_SLOTS)
-        region = Road(road.width_m, road.lanes_each_way, road.space_ahead_m, road.space_behind_m,
-                      tuple(a.box for a in every)).region()
+        free_area = Road(road.width_m, road.lanes_each_way, road.space_ahead_m,
+                         road.space_behind_m, tuple(a.box for a in every)).region()
+        if region is not None:
+            shapely.prepare(region)
+            c = footprint_corners(np.array([ego.x_m]), np.array([ego.y_m]),
+                                  np.array([ego.yaw_rad]), self.vehicle)
+            here = shapely.Polygon(c[0])
+            off = here.difference(region)
+            if off.area >= REGION_TOLERANCE_M2:
+                x, y = _centroid(off)
+                return failed(BehaviorStatus.INFEASIBLE,
+                              f"turnaround: the car where it stands is not inside the drivable "
+                              f"region ({off.area:.2f} m2 outside near ({x:.1f}, {y:.1f}))")
+        m = config.edge_margin_m
         tried: list[str] = []
         solve_s = 0.0
-        first: TurnaroundResult | None = None
         fail: BehaviorPlan | None = None  # the first option's failure
+        base: TurnaroundResult | None = None  # the last turn from where the car stands
+        miss: tuple[str, RegionMiss] | None = None  # the first plan that left the region
+        straight: StraightPart | None = None
+        lo, hi = x_lo, x_hi  # the road-frame range the options turn in
 
-        def options():
-            yield TurnOption("as requested", 0.0, x_lo, x_hi)
-            if not every:
-                return
-            assert first is not None
-            more = _more_moves(config, first)
-            if more:
-                yield TurnOption(f"more moves ({', '.join(map(str, more))})", 0.0, x_lo, x_hi,
-                                 more, MORE_MOVES_ITERATIONS)
-            yield from shift_options(road, self.vehicle, config, x_lo, x_hi, boxes)
-
-        for option in options():
-            blocker = _sweep_blocker(road, self.vehicle, option.start_x_m,
-                                     boxes) if option.start_x_m else ""
+        def attempt(option: TurnOption) -> tuple[BehaviorPlan | None, RegionMiss | None]:
+            """The plan of ``option`` (None when it fails, recorded in ``tried``) and where
+            a plan feasible in the rectangle leaves the region."""
+            nonlocal solve_s, fail, base
+            blocker = _sweep_blocker(road, self.vehicle, option.start_x_m, boxes,
+                                     (x_lo, x_hi)) if option.start_x_m else ""
             if blocker:
                 tried.append(f"{option.name}: {blocker}")
-                continue
+                return None, None
             res = plan_turnaround(option_road(road, option, boxes), self.vehicle, config,
                                   phase_counts=option.phase_counts,
-                                  iterations=option.iterations)
-            first = first or res
+                                  iterations=option.iterations, probes=option.probes)
+            if option.base:
+                base = res
             solve_s += res.solve_time_s
             self.last = res
             if not res.feasible or res.trajectory is None:
                 why = res.reason or res.result.message
                 tried.append(f"{option.name}: {why}")
                 fail = fail or failed(BehaviorStatus.SOLVER_FAILED, f"turnaround: {why}")
-                continue
+                return None, None
             tr = res.trajectory
             tr = ManeuverTrajectory(tr.t_s, tr.x_m + option.start_x_m, tr.y_m, tr.yaw_rad,
                                     tr.v_mps, tr.steer_rad, tr.accel_mps2, tr.gear)
             if option.start_x_m:
                 pre = straight_move(road, self.vehicle, option.start_x_m)
                 tr = ManeuverTrajectory.concatenate([pre, tr.shifted(float(pre.t_s[-1]))])
-            viol = check_feasibility(tr, self.vehicle, region)
+            viol = check_feasibility(tr, self.vehicle, free_area)
             if viol:
                 tried.append(f"{option.name}: {viol[0].message}")
                 fail = fail or failed(BehaviorStatus.INFEASIBLE,
                                       f"turnaround: {viol[0].message}", trajectory=tr)
-                continue
+                return None, None
+            out = None if region is None else footprint_outside(tr, frame, self.vehicle, region)
+            if out is not None:
+                tried.append(f"{option.name}: {out.describe()}")
+                fail = fail or failed(BehaviorStatus.INFEASIBLE, f"turnaround: {out.describe()}",
+                                      trajectory=tr)
+                return None, out
             tried.append(f"{option.name}: ok")
-            self.tried = tuple(tried)
-            note = "" if option.start_x_m == 0 and option.phase_counts is None else f", {option.name}"
+            note = "" if option.name == "as requested" else f", {option.name}"
             if every:
                 note += f", clear of static obstacle(s) {', '.join(a.name for a in every)}"
-            return self._runs(tr, frame, res, note, solve_s)
+            return self._runs(tr, frame, res, note, solve_s), None
+
+        queue = [TurnOption("as requested", 0.0, x_lo, x_hi, base=True)]
+        stages = ["more", "shifts"]
+        while queue or stages:
+            if not queue:
+                stage = stages.pop(0)
+                if stage == "more" and (every or straight is not None) and base is not None \
+                        and not base.feasible:
+                    more = _more_moves(config, base)
+                    if more:
+                        queue = [TurnOption(f"more moves ({', '.join(map(str, more))})", 0.0,
+                                            lo, hi, more, MORE_MOVES_ITERATIONS)]
+                elif stage == "shifts" and boxes:
+                    queue = shift_options(road, self.vehicle, config, lo, hi, boxes)
+                continue
+            option = queue.pop(0)
+            name = option.name
+            plan, out = attempt(option)
+            if plan is not None:
+                self.tried = tuple(tried)
+                return plan
+            if out is None or straight is not None:
+                continue
+            # the rectangle is straight, the road is not: the part of it that stays inside
+            miss = (name, out)
+            assert region is not None
+            straight = straight_part(road, frame, self.vehicle, region, x_lo, x_hi, m)
+            if straight.empty:
+                tried.append(f"a shorter rectangle: {straight.describe(road)}")
+                continue
+            lo, hi = straight.x_min_m, straight.x_max_m
+            rest = [o for o in (_within(q, lo, hi, self.vehicle, m) for q in queue) if o]
+            part = f"x {lo:.1f}..{hi:.1f} m, the part of the road straight enough for it"
+            short = [TurnOption(f"in a shorter rectangle ({part})", 0.0, lo, hi,
+                                probes=False, base=True)] if straight.at_car else []
+            s0 = room_start(road, self.vehicle, config, lo, hi)
+            if s0 is not None and abs(s0) > 1e-3:
+                how = "earlier, backing up first" if s0 < 0 else "later, driving ahead first"
+                short.append(TurnOption(f"turning {abs(s0):.1f} m {how}, in a shorter "
+                                        f"rectangle ({part})", s0, lo, hi, probes=False))
+            queue = short + rest
         self.tried = tuple(tried)
+        if miss is not None:
+            assert straight is not None
+            names = ", ".join(a.name for a in every)
+            return failed(BehaviorStatus.INFEASIBLE,
+                          f"turnaround: the road is not wide or straight enough here for a turn "
+                          f"inside the drivable region: {straight.describe(road)}; "
+                          f"{miss[0]}: {miss[1].describe()}"
+                          + (f"; static obstacle(s) {names} in the turn area" if every else "")
+                          + f"; tried: {'; '.join(tried)}", solve_s)
         if not every:
             assert fail is not None
             return replace(fail, solve_time_s=solve_s)

@@ -145,8 +145,9 @@ def test_an_obstacle_that_leaves_no_turn_fails_naming_it() -> None:
     assert not plan.success and plan.runs == ()
     assert plan.status in (BehaviorStatus.INFEASIBLE, BehaviorStatus.SOLVER_FAILED)
     assert "'parked_row'" in plan.message and "blocked by static obstacle" in plan.message
-    # every alternative was tried and reported
-    assert "more moves" in plan.message
+    # the construction stalls on the row: more moves are not tried (their seed would be the
+    # stalled construction), and the failure says why
+    assert "stalls at heading" in plan.message and "more moves" not in plan.message
     # without it the same request turns
     assert beh.plan(REQ, EGO).success
 
