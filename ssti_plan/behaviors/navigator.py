@@ -125,6 +125,10 @@ class Unreachable:
                 f"{self.reason}")
 
 
+#: a route on from where the car stands is preferred to turning around when it is at most
+#: this much longer than the route after the turnaround (the turn costs time and room) [m]
+TURNAROUND_PENALTY_M = 100.0
+
 #: standing this long at the end of a non-final plan with nothing to do ends in a new plan of
 #: the rest of the mission from the car's pose [s]
 RESUME_AFTER_S = 3.0
@@ -175,6 +179,7 @@ class Navigator:
         self.plan = plan
         self.checkpoints = tuple(checkpoints)
         self.vehicle = vehicle
+        self._checker: Any = None  # the python-fcl checker of new plans, built when needed
         self.params = params or CimParams(
             front_m=vehicle.length_m - vehicle.rear_overhang_m, rear_m=vehicle.rear_overhang_m,
             width_m=vehicle.width_m, min_turn_radius_m=vehicle.min_turn_radius_m)
@@ -407,24 +412,11 @@ class Navigator:
                 if out.unreachable or self.reroute_failures >= self.max_reroute_failures:
                     return self._unreachable(ego, out, first, events, where)
                 return self._fail(ego, out.message, events, where)
-            self.reroute_failures = 0
-            self._stall_group = None
-            self._stall_since = None
-            self._turn_lane = None
-            self._turn_runs = ()
-            self._hold_run = None
-            self.exclusion = out.exclusion
-            self.mlr = out.mlr
-            self.plan = out.plan
-            self.group = 0
-            self.state = CimState(since_s=ego.t_s)
-            self.active = _Active(key=("rerouted",), runs=len(out.plan.runs), final=True)
-            events.append(Event(ego.t_s, "reroute", where, out.message))
-            return NavOutput(plan=out.plan, final=True)
+            return self._adopt(out, ego, events, where, out.message)
         if d.kind in (BehaviorKind.STOP, BehaviorKind.WAIT):
             self.active.key = (d.kind, None, d.state.mode)
-            ahead = None
-            if d.lead_id is not None and d.kind is BehaviorKind.STOP:
+            ahead = d.stop_ahead_m if d.kind is BehaviorKind.STOP else None
+            if ahead is None and d.lead_id is not None and d.kind is BehaviorKind.STOP:
                 obj = next((o for o in observe(self.mlr, cim_ego, tracks, p, 0.0).objects
                             if o.id == d.lead_id and o.lane == cim_ego.lane), None)
                 if obj is not None:
@@ -455,7 +447,7 @@ class Navigator:
         if d.kind in (BehaviorKind.U_TURN, BehaviorKind.K_TURN) and d.turnaround is not None:
             if not new:
                 return NavOutput(signal=TurnSignal.LEFT)
-            gone = self._precheck(d, ego, done_cps, events, where)
+            gone = self._precheck(d, ego, done_cps, events, where, tracks)
             if gone is not None:
                 return gone
             t0 = time.perf_counter()
@@ -538,18 +530,74 @@ class Navigator:
             return -half_width_m - min(-min(lats), max(lats))  # across its path
         return min(abs(q) for q in lats) - half_width_m
 
+    def _adopt(self, out: Any, ego: EgoState, events: list[Event], where: str,
+               message: str) -> NavOutput:
+        """Drive the new route of a successful reroute (its MLR and plan; the CIM afresh)."""
+        self.reroute_failures = 0
+        self._stall_group = None
+        self._stall_since = None
+        self._turn_lane = None
+        self._turn_runs = ()
+        self._hold_run = None
+        self.exclusion = out.exclusion
+        self.mlr = out.mlr
+        self.plan = out.plan
+        self.group = 0
+        self.state = CimState(since_s=ego.t_s)
+        self.active = _Active(key=("rerouted",), runs=len(out.plan.runs), final=True)
+        events.append(Event(ego.t_s, "reroute", where, message))
+        return NavOutput(plan=out.plan, final=True)
+
+    def _path_clear(self, plan: DrivePlan, tracks: Sequence[Any], ego: EgoState,
+                    check_m: float = 60.0, margin_m: float = 0.3) -> bool:
+        """Whether the first ``check_m`` of a new plan's first run keeps ``margin_m`` from
+        every static object near the car (python-fcl on the footprints along the path; a
+        turn out of the intersection in front of a closure can sweep across it)."""
+        from ssti_plan.collision import CollisionChecker, Trajectory, VehicleDims
+
+        statics = [b for b in _boxes(tracks, ego, check_m + 20.0)
+                   if b.speed_mps < self.params.static_speed_mps]
+        if not statics or not plan.runs:
+            return True
+        path = plan.runs[0].path
+        s = np.asarray(path.s_m)
+        k = max(int(np.searchsorted(s, min(check_m, float(s[-1])))), 1) + 1
+        if self._checker is None:
+            v = self.vehicle
+            self._checker = CollisionChecker(VehicleDims(v.length_m, v.width_m,
+                                                         v.rear_overhang_m), margin_m)
+        t = s[:k] - s[0] + np.arange(k) * 1e-6  # poses in order; the time is only an index
+        self._checker.set_obstacles(statics)
+        res = self._checker.check(Trajectory(t, np.asarray(path.x_m)[:k],
+                                             np.asarray(path.y_m)[:k],
+                                             np.asarray(path.yaw_rad)[:k]))
+        return not res.collides
+
     def _precheck(self, d: Decision, ego: EgoState, done_cps: int, events: list[Event],
-                  where: str) -> NavOutput | None:
+                  where: str, tracks: Sequence[Any] = ()) -> NavOutput | None:
         """Before turning around: would the reroute after it find a route? From the car's
         position placed on the lane it would turn into (that lane's heading), with the
-        blocked points excluded. None: it would (or the question cannot be answered here),
-        turn; else the mission ends as unreachable now instead of after the turnaround."""
+        blocked points excluded; the mission ends as unreachable now instead of after the
+        turnaround when it would not. And is there a way on without turning (an exit between
+        the car and the blockage, such as the intersection it stopped at)? When that route is
+        no longer than the one after the turnaround plus ``TURNAROUND_PENALTY_M``, it is
+        taken instead. None: turn around."""
         assert d.turnaround is not None
         lane = d.turnaround.opposing_lane
         first = min(done_cps, len(self.checkpoints) - 1)
-        pose = self._on_lane(ego, lane)
-        out = reroute(self.routes, self.paths, self.checkpoints, first, pose,
-                      reroute_request(self.mlr, d.state), self.exclusion)
+        request = reroute_request(self.mlr, d.state)
+        out = reroute(self.routes, self.paths, self.checkpoints, first,
+                      self._on_lane(ego, lane), request, self.exclusion)
+        here = reroute(self.routes, self.paths, self.checkpoints, first,
+                       Pose(ego.x_m, ego.y_m, ego.yaw_rad), request, self.exclusion)
+        if here.success and here.plan is not None and here.mlr is not None and (
+                not out.success or out.plan is None
+                or here.plan.length_m <= out.plan.length_m + TURNAROUND_PENALTY_M) \
+                and self._path_clear(here.plan, tracks, ego):
+            events[:] = [e for e in events if e.kind not in ("u_turn", "k_turn")]
+            return self._adopt(here, ego, events, where,
+                               f"{here.message} (no turnaround needed: the way on leaves "
+                               "before the blockage)")
         if out.unreachable:
             events[:] = [e for e in events if e.kind not in ("u_turn", "k_turn")]
             return self._unreachable(ego, out, first, events, where)

@@ -139,6 +139,9 @@ def decide(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, current: CimState,
 # ---- the general evaluation (decisions 1-4, 6) ------------------------------------------------
 def _evaluate(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, st: CimState,
               p: CimParams) -> Decision:
+    entry = _entry_blocked(mlr, ego, world, st, p)
+    if entry is not None:
+        return entry
     blocker = _nearest_ahead(world.in_lane(ego.lane), p)
     keep = replace(st, mode=CimMode.ROUTE) if st.mode in (CimMode.FOLLOW, CimMode.WAIT) else st
     if blocker is None:
@@ -207,6 +210,53 @@ def _evaluate(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, st: CimState,
                                                   obstacle_id=blocker.id, gap_since_s=gap_since),
                         lead_id=blocker.id, signal=signal)
     return _blocked(mlr, ego, world, replace(st, gap_since_s=None), blocker, cands, p)
+
+
+#: a car standing further than this behind a blockage drives up to it before deciding that
+#: it cannot turn around (the opposing lane may only begin nearer the blockage) [m]
+APPROACH_GAP_M = 8.0
+
+#: a static object this close after the entry of the road the route turns into blocks the
+#: turn: the car would stop in the intersection behind it [m]
+ENTRY_BLOCK_M = 20.0
+
+
+def _entry_blocked(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, st: CimState,
+                   p: CimParams) -> Decision | None:
+    """Decision 6 before the exit: when every same-direction lane of the road the route turns
+    into has a stationary object within ``ENTRY_BLOCK_M`` of its entry, stop before the exit
+    (``exit_margin_m`` short of it) and, at rest, ask for a route that avoids the blocked
+    points, instead of turning in and being stranded in the intersection. None: the entry is
+    open (or the exit is still far: more than the stopping distance and 40 m)."""
+    if not world.next_entry:
+        return None
+    to_exit = mlr.remaining_distance_m(ego.lane, ego.s_m)
+    v = abs(ego.v_mps)
+    if to_exit > max(40.0, v * v / (2.0 * 1.5) + 15.0):
+        return None
+    blocking: dict[int, SeenObject] = {}
+    lanes = {o.lane for o in world.next_entry}
+    for j in lanes:
+        for o in world.next_entry:
+            if o.lane == j and not o.moving and o.s_back_m <= ENTRY_BLOCK_M \
+                    and (j not in blocking or o.s_back_m < blocking[j].s_back_m):
+                blocking[j] = o
+    same = mlr.same_direction(next(iter(lanes)))
+    if not same or any(j not in blocking for j in same):
+        return None
+    first = min(blocking.values(), key=lambda o: o.s_back_m)
+    ml = mlr[first.lane]
+    at = ml.s_start_m + ml.heading_sign * max(first.s_back_m, 0.0)
+    why = (f"the road after the exit ({', '.join(str(mlr[j].lane) for j in same)}) is "
+           f"blocked at {first.id}, {max(first.s_back_m, 0.0):.1f} m after its entry")
+    base = replace(st, mode=CimMode.ROUTE, blocked_lane=first.lane, blocked_s_m=at,
+                   blocked_since_s=ego.t_s if st.blocked_since_s is None
+                   else st.blocked_since_s)
+    if v > p.stopped_mps:
+        return Decision(BehaviorKind.STOP, f"{why}: stop before the exit", base,
+                        stop_ahead_m=max(to_exit - p.front_m - p.exit_margin_m, 0.0),
+                        speed_cap_mps=None)
+    return _reroute_now(mlr, base, ego, f"{why}: turning in would strand the car")
 
 
 def candidates(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, blocker: SeenObject,
@@ -515,6 +565,25 @@ def _blocked(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, st: CimState,
                p.min_lane_change_m + p.obstacle_margin_m + p.backup_clear_m - gap)
     dist = min(want, free_behind - p.backup_clear_m, p.max_space_behind_m - p.backup_clear_m)
     opp = mlr.opposing_lanes(ego.lane, ego.s_m)
+    nxt = mlr[ego.lane].next
+    if (opp.furthest is None or opp.lateral_m is None) and nxt is not None \
+            and mlr[nxt].lane == mlr[ego.lane].lane \
+            and mlr[ego.lane].heading_sign * (mlr[ego.lane].s_end_m - ego.s_m) \
+            < p.turn_area_ahead_m:
+        # the lane's next stretch (the MLR splits a lane where the route's view changes) has
+        # the opposing lane, and it begins within the turn area: turn into that one
+        nxt_opp = mlr.opposing_lanes(nxt, mlr[nxt].s_start_m)
+        if nxt_opp.furthest is not None and nxt_opp.lateral_m is not None:
+            opp = nxt_opp
+    if (opp.furthest is None or opp.lateral_m is None) and gap > APPROACH_GAP_M \
+            and nxt is not None and mlr[nxt].lane == mlr[ego.lane].lane \
+            and mlr.opposing_lanes(nxt).furthest is not None \
+            and ego.s_m + blocker.s_back_m > mlr[ego.lane].s_end_m:
+        # no opposing lane here, but the road has one where the blockage stands: drive up
+        # to it (the turnaround is decided there)
+        return Decision(BehaviorKind.STOP,
+                        f"all lanes blocked at {blocker.id} ({why}); the road has an opposing "
+                        "lane nearer the blockage: approach it", base, lead_id=blocker.id)
     if not cands and (opp.furthest is None or opp.lateral_m is None):
         # one lane and nowhere to turn: backing up gains nothing; only another route can
         return _reroute_now(mlr, base, ego, "the only lane is blocked at "

@@ -42,23 +42,70 @@ def observe(mlr: MultiLaneRoute, ego: CimEgo, tracks: Iterable[TrackLike],
     x0, y0 = mlr[ego.lane].polyline.point_at(ego.s_m)
     lanes = mlr.group(ego.lane)
     ego_s = {j: mlr[j].polyline.project(x0, y0).s_m for j in lanes}
+    tracks = list(tracks)
     out: list[SeenObject] = []
     for tr in tracks:
         for j in lanes:
             ml = mlr[j]
-            pr = ml.polyline.project(tr.x_m, tr.y_m)
-            sign = ml.heading_sign
-            along = sign * (pr.s_m - ego_s[j])
-            if abs(along) > range_m:
+            seen = _on_lane(ml, tr, ego_s[j], lateral_slack_m, moving_mps)
+            if seen is None or abs(seen[0]) > range_m:
                 continue
-            h = ml.heading_at(pr.s_m)
-            dyaw = tr.yaw_rad - h
-            half_len = 0.5 * (abs(tr.length_m * math.cos(dyaw)) + abs(tr.width_m * math.sin(dyaw)))
-            half_wid = 0.5 * (abs(tr.length_m * math.sin(dyaw)) + abs(tr.width_m * math.cos(dyaw)))
-            if abs(pr.lateral_m) - half_wid > 0.5 * ml.width_m - lateral_slack_m:
-                continue
-            v_along = sign * (tr.vx_mps * math.cos(h) + tr.vy_mps * math.sin(h))
-            moving = bool(getattr(tr, "is_moving", math.hypot(tr.vx_mps, tr.vy_mps) >= moving_mps))
+            along, half_len, v_along, moving = seen
+            if ml.role != "opposing" and ml.heading_sign * (ego_s[j] - ml.exit_s_m) < 0.0 \
+                    and along - half_len > ml.heading_sign * (ml.exit_s_m - ego_s[j]) \
+                    + EXIT_SLACK_M:
+                continue  # past where the route leaves this road: not on the way
             out.append(SeenObject(str(tr.id), j, along - half_len, along + half_len, v_along,
                                   moving))
-    return CimWorld(tuple(out), desired_speed_mps, maneuver_done)
+    return CimWorld(tuple(out), desired_speed_mps, maneuver_done,
+                    next_entry=_next_entry(mlr, ego, tracks, lateral_slack_m, moving_mps))
+
+
+#: an object whose rear is further than this past the point where the route leaves the road
+#: (abreast on each lane) is not on the way [m]
+EXIT_SLACK_M = 1.0
+#: how far after the entry of the road the route turns into objects are seen [m]
+ENTRY_VIEW_M = 30.0
+
+
+def _on_lane(ml, tr: TrackLike, s_ref_m: float, lateral_slack_m: float, moving_mps: float
+             ) -> tuple[float, float, float, bool] | None:
+    """A track on MLR lane ``ml`` (None: not in it): its centre's station from ``s_ref_m`` in
+    the lane's driving direction, half its length along the lane, its speed along the lane,
+    and whether it is a mover."""
+    pr = ml.polyline.project(tr.x_m, tr.y_m)
+    sign = ml.heading_sign
+    h = ml.heading_at(pr.s_m)
+    dyaw = tr.yaw_rad - h
+    half_len = 0.5 * (abs(tr.length_m * math.cos(dyaw)) + abs(tr.width_m * math.sin(dyaw)))
+    half_wid = 0.5 * (abs(tr.length_m * math.sin(dyaw)) + abs(tr.width_m * math.cos(dyaw)))
+    if abs(pr.lateral_m) - half_wid > 0.5 * ml.width_m - lateral_slack_m:
+        return None
+    v_along = sign * (tr.vx_mps * math.cos(h) + tr.vy_mps * math.sin(h))
+    moving = bool(getattr(tr, "is_moving", math.hypot(tr.vx_mps, tr.vy_mps) >= moving_mps))
+    return sign * (pr.s_m - s_ref_m), half_len, v_along, moving
+
+
+def _next_entry(mlr: MultiLaneRoute, ego: CimEgo, tracks: list[TrackLike],
+                lateral_slack_m: float, moving_mps: float) -> tuple[SeenObject, ...]:
+    """Objects on the same-direction lanes of the route's next group, stations from each
+    lane's entry, within ``ENTRY_VIEW_M`` after it."""
+    try:
+        route = mlr.route_lane(ego.lane)
+    except StopIteration:
+        return ()
+    nxt = mlr[route].next
+    if nxt is None or mlr[nxt].group == mlr[route].group or mlr[nxt].lane is None:
+        return ()
+    out = []
+    for j in mlr.same_direction(nxt):
+        ml = mlr[j]
+        for tr in tracks:
+            seen = _on_lane(ml, tr, ml.s_start_m, lateral_slack_m, moving_mps)
+            if seen is None:
+                continue
+            along, half_len, v_along, moving = seen
+            if -half_len - 2.0 <= along <= ENTRY_VIEW_M + half_len:
+                out.append(SeenObject(str(tr.id), j, along - half_len, along + half_len,
+                                      v_along, moving))
+    return tuple(out)

@@ -72,7 +72,10 @@ class CimWorld:
     plan was made); until then a change back is re-checked for its gap every tick.
     ``turn_remaining_s``: during a turnaround, the time the moves not yet finished take
     (None: unknown) [s]. ``unplannable``: RNDF lanes the lower nodes could not plan a lane
-    change into from where the car stands (they count as blocked)."""
+    change into from where the car stands (they count as blocked). ``next_entry``: objects on
+    the same-direction lanes of the route's next group (the road the route turns into), with
+    stations from that lane's entry [m] (``s_back_m`` 0 = at the entry), up to
+    ``ENTRY_VIEW_M`` after it: a barrier just after the exit is seen before turning in."""
 
     objects: tuple[SeenObject, ...] = ()
     desired_speed_mps: float = 10.0
@@ -82,6 +85,7 @@ class CimWorld:
     changing: bool = False
     turn_remaining_s: float | None = None
     unplannable: tuple[LaneId, ...] = ()
+    next_entry: tuple[SeenObject, ...] = ()
 
     def in_lane(self, mlr_lane: int) -> tuple[SeenObject, ...]:
         return tuple(o for o in self.objects if o.lane == mlr_lane)
@@ -215,9 +219,10 @@ class Decision:
 
     kind: the behaviour; reason: why (for the log and the tests); target_lane: the MLR lane
     to drive in (None: stay); signal: the turn signal; lead_id: the object to follow with ACC;
-    speed_cap_mps: a speed cap [m/s] (None: the route's); lane_change / pass_plan / backup /
-    turnaround / reroute: what the lower nodes need for this behaviour (None when not
-    relevant); state: the CIM's state for the next tick.
+    speed_cap_mps: a speed cap [m/s] (None: the route's); stop_ahead_m: for a STOP, where to
+    stop, from the front bumper [m] (None: behind ``lead_id``, or at once); lane_change /
+    pass_plan / backup / turnaround / reroute: what the lower nodes need for this behaviour
+    (None when not relevant); state: the CIM's state for the next tick.
     """
 
     kind: BehaviorKind
@@ -233,3 +238,4 @@ class Decision:
     turnaround: TurnaroundRequest | None = None
     reroute: RerouteRequest | None = None
     notes: tuple[str, ...] = field(default=())
+    stop_ahead_m: float | None = None

@@ -33,7 +33,7 @@ CASES = {
     "cim_ucfe_pass": (("pass",), "finish"),
     "cim_ucfe_k_turn": (("back_up", "k_turn"), "finish"),
     "cim_gap_pass_fast_rear": (("follow", "pass"), "finish"),
-    "cim_turn_hold_oncoming": (("k_turn", "turn_hold", "turn_resume"), "finish"),
+    "cim_turn_hold_oncoming": (("k_turn", "wait"), "finish"),  # the hold is a wait
 }
 
 
