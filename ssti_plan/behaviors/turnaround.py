@@ -51,6 +51,7 @@ from maneuvers import (
     plan_turnaround,
 )
 from maneuvers import Trajectory as ManeuverTrajectory
+from maneuvers.turnaround import phase_sequence
 from ssti_plan.behaviors.result import BehaviorPlan, BehaviorStatus, failed
 from ssti_plan.behaviors.runs import make_run
 from ssti_plan.cim import TurnaroundRequest
@@ -142,6 +143,14 @@ MAX_SHIFT_OPTIONS = 4
 MORE_MOVES_ITERATIONS = 100
 """The iteration cap of the "more moves" attempts (their seeds, from a construction that an
 obstacle stopped, are rough; a full budget for two long problems cost seconds)."""
+ALTERNATIVES_WORK = 6000
+"""The solver work the alternatives of one ``plan`` may spend after the first attempt, in
+IPOPT iterations times phases (an iteration's cost grows about linearly with the phase
+count): each alternative's iteration cap is what is left divided by the phases it may solve;
+below ``MIN_ALTERNATIVE_ITERATIONS`` it is skipped. The turns found by alternatives in the
+tests and the seeded cases used 500-5600."""
+MIN_ALTERNATIVE_ITERATIONS = 40
+"""An alternative with a smaller iteration cap than this is not solved (the probes' cap)."""
 TURN_REGION_MARGIN_M = 0.5
 """``turn_region``'s default growth of the lane polygons [m]: the lane markings are not
 walls (the simulator's road check allows 0.75 m, ``sim.simulator.drivable_region``); 0.25 m
@@ -380,10 +389,14 @@ def _more_moves(config: TurnaroundConfig, res: TurnaroundResult) -> tuple[int, .
     """The next two odd phase counts after the largest one tried (within phase_limit); none
     when nothing was solved (the start or the room ruled the turn out) or when the
     construction stalled (an obstacle or the room stopped it short of heading pi: more
-    moves from its rough seed cost seconds and were not seen to succeed)."""
+    moves from its rough seed cost seconds and were not seen to succeed), or when the
+    attempts already went beyond ``max_phases`` (to the construction's own count and the
+    next)."""
     if not res.attempts or res.geometric_moves is None:
         return ()
     top = max(a.n_phases for a in res.attempts)
+    if top > config.max_phases:
+        return ()
     return tuple(n for n in (top + 2, top + 4) if n <= config.phase_limit)
 
 
@@ -683,19 +696,45 @@ class TurnaroundBehavior:
         miss: tuple[str, RegionMiss] | None = None  # the first plan that left the region
         straight: StraightPart | None = None
         lo, hi = x_lo, x_hi  # the road-frame range the options turn in
+        work: int | None = None  # what the alternatives may still spend (ALTERNATIVES_WORK)
+
+        def capped(option: TurnOption, oroad: Road) -> int | None | str:
+            """The iteration cap of ``option`` within the work left: the option's own
+            for the first attempt (None: ``plan_turnaround``'s caps), a reason string when
+            too little is left."""
+            if work is None:
+                return option.iterations
+            geo = construct(oroad, self.vehicle, margin_m=m, max_moves=2 * config.phase_limit)
+            n = geo.n_moves if geo.reached_heading else None
+            counts = list(option.phase_counts or phase_sequence(config, n, option.probes))
+            if oroad.opposing_distance_m >= 2.0 * self.vehicle.min_turn_radius_m:
+                counts.append(1)
+            if not counts:
+                return option.iterations  # nothing to solve: plan_turnaround says why
+            cap = min(option.iterations or config.max_iterations, work // sum(counts))
+            if cap < MIN_ALTERNATIVE_ITERATIONS:
+                return (f"not solved: the alternatives' work budget ({ALTERNATIVES_WORK} "
+                        f"iteration-phases) is spent")
+            return cap
 
         def attempt(option: TurnOption) -> tuple[BehaviorPlan | None, RegionMiss | None]:
             """The plan of ``option`` (None when it fails, recorded in ``tried``) and where
             a plan feasible in the rectangle leaves the region."""
-            nonlocal solve_s, fail, base
+            nonlocal solve_s, fail, base, work
             blocker = _sweep_blocker(road, self.vehicle, option.start_x_m, boxes,
                                      (x_lo, x_hi)) if option.start_x_m else ""
             if blocker:
                 tried.append(f"{option.name}: {blocker}")
                 return None, None
-            res = plan_turnaround(option_road(road, option, boxes), self.vehicle, config,
-                                  phase_counts=option.phase_counts,
-                                  iterations=option.iterations, probes=option.probes)
+            oroad = option_road(road, option, boxes)
+            cap = capped(option, oroad)
+            if isinstance(cap, str):
+                tried.append(f"{option.name}: {cap}")
+                return None, None
+            res = plan_turnaround(oroad, self.vehicle, config, phase_counts=option.phase_counts,
+                                  iterations=cap, probes=option.probes)
+            work = ALTERNATIVES_WORK if work is None else work - sum(
+                a.iterations * a.n_phases for a in res.attempts)
             if option.base:
                 base = res
             solve_s += res.solve_time_s

@@ -238,3 +238,34 @@ def test_ucfe_washington_st_pose_turns_inside_the_lanes() -> None:
     assert plan.success, plan.message
     grown = region.buffer(1e-3)
     assert all(grown.covers(p) for p in run_footprints(plan))
+
+
+def test_a_bend_and_a_static_box_together_within_the_work_budget(monkeypatch) -> None:
+    """A road bending right 5.5 m ahead and a 1 m box in the opposing lane beside the car:
+    the turn avoids both, and the alternatives after the first attempt spend no more solver
+    work (IPOPT iterations x phases) than ``ALTERNATIVES_WORK``."""
+    import ssti_plan.behaviors.turnaround as bt
+    from ssti_plan.perception import ObstacleBox
+
+    calls = []
+    real = bt.plan_turnaround
+
+    def record(*args, **kwargs):
+        res = real(*args, **kwargs)
+        calls.append(res)
+        return res
+
+    monkeypatch.setattr(bt, "plan_turnaround", record)
+    place = Placement(np.random.default_rng(1))
+    region = place.geom(bent_road(5.5, -25.0))
+    c, s = math.cos(place.yaw), math.sin(place.yaw)
+    bx, by = 1.4, 1.5  # local frame: the opposing lane's centre is at y = +1.83
+    box = ObstacleBox("box", place.dx + c * bx - s * by, place.dy + s * bx + c * by, place.yaw,
+                      1.0, 1.0, 0.0, 0.0)
+    plan = TurnaroundBehavior(V).plan(REQ, place.ego(), [box], region=region)
+    assert_turned_inside(plan, region, place)
+    body = shapely.Polygon(box.corners_xy())
+    assert not any(p.intersects(body) for p in run_footprints(plan))
+    assert "'box'" in plan.message
+    work = sum(a.iterations * a.n_phases for r in calls[1:] for a in r.attempts)
+    assert len(calls) >= 2 and work <= bt.ALTERNATIVES_WORK
