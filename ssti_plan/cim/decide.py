@@ -242,6 +242,9 @@ def _entry_blocked(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, st: CimSta
                     and (j not in blocking or o.s_back_m < blocking[j].s_back_m):
                 blocking[j] = o
     same = mlr.same_direction(next(iter(lanes)))
+    # (a free lane beside the blocked one: turn in; the CIM changes lanes there. Known gap:
+    # when the barrier is too close to the entry for that change, the car is stuck in front
+    # of it: the route cannot ask to enter the free lane directly)
     if not same or any(j not in blocking for j in same):
         return None
     first = min(blocking.values(), key=lambda o: o.s_back_m)
@@ -250,6 +253,7 @@ def _entry_blocked(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, st: CimSta
     why = (f"the road after the exit ({', '.join(str(mlr[j].lane) for j in same)}) is "
            f"blocked at {first.id}, {max(first.s_back_m, 0.0):.1f} m after its entry")
     base = replace(st, mode=CimMode.ROUTE, blocked_lane=first.lane, blocked_s_m=at,
+                   blocked_lanes=tuple(sorted(blocking)),
                    blocked_since_s=ego.t_s if st.blocked_since_s is None
                    else st.blocked_since_s)
     if v > p.stopped_mps:
@@ -544,8 +548,13 @@ def _blocked(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, st: CimState,
     why = "; ".join(f"{mlr[c.lane].lane}: {c.reason}" for c in cands) or "no other lane"
     blocked_s = ego.s_m + blocker.s_back_m  # station on the ego lane (same-direction lane)
     since = ego.t_s if st.blocked_since_s is None else st.blocked_since_s
+    abreast = tuple(j for j in mlr.same_direction(ego.lane)
+                    if j == ego.lane or any(
+                        (not o.moving or abs(o.speed_mps) < p.static_speed_mps)
+                        and o.s_back_m - 10.0 <= blocker.s_back_m <= o.s_front_m + 10.0
+                        for o in world.in_lane(j)))
     base = replace(st, mode=CimMode.ROUTE, blocked_lane=ego.lane, blocked_s_m=blocked_s,
-                   blocked_since_s=since)
+                   blocked_since_s=since, blocked_lanes=abreast)
     # a WAIT (for the turn area to clear) lasts at most blocked_timeout_s
     wait_since = st.since_s if st.mode is CimMode.WAIT else ego.t_s
     if ego.t_s - wait_since > p.blocked_timeout_s:
@@ -668,8 +677,9 @@ def _reroute_now(mlr: MultiLaneRoute, base: CimState, ego: CimEgo, why: str) -> 
 
 
 def reroute_request(mlr: MultiLaneRoute, st: CimState, beyond_m: float = 0.0) -> RerouteRequest:
-    """The blocked points (decision 7): on every same-direction lane of the blocked stretch,
-    the first waypoint at or past the blockage (no route can then drive through it: the
+    """The blocked points (decision 7): on every same-direction lane of the blocked stretch
+    (those in ``st.blocked_lanes`` when it is given), the first waypoint at or past the
+    blockage (no route can then drive through it: the
     stretch from the waypoint before it is cut, while a route may still join the lane later
     through an exit) and any within ``beyond_m`` [m] after the blockage."""
     if st.blocked_lane is None or st.blocked_s_m is None:
@@ -679,6 +689,8 @@ def reroute_request(mlr: MultiLaneRoute, st: CimState, beyond_m: float = 0.0) ->
     wps = []
     lanes = []
     for j in mlr.same_direction(st.blocked_lane):
+        if st.blocked_lanes and j not in st.blocked_lanes:
+            continue  # free where the blockage is (only unusable from where the car stands)
         poly = mlr[j].polyline
         s = poly.project(x, y).s_m
         ids = [w for w, sw in zip(poly.ids, poly.stations, strict=True)

@@ -116,7 +116,9 @@ class CimState:
     front of this blockage (decision 6 re-check); since_s: when the mode began [s];
     blocked_s_m: route-coordinate station (on ``home_lane``'s own centreline) of the blockage
     for the reroute exclusion; blocked_lane: that lane; turn: the turnaround in progress
-    (U_TURN / K_TURN); blocked_since_s: when the current blockage was declared (the waiting
+    (U_TURN / K_TURN); blocked_lanes: the MLR lanes with an object abreast the blockage (the
+    reroute excludes only those; empty: every same-direction lane); blocked_since_s: when the
+    current blockage was declared (the waiting
     states' timeout counts from it) [s]; gap_since_s: since when a lane change around
     ``obstacle_id`` waits for a gap in the target lane [s]; hold_since_s: since when a
     turnaround holds at a cusp for an oncoming mover [s]; hold_until_s: when that mover,
@@ -133,6 +135,7 @@ class CimState:
     blocked_s_m: float | None = None
     blocked_lane: int | None = None
     turn: BehaviorKind | None = None
+    blocked_lanes: tuple[int, ...] = ()
     blocked_since_s: float | None = None
     gap_since_s: float | None = None
     hold_since_s: float | None = None

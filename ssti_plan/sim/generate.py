@@ -172,8 +172,10 @@ def reference_reachable(start: str, mission: Sequence[int], traffic: Sequence[di
                 o_line = lines.get(opp)
                 if o_line is None or o_line.distance(pt) > 15.0:
                     continue
-                # the car must fit across the road: kerb to kerb at least its diagonal
-                road_w = (abs(nb.offsets_m.get(opp, 0.0)) + 0.5 * geo.lane(la.id).width_m
+                # the car must fit across the road: kerb to kerb at least its diagonal (the
+                # lanes' distance where the barrier stands, not their mean offset)
+                here = line.interpolate(s_b)
+                road_w = (o_line.distance(here) + 0.5 * geo.lane(la.id).width_m
                           + 0.5 * geo.lane(opp).width_m)
                 if road_w < car_diagonal_m:
                     continue
@@ -200,13 +202,17 @@ def reference_reachable(start: str, mission: Sequence[int], traffic: Sequence[di
                 continue
             o_line, o_st = lines[other], geo.lane(other).stations_m
             for k in range(len(wp)):
-                s_end = min(st[k] + change_m, st[-1])
-                if not free(la.id, st[k], s_end):
-                    continue
-                s_o = o_line.project(lines[la.id].interpolate(s_end))
-                j = int(np.searchsorted(o_st, s_o))
-                if j < len(o_st) and free(other, s_o, o_st[j]):
-                    g.add_edge(wp[k], ids[other][j])
+                # a change may start anywhere along the piece after waypoint k (every 3 m),
+                # takes change_m, and joins the other lane at its next waypoint after landing
+                stop = st[k + 1] if k + 1 < len(wp) else st[k]
+                for s0 in np.arange(st[k], stop + 1e-9, 3.0):
+                    s_end = min(s0 + change_m, st[-1])
+                    if not free(la.id, st[k], s_end):
+                        break  # a barrier ahead on this lane: later starts are cut too
+                    s_o = o_line.project(lines[la.id].interpolate(s_end))
+                    j = int(np.searchsorted(o_st, s_o))
+                    if j < len(o_st) and free(other, s_o, o_st[j]):
+                        g.add_edge(wp[k], ids[other][j])
     g.add_edges_from(turns)
     for z in net.zones:
         pts = [str(p.id) for p in z.perimeter.points] + [

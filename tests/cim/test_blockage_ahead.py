@@ -66,3 +66,25 @@ def test_an_object_past_the_exit_of_the_road_is_not_on_the_way(darpa_mlr, darpa_
     before = _box(darpa_planner, str(ml.lane), ml.exit_s_m - 15.0, "before")
     world = observe(mlr, ego, [past, before], P, 10.0)
     assert [o.id for o in world.in_lane(j)] == ["before"]
+
+
+def test_the_reroute_excludes_only_the_lanes_that_are_really_blocked(road):
+    """A barrier in the right lane too close to change out of it, the left lane free: the
+    route around it may use the left lane (only the right lane's waypoint is excluded); a
+    closure across both excludes both."""
+    from ssti_plan.cim import SeenObject
+
+    def reroute_after(objs):
+        d = decide(road(2), CimEgo(0, 30.0, 0.0, 5.0), _world(objs), CimState(backed_up=True), P)
+        assert d.reroute is not None, d.reason
+        return {(w.a, w.b) for w in d.reroute.waypoints}
+
+    def _world(objs):
+        from ssti_plan.cim import CimWorld
+
+        return CimWorld(tuple(objs), 10.0)
+
+    one = SeenObject("b", 0, 6.0, 7.0, 0.0, False)
+    assert reroute_after([one]) == {(1, 1)}
+    both = [one, SeenObject("c", 1, 6.0, 7.0, 0.0, False)]
+    assert reroute_after(both) == {(1, 1), (1, 2)}
