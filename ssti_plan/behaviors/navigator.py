@@ -36,7 +36,7 @@ from ssti_plan.behaviors.lane_change import LaneChangeBehavior, LaneChangeTarget
 from ssti_plan.behaviors.reroute import reroute
 from ssti_plan.behaviors.result import BehaviorPlan
 from ssti_plan.behaviors.runs import splice
-from ssti_plan.behaviors.turnaround import TurnaroundBehavior
+from ssti_plan.behaviors.turnaround import TurnaroundBehavior, turn_region
 from ssti_plan.cim import (
     CimEgo,
     CimMode,
@@ -456,7 +456,8 @@ class Navigator:
             near = p.turn_area_ahead_m + p.turn_area_behind_m
             statics = [b for b in _boxes(tracks, ego, near)
                        if b.speed_mps < p.static_speed_mps]
-            res = self.turnaround.plan(d.turnaround, ego, statics)
+            res = self.turnaround.plan(d.turnaround, ego, statics,
+                                       region=self._turn_region(cim_ego))
             self.turnaround_times_s.append(time.perf_counter() - t0)
             if not res.success:
                 return self._fail(ego, res.message, events, where)
@@ -547,6 +548,19 @@ class Navigator:
         self.active = _Active(key=("rerouted",), runs=len(out.plan.runs), final=True)
         events.append(Event(ego.t_s, "reroute", where, message))
         return NavOutput(plan=out.plan, final=True)
+
+    def _turn_region(self, cim_ego: CimEgo) -> Any:
+        """The real road a turnaround must stay on (``turn_region``: the ego's lane and the
+        opposing lanes of its segment, the ground between them, 0.5 m around; the straight
+        rectangle's corners leave it where the road bends). None outside a lane."""
+        lane = self.mlr[cim_ego.lane].lane
+        if lane is None:
+            return None
+        geo = self.paths.net.geometry(self.paths.default_lane_width_m)
+        try:
+            return turn_region(geo, [lane, *geo.neighbors(lane).opposing])
+        except (KeyError, ValueError):
+            return None
 
     def _path_clear(self, plan: DrivePlan, tracks: Sequence[Any], ego: EgoState,
                     check_m: float = 60.0, margin_m: float = 0.3) -> bool:
