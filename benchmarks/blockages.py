@@ -124,8 +124,10 @@ CASES: tuple[Case, ...] = (
     # --- NQE map
     Case("nqe_closure_12", NQE, (14,), "12.1.6", (Block("12.1.8", 20.0),), "completed", 500.0,
          description="closure across Utah St"),
-    Case("nqe_closure_10", NQE, (7,), "10.1.2", (Block("10.1.4", 10.0),), "completed", 900.0,
-         description="closure across Washington St"),
+    Case("nqe_closure_11", NQE, (10,), "11.1.5", (Block("11.1.8", 10.0),), "completed", 600.0,
+         description="closure across Carolina Ave (4.9 m lanes)"),
+    Case("nqe_closure_10", NQE, (8,), "10.1.8", (Block("10.1.10", 10.0),), "completed",
+         600.0, description="closure across Washington St, the checkpoint on the way back"),
     Case("nqe_dead_end_7", NQE, (4,), "6.1.3", (Block("7.1.1", 10.0, "lane", 3.0, width_m=4.0),),
          "unreachable", 300.0, description="a barrier in the dead end Pit Ln"),
     Case("nqe_checkpoint_8", NQE, (5,), "8.1.1", (Block("8.1.2", 15.0),), "unreachable",

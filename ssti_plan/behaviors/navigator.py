@@ -244,6 +244,12 @@ class Navigator:
             resumed = self._resume(ego, held, checkpoints_done, events, where)
             if resumed is not None:
                 return replace(resumed, events=tuple(events))
+            if self.last is not None and self.last.kind in (BehaviorKind.STOP,
+                                                            BehaviorKind.WAIT) \
+                    and self.last.reroute is None and self.last.state.blocked_lane is not None:
+                # lost the car's place for a tick while stopping for a blockage: keep
+                # stopping (releasing the stop let the car speed up into the barrier)
+                return NavOutput(stop_ahead_m=0.0, behavior="stop")
             return NavOutput(behavior="drive")
         cim_ego = loc
         ml = self.mlr[cim_ego.lane]
@@ -401,9 +407,10 @@ class Navigator:
                 return NavOutput(stop_ahead_m=0.0)
             first = min(done_cps, len(self.checkpoints) - 1)
             out = None
+            shape = self._blockage_shape(d.state, tracks)
             for pose in self._reroute_poses(ego, cim_ego):
                 out = reroute(self.routes, self.paths, self.checkpoints, first, pose,
-                              d.reroute, self.exclusion)
+                              d.reroute, self.exclusion, blockage=shape)
                 if out.success:
                     break
             assert out is not None
@@ -549,6 +556,28 @@ class Navigator:
         events.append(Event(ego.t_s, "reroute", where, message))
         return NavOutput(plan=out.plan, final=True)
 
+    def _blockage_shape(self, st: CimState, tracks: Sequence[Any], radius_m: float = 25.0
+                        ) -> Any:
+        """The footprints of the stationary objects within ``radius_m`` of the blocked point
+        (shapely, map frame; None without one): what a new route must not drive through."""
+        import shapely
+
+        if st.blocked_lane is None or st.blocked_s_m is None \
+                or not 0 <= st.blocked_lane < len(self.mlr):
+            return None
+        bx, by = self.mlr[st.blocked_lane].polyline.point_at(st.blocked_s_m)
+        polys = []
+        for tr in tracks:
+            if math.hypot(tr.x_m - bx, tr.y_m - by) > radius_m \
+                    or math.hypot(tr.vx_mps, tr.vy_mps) >= self.params.static_speed_mps:
+                continue
+            c, s = math.cos(tr.yaw_rad), math.sin(tr.yaw_rad)
+            hl, hw = 0.5 * tr.length_m, 0.5 * tr.width_m
+            polys.append(shapely.Polygon([(tr.x_m + c * a - s * b, tr.y_m + s * a + c * b)
+                                          for a, b in ((hl, hw), (-hl, hw), (-hl, -hw),
+                                                       (hl, -hw))]))
+        return shapely.union_all(polys) if polys else None
+
     def _turn_region(self, cim_ego: CimEgo) -> Any:
         """The real road a turnaround must stay on (``turn_region``: the ego's lane and the
         opposing lanes of its segment, the ground between them, 0.5 m around; the straight
@@ -600,10 +629,12 @@ class Navigator:
         lane = d.turnaround.opposing_lane
         first = min(done_cps, len(self.checkpoints) - 1)
         request = reroute_request(self.mlr, d.state)
+        shape = self._blockage_shape(d.state, tracks)
         out = reroute(self.routes, self.paths, self.checkpoints, first,
-                      self._on_lane(ego, lane), request, self.exclusion)
+                      self._on_lane(ego, lane), request, self.exclusion, blockage=shape)
         here = reroute(self.routes, self.paths, self.checkpoints, first,
-                       Pose(ego.x_m, ego.y_m, ego.yaw_rad), request, self.exclusion)
+                       Pose(ego.x_m, ego.y_m, ego.yaw_rad), request, self.exclusion,
+                       blockage=shape)
         if here.success and here.plan is not None and here.mlr is not None and (
                 not out.success or out.plan is None
                 or here.plan.length_m <= out.plan.length_m + TURNAROUND_PENALTY_M) \

@@ -5,6 +5,9 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
 
 from rndf import LaneId, WaypointId
 from ssti_plan.cim import RerouteRequest
@@ -38,9 +41,70 @@ class Reroute:
 
 def reroute(routes: RoutePlanner, paths: DrivePlanner, checkpoints: Sequence[int],
             first_checkpoint: int, pose: Pose, request: RerouteRequest,
-            previous: Exclusion | None = None) -> Reroute:
+            previous: Exclusion | None = None, blockage: Any = None,
+            clearance_m: float = 1.3) -> Reroute:
     """Route from ``pose`` through ``checkpoints[first_checkpoint:]`` avoiding the request's
-    waypoints (and those excluded before, ``previous``)."""
+    waypoints (and those excluded before, ``previous``). ``blockage``: the blockage's shape
+    (shapely, map frame); a new route whose path comes within ``clearance_m`` of it (half the
+    car and a margin) has the step it passes there cut too, and is planned again, at most
+    ``MAX_CUTS`` times (a closure standing in an intersection also blocks the turns through
+    it)."""
+    out = _reroute(routes, paths, checkpoints, first_checkpoint, pose, request, previous)
+    for _ in range(MAX_CUTS if blockage is not None else 0):
+        if not out.success or out.plan is None or out.route is None:
+            break
+        step = _step_through(routes, out, blockage, clearance_m)
+        if step is None:
+            break
+        out = _reroute(routes, paths, checkpoints, first_checkpoint, pose, request,
+                       out.exclusion | Exclusion(edges=frozenset({step})))
+        if not out.success:
+            break
+    return out
+
+
+#: how many steps through the blockage a reroute cuts before giving up on a route
+MAX_CUTS = 3
+#: the first metres of a new plan (where the car stands) are not checked against the
+#: blockage [m]
+START_SKIP_M = 6.0
+
+
+def _step_through(routes: RoutePlanner, out: Reroute, blockage: Any, clearance_m: float
+                  ) -> tuple[WaypointId, WaypointId] | None:
+    """The route step nearest where the new plan's path passes within ``clearance_m`` of the
+    blockage (None: it stays clear)."""
+    import shapely
+
+    assert out.plan is not None and out.route is not None
+    zone = shapely.buffer(blockage, clearance_m)
+    shapely.prepare(zone)
+    hit = None
+    for k, run in enumerate(out.plan.runs):
+        pts = shapely.points(np.column_stack([run.path.x_m, run.path.y_m]))
+        inside = np.flatnonzero(shapely.contains(zone, pts))
+        if k == 0:  # where the car stands now is not a step it could still avoid
+            inside = inside[np.asarray(run.path.s_m)[inside] > START_SKIP_M]
+        if len(inside):
+            hit = (float(run.path.x_m[inside[0]]), float(run.path.y_m[inside[0]]))
+            break
+    if hit is None:
+        return None
+    net = routes.network
+    best, best_d = None, np.inf
+    for leg in out.route.legs:
+        for a, b in zip(leg.nodes, leg.nodes[1:], strict=False):
+            pa, pb = net.waypoint(a), net.waypoint(b)
+            d = shapely.LineString([(pa.x_m, pa.y_m), (pb.x_m, pb.y_m)]).distance(
+                shapely.Point(hit))
+            if d < best_d:
+                best, best_d = (a, b), d
+    return best
+
+
+def _reroute(routes: RoutePlanner, paths: DrivePlanner, checkpoints: Sequence[int],
+             first_checkpoint: int, pose: Pose, request: RerouteRequest,
+             previous: Exclusion | None = None) -> Reroute:
     excl = Exclusion.of(*request.waypoints)
     if previous is not None:
         excl = excl | previous

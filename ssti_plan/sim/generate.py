@@ -136,7 +136,7 @@ def reference_reachable(start: str, mission: Sequence[int], traffic: Sequence[di
                         car_diagonal_m: float = math.hypot(4.8, 1.9) + 0.5) -> bool:
     """An independent answer to "can the mission be completed around these blockages?",
     from the raw RNDF (networkx, none of the planner's routing): waypoints joined along lanes,
-    by exits, by lane changes to same-direction neighbours (a change takes 12 m), and through
+    by exits (not one whose straight line passes within 1.3 m of a barrier), by lane changes to same-direction neighbours (a change takes 12 m), and through
     zones (every perimeter point and spot of a zone joined to every other); each lane is cut
     where a static box stands on it; a turnaround is an edge from the waypoint before a cut
     on a lane of the first route (``route_lanes``: where the car meets the blockage) to the
@@ -154,6 +154,7 @@ def reference_reachable(start: str, mission: Sequence[int], traffic: Sequence[di
     ids = {la.id: [str(w.id) for w in la.waypoints] for la in lanes}
     cut: dict[Any, list[float]] = {}  # lane -> stations of the barriers on it
     turns: list[tuple[str, str]] = []
+    boxes = [_box_polygon(t) for t in traffic if t.get("kind") == "static" and "x_m" in t]
     for t in traffic:
         if t.get("kind") != "static" or "x_m" not in t:
             continue
@@ -196,7 +197,8 @@ def reference_reachable(start: str, mission: Sequence[int], traffic: Sequence[di
             if free(la.id, st[k], st[k + 1]):
                 g.add_edge(wp[k], wp[k + 1])
         for e in la.exits:
-            g.add_edge(str(e.from_id), str(e.to_id))
+            if not _through(net, e.from_id, e.to_id, boxes):
+                g.add_edge(str(e.from_id), str(e.to_id))
         for other in geo.neighbors(la.id).same_direction:
             if other not in lines:
                 continue
@@ -228,6 +230,28 @@ def reference_reachable(start: str, mission: Sequence[int], traffic: Sequence[di
             return False
         here = goal
     return True
+
+
+def _box_polygon(t: dict[str, Any]) -> Any:
+    from shapely.geometry import Polygon
+
+    c, s = math.cos(t.get("yaw_rad", 0.0)), math.sin(t.get("yaw_rad", 0.0))
+    hl, hw = 0.5 * t["length_m"], 0.5 * t["width_m"]
+    return Polygon([(t["x_m"] + c * a - s * b, t["y_m"] + s * a + c * b)
+                    for a, b in ((hl, hw), (-hl, hw), (-hl, -hw), (hl, -hw))])
+
+
+def _through(net: Any, u: Any, v: Any, boxes: Sequence[Any], clearance_m: float = 1.3
+             ) -> bool:
+    """Whether an exit's straight line passes within ``clearance_m`` (half the car and a
+    margin) of a barrier (a closure standing in the intersection also blocks its turns)."""
+    if not boxes:
+        return False
+    from shapely.geometry import LineString
+
+    a, b = net.waypoint(u), net.waypoint(v)
+    line = LineString([(a.x_m, a.y_m), (b.x_m, b.y_m)])
+    return any(line.distance(p) < clearance_m for p in boxes)
 
 
 # ---------------------------------------------------------------------------------------------
