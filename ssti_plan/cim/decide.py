@@ -584,6 +584,16 @@ def _blocked(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, st: CimState,
         nxt_opp = mlr.opposing_lanes(nxt, mlr[nxt].s_start_m)
         if nxt_opp.furthest is not None and nxt_opp.lateral_m is not None:
             opp = nxt_opp
+    prv = mlr[ego.lane].prev
+    if (opp.furthest is None or opp.lateral_m is None) and prv is not None \
+            and mlr[prv].lane == mlr[ego.lane].lane \
+            and mlr[ego.lane].heading_sign * (ego.s_m - mlr[ego.lane].s_start_m) \
+            < p.turn_area_behind_m:
+        # likewise the stretch just behind (the RNDF's opposing lane is not seen beside a
+        # bend's waypoints): the turn area reaches back into it
+        prv_opp = mlr.opposing_lanes(prv, mlr[prv].s_end_m)
+        if prv_opp.furthest is not None and prv_opp.lateral_m is not None:
+            opp = prv_opp
     if (opp.furthest is None or opp.lateral_m is None) and gap > APPROACH_GAP_M \
             and nxt is not None and mlr[nxt].lane == mlr[ego.lane].lane \
             and mlr.opposing_lanes(nxt).furthest is not None \
