@@ -199,6 +199,14 @@ CASES = [
     Case("run --set vehicle.length_m=inf --out {tmp}/o", type="config_error"),
     # bench
     Case("bench no_such_benchmark", field="NAME"),
+    # sweep (checked before anything is generated or run)
+    Case("sweep --maps atlantis --out {tmp}/s", field="--maps", type="bad_value"),
+    Case("sweep --kinds teleport --out {tmp}/s", field="--kinds", type="bad_value"),
+    Case("sweep --n 0 --out {tmp}/s", field="--n", type="bad_value"),
+    Case("sweep --workers 0 --out {tmp}/s", field="--workers", type="bad_value"),
+    Case("sweep --n many", field="--n", type="usage"),
+    Case("sweep --engine warp", field="--engine", type="usage"),
+    Case("sweep --out {plain}", field="--out", type="bad_output"),
     # serve (no --json): address, port, workers, state dir, config
     Case("serve --host", json=False, extra=("not a host",), field="--host", type="usage"),
     Case("serve --host no_such_host!", json=False, field="--host"),
