@@ -44,7 +44,7 @@ MAPS: dict[str, str] = {
 KINDS: tuple[str, ...] = ("mission", "lane_block", "closure", "exit_block",
                           "checkpoint_block", "parked", "slow_mover", "stop_and_go",
                           "oncoming", "speeder")
-BLOCKING_KINDS = frozenset({"lane_block", "closure", "exit_block", "checkpoint_block"})
+BLOCKING_KINDS = frozenset({"lane_block", "closure", "exit_block", "checkpoint_block", "parked"})
 
 REPO = Path(__file__).resolve().parents[2]
 
