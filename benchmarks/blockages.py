@@ -33,7 +33,6 @@ stderr.
 from __future__ import annotations
 
 import argparse
-import functools
 import json
 import math
 import platform
@@ -243,17 +242,25 @@ def judge(case: Case, res: Any) -> tuple[bool, str]:
     return True, ""
 
 
-@functools.lru_cache(maxsize=64)
+_UNBLOCKED: dict[tuple[str, str, tuple[int, ...], str], Any] = {}
+
+
 def _unblocked(case: Case) -> Any:
-    """The case's mission without its blockages, planned once (routes, drive plan, map)."""
+    """The case's mission without its blockages, planned once per map, start and mission
+    (routes, drive plan, map; a Case holds dicts, so it is not itself a cache key)."""
+    key = (case.name, case.map, case.mission, case.start)
+    if key in _UNBLOCKED:
+        return _UNBLOCKED[key]
     from ssti_plan.config import default_config
     from ssti_plan.sim.scenario import parse_scenario
     from ssti_plan.sim.simulator import Simulation
 
     mv = map_source(case)
     assert mv is not None
-    return Simulation(parse_scenario(yaml.safe_dump(scenario_doc(case, 0, [], mv)), case.name),
-                      default_config())
+    sim = Simulation(parse_scenario(yaml.safe_dump(scenario_doc(case, 0, [], mv)), case.name),
+                     default_config())
+    _UNBLOCKED[key] = sim
+    return sim
 
 
 def prepare(case: Case, seed: int) -> tuple[dict[str, Any], str] | None:
