@@ -20,7 +20,7 @@ import numpy as np
 
 from controllers import LeadState
 from ssti_plan.drive_plan import DrivePlan, DriveRun
-from ssti_plan.messages import ControlCommand, EgoState, Event, TurnSignal
+from ssti_plan.messages import BehaviorKind, ControlCommand, EgoState, Event, TurnSignal
 from ssti_plan.nodes.basic_mobility import BasicMobility
 from ssti_plan.nodes.vehicle_controller import PlanInfo, VehicleController
 from ssti_plan.nodes.vehicle_path import turn_signal
@@ -89,7 +89,8 @@ class Pipeline:
         self.cim_signal: TurnSignal | None = None
         self.worst_cim_s = 0.0
         self.cim_kappa = 0.0
-        self.following = False
+        self.following = False  # the ACC is engaged on a lead (an acc.engaged was emitted)
+        self.cim_following = False  # the CIM's last decision was FOLLOW
         self.started = False
         self.unreachable: Any = None  # the Navigator's Unreachable: the mission ends
 
@@ -160,12 +161,34 @@ class Pipeline:
             behavior = "reverse"
         if cim_behavior is not None:
             behavior = cim_behavior
-        if (info.mode == "follow") != self.following:
-            self.following = info.mode == "follow"
-            if self.following and lead is not None:
-                events.append(Event(ego.t_s, "follow", where,
-                                    f"gap {lead.gap_m:.1f} m, lead {lead.speed_mps:.1f} m/s"))
+        events.extend(self._decision_events(ego.t_s, decision, where))
+        events.extend(self._acc_events(ego.t_s, info, lead, lead_id, where))
         return TickPlan(tuple(events), behavior, lead, lead_id, info, decision, cim_t)
+
+    def _decision_events(self, t_s: float, decision: Any, where: str) -> list[Event]:
+        """The CIM's ``follow`` decision event, once each time the CIM starts following (the
+        Navigator reports its other decisions itself); the detail is the CIM's reason."""
+        cim_follow = decision is not None and decision.kind is BehaviorKind.FOLLOW
+        started = cim_follow and not self.cim_following
+        self.cim_following = cim_follow
+        if not started:
+            return []
+        lead = f" (lead {decision.lead_id})" if decision.lead_id is not None else ""
+        return [Event(t_s, "follow", where, f"{decision.reason}{lead}")]
+
+    def _acc_events(self, t_s: float, info: PlanInfo, lead: LeadState | None,
+                    lead_id: str | None, where: str) -> list[Event]:
+        """The controller's events: ``acc.engaged`` when the ACC starts capping the speed on a
+        lead (its gap, speed and id), ``acc.released`` when it stops (and the new mode)."""
+        engaged = info.mode == "follow" and lead is not None
+        if engaged == self.following:
+            return []
+        self.following = engaged
+        if engaged:
+            assert lead is not None
+            return [Event(t_s, "acc.engaged", where,
+                          f"gap {lead.gap_m:.1f} m, lead {lead.speed_mps:.1f} m/s ({lead_id})")]
+        return [Event(t_s, "acc.released", where, f"mode {info.mode}")]
 
     def control_tick(self, ego: EgoState, dt_s: float) -> ControlCommand:
         """The control tick: steering and speed commands for the next ``dt_s``."""

@@ -4,6 +4,7 @@ description: >
   UC final-event map, segment 6. A car 25 m ahead of the ego in 6.2 drives at 2 m/s to the
   exit; the ego passes it in 6.1 (room before 6.1 ends at 6.1.6) and changes back in front
   of it, then reaches checkpoint 4 (13.1.2).
+  The ACC brakes for it before the pass (acc.engaged) but the CIM never decides to follow it.
 map: ucfe
 mission: [4]
 start: {waypoint: 6.2.2}
@@ -18,6 +19,6 @@ end: {time_limit_s: 240}
 expect:
   completed: true
   events_in_order: [pass, lane_change, lane_change, checkpoint, finish]
-  events_absent: [collision, safe_stop, abort_pass]
+  events_absent: [collision, safe_stop, abort_pass, follow]
   max_collisions: 0
   max_road_violations: 0

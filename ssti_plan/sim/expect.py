@@ -23,7 +23,8 @@ def check_expectations(expect: Expectations, result: RunResult) -> list[str]:
         try:
             pos = kinds.index(want, pos) + 1
         except ValueError:
-            fails.append(f"event {want!r} missing (in order {list(expect.events_in_order)})")
+            fails.append(f"event {want!r} missing (in order {list(expect.events_in_order)})"
+                         + _follow_hint(want, result))
             break
     for absent in expect.events_absent:
         if absent in kinds:
@@ -39,3 +40,12 @@ def check_expectations(expect: Expectations, result: RunResult) -> list[str]:
         fails.append(f"{result.road_violations} road-edge violations "
                      f"(at most {expect.max_road_violations})")
     return fails
+
+
+def _follow_hint(want: str, result: RunResult) -> str:
+    """For a missing ``follow`` when the ACC engaged: the two are different events now."""
+    acc = next((e for e in result.events if e.kind == "acc.engaged"), None)
+    if want != "follow" or acc is None:
+        return ""
+    return (f"; the ACC engaged at t={acc.t_s:.1f} s, but 'follow' is the CIM's decision "
+            "and 'acc.engaged' the controller's")

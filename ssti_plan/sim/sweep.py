@@ -41,6 +41,8 @@ import yaml
 CLASSES = ("completed", "unreachable", "stuck", "time_limit", "violation", "collision",
            "exception")
 FAILING = frozenset({"stuck", "time_limit", "violation", "collision", "exception"})
+QUIET_EVENTS = frozenset({"end", "gear", "acc.engaged", "acc.released"})
+"""Events a stuck run's reason does not name as its last (the controller's, the end)."""
 
 
 @dataclass(frozen=True)
@@ -111,7 +113,7 @@ def classify(res: Any, expect: str, params: SweepParams) -> tuple[str, bool, str
     if not res.completed:
         if still >= params.stuck_s:
             last = next((f"{e.kind} {e.detail}" for e in reversed(res.events)
-                         if e.kind not in ("end", "gear", "follow")), "")
+                         if e.kind not in QUIET_EVENTS), "")
             return "stuck", False, f"no progress for {still:.0f} s (last: {last})", still
         return "time_limit", False, f"hit the time limit ({res.sim_time_s:.0f} s)", still
     ok = expect == "completed"
