@@ -5,7 +5,8 @@ rear axle, local frame), the obstacle log (rows t, id, x, y, yaw, length, width 
 deliberative tick), the map's lane geometry, the vehicle and the config. Nothing here feeds
 back into the run, and nothing here is judged yet (expectations and benchmarks still read
 ``RunResult.road_violations`` etc.): the metrics are reported in run.json's ``"metrics"`` block
-(docs/scenarios.md gives every formula and unit).
+(docs/scenarios.md gives every formula and unit), and per sample in
+``RunMetrics.samples`` (trace.csv's metric columns, SAMPLE_COLUMNS).
 
 Unlike the in-loop checks, these have no margins: the road is each lane's centreline buffered
 by exactly half its width, intersections are the hull of the exit, the entry and the corner
@@ -18,7 +19,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from typing import Any
 
 import numpy as np
@@ -64,6 +65,12 @@ AUTHORISED_BEHAVIOURS = frozenset({
 opposing-lane episode touching one of them is authorised (the CIM's obstacle lane change shows
 as ``change_lane``, and driving past the obstacle afterwards as plain ``drive``, so the whole
 episode is judged, not each sample)."""
+SAMPLE_COLUMNS = ("curvature", "long_accel", "long_jerk", "lat_accel", "lat_jerk",
+                  "offroad_area", "opposing_lane", "opposing_unauthorised", "no_lane",
+                  "clearance", "below_margin")
+"""The per-sample metric arrays of :attr:`RunMetrics.samples`, in trace.csv's order
+(docs/scenarios.md): floats NaN where undefined, the flags bool."""
+FLAG_COLUMNS = frozenset({"opposing_lane", "opposing_unauthorised", "no_lane", "below_margin"})
 _COL = {k: i for i, k in enumerate(
     ("t", "x", "y", "yaw", "v", "steer", "accel", "gear", "behavior", "lat_err"))}
 
@@ -158,6 +165,9 @@ class RunMetrics:
     tracking: TrackingMetrics
     comfort: ComfortMetrics
     physics: PhysicsMetrics
+    samples: dict[str, FloatArray] = field(default_factory=dict, repr=False, compare=False)
+    """Per trace sample (trace.csv's metric columns, SAMPLE_COLUMNS; empty when not computed
+    by :func:`compute_metrics`); not in run.json."""
 
     def to_json(self) -> dict[str, Any]:
         return {k: getattr(self, k).to_json() for k in
@@ -408,6 +418,15 @@ def road_metrics(trace: FloatArray, road: StrictRoad, dims: VehicleDims,
                  behaviors: Sequence[str], every: int = LANE_EVERY) -> tuple[RoadMetrics, FloatArray]:
     """The footprint against the strict region at every sample; the centre's lane at every
     ``every``-th sample. Returns the metrics and each sample's own lane index (-1: none)."""
+    m, samples = road_samples(trace, road, dims, behaviors, every)
+    return m, samples["own_lane"]
+
+
+def road_samples(trace: FloatArray, road: StrictRoad, dims: VehicleDims,
+                 behaviors: Sequence[str], every: int = LANE_EVERY
+                 ) -> tuple[RoadMetrics, dict[str, FloatArray]]:
+    """:func:`road_metrics` and its per-sample arrays: own_lane (index, -1: none),
+    offroad_area [m^2], opposing_lane, opposing_unauthorised and no_lane (bool)."""
     t, x, y, yaw = (trace[:, _COL[k]] for k in ("t", "x", "y", "yaw"))
     n = len(t)
     dt = _dt(t)
@@ -416,7 +435,10 @@ def road_metrics(trace: FloatArray, road: StrictRoad, dims: VehicleDims,
     _, n_out = _episodes(out_flag)
     own = np.full(n, -1)
     if n == 0:
-        return RoadMetrics(0.0, 0.0, 0, 0.0, 0.0, 0.0), own
+        empty = np.zeros(0, bool)
+        return RoadMetrics(0.0, 0.0, 0, 0.0, 0.0, 0.0), {
+            "own_lane": own, "offroad_area": area, "opposing_lane": empty,
+            "opposing_unauthorised": empty, "no_lane": empty}
     sel = np.arange(0, n, every)
     o, opp, in_lane, in_area = lane_membership(road, x[sel], y[sel], yaw[sel])
     # each sample takes the state of the last evaluated one
@@ -428,15 +450,20 @@ def road_metrics(trace: FloatArray, road: StrictRoad, dims: VehicleDims,
     ok_beh = np.array([b in AUTHORISED_BEHAVIOURS for b in behaviors] or [False])[beh]
     (st, en), _ = _episodes(opposing)
     unauth = 0.0
+    unauth_flag = np.zeros(n, bool)
     if len(st):
         csum = np.concatenate(([0], np.cumsum(ok_beh)))
         tsum = np.concatenate(([0.0], np.cumsum(dt)))
         bad = csum[en] - csum[st] == 0
         unauth = float((tsum[en] - tsum[st])[bad].sum())
+        for a, b in zip(st[bad], en[bad], strict=True):
+            unauth_flag[a:b] = True
     return RoadMetrics(
         max_outside_area_m2=float(area.max()), time_outside_s=float(dt[out_flag].sum()),
         outside_episodes=n_out, opposing_lane_s=float(dt[opposing].sum()),
-        opposing_unauthorised_s=unauth, no_lane_s=float(dt[no_lane].sum())), own
+        opposing_unauthorised_s=unauth, no_lane_s=float(dt[no_lane].sum())), {
+            "own_lane": own, "offroad_area": area, "opposing_lane": opposing,
+            "opposing_unauthorised": unauth_flag, "no_lane": no_lane}
 
 
 # -- 3. clearance ----------------------------------------------------------------------------
@@ -476,8 +503,17 @@ def clearance_metrics(trace: FloatArray, obstacles: Sequence[Any], dims: Vehicle
                       own_lane: FloatArray | None = None) -> ClearanceMetrics:
     """Clearance, time to collision and cut-in severity at the obstacle log's ticks, the ego
     pose interpolated from the trace at those times."""
+    return clearance_ticks(trace, obstacles, dims, lim, road, own_lane)[0]
+
+
+def clearance_ticks(trace: FloatArray, obstacles: Sequence[Any], dims: VehicleDims,
+                    lim: Limits, road: StrictRoad | None = None,
+                    own_lane: FloatArray | None = None
+                    ) -> tuple[ClearanceMetrics, FloatArray, FloatArray]:
+    """:func:`clearance_metrics`, and the obstacle log's tick times with the clearance to the
+    nearest obstacle at each [m]."""
     margin = lim.safety_margin_m
-    none = ClearanceMetrics(margin, math.inf, 0.0, 0, math.inf, 0.0)
+    none = ClearanceMetrics(margin, math.inf, 0.0, 0, math.inf, 0.0), np.zeros(0), np.zeros(0)
     if not len(obstacles) or not len(trace):
         return none
     ot, _, box, vel = _obstacle_arrays(obstacles)
@@ -498,19 +534,22 @@ def clearance_metrics(trace: FloatArray, obstacles: Sequence[Any], dims: Vehicle
     corners = box_corners_xy(*box.T)  # (N, 4, 2)
     proj = _projections(ego, box)
     # exact distances (shapely) only where the separating-axis lower bound can matter: below
-    # the margin, or below the best of the most promising rows
+    # the margin, or below the nearest of its tick (each tick's most promising row first)
     lb = np.maximum(proj[3] - proj[2], proj[1] - proj[4]).max(-1)
     dist = np.full(len(ot), np.inf)
+    times, tick_of = np.unique(ot, return_inverse=True)
+    nearest = np.full(len(times), np.inf)
 
     def exact(rows: np.ndarray) -> None:
         dist[rows] = shapely.distance(shapely.polygons(ego_xy[rows]),
                                       shapely.polygons(corners[rows]))
+        np.minimum.at(nearest, tick_of[rows], dist[rows])
 
-    exact(np.argsort(lb)[:64])
-    rest = np.flatnonzero(((lb < dist.min() - 1e-9) | (lb < margin)) & np.isinf(dist))
+    order = np.lexsort((lb, tick_of))
+    exact(order[np.concatenate(([True], tick_of[order][1:] != tick_of[order][:-1]))])
+    rest = np.flatnonzero(((lb < nearest[tick_of] - 1e-9) | (lb < margin)) & np.isinf(dist))
     if len(rest):
         exact(rest)
-    times = np.unique(ot)
     below_t = np.unique(ot[dist < margin])
     _, n_viol = _episodes(np.isin(times, below_t))
     tick = float(np.median(np.diff(times))) if len(times) > 1 else 0.0
@@ -528,9 +567,9 @@ def clearance_metrics(trace: FloatArray, obstacles: Sequence[Any], dims: Vehicle
     if road is not None and own_lane is not None:
         cut = _cut_in(road, tt, own_lane, ot, box, vel, ev, c, s, lx, ly, back, dims)
     return ClearanceMetrics(
-        safety_margin_m=margin, min_clearance_m=float(dist.min()),
+        safety_margin_m=margin, min_clearance_m=float(nearest.min()),
         time_below_margin_s=len(below_t) * tick, margin_violations=n_viol,
-        min_ttc_s=min_ttc, max_cut_in_decel_mps2=cut)
+        min_ttc_s=min_ttc, max_cut_in_decel_mps2=cut), times, nearest
 
 
 def _window(a0: FloatArray, a1: FloatArray, b0: FloatArray, b1: FloatArray, u: FloatArray
@@ -613,12 +652,20 @@ def tracking_metrics(trace: FloatArray) -> TrackingMetrics:
     return TrackingMetrics(_maxabs(e), _rms(e))
 
 
-def comfort_metrics(trace: FloatArray, kappa: FloatArray) -> ComfortMetrics:
-    """a_long = dv/dt and its jerk by finite differences over the samples; a_lat = v^2 kappa
-    (driven-path curvature) and its jerk where kappa is defined at both samples."""
+@dataclass(frozen=True)
+class _ComfortTerms:
+    a: FloatArray  # dv/dt on the intervals (n - 1)
+    j: FloatArray  # its jerk between consecutive intervals (n - 2), centred on samples 1..n-2
+    alat: FloatArray  # v^2 kappa per sample (NaN where kappa is)
+    jl: FloatArray  # d alat / dt on the intervals (n - 1)
+    mov_a: np.ndarray
+    mov_j: np.ndarray
+    ok: np.ndarray
+    okj: np.ndarray
+
+
+def _comfort_terms(trace: FloatArray, kappa: FloatArray) -> _ComfortTerms:
     t, v = trace[:, _COL["t"]], trace[:, _COL["v"]]
-    if len(t) < 3:
-        return ComfortMetrics(*([0.0] * 8))
     dt = np.diff(t)
     a = np.diff(v) / dt  # on intervals
     tm = 0.5 * (t[1:] + t[:-1])
@@ -629,11 +676,35 @@ def comfort_metrics(trace: FloatArray, kappa: FloatArray) -> ComfortMetrics:
     ok = np.isfinite(alat)
     jl = np.diff(alat) / dt
     okj = ok[1:] & ok[:-1]
+    return _ComfortTerms(a, j, alat, jl, mov_a, mov_j, ok, okj)
+
+
+def comfort_samples(trace: FloatArray, kappa: FloatArray) -> dict[str, FloatArray]:
+    """The comfort terms per sample (NaN where undefined): long_accel (the interval ending at
+    the sample), long_jerk (centred on it), lat_accel, lat_jerk (the interval ending at it)."""
+    n = len(trace)
+    out = {k: np.full(n, np.nan) for k in ("long_accel", "long_jerk", "lat_accel", "lat_jerk")}
+    if n < 3:
+        return out
+    c = _comfort_terms(trace, kappa)
+    out["long_accel"][1:] = c.a
+    out["long_jerk"][1:-1] = c.j
+    out["lat_accel"][:] = c.alat
+    out["lat_jerk"][1:] = np.where(c.okj, c.jl, np.nan)
+    return out
+
+
+def comfort_metrics(trace: FloatArray, kappa: FloatArray) -> ComfortMetrics:
+    """a_long = dv/dt and its jerk by finite differences over the samples; a_lat = v^2 kappa
+    (driven-path curvature) and its jerk where kappa is defined at both samples."""
+    if len(trace) < 3:
+        return ComfortMetrics(*([0.0] * 8))
+    c = _comfort_terms(trace, kappa)
     return ComfortMetrics(
-        max_long_accel_mps2=_maxabs(a), rms_long_accel_mps2=_rms(a[mov_a]),
-        max_long_jerk_mps3=_maxabs(j), rms_long_jerk_mps3=_rms(j[mov_j]),
-        max_lat_accel_mps2=_maxabs(alat[ok]), rms_lat_accel_mps2=_rms(alat[ok]),
-        max_lat_jerk_mps3=_maxabs(jl[okj]), rms_lat_jerk_mps3=_rms(jl[okj]))
+        max_long_accel_mps2=_maxabs(c.a), rms_long_accel_mps2=_rms(c.a[c.mov_a]),
+        max_long_jerk_mps3=_maxabs(c.j), rms_long_jerk_mps3=_rms(c.j[c.mov_j]),
+        max_lat_accel_mps2=_maxabs(c.alat[c.ok]), rms_lat_accel_mps2=_rms(c.alat[c.ok]),
+        max_lat_jerk_mps3=_maxabs(c.jl[c.okj]), rms_lat_jerk_mps3=_rms(c.jl[c.okj]))
 
 
 # -- 5. plant physics ------------------------------------------------------------------------
@@ -664,15 +735,37 @@ def compute_metrics(trace: FloatArray, obstacles: Sequence[Any], behaviors: Sequ
     trace = np.asarray(trace, float).reshape(-1, trace.shape[1] if trace.ndim == 2 else 10)
     t, x, y, v = (trace[:, _COL[k]] for k in ("t", "x", "y", "v"))
     kappa = path_curvature(t, x, y, v)
-    rm, own = road_metrics(trace, road, dims, behaviors)
+    rm, road_s = road_samples(trace, road, dims, behaviors)
+    cm, times, nearest = clearance_ticks(trace, obstacles, dims, lim, road, road_s["own_lane"])
+    clearance = hold(t, times, nearest)
+    samples = {"curvature": kappa, **comfort_samples(trace, kappa),
+               **{k: road_s[k] for k in ("offroad_area", "opposing_lane",
+                                         "opposing_unauthorised", "no_lane")},
+               "clearance": clearance,
+               "below_margin": np.isfinite(clearance) & (clearance < lim.safety_margin_m)}
     return RunMetrics(
         curvature=curvature_metrics(trace, lim, kappa),
         road=rm,
-        clearance=clearance_metrics(trace, obstacles, dims, lim, road, own),
+        clearance=cm,
         tracking=tracking_metrics(trace),
         comfort=comfort_metrics(trace, kappa),
         physics=physics_metrics(trace, lim),
+        samples=samples,
     )
+
+
+def hold(t: FloatArray, times: FloatArray, values: FloatArray) -> FloatArray:
+    """``values`` at ``times`` (sorted) held at each of ``t`` from the latest time at or
+    before it, for at most 1.5 of the times' median interval (NaN before the first and past
+    that, e.g. when the obstacle log stops)."""
+    out = np.full(len(t), np.nan)
+    if not len(times):
+        return out
+    k = np.searchsorted(times, t + 1e-9, side="right") - 1
+    step = float(np.median(np.diff(times))) if len(times) > 1 else 0.0
+    ok = (k >= 0) & (t - times[np.maximum(k, 0)] <= 1.5 * step + 1e-9)
+    out[ok] = values[k[ok]]
+    return out
 
 
 def run_metrics(result: Any, config: Any, paths: DrivePlanner, plant: Any) -> RunMetrics:

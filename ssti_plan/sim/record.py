@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ssti_plan.sim.metrics import RunMetrics
+from ssti_plan.sim.metrics import FLAG_COLUMNS, SAMPLE_COLUMNS, RunMetrics
 from ssti_plan.sim.simulator import RunResult
 
 GEAR_NAMES = {1.0: "drive", -1.0: "reverse", 0.0: "park"}
@@ -25,13 +25,7 @@ def write_outputs(result: RunResult, out_dir: Path, gif: bool = False) -> dict[s
     paths = {name: out_dir / name for name in
              ("run.json", "trace.csv", "obstacles.csv", "map.geojson", "run.png", "traces.png")}
     paths["run.json"].write_text(json.dumps(result.to_json(), indent=2) + "\n", "utf-8")
-    with paths["trace.csv"].open("w", newline="", encoding="utf-8") as fh:
-        w = csv.writer(fh)
-        w.writerow(["t", "x", "y", "yaw", "v", "steer", "accel", "gear", "behavior"])
-        for row in result.trace:
-            w.writerow([f"{row[0]:.3f}", f"{row[1]:.4f}", f"{row[2]:.4f}", f"{row[3]:.5f}",
-                        f"{row[4]:.4f}", f"{row[5]:.5f}", f"{row[6]:.4f}",
-                        GEAR_NAMES.get(float(row[7]), "drive"), result.behaviors[int(row[8])]])
+    write_trace_csv(result, paths["trace.csv"])
     with paths["obstacles.csv"].open("w", newline="", encoding="utf-8") as fh:
         w = csv.writer(fh)
         w.writerow(["t", "id", "x", "y", "yaw", "length", "width"])
@@ -50,6 +44,33 @@ def write_outputs(result: RunResult, out_dir: Path, gif: bool = False) -> dict[s
         paths["run.gif"] = out_dir / "run.gif"
         animate_run(result, paths["run.gif"])
     return paths
+
+
+def write_trace_csv(result: RunResult, path: Path) -> None:
+    """trace.csv: the recorded columns, the lateral error to the planned path, then the strict
+    metrics' per-sample columns (metrics.SAMPLE_COLUMNS; empty cells where undefined, the
+    flags 0/1) when the run's metrics were computed."""
+    tr = result.trace
+    samples = result.metrics.samples if result.metrics is not None else {}
+    extra = [k for k in SAMPLE_COLUMNS if len(samples.get(k, ())) == len(tr)]
+    lat = tr[:, 9] if tr.ndim == 2 and tr.shape[1] > 9 else np.full(len(tr), np.nan)
+    cols = [np.asarray(samples[k]) for k in extra]
+    with path.open("w", newline="", encoding="utf-8") as fh:
+        w = csv.writer(fh)
+        w.writerow(["t", "x", "y", "yaw", "v", "steer", "accel", "gear", "behavior", "lat_err",
+                    *extra])
+        for i, row in enumerate(tr):
+            w.writerow([f"{row[0]:.3f}", f"{row[1]:.4f}", f"{row[2]:.4f}", f"{row[3]:.5f}",
+                        f"{row[4]:.4f}", f"{row[5]:.5f}", f"{row[6]:.4f}",
+                        GEAR_NAMES.get(float(row[7]), "drive"), result.behaviors[int(row[8])],
+                        _cell(lat[i]),
+                        *(int(c[i]) if k in FLAG_COLUMNS else _cell(c[i])
+                          for k, c in zip(extra, cols, strict=True))])
+
+
+def _cell(v: float) -> str:
+    """A float cell: 6 significant digits, empty when undefined (NaN, inf)."""
+    return f"{v:.6g}" if math.isfinite(v) else ""
 
 
 def timeline(result: RunResult) -> str:
