@@ -15,6 +15,12 @@ scenario path). Classes, first match wins:
   independent reachability answer agrees);
 - ``completed``.
 
+Separately, each record carries the strict metrics' headline figures (``strict``: the run's
+``metrics`` block, ssti_plan/sim/metrics.py, reduced to :data:`STRICT_FIGURES`) and the names
+of the strict checks it fails (``strict_violations``, :data:`STRICT_CHECKS`: any time, area or
+count above zero). They do not change the class, ``as_expected`` or ``failed``: the in-loop
+checks above still classify; the summary and the report count both.
+
 Runs execute on Ray when it is installed (a local Ray by default, ``address`` for an existing
 cluster; one task per run, results streamed back as they finish), else on a local process
 pool (``concurrent.futures``), or in this process for one worker. A sweep is resumable: each
@@ -43,6 +49,49 @@ CLASSES = ("completed", "unreachable", "stuck", "time_limit", "violation", "coll
 FAILING = frozenset({"stuck", "time_limit", "violation", "collision", "exception"})
 QUIET_EVENTS = frozenset({"end", "gear", "acc.engaged", "acc.released"})
 """Events a stuck run's reason does not name as its last (the controller's, the end)."""
+
+
+STRICT_FIGURES: dict[str, tuple[str, str, str]] = {
+    # name: (metrics group, key, how runs aggregate: sum / max)
+    "curvature_ratio": ("curvature", "max_ratio", "max"),
+    "curvature_over_s": ("curvature", "time_over_s", "sum"),
+    "steer_saturated_s": ("curvature", "steer_saturated_s", "sum"),
+    "offroad_s": ("road", "time_outside_s", "sum"),
+    "offroad_max_m2": ("road", "max_outside_area_m2", "max"),
+    "opposing_unauthorised_s": ("road", "opposing_unauthorised_s", "sum"),
+    "no_lane_s": ("road", "no_lane_s", "sum"),
+    "below_margin_s": ("clearance", "time_below_margin_s", "sum"),
+    "margin_violations": ("clearance", "margin_violations", "sum"),
+    "gear_changes_moving": ("physics", "gear_changes_moving", "sum"),
+    "accel_over_limit_samples": ("physics", "accel_over_limit_samples", "sum"),
+    "speed_over_limit_samples": ("physics", "speed_over_limit_samples", "sum"),
+}
+"""The strict metrics a sweep record keeps (``RunRecord.strict``) and how the summary and the
+report aggregate them over runs."""
+STRICT_CHECKS: dict[str, str] = {
+    # check: the figure above zero that fails it
+    "curvature": "curvature_over_s",
+    "off_road": "offroad_s",
+    "opposing_lane": "opposing_unauthorised_s",
+    "no_lane": "no_lane_s",
+    "clearance": "below_margin_s",
+    "gear_change_moving": "gear_changes_moving",
+    "accel_limits": "accel_over_limit_samples",
+    "speed_limits": "speed_over_limit_samples",
+}
+"""The strict checks (``RunRecord.strict_violations``): a run fails one when its figure is
+above zero (the metrics have no margins: their own tolerances are in metrics.py)."""
+
+
+def strict_of(metrics: dict[str, Any]) -> tuple[dict[str, float], list[str]]:
+    """The strict figures of a run's ``metrics`` block (run.json's) and the checks it fails
+    (empty for a run without metrics: an exception)."""
+    figs: dict[str, float] = {}
+    for name, (group, key, _) in STRICT_FIGURES.items():
+        v = metrics.get(group, {}).get(key)
+        if v is not None:
+            figs[name] = v
+    return figs, [c for c, f in STRICT_CHECKS.items() if figs.get(f, 0) > 0]
 
 
 @dataclass(frozen=True)
@@ -76,9 +125,16 @@ class RunRecord:
     checkpoints: int = 0
     longest_still_s: float = 0.0
     metrics: dict[str, Any] = field(default_factory=dict)
+    strict: dict[str, float] = field(default_factory=dict)
+    strict_violations: list[str] = field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        if self.metrics and not self.strict:  # a new record, or one saved before these fields
+            self.strict, self.strict_violations = strict_of(self.metrics)
 
     @property
     def failed(self) -> bool:
+        """Failed by its class or its expectation (the strict checks are counted apart)."""
         return self.cls in FAILING or not self.as_expected
 
 
@@ -275,11 +331,39 @@ def execute(jobs: Sequence[Job], out_dir: Path, workers: int = 1, address: str |
 
 
 # ---------------------------------------------------------------------------------------------
+def _group(r: RunRecord) -> str:
+    return f"{Path(r.map).stem}/{r.kind}"
+
+
+def strict_summary(records: Sequence[RunRecord]) -> dict[str, Any]:
+    """The strict metrics over ``records``: per check the runs failing it, how many runs fail
+    any, the failing (run, check) pairs per hour of simulated driving, and each figure's sum or
+    max over the runs (STRICT_FIGURES)."""
+    sims = sum(r.sim_time_s for r in records)
+    checks = Counter(c for r in records for c in r.strict_violations)
+    figs: dict[str, float] = {}
+    for name, (_, _, how) in STRICT_FIGURES.items():
+        vals = [r.strict[name] for r in records if name in r.strict]
+        agg = (max(vals) if how == "max" else sum(vals)) if vals else 0.0
+        figs[name] = round(float(agg), 4)
+    n_viol = sum(checks.values())
+    return {
+        "runs_with_violations": sum(bool(r.strict_violations) for r in records),
+        "checks": {c: checks.get(c, 0) for c in STRICT_CHECKS},
+        "violations_per_hour": round(n_viol / (sims / 3600.0), 3) if sims > 0 else None,
+        "figures": figs,
+    }
+
+
 def summary(records: Sequence[RunRecord]) -> dict[str, Any]:
-    """Counts per class, per map and kind; failures; figures."""
+    """Counts per class, per map and kind; failures; figures; the strict metrics (overall and
+    per map/kind)."""
     by = Counter(r.cls for r in records)
     walls = [r.wall_time_s for r in records if r.wall_time_s > 0]
     sims = sum(r.sim_time_s for r in records)
+    groups: dict[str, list[RunRecord]] = defaultdict(list)
+    for r in records:
+        groups[_group(r)].append(r)
     return {
         "runs": len(records),
         "classes": {c: by.get(c, 0) for c in CLASSES},
@@ -292,15 +376,30 @@ def summary(records: Sequence[RunRecord]) -> dict[str, Any]:
         "sim_hours": round(sims / 3600.0, 3),
         "wall_s_median": round(statistics.median(walls), 2) if walls else None,
         "real_time_factor": round(sims / sum(walls), 1) if walls and sum(walls) > 0 else None,
+        "strict": strict_summary(records),
+        "strict_failed": [f"{r.name}: {', '.join(r.strict_violations)}" for r in records
+                          if r.strict_violations],
+        "by_map_kind": {g: {"runs": len(rs),
+                            "classes": {c: n for c, n in Counter(r.cls for r in rs).items()},
+                            "strict": strict_summary(rs)}
+                        for g, rs in sorted(groups.items())},
     }
 
 
+STRICT_COLUMNS = ("curvature_ratio", "offroad_s", "offroad_max_m2", "opposing_unauthorised_s",
+                  "below_margin_s", "gear_changes_moving", "accel_over_limit_samples")
+"""The strict figures in the report's second table (max or sum per map and kind)."""
+
+
 def table(records: Sequence[RunRecord]) -> str:
-    """Markdown: runs per map and kind by class."""
+    """Markdown: runs per map and kind by class; then per map and kind the runs failing a
+    strict check and the strict figures (sums, max)."""
     cells: dict[tuple[str, str], Counter] = defaultdict(Counter)
+    groups: dict[tuple[str, str], list[RunRecord]] = defaultdict(list)
     for r in records:
         cells[(Path(r.map).stem, r.kind)][r.cls] += 1
         cells[(Path(r.map).stem, r.kind)]["wrong"] += not r.as_expected
+        groups[(Path(r.map).stem, r.kind)].append(r)
     head = "| map | kind | runs | " + " | ".join(CLASSES) + " | not as expected |\n"
     head += "|" + "---|" * (len(CLASSES) + 4) + "\n"
     rows = []
@@ -308,7 +407,17 @@ def table(records: Sequence[RunRecord]) -> str:
         n = sum(c[x] for x in CLASSES)
         rows.append(f"| {m} | {k} | {n} | " + " | ".join(str(c[x]) for x in CLASSES)
                     + f" | {c['wrong']} |")
-    return head + "\n".join(rows) + "\n"
+    strict_head = ("| map | kind | runs | strict-failing runs | "
+                   + " | ".join(f"{STRICT_FIGURES[f][2]} {f}" for f in STRICT_COLUMNS)
+                   + " |\n" + "|" + "---|" * (len(STRICT_COLUMNS) + 4) + "\n")
+    strict_rows = []
+    for (m, k), rs in sorted(groups.items()):
+        st = strict_summary(rs)
+        strict_rows.append(f"| {m} | {k} | {len(rs)} | {st['runs_with_violations']} | "
+                           + " | ".join(f"{st['figures'][f]:g}" for f in STRICT_COLUMNS)
+                           + " |")
+    return (head + "\n".join(rows) + "\n\nStrict metrics (reported apart from the class):\n\n"
+            + strict_head + "\n".join(strict_rows) + "\n")
 
 
 def write_report(records: Sequence[RunRecord], out_dir: Path, engine: str,
@@ -334,6 +443,12 @@ def write_report(records: Sequence[RunRecord], out_dir: Path, engine: str,
     if failing:
         md += ["## Failing runs (scenario files in failing/: `ssti-plan run failing/FILE`)",
                ""] + [f"- `{Path(r.scenario).name}`: {r.cls}: {r.reason}" for r in failing]
+    strict = [r for r in records if r.strict_violations]
+    if strict:
+        md += ["", "## Runs failing a strict check (`ssti-plan run SCENARIO`)", ""] + [
+            f"- `{r.scenario}`: {r.cls}; " + ", ".join(
+                f"{c} ({STRICT_CHECKS[c]} {r.strict[STRICT_CHECKS[c]]:g})"
+                for c in r.strict_violations) for r in strict]
     (out_dir / "report.md").write_text("\n".join(md) + "\n", encoding="utf-8")
     _plot(records, out_dir / "sweep.png")
     return doc
