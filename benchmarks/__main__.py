@@ -1,6 +1,7 @@
 """``python -m benchmarks [NAME ...] [--quick] [--json]``; ``python -m benchmarks fuzz ...``
 runs the fuzz campaign (benchmarks/fuzz.py), ``python -m benchmarks blockages ...`` the
-road-block campaign (benchmarks/blockages.py)."""
+road-block campaign (benchmarks/blockages.py), ``python -m benchmarks campaign ...`` the
+randomized scenario campaign (benchmarks/campaign.py)."""
 
 import sys
 
@@ -8,6 +9,11 @@ if sys.argv[1:2] == ["blockages"]:
     from benchmarks.blockages import main as blockages_main
 
     sys.exit(blockages_main(sys.argv[2:]))
+
+if sys.argv[1:2] == ["campaign"]:
+    from benchmarks.campaign import main as campaign_main
+
+    sys.exit(campaign_main(sys.argv[2:]))
 
 if sys.argv[1:2] == ["fuzz"]:
     from benchmarks.fuzz import main as fuzz_main

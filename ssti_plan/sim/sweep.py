@@ -341,11 +341,11 @@ def strict_summary(records: Sequence[RunRecord]) -> dict[str, Any]:
     max over the runs (STRICT_FIGURES)."""
     sims = sum(r.sim_time_s for r in records)
     checks = Counter(c for r in records for c in r.strict_violations)
-    figs: dict[str, float] = {}
+    figs: dict[str, float | int] = {}
     for name, (_, _, how) in STRICT_FIGURES.items():
         vals = [r.strict[name] for r in records if name in r.strict]
-        agg = (max(vals) if how == "max" else sum(vals)) if vals else 0.0
-        figs[name] = round(float(agg), 4)
+        agg = (max(vals) if how == "max" else sum(vals)) if vals else 0
+        figs[name] = agg if isinstance(agg, int) else round(float(agg), 4)
     n_viol = sum(checks.values())
     return {
         "runs_with_violations": sum(bool(r.strict_violations) for r in records),
