@@ -21,9 +21,10 @@ reuses it for every profile:
 from __future__ import annotations
 
 import bisect
+import contextlib
 import enum
 import math
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import NamedTuple
@@ -75,7 +76,15 @@ class ProfileLimits:
     max_speed_mps: forward speed limit [m/s]; reverse_max_speed_mps: in reverse [m/s];
     max_accel_mps2 / max_decel_mps2: longitudinal limits [m/s^2]; max_jerk_mps3 [m/s^3];
     max_lat_accel_mps2: lateral acceleration allowed in curves [m/s^2];
-    stop_tolerance_m: accepted final error of a stop [m].
+    stop_tolerance_m: accepted final error of a stop [m];
+    firm_decel_mps2 / firm_jerk_mps3: the vehicle's own braking and jerk limits, used only
+    when a stop cannot be made exactly within the comfortable ones (a cusp reached ahead of
+    the profile): a firmer stop on the line beats a comfortable one past it. Default (None):
+    the comfortable limits, i.e. no firmer stop;
+    stop_plan_fraction: a stop is planned at this fraction of the comfortable braking limit
+    when it can be (the jerk limit stays: a lower one would carry a start acceleration
+    further past the speed limit), so that a car running a little ahead of its profile (actuator lag)
+    still stops on the line within them: a time-optimal profile at the limits has no margin.
     """
 
     max_speed_mps: float = 15.0
@@ -85,6 +94,9 @@ class ProfileLimits:
     max_jerk_mps3: float = 1.5
     max_lat_accel_mps2: float = 2.0
     stop_tolerance_m: float = 0.1
+    firm_decel_mps2: float | None = None
+    firm_jerk_mps3: float | None = None
+    stop_plan_fraction: float = 0.75
 
     def __post_init__(self) -> None:
         for name in (
@@ -99,6 +111,21 @@ class ProfileLimits:
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0.0):
                 raise ValueError(f"ProfileLimits.{name} = {value} must be finite and > 0")
+        for name, comfort in (("firm_decel_mps2", self.max_decel_mps2),
+                              ("firm_jerk_mps3", self.max_jerk_mps3)):
+            value = getattr(self, name)
+            if value is not None and not (math.isfinite(value) and value >= comfort):
+                raise ValueError(f"ProfileLimits.{name} = {value} must be finite and >= the "
+                                 f"comfortable limit {comfort}")
+        if not 0.0 < self.stop_plan_fraction <= 1.0:
+            raise ValueError(f"ProfileLimits.stop_plan_fraction = {self.stop_plan_fraction} "
+                             "must be in (0, 1]")
+
+    @property
+    def firm(self) -> tuple[float, float]:
+        """(decel [m/s^2], jerk [m/s^3]) of a firm stop."""
+        return (self.firm_decel_mps2 or self.max_decel_mps2,
+                self.firm_jerk_mps3 or self.max_jerk_mps3)
 
 
 class Phase(NamedTuple):
@@ -378,6 +405,21 @@ class SpeedProfiler:
         self._inp.min_velocity = [0.0]
 
     # ------------------------------------------------------------------ ruckig core
+    @contextlib.contextmanager
+    def _braking(self, decel_mps2: float, jerk_mps3: float) -> Iterator[None]:
+        """Temporarily brake at ``decel_mps2`` with jerk ``jerk_mps3`` (the firm stop)."""
+        inp, lim = self._inp, self.limits
+        if (decel_mps2, jerk_mps3) == (lim.max_decel_mps2, lim.max_jerk_mps3):
+            yield
+            return
+        inp.min_acceleration = [-decel_mps2]
+        inp.max_jerk = [jerk_mps3]
+        try:
+            yield
+        finally:
+            inp.min_acceleration = [-lim.max_decel_mps2]
+            inp.max_jerk = [lim.max_jerk_mps3]
+
     def _calc_velocity(
         self, v0: float, a0: float, v_target: float, out: Trajectory | None = None
     ) -> Trajectory:
@@ -464,21 +506,36 @@ class SpeedProfiler:
                 (Phase(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, direction),), target_s_m=0.0,
             )
         traj = Trajectory(1)
+        message = "line too close to stop within the limits"
+        lim = self.limits
+        firm = lim.firm
+        comfort = (lim.max_decel_mps2, lim.max_jerk_mps3)
+        gentle = (lim.stop_plan_fraction * comfort[0], comfort[1])
+        # with a margin first, then at the comfortable limits, then at the vehicle's firm ones
+        for decel, jerk in dict.fromkeys((gentle, comfort, firm)):
+            # past the margin the car must not speed up any more: a time-optimal profile at
+            # the limits would, and a tick of lag then puts the line out of reach
+            cap = v_max if (decel, jerk) == gentle else \
+                min(v_max, max(v0 + max(a0, 0.0) ** 2 / (2.0 * jerk), 0.05))
+            try:
+                with self._braking(decel, jerk):
+                    self._calc_position(v0, a0, distance_m, cap, traj)
+                (s_end,), _, _ = traj.at_time(traj.duration)
+                err = s_end - distance_m
+                if abs(err) <= tol:
+                    return SpeedProfile(
+                        ProfileKind.STOP, ProfileStatus.OK, trajectory=traj,
+                        target_s_m=distance_m, direction=direction,
+                        message="" if (decel, jerk) != firm or firm == comfort else
+                        f"firm stop (braking {decel:.1f} m/s^2, jerk {jerk:.1f} m/s^3)",
+                    )
+                message = f"ruckig stop ended {err:+.3f} m from the line"
+            except RuckigError:
+                message = "line too close to stop within the limits"
+        # brake at the firm limits; report where the car stops
         try:
-            self._calc_position(v0, a0, distance_m, v_max, traj)
-            (s_end,), _, _ = traj.at_time(traj.duration)
-            err = s_end - distance_m
-            if abs(err) <= tol:
-                return SpeedProfile(
-                    ProfileKind.STOP, ProfileStatus.OK, trajectory=traj,
-                    target_s_m=distance_m, direction=direction,
-                )
-            message = f"ruckig stop ended {err:+.3f} m from the line"
-        except RuckigError:
-            message = "line too close to stop within the limits"
-        # brake at the limits; report where the car stops
-        try:
-            self._calc_velocity(v0, a0, 0.0, traj)
+            with self._braking(*firm):
+                self._calc_velocity(v0, a0, 0.0, traj)
         except RuckigError as exc:
             return _hold_profile(ProfileKind.STOP, v0, str(exc), direction=direction)
         (s_end,), _, _ = traj.at_time(traj.duration)

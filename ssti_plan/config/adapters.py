@@ -121,6 +121,9 @@ def profile_limits(cfg: Config) -> ProfileLimits:
         max_jerk_mps3=min(v.max_jerk_mps3, p.max_jerk_mps3),
         max_lat_accel_mps2=min(v.max_lat_accel_mps2, p.max_lat_accel_mps2),
         stop_tolerance_m=p.stop_tolerance_m,
+        # a stop that cannot be made on the line comfortably uses the vehicle's own limits
+        firm_decel_mps2=max(v.max_decel_mps2, p.max_decel_mps2),
+        firm_jerk_mps3=max(v.max_jerk_mps3, p.max_jerk_mps3),
     )
 
 

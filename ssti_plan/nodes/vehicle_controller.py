@@ -49,7 +49,10 @@ class ControllerParams:
     standstill_mps: below this the car counts as stopped [m/s];
     resync_speed_error_mps: a new profile starts from the old profile's state while the car
     tracks it within this [m/s], else from the measured state;
-    hold_decel_mps2: brake command while holding at a stop [m/s^2]."""
+    hold_decel_mps2: brake command while holding at a stop [m/s^2];
+    accel_preview_s: the acceleration feed-forward is the profile's this far ahead, so that
+    the powertrain's lag (a first-order lag of about this time constant) realises the
+    profile's acceleration on time instead of late; 0 disables it [s]."""
 
     lookahead_s: float = 1.0
     horizon_min_m: float = 40.0
@@ -58,6 +61,7 @@ class ControllerParams:
     standstill_mps: float = 0.05
     hold_decel_mps2: float = 2.0
     resync_speed_error_mps: float = 1.0
+    accel_preview_s: float = 0.25
 
 
 @dataclass(frozen=True)
@@ -191,7 +195,9 @@ class VehicleController:
         else:
             tau = max(ego.t_s - self._t_profile, 0.0)
             ref = self._profile.at_time(tau)
-            cmd = self.speed.step(ref.v_mps, ref.a_mps2, v, dt_s)
+            a_ff = ref.a_mps2 if self.params.accel_preview_s <= 0.0 else \
+                self._profile.at_time(tau + self.params.accel_preview_s).a_mps2
+            cmd = self.speed.step(ref.v_mps, a_ff, v, dt_s)
             accel = cmd.accel_cmd_mps2
             stopping = self.last_plan is not None and self.last_plan.mode == "stop"
             if stopping and tau >= self._profile.duration_s and v <= self.params.standstill_mps:

@@ -315,3 +315,29 @@ def test_curve_property_caps_and_limits(radius, start, length, v0_frac, lat) -> 
     cap = curvature_speed_limit(np.interp(smp.s_m, s, k), lat, lim.max_speed_mps)
     assert np.all(smp.v_mps <= cap + 1e-3)
     assert_within_limits(prof, lim, lim.max_speed_mps)
+
+
+def test_a_line_too_close_for_comfort_is_met_with_the_firm_limits() -> None:
+    """2.5 m/s with 2.5 m to the line: the comfortable limits (2.5 m/s^2, 1.5 m/s^3) stop past
+    it; the vehicle's firm ones (3.5, 3.0) stop on it, within those limits."""
+    comfy = ProfileLimits(max_decel_mps2=2.5, max_jerk_mps3=1.5)
+    over = SpeedProfiler(comfy).stop(2.5, 2.5)
+    assert over.status is ProfileStatus.STOP_OVERSHOOT
+    firm = ProfileLimits(max_decel_mps2=2.5, max_jerk_mps3=1.5, firm_decel_mps2=3.5,
+                         firm_jerk_mps3=3.0)
+    prof = SpeedProfiler(firm).stop(2.5, 2.5)
+    assert prof.status is ProfileStatus.OK and "firm stop" in prof.message
+    assert prof.final_state.s_m == pytest.approx(2.5, abs=0.1)
+    assert_within_limits(prof, ProfileLimits(max_decel_mps2=3.5, max_jerk_mps3=3.0), 2.5,
+                         dt=1e-3)
+    # the firm limits are the profiler's only for that stop: the next one is comfortable again
+    later = SpeedProfiler(firm)
+    later.stop(2.0, 2.5)
+    assert_within_limits(later.stop(60.0, 5.0), comfy, comfy.max_speed_mps)
+
+
+def test_firm_limits_below_the_comfortable_ones_are_refused() -> None:
+    with pytest.raises(ValueError, match="firm_decel_mps2"):
+        ProfileLimits(max_decel_mps2=2.5, firm_decel_mps2=2.0)
+    with pytest.raises(ValueError, match="stop_plan_fraction"):
+        ProfileLimits(stop_plan_fraction=0.0)

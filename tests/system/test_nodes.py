@@ -11,7 +11,7 @@ from controllers import ProfileLimits, SteeringParams
 from ssti_plan.drive_plan import DrivePlan, DriveRun, Mark
 from ssti_plan.messages import EgoState, TurnSignal
 from ssti_plan.nodes.basic_mobility import BasicMobility, MobilityParams
-from ssti_plan.nodes.vehicle_controller import VehicleController
+from ssti_plan.nodes.vehicle_controller import ControllerParams, VehicleController
 from ssti_plan.nodes.vehicle_path import track_path, turn_signal
 from ssti_plan.path import ReferencePath
 from ssti_plan.routing import Route
@@ -127,6 +127,42 @@ def test_controller_stops_on_target_with_actuator_lag() -> None:
     assert final.x_m == pytest.approx(100.0, abs=0.3)
     assert max(speeds) <= 10.0 * 1.05  # the cap, within the PI's overshoot
     assert abs(final.y_m) < 0.05  # the steering took out the 0.5 m offset
+
+
+def short_move_errors(params: ControllerParams, limits: ProfileLimits,
+                      seed: int) -> list[float]:
+    """Stop errors [m] of short turnaround-like moves (3-10 m, forward and reverse) from a
+    standstill with the hold brake still applied, through the plant's 0.25 s powertrain lag."""
+    rng = np.random.default_rng(seed)
+    errors = []
+    for _ in range(4):
+        length = float(rng.uniform(3.0, 10.0))
+        gear = Gear.DRIVE if rng.random() < 0.5 else Gear.REVERSE
+        run = straight_run(length, gear, cap=4.0, heading=0.0 if gear is Gear.DRIVE else math.pi)
+        ctrl = VehicleController(limits, SteeringParams(), params=params)
+        ctrl.run = run
+        state = PlantState(0.0, 0.0, 0.0, accel_mps2=-2.0, gear=gear)
+        final, _ = drive(ctrl, Plant(PlantParams()), state, length, 15.0)
+        errors.append(abs(final.x_m) - length)  # + past the cusp, - short of it
+    return errors
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_short_moves_stop_on_the_cusp(seed: int) -> None:
+    """A K-turn's moves end at the kerb: the car stops on the cusp, not decimetres past it."""
+    limits = ProfileLimits(max_speed_mps=15.0, reverse_max_speed_mps=2.5,
+                           firm_decel_mps2=3.5, firm_jerk_mps3=3.0)
+    errors = short_move_errors(ControllerParams(), limits, seed)
+    assert max(abs(e) for e in errors) <= 0.15, errors
+
+
+def test_short_moves_overshoot_without_lag_compensation() -> None:
+    """The same check fails for a controller that plans at its limits without previewing the
+    powertrain lag (the behaviour that put K-turns 0.6 m past their cusps)."""
+    limits = ProfileLimits(max_speed_mps=15.0, reverse_max_speed_mps=2.5, stop_plan_fraction=1.0)
+    errors = [e for seed in (0, 1, 2)
+              for e in short_move_errors(ControllerParams(accel_preview_s=0.0), limits, seed)]
+    assert max(errors) > 0.3, errors
 
 
 def test_controller_respects_caps_ahead() -> None:
