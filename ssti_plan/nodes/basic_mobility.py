@@ -93,9 +93,14 @@ class BasicMobility:
         """The next stop on the current run ahead of the car."""
         p = self.params
         run = self.run
+        finishing = self.is_last_run and self.final
+        cp = run.marks_of("checkpoint")
+        line = cp[-1].s_m if cp else run.path.length_m
         for k, m in enumerate(run.marks):
             if m.kind != "stop_sign" or k in self._state.served_stops:
                 continue
+            if finishing and abs(m.s_m - line) < 1.0:
+                continue  # the stop line of the final checkpoint: the finish stops there
             target = m.s_m - self.front_offset_m - p.stop_margin_m
             if target >= s_rear_m - p.stop_tolerance_m:
                 return StopTarget(max(target, 0.0), "stop_sign", m.label, m.s_m)
@@ -103,8 +108,6 @@ class BasicMobility:
         if self.is_last_run and not self.final:
             return StopTarget(end, "hold", "end", end)
         if self.is_last_run:
-            cp = run.marks_of("checkpoint")
-            line = cp[-1].s_m if cp else end
             target = min(line - self.front_offset_m + p.finish_past_m, end)
             # the front bumper stays on the road: short of a dead end's end, and behind a stop
             # line at the final checkpoint (a checkpoint counts from half a metre before it)
@@ -160,11 +163,13 @@ class BasicMobility:
                 st.served_stops.add(k)
                 st.stopped_since_s = None
             elif stop.kind == "cusp" and held >= self.params.shift_hold_s:
+                self._close_marks(t_s, events)  # a move that ends on its cusp has ended
                 self.run_index += 1
                 self._state = _RunState()
                 new_run = True
                 events.append(Event(t_s, "gear", str(self.run.gear), stop.label))
             elif stop.kind == "finish":
+                self._close_marks(t_s, events)
                 self.done = True
                 events.append(Event(t_s, "finish", stop.label))
         elif not stopped:
@@ -173,6 +178,15 @@ class BasicMobility:
                 s_rear_m >= stop.s_m - self.params.stop_tolerance_m:
             self.held = True
         return events, new_run
+
+    def _close_marks(self, t_s: float, events: list[Event]) -> None:
+        """``*_done`` for the marks begun on this run whose end the car stopped within the
+        stop tolerance of (a move stops on its cusp, possibly a few centimetres short)."""
+        st = self._state
+        for k, m in enumerate(self.run.marks):
+            if m.end_s_m is not None and k in st.passed_marks and k not in st.ended_marks:
+                st.ended_marks.add(k)
+                events.append(Event(t_s, f"{m.kind}_done", m.label))
 
     @staticmethod
     def _passed(m: Mark, s_rear_m: float, front_m: float) -> bool:
