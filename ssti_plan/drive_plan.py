@@ -36,6 +36,7 @@ from scipy.ndimage import gaussian_filter1d
 from maneuvers import LaneChangeComfort, VehicleParams, lane_change_length
 from rndf import LaneId, Mission, RoadNetwork, WaypointId
 from ssti_plan.dubins import DubinsPath, dubins_path, dubins_paths
+from ssti_plan.path_join import join_path
 from ssti_plan.path import ReferencePath, hermite_turn, smoothstep5, wrap_angle
 from ssti_plan.routing import EdgeKind, Route
 from ssti_plan.sim.plant import Gear
@@ -58,7 +59,10 @@ class DrivePlanParams:
     max_reverse_arc_rad: the most that arc turns; lat_accel_mps2: curve speed limit;
     max_lane_length_m / max_route_length_m: the longest lane and route a plan is built for
     (a plan holds a sample every ``ds_m``: beyond these a mistyped waypoint thousands of
-    kilometres away would exhaust the memory); a longer one is a PlanError naming it.
+    kilometres away would exhaust the memory); a longer one is a PlanError naming it;
+    lead_in_max_m / lead_in_max_offset_m: a plan from the car's pose starts with the lane
+    from the car to the route's first waypoint when the car stands on that lane at most this
+    far behind it and this far beside it [m].
     """
 
     ds_m: float = 0.5
@@ -75,6 +79,8 @@ class DrivePlanParams:
     zone_edge_margin_m: float = 1.0
     max_lane_length_m: float = 100_000.0
     max_route_length_m: float = 300_000.0
+    lead_in_max_m: float = 80.0
+    lead_in_max_offset_m: float = 4.0
 
 
 @dataclass(frozen=True)
@@ -125,6 +131,26 @@ class DrivePlan:
 
     def checkpoints(self) -> tuple[str, ...]:
         return tuple(m.label for r in self.runs for m in r.marks_of("checkpoint"))
+
+
+def _joined(run: DriveRun, start: tuple[float, float, float]) -> DriveRun:
+    """``run`` starting at the car's pose ``start`` (see :mod:`ssti_plan.path_join`): the
+    caps, marks, nodes and lanes moved to the joined path's stations."""
+    join = join_path(run.path, *start) if run.gear is Gear.DRIVE else None
+    if join is None:
+        return run
+
+    def at(s: float) -> float:
+        return float(join.new_station(s))
+
+    v_cap = np.interp(join.old_station(join.path.s_m), run.path.s_m, run.v_cap_mps)
+    marks = tuple(dataclasses.replace(m, s_m=at(m.s_m),
+                                      end_s_m=None if m.end_s_m is None else at(m.end_s_m))
+                  for m in run.marks)
+    return dataclasses.replace(
+        run, path=join.path, v_cap_mps=v_cap, marks=marks,
+        nodes=tuple((w, at(s)) for w, s in run.nodes),
+        lanes=tuple((at(a), at(b), lane) for a, b, lane in run.lanes))
 
 
 class PlanError(ValueError):
@@ -330,6 +356,8 @@ class DrivePlanner:
         done = tuple(self._finish(r) for r in runs if len(r.pts) >= 2)
         if not done:
             raise PlanError("the route has no length to drive (its nodes all lie at one point)")
+        if start_xy_yaw is not None:
+            done = (_joined(done[0], start_xy_yaw),) + done[1:]
         room = self._room_after(nodes[-1])
         if math.isfinite(room):
             done = done[:-1] + (dataclasses.replace(done[-1], room_after_m=room),)
@@ -364,8 +392,30 @@ class DrivePlanner:
         x, y = self._xy(w)
         lane = w.lane_id if self._is_lane_wp(w) else None
         s = self._wp_station(w)[1] if lane is not None else None
+        if start is not None and lane is not None and s is not None:
+            self._lead_in(run, lane, s, start, self.speed_limit(w.a), w.a)
         run.add(_Point(x, y, lane, s, w.a, self.speed_limit(w.a)))
         run.node_idx.append((w, run.last))
+
+    def _lead_in(self, run: _RunBuilder, lane: LaneId, s_w: float,
+                 start: tuple[float, float, float], cap: float, area: int) -> None:
+        """The lane from the car to the route's first waypoint, when the car stands on that
+        lane behind it (a route from a pose starts at the next waypoint ahead): the path
+        follows the lane's own curve there, not a straight line from the car."""
+        path, _ = self.lane_path(lane)
+        p = self.params
+        proj = path.project(start[0], start[1], hint_s_m=s_w, window_m=p.lead_in_max_m)
+        err = wrap_angle(start[2] - proj.heading_error_rad)  # the lane's yaw at the car
+        if not (p.ds_m < s_w - proj.s_m <= p.lead_in_max_m) or abs(err) > math.pi / 3 \
+                or abs(proj.lateral_m) > p.lead_in_max_offset_m:
+            return
+        i0 = int(np.searchsorted(path.s_m, proj.s_m + 1e-6, side="right"))
+        i1 = int(np.searchsorted(path.s_m, s_w - 1e-6, side="left"))
+        x0, y0, _, _ = path.sample(proj.s_m)
+        run.add(_Point(x0, y0, lane, proj.s_m, area, cap))
+        for i in range(i0, i1):
+            run.add(_Point(float(path.x_m[i]), float(path.y_m[i]), lane, float(path.s_m[i]),
+                           area, cap))
 
     def _along(self, run: _RunBuilder, u: WaypointId, v: WaypointId) -> None:
         path, su = self._wp_station(u)

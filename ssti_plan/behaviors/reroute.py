@@ -135,7 +135,8 @@ def _reroute(routes: RoutePlanner, paths: DrivePlanner, checkpoints: Sequence[in
     except (LocateError, ValueError) as exc:
         return Reroute(False, None, None, None, excl, f"no route around the blockage: {exc}")
     try:
-        plan = paths.plan(route)
+        # the plan starts where the car is (beside the lane or at an angle after a turn)
+        plan = paths.plan(route, start_xy_yaw=(pose.x_m, pose.y_m, pose.yaw_rad))
     except PlanError as exc:
         return Reroute(False, route, None, None, excl, f"the new route cannot be driven: {exc}")
     mlr = MultiLaneRoute.build(routes.graph, route)
