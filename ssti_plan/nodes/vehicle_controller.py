@@ -184,6 +184,11 @@ class VehicleController:
         """One control tick."""
         if self.run is None or self.steer is None:
             raise RuntimeError("VehicleController.control before start_run")
+        if ego.gear is not self.run.gear and abs(ego.v_mps) > self.params.standstill_mps:
+            # a new run in the other gear (a back-up handed over while the car still creeps):
+            # brake to a standstill in the current gear first; never shift while moving
+            return ControlCommand(ego.steer_rad, -self.params.hold_decel_mps2, ego.gear,
+                                  signal, "shift_wait")
         direction = 1 if self.run.gear is not Gear.REVERSE else -1
         sc = self.steer.step(ego.x_m, ego.y_m, ego.yaw_rad, ego.v_mps, dt_s)
         self.s_m = sc.s_m

@@ -120,7 +120,7 @@ def test_cli_run_json_and_files(tmp_path: Path) -> None:
     for f in ("run.json", "run.png", "traces.png", "trace.csv", "obstacles.csv", "map.geojson"):
         assert (out / f).stat().st_size > 0
     header = (out / "trace.csv").read_text().splitlines()[0]
-    assert header == "t,x,y,yaw,v,steer,accel,gear,behavior"
+    assert header.startswith("t,x,y,yaw,v,steer,accel,gear,behavior,")  # + strict metrics
     assert json.loads((out / "map.geojson").read_text())["type"] == "FeatureCollection"
 
 

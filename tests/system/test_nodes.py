@@ -192,3 +192,29 @@ def test_controller_before_start_is_an_error() -> None:
     c = VehicleController(ProfileLimits(), SteeringParams())
     with pytest.raises(RuntimeError, match="before start_run"):
         c.control(EgoState(0, 0, 0, 0, 0), 0.02)
+
+
+def test_no_gear_change_while_moving() -> None:
+    """A reverse run handed over while the car still rolls forward (a back-up decided while
+    creeping behind a barrier): the controller brakes in DRIVE to a standstill, then shifts.
+    The plant would otherwise brake the motion at 9 m/s^2 in one tick."""
+    run = straight_run(10.0, Gear.REVERSE, heading=math.pi)
+    ctrl = make_controller(run)
+    plant = Plant(PlantParams())
+    state = PlantState(0.0, 0.0, 0.0, v_mps=0.6, accel_mps2=0.0, gear=Gear.DRIVE)
+    ego = EgoState(0.0, 0.0, 0.0, 0.0, 0.6, 0.0, 0.0, Gear.DRIVE)
+    ctrl.start_run(run, ego)
+    gears, t = [], 0.0
+    for k in range(400):
+        if k % 5 == 0:
+            ctrl.plan(ego, 10.0, None)
+        cmd = ctrl.control(ego, 0.02)
+        if cmd.gear is not state.gear:
+            assert abs(state.v_mps) <= 0.05, (t, state.v_mps)  # shifts only at a standstill
+        gears.append(cmd.gear)
+        state = plant.step(state, ActuatorCommand(cmd.steer_rad, cmd.accel_mps2, cmd.gear), 0.02)
+        t += 0.02
+        ego = EgoState(t, state.x_m, state.y_m, state.yaw_rad, state.v_mps, state.steer_rad,
+                       state.accel_mps2, state.gear)
+    assert gears[0] is Gear.DRIVE and gears[-1] is Gear.REVERSE
+    assert state.x_m < -1.0  # and then it reversed
