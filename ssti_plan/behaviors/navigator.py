@@ -10,8 +10,12 @@ act on a *new* decision (one whose behaviour, target lane or CIM mode differs fr
   where the change ends, so the mission carries on;
 * BACK_UP: a reverse run, then the route from where it ends (the CIM re-checks when the
   reverse run is done);
-* U_TURN / K_TURN: the turnaround runs (one per move, gears per move); when the last one
-  ends the CIM asks for the reroute, which gives a new route, MLR and plan;
+* U_TURN / K_TURN: the turnaround runs (one per move, gears per move), planned on the road
+  the car drives (the ego lane's and the opposing lanes' filleted paths) and, when no turn
+  fits where the car stands, elsewhere along the ego lane (the first run drives there);
+  when the last one ends the CIM asks for the reroute, which gives a new route, MLR and plan;
+  when no turn fits anywhere the reroute from where the car stands follows, and an
+  unreachable names why;
 * STOP / WAIT: a stop target before the blockage / where the car stands; ABORT_PASS: a speed
   cap below the mover's speed; FOLLOW: ACC on the lead (the controller already does it).
 
@@ -36,7 +40,7 @@ from ssti_plan.behaviors.lane_change import LaneChangeBehavior, LaneChangeTarget
 from ssti_plan.behaviors.reroute import reroute
 from ssti_plan.behaviors.result import BehaviorPlan
 from ssti_plan.behaviors.runs import splice
-from ssti_plan.behaviors.turnaround import TurnaroundBehavior, turn_region
+from ssti_plan.behaviors.turnaround import TurnaroundBehavior, lane_paths_region
 from ssti_plan.cim import (
     CimEgo,
     CimMode,
@@ -134,6 +138,9 @@ TURNAROUND_PENALTY_M = 100.0
 RESUME_AFTER_S = 3.0
 #: the car this far before the start of a route planned from its pose is on its first lane [m]
 ROUTE_START_SLACK_M = 10.0
+#: while a blockage is handled, the car this many lane widths off a same-direction lane's
+#: centreline (inside its stretch) is on it (the filleted path cuts a bend's corner)
+BLOCKED_LOCATE_LANES = 1.0
 #: a lane no change could be planned into counts as blocked until the car is this far away [m]
 UNPLANNABLE_M = 5.0
 #: after a turnaround, the car counts as turned into the opposing lane when its heading is
@@ -209,6 +216,7 @@ class Navigator:
         self._turn_lane: int | None = None      # the MLR lane the turnaround turns into
         self._turn_runs: tuple[Any, ...] = ()   # the turnaround's moves
         self._hold_run: int | None = None       # holding at the start of this move
+        self._turn_failure: str | None = None   # why the last turnaround found no turn
         self._run_index = 0
 
     @property
@@ -351,6 +359,22 @@ class Navigator:
         if self.state.mode in (CimMode.TURNAROUND, CimMode.REROUTE, CimMode.BACK_UP):
             loc = self.mlr.locate(ego.x_m, ego.y_m, group=self.group)
             return CimEgo(loc.index, loc.s_m, ego.v_mps, ego.t_s)
+        if self.state.blocked_lane is not None:
+            # stopping for (or handling) a blockage: the car drives the corner-filleted path,
+            # which cuts a bend's inner corner beyond the raw lane's half width (NQE Carolina
+            # Ave: 2.5 m off 11.1's polyline, so the car was in no lane and kept stopping for
+            # ever); within BLOCKED_LOCATE_LANES lane widths of a same-direction lane of its
+            # group, inside that lane's stretch, it is on that lane
+            for g in (self.group, self.group + 1, self.group + 2):
+                if g not in groups:
+                    continue
+                loc = self.mlr.locate(ego.x_m, ego.y_m, group=g)
+                ml = self.mlr[loc.index]
+                lo, hi = sorted((ml.s_start_m, ml.s_end_m))
+                if ml.role != "opposing" and lo <= loc.s_m <= hi \
+                        and abs(loc.lateral_m) <= BLOCKED_LOCATE_LANES * ml.width_m:
+                    self.group = g
+                    return CimEgo(loc.index, loc.s_m, ego.v_mps, ego.t_s)
         if self.group == 0 and 0 in groups:
             # a route planned from the car's pose starts at the lane point ahead of it: the
             # car, in that lane a few metres before the route's start, is on it
@@ -460,14 +484,20 @@ class Navigator:
             t0 = time.perf_counter()
             # the static objects in and near the turn area are the planner's obstacles (it
             # turns around them: more moves, turning earlier); movers are the CIM's
-            near = p.turn_area_ahead_m + p.turn_area_behind_m
+            # (also along the lane behind the car: it may back up further to turn)
+            near = p.turn_area_ahead_m + p.turn_area_behind_m \
+                + getattr(self.turnaround, "max_backup_m", 0.0)
             statics = [b for b in _boxes(tracks, ego, near)
                        if b.speed_mps < p.static_speed_mps]
-            res = self.turnaround.plan(d.turnaround, ego, statics,
-                                       region=self._turn_region(cim_ego))
+            region, lane = self._turn_region(cim_ego)
+            res = self.turnaround.plan(d.turnaround, ego, statics, region=region, lane=lane)
             self.turnaround_times_s.append(time.perf_counter() - t0)
             if not res.success:
+                # the CIM takes the turnaround as done: the reroute from where the car
+                # stands follows, and names this when it finds no route
+                self._turn_failure = res.message.split("; tried:")[0]
                 return self._fail(ego, res.message, events, where)
+            self._turn_failure = None
             self.active = _Active(key=(d.kind, None, d.state.mode), runs=len(res.runs),
                                   final=False)
             self._turn_lane = d.turnaround.opposing_lane
@@ -547,6 +577,7 @@ class Navigator:
         self._turn_lane = None
         self._turn_runs = ()
         self._hold_run = None
+        self._turn_failure = None
         self.exclusion = out.exclusion
         self.mlr = out.mlr
         self.plan = out.plan
@@ -578,18 +609,26 @@ class Navigator:
                                                        (hl, -hw))]))
         return shapely.union_all(polys) if polys else None
 
-    def _turn_region(self, cim_ego: CimEgo) -> Any:
-        """The real road a turnaround must stay on (``turn_region``: the ego's lane and the
-        opposing lanes of its segment, the ground between them, 0.5 m around; the straight
-        rectangle's corners leave it where the road bends). None outside a lane."""
+    def _turn_region(self, cim_ego: CimEgo) -> tuple[Any, Any]:
+        """(region, lane path): the real road a turnaround must stay on and the ego lane's
+        centreline (the turn may start elsewhere along it). The region: the ego's lane and
+        the opposing lanes of its segment, as the corner-filleted paths the car drives
+        (``DrivePlanner.lane_path``, the simulator's road) buffered by half their width, the
+        ground between them, 0.5 m around (``lane_paths_region``; the straight rectangle's
+        corners leave it where the road bends). (None, None) outside a lane."""
         lane = self.mlr[cim_ego.lane].lane
         if lane is None:
-            return None
+            return None, None
         geo = self.paths.net.geometry(self.paths.default_lane_width_m)
         try:
-            return turn_region(geo, [lane, *geo.neighbors(lane).opposing])
-        except (KeyError, ValueError):
-            return None
+            ids = [lane, *geo.neighbors(lane).opposing]
+            paths = [self.paths.lane_path(i)[0] for i in ids]
+            widths = [self.paths.net.lane(i).width_m or self.paths.default_lane_width_m
+                      for i in ids]
+            return lane_paths_region([(q.xy, w) for q, w in zip(paths, widths, strict=True)]
+                                     ), paths[0]
+        except (KeyError, ValueError, PlanError):
+            return None, None
 
     def _path_clear(self, plan: DrivePlan, tracks: Sequence[Any], ego: EgoState,
                     check_m: float = 60.0, margin_m: float = 0.3) -> bool:
@@ -681,11 +720,13 @@ class Navigator:
         cp_index = first + leg
         cp = self.checkpoints[cp_index] if cp_index < len(self.checkpoints) else None
         excluded = tuple(str(w) for w in sorted(out.exclusion.node_ids()))
+        reason = nr.reason if nr is not None else out.message
+        if self._turn_failure:
+            reason += f" (no turnaround: {self._turn_failure.removeprefix('turnaround: ')})"
         self.unreachable = Unreachable(
             leg=cp_index, from_id=None if nr is None or nr.from_id is None else str(nr.from_id),
             to_id=None if nr is None or nr.to_id is None else str(nr.to_id), checkpoint=cp,
-            excluded=excluded, reason=nr.reason if nr is not None else out.message,
-            t_s=ego.t_s)
+            excluded=excluded, reason=reason, t_s=ego.t_s)
         events.append(Event(ego.t_s, "unreachable", where, self.unreachable.sentence()))
         return NavOutput(stop_ahead_m=0.0, unreachable=self.unreachable)
 

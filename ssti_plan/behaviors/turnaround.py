@@ -25,6 +25,23 @@ interval) must lie inside it; a plan that leaves it is not returned. The alterna
 then, in order: a shorter rectangle (the part of the road around the car where the
 rectangle stays inside the region), then, in that part, more moves and turning earlier /
 later. A failure says where the rectangle leaves the region.
+
+Elsewhere along the lane (``plan(..., lane=...)``, issue 15.2/15.3): when no turn fits where
+the car stands (a bend, a static object in the turn area), the places along the ego lane up
+to ``max_backup_m`` back and ``max_ahead_m`` ahead are rated (``turn_stations``: the
+rectangle aligned with the lane there, cut to the region and before the blockage; the
+geometric construction's moves there and the drive to it) and the best few are planned; the
+plan's first run drives there along the lane (backing up or driving on, ``approach_path``,
+clear of the static obstacles and inside the region). Only when none works does it fail,
+naming what it tried. A straight move ahead or a drive along the lane that the controller
+would not drive to its end (a static obstacle on its path within the ACC's standstill gap,
+``lead_stop``) is not planned (the OCP's own moves are not checked so).
+
+The margin: every plan is first looked for ``region_margin_m`` inside the region (the
+controller overshoots cusps by a few decimetres), then, when none fits so, on the region
+itself. The region the Navigator passes is ``lane_paths_region`` of the corner-filleted lane
+paths the car drives (the simulator's road: the raw waypoints' polygons reach beyond it on
+the outside of a bend).
 """
 
 from __future__ import annotations
@@ -59,6 +76,7 @@ from ssti_plan.drive_plan import DriveRun, Mark
 from ssti_plan.messages import EgoState
 from ssti_plan.path import ReferencePath
 from ssti_plan.perception.types import ObstacleBox
+from ssti_plan.pipeline import lead_on_path
 from ssti_plan.sim.plant import Gear
 
 
@@ -582,14 +600,29 @@ class StraightPart:
         return text
 
 
+GROWN_M = 1e-3
+"""``grown_region``'s growth [m]: a 0.1 m strip inside it leaves the region by less than
+about ``REGION_TOLERANCE_M2``."""
+
+
+def grown_region(region: shapely.Geometry) -> shapely.Geometry:
+    """``region`` grown by ``GROWN_M``, prepared (for ``straight_part``'s ``grown``)."""
+    out = region.buffer(GROWN_M)
+    shapely.prepare(out)
+    return out
+
+
 def straight_part(road: Road, frame: RoadFrame, vehicle: VehicleParams,
                   region: shapely.Geometry, x_lo_m: float, x_hi_m: float,
-                  margin_m: float = 0.0) -> StraightPart:
+                  margin_m: float = 0.0, grown: shapely.Geometry | None = None
+                  ) -> StraightPart:
     """How far behind and ahead of the car the rectangle (kerb to kerb, between ``x_lo_m``
     and ``x_hi_m``) stays inside ``region`` (map frame, prepared by the caller): the road is
     straight enough there for a turn planned in the rectangle to stay on it. Where the
     rectangle leaves the region beside the car, the nearest run of strips inside it at least
-    the car's diagonal (with ``margin_m`` on every side) long."""
+    the car's diagonal (with ``margin_m`` on every side) long. ``grown``: ``region`` grown by
+    ``GROWN_M`` and prepared (``grown_region``): a strip inside it counts as inside (faster
+    than measuring the area each strip leaves ``region`` by)."""
     n = max(int(math.ceil((x_hi_m - x_lo_m) / STRIP_M - 1e-9)), 1)
     e = np.linspace(x_lo_m, x_hi_m, n + 1)
     x0, x1 = e[:-1], e[1:]
@@ -597,8 +630,8 @@ def straight_part(road: Road, frame: RoadFrame, vehicle: VehicleParams,
     ry = np.broadcast_to(np.array([0.0, 0.0, road.width_m, road.width_m, 0.0]), rx.shape)
     mx, my = frame.to_map(rx, ry)
     strips = shapely.polygons(np.stack([mx, my], axis=-1))
-    ok = shapely.covers(region, strips)
-    if not np.all(ok):
+    ok = shapely.covers(region if grown is None else grown, strips)
+    if grown is None and not np.all(ok):
         bad = np.flatnonzero(~ok)
         ok[bad] = shapely.area(shapely.difference(strips[bad], region)) < REGION_TOLERANCE_M2
 
@@ -636,29 +669,404 @@ def _within(option: TurnOption, lo: float, hi: float, vehicle: VehicleParams,
     return replace(option, x_min_m=max(option.x_min_m, lo), x_max_m=min(option.x_max_m, hi))
 
 
+# ---- elsewhere along the lane ----------------------------------------------------------
+
+REGION_MARGIN_M = 0.25
+"""``TurnaroundBehavior.region_margin_m``'s default [m]: the controller overshoots a cusp by
+a few decimetres."""
+START_SLACK_M = 0.3
+"""``with_margin``: the ground this close to the car's footprint where it stands is usable
+without the margin [m] (the turn starts where the car is)."""
+MAX_BACKUP_M = 30.0
+"""``TurnaroundBehavior.max_backup_m``'s default [m]."""
+MAX_AHEAD_M = 15.0
+"""``TurnaroundBehavior.max_ahead_m``'s default [m]."""
+MAX_STATIONS = 3
+"""``TurnaroundBehavior.max_stations``'s default."""
+LEAD_STEP_M = 0.5
+"""``lead_stop`` looks for the lead every this far along a forward run [m]."""
+LEAD_GAP_M = 6.0
+"""``TurnaroundBehavior.lead_gap_m``'s default [m]: the controller's ACC stops the car its
+standstill gap (5 m) plus its creep margin (0.5 m) short of a stopped lead on the path."""
+STATION_STEP_M = 1.0
+"""The spacing of the places along the lane that ``turn_stations`` rates [m]."""
+STATION_SPREAD_M = 3.0
+"""Places closer together than this along the lane are not both tried [m]."""
+MOVE_COST_S = 6.0
+"""``turn_stations``' rating: the time one more move of the turn costs, against the drive
+to the place at ``APPROACH_SPEED_MPS`` [s]."""
+STATION_ROOM_M = 25.0
+"""The longest space ahead of a place along the lane that ``turn_stations`` rates [m] (a
+K-turn needs far less)."""
+APPROACH_SPEED_MPS = 1.0
+"""The average speed of the drive to a place along the lane [m/s] (the rating's)."""
+APPROACH_BLEND_M = 8.0
+"""The drive to a place along the lane leaves the car's own line for the lane's centreline
+over at most this length [m]."""
+APPROACH_MAX_CURVATURE_SHARE = 0.9
+"""The drive to a place along the lane curves at most this share of 1 / R_min."""
+APPROACH_CLEAR_M = 0.3
+"""The drive to a place along the lane keeps this far from static obstacles [m]."""
+
+
+def with_margin(region: shapely.Geometry, margin_m: float, ego: EgoState,
+                vehicle: VehicleParams) -> shapely.Geometry:
+    """``region`` shrunk by ``margin_m`` [m], plus the part of it within ``START_SLACK_M`` of
+    the car's footprint where it stands (a car parked near the edge may still turn from
+    there, with less margin where it starts)."""
+    c = footprint_corners(np.array([ego.x_m]), np.array([ego.y_m]), np.array([ego.yaw_rad]),
+                          vehicle)
+    near = shapely.Polygon(c[0]).buffer(START_SLACK_M).intersection(region)
+    out = shapely.union_all([region.buffer(-margin_m), near])
+    shapely.prepare(out)
+    return out
+
+
+def lane_paths_region(lanes: Sequence[tuple[np.ndarray, float]],
+                      margin_m: float = TURN_REGION_MARGIN_M) -> shapely.Geometry:
+    """The drivable area of a few lanes given as (smooth centreline N x 2 [m], width [m]):
+    each centreline buffered by half its width (flat ends), the ground between the
+    centrelines, grown by ``margin_m`` (``lanes_region``). With the corner-filleted lane
+    paths the car drives (``DrivePlanner.lane_path``) this is the road the simulator checks
+    (its outer edge in a bend follows the fillet, inside the polygon of the raw
+    waypoints)."""
+    if not lanes:
+        raise ValueError("lane_paths_region: no lanes")
+    polys, lines = [], []
+    for xy, width in lanes:
+        xy = np.asarray(xy, dtype=float)
+        if len(xy) < 2 or not width > 0:
+            continue
+        polys.append(shapely.LineString(xy).buffer(0.5 * width, cap_style="flat"))
+        lines.append(xy)
+    return lanes_region(polys, lines, margin_m)
+
+
+@dataclass(frozen=True)
+class TurnStation:
+    """A place along the lane to turn at: the car drives ``distance_m`` back along the lane
+    (negative: ahead) on ``path`` (in the direction of travel) and turns from the pose
+    (``x_m``, ``y_m``, ``yaw_rad``: the lane's centre and heading there) with ``request``'s
+    rectangle; the geometric construction needs ``moves`` there."""
+
+    distance_m: float
+    x_m: float
+    y_m: float
+    yaw_rad: float
+    path: ReferencePath
+    request: TurnaroundRequest
+    moves: int
+
+    @property
+    def name(self) -> str:
+        how = "backing up" if self.distance_m > 0 else "driving ahead"
+        return f"{abs(self.distance_m):.0f} m {how} along the lane first"
+
+
+def approach_path(lane: ReferencePath, ego: EgoState, distance_m: float
+                  ) -> ReferencePath | None:
+    """The drive from the car's pose ``distance_m`` [m] back along ``lane`` (negative: ahead)
+    in the direction of travel: it leaves the car's own line (its heading, straight back or
+    ahead) for the lane's centreline with a smoothstep blend over at most
+    ``APPROACH_BLEND_M`` and ends on the centreline. None when that place is off the lane's
+    ends."""
+    s0 = lane.project(ego.x_m, ego.y_m).s_m
+    sign = 1.0 if distance_m > 0 else -1.0
+    length = abs(distance_m)
+    s1 = s0 - sign * length
+    if length < 0.5 or s1 < 0.0 or s1 > lane.length_m:
+        return None
+    u = np.linspace(0.0, length, max(int(math.ceil(length / 0.25)), 2) + 1)
+    s = s0 - sign * u
+    lx, ly = np.interp(s, lane.s_m, lane.x_m), np.interp(s, lane.s_m, lane.y_m)
+    c, sn = math.cos(ego.yaw_rad), math.sin(ego.yaw_rad)
+    cx, cy = ego.x_m - sign * c * u, ego.y_m - sign * sn * u
+    t = np.clip(u / min(APPROACH_BLEND_M, length), 0.0, 1.0)
+    w = t * t * (3.0 - 2.0 * t)
+    pts = np.column_stack([(1.0 - w) * cx + w * lx, (1.0 - w) * cy + w * ly])
+    return ReferencePath.from_points(pts, ds_m=0.25)
+
+
+def _approach_blocked(path: ReferencePath, reverse: bool, vehicle: VehicleParams,
+                      region: shapely.Geometry, statics: shapely.Geometry | None) -> bool:
+    """Whether the drive along ``path`` curves too sharply, leaves ``region`` or comes within
+    ``APPROACH_CLEAR_M`` of ``statics``."""
+    if float(np.max(np.abs(path.kappa_1pm))) > \
+            APPROACH_MAX_CURVATURE_SHARE / vehicle.min_turn_radius_m:
+        return True
+    yaw = np.asarray(path.yaw_rad) + (math.pi if reverse else 0.0)
+    c = footprint_corners(np.asarray(path.x_m), np.asarray(path.y_m), yaw, vehicle)
+    polys = shapely.polygons(np.concatenate([c, c[:, :1]], axis=1))
+    outside = shapely.area(shapely.difference(polys, region))
+    if float(np.max(outside)) >= REGION_TOLERANCE_M2:
+        return True
+    return statics is not None and bool(np.any(shapely.intersects(polys, statics)))
+
+
+def _station_request(request: TurnaroundRequest, distance_m: float) -> TurnaroundRequest:
+    """``request`` for a turn ``distance_m`` back along the lane: the space ahead grows by the
+    distance (at most ``STATION_ROOM_M``; the blockage's boxes and the region cut it)."""
+    ahead = min(request.space_ahead_m + distance_m, max(STATION_ROOM_M, request.space_ahead_m))
+    return replace(request, space_ahead_m=max(ahead, 1.0))
+
+
+def turn_stations(request: TurnaroundRequest, ego: EgoState, obstacles: Sequence[ObstacleBox],
+                  region: shapely.Geometry, lane: ReferencePath, vehicle: VehicleParams,
+                  config: TurnaroundConfig, max_backup_m: float, max_ahead_m: float
+                  ) -> list[TurnStation]:
+    """The places along ``lane`` (every ``STATION_STEP_M`` up to ``max_backup_m`` back and
+    ``max_ahead_m`` ahead) where a turn fits, best first: the rectangle of ``request``,
+    aligned with the lane there (its space ahead grown by the distance backed up), is cut to
+    the part of it inside ``region`` and before / after the static obstacles across it
+    (``usable_range``, ``straight_part``); the geometric construction must reach the
+    opposing heading in that room within ``phase_limit`` moves, and the drive there must be
+    clear (``approach_path``, ``_approach_blocked``). Rated by moves x ``MOVE_COST_S`` plus
+    the drive's length at ``APPROACH_SPEED_MPS``; places closer than ``STATION_SPREAD_M``
+    to a better one are dropped."""
+    s0 = lane.project(ego.x_m, ego.y_m).s_m
+    statics = [ob for ob in obstacles if ob.speed_mps <= STATIC_MAX_SPEED_MPS]
+    static_area = shapely.union_all([shapely.Polygon(ob.corners_xy()) for ob in statics]
+                                    ).buffer(APPROACH_CLEAR_M) if statics else None
+    m = config.edge_margin_m
+    grown = grown_region(region)
+    rated: list[tuple[float, float, float, int]] = []
+    n_back = int(max_backup_m // STATION_STEP_M)
+    n_ahead = int(max_ahead_m // STATION_STEP_M)
+    for k in [*range(1, n_back + 1), *(-j for j in range(1, n_ahead + 1))]:
+        d = k * STATION_STEP_M
+        s1 = s0 - d
+        if s1 < 0.0 or s1 > lane.length_m:
+            continue
+        x, y, yaw, _ = lane.sample(s1)
+        req = _station_request(request, d)
+        try:
+            road, frame = road_for(req, replace(ego, x_m=x, y_m=y, yaw_rad=yaw))
+        except ValueError:
+            continue
+        x_lo, x_hi, boxes = usable_range(road, turn_area_boxes(statics, road, frame), vehicle)
+        part = straight_part(road, frame, vehicle, region, x_lo, x_hi, m, grown)
+        if not part.at_car:
+            continue
+        lo, hi = part.x_min_m, part.x_max_m
+        if hi <= vehicle.front_length_m + m or -lo <= vehicle.rear_overhang_m + m:
+            continue
+        room = Road(road.width_m, road.lanes_each_way, hi, -lo, _clip(boxes, lo, hi, 0.0))
+        geo = construct(room, vehicle, margin_m=m, max_moves=2 * config.phase_limit)
+        if not geo.reached_heading or geo.n_moves > config.phase_limit:
+            continue
+        cost = geo.n_moves * MOVE_COST_S + abs(d) / APPROACH_SPEED_MPS
+        rated.append((cost, d, yaw, geo.n_moves))
+    rated.sort()
+    out: list[TurnStation] = []
+    for _cost, d, yaw, moves in rated:
+        if any(abs(d - o.distance_m) < STATION_SPREAD_M for o in out):
+            continue
+        path = approach_path(lane, ego, d)
+        if path is None or _approach_blocked(path, d > 0, vehicle, region, static_area):
+            continue
+        req = _station_request(request, d)
+        out.append(TurnStation(d, float(path.x_m[-1]), float(path.y_m[-1]), yaw, path, req,
+                               moves))
+    return out
+
+
 class TurnaroundBehavior:
     """Plans turnarounds (the OCPs are cached inside ``maneuvers`` per phase count)."""
 
     def __init__(self, vehicle: VehicleParams, config: TurnaroundConfig | None = None,
-                 lat_accel_mps2: float = 2.0) -> None:
+                 lat_accel_mps2: float = 2.0, *, region_margin_m: float = REGION_MARGIN_M,
+                 max_backup_m: float = MAX_BACKUP_M, max_ahead_m: float = MAX_AHEAD_M,
+                 max_stations: int = MAX_STATIONS, lead_gap_m: float = LEAD_GAP_M) -> None:
+        for name, v in (("region_margin_m", region_margin_m), ("max_backup_m", max_backup_m),
+                        ("max_ahead_m", max_ahead_m)):
+            if not (math.isfinite(v) and v >= 0):
+                raise ValueError(f"TurnaroundBehavior: {name} must be finite and >= 0, got {v}")
+        if max_stations < 0:
+            raise ValueError(f"TurnaroundBehavior: max_stations must be >= 0, got {max_stations}")
         self.vehicle = vehicle
         self.config = config or DEFAULT_TURNAROUND_CONFIG
         self.lat_accel_mps2 = lat_accel_mps2
+        self.region_margin_m = region_margin_m
+        """Kept between the plan's footprint and the region's edge where the road allows it
+        (the controller overshoots cusps by a few decimetres); less when it does not [m]."""
+        self.max_backup_m = max_backup_m
+        """How far back along the lane a turn may start when none fits where the car
+        stands [m]."""
+        self.max_ahead_m = max_ahead_m
+        """How far ahead along the lane (towards the blockage) a turn may start [m]."""
+        self.max_stations = max_stations
+        """Places along the lane tried at most per margin (the best first)."""
+        self.lead_gap_m = lead_gap_m
+        """A straight move ahead or a drive along the lane must end at least this far before
+        a static obstacle on its path (``lead_stop``) [m]."""
         self.last: TurnaroundResult | None = None
         self.tried: tuple[str, ...] = ()
         """The options of the last ``plan``, in order, each with its outcome."""
+        self._work: int | None = None
+        """What the alternatives of the running ``plan`` may still spend (None before its
+        first attempt; ``ALTERNATIVES_WORK`` after it)."""
+        self._memo: dict[tuple[object, ...], TurnaroundResult] = {}
+        """The solves of the running ``plan`` by problem (a later pass reuses them)."""
 
     def plan(self, request: TurnaroundRequest, ego: EgoState,
              obstacles: Sequence[ObstacleBox] = (), *,
-             region: shapely.Geometry | None = None) -> BehaviorPlan:
-        """One run per move (see the module docstring); a typed failure when no turnaround
-        is feasible or the solution leaves the rectangle.
+             region: shapely.Geometry | None = None,
+             lane: ReferencePath | None = None) -> BehaviorPlan:
+        """One run per move; a typed failure, with the reason, when no turnaround is found.
+
+        obstacles: map-frame boxes in or near the turn area (and along the lane behind the
+        car, up to ``max_backup_m``); the static ones (speed <= ``STATIC_MAX_SPEED_MPS``)
+        are avoided, the others ignored (traffic is the CIM's).
+        region: the drivable area near the car, map frame (``turn_region`` /
+        ``lane_paths_region``); the plan's swept footprint lies inside it, ``region_margin_m``
+        inside it where a turn fits so, else on it. None: the rectangle alone.
+        lane: the ego lane's centreline in the direction of travel (map frame). Given with
+        the region, a turn that fits nowhere from where the car stands is looked for at other
+        places along the lane (``turn_stations``: up to ``max_backup_m`` back, up to
+        ``max_ahead_m`` ahead, where the rectangle aligned with the lane there lies on the
+        road, the fewest moves and the shortest way there first): the plan's first run
+        drives there along the lane (``approach_path``: clear of the static obstacles, inside
+        the region), the turn's moves follow.
+
+        The order, cheap first: ``region_margin_m`` inside the region, the turn from where
+        the car stands (``_plan_here(quick=True)``: the rectangle, a shorter one where the road
+        bends) then at most ``max_stations`` places along the lane; the same on the region
+        itself; then from where the car stands with every alternative (more moves, turning
+        earlier or later around obstacles). The work is bounded: the first attempt has its
+        own caps, everything after it shares ``ALTERNATIVES_WORK`` (a problem already solved
+        in an earlier pass is not solved again).
+        """
+        self._work, self._memo = None, {}
+        try:
+            return self._plan_passes(request, ego, obstacles, region, lane)
+        finally:
+            self._memo = {}
+
+    def _plan_passes(self, request: TurnaroundRequest, ego: EgoState,
+                     obstacles: Sequence[ObstacleBox], region: shapely.Geometry | None,
+                     lane: ReferencePath | None) -> BehaviorPlan:
+        """``plan``'s passes (see there)."""
+        passes = [(self.region_margin_m, True)] if region is not None \
+            and self.region_margin_m > 0 else []
+        passes += [(0.0, True), (0.0, False)]
+        tried: list[str] = []
+        solve_s = 0.0
+        first: BehaviorPlan | None = None
+        places = 0
+        for k, (margin, quick) in enumerate(passes):
+            reg = region if region is None or margin <= 0 else with_margin(
+                region, margin, ego, self.vehicle)
+            note = f" ({margin:.2f} m inside the drivable region)" if margin > 0 else ""
+            # the first pass's options as _plan_here names them; the later ones say which
+            prefix = "" if k == 0 else \
+                "here, on the region itself: " if quick else "here, around the obstacles: "
+            res = self._plan_here(request, ego, obstacles, region=reg, quick=quick)
+            solve_s += res.solve_time_s
+            tried.extend(f"{prefix}{t}" for t in self.tried)
+            if res.success:
+                self.tried = tuple(tried)
+                return replace(res, solve_time_s=solve_s)
+            first = first if first is not None and quick else res
+            if reg is None or lane is None or self.max_stations == 0 or not quick:
+                continue
+            stations = turn_stations(request, ego, obstacles, reg, lane, self.vehicle,
+                                     self.config, self.max_backup_m, self.max_ahead_m)
+            if not stations:
+                tried.append(f"along the lane{note}: no place within {self.max_backup_m:.0f} m "
+                             f"back or {self.max_ahead_m:.0f} m ahead where the road is "
+                             "straight and wide enough for a turn, reached clear of obstacles")
+            for st in stations[:self.max_stations]:
+                places += 1
+                here = replace(ego, x_m=st.x_m, y_m=st.y_m, yaw_rad=st.yaw_rad, v_mps=0.0,
+                               steer_rad=0.0)
+                res = self._plan_here(st.request, here, obstacles, region=reg, quick=True)
+                solve_s += res.solve_time_s
+                tried.extend(f"{st.name}{note}: {t}" for t in self.tried)
+                if res.success:
+                    res = self._approached(res, st, solve_s, note)
+                    held = self.lead_stop(res.runs[:1], obstacles)
+                    if not held:
+                        self.tried = tuple(tried)
+                        return res
+                    tried.append(f"{st.name}{note}: {held}")
+        self.tried = tuple(tried)
+        assert first is not None
+        if lane is None or region is None:
+            return replace(first, solve_time_s=solve_s)
+        return replace(first, solve_time_s=solve_s, message=(
+            f"turnaround: no turn fits where the car stands nor at {places} place(s) along "
+            f"the lane (up to {self.max_backup_m:.0f} m back, {self.max_ahead_m:.0f} m ahead); "
+            f"where it stands: {first.message.removeprefix('turnaround: ')[:400]}; "
+            f"tried: {'; '.join(tried)}"))
+
+    def lead_stop(self, runs: Sequence[DriveRun], obstacles: Sequence[ObstacleBox]) -> str:
+        """Why a forward run of ``runs`` would not be driven to its end ("" when every one
+        would): a static obstacle on its path ahead (``pipeline.lead_on_path``: beyond the
+        end along the end's tangent too) is the controller's stopped lead, and its ACC holds
+        the car ``lead_gap_m`` short of it."""
+        statics = [ob for ob in obstacles if ob.speed_mps <= STATIC_MAX_SPEED_MPS]
+        if not statics:
+            return ""
+        front = self.vehicle.length_m - self.vehicle.rear_overhang_m
+        for k, run in enumerate(runs):
+            if run.gear is not Gear.DRIVE:
+                continue
+            end = run.path.length_m
+            for s_m in np.append(np.arange(0.0, end - 0.05, LEAD_STEP_M), end - 0.05):
+                lead, lead_id = lead_on_path(run, max(float(s_m), 0.0), front,
+                                             self.vehicle.width_m, statics)
+                short = end - s_m - (lead.gap_m - self.lead_gap_m) if lead is not None else 0.0
+                if short > 0.05:
+                    return (f"move {k + 1} would be held {short:.1f} m short of its end by "
+                            f"static obstacle {lead_id!r} on its path (the controller stops "
+                            f"{self.lead_gap_m:.1f} m short of a stopped lead)")
+        return ""
+
+    def _straight_run(self, ego: EgoState, distance_m: float) -> DriveRun:
+        """The forward run straight ahead of the car by ``distance_m`` [m] (map frame)."""
+        c, sn = math.cos(ego.yaw_rad), math.sin(ego.yaw_rad)
+        path = ReferencePath.from_points(np.array([[ego.x_m, ego.y_m],
+                                                   [ego.x_m + c * distance_m,
+                                                    ego.y_m + sn * distance_m]]), ds_m=0.5)
+        return make_run(path, Gear.DRIVE, self.config.max_speed_mps, self.lat_accel_mps2)
+
+    def _approached(self, res: BehaviorPlan, st: TurnStation, solve_s: float, note: str
+                    ) -> BehaviorPlan:
+        """The turn at station ``st`` with the drive there along the lane as its first move
+        (the moves' marks renumbered)."""
+        gear = Gear.REVERSE if st.distance_m > 0 else Gear.DRIVE
+        cap = self.vehicle.max_reverse_speed_mps if gear is Gear.REVERSE \
+            else self.config.max_speed_mps
+        kind = res.detail or "k_turn"
+        n = len(res.runs) + 1
+        first = make_run(st.path, gear, cap, self.lat_accel_mps2,
+                         (Mark(0.0, "turnaround", f"{kind} move 1/{n}", st.path.length_m,
+                               "left"),))
+        runs = [first]
+        for k, run in enumerate(res.runs):
+            marks = tuple(replace(m, label=f"{kind} move {k + 2}/{n}")
+                          if m.kind == "turnaround" else m for m in run.marks)
+            runs.append(replace(run, marks=marks))
+        msg = res.message.replace(f"in {len(res.runs)} move(s)", f"in {n} move(s)", 1)
+        return replace(res, runs=tuple(runs), solve_time_s=solve_s,
+                       message=f"{msg}, {st.name}{note}")
+
+    def _plan_here(self, request: TurnaroundRequest, ego: EgoState,
+                   obstacles: Sequence[ObstacleBox] = (), *,
+                   region: shapely.Geometry | None = None, quick: bool = False
+                   ) -> BehaviorPlan:
+        """The turn from where the car stands: one run per move (see the module docstring);
+        a typed failure when no turnaround is feasible or the solution leaves the rectangle.
 
         obstacles: map-frame boxes in or near the turn area; the static ones (speed <=
         ``STATIC_MAX_SPEED_MPS``) are avoided, the others ignored (traffic is the CIM's).
         region: the drivable area near the car, map frame (``turn_region``); when given the
         plan's swept footprint lies inside it (``shapely.prepare`` is applied to it). None:
         the rectangle alone.
+
+        quick: only the rectangle and, where the road bends, the shorter one around the car;
+        no more moves, no turning earlier or later (the caller tries places along the lane
+        first).
 
         The work is bounded: at most 1 + 1 (shorter rectangle) + 1 (more moves) +
         ``MAX_SHIFT_OPTIONS`` calls of ``plan_turnaround``, each with its attempt count and
@@ -696,12 +1104,12 @@ class TurnaroundBehavior:
         miss: tuple[str, RegionMiss] | None = None  # the first plan that left the region
         straight: StraightPart | None = None
         lo, hi = x_lo, x_hi  # the road-frame range the options turn in
-        work: int | None = None  # what the alternatives may still spend (ALTERNATIVES_WORK)
 
         def capped(option: TurnOption, oroad: Road) -> int | None | str:
-            """The iteration cap of ``option`` within the work left: the option's own
-            for the first attempt (None: ``plan_turnaround``'s caps), a reason string when
-            too little is left."""
+            """The iteration cap of ``option`` within the work left (``self._work``, shared
+            by the calls of one ``plan``): the option's own for the first attempt (None:
+            ``plan_turnaround``'s caps), a reason string when too little is left."""
+            work = self._work
             if work is None:
                 return option.iterations
             geo = construct(oroad, self.vehicle, margin_m=m, max_moves=2 * config.phase_limit)
@@ -720,24 +1128,31 @@ class TurnaroundBehavior:
         def attempt(option: TurnOption) -> tuple[BehaviorPlan | None, RegionMiss | None]:
             """The plan of ``option`` (None when it fails, recorded in ``tried``) and where
             a plan feasible in the rectangle leaves the region."""
-            nonlocal solve_s, fail, base, work
+            nonlocal solve_s, fail, base
             blocker = _sweep_blocker(road, self.vehicle, option.start_x_m, boxes,
                                      (x_lo, x_hi)) if option.start_x_m else ""
+            if not blocker and option.start_x_m > 0:
+                blocker = self.lead_stop([self._straight_run(ego, option.start_x_m)], obstacles)
             if blocker:
                 tried.append(f"{option.name}: {blocker}")
                 return None, None
             oroad = option_road(road, option, boxes)
-            cap = capped(option, oroad)
-            if isinstance(cap, str):
-                tried.append(f"{option.name}: {cap}")
-                return None, None
-            res = plan_turnaround(oroad, self.vehicle, config, phase_counts=option.phase_counts,
-                                  iterations=cap, probes=option.probes)
-            work = ALTERNATIVES_WORK if work is None else work - sum(
-                a.iterations * a.n_phases for a in res.attempts)
+            key = (oroad, config, option.phase_counts, option.probes)
+            res = self._memo.get(key)  # the same problem in an earlier pass: not solved again
+            if res is None:
+                cap = capped(option, oroad)
+                if isinstance(cap, str):
+                    tried.append(f"{option.name}: {cap}")
+                    return None, None
+                res = plan_turnaround(oroad, self.vehicle, config,
+                                      phase_counts=option.phase_counts, iterations=cap,
+                                      probes=option.probes)
+                self._memo[key] = res
+                self._work = ALTERNATIVES_WORK if self._work is None else self._work - sum(
+                    a.iterations * a.n_phases for a in res.attempts)
+                solve_s += res.solve_time_s
             if option.base:
                 base = res
-            solve_s += res.solve_time_s
             self.last = res
             if not res.feasible or res.trajectory is None:
                 why = res.reason or res.result.message
@@ -762,14 +1177,14 @@ class TurnaroundBehavior:
                 fail = fail or failed(BehaviorStatus.INFEASIBLE, f"turnaround: {out.describe()}",
                                       trajectory=tr)
                 return None, out
-            tried.append(f"{option.name}: ok")
             note = "" if option.name == "as requested" else f", {option.name}"
             if every:
                 note += f", clear of static obstacle(s) {', '.join(a.name for a in every)}"
+            tried.append(f"{option.name}: ok")
             return self._runs(tr, frame, res, note, solve_s), None
 
         queue = [TurnOption("as requested", 0.0, x_lo, x_hi, base=True)]
-        stages = ["more", "shifts"]
+        stages = [] if quick else ["more", "shifts"]
         while queue or stages:
             if not queue:
                 stage = stages.pop(0)
@@ -802,12 +1217,12 @@ class TurnaroundBehavior:
             part = f"x {lo:.1f}..{hi:.1f} m, the part of the road straight enough for it"
             short = [TurnOption(f"in a shorter rectangle ({part})", 0.0, lo, hi,
                                 probes=False, base=True)] if straight.at_car else []
-            s0 = room_start(road, self.vehicle, config, lo, hi)
+            s0 = None if quick else room_start(road, self.vehicle, config, lo, hi)
             if s0 is not None and abs(s0) > 1e-3:
                 how = "earlier, backing up first" if s0 < 0 else "later, driving ahead first"
                 short.append(TurnOption(f"turning {abs(s0):.1f} m {how}, in a shorter "
                                         f"rectangle ({part})", s0, lo, hi, probes=False))
-            queue = short + rest
+            queue = short + ([] if quick else rest)
         self.tried = tuple(tried)
         if miss is not None:
             assert straight is not None
