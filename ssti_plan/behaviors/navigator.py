@@ -905,11 +905,15 @@ def _moves_time_s(runs: Sequence[Any]) -> float:
 
 
 def _boxes(tracks: Sequence[Any], ego: EgoState, range_m: float) -> list[ObstacleBox]:
-    """The tracks near the ego as obstacle boxes (the lane-change planner's obstacles)."""
+    """The tracks near the ego as obstacle boxes (the lane-change planner's obstacles). A
+    track the tracker calls static keeps no velocity: its LIDAR velocity estimate (0.6 m/s
+    on a parked car) made the lane change's collision check predict it 4 m away by the time
+    the car passed it, and the change drove up to its side."""
     out = []
     for tr in tracks:
         if math.hypot(tr.x_m - ego.x_m, tr.y_m - ego.y_m) > range_m:
             continue
+        moving = getattr(tr, "is_moving", True)
         out.append(ObstacleBox(str(tr.id), tr.x_m, tr.y_m, tr.yaw_rad, tr.length_m, tr.width_m,
-                               tr.vx_mps, tr.vy_mps))
+                               tr.vx_mps if moving else 0.0, tr.vy_mps if moving else 0.0))
     return out

@@ -35,13 +35,7 @@ expect:
 """
 
 
-@pytest.mark.parametrize("seed", [0, 1, pytest.param(2, marks=pytest.mark.xfail(
-    reason="seed 2 (the parked car 1.9 m nearer): the obstacle change into 4.2 still passes "
-    "1.4 m from the tracked box's centre, the ACC stops for it as a lead, and the CIM, in "
-    "AVOID mode ('driving past 1 on lane 4.2'), does not apply the stopped-lead timeout "
-    "(only in ROUTE/FOLLOW): a wait until the time limit. Surfaced when the speed controller "
-    "began previewing the powertrain lag (different LIDAR timing); open in issue 15",
-    strict=False))])
+@pytest.mark.parametrize("seed", [0, 1, 2])
 def test_a_change_back_that_cannot_be_planned_does_not_stop_the_car(seed, tmp_path):
     shared_map(MAP)  # skips cleanly without the shared corpus
     path = tmp_path / "circle.yaml"
