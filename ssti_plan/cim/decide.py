@@ -142,6 +142,8 @@ def _evaluate(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, st: CimState,
     entry = _entry_blocked(mlr, ego, world, st, p)
     if entry is not None:
         return entry
+    if st.entry_wait_since_s is not None:
+        st = replace(st, entry_wait_since_s=None)  # the road after the exit cleared
     blocker = _nearest_ahead(world.in_lane(ego.lane), p)
     keep = replace(st, mode=CimMode.ROUTE) if st.mode in (CimMode.FOLLOW, CimMode.WAIT) else st
     if blocker is None:
@@ -256,11 +258,19 @@ def _entry_blocked(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, st: CimSta
                    blocked_lanes=tuple(sorted(blocking)),
                    blocked_since_s=ego.t_s if st.blocked_since_s is None
                    else st.blocked_since_s)
+    stop_ahead = max(to_exit - p.front_m - p.exit_margin_m, 0.0)
     if v > p.stopped_mps:
         return Decision(BehaviorKind.STOP, f"{why}: stop before the exit", base,
-                        stop_ahead_m=max(to_exit - p.front_m - p.exit_margin_m, 0.0),
-                        speed_cap_mps=None)
-    return _reroute_now(mlr, base, ego, f"{why}: turning in would strand the car")
+                        stop_ahead_m=stop_ahead, speed_cap_mps=None)
+    since = ego.t_s if st.entry_wait_since_s is None else st.entry_wait_since_s
+    if ego.t_s - since < p.entry_wait_s:
+        # at rest before the exit: a stopped car may go again; wait a while, then reroute
+        return Decision(BehaviorKind.STOP, f"{why}: wait for it to clear "
+                        f"({ego.t_s - since:.0f} of {p.entry_wait_s:.0f} s)",
+                        replace(base, entry_wait_since_s=since),
+                        stop_ahead_m=stop_ahead, speed_cap_mps=None)
+    return _reroute_now(mlr, base, ego, f"{why}: turning in would strand the car "
+                        f"(it did not clear in {p.entry_wait_s:.0f} s)")
 
 
 def candidates(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, blocker: SeenObject,
@@ -572,7 +582,8 @@ def _blocked(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, st: CimState,
     gap = blocker.s_back_m - p.front_m
     want = max(p.backup_distance_m,
                p.min_lane_change_m + p.obstacle_margin_m + p.backup_clear_m - gap)
-    dist = min(want, free_behind - p.backup_clear_m, p.max_space_behind_m - p.backup_clear_m)
+    dist = min(want, free_behind - p.backup_clear_m, p.max_space_behind_m - p.backup_clear_m,
+               _lane_behind_m(mlr, ego) - p.rear_m)
     opp = mlr.opposing_lanes(ego.lane, ego.s_m)
     nxt = mlr[ego.lane].next
     if (opp.furthest is None or opp.lateral_m is None) and nxt is not None \
@@ -712,6 +723,17 @@ def reroute_request(mlr: MultiLaneRoute, st: CimState, beyond_m: float = 0.0) ->
         if mlr[j].lane is not None:
             lanes.append(mlr[j].lane)
     return RerouteRequest(tuple(dict.fromkeys(wps)), tuple(lanes))
+
+
+def _lane_behind_m(mlr: MultiLaneRoute, ego: CimEgo) -> float:
+    """The ego's RNDF lane behind its rear axle, back to the lane's first waypoint [m]: a
+    back-up stays on it. Just after a turn the lane begins at the intersection; backing
+    further reversed straight across it, off the road (a generated exit blockage on the
+    DARPA sample: 13 m back from 4.1.1)."""
+    ml = mlr[ego.lane]
+    if ml.heading_sign > 0:
+        return max(ego.s_m, 0.0)
+    return max(ml.polyline.length_m - ego.s_m, 0.0)
 
 
 # ---- gap acceptance (issue 15.4) ---------------------------------------------------------------

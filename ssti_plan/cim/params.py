@@ -55,6 +55,9 @@ class CimParams:
     blocked_timeout_s (class constant): every waiting state of decision 6 ends after this (measured from when
         the blockage was declared): a WAIT for the turn area, a STOP with no opposing lane,
         becomes a reroute request excluding the blocked points [s].
+    entry_wait_s (class constant): stopped before an exit because the road after it is
+        blocked, the car waits this long at rest for the blockage to clear (a stopped car
+        that goes again) before asking for a route around it [s].
     maneuver_timeout_s (class constant): a back-up or a turnaround not finished after this is taken as done
         (the CIM re-checks / reroutes from where the car is) [s].
     """
@@ -87,6 +90,7 @@ class CimParams:
     max_cut_in_decel_mps2: float = 2.0
     # fixed (not in the config): the waiting states' ends
     blocked_timeout_s: ClassVar[float] = 60.0
+    entry_wait_s: ClassVar[float] = 20.0
     maneuver_timeout_s: ClassVar[float] = 120.0
     lane_change_min_speed_mps: ClassVar[float] = 4.0
     turn_hold_margin_s: ClassVar[float] = 3.0

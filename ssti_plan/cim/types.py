@@ -123,7 +123,8 @@ class CimState:
     ``obstacle_id`` waits for a gap in the target lane [s]; hold_since_s: since when a
     turnaround holds at a cusp for an oncoming mover [s]; hold_until_s: when that mover,
     at constant speed, will have passed the turn area (the hold lasts until then even when
-    its track is lost for a while) [s].
+    its track is lost for a while) [s]; entry_wait_since_s: since when the car waits at rest
+    before an exit for the blocked road after it to clear [s].
     """
 
     mode: CimMode = CimMode.ROUTE
@@ -140,6 +141,7 @@ class CimState:
     gap_since_s: float | None = None
     hold_since_s: float | None = None
     hold_until_s: float | None = None
+    entry_wait_since_s: float | None = None
 
 
 @dataclass(frozen=True)

@@ -5,6 +5,7 @@ route leaves a road is not on the way."""
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 from rndf import LaneId, WaypointId
 from ssti_plan.cim import CimEgo, CimParams, CimState, decide, observe
@@ -43,8 +44,31 @@ def test_a_barrier_just_after_the_exit_is_seen_before_turning_in(darpa_mlr, darp
     assert d.stop_ahead_m is not None and 0.0 <= d.stop_ahead_m < 30.0 - P.front_m
     at_rest = _ego(mlr, 8.0, 0.0)
     d = decide(mlr, at_rest, observe(mlr, at_rest, tracks, P, 10.0), d.state, P)
+    # at rest it first waits for the blockage to clear (a stopped car may go again) ...
+    assert d.kind is BehaviorKind.STOP and "wait for it to clear" in d.reason
+    assert d.reroute is None
+    later = replace(at_rest, t_s=at_rest.t_s + P.entry_wait_s - 1.0)
+    d = decide(mlr, later, observe(mlr, later, tracks, P, 10.0), d.state, P)
+    assert d.reroute is None
+    # ... then asks for a route avoiding 4.2
+    late = replace(at_rest, t_s=at_rest.t_s + P.entry_wait_s + 0.1)
+    d = decide(mlr, late, observe(mlr, late, tracks, P, 10.0), d.state, P)
     assert d.reroute is not None and WaypointId(4, 2, 2) in d.reroute.waypoints
     assert "strand" in d.reason
+
+
+def test_a_blocked_entry_that_clears_while_waiting_is_driven_into(darpa_mlr, darpa_planner):
+    """A stopped car 8 m into 4.2 that drives off while the ego waits before the exit: no
+    reroute, and the wait starts afresh at the next blocked entry."""
+    mlr = darpa_mlr("10.2.3", "4.2.3")
+    tracks = [_box(darpa_planner, "4.2", 8.0)]
+    at_rest = _ego(mlr, 8.0, 0.0)
+    d = decide(mlr, at_rest, observe(mlr, at_rest, tracks, P, 10.0), CimState(), P)
+    assert d.kind is BehaviorKind.STOP and d.state.entry_wait_since_s == at_rest.t_s
+    gone = replace(at_rest, t_s=at_rest.t_s + 10.0)
+    d = decide(mlr, gone, observe(mlr, gone, [], P, 10.0), d.state, P)
+    assert d.kind is BehaviorKind.DRIVE_LANE and d.reroute is None
+    assert d.state.entry_wait_since_s is None
 
 
 def test_the_entry_is_open_when_the_object_is_further_in_or_moving(darpa_mlr, darpa_planner):
