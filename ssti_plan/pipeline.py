@@ -127,7 +127,8 @@ class Pipeline:
             ahead = lead_on_path(ctl.run, ctl.s_m, self.front_m, self.width_m, objects) \
                 if objects else (None, None)
             out = self.navigator.tick(ego, objects, mob.run_index, at_end or mob.held,
-                                      self.n_reached, lead=ahead, held=mob.held)
+                                      self.n_reached, lead=ahead, held=mob.held,
+                                      run=ctl.run, s_run_m=ctl.s_m)
             if out.unreachable is not None:
                 self.unreachable = out.unreachable
             cim_t = out.plan_time_s or (time.perf_counter() - t0)

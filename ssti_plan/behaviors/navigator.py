@@ -39,6 +39,7 @@ from ssti_plan.behaviors.backup import backup_run
 from ssti_plan.behaviors.lane_change import LaneChangeBehavior, LaneChangeTarget
 from ssti_plan.behaviors.reroute import reroute
 from ssti_plan.behaviors.result import BehaviorPlan
+from ssti_plan.behaviors.route_change import route_change_hold
 from ssti_plan.behaviors.runs import splice
 from ssti_plan.behaviors.turnaround import TurnaroundBehavior, lane_paths_region
 from ssti_plan.cim import (
@@ -53,7 +54,7 @@ from ssti_plan.cim import (
     reroute_request,
     station_on,
 )
-from ssti_plan.drive_plan import DrivePlan, DrivePlanner, PlanError
+from ssti_plan.drive_plan import DrivePlan, DrivePlanner, DriveRun, PlanError
 from ssti_plan.messages import BehaviorKind, EgoState, Event, TurnSignal
 from ssti_plan.mlr import MultiLaneRoute
 from ssti_plan.perception import ObstacleBox
@@ -141,6 +142,11 @@ ROUTE_START_SLACK_M = 10.0
 #: while a blockage is handled, the car this many lane widths off a same-direction lane's
 #: centreline (inside its stretch) is on it (the filleted path cuts a bend's corner)
 BLOCKED_LOCATE_LANES = 1.0
+#: the braking assumed when looking ahead for the route's next lane change [m/s^2]
+GAP_HOLD_BRAKE_MPS2 = 2.5
+#: a route lane change at the mission's start waits this long beyond the tracks'
+#: confirmation age (the tracker's first scans) [s]
+GAP_SETTLE_S = 0.5
 #: a lane no change could be planned into counts as blocked until the car is this far away [m]
 UNPLANNABLE_M = 5.0
 #: after a turnaround, the car counts as turned into the opposing lane when its heading is
@@ -218,6 +224,8 @@ class Navigator:
         self._hold_run: int | None = None       # holding at the start of this move
         self._turn_failure: str | None = None   # why the last turnaround found no turn
         self._run_index = 0
+        self._gap_hold: str | None = None       # the route lane change held for its gap
+        self._t_first: float | None = None      # the first tick checking a route change
 
     @property
     def lane_change(self) -> LaneChangeBehavior:
@@ -235,12 +243,15 @@ class Navigator:
     # ------------------------------------------------------------------------------------
     def tick(self, ego: EgoState, tracks: Sequence[Any], run_index: int, at_run_end: bool,
              checkpoints_done: int, lead: tuple[Any, str | None] | None = None,
-             held: bool = False) -> NavOutput:
+             held: bool = False, run: DriveRun | None = None,
+             s_run_m: float | None = None) -> NavOutput:
         """One deliberative tick. ``run_index``: Basic Mobility's current run; ``at_run_end``:
         the car stands at the end of the plan's last run; ``checkpoints_done``: mission
         checkpoints reached so far (the next route starts at the next one); ``lead``: the
         nearest object on the path ahead (a ``LeadState`` with ``gap_m`` and ``speed_mps``,
-        and its id), for the stopped-lead timeout."""
+        and its id), for the stopped-lead timeout; ``run`` / ``s_run_m``: the run being
+        driven and the car's station on it, for the gap check before the route's own lane
+        changes."""
         t0 = time.perf_counter()
         if self.unreachable is not None:
             return NavOutput(stop_ahead_m=0.0, behavior="stop", unreachable=self.unreachable)
@@ -300,12 +311,41 @@ class Navigator:
             out = self._resume(ego, held, checkpoints_done, events, where) or out
         else:
             self._held_since = None
+        if out.plan is None and d.kind in (BehaviorKind.DRIVE_LANE, BehaviorKind.FOLLOW) \
+                and d.state.mode in (CimMode.ROUTE, CimMode.FOLLOW) and run is not None \
+                and s_run_m is not None:
+            out = self._route_change_gap(out, run, s_run_m, cim_ego, world, ego, events, where)
+        else:
+            self._gap_hold = None
         dt = time.perf_counter() - t0
         own = 0 if out.plan is None or self.active.key in (("rerouted",), ("replanned",)) \
             else self.active.runs
         return NavOutput(out.plan, out.final, out.stop_ahead_m, out.speed_cap_mps, out.signal,
                          tuple(events) + out.events, d.kind.value, d, out.failed, dt, own,
                          out.unreachable)
+
+    def _route_change_gap(self, out: NavOutput, run: DriveRun, s_run_m: float,
+                          cim_ego: CimEgo, world: Any, ego: EgoState, events: list[Event],
+                          where: str) -> NavOutput:
+        """Hold before the route's next lane change while its gap is refused
+        (:mod:`ssti_plan.behaviors.route_change`): a stop at the change's start, the signal
+        on, a ``gap_wait`` event when the hold begins."""
+        if self._t_first is None:
+            self._t_first = ego.t_s
+        settled = ego.t_s - self._t_first >= self.min_track_age_s + GAP_SETTLE_S
+        hold = route_change_hold(run, s_run_m, self.mlr, cim_ego, world, self.params,
+                                 GAP_HOLD_BRAKE_MPS2, settled)
+        if hold is None:
+            self._gap_hold = None
+            return out
+        if self._gap_hold != hold.mark.label:
+            self._gap_hold = hold.mark.label
+            events.append(Event(ego.t_s, "gap_wait", where,
+                                f"lane change {hold.mark.label}: {hold.reason}"))
+        stop = hold.stop_ahead_m if out.stop_ahead_m is None \
+            else min(out.stop_ahead_m, hold.stop_ahead_m)
+        signal = TurnSignal.LEFT if hold.mark.side == "left" else TurnSignal.RIGHT
+        return replace(out, stop_ahead_m=stop, signal=signal)
 
     # ------------------------------------------------------------------------------------
     def _stalled(self, ego: EgoState, lead: tuple[Any, str | None] | None,
@@ -890,7 +930,7 @@ class Navigator:
         try:
             route = self.routes.mission(list(self.checkpoints), start=Pose(*pose),
                                         exclude=self.exclusion, first_checkpoint=done_cps)
-            return self.paths.plan(route)
+            return self.paths.plan(route, start_xy_yaw=pose)
         except (NoRoute, LocateError, PlanError, ValueError):
             return None
 
