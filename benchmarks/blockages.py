@@ -232,7 +232,7 @@ def judge(case: Case, res: Any) -> tuple[bool, str]:
         return False, f"outcome {res.outcome}, expected {case.expect}"
     if res.collisions:
         return False, f"{res.collisions} collision(s)"
-    if case.expect == "completed" and res.road_violations:
+    if res.road_violations:  # also on the way to an unreachable (a back-up off the road)
         return False, f"{res.road_violations} road violation(s)"
     if case.expect == "unreachable":
         if res.sim_time_s >= 0.5 * limit:

@@ -57,6 +57,7 @@ from ssti_plan.cim import (
 from ssti_plan.drive_plan import DrivePlan, DrivePlanner, DriveRun, PlanError
 from ssti_plan.messages import BehaviorKind, EgoState, Event, TurnSignal
 from ssti_plan.mlr import MultiLaneRoute
+from ssti_plan.path import wrap_angle
 from ssti_plan.perception import ObstacleBox
 from ssti_plan.routing import NO_EXCLUSION, Exclusion, NoRoute, Pose, RoutePlanner
 from ssti_plan.routing.locate import LocateError
@@ -505,11 +506,16 @@ class Navigator:
         if d.kind is BehaviorKind.BACK_UP and d.backup is not None:
             if not new:
                 return NavOutput()
-            res = backup_run(ego, self.vehicle, d.backup.distance_m, d.backup.space_behind_m)
+            rnd = self.mlr[cim_ego.lane].lane
+            lane_path = self.paths.lane_path(rnd)[0] if rnd is not None else None
+            res = backup_run(ego, self.vehicle, d.backup.distance_m, d.backup.space_behind_m,
+                             lane=lane_path)
             if not res.success:
                 return self._fail(ego, res.message, events, where)
             rev = res.runs[0]
-            end = (float(rev.path.x_m[-1]), float(rev.path.y_m[-1]), ego.yaw_rad)
+            # the car's heading where the reverse run ends (it runs in the direction of travel)
+            end = (float(rev.path.x_m[-1]), float(rev.path.y_m[-1]),
+                   wrap_angle(float(rev.path.yaw_rad[-1]) + math.pi))
             fwd = self._route_from(end, done_cps)
             plan = DrivePlan((rev,) + (fwd.runs if fwd is not None else ()), self.plan.route)
             self.active = _Active(key=(d.kind, None, d.state.mode), runs=1,

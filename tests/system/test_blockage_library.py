@@ -96,6 +96,8 @@ def test_the_judge_fails_what_it_must() -> None:
                                  sim_time_s=0.5 * cut.time_limit_s))[0]  # too late
     assert not B.judge(cut, _res(outcome="unreachable", unreachable={"excluded": []},
                                  sim_time_s=10.0))[0]  # names nothing
+    assert not B.judge(cut, _res(outcome="unreachable", unreachable={"excluded": ["4.2.2"]},
+                                 sim_time_s=40.0, road_violations=1))[0]  # off the road first
 
 
 def test_command_line(capsys) -> None:
