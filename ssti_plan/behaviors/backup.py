@@ -14,7 +14,6 @@ from ssti_plan.messages import EgoState
 from ssti_plan.path import ReferencePath, smoothstep5, wrap_angle
 from ssti_plan.sim.plant import Gear
 
-
 #: the lane is followed when the car stands within this of its centreline [m] ...
 LANE_OFFSET_MAX_M = 2.0
 #: ... and this close to its heading [rad]
