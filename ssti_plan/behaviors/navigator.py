@@ -35,11 +35,13 @@ from typing import Any
 import numpy as np
 
 from maneuvers import LaneChangeConfig, TurnaroundConfig, VehicleParams
+from rndf import WaypointId
 from ssti_plan.behaviors.backup import backup_run
 from ssti_plan.behaviors.lane_change import LaneChangeBehavior, LaneChangeTarget
 from ssti_plan.behaviors.reroute import reroute
 from ssti_plan.behaviors.result import BehaviorPlan
 from ssti_plan.behaviors.route_change import route_change_hold
+from ssti_plan.behaviors.route_turn import RouteTurn, cut_before_u_turn
 from ssti_plan.behaviors.runs import splice
 from ssti_plan.behaviors.turnaround import TurnaroundBehavior, lane_paths_region
 from ssti_plan.cim import (
@@ -48,11 +50,14 @@ from ssti_plan.cim import (
     CimParams,
     CimState,
     Decision,
+    RerouteRequest,
+    TurnaroundRequest,
     decide,
     lane_room_m,
     observe,
     reroute_request,
     station_on,
+    turn_area_mover,
 )
 from ssti_plan.drive_plan import DrivePlan, DrivePlanner, DriveRun, PlanError
 from ssti_plan.messages import BehaviorKind, EgoState, Event, TurnSignal
@@ -227,6 +232,10 @@ class Navigator:
         self._run_index = 0
         self._gap_hold: str | None = None       # the route lane change held for its gap
         self._t_first: float | None = None      # the first tick checking a route change
+        # a route U-turn too tight to drive: the plan ends before it, the car turns around
+        self._route_turn: RouteTurn | None = None
+        self._route_turning = False             # the route U-turn's moves are being driven
+        self._first_tick = True
 
     @property
     def lane_change(self) -> LaneChangeBehavior:
@@ -256,6 +265,12 @@ class Navigator:
         t0 = time.perf_counter()
         if self.unreachable is not None:
             return NavOutput(stop_ahead_m=0.0, behavior="stop", unreachable=self.unreachable)
+        if self._first_tick:
+            self._first_tick = False
+            cut = self._cut_route_turn(self.plan)
+            if cut is not None:  # the mission's plan ends before a U-turn it cannot drive
+                return NavOutput(plan=cut, final=False, behavior="drive",
+                                 plan_time_s=time.perf_counter() - t0)
         stalled = self._stalled(ego, lead, tracks)
         loc = self._locate(ego)
         if loc is None:  # in no lane of the route near the car (an intersection, a plan's end)
@@ -293,6 +308,16 @@ class Navigator:
                              if math.hypot(ego.x_m - xy[0], ego.y_m - xy[1]) < UNPLANNABLE_M}
         if self._unplannable:
             world = replace(world, unplannable=tuple(self._unplannable))
+        if self._route_turn is not None and not self._route_turning and at_run_end \
+                and abs(ego.v_mps) <= self.params.stopped_mps \
+                and self.state.mode in (CimMode.ROUTE, CimMode.FOLLOW):
+            events = []
+            where = str(ml.lane) if ml.lane is not None else f"({ego.x_m:.1f}, {ego.y_m:.1f})"
+            out = self._start_route_turn(ego, cim_ego, world, tracks, checkpoints_done,
+                                         events, where)
+            return replace(self._with_route_turn(out), events=tuple(events) + out.events,
+                           behavior=out.behavior or "stop",
+                           plan_time_s=time.perf_counter() - t0)
         d = decide(self.mlr, cim_ego, world, self.state, self.params)
         prev = self.last
         self.state = d.state
@@ -318,6 +343,7 @@ class Navigator:
             out = self._route_change_gap(out, run, s_run_m, cim_ego, world, ego, events, where)
         else:
             self._gap_hold = None
+        out = self._with_route_turn(out)
         dt = time.perf_counter() - t0
         own = 0 if out.plan is None or self.active.key in (("rerouted",), ("replanned",)) \
             else self.active.runs
@@ -470,6 +496,10 @@ class Navigator:
         if d.kind is BehaviorKind.STOP and d.reroute is not None:
             if not new:
                 return NavOutput(stop_ahead_m=0.0)
+            if self._route_turning:
+                done = self._after_route_turn(ego, cim_ego, done_cps, events, where)
+                if done is not None:
+                    return done
             first = min(done_cps, len(self.checkpoints) - 1)
             out = None
             shape = self._blockage_shape(d.state, tracks)
@@ -926,6 +956,156 @@ class Navigator:
         events.append(Event(ego.t_s, "resume", where,
                             "standing at the end of a non-final plan: the mission goes on "
                             "from here"))
+        return NavOutput(plan=fwd, final=True)
+
+    # ---- route U-turns too tight to drive (behaviors/route_turn.py) -----------------------
+    def _cut_route_turn(self, plan: DrivePlan) -> DrivePlan | None:
+        """``plan`` cut before its first U-turn the car cannot drive (it stops there and the
+        Navigator turns around), remembering the U-turn; None when it has none."""
+        v = self.vehicle
+        cut = cut_before_u_turn(plan, v.min_turn_radius_m, v.length_m - v.rear_overhang_m)
+        if cut is None:
+            return None
+        self._route_turn = cut[1]
+        return cut[0]
+
+    def _with_route_turn(self, out: NavOutput) -> NavOutput:
+        """A new plan of this tick, cut before a U-turn the car cannot drive (not final)."""
+        if out.plan is None or self._route_turning:
+            return out
+        self._route_turn = None
+        cut = self._cut_route_turn(out.plan)
+        if cut is None:
+            return out
+        if self.active.final:
+            self.active.final = False
+        return replace(out, plan=cut, final=False)
+
+    def _start_route_turn(self, ego: EgoState, cim_ego: CimEgo, world: Any,
+                          tracks: Sequence[Any], done_cps: int, events: list[Event],
+                          where: str) -> NavOutput:
+        """At the end of a plan cut before a route U-turn the car cannot drive: the
+        turnaround into the U-turn's lane, planned like a blockage's (the lane's and the
+        opposing lanes' road, static objects avoided, other places along the lane when none
+        fits here); an approaching mover is waited for first. When no turn fits, the
+        U-turn's exit counts as blocked: the reroute around it, or unreachable."""
+        rt = self._route_turn
+        assert rt is not None
+        p = self.params
+        mover = turn_area_mover(self.mlr, cim_ego, world, p)
+        if mover is not None:
+            o, t_in = mover
+            if self._gap_hold != o.id:
+                self._gap_hold = o.id
+                events.append(Event(ego.t_s, "wait", where,
+                                    f"route U-turn {rt.label}: {o.id} approaching (in the turn "
+                                    f"area in {t_in:.1f} s): wait"))
+            return NavOutput(stop_ahead_m=0.0, speed_cap_mps=0.0, signal=TurnSignal.LEFT,
+                             behavior="wait")
+        self._gap_hold = None
+        opp = self.mlr.opposing_lanes(cim_ego.lane, cim_ego.s_m)
+        target = next((j for j in opp.lanes if str(self.mlr[j].lane) == rt.to_lane),
+                      opp.furthest)
+        if target is None:
+            target = next((j for j, ml in enumerate(self.mlr.lanes)
+                           if str(ml.lane) == rt.to_lane), None)
+        ml = self.mlr[cim_ego.lane]
+        if target is None or ml.lane is None:
+            return self._route_turn_failed(ego, cim_ego, done_cps, events, where,
+                                           f"the lane {rt.to_lane} of the U-turn is not on the "
+                                           "route's lanes here")
+        lateral = abs(self.mlr[target].polyline.project(ego.x_m, ego.y_m).lateral_m)
+        lane_w = ml.width_m
+        width = lateral + 0.5 * lane_w + 0.5 * self.mlr[target].width_m
+        path = self.paths.lane_path(ml.lane)[0]
+        s_car = path.project(ego.x_m, ego.y_m).s_m
+        behind = [o for o in world.in_lane(cim_ego.lane) if o.s_front_m <= 0.0]
+        free_behind = min((-o.s_front_m - p.rear_m for o in behind), default=math.inf)
+        kind = BehaviorKind.U_TURN if lateral >= 2.0 * p.min_turn_radius_m             else BehaviorKind.K_TURN
+        req = TurnaroundRequest(
+            kind=kind, lane=cim_ego.lane, opposing_lane=target, lateral_m=lateral,
+            lanes_each_way=max(1, round(width / (2.0 * lane_w))), road_width_m=width,
+            space_ahead_m=max(path.length_m - s_car, 0.0),
+            space_behind_m=max(min(s_car, free_behind + p.rear_m, p.max_space_behind_m)
+                               - p.turn_margin_m, 0.0))
+        near = p.turn_area_ahead_m + p.turn_area_behind_m \
+            + getattr(self.turnaround, "max_backup_m", 0.0)
+        statics = [b for b in _boxes(tracks, ego, near) if b.speed_mps < p.static_speed_mps]
+        region, lane_path = self._turn_region(cim_ego)
+        t0 = time.perf_counter()
+        res = self.turnaround.plan(req, ego, statics, region=region, lane=lane_path)
+        self.turnaround_times_s.append(time.perf_counter() - t0)
+        if not res.success:
+            return self._route_turn_failed(ego, cim_ego, done_cps, events, where,
+                                           res.message.split("; tried:")[0])
+        kind = BehaviorKind.K_TURN if any(r.gear is Gear.REVERSE for r in res.runs) \
+            else BehaviorKind.U_TURN
+        why = (f"route U-turn {rt.label} needs {rt.curvature_ratio:.1f} x the car's curvature "
+               f"limit (the road is {width:.1f} m wide, 2 R_min "
+               f"{2 * p.min_turn_radius_m:.1f} m): {kind.value} into lane {rt.to_lane}")
+        self.state = CimState(mode=CimMode.TURNAROUND, turn=kind, since_s=ego.t_s,
+                              home_lane=cim_ego.lane)
+        self.last = Decision(kind, why, self.state, target_lane=target,
+                             signal=TurnSignal.LEFT, turnaround=req)
+        self.active = _Active(key=(kind, None, CimMode.TURNAROUND), runs=len(res.runs),
+                              final=False)
+        self._turn_lane = target
+        self._turn_runs = res.runs
+        self._hold_run = None
+        self._turn_failure = None
+        self._route_turning = True
+        events.append(Event(ego.t_s, EVENT_OF[kind], where, why))
+        events.append(Event(ego.t_s, "turnaround_plan", where,
+                            f"{res.message}, {res.solve_time_s:.2f} s"))
+        return NavOutput(plan=DrivePlan(res.runs, self.plan.route), final=False,
+                         signal=TurnSignal.LEFT, behavior=kind.value, decision=self.last,
+                         own_runs=len(res.runs))
+
+    def _route_turn_failed(self, ego: EgoState, cim_ego: CimEgo, done_cps: int,
+                           events: list[Event], where: str, why: str) -> NavOutput:
+        """No turnaround for a route U-turn: its exit counts as blocked (the reroute from
+        where the car stands avoids it; none: the mission is unreachable, naming why)."""
+        rt = self._route_turn
+        assert rt is not None
+        self._route_turn = None
+        self._turn_failure = f"route U-turn {rt.label}: {why}"
+        first = min(done_cps, len(self.checkpoints) - 1)
+        try:
+            wp = (WaypointId.parse(rt.label.partition("->")[0]),)
+        except ValueError:
+            wp = ()
+        out = reroute(self.routes, self.paths, self.checkpoints, first,
+                      Pose(ego.x_m, ego.y_m, ego.yaw_rad), RerouteRequest(wp, ()),
+                      self.exclusion)
+        if not out.success or out.plan is None or out.mlr is None:
+            return self._unreachable(ego, out, first, events, where)
+        return self._adopt(out, ego, events, where,
+                           f"{out.message} (no turnaround for the route U-turn {rt.label})")
+
+    def _after_route_turn(self, ego: EgoState, cim_ego: CimEgo, done_cps: int,
+                          events: list[Event], where: str) -> NavOutput | None:
+        """The route U-turn's moves are done: the rest of the mission from the lane the car
+        turned into, with a new MLR (None: no route from there; the CIM's reroute follows)."""
+        rt = self._route_turn
+        self._route_turning = False
+        self._route_turn = None
+        for pose in self._reroute_poses(ego, cim_ego):
+            fwd = self._route_from((pose.x_m, pose.y_m, pose.yaw_rad), done_cps)
+            if fwd is not None and fwd.route is not None:
+                break
+        else:
+            return None
+        self.mlr = MultiLaneRoute.build(self.routes.graph, fwd.route)
+        self.plan = fwd
+        self.group = 0
+        self.state = CimState(since_s=ego.t_s)
+        self._turn_lane = None
+        self._turn_runs = ()
+        self._hold_run = None
+        self.active = _Active(key=("replanned",), runs=len(fwd.runs), final=True)
+        label = rt.label if rt is not None else "?"
+        events.append(Event(ego.t_s, "replan", where,
+                            f"route U-turn {label} made: the mission goes on from here"))
         return NavOutput(plan=fwd, final=True)
 
     def _route_from(self, pose: tuple[float, float, float], done_cps: int) -> DrivePlan | None:

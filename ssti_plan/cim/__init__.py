@@ -14,6 +14,7 @@ from ssti_plan.cim.decide import (
     room_to_exit,
     same_lane,
     station_on,
+    turn_area_mover,
 )
 from ssti_plan.cim.gap import GapCheck, braking_needed_mps2, check_gap
 from ssti_plan.cim.observe import locate_ego, observe
@@ -59,4 +60,5 @@ __all__ = [
     "room_to_exit",
     "same_lane",
     "station_on",
+    "turn_area_mover",
 ]

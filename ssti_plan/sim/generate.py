@@ -299,8 +299,11 @@ def _context(spec: str) -> _MapContext:
     paths = DrivePlanner(net, None, adapters.vehicle_params(cfg),
                          default_lane_width_m=cfg.map.default_lane_width_m)
     cps = tuple(sorted(c.checkpoint_id for c in net.checkpoints()))
+    # a lane's first waypoint that no exit leads to is a dead end's: the car's rear overhang
+    # would stand beyond the road there (Stanford 5.2.1, 6.2.1: 1.9 m2 off it at t = 0)
+    entered = {e.to_id for e in net.exits()}
     wps = tuple(w.id for la in net.lanes() if len(la.waypoints) >= 2
-                for w in la.waypoints[:-1])
+                for k, w in enumerate(la.waypoints[:-1]) if k > 0 or w.id in entered)
     xy = {c: (net.waypoint(net.checkpoint(c)).x_m, net.waypoint(net.checkpoint(c)).y_m)
           for c in cps}
     return _MapContext(net, routes, paths, cfg.map.default_lane_width_m, cps, wps, xy)

@@ -29,6 +29,7 @@ import rndf
 from controllers import LeadState
 from rndf import Mission, RoadNetwork, WaypointId
 from ssti_plan.behaviors.navigator import Navigator
+from ssti_plan.behaviors.route_turn import tight_u_turn
 from ssti_plan.collision import (
     CollisionChecker,
     PredictedObstacle,
@@ -328,7 +329,10 @@ class Simulation:
         self.rng = np.random.default_rng(scenario.seed)
         self.collider = CollisionChecker(self.dims, safety_margin_m=0.0)
         self.navigator: Navigator | None = None
-        if self.params.cim and scenario.traffic:
+        # the CIM runs with traffic, and for a route U-turn too tight to drive as a curve
+        # (the Navigator turns around there)
+        if self.params.cim and (scenario.traffic or tight_u_turn(
+                self.plan, v.min_turn_radius_m) is not None):
             mlr = MultiLaneRoute.build(self.routes.graph, self.route)
             self.navigator = Navigator(
                 mlr, self.routes, self.paths, self.plan, self.checkpoints, v,

@@ -1,0 +1,108 @@
+"""Route U-turns the car cannot drive as one curve (issue 15.2).
+
+An RNDF exit from a lane into the opposing lane of its own segment (a dead end's U-turn,
+``EdgeKind.U_TURN``) is planned by the drive plan as one curve between the two lane ends.
+Where the road is narrower than twice the minimum turning radius that curve is tighter than
+the car can steer (Stanford 5.1.3 -> 5.2.2 and 6.1.3 -> 6.2.2, UT Austin 4.2.9 -> 4.1.1 and
+6.1.19 -> 6.2.1: 3 to 5.5 times the car's curvature limit), and the car left the road on it
+in every run.
+
+Such a U-turn becomes a turnaround: the plan is cut before it, the car stops with its front
+bumper ``stop_short_m`` before the exit's first waypoint (the end of the lane), and the
+Navigator plans the multi-point turn there with the same planner, region and turn-area
+checks as the turnaround of a blockage; the rest of the mission is planned from the lane
+the car turned into.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ssti_plan.drive_plan import DrivePlan, DriveRun, Mark
+from ssti_plan.sim.plant import Gear
+
+#: a U-turn curve is driven as planned up to this multiple of the car's curvature limit
+#: (the drive plan's smoothing leaves a few per cent on curves the car can drive)
+TIGHT_RATIO = 1.1
+#: the cut plan ends with the front bumper this far before the exit's first waypoint [m]
+#: (less than the half metre from which a checkpoint there counts)
+STOP_SHORT_M = 0.3
+#: the shortest cut run [m] (the car already stands at the turn: it holds there)
+MIN_RUN_M = 0.2
+
+
+@dataclass(frozen=True)
+class RouteTurn:
+    """A route U-turn to make as a turnaround: the exit (``label``, "a.b.c->d.e.f"), the
+    lane it leaves and the lane it enters (RNDF lane ids as strings "a.b"), and how much
+    tighter than the car can steer its planned curve is (max |kappa| x R_min)."""
+
+    label: str
+    from_lane: str
+    to_lane: str
+    curvature_ratio: float
+
+
+def tight_u_turn(plan: DrivePlan, min_turn_radius_m: float, ratio: float = TIGHT_RATIO
+                 ) -> tuple[int, Mark, float] | None:
+    """The first forward run's ``u_turn`` mark whose curve needs more than ``ratio`` times
+    the car's curvature limit: (run index, mark, max |kappa| x R_min); None when every
+    U-turn of the plan can be driven as planned."""
+    for i, run in enumerate(plan.runs):
+        if run.gear is not Gear.DRIVE:
+            continue
+        for m in run.marks_of("u_turn"):
+            s = np.asarray(run.path.s_m)
+            lo, hi = m.s_m, m.end_s_m if m.end_s_m is not None else m.s_m
+            sel = (s >= lo - 1e-6) & (s <= hi + 1e-6)
+            if not sel.any():
+                continue
+            r = float(np.abs(np.asarray(run.path.kappa_1pm)[sel]).max()) * min_turn_radius_m
+            if r > ratio:
+                return i, m, r
+    return None
+
+
+#: marks the front bumper reaches (Basic Mobility measures these from it, a checkpoint from
+#: half a metre before it)
+FRONT_MARKS = ("checkpoint", "stop_sign", "spot")
+
+
+def truncate_run(run: DriveRun, s_end_m: float, front_m: float = 0.0) -> DriveRun:
+    """``run`` up to station ``s_end_m`` of the rear axle (at least ``MIN_RUN_M``): the
+    marks that begin before it (a spanning mark's end clipped), a checkpoint or stop line
+    within reach of the front bumper there (``front_m`` ahead, and the half metre from which
+    a checkpoint counts), its nodes and lanes there."""
+    s_end = float(min(max(s_end_m, MIN_RUN_M), run.path.length_m))
+    path = run.path.slice(0.0, s_end)
+    v_cap = np.interp(path.s_m, run.path.s_m, run.v_cap_mps)
+    reach = s_end + front_m + 0.5
+
+    def kept(m: Mark) -> bool:
+        return m.s_m <= (reach if m.kind in FRONT_MARKS else s_end) + 1e-6
+
+    marks = tuple(Mark(m.s_m, m.kind, m.label,
+                       None if m.end_s_m is None else min(m.end_s_m, s_end), m.side, m.value)
+                  for m in run.marks if kept(m))
+    nodes = tuple((w, s) for w, s in run.nodes if s <= s_end + 1e-6)
+    lanes = tuple((s0, min(s1, s_end), ln) for s0, s1, ln in run.lanes if s0 <= s_end + 1e-6)
+    return DriveRun(path, run.gear, v_cap, marks, nodes, lanes, room_after_m=0.0)
+
+
+def cut_before_u_turn(plan: DrivePlan, min_turn_radius_m: float, front_m: float,
+                      stop_short_m: float = STOP_SHORT_M, ratio: float = TIGHT_RATIO
+                      ) -> tuple[DrivePlan, RouteTurn] | None:
+    """The plan up to its first U-turn the car cannot drive (``tight_u_turn``), ending with
+    the front bumper ``stop_short_m`` before the exit's first waypoint, and the U-turn; None
+    when the plan has none."""
+    hit = tight_u_turn(plan, min_turn_radius_m, ratio)
+    if hit is None:
+        return None
+    i, m, r = hit
+    run = plan.runs[i]
+    cut = truncate_run(run, m.s_m - front_m - stop_short_m, front_m)
+    a, _, b = m.label.partition("->")
+    turn = RouteTurn(m.label, a.rsplit(".", 1)[0], b.rsplit(".", 1)[0], r)
+    return DrivePlan(plan.runs[:i] + (cut,), plan.route), turn
