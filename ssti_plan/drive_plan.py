@@ -341,6 +341,8 @@ class DrivePlanner:
             else:  # pragma: no cover - EdgeKind is closed
                 raise PlanError(f"step {i} {u}->{v}: unknown edge kind {kind}")
             cur.node_idx.append((v, cur.last))
+            if kind is EdgeKind.EXIT and u.b == 0 and self._is_lane_wp(v):
+                self._zone_reversal(cur, nodes, i, v)
             if v in self.stops:
                 cur.marks.append((cur.last, "stop_sign", str(v), None, None, None))
                 cur.at[len(cur.marks) - 1] = self._xy(v)
@@ -511,7 +513,7 @@ class DrivePlanner:
         elif use_dubins is not None and u.b != 0 and v.b != 0:
             pts = use_dubins.sample(self.params.ds_m)[:, :2]  # the path that was checked
         elif u.b == 0 or v.b == 0:
-            pts = self._dubins(p0, h0, p1, h1)
+            pts = self._zone_link(p0, h0, p1, h1, u if u.b == 0 else v, v if u.b == 0 else u)
         else:
             pts = self._turn_points(p0, h0, p1, h1, f)
         for x, y in pts[1:]:
@@ -544,6 +546,120 @@ class DrivePlanner:
             if region.contains(self._swept(pts[:, 0], pts[:, 1], pts[:, 2])):
                 return pts[:, :2]
         return cands[0].sample(self.params.ds_m)[:, :2]
+
+    def _zone_reversal(self, run: _RunBuilder, nodes: tuple[WaypointId, ...], i: int,
+                       v: WaypointId) -> None:
+        """Mark a turn back through a zone (``zone_u_turn``, value: the swept area off the
+        ground [m2]): the route left lane L for the zone and comes out of it at ``v`` on
+        another lane of L's segment, heading the other way, with no checkpoint in the zone,
+        and the path through the zone leaves the ground (the zone's polygon and the two
+        lanes' strips) by more than 0.01 m2. The Navigator makes such a reversal a
+        turnaround on the road (behaviors/route_turn.py): UT Austin's zone 7 is entered and
+        left by the same perimeter point, too cramped for any one-move turn."""
+        k = i
+        while k >= 0 and not self._is_lane_wp(nodes[k]):
+            k -= 1
+        if k < 0:
+            return
+        w = nodes[k]
+        if w.lane_id.segment != v.lane_id.segment or w.lane_id == v.lane_id \
+                or any(nodes[j] in self.checkpoint_of for j in range(k + 1, i + 1)):
+            return
+        idx = next((q for n, q in reversed(run.node_idx) if n == w), None)
+        if idx is None or run.last - idx < 2:
+            return
+        pw, sw = self._wp_station(w)
+        pv, sv = self._wp_station(v)
+        if abs(wrap_angle(pv.sample(sv)[2] - pw.sample(sw)[2])) < 2.0 * math.pi / 3.0:
+            return
+        xy = np.array([(p.x, p.y) for p in run.pts[idx:]])
+        d = np.diff(xy, axis=0)
+        yaw = np.arctan2(d[:, 1], d[:, 0])
+        yaw = np.r_[yaw, yaw[-1]]
+        ground = []
+        try:
+            zpts = [(q.x_m, q.y_m) for q in self.net.zone(nodes[i].a).perimeter.points]
+            if len(zpts) >= 3:
+                ground.append(shapely.make_valid(shapely.Polygon(zpts)))
+        except KeyError:
+            pass
+        for lid in (w.lane_id, v.lane_id):
+            width = self.net.lane(lid).width_m or self.default_lane_width_m
+            ground.append(shapely.LineString(self.lane_path(lid)[0].xy)
+                          .buffer(0.5 * width, cap_style="flat"))
+        out = float(shapely.area(shapely.difference(
+            self._swept(xy[:, 0], xy[:, 1], yaw), shapely.union_all(ground))))
+        if out > 0.01:
+            run.marks.append((idx, "zone_u_turn", f"{w}->{v}", run.last, "left", out))
+
+    def _zone_link(self, p0: tuple[float, float], h0: float, p1: tuple[float, float],
+                   h1: float, perimeter: WaypointId, other: WaypointId) -> FloatArray:
+        """The path of an exit between a zone's perimeter point and a lane (or a spot): of
+        the Dubins words at the zone turn radius, the shortest whose swept footprint stays on
+        the ground there (the zone's polygon, the lane's strip, the strip between the two
+        points); when none does (a turn back out of the zone by the point it entered at),
+        the same through a point deep inside the zone (its pole of inaccessibility, where
+        the room to turn is), at any heading there; else the word leaving the ground least.
+        The shortest word alone looped outside both: UT Austin 7.0.2 -> 1.2.4, in and out of
+        zone 7 by its entry, was a 270 degree loop over the kerb, the car off the road 7 s."""
+        r = self.vehicle.min_turn_radius_m * self.params.zone_radius_factor
+        chord = math.hypot(p1[0] - p0[0], p1[1] - p0[1])
+        cands = dubins_paths(p0[0], p0[1], h0, p1[0], p1[1], h1, r)
+        if cands[0].length_m > 1.5 * chord + 2.0 and abs(wrap_angle(h1 - h0)) < math.pi / 3:
+            pts = hermite_turn(p0, h0, p1, h1, n=max(int(chord / self.params.ds_m), 6))
+            if _max_curvature(pts) * self.vehicle.min_turn_radius_m <= 0.9:
+                return pts
+        ground = [shapely.LineString([p0, p1]).buffer(0.5 * self.default_lane_width_m)]
+        zone_poly = None
+        try:
+            z = self.net.zone(perimeter.a)
+            zpts = [(w.x_m, w.y_m) for w in z.perimeter.points]
+            if len(zpts) >= 3:
+                zone_poly = shapely.make_valid(shapely.Polygon(zpts))
+                ground.append(zone_poly)
+        except KeyError:
+            pass
+        if self._is_lane_wp(other):
+            lane = self.net.lane(other.lane_id)
+            width = lane.width_m or self.default_lane_width_m
+            ground.append(shapely.LineString(self.lane_path(other.lane_id)[0].xy)
+                          .buffer(0.5 * width, cap_style="flat"))
+        region = shapely.union_all(ground)
+        shapely.prepare(region)
+
+        def outside(pts: FloatArray) -> float:
+            return float(shapely.area(shapely.difference(
+                self._swept(pts[:, 0], pts[:, 1], pts[:, 2]), region)))
+
+        def best_of(words: list[DubinsPath]) -> tuple[FloatArray, float]:
+            out: tuple[FloatArray, float] | None = None
+            for w in words:
+                pts = w.sample(self.params.ds_m)
+                o = outside(pts)
+                if o < 1e-3:
+                    return pts, 0.0
+                if out is None or o < out[1]:
+                    out = (pts, o)
+            assert out is not None
+            return out
+
+        direct, miss = best_of(cands)
+        if miss == 0.0 or zone_poly is None or zone_poly.is_empty:
+            return direct[:, :2]
+        from shapely.ops import polylabel
+
+        c = polylabel(zone_poly if zone_poly.geom_type == "Polygon"
+                      else max(zone_poly.geoms, key=lambda g: g.area), tolerance=0.5)
+        best: tuple[FloatArray, float, float] | None = None
+        for hc in np.linspace(-math.pi, math.pi, 12, endpoint=False):
+            a, oa = best_of(dubins_paths(p0[0], p0[1], h0, c.x, c.y, float(hc), r))
+            b, ob = best_of(dubins_paths(c.x, c.y, float(hc), p1[0], p1[1], h1, r))
+            both = np.vstack([a, b[1:]])
+            key = (oa + ob, len(both))
+            if best is None or key < (best[1], best[2]):
+                best = (both, key[0], key[1])
+        assert best is not None
+        return (best[0] if best[1] < miss else direct)[:, :2]
 
     def _swept(self, x: FloatArray, y: FloatArray, yaw: FloatArray,
                reverse: bool = False) -> shapely.Geometry:

@@ -236,6 +236,7 @@ class Navigator:
         self._route_turn: RouteTurn | None = None
         self._route_turning = False             # the route U-turn's moves are being driven
         self._first_tick = True
+        self._t0_s = 0.0                        # the first tick's time
 
     @property
     def lane_change(self) -> LaneChangeBehavior:
@@ -267,18 +268,44 @@ class Navigator:
             return NavOutput(stop_ahead_m=0.0, behavior="stop", unreachable=self.unreachable)
         if self._first_tick:
             self._first_tick = False
+            self._t0_s = ego.t_s
             cut = self._cut_route_turn(self.plan)
             if cut is not None:  # the mission's plan ends before a U-turn it cannot drive
                 return NavOutput(plan=cut, final=False, behavior="drive",
                                  plan_time_s=time.perf_counter() - t0)
         stalled = self._stalled(ego, lead, tracks)
         loc = self._locate(ego)
+        if self._route_turn is not None and not self._route_turning and at_run_end \
+                and abs(ego.v_mps) <= self.params.stopped_mps \
+                and self.state.mode in (CimMode.ROUTE, CimMode.FOLLOW):
+            # at the end of a plan cut before a route U-turn: turn around there
+            here = loc if loc is not None else self._on_turn_lane(ego)
+            if here is not None:
+                events = []
+                ml = self.mlr[here.lane]
+                where = str(ml.lane) if ml.lane is not None \
+                    else f"({ego.x_m:.1f}, {ego.y_m:.1f})"
+                aged = [tr for tr in tracks
+                        if getattr(tr, "age_s", math.inf) >= self.min_track_age_s]
+                reach = self.params.turn_area_ahead_m + self.params.view_range_m
+                young = [tr for tr in tracks if tr not in aged
+                         and math.hypot(tr.x_m - ego.x_m, tr.y_m - ego.y_m) < reach]
+                if young or ego.t_s - self._t0_s < self.min_track_age_s + 0.5:
+                    # what is near is not classified yet (a mover or not): hold a moment
+                    return NavOutput(stop_ahead_m=0.0, speed_cap_mps=0.0, behavior="wait",
+                                     signal=TurnSignal.LEFT,
+                                     plan_time_s=time.perf_counter() - t0)
+                world = observe(self.mlr, here, aged, self.params, 0.0)
+                out = self._start_route_turn(ego, here, world, aged, checkpoints_done,
+                                             events, where)
+                return replace(self._with_route_turn(out), events=tuple(events) + out.events,
+                               plan_time_s=time.perf_counter() - t0)
         if loc is None:  # in no lane of the route near the car (an intersection, a plan's end)
             where = f"({ego.x_m:.1f}, {ego.y_m:.1f})"
             events: list[Event] = []
             resumed = self._resume(ego, held, checkpoints_done, events, where)
             if resumed is not None:
-                return replace(resumed, events=tuple(events))
+                return replace(self._with_route_turn(resumed), events=tuple(events))
             if self.last is not None and self.last.kind in (BehaviorKind.STOP,
                                                             BehaviorKind.WAIT) \
                     and self.last.reroute is None and self.last.state.blocked_lane is not None:
@@ -308,16 +335,6 @@ class Navigator:
                              if math.hypot(ego.x_m - xy[0], ego.y_m - xy[1]) < UNPLANNABLE_M}
         if self._unplannable:
             world = replace(world, unplannable=tuple(self._unplannable))
-        if self._route_turn is not None and not self._route_turning and at_run_end \
-                and abs(ego.v_mps) <= self.params.stopped_mps \
-                and self.state.mode in (CimMode.ROUTE, CimMode.FOLLOW):
-            events = []
-            where = str(ml.lane) if ml.lane is not None else f"({ego.x_m:.1f}, {ego.y_m:.1f})"
-            out = self._start_route_turn(ego, cim_ego, world, tracks, checkpoints_done,
-                                         events, where)
-            return replace(self._with_route_turn(out), events=tuple(events) + out.events,
-                           behavior=out.behavior or "stop",
-                           plan_time_s=time.perf_counter() - t0)
         d = decide(self.mlr, cim_ego, world, self.state, self.params)
         prev = self.last
         self.state = d.state
@@ -981,6 +998,25 @@ class Navigator:
             self.active.final = False
         return replace(out, plan=cut, final=False)
 
+    def _on_turn_lane(self, ego: EgoState) -> CimEgo | None:
+        """The car on the MLR lane the pending route U-turn leaves (the car stands where the
+        route leaves that lane, which may be outside its stretch on the MLR: a route from a
+        zone's entry starts there); None when the car is not within half a lane of it."""
+        rt = self._route_turn
+        if rt is None:
+            return None
+        best: tuple[float, int, float] | None = None
+        for j, ml in enumerate(self.mlr.lanes):
+            if str(ml.lane) != rt.from_lane:
+                continue
+            pr = ml.polyline.project(ego.x_m, ego.y_m)
+            if abs(pr.lateral_m) <= 0.5 * ml.width_m and (best is None
+                                                           or abs(pr.lateral_m) < best[0]):
+                best = (abs(pr.lateral_m), j, pr.s_m)
+        if best is None:
+            return None
+        return CimEgo(best[1], best[2], ego.v_mps, ego.t_s)
+
     def _start_route_turn(self, ego: EgoState, cim_ego: CimEgo, world: Any,
                           tracks: Sequence[Any], done_cps: int, events: list[Event],
                           where: str) -> NavOutput:
@@ -1025,7 +1061,7 @@ class Navigator:
         req = TurnaroundRequest(
             kind=kind, lane=cim_ego.lane, opposing_lane=target, lateral_m=lateral,
             lanes_each_way=max(1, round(width / (2.0 * lane_w))), road_width_m=width,
-            space_ahead_m=max(path.length_m - s_car, 0.0),
+            space_ahead_m=max(min(path.length_m - s_car, p.turn_area_ahead_m), 0.0),
             space_behind_m=max(min(s_car, free_behind + p.rear_m, p.max_space_behind_m)
                                - p.turn_margin_m, 0.0))
         near = p.turn_area_ahead_m + p.turn_area_behind_m \
@@ -1040,8 +1076,7 @@ class Navigator:
                                            res.message.split("; tried:")[0])
         kind = BehaviorKind.K_TURN if any(r.gear is Gear.REVERSE for r in res.runs) \
             else BehaviorKind.U_TURN
-        why = (f"route U-turn {rt.label} needs {rt.curvature_ratio:.1f} x the car's curvature "
-               f"limit (the road is {width:.1f} m wide, 2 R_min "
+        why = (f"route U-turn {rt.label}: {rt.why} (the road is {width:.1f} m wide, 2 R_min "
                f"{2 * p.min_turn_radius_m:.1f} m): {kind.value} into lane {rt.to_lane}")
         self.state = CimState(mode=CimMode.TURNAROUND, turn=kind, since_s=ego.t_s,
                               home_lane=cim_ego.lane)

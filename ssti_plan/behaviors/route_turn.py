@@ -1,5 +1,9 @@
 """Route U-turns the car cannot drive as one curve (issue 15.2).
 
+A turn back through a zone (the route leaves a lane for a zone and comes out on an opposing
+lane of the same road: the drive plan marks it ``zone_u_turn`` when its path leaves the
+ground) is handled the same way: a turnaround on the road before the zone.
+
 An RNDF exit from a lane into the opposing lane of its own segment (a dead end's U-turn,
 ``EdgeKind.U_TURN``) is planned by the drive plan as one curve between the two lane ends.
 Where the road is narrower than twice the minimum turning radius that curve is tighter than
@@ -36,24 +40,31 @@ MIN_RUN_M = 0.2
 @dataclass(frozen=True)
 class RouteTurn:
     """A route U-turn to make as a turnaround: the exit (``label``, "a.b.c->d.e.f"), the
-    lane it leaves and the lane it enters (RNDF lane ids as strings "a.b"), and how much
-    tighter than the car can steer its planned curve is (max |kappa| x R_min)."""
+    lane it leaves and the lane it enters (RNDF lane ids as strings "a.b"), and why it is
+    not driven as planned."""
 
     label: str
     from_lane: str
     to_lane: str
-    curvature_ratio: float
+    why: str
 
 
 def tight_u_turn(plan: DrivePlan, min_turn_radius_m: float, ratio: float = TIGHT_RATIO
-                 ) -> tuple[int, Mark, float] | None:
-    """The first forward run's ``u_turn`` mark whose curve needs more than ``ratio`` times
-    the car's curvature limit: (run index, mark, max |kappa| x R_min); None when every
-    U-turn of the plan can be driven as planned."""
+                 ) -> tuple[int, Mark, str] | None:
+    """The first forward run's U-turn that cannot be driven as planned, with why: a
+    ``u_turn`` mark whose curve needs more than ``ratio`` times the car's curvature limit,
+    or a ``zone_u_turn`` (a turn back through a zone whose path leaves the ground: the drive
+    plan marks it); (run index, mark, why); None when every U-turn of the plan can be
+    driven as planned."""
     for i, run in enumerate(plan.runs):
         if run.gear is not Gear.DRIVE:
             continue
-        for m in run.marks_of("u_turn"):
+        for m in run.marks:
+            if m.kind == "zone_u_turn":
+                return i, m, (f"its path through the zone leaves the road "
+                              f"({m.value or 0.0:.1f} m2 swept outside)")
+            if m.kind != "u_turn":
+                continue
             s = np.asarray(run.path.s_m)
             lo, hi = m.s_m, m.end_s_m if m.end_s_m is not None else m.s_m
             sel = (s >= lo - 1e-6) & (s <= hi + 1e-6)
@@ -61,7 +72,7 @@ def tight_u_turn(plan: DrivePlan, min_turn_radius_m: float, ratio: float = TIGHT
                 continue
             r = float(np.abs(np.asarray(run.path.kappa_1pm)[sel]).max()) * min_turn_radius_m
             if r > ratio:
-                return i, m, r
+                return i, m, f"it needs {r:.1f} x the car's curvature limit"
     return None
 
 
@@ -100,9 +111,9 @@ def cut_before_u_turn(plan: DrivePlan, min_turn_radius_m: float, front_m: float,
     hit = tight_u_turn(plan, min_turn_radius_m, ratio)
     if hit is None:
         return None
-    i, m, r = hit
+    i, m, why = hit
     run = plan.runs[i]
     cut = truncate_run(run, m.s_m - front_m - stop_short_m, front_m)
     a, _, b = m.label.partition("->")
-    turn = RouteTurn(m.label, a.rsplit(".", 1)[0], b.rsplit(".", 1)[0], r)
+    turn = RouteTurn(m.label, a.rsplit(".", 1)[0], b.rsplit(".", 1)[0], why)
     return DrivePlan(plan.runs[:i] + (cut,), plan.route), turn

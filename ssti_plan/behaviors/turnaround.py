@@ -184,6 +184,10 @@ JOIN_MAX_GAP_M = 15.0
 """``lanes_region``: centrelines further apart than this are not joined [m] (a turn spans
 at most a few lanes)."""
 JOIN_STEP_M = 1.0
+PLAN_SPEED_MARGIN_MPS = 0.3
+"""A turnaround move's speed cap along its path is the OCP's speed there plus this [m/s]."""
+MIN_MOVE_CAP_MPS = 0.6
+"""...and at least this, so that the car sets off where the OCP starts from rest [m/s]."""
 """``lanes_region``: the spacing of the samples joined to the neighbouring centreline [m]."""
 
 
@@ -1272,10 +1276,20 @@ class TurnaroundBehavior:
                 continue
             g = Gear.DRIVE if gear > 0 else Gear.REVERSE
             cap = self.config.max_speed_mps if gear > 0 else self.vehicle.max_reverse_speed_mps
-            cap = min(cap, float(np.max(np.abs(tr.v_mps[i0:i1 + 1]))) + 0.5)
-            runs.append(make_run(path, g, cap, self.lat_accel_mps2,
-                                 (Mark(0.0, "turnaround", f"{kind} move {k + 1}/{len(moves)}",
-                                       path.length_m, "left"),)))
+            v_move = np.abs(np.asarray(tr.v_mps[i0:i1 + 1]))
+            cap = min(cap, float(np.max(v_move)) + 0.5)
+            run = make_run(path, g, cap, self.lat_accel_mps2,
+                           (Mark(0.0, "turnaround", f"{kind} move {k + 1}/{len(moves)}",
+                                 path.length_m, "left"),))
+            # no faster along the move than the OCP planned (plus PLAN_SPEED_MARGIN_MPS, at
+            # least MIN_MOVE_CAP_MPS to set off): its steering turns at the car's rate limit
+            # per second, so a car driving the path faster than planned reaches the full-lock
+            # arc with the wheels still coming round (0.4 m outside it)
+            seg = np.hypot(np.diff(xm[i0:i1 + 1]), np.diff(ym[i0:i1 + 1]))
+            s_tr = np.concatenate([[0.0], np.cumsum(seg)])
+            along = np.maximum(np.interp(run.path.s_m, s_tr, v_move) + PLAN_SPEED_MARGIN_MPS,
+                               MIN_MOVE_CAP_MPS)
+            runs.append(replace(run, v_cap_mps=np.minimum(run.v_cap_mps, along)))
         if not runs:
             return failed(BehaviorStatus.INVALID, "turnaround trajectory has no moves")
         return BehaviorPlan(BehaviorStatus.OK, tuple(runs), tr, solve_s,

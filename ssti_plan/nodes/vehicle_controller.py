@@ -52,7 +52,12 @@ class ControllerParams:
     hold_decel_mps2: brake command while holding at a stop [m/s^2];
     accel_preview_s: the acceleration feed-forward is the profile's this far ahead, so that
     the powertrain's lag (a first-order lag of about this time constant) realises the
-    profile's acceleration on time instead of late; 0 disables it [s]."""
+    profile's acceleration on time instead of late; 0 disables it [s];
+    pre_steer_max_s: a start from rest waits at most this long with the brake held for the
+    wheels to reach the path's steering angle (``SteeringCommand.steer_settled`` and the
+    measured angle within ``SteeringParams.steer_settle_tol_rad``); 0 disables it [s]. A
+    turnaround move that set off with the previous move's lock tracked its full-lock arc
+    0.4 m outside (the rate-limited wheels took 1.2 s, 1 m of travel, to come round)."""
 
     lookahead_s: float = 1.0
     horizon_min_m: float = 40.0
@@ -62,6 +67,7 @@ class ControllerParams:
     hold_decel_mps2: float = 2.0
     resync_speed_error_mps: float = 1.0
     accel_preview_s: float = 0.25
+    pre_steer_max_s: float = 3.0
 
 
 @dataclass(frozen=True)
@@ -97,6 +103,7 @@ class VehicleController:
         self._acc_cmd: float | None = None
         self.lateral_error_m = 0.0
         self.last_plan: PlanInfo | None = None
+        self._pre_steer_since: float | None = None
 
     def start_run(self, run: DriveRun, ego: EgoState) -> None:
         self.run = run
@@ -107,6 +114,7 @@ class VehicleController:
         self.s_m = run.path.project(ego.x_m, ego.y_m).s_m
         self._profile = None
         self._acc_cmd = None
+        self._pre_steer_since = None
 
     @property
     def gear(self) -> Gear:
@@ -194,6 +202,20 @@ class VehicleController:
         self.s_m = sc.s_m
         self.lateral_error_m = sc.lateral_error_m
         v = abs(ego.v_mps)
+        p = self.params
+        if v <= p.standstill_mps and self._profile is not None and p.pre_steer_max_s > 0.0:
+            tol = self.steering_params.steer_settle_tol_rad
+            settled = sc.steer_settled and abs(ego.steer_rad - sc.steer_rad) <= tol
+            if self._pre_steer_since is None:
+                self._pre_steer_since = ego.t_s
+            if not settled and ego.t_s - self._pre_steer_since < p.pre_steer_max_s:
+                # turn the wheels at standstill first: the profile waits at its start
+                self._t_profile = ego.t_s
+                self.speed.reset()
+                return ControlCommand(sc.steer_rad, -p.hold_decel_mps2, self.run.gear,
+                                      signal, "pre_steer")
+        elif v > p.standstill_mps:
+            self._pre_steer_since = None
         if self._profile is None:
             accel = -self.params.hold_decel_mps2
             source = "hold"

@@ -514,7 +514,8 @@ def _oncoming(ctx: _MapContext, rng: np.random.Generator, route: Any, prefix: st
     """A car in an opposing lane of a route segment, driving toward the ego."""
     geo = ctx.net.geometry(ctx.width_m)
     lanes = sorted(_route_lanes(route, ctx.net))
-    opts = [o for la in lanes for o in geo.neighbors(la).opposing]
+    opts = [o for la in lanes for o in geo.neighbors(la).opposing
+            if _passable(ctx, la, o)]
     if not opts:
         return None
     opp = opts[int(rng.integers(len(opts)))]
@@ -524,6 +525,29 @@ def _oncoming(ctx: _MapContext, rng: np.random.Generator, route: Any, prefix: st
     v = round(float(rng.uniform(5.0, 10.0)), 2)
     return [{"kind": "mover", "id": f"{prefix}_o", "start": str(wps[0].id),
              "via": [str(wps[-1].id)], "speed": [{"t_s": 0.0, "v_mps": v}], "at_end": "leave"}]
+
+
+#: an oncoming car passes the ego when their lanes' centrelines are this far apart [m]
+#: (half of each car, 1.9 m and 1.8 m wide, and the 0.3 m safety margin between them;
+#: Victorville's narrow two-way roads are 2.2-2.6 m apart)
+PASS_APART_M = 2.2
+
+
+def _passable(ctx: _MapContext, lane: Any, opposing: Any) -> bool:
+    """Whether a car driving the whole of lane ``opposing`` passes beside lane ``lane``: its
+    path stays ``PASS_APART_M`` from ``lane``'s everywhere (UT Austin's 4.1 and 4.2 share
+    one centreline near their ends: an oncoming car there is head-on traffic in the ego's
+    lane, which a scripted car that never reacts drives into)."""
+    import shapely
+
+    try:
+        a = ctx.paths.lane_path(lane)[0]
+        b = ctx.paths.lane_path(opposing)[0]
+    except (KeyError, ValueError):
+        return False
+    line = shapely.LineString(np.column_stack([a.x_m, a.y_m]))
+    d = shapely.distance(shapely.points(np.column_stack([b.x_m, b.y_m])), line)
+    return bool(np.min(d) >= PASS_APART_M)
 
 
 def _speeder(ctx: _MapContext, rng: np.random.Generator, start: str, route: Any, prefix: str

@@ -1,5 +1,6 @@
 """Issue 15.2: a route U-turn (an RNDF exit into the opposing lane of a dead end) on a road
-narrower than 2 R_min is a multi-point turn, not a curve the car cannot steer.
+narrower than 2 R_min is a multi-point turn, not a curve the car cannot steer; so is a turn
+back through a zone too cramped for one move.
 
 The drive plan's curve for such an exit needs 3.3 to 5.7 times the car's curvature limit on
 the Stanford (5.1.3 -> 5.2.2, 6.1.3 -> 6.2.2) and UT Austin (4.2.9 -> 4.1.1, 6.1.19 -> 6.2.1)
@@ -52,8 +53,9 @@ def _plan(*runs: DriveRun) -> DrivePlan:
 def test_a_u_turn_tighter_than_the_car_can_steer_is_found():
     hit = tight_u_turn(_plan(_u_run(2.5)), R_MIN)
     assert hit is not None
-    i, mark, ratio = hit
+    i, mark, why = hit
     assert i == 0 and mark.kind == "u_turn" and mark.label == "1.1.3->1.2.1"
+    ratio = float(why.split(" x ")[0].split()[-1])
     assert ratio == pytest.approx(R_MIN / 2.5, rel=0.25)  # the arc's curvature x R_min
 
 
@@ -78,7 +80,7 @@ def test_the_cut_plan_ends_with_the_front_bumper_short_of_the_exit():
     # the U-turn and what follows it are not in the cut plan; the stop sign before it is
     assert [m.kind for m in cut.marks] == ["stop_sign"]
     assert turn.label == "1.1.3->1.2.1" and turn.from_lane == "1.1" and turn.to_lane == "1.2"
-    assert turn.curvature_ratio > 2.0
+    assert "curvature limit" in turn.why
     # the cut run follows the original path exactly
     x, y, _, _ = _u_run(2.5).path.sample(cut.path.length_m)
     assert (float(cut.path.x_m[-1]), float(cut.path.y_m[-1])) == pytest.approx((x, y), abs=1e-6)
@@ -121,6 +123,12 @@ CASES = {
     "utaustin_6.1.19": ("utaustin_prc_large.rndf", "6.1.14", 6, "6.1.19->6.2.1", 260,
                         ("6.2.1", "6.2.14", 8.8)),
     "utaustin_4.2.9": ("utaustin_prc_large.rndf", "4.2.6", 8, "4.2.9->4.1.1", 190, None),
+    # turns back through UT Austin's zone 7 (in and out by one perimeter point, too cramped
+    # for a one-move turn): a turnaround on the road before the zone instead
+    "utaustin_zone_1.1.12": ("utaustin_prc_large.rndf", "1.1.12", 4, "1.1.12->1.2.4", 274,
+                             ("1.2.1", "1.2.17", 6.7)),
+    "utaustin_zone_1.1.14": ("utaustin_prc_large.rndf", "1.1.13", 1, "1.1.14->1.2.2", 300,
+                             ("1.1.1", "1.1.15", 6.4)),
 }
 
 

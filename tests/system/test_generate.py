@@ -84,3 +84,24 @@ def test_a_mover_that_leaves_is_no_obstacle_after_its_path() -> None:
             tr.step(k * 0.1, 0.1)
     assert [b.id for b in stay.boxes()] == ["stay"] and stay.boxes()[0].vx_mps == 0.0
     assert leave.boxes() == []
+
+
+def test_oncoming_traffic_only_where_it_can_pass() -> None:
+    """An oncoming car is generated only in an opposing lane whose centreline stays
+    ``PASS_APART_M`` from the ego's lane: on the DARPA sample every two-way road qualifies;
+    UT Austin's 4.1 / 4.2 share one centreline near their ends (a scripted car there drives
+    head-on into the ego), Stanford's lanes do not."""
+    from ssti_plan.sim import generate as g
+    from tests.routing.shared_maps import shared_map
+
+    ctx = g._context(g.MAPS["darpa_sample"])
+    geo = ctx.net.geometry(ctx.width_m)
+    pairs = [(la.id, o) for la in ctx.net.lanes() for o in geo.neighbors(la.id).opposing]
+    assert pairs and all(g._passable(ctx, a, b) for a, b in pairs)
+    shared_map("utaustin_prc_large.rndf")  # skips cleanly without the shared corpus
+    ut = g._context(g.MAPS["utaustin_prc"])
+    from rndf import LaneId
+
+    assert not g._passable(ut, LaneId(4, 1), LaneId(4, 2))
+    assert not g._passable(ut, LaneId(2, 2), LaneId(2, 1))
+    assert g._passable(ut, LaneId(1, 1), LaneId(1, 2))

@@ -218,3 +218,67 @@ def test_no_gear_change_while_moving() -> None:
                        state.accel_mps2, state.gear)
     assert gears[0] is Gear.DRIVE and gears[-1] is Gear.REVERSE
     assert state.x_m < -1.0  # and then it reversed
+
+
+def arc_run(radius_m: float, length_m: float = 12.0) -> DriveRun:
+    """A left arc of ``radius_m`` from the origin heading +x (a turnaround move at full lock)."""
+    th = np.linspace(0.0, length_m / radius_m, 80)
+    pts = np.column_stack([radius_m * np.sin(th), radius_m * (1.0 - np.cos(th))])
+    path = ReferencePath.from_points(pts, ds_m=0.25)
+    return DriveRun(path, Gear.DRIVE, np.full(len(path.s_m), 3.0), ())
+
+
+def drive_arc(params: ControllerParams) -> tuple[float, list[str]]:
+    """The largest lateral error [m] driving a full-lock left arc from rest with the wheels
+    at full right lock (where a K-turn's previous move ended), and the command sources."""
+    run = arc_run(6.0)
+    ctrl = VehicleController(ProfileLimits(max_speed_mps=15.0), SteeringParams(), params=params)
+    plant = Plant(PlantParams())
+    lock = -math.atan(2.8 / 6.0)
+    state = PlantState(0.0, 0.0, 0.0, steer_rad=lock, accel_mps2=-2.0)
+    ego = EgoState(0.0, 0.0, 0.0, 0.0, 0.0, lock, -2.0, Gear.DRIVE)
+    ctrl.start_run(run, ego)
+    worst, sources, t = 0.0, [], 0.0
+    for k in range(500):
+        if k % 5 == 0:
+            ctrl.plan(ego, run.path.length_m, None)
+        cmd = ctrl.control(ego, 0.02)
+        sources.append(cmd.source)
+        state = plant.step(state, ActuatorCommand(cmd.steer_rad, cmd.accel_mps2, cmd.gear), 0.02)
+        t += 0.02
+        ego = EgoState(t, state.x_m, state.y_m, state.yaw_rad, state.v_mps, state.steer_rad,
+                       state.accel_mps2, state.gear)
+        worst = max(worst, abs(ctrl.lateral_error_m))
+    return worst, sources
+
+
+def test_a_start_from_rest_turns_the_wheels_first() -> None:
+    """A full-lock move from rest with the wheels at the other lock: the brake holds while the
+    wheels come round (``pre_steer``), then the car tracks the arc closely; without it the
+    car sets off turning the wrong way and, at full lock, can never catch the arc up."""
+    with_pre, sources = drive_arc(ControllerParams())
+    without, sources_off = drive_arc(ControllerParams(pre_steer_max_s=0.0))
+    assert "pre_steer" in sources and "pre_steer" not in sources_off
+    k = sources.index("pre_steer")
+    assert sources[k + 1:].count("pre_steer") < 100  # bounded: about a second of steering
+    assert with_pre < 0.1, with_pre
+    assert without > 2.0 * with_pre and without > 0.1, (without, with_pre)
+
+
+def test_pre_steer_gives_up_after_its_time() -> None:
+    """Wheels that never settle (a steering goal the plant does not reach) cannot hold the
+    car for ever: after ``pre_steer_max_s`` it drives on."""
+    run = arc_run(6.0)
+    ctrl = VehicleController(ProfileLimits(max_speed_mps=15.0), SteeringParams(),
+                             params=ControllerParams(pre_steer_max_s=0.5))
+    ego = EgoState(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, Gear.DRIVE)
+    ctrl.start_run(run, ego)
+    sources = []
+    for k in range(60):  # the wheels are reported straight all along
+        t = 0.02 * k
+        ego = EgoState(t, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, Gear.DRIVE)
+        if k % 5 == 0:
+            ctrl.plan(ego, run.path.length_m, None)
+        sources.append(ctrl.control(ego, 0.02).source)
+    assert sources[0] == "pre_steer" and sources[-1] != "pre_steer"
+    assert sources.count("pre_steer") == pytest.approx(25, abs=2)
