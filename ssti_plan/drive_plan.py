@@ -304,7 +304,9 @@ class DrivePlanner:
     def plan(self, route: Route, start_xy_yaw: tuple[float, float, float] | None = None
              ) -> DrivePlan:
         nodes, kinds = route.nodes, route.kinds
-        if len(nodes) < 2:
+        if len(nodes) < 2 and not (len(nodes) == 1 and start_xy_yaw is not None
+                                   and self._is_lane_wp(nodes[0])):
+            # (from a pose, a route to the lane point just ahead is the lane up to it)
             raise PlanError("a route needs at least two nodes to drive")
         if not route.length_m <= self.params.max_route_length_m:
             raise PlanError(f"the route is {route.length_m / 1000:.1f} km long; drive plans "
@@ -320,7 +322,16 @@ class DrivePlanner:
         runs: list[_RunBuilder] = [_RunBuilder(Gear.DRIVE)]
         cur = runs[-1]
         self._start_node(cur, nodes[0], start_xy_yaw)
-        heading = self._initial_heading(nodes[0], nodes[1], start_xy_yaw)
+        if len(nodes) == 1:  # the car stands on the lane before the route's only node
+            if 0 in leg_end_positions:
+                cur.marks.append((cur.last, "checkpoint", leg_end_positions[0], None, None,
+                                  float(self.checkpoint_of.get(nodes[0], -1))))
+                cur.at[len(cur.marks) - 1] = self._xy(nodes[0])
+            if len(cur.pts) < 2:
+                raise PlanError(f"the car stands at {nodes[0]}: the route has no length "
+                                "to drive")
+        heading = self._initial_heading(nodes[0], nodes[1] if len(nodes) > 1 else nodes[0],
+                                        start_xy_yaw)
         for i, kind in enumerate(kinds):
             u, v = nodes[i], nodes[i + 1]
             nxt = nodes[i + 2] if i + 2 < len(nodes) else None

@@ -94,7 +94,10 @@ def decide(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, current: CimState,
         if current.mode is CimMode.TURNAROUND:
             return _turnaround_progress(mlr, ego, world, current, params)
         if current.mode is CimMode.REROUTE:
-            return Decision(BehaviorKind.STOP, "waiting for the new route", current)
+            # the request again: a reroute that failed is retried (and ends as unreachable
+            # after the Navigator's max_reroute_failures), never waited for
+            return Decision(BehaviorKind.STOP, "waiting for the new route", current,
+                            reroute=reroute_request(mlr, current))
         where = "a zone" if ml.lane is None else "an opposing lane"
         return Decision(BehaviorKind.DRIVE_LANE, f"in {where}: route following only",
                         CimState(since_s=ego.t_s))
@@ -107,7 +110,8 @@ def decide(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, current: CimState,
     if st.mode is CimMode.TURNAROUND:
         return _turnaround_progress(mlr, ego, world, st, p)
     if st.mode is CimMode.REROUTE:
-        return Decision(BehaviorKind.STOP, "waiting for the new route", st)
+        return Decision(BehaviorKind.STOP, "waiting for the new route", st,
+                        reroute=reroute_request(mlr, st))
     if st.mode is CimMode.RETURN and st.target_lane is not None:
         if not same_lane(mlr, ego.lane, st.target_lane):
             home = _home(mlr, ego, st.target_lane)

@@ -145,3 +145,39 @@ def test_a_back_up_that_cannot_be_planned_is_skipped_not_retried_for_ever():
     out = nav.tick(EgoState(2.0, x, y, yaw, 0.0), barrier, 0, False, 0)
     assert out.decision is not None and out.decision.kind is not BehaviorKind.BACK_UP
     assert out.decision.state.backed_up
+
+
+def test_a_reroute_that_keeps_failing_ends_as_unreachable_not_a_wait(monkeypatch):
+    # campaign seed 2007 (NQE): a reroute whose plan could not be built ("a route needs at
+    # least two nodes") left the CIM in REROUTE, whose decision carried no request: the car
+    # stood 316 s to the time limit. Now the request is re-issued, retried after retry_s,
+    # and the mission ends as unreachable after max_reroute_failures.
+    from ssti_plan.behaviors import navigator as nav_mod
+    from ssti_plan.behaviors.reroute import Reroute
+    from ssti_plan.cim import CimMode, CimState
+    from ssti_plan.routing import NO_EXCLUSION
+
+    calls = []
+
+    def failing(*args, **kwargs):
+        calls.append(1)
+        return Reroute(False, None, None, None, NO_EXCLUSION, "injected: plan failed")
+
+    monkeypatch.setattr(nav_mod, "reroute", failing)
+    routes, paths, plan, mlr = _darpa(13, WaypointId(4, 1, 5))
+    nav = Navigator(mlr, routes, paths, plan, [13], V, min_track_age_s=0.0)
+    ego_lane = next(i for i, m in enumerate(mlr.lanes) if m.lane == LaneId(4, 1))
+    p41, _ = paths.lane_path(LaneId(4, 1))
+    s5 = p41.project(*paths._xy(WaypointId(4, 1, 5))).s_m
+    x, y, yaw, _ = p41.sample(s5 + 5.0)
+    nav.state = CimState(CimMode.REROUTE, since_s=0.0, blocked_lane=ego_lane,
+                         blocked_s_m=mlr[ego_lane].polyline.project(x, y).s_m + 20.0,
+                         blocked_since_s=0.0)
+    outs = [nav.tick(EgoState(0.1 * k, x, y, yaw, 0.0), [], 0, False, 0) for k in range(60)]
+    ends = [k for k, o in enumerate(outs) if o.unreachable is not None]
+    assert ends, [e.kind for o in outs for e in o.events]
+    assert 0.1 * ends[0] <= 3.0 * nav.retry_s + 0.5  # three tries, one per retry_s
+    assert len(calls) <= 2 * nav.max_reroute_failures  # two start poses per try
+    assert "injected" in outs[ends[0]].unreachable.reason
+    kinds = [e.kind for o in outs for e in o.events]
+    assert kinds.count("safe_stop") == nav.max_reroute_failures - 1 and "unreachable" in kinds

@@ -123,3 +123,28 @@ def test_fillet_known_right_angle() -> None:
     f = fillet((-3.0, 0.0), 0.0, (0.0, 4.0), math.pi / 2, 6.0)
     assert f == pytest.approx((3.0, 2.0, 6.0))
     assert fillet((0.0, 0.0), 0.0, (10.0, 0.0), 0.0, 6.0) is None  # straight: no corner
+
+
+@pytest.mark.parametrize("before_m", [3.0, 8.0, 15.0])
+def test_from_a_pose_just_before_the_checkpoint_the_plan_is_the_lane_up_to_it(before_m) -> None:
+    """A route from a pose whose next lane point ahead is the checkpoint itself has one node
+    (campaign seed 2007, NQE: after a turnaround 12 m before checkpoint 27 every reroute
+    raised "a route needs at least two nodes" and the car stood to its time limit). The plan
+    is the lane from the car to the checkpoint, with its mark."""
+    from ssti_plan.routing import Pose
+
+    net = rndf.load_builtin("darpa_sample")
+    routes = RoutePlanner(net)
+    paths = DrivePlanner(net, None, VehicleParams())
+    cp = next(c for c in sorted(net.checkpoints(), key=lambda c: c.checkpoint_id)
+              if c.waypoint_id.c > 2)
+    path, _ = paths.lane_path(cp.waypoint_id.lane_id)
+    s_cp = path.project(*paths._xy(cp.waypoint_id)).s_m
+    x, y, yaw, _ = path.sample(s_cp - before_m)
+    route = routes.mission([cp.checkpoint_id], start=Pose(x, y, yaw))
+    plan = paths.plan(route, start_xy_yaw=(x, y, yaw))
+    (run,) = plan.runs
+    assert run.path.length_m == pytest.approx(before_m, abs=0.6)
+    (mark,) = run.marks_of("checkpoint")
+    assert mark.label == str(cp.checkpoint_id)
+    assert mark.s_m == pytest.approx(run.path.length_m, abs=0.6)
