@@ -45,6 +45,14 @@ FloatArray = NDArray[np.float64]
 MPH_TO_MPS = 0.44704
 
 LOOP_SLACK_RAD = math.pi / 3
+#: a zone exit's or entry's path may leave the zone's polygon and the lanes by this much
+#: [m2] (the footprint's corner over the perimeter line where the car crosses it)
+LINK_TOLERANCE_M2 = 0.5
+#: a zone link that the zone radius can only make as a loop may use this x R_min
+LINK_TIGHT_FACTOR = 1.02
+#: points this close along about the same heading are joined straight [m], [rad]
+SHORT_HOP_M = 2.0
+SHORT_HOP_RAD = math.radians(15.0)
 """A Dubins turn path may turn by at most this much more than the exit's heading change
 (more is a loop around, off the intersection) [rad]."""
 
@@ -212,6 +220,21 @@ def fillet(p0: tuple[float, float], h0: float, p1: tuple[float, float], h1: floa
     radius = max(natural, r_min_m)
     tangent = radius * tan_half
     return max(0.0, tangent - t), max(0.0, u + tangent), radius
+
+
+def _short_hop(p0: tuple[float, float], h0: float, p1: tuple[float, float], h1: float
+               ) -> bool:
+    """Two points closer than ``SHORT_HOP_M`` along about the same heading (both headings
+    and the chord within ``SHORT_HOP_RAD``): joined by the straight line. A Dubins word at
+    the zone radius cannot turn the few degrees in a metre and loops round instead (UCFE
+    61.0.3 -> 35.1.1, 1.1 m apart: a 50 m loop over the kerb)."""
+    chord = math.hypot(p1[0] - p0[0], p1[1] - p0[1])
+    if chord >= SHORT_HOP_M:
+        return False
+    if chord < 1e-6:
+        return abs(wrap_angle(h1 - h0)) < SHORT_HOP_RAD
+    c = math.atan2(p1[1] - p0[1], p1[0] - p0[0])
+    return all(abs(wrap_angle(h - c)) < SHORT_HOP_RAD for h in (h0, h1))
 
 
 def _max_curvature(pts: FloatArray) -> float:
@@ -542,6 +565,8 @@ class DrivePlanner:
         whose swept width (the car's half width) stays inside the zone's perimeter."""
         r = self.vehicle.min_turn_radius_m * self.params.zone_radius_factor
         chord = math.hypot(p1[0] - p0[0], p1[1] - p0[1])
+        if _short_hop(p0, h0, p1, h1):
+            return np.array([p0, p1])
         region = self._zone_region(zone) if zone is not None else None
         cands = dubins_paths(p0[0], p0[1], h0, p1[0], p1[1], h1, r)
         if cands[0].length_m > 1.5 * chord + 2.0 and abs(wrap_angle(h1 - h0)) < math.pi / 3:
@@ -615,11 +640,19 @@ class DrivePlanner:
         zone 7 by its entry, was a 270 degree loop over the kerb, the car off the road 7 s."""
         r = self.vehicle.min_turn_radius_m * self.params.zone_radius_factor
         chord = math.hypot(p1[0] - p0[0], p1[1] - p0[1])
+        if _short_hop(p0, h0, p1, h1):
+            return np.array([p0, p1])
         cands = dubins_paths(p0[0], p0[1], h0, p1[0], p1[1], h1, r)
         if cands[0].length_m > 1.5 * chord + 2.0 and abs(wrap_angle(h1 - h0)) < math.pi / 3:
             pts = hermite_turn(p0, h0, p1, h1, n=max(int(chord / self.params.ds_m), 6))
             if _max_curvature(pts) * self.vehicle.min_turn_radius_m <= 0.9:
                 return pts
+            # a sideways step too sharp for the zone radius: the words at (about) the car's
+            # own radius too, which have an S where the zone radius only has loops (UCFE
+            # 61.0.3 -> 35.1.1: a 50 m loop over the kerb for a 3 m step)
+            tight = dubins_paths(p0[0], p0[1], h0, p1[0], p1[1], h1,
+                                 self.vehicle.min_turn_radius_m * LINK_TIGHT_FACTOR)
+            cands = sorted(cands + tight, key=lambda c: c.length_m)
         ground = [shapely.LineString([p0, p1]).buffer(0.5 * self.default_lane_width_m)]
         zone_poly = None
         try:
@@ -643,19 +676,22 @@ class DrivePlanner:
                 self._swept(pts[:, 0], pts[:, 1], pts[:, 2]), region)))
 
         def best_of(words: list[DubinsPath]) -> tuple[FloatArray, float]:
+            """The shortest word leaving the ground by at most LINK_TOLERANCE_M2 (a corner
+            of the footprint over the perimeter line where the car leaves the zone), else
+            the one leaving it least."""
             out: tuple[FloatArray, float] | None = None
             for w in words:
                 pts = w.sample(self.params.ds_m)
                 o = outside(pts)
-                if o < 1e-3:
-                    return pts, 0.0
+                if o <= LINK_TOLERANCE_M2:
+                    return pts, o
                 if out is None or o < out[1]:
                     out = (pts, o)
             assert out is not None
             return out
 
         direct, miss = best_of(cands)
-        if miss == 0.0 or zone_poly is None or zone_poly.is_empty:
+        if miss <= LINK_TOLERANCE_M2 or zone_poly is None or zone_poly.is_empty:
             return direct[:, :2]
         from shapely.ops import polylabel
 
@@ -670,7 +706,7 @@ class DrivePlanner:
             if best is None or key < (best[1], best[2]):
                 best = (both, key[0], key[1])
         assert best is not None
-        return (best[0] if best[1] < miss else direct)[:, :2]
+        return (best[0] if best[1] < 0.5 * miss else direct)[:, :2]
 
     def _swept(self, x: FloatArray, y: FloatArray, yaw: FloatArray,
                reverse: bool = False) -> shapely.Geometry:

@@ -155,6 +155,8 @@ GAP_HOLD_BRAKE_MPS2 = 2.5
 GAP_SETTLE_S = 0.5
 #: a lane no change could be planned into counts as blocked until the car is this far away [m]
 UNPLANNABLE_M = 5.0
+#: how many MLR groups ahead of the car's the lane of a stalled lead is looked for
+STALL_GROUPS_AHEAD = 5
 #: after a turnaround, the car counts as turned into the opposing lane when its heading is
 #: within this of that lane's (after a K-turn's last move it can be 80 deg off) [rad]
 TURNED_MAX_RAD = math.radians(120.0)
@@ -412,8 +414,12 @@ class Navigator:
             return None
         tr = next((t for t in tracks if str(t.id) == lead_id), None)
         if tr is not None and self._stall_group is None:
-            for g in (self.group, self.group + 1, self.group + 2):
-                if g not in {ml.group for ml in self.mlr.lanes}:
+            # the lead's lane is ahead on the path, past the short groups of an intersection
+            # (Victorville 1.2 -> 38.1 -> 1.3: two connector groups, one of zero length,
+            # put the barrier on 1.3 three groups ahead; the car stood for 480 s)
+            groups = {ml.group for ml in self.mlr.lanes}
+            for g in range(self.group, self.group + STALL_GROUPS_AHEAD + 1):
+                if g not in groups:
                     continue
                 loc = self.mlr.locate(tr.x_m, tr.y_m, group=g)
                 if loc.inside and self.mlr[loc.index].role != "opposing":
@@ -438,6 +444,20 @@ class Navigator:
                 continue
             loc = self.mlr.locate(ego.x_m, ego.y_m, group=g)
             if loc.inside:
+                self.group = g
+                return CimEgo(loc.index, loc.s_m, ego.v_mps, ego.t_s)
+        for g in groups:
+            # the car passed more than two groups while in none of them (short lane-change
+            # stretches, then a turn): the next group ahead it is inside, heading along it
+            # (Victorville: the CIM stayed on group 1 while the car drove on to group 7 and
+            # stood behind a barrier for 480 s)
+            if g <= self.group + 2:
+                continue
+            loc = self.mlr.locate(ego.x_m, ego.y_m, group=g)
+            ml = self.mlr[loc.index]
+            if loc.inside and ml.role != "opposing" \
+                    and abs(wrap_angle(ego.yaw_rad - self._lane_yaw(loc.index, loc.s_m))) \
+                    < math.pi / 3:
                 self.group = g
                 return CimEgo(loc.index, loc.s_m, ego.v_mps, ego.t_s)
         if self.state.mode in (CimMode.TURNAROUND, CimMode.REROUTE, CimMode.BACK_UP):
@@ -471,6 +491,15 @@ class Navigator:
                     and 0.0 <= before_m <= ROUTE_START_SLACK_M:
                 return CimEgo(loc.index, loc.s_m, ego.v_mps, ego.t_s)
         return None
+
+    def _lane_yaw(self, index: int, s_m: float) -> float:
+        """The direction of travel of MLR lane ``index`` at station ``s_m`` [rad]."""
+        ml = self.mlr[index]
+        poly = ml.polyline
+        s0, s1 = (s_m, s_m + 1.0) if s_m + 1.0 <= poly.length_m else (s_m - 1.0, s_m)
+        (x0, y0), (x1, y1) = poly.point_at(s0), poly.point_at(s1)
+        yaw = math.atan2(y1 - y0, x1 - x0)
+        return yaw if ml.heading_sign > 0 else wrap_angle(yaw + math.pi)
 
     def _locate_in(self, ego: EgoState, group: int) -> CimEgo:
         """The ego on the nearest same-direction lane of ``group`` (even when outside it)."""

@@ -144,6 +144,14 @@ def reference_reachable(start: str, mission: Sequence[int], traffic: Sequence[di
     (kerb to kerb) is at least ``car_diagonal_m`` wide (default: the default car's diagonal
     and 0.25 m each side; no turn fits a narrower road). True when every checkpoint can be
     reached in order from ``start``."""
+    g = _reference_graph(traffic, net, default_width_m, route_lanes, car_diagonal_m)
+    return _reference_length_m(g, net, start, mission) is not None
+
+
+def _reference_graph(traffic: Sequence[dict[str, Any]], net: Any, default_width_m: float,
+                     route_lanes: frozenset[Any] = frozenset(),
+                     car_diagonal_m: float = math.hypot(4.8, 1.9) + 0.5) -> Any:
+    """``reference_reachable``'s graph (see there)."""
     import networkx as nx
     from shapely.geometry import LineString, Point
 
@@ -222,14 +230,40 @@ def reference_reachable(start: str, mission: Sequence[int], traffic: Sequence[di
         g.add_edges_from((a, b) for a in pts for b in pts if a != b)
         for e in z.perimeter.exits:
             g.add_edge(str(e.from_id), str(e.to_id))
-    here = start
+    return g
+
+
+def reference_route_m(start: str, mission: Sequence[int], traffic: Sequence[dict[str, Any]],
+                      net: Any, default_width_m: float,
+                      route_lanes: frozenset[Any] = frozenset()) -> float | None:
+    """The length of the reference's way through the mission around the blockages [m]
+    (``reference_reachable``'s graph, edges weighted by the straight distance between their
+    points; None when there is none): how long a detour the car has to drive."""
+    return _reference_length_m(_reference_graph(traffic, net, default_width_m, route_lanes),
+                               net, start, mission)
+
+
+def _reference_length_m(g: Any, net: Any, start: str, mission: Sequence[int]) -> float | None:
+    import networkx as nx
+
+    from rndf import WaypointId
+
+    def dist(a: str, b: str, _: Any) -> float:
+        pa, pb = net.waypoint(WaypointId.parse(a)), net.waypoint(WaypointId.parse(b))
+        return math.hypot(pa.x_m - pb.x_m, pa.y_m - pb.y_m)
+
+    here, total = start, 0.0
     for cp in mission:
         goal = str(net.checkpoint(cp))
-        if here != goal and not (g.has_node(here) and g.has_node(goal)
-                                 and nx.has_path(g, here, goal)):
-            return False
+        if here != goal:
+            if not (g.has_node(here) and g.has_node(goal)):
+                return None
+            try:
+                total += nx.shortest_path_length(g, here, goal, weight=dist)
+            except nx.NetworkXNoPath:
+                return None
         here = goal
-    return True
+    return total
 
 
 def _box_polygon(t: dict[str, Any]) -> Any:
@@ -345,11 +379,15 @@ def generate(seed: int, maps: Sequence[str] | None = None,
         if traffic is None:
             continue
         expect = "completed"
+        length = plan.length_m
         if kind in BLOCKING_KINDS:
             lanes = _route_lanes(route, ctx.net)
-            reach = reference_reachable(start, (cp,), traffic, ctx.net, ctx.width_m, lanes)
-            expect = "completed" if reach else "unreachable"
-        length = plan.length_m
+            way = reference_route_m(start, (cp,), traffic, ctx.net, ctx.width_m, lanes)
+            expect = "completed" if way is not None else "unreachable"
+            if way is not None and way > DETOUR_FACTOR * length:
+                # the way around is a drive of its own (UCFE: 4.9 km around a 280 m
+                # episode), not the local episode of a minute or two the campaign is made of
+                continue
         doc: dict[str, Any] = {
             "name": f"gen-{seed}-{mname}-{kind}",
             "description": f"generated (ssti_plan.sim.generate, seed {seed}): {kind} on "
@@ -365,6 +403,11 @@ def generate(seed: int, maps: Sequence[str] | None = None,
             doc["traffic"] = traffic
         return Generated(seed, mname, kind, doc, expect)
     raise GenerateError(f"seed {seed}: no valid {kind} episode on {mname} in {tries} tries")
+
+
+#: a blocking episode is generated only when the reference's way around the blockage is at
+#: most this many times the route (the time limit allows three times the route)
+DETOUR_FACTOR = 2.5
 
 
 def _time_limit_s(kind: str, length_m: float) -> float:

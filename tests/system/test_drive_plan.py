@@ -148,3 +148,22 @@ def test_from_a_pose_just_before_the_checkpoint_the_plan_is_the_lane_up_to_it(be
     (mark,) = run.marks_of("checkpoint")
     assert mark.label == str(cp.checkpoint_id)
     assert mark.s_m == pytest.approx(run.path.length_m, abs=0.6)
+
+
+def test_a_zone_exit_a_metre_from_its_lane_is_a_straight_hop() -> None:
+    """UCFE 61.0.3 -> 35.1.1: the perimeter exit and the lane's first waypoint are 1.1 m
+    apart, headings 2 degrees apart; every Dubins word at the zone radius is a 40-50 m loop
+    (the car drove one off the road for 7 s). Such a hop is the straight line."""
+    from rndf import WaypointId
+
+    net = rndf.load_builtin("ucfe")
+    paths = DrivePlanner(net, None, VehicleParams())
+    u, v = WaypointId.parse("61.0.3"), WaypointId.parse("35.1.1")
+    p0, p1 = paths._xy(u), paths._xy(v)
+    h1 = paths._heading_at_node(v, False)
+    pts = paths._zone_link(p0, h1 - 0.04, p1, h1, u, v)
+    length = float(np.sum(np.hypot(*np.diff(np.asarray(pts), axis=0).T)))
+    assert length == pytest.approx(math.dist(p0, p1), abs=0.05)
+    # a real turn is still a turn: the same exit from a heading 90 degrees off
+    turned = paths._zone_link(p0, h1 + math.pi / 2, p1, h1, u, v)
+    assert float(np.sum(np.hypot(*np.diff(np.asarray(turned), axis=0).T))) > 5.0

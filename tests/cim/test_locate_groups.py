@@ -1,0 +1,42 @@
+"""The CIM keeps its place on the MLR when the car passes several short groups while in none
+of them (campaign seed 2035, Victorville: route lane changes on segment 12, a connector group
+of zero length, then a turn): the Navigator stayed on group 1 while the car drove on to
+group 7, blind to everything, and stood behind a barrier just after a double left turn for
+480 s. Now it finds the group ahead that the car is inside (heading along it), declares the
+barrier a blockage after the stopped-lead timeout, backs up and changes lanes around it.
+Runs on the shared corpus (skipped without it), with two LIDAR seeds."""
+
+from __future__ import annotations
+
+import pytest
+
+from tests.cim.scenario_runs import run_scenario
+from tests.routing.shared_maps import SHARED_RNDF, shared_map
+
+MAP = "cornell_victorville_1.2.rndf"
+
+SCENARIO = """\
+name: victorville-blind-groups
+map: {rndf}
+mission: [15]
+start: {{waypoint: 12.14.307}}
+end: {{time_limit_s: 300}}
+traffic:
+  - {{kind: static, id: barrier, x_m: -913.836, y_m: 645.53, yaw_rad: 2.36753,
+      length_m: 1.0, width_m: 3.0}}
+"""
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_the_cim_follows_the_car_past_short_groups(seed, tmp_path):
+    shared_map(MAP)  # skips cleanly without the shared corpus
+    path = tmp_path / "victorville.yaml"
+    path.write_text(SCENARIO.format(rndf=SHARED_RNDF / MAP), "utf-8")
+    _, res = run_scenario(path, seed=seed)
+    kinds = [(e.kind, e.where) for e in res.events]
+    assert res.outcome == "completed", kinds
+    assert res.collisions == 0 and res.road_violations == 0, kinds
+    # the CIM saw the barrier (it was blind before: no CIM event after the first turn)
+    assert any(k in ("back_up", "blocked", "lane_change", "reroute") and t > 70.0
+               for k, t in ((e.kind, e.t_s) for e in res.events)), kinds
+    assert res.sim_time_s < 200.0
