@@ -153,8 +153,12 @@ class MultiLaneRoute:
         for a, b in zip(route_order, route_order[1:], strict=False):
             builder[a]["next"] = b
             builder[b]["prev"] = a
-            if builder[a]["lane"] is not None and builder[a]["lane"] == builder[b]["lane"]:
+            if builder[a]["lane"] is not None and builder[a]["lane"] == builder[b]["lane"] \
+                    and builder[b]["s_start_m"] >= builder[a]["s_start_m"] - 1e-6:
                 # a run split where the lanes beside it change: make the stretches contiguous
+                # (not a lane that loops back onto itself through an exit from its last
+                # waypoint to its first: Victorville 64.1, whose first stretch then ended at
+                # station 0 and the CIM never found the car in it)
                 builder[a]["s_end_m"] = builder[b]["s_start_m"]
         # signed lane changes (+1 per lane to the right) the route still makes in each visit
         steps: list[int] = []

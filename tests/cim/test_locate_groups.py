@@ -40,3 +40,26 @@ def test_the_cim_follows_the_car_past_short_groups(seed, tmp_path):
     assert any(k in ("back_up", "blocked", "lane_change", "reroute") and t > 70.0
                for k, t in ((e.kind, e.t_s) for e in res.events)), kinds
     assert res.sim_time_s < 200.0
+
+
+def test_a_lane_that_loops_onto_itself_keeps_its_first_stretch():
+    # Victorville 64.1 exits from its last waypoint to its own first one; a route from
+    # 64.1.49 round the loop has two stretches of 64.1. Making consecutive stretches of one
+    # lane contiguous set the first one's end to the second one's start, station 0: the
+    # first stretch was empty, the car was in no lane, and the CIM never decided anything
+    # (campaign seed 2077: 476 s behind a parked car).
+    from rndf import WaypointId
+    from ssti_plan.mlr import MultiLaneRoute
+    from ssti_plan.routing import RoutePlanner
+
+    net = shared_map(MAP)
+    routes = RoutePlanner(net)
+    route = routes.route(WaypointId.parse("64.1.49"), WaypointId.parse("64.1.10"))
+    mlr = MultiLaneRoute.build(routes.graph, route)
+    first = [ml for ml in mlr.lanes if str(ml.lane) == "64.1" and ml.role == "route"]
+    assert len(first) >= 2
+    a = first[0]
+    assert a.s_end_m - a.s_start_m > 100.0, (a.s_start_m, a.s_end_m)
+    w = net.waypoint(WaypointId.parse("64.1.55"))
+    loc = mlr.locate(w.x_m, w.y_m, group=a.group)
+    assert loc.inside and mlr[loc.index].lane == a.lane
