@@ -53,6 +53,9 @@ LINK_TIGHT_FACTOR = 1.02
 #: points this close along about the same heading are joined straight [m], [rad]
 SHORT_HOP_M = 2.0
 SHORT_HOP_RAD = math.radians(15.0)
+#: a turn back through a zone with a mission checkpoint this close after its exit [m] is
+#: driven through the zone, not made a turnaround on the road
+ZONE_CHECKPOINT_REACH_M = 40.0
 """A Dubins turn path may turn by at most this much more than the exit's heading change
 (more is a loop around, off the intersection) [rad]."""
 
@@ -376,7 +379,7 @@ class DrivePlanner:
                 raise PlanError(f"step {i} {u}->{v}: unknown edge kind {kind}")
             cur.node_idx.append((v, cur.last))
             if kind is EdgeKind.EXIT and u.b == 0 and self._is_lane_wp(v):
-                self._zone_reversal(cur, nodes, i, v)
+                self._zone_reversal(cur, nodes, i, v, leg_end_positions)
             if v in self.stops:
                 cur.marks.append((cur.last, "stop_sign", str(v), None, None, None))
                 cur.at[len(cur.marks) - 1] = self._xy(v)
@@ -584,7 +587,7 @@ class DrivePlanner:
         return cands[0].sample(self.params.ds_m)[:, :2]
 
     def _zone_reversal(self, run: _RunBuilder, nodes: tuple[WaypointId, ...], i: int,
-                       v: WaypointId) -> None:
+                       v: WaypointId, leg_ends: dict[int, str] | None = None) -> None:
         """Mark a turn back through a zone (``zone_u_turn``, value: the swept area off the
         ground [m2]): the route left lane L for the zone and comes out of it at ``v`` on
         another lane of L's segment, heading the other way, with no checkpoint in the zone,
@@ -601,6 +604,20 @@ class DrivePlanner:
         if w.lane_id.segment != v.lane_id.segment or w.lane_id == v.lane_id \
                 or any(nodes[j] in self.checkpoint_of for j in range(k + 1, i + 1)):
             return
+        # a mission checkpoint just after the zone's exit stays a drive through the zone: the
+        # turnaround on the road lands abreast the car, past it (UT Austin 1.1.14 -> 7.0.7
+        # -> 1.2.2, checkpoint 16: the car turned and turned again between the two zone
+        # reversals for ever)
+        if leg_ends:
+            x0, y0 = self._xy(v)
+            for j in range(i + 1, len(nodes)):
+                if not self._is_lane_wp(nodes[j]) or nodes[j].lane_id != v.lane_id:
+                    break
+                xj, yj = self._xy(nodes[j])
+                if math.hypot(xj - x0, yj - y0) > ZONE_CHECKPOINT_REACH_M:
+                    break
+                if j in leg_ends:
+                    return
         idx = next((q for n, q in reversed(run.node_idx) if n == w), None)
         if idx is None or run.last - idx < 2:
             return

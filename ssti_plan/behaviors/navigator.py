@@ -157,6 +157,8 @@ GAP_SETTLE_S = 0.5
 UNPLANNABLE_M = 5.0
 #: how many MLR groups ahead of the car's the lane of a stalled lead is looked for
 STALL_GROUPS_AHEAD = 5
+#: a route U-turn is made as a turnaround at most this many times in a mission
+MAX_SAME_ROUTE_TURNS = 2
 #: after a turnaround, the car counts as turned into the opposing lane when its heading is
 #: within this of that lane's (after a K-turn's last move it can be 80 deg off) [rad]
 TURNED_MAX_RAD = math.radians(120.0)
@@ -237,6 +239,7 @@ class Navigator:
         # a route U-turn too tight to drive: the plan ends before it, the car turns around
         self._route_turn: RouteTurn | None = None
         self._route_turning = False             # the route U-turn's moves are being driven
+        self._turns_made: dict[str, int] = {}   # route U-turns made as turnarounds, by exit
         self._first_tick = True
         self._t0_s = 0.0                        # the first tick's time
 
@@ -1010,7 +1013,9 @@ class Navigator:
         Navigator turns around), remembering the U-turn; None when it has none."""
         v = self.vehicle
         cut = cut_before_u_turn(plan, v.min_turn_radius_m, v.length_m - v.rear_overhang_m)
-        if cut is None:
+        if cut is None or self._turns_made.get(cut[1].label, 0) >= MAX_SAME_ROUTE_TURNS:
+            # (the same route U-turn made as a turnaround again and again: the mission's way
+            # keeps coming back to it; it is driven as planned instead)
             return None
         self._route_turn = cut[1]
         return cut[0]
@@ -1153,6 +1158,8 @@ class Navigator:
         rt = self._route_turn
         self._route_turning = False
         self._route_turn = None
+        if rt is not None:
+            self._turns_made[rt.label] = self._turns_made.get(rt.label, 0) + 1
         for pose in self._reroute_poses(ego, cim_ego):
             fwd = self._route_from((pose.x_m, pose.y_m, pose.yaw_rad), done_cps)
             if fwd is not None and fwd.route is not None:

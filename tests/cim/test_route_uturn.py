@@ -162,3 +162,39 @@ def test_a_dead_end_u_turn_is_a_multi_point_turn_on_the_road(case, seed, tmp_pat
     assert m.physics.gear_changes_moving == 0
     # the driven path's curvature stays within the car's (1 % for the numerics)
     assert m.curvature.max_ratio <= 1.01, m.curvature
+
+
+def test_a_checkpoint_just_after_the_zone_keeps_the_drive_through_it():
+    """UT Austin 1.1.9 -> checkpoint 16 (1.2.2, the first waypoint after zone 7's exit): a
+    turnaround on the road lands abreast the car, past the checkpoint, and the mission came
+    back through the zone for ever (campaign seed 2115). Such a reversal is not marked; the
+    same reversal on the way to a checkpoint further on is."""
+    import rndf
+    from rndf import WaypointId
+    from ssti_plan.config import adapters, default_config
+    from ssti_plan.drive_plan import DrivePlanner
+    from ssti_plan.routing import RoutePlanner
+
+    shared_map("utaustin_prc_large.rndf")
+    net = rndf.load(SHARED_RNDF / "utaustin_prc_large.rndf")
+    cfg = default_config()
+    routes = RoutePlanner(net, adapters.routing_params(cfg))
+    paths = DrivePlanner(net, None, adapters.vehicle_params(cfg))
+    near = paths.plan(routes.mission([16], start=WaypointId.parse("1.1.9")))
+    assert not any(r.marks_of("zone_u_turn") for r in near.runs)
+    far = paths.plan(routes.mission([4], start=WaypointId.parse("1.1.12")))
+    assert any(r.marks_of("zone_u_turn") for r in far.runs)
+
+
+def test_the_same_route_turn_is_made_at_most_twice():
+    from maneuvers import VehicleParams
+    from ssti_plan.behaviors import navigator as nav_mod
+
+    nav = object.__new__(nav_mod.Navigator)
+    nav.vehicle = VehicleParams()
+    nav._turns_made = {}
+    nav._route_turn = None
+    plan = _plan(_u_run(2.5))
+    assert nav._cut_route_turn(plan) is not None
+    nav._turns_made["1.1.3->1.2.1"] = nav_mod.MAX_SAME_ROUTE_TURNS
+    assert nav._cut_route_turn(plan) is None
