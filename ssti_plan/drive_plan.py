@@ -53,9 +53,9 @@ LINK_TIGHT_FACTOR = 1.02
 #: points this close along about the same heading are joined straight [m], [rad]
 SHORT_HOP_M = 2.0
 SHORT_HOP_RAD = math.radians(15.0)
-#: a turn back through a zone with a mission checkpoint this close after its exit [m] is
-#: driven through the zone, not made a turnaround on the road
-ZONE_CHECKPOINT_REACH_M = 40.0
+#: a turn back through a zone with a mission checkpoint on the exit's lane before where a
+#: turnaround on the road would land, plus this [m], is driven through the zone
+ZONE_CHECKPOINT_SLACK_M = 5.0
 """A Dubins turn path may turn by at most this much more than the exit's heading change
 (more is a loop around, off the intersection) [rad]."""
 
@@ -604,19 +604,21 @@ class DrivePlanner:
         if w.lane_id.segment != v.lane_id.segment or w.lane_id == v.lane_id \
                 or any(nodes[j] in self.checkpoint_of for j in range(k + 1, i + 1)):
             return
-        # a mission checkpoint just after the zone's exit stays a drive through the zone: the
-        # turnaround on the road lands abreast the car, past it (UT Austin 1.1.14 -> 7.0.7
-        # -> 1.2.2, checkpoint 16: the car turned and turned again between the two zone
-        # reversals for ever)
+        # a mission checkpoint on the exit's lane before where a turnaround on the road would
+        # land (abreast the car, which stops before w) stays a drive through the zone: the
+        # turnaround would pass it by (UT Austin 1.1.14 -> 7.0.7 -> 1.2.2, checkpoint 16:
+        # the car turned and turned again between the two zone reversals for ever)
         if leg_ends:
-            x0, y0 = self._xy(v)
+            pw0, sw0 = self._wp_station(w)
+            front = self.vehicle.length_m - self.vehicle.rear_overhang_m
+            xl, yl, _, _ = pw0.sample(sw0 - front)
+            pv0, _ = self._wp_station(v)
+            s_land = pv0.project(xl, yl).s_m
             for j in range(i + 1, len(nodes)):
                 if not self._is_lane_wp(nodes[j]) or nodes[j].lane_id != v.lane_id:
                     break
-                xj, yj = self._xy(nodes[j])
-                if math.hypot(xj - x0, yj - y0) > ZONE_CHECKPOINT_REACH_M:
-                    break
-                if j in leg_ends:
+                if j in leg_ends and self._wp_station(nodes[j])[1] \
+                        < s_land + ZONE_CHECKPOINT_SLACK_M:
                     return
         idx = next((q for n, q in reversed(run.node_idx) if n == w), None)
         if idx is None or run.last - idx < 2:

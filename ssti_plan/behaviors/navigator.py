@@ -159,6 +159,12 @@ UNPLANNABLE_M = 5.0
 STALL_GROUPS_AHEAD = 5
 #: a route U-turn is made as a turnaround at most this many times in a mission
 MAX_SAME_ROUTE_TURNS = 2
+#: a route U-turn waits for a mover that comes within CLOSING_WITHIN_M [m] of the car within
+#: CLOSING_HORIZON_S [s] at constant velocity
+CLOSING_HORIZON_S = 15.0
+CLOSING_WITHIN_M = 7.0
+#: ... and for a mover in no lane (a zone, an intersection) within this of the car [m]
+UNLANED_NEAR_M = 40.0
 #: after a turnaround, the car counts as turned into the opposing lane when its heading is
 #: within this of that lane's (after a K-turn's last move it can be 80 deg off) [rad]
 TURNED_MAX_RAD = math.radians(120.0)
@@ -240,6 +246,7 @@ class Navigator:
         self._route_turn: RouteTurn | None = None
         self._route_turning = False             # the route U-turn's moves are being driven
         self._turns_made: dict[str, int] = {}   # route U-turns made as turnarounds, by exit
+        self._route_wait_since: float | None = None  # waiting to start a route U-turn since
         self._first_tick = True
         self._t0_s = 0.0                        # the first tick's time
 
@@ -494,6 +501,11 @@ class Navigator:
                     and 0.0 <= before_m <= ROUTE_START_SLACK_M:
                 return CimEgo(loc.index, loc.s_m, ego.v_mps, ego.t_s)
         return None
+
+    def _in_a_lane(self, x_m: float, y_m: float) -> bool:
+        """Whether a point lies in one of the MLR's lanes (not its zone crossings)."""
+        loc = self.mlr.locate(x_m, y_m)
+        return loc.inside and self.mlr[loc.index].lane is not None
 
     def _lane_yaw(self, index: int, s_m: float) -> float:
         """The direction of travel of MLR lane ``index`` at station ``s_m`` [rad]."""
@@ -1063,16 +1075,28 @@ class Navigator:
         assert rt is not None
         p = self.params
         mover = turn_area_mover(self.mlr, cim_ego, world, p)
+        why = None
         if mover is not None:
             o, t_in = mover
-            if self._gap_hold != o.id:
-                self._gap_hold = o.id
+            why = (o.id, f"{o.id} approaching (in the turn area in {t_in:.1f} s)")
+        else:
+            near = _closing_mover(tracks, ego, p.static_speed_mps,
+                                  in_lane=self._in_a_lane)
+            if near is not None:
+                why = (near[0], f"{near[0]} closing in (within {near[1]:.1f} m in "
+                                f"{near[2]:.1f} s)")
+        if self._route_wait_since is None or why is None:
+            self._route_wait_since = ego.t_s if why is not None else None
+        if why is not None and ego.t_s - (self._route_wait_since or ego.t_s) \
+                <= p.turn_hold_timeout_s:
+            if self._gap_hold != why[0]:
+                self._gap_hold = why[0]
                 events.append(Event(ego.t_s, "wait", where,
-                                    f"route U-turn {rt.label}: {o.id} approaching (in the turn "
-                                    f"area in {t_in:.1f} s): wait"))
+                                    f"route U-turn {rt.label}: {why[1]}: wait"))
             return NavOutput(stop_ahead_m=0.0, speed_cap_mps=0.0, signal=TurnSignal.LEFT,
                              behavior="wait")
         self._gap_hold = None
+        self._route_wait_since = None
         opp = self.mlr.opposing_lanes(cim_ego.lane, cim_ego.s_m)
         target = next((j for j in opp.lanes if str(self.mlr[j].lane) == rt.to_lane),
                       opp.furthest)
@@ -1199,6 +1223,34 @@ def _moves_time_s(runs: Sequence[Any]) -> float:
         v = max(MOVE_SPEED_SHARE * float(np.max(r.v_cap_mps)), 0.3)
         t += r.path.length_m / v + CUSP_STAND_S
     return t
+
+
+def _closing_mover(tracks: Sequence[Any], ego: EgoState, static_mps: float,
+                   horizon_s: float = CLOSING_HORIZON_S, within_m: float = CLOSING_WITHIN_M,
+                   in_lane: Any = None, unlaned_m: float = UNLANED_NEAR_M
+                   ) -> tuple[str, float, float] | None:
+    """A moving track (faster than ``static_mps``, classified moving) that comes within
+    ``within_m`` of the car within ``horizon_s`` at constant velocity, wherever it drives,
+    or that moves in no lane (``in_lane(x, y)`` False: a zone, an intersection, where
+    neither the MLR nor a straight line tells where it goes) within ``unlaned_m``: (id,
+    closest distance [m], when [s]); the soonest. UT Austin: a slow car looping in zone 7
+    came out of it into the route U-turn's moves and drove into the car (seed 2116)."""
+    best: tuple[str, float, float] | None = None
+    for tr in tracks:
+        vx, vy = float(getattr(tr, "vx_mps", 0.0)), float(getattr(tr, "vy_mps", 0.0))
+        v2 = vx * vx + vy * vy
+        if not getattr(tr, "is_moving", True) or v2 < static_mps * static_mps:
+            continue
+        rx, ry = ego.x_m - tr.x_m, ego.y_m - tr.y_m
+        if in_lane is not None and math.hypot(rx, ry) < unlaned_m \
+                and not in_lane(tr.x_m, tr.y_m):
+            best = (str(tr.id), math.hypot(rx, ry), 0.0)
+            continue
+        t = min(max((rx * vx + ry * vy) / v2, 0.0), horizon_s)
+        d = math.hypot(rx - vx * t, ry - vy * t)
+        if d < within_m and (best is None or t < best[2]):
+            best = (str(tr.id), d, t)
+    return best
 
 
 def _boxes(tracks: Sequence[Any], ego: EgoState, range_m: float) -> list[ObstacleBox]:
