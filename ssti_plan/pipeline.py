@@ -44,9 +44,12 @@ class TickPlan:
 
 def lead_on_path(run: DriveRun | None, s_ego_m: float, front_m: float, width_m: float,
                  objects: Sequence[Any]) -> tuple[LeadState | None, str | None]:
-    """The nearest object on ``run`` ahead of the front bumper whose centre is within half the
-    widths (plus 0.3 m) of the path; beyond the run's end (the finish, a cusp) along the end's
-    tangent. Objects need x_m, y_m, length_m, width_m, vx_mps, vy_mps, id."""
+    """The nearest object on ``run`` ahead of the front bumper whose box reaches within half
+    the car's width (plus 0.3 m) of the path; beyond the run's end (the finish, a cusp) along
+    the end's tangent. The box's extents across and along the path come from its heading
+    (``yaw_rad``; without one it lies along the path): a closure fitted as one 10 m box
+    across the road, its centre 2.6 m beside the lane, was no lead and the car drove into it
+    (campaign seed 3195). Objects need x_m, y_m, length_m, width_m, vx_mps, vy_mps, id."""
     if run is None or run.gear is Gear.REVERSE:
         return None, None
     best: LeadState | None = None
@@ -60,10 +63,15 @@ def lead_on_path(run: DriveRun | None, s_ego_m: float, front_m: float, width_m: 
         if s_ob >= end_s - 1e-6:
             dx, dy = ob.x_m - xe, ob.y_m - ye
             s_ob, lat = end_s + dx * ce + dy * se, -dx * se + dy * ce
-        if s_ob <= s_ego_m or abs(lat) > 0.5 * (width_m + ob.width_m) + 0.3:
-            continue
-        gap = s_ob - (s_ego_m + front_m) - 0.5 * ob.length_m
         _, _, yaw, _ = run.path.sample(min(s_ob, end_s))
+        rel = getattr(ob, "yaw_rad", None)
+        rel = 0.0 if rel is None else float(rel) - yaw
+        ca, sa = abs(math.cos(rel)), abs(math.sin(rel))
+        half_lat = 0.5 * (ob.length_m * sa + ob.width_m * ca)
+        half_lon = 0.5 * (ob.length_m * ca + ob.width_m * sa)
+        if s_ob <= s_ego_m or abs(lat) > 0.5 * width_m + half_lat + 0.3:
+            continue
+        gap = s_ob - (s_ego_m + front_m) - half_lon
         along = ob.vx_mps * math.cos(yaw) + ob.vy_mps * math.sin(yaw)
         if best is None or gap < best.gap_m:
             best = LeadState(gap_m=max(gap, 0.0), speed_mps=max(along, 0.0))

@@ -285,7 +285,7 @@ class Navigator:
             if cut is not None:  # the mission's plan ends before a U-turn it cannot drive
                 return NavOutput(plan=cut, final=False, behavior="drive",
                                  plan_time_s=time.perf_counter() - t0)
-        stalled = self._stalled(ego, lead, tracks)
+        stalled = self._stalled(ego, lead, tracks, run, s_run_m)
         loc = self._locate(ego)
         if self._route_turn is not None and not self._route_turning and at_run_end \
                 and abs(ego.v_mps) <= self.params.stopped_mps \
@@ -405,7 +405,8 @@ class Navigator:
 
     # ------------------------------------------------------------------------------------
     def _stalled(self, ego: EgoState, lead: tuple[Any, str | None] | None,
-                 tracks: Sequence[Any]) -> str | None:
+                 tracks: Sequence[Any], run: DriveRun | None = None,
+                 s_run_m: float | None = None) -> str | None:
         """The id of the stationary lead the car has stood behind for longer than
         ``stopped_lead_timeout_s`` (None: not stalled). When the CIM did not see it as a
         blockage (just after an exit, from inside an intersection), the CIM is moved to the
@@ -423,6 +424,24 @@ class Navigator:
         if ego.t_s - self._stall_since < p.stopped_lead_timeout_s:
             return None
         tr = next((t for t in tracks if str(t.id) == lead_id), None)
+        if tr is not None and self._stall_group is None and run is not None \
+                and s_run_m is not None:
+            # the group of the lane the car's path enters where the lead stands (a closure
+            # fitted as one box across the road has its centre between the lanes, inside the
+            # opposing one: the CIM looked at the road beyond the dead end's U-turn, saw it
+            # clear and stood for ever, campaign seed 3195)
+            front = self.params.front_m
+            lane = run.lane_at(min(s_run_m + front + obj.gap_m + 1.0, run.path.length_m))
+            groups = sorted({ml.group for ml in self.mlr.lanes})
+            for g in groups:
+                if g < self.group or g > self.group + STALL_GROUPS_AHEAD:
+                    continue
+                hit = next((ml for ml in self.mlr.lanes if ml.group == g
+                            and ml.role == "route" and ml.lane == lane), None)
+                if hit is not None and lane is not None:
+                    self._stall_group = g
+                    self.group = g
+                    break
         if tr is not None and self._stall_group is None:
             # the lead's lane is ahead on the path, past the short groups of an intersection
             # (Victorville 1.2 -> 38.1 -> 1.3: two connector groups, one of zero length,
@@ -523,9 +542,20 @@ class Navigator:
         if self.mlr[i].role == "opposing" and self.state.mode is not CimMode.TURNAROUND \
                 and self.state.mode is not CimMode.REROUTE:
             i = self.mlr.route_lane(i)
-            return CimEgo(i, self.mlr[i].polyline.project(ego.x_m, ego.y_m).s_m, ego.v_mps,
-                          ego.t_s)
-        return CimEgo(i, loc.s_m, ego.v_mps, ego.t_s)
+        return CimEgo(i, self._station_before(i, ego), ego.v_mps, ego.t_s)
+
+    def _station_before(self, i: int, ego: EgoState) -> float:
+        """The ego's station on MLR lane ``i``; before the lane's first point (the car stands
+        in the intersection before it) continued backwards along the lane, so that what
+        stands at the lane's start is ahead of the car, not abreast it (a closure at the
+        start of Stanford's 5.1 was seen "abreast" and the lane ahead clear for ever,
+        campaign seed 3195)."""
+        poly = self.mlr[i].polyline
+        pr = poly.project(ego.x_m, ego.y_m)
+        if pr.clamped and pr.s_m <= 1e-6 and self.mlr[i].heading_sign > 0:
+            x0, y0 = poly.point_at(0.0)
+            return -math.hypot(ego.x_m - float(x0), ego.y_m - float(y0))
+        return pr.s_m
 
     def _maneuver_done(self, run_index: int, at_run_end: bool) -> bool:
         if self.state.mode is CimMode.BACK_UP:

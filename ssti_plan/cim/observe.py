@@ -39,9 +39,15 @@ def observe(mlr: MultiLaneRoute, ego: CimEgo, tracks: Iterable[TrackLike],
     the centreline). Stations are route coordinates from the ego's rear axle projected on
     each lane; objects further than ``range_m`` are dropped. ``moving_mps``: a track at least
     this fast is a mover (when the track has no ``is_moving`` of its own)."""
-    x0, y0 = mlr[ego.lane].polyline.point_at(ego.s_m)
+    poly0 = mlr[ego.lane].polyline
+    s0 = min(max(ego.s_m, 0.0), poly0.length_m)
+    x0, y0 = poly0.point_at(s0)
     lanes = mlr.group(ego.lane)
-    ego_s = {j: mlr[j].polyline.project(x0, y0).s_m for j in lanes}
+    # an ego placed before its lane's first point (standing in the intersection before it)
+    # keeps that distance on every lane: what stands at the lane's start is ahead of it
+    extra = ego.s_m - s0 if mlr[ego.lane].heading_sign > 0 else 0.0
+    ego_s = {j: mlr[j].polyline.project(x0, y0).s_m + extra * mlr[j].heading_sign
+             for j in lanes}
     tracks = list(tracks)
     out: list[SeenObject] = []
     for tr in tracks:

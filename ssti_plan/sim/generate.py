@@ -396,7 +396,7 @@ def generate(seed: int, maps: Sequence[str] | None = None,
             "map": map_source(MAPS[mname]),
             "mission": [int(cp)],
             "start": {"waypoint": start},
-            "end": {"time_limit_s": _time_limit_s(kind, length)},
+            "end": {"time_limit_s": _time_limit_s(kind, length, _lead_speed_mps(traffic))},
             "seed": int(seed),
         }
         if traffic:
@@ -410,13 +410,25 @@ def generate(seed: int, maps: Sequence[str] | None = None,
 DETOUR_FACTOR = 2.5
 
 
-def _time_limit_s(kind: str, length_m: float) -> float:
+def _time_limit_s(kind: str, length_m: float, lead_mps: float | None = None) -> float:
     """The episode's time limit [s]: the route at 2.5 m/s plus 80 s (90-300 s); a blocking
     kind has room for the wait, the turnaround and a detour three times the route (at most
-    600 s)."""
+    600 s); behind a slow car that cannot be passed, the route at 80 % of its speed plus
+    80 s (at most 600 s: a car at 1.8 m/s kept the ego behind it past a 300 s limit)."""
     if kind in BLOCKING_KINDS:
         return float(round(min(max(150.0, 3.0 * length_m / 2.5 + 120.0), 600.0)))
-    return float(round(min(max(90.0, length_m / 2.5 + 80.0), 300.0)))
+    base = min(max(90.0, length_m / 2.5 + 80.0), 300.0)
+    if lead_mps is not None and lead_mps > 0.0:
+        base = max(base, min(length_m / (0.8 * lead_mps) + 80.0, 600.0))
+    return float(round(base))
+
+
+def _lead_speed_mps(traffic: Sequence[dict[str, Any]]) -> float | None:
+    """The slowest constant speed of a mover ahead (the slow_mover kind's), None otherwise."""
+    speeds = [float(t["speed"][0]["v_mps"]) for t in traffic
+              if t.get("kind") == "mover" and len(t.get("speed", ())) == 1
+              and str(t.get("id", "")).endswith("_m")]
+    return min(speeds) if speeds else None
 
 
 def _route_lanes(route: Any, net: Any) -> frozenset[Any]:
@@ -557,8 +569,11 @@ def _oncoming(ctx: _MapContext, rng: np.random.Generator, route: Any, prefix: st
     """A car in an opposing lane of a route segment, driving toward the ego."""
     geo = ctx.net.geometry(ctx.width_m)
     lanes = sorted(_route_lanes(route, ctx.net))
+    # (not a lane the route itself drives: after a U-turn the route's later lane is the
+    # opposing lane of its first one, and a car there comes from behind the ego in its own
+    # lane, a non-reacting car that rear-ends it: campaign seed 3161)
     opts = [o for la in lanes for o in geo.neighbors(la).opposing
-            if _passable(ctx, la, o)]
+            if o not in lanes and _passable(ctx, la, o)]
     if not opts:
         return None
     opp = opts[int(rng.integers(len(opts)))]

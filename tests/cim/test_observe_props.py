@@ -85,3 +85,18 @@ def test_decide_is_total_and_consistent(road, objs, mode, v, s, lane, done):
         assert d.turnaround is not None
     if d.speed_cap_mps is not None:
         assert d.speed_cap_mps >= 0.0
+
+
+def test_an_ego_before_its_lane_sees_what_stands_at_the_lane_start_ahead(road):
+    # campaign seed 3195: the car stood 9 m before lane 5.1 (in the intersection) behind a
+    # closure at the lane's start; its station was clamped to the lane's start, the closure
+    # seen "abreast" it and the lane ahead clear for ever
+    mlr = road(2, n_opp=1)
+    barrier = ObstacleBox("b", 1.0, 0.0, 0.0, 1.0, 3.0)
+    w = observe(mlr, CimEgo(0, -9.0, 0.0), [barrier], P, 10.0)
+    by_lane = {o.lane: o for o in w.objects}
+    assert by_lane[0].s_back_m == pytest.approx(9.5) and by_lane[0].s_front_m == \
+        pytest.approx(10.5)
+    # and on the ego's own lane from its start the same box is where it was
+    w0 = observe(mlr, CimEgo(0, 0.0, 0.0), [barrier], P, 10.0)
+    assert {o.lane: o for o in w0.objects}[0].s_back_m == pytest.approx(0.5)

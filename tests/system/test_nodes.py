@@ -282,3 +282,23 @@ def test_pre_steer_gives_up_after_its_time() -> None:
         sources.append(ctrl.control(ego, 0.02).source)
     assert sources[0] == "pre_steer" and sources[-1] != "pre_steer"
     assert sources.count("pre_steer") == pytest.approx(25, abs=2)
+
+
+def test_a_box_across_the_road_is_a_lead_though_its_centre_is_beside_the_path() -> None:
+    """A closure fitted as one 10 m x 1.8 m box across the road, its centre 2.6 m beside the
+    lane (campaign seed 3195): it is on the path. The same box lying along the road 2.6 m to
+    the side is not."""
+    from types import SimpleNamespace
+
+    from ssti_plan.pipeline import lead_on_path
+
+    run = straight_run(100.0)
+
+    def box(yaw: float) -> SimpleNamespace:
+        return SimpleNamespace(id="b", x_m=40.0, y_m=2.6, yaw_rad=yaw, length_m=10.1,
+                               width_m=1.8, vx_mps=0.0, vy_mps=0.0)
+
+    lead, lead_id = lead_on_path(run, 0.0, 3.8, 1.9, [box(math.pi / 2)])
+    assert lead_id == "b" and lead is not None
+    assert lead.gap_m == pytest.approx(40.0 - 3.8 - 0.9, abs=0.05)  # its half depth, 0.9 m
+    assert lead_on_path(run, 0.0, 3.8, 1.9, [box(0.0)]) == (None, None)
