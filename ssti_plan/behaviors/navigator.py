@@ -472,7 +472,10 @@ class Navigator:
             if g not in groups:
                 continue
             loc = self.mlr.locate(ego.x_m, ego.y_m, group=g)
-            if loc.inside:
+            # (not into a later group by its opposing lane: backing up along the lane the
+            # route turned into, the car stood in that lane's part the route drives the
+            # other way later, and the CIM took it for the route's opposing lane there)
+            if loc.inside and (g == self.group or self.mlr[loc.index].role != "opposing"):
                 self.group = g
                 return CimEgo(loc.index, loc.s_m, ego.v_mps, ego.t_s)
         for g in groups:
@@ -508,16 +511,22 @@ class Navigator:
                         and abs(loc.lateral_m) <= BLOCKED_LOCATE_LANES * ml.width_m:
                     self.group = g
                     return CimEgo(loc.index, loc.s_m, ego.v_mps, ego.t_s)
-        if self.group == 0 and 0 in groups:
-            # a route planned from the car's pose starts at the lane point ahead of it: the
-            # car, in that lane a few metres before the route's start, is on it
-            loc = self.mlr.locate(ego.x_m, ego.y_m, group=0)
+        if self.group in groups:
+            # a route planned from the car's pose starts at the lane point ahead of it, and a
+            # back-up after a turn into the middle of a lane ends on the part of the lane
+            # before the route's stretch (UT Austin 4.2 entered at 4.2.8: the car stood 540 s
+            # after backing up, in no stretch, the CIM blind, seed 3073): the car, in that
+            # lane a few metres before its stretch, is on it
+            slack = ROUTE_START_SLACK_M if self.group == 0 \
+                else ROUTE_START_SLACK_M + self.params.max_space_behind_m
+            loc = self.mlr.locate(ego.x_m, ego.y_m, group=self.group)
             ml = self.mlr[loc.index]
             lo = min(ml.s_start_m, ml.s_end_m) if ml.heading_sign > 0 else \
                 max(ml.s_start_m, ml.s_end_m)
             before_m = ml.heading_sign * (lo - loc.s_m)
             if ml.role != "opposing" and abs(loc.lateral_m) <= 0.5 * ml.width_m \
-                    and 0.0 <= before_m <= ROUTE_START_SLACK_M:
+                    and 0.0 <= before_m <= slack and (self.group == 0 or self.state.backed_up
+                                                     or self.state.mode is CimMode.BACK_UP):
                 return CimEgo(loc.index, loc.s_m, ego.v_mps, ego.t_s)
         return None
 

@@ -63,3 +63,25 @@ def test_a_lane_that_loops_onto_itself_keeps_its_first_stretch():
     w = net.waypoint(WaypointId.parse("64.1.55"))
     loc = mlr.locate(w.x_m, w.y_m, group=a.group)
     assert loc.inside and mlr[loc.index].lane == a.lane
+
+
+def test_backing_up_into_the_lane_before_the_route_entered_it_keeps_the_cim_on_it(tmp_path):
+    # campaign seed 3073 (UT Austin): the route turned into 4.2 at 4.2.8, a barrier stood
+    # ahead, and the back-up ended on 4.2 before the route's stretch; the CIM took the car
+    # for one in the route's later group where 4.2 is an opposing lane (the route comes back
+    # on 4.1) and stood 540 s. Now it turns around and reroutes.
+    import yaml
+
+    from ssti_plan.sim.generate import generate
+
+    shared_map("utaustin_prc_large.rndf")
+    gen = generate(3073).doc  # the same seed gives the same scenario
+    assert gen["map"].endswith("utaustin_prc_large.rndf") and gen["start"]["waypoint"] == "1.2.14"
+    path = tmp_path / "ut.yaml"
+    path.write_text(yaml.safe_dump(gen), "utf-8")
+    _, res = run_scenario(path, seed=0)
+    kinds = [(e.kind, e.where) for e in res.events]
+    assert res.outcome == "completed", kinds
+    assert res.collisions == 0 and res.road_violations == 0, kinds
+    assert any(e.kind == "k_turn" for e in res.events) and any(
+        e.kind == "reroute" for e in res.events), kinds
