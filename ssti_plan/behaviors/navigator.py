@@ -1154,7 +1154,8 @@ class Navigator:
         s_car = path.project(ego.x_m, ego.y_m).s_m
         behind = [o for o in world.in_lane(cim_ego.lane) if o.s_front_m <= 0.0]
         free_behind = min((-o.s_front_m - p.rear_m for o in behind), default=math.inf)
-        kind = BehaviorKind.U_TURN if lateral >= 2.0 * p.min_turn_radius_m             else BehaviorKind.K_TURN
+        kind = BehaviorKind.U_TURN if lateral >= 2.0 * p.min_turn_radius_m \
+            else BehaviorKind.K_TURN
         req = TurnaroundRequest(
             kind=kind, lane=cim_ego.lane, opposing_lane=target, lateral_m=lateral,
             lanes_each_way=max(1, round(width / (2.0 * lane_w))), road_width_m=width,
@@ -1173,11 +1174,12 @@ class Navigator:
                                            res.message.split("; tried:")[0])
         kind = BehaviorKind.K_TURN if any(r.gear is Gear.REVERSE for r in res.runs) \
             else BehaviorKind.U_TURN
-        why = (f"route U-turn {rt.label}: {rt.why} (the road is {width:.1f} m wide, 2 R_min "
-               f"{2 * p.min_turn_radius_m:.1f} m): {kind.value} into lane {rt.to_lane}")
+        reason = (f"route U-turn {rt.label}: {rt.why} (the road is {width:.1f} m wide, "
+                  f"2 R_min {2 * p.min_turn_radius_m:.1f} m): {kind.value} into lane "
+                  f"{rt.to_lane}")
         self.state = CimState(mode=CimMode.TURNAROUND, turn=kind, since_s=ego.t_s,
                               home_lane=cim_ego.lane)
-        self.last = Decision(kind, why, self.state, target_lane=target,
+        self.last = Decision(kind, reason, self.state, target_lane=target,
                              signal=TurnSignal.LEFT, turnaround=req)
         self.active = _Active(key=(kind, None, CimMode.TURNAROUND), runs=len(res.runs),
                               final=False)
@@ -1186,7 +1188,7 @@ class Navigator:
         self._hold_run = None
         self._turn_failure = None
         self._route_turning = True
-        events.append(Event(ego.t_s, EVENT_OF[kind], where, why))
+        events.append(Event(ego.t_s, EVENT_OF[kind], where, reason))
         events.append(Event(ego.t_s, "turnaround_plan", where,
                             f"{res.message}, {res.solve_time_s:.2f} s"))
         return NavOutput(plan=DrivePlan(res.runs, self.plan.route), final=False,
