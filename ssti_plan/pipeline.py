@@ -91,7 +91,7 @@ class Pipeline:
         self.at_first = at_first  # the mission started on its first checkpoint
         self.mobility = BasicMobility(plan, front_m)
         self.plan = plan
-        self.plans: list[DrivePlan] = [plan]
+        self.plans: list[DrivePlan] = [plan]  # every plan handed to the controller
         self.reached_before: list[str] = []  # checkpoints reached on plans the CIM replaced
         self.cim_cap: float | None = None
         self.cim_signal: TurnSignal | None = None
@@ -101,6 +101,8 @@ class Pipeline:
         self.cim_following = False  # the CIM's last decision was FOLLOW
         self.started = False
         self.unreachable: Any = None  # the Navigator's Unreachable: the mission ends
+        self._first_plan_tick = False  # the current deliberative tick is the first
+        self._plan_ticks = 0
 
     def start(self, ego: EgoState) -> None:
         self.controller.start_run(self.mobility.run, ego)
@@ -120,6 +122,8 @@ class Pipeline:
 
     def plan_tick(self, ego: EgoState, objects: Sequence[Any], where: str = "") -> TickPlan:
         """The deliberative tick with the tracked ``objects`` (world frame boxes)."""
+        self._first_plan_tick = self._plan_ticks == 0
+        self._plan_ticks += 1
         if not self.started:
             self.start(ego)
         events: list[Event] = []
@@ -147,7 +151,13 @@ class Pipeline:
                 self.reached_before += mob.checkpoints_reached
                 self.mobility = BasicMobility(out.plan, self.front_m, final=out.final)
                 ctl.start_run(self.mobility.run, ego)
-                self.plans.append(out.plan)
+                if self._first_plan_tick:
+                    # replaced before the car moved (cut before a route U-turn it cannot
+                    # drive): the first plan was never driven, and its curve is not reported
+                    # as planned (planned_curvature_ratio)
+                    self.plans[0] = out.plan
+                else:
+                    self.plans.append(out.plan)
                 for r_own in out.plan.runs[:out.own_runs]:
                     self.cim_kappa = max(self.cim_kappa,
                                          float(np.abs(r_own.path.kappa_1pm).max()))
@@ -201,6 +211,8 @@ class Pipeline:
 
     def control_tick(self, ego: EgoState, dt_s: float) -> ControlCommand:
         """The control tick: steering and speed commands for the next ``dt_s``."""
+        self._first_plan_tick = self._plan_ticks == 0
+        self._plan_ticks += 1
         if not self.started:
             self.start(ego)
         sig = self.cim_signal or turn_signal(self.mobility.run, self.controller.s_m)

@@ -160,8 +160,11 @@ def test_a_dead_end_u_turn_is_a_multi_point_turn_on_the_road(case, seed, tmp_pat
     assert m.road.max_outside_area_m2 < 0.01, m.road
     assert m.road.opposing_unauthorised_s == 0.0, m.road
     assert m.physics.gear_changes_moving == 0
-    # the driven path's curvature stays within the car's (1 % for the numerics)
+    # the driven path's curvature stays within the car's (1 % for the numerics), and so
+    # does every plan handed to the controller (the uncut first plan, replaced before the
+    # car moved, is not one of them)
     assert m.curvature.max_ratio <= 1.01, m.curvature
+    assert res.planned_curvature_ratio <= 1.01, res.planned_curvature_ratio
 
 
 def test_a_checkpoint_just_after_the_zone_keeps_the_drive_through_it():
