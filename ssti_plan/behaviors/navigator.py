@@ -157,6 +157,9 @@ GAP_SETTLE_S = 0.5
 UNPLANNABLE_M = 5.0
 #: how many MLR groups ahead of the car's the lane of a stalled lead is looked for
 STALL_GROUPS_AHEAD = 5
+#: how many MLR groups ahead of its last one the CIM looks for the car when it is in none
+#: of the next two
+LOCATE_GROUPS_AHEAD = 10
 #: a route U-turn is made as a turnaround at most this many times in a mission
 MAX_SAME_ROUTE_TURNS = 2
 #: a route U-turn waits for a mover that comes within CLOSING_WITHIN_M [m] of the car within
@@ -482,8 +485,9 @@ class Navigator:
             # the car passed more than two groups while in none of them (short lane-change
             # stretches, then a turn): the next group ahead it is inside, heading along it
             # (Victorville: the CIM stayed on group 1 while the car drove on to group 7 and
-            # stood behind a barrier for 480 s)
-            if g <= self.group + 2:
+            # stood behind a barrier for 480 s); at most LOCATE_GROUPS_AHEAD ahead (this runs
+            # every tick the car is in no lane: a long mission has hundreds of groups)
+            if g <= self.group + 2 or g > self.group + LOCATE_GROUPS_AHEAD:
                 continue
             loc = self.mlr.locate(ego.x_m, ego.y_m, group=g)
             ml = self.mlr[loc.index]
@@ -1018,10 +1022,15 @@ class Navigator:
         return NavOutput(failed=True, signal=None if d.signal is TurnSignal.OFF else d.signal)
 
     def _replan_from_pose(self, ego: EgoState, done_cps: int, events: list[Event],
-                          where: str, why: str) -> NavOutput | None:
-        """The rest of the mission from the car's pose, with a new MLR; the CIM starts afresh
-        (None: no plan from here)."""
-        fwd = self._route_from((ego.x_m, ego.y_m, ego.yaw_rad), done_cps)
+                          where: str, why: str, poses: Sequence[Pose] = ()
+                          ) -> NavOutput | None:
+        """The rest of the mission from the car's pose (or the first of ``poses`` that has a
+        route), with a new MLR; the CIM starts afresh (None: no plan from here)."""
+        fwd = None
+        for pose in poses or (Pose(ego.x_m, ego.y_m, ego.yaw_rad),):
+            fwd = self._route_from((pose.x_m, pose.y_m, pose.yaw_rad), done_cps)
+            if fwd is not None and fwd.route is not None:
+                break
         if fwd is None or fwd.route is None:
             return None
         self.mlr = MultiLaneRoute.build(self.routes.graph, fwd.route)
@@ -1225,24 +1234,15 @@ class Navigator:
         self._route_turn = None
         if rt is not None:
             self._turns_made[rt.label] = self._turns_made.get(rt.label, 0) + 1
-        for pose in self._reroute_poses(ego, cim_ego):
-            fwd = self._route_from((pose.x_m, pose.y_m, pose.yaw_rad), done_cps)
-            if fwd is not None and fwd.route is not None:
-                break
-        else:
-            return None
-        self.mlr = MultiLaneRoute.build(self.routes.graph, fwd.route)
-        self.plan = fwd
-        self.group = 0
-        self.state = CimState(since_s=ego.t_s)
-        self._turn_lane = None
-        self._turn_runs = ()
-        self._hold_run = None
-        self.active = _Active(key=("replanned",), runs=len(fwd.runs), final=True)
         label = rt.label if rt is not None else "?"
-        events.append(Event(ego.t_s, "replan", where,
-                            f"route U-turn {label} made: the mission goes on from here"))
-        return NavOutput(plan=fwd, final=True)
+        out = self._replan_from_pose(ego, done_cps, events, where,
+                                     f"route U-turn {label} made: the mission goes on from "
+                                     "here", poses=self._reroute_poses(ego, cim_ego))
+        if out is not None:
+            self._turn_lane = None
+            self._turn_runs = ()
+            self._hold_run = None
+        return out
 
     def _route_from(self, pose: tuple[float, float, float], done_cps: int) -> DrivePlan | None:
         """The drive plan of the rest of the mission from a pose (None when nothing is left
