@@ -75,6 +75,8 @@ def _figures(records: Sequence[S.RunRecord]) -> dict[str, Any]:
         "collisions": collisions,
         "collision_runs": sum(r.collisions > 0 for r in records),
         "road_violations": road,
+        "safety_interventions": sum(r.safety_interventions for r in records),
+        "safety_intervention_runs": sum(r.safety_interventions > 0 for r in records),
         "violations_per_hour": _per_hour(collisions + road, sim_s),
         "stuck_runs": by.get("stuck", 0),
         "strict_runs": st["runs_with_violations"],

@@ -623,7 +623,9 @@ class Planner:
         the mission): the same node pipeline the simulator drives (the CIM through the
         Navigator, Basic Mobility, Vehicle Path, Vehicle Controller)."""
         from ssti_plan.behaviors.navigator import Navigator
+        from ssti_plan.collision import VehicleDims
         from ssti_plan.drive_plan import DrivePlanner, PlanError
+        from ssti_plan.nodes.safety_monitor import SafetyMonitor
         from ssti_plan.nodes.vehicle_controller import VehicleController
         from ssti_plan.path import PathError
         from ssti_plan.pipeline import Pipeline
@@ -648,7 +650,10 @@ class Planner:
         ctl = VehicleController(cfgmap.profile_limits(self.config),
                                 cfgmap.steering_params(self.config),
                                 cfgmap.speed_controller_params(self.config),
-                                acc=cfgmap.acc_params(self.config))
+                                acc=cfgmap.acc_params(self.config),
+                                safety=SafetyMonitor(
+                                    VehicleDims(v.length_m, v.width_m, v.rear_overhang_m),
+                                    cfgmap.safety_params(self.config)))
         if self._cim_params is None:
             self._cim_params = cfgmap.cim_params(self.config)
         checkpoints = [leg.checkpoint for leg in r.legs if leg.checkpoint is not None]

@@ -22,7 +22,7 @@ from controllers import LeadState
 from ssti_plan.drive_plan import DrivePlan, DriveRun
 from ssti_plan.messages import BehaviorKind, ControlCommand, EgoState, Event, TurnSignal
 from ssti_plan.nodes.basic_mobility import BasicMobility
-from ssti_plan.nodes.vehicle_controller import PlanInfo, VehicleController
+from ssti_plan.nodes.vehicle_controller import PlanInfo, VehicleController, stopping_distance_m
 from ssti_plan.nodes.vehicle_path import turn_signal
 from ssti_plan.sim.plant import Gear
 
@@ -175,11 +175,24 @@ class Pipeline:
         if cim_stop is not None:
             stop_s = cim_stop if stop_s is None else min(stop_s, cim_stop)
         info = ctl.plan(ego, stop_s, lead, self.cim_cap)
+        threat = ctl.monitor(ego, objects)
+        if threat is not None:
+            events.append(Event(ego.t_s, "safety.stop", where, threat.describe()))
+            run = self.mobility.run
+            if (run.gear is Gear.REVERSE or run.marks_of("turnaround")) \
+                    and self.mobility.cut_short(ctl.s_m + stopping_distance_m(
+                        abs(ego.v_mps), ctl.safety.params.brake_mps2)):
+                # a back-up or a turnaround move stopped short of something it did not plan
+                # for: the move ends there (else, handed back, it crept on into it)
+                events.append(Event(ego.t_s, "safety.cut", where,
+                                    f"{run.gear} move ended {ctl.remaining_m:.1f} m early"))
         behavior = {"follow": "follow", "stop": "stop", "hold": "stop"}.get(info.mode, "drive")
         if self.mobility.run.gear is Gear.REVERSE:
             behavior = "reverse"
         if cim_behavior is not None:
             behavior = cim_behavior
+        if ctl.emergency:
+            behavior = "emergency_stop"
         events.extend(self._decision_events(ego.t_s, decision, where))
         events.extend(self._acc_events(ego.t_s, info, lead, lead_id, where))
         return TickPlan(tuple(events), behavior, lead, lead_id, info, decision, cim_t)

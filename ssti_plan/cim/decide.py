@@ -398,7 +398,11 @@ def _avoiding(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, st: CimState,
         return Decision(BehaviorKind.DRIVE_LANE, f"past {st.obstacle_id}: stay", CimState(
             since_s=ego.t_s))
     lc = p.lane_change_m(ego.v_mps)
-    hit = _first_in(world.in_lane(home), -p.rear_m - p.return_gap_m + 0.01, p.front_m + lc)
+    # an object just seen (a track too young to be classified) counts too: a box the
+    # tracker split as the car drew level left the old track and started a new one there,
+    # and the car changed back in front of it and stood (a surprise-debris run)
+    home_objs = world.in_lane(home) + tuple(o for o in world.unconfirmed if o.lane == home)
+    hit = _first_in(home_objs, -p.rear_m - p.return_gap_m + 0.01, p.front_m + lc)
     if hit is not None and hit.id != st.obstacle_id:
         return Decision(BehaviorKind.DRIVE_LANE,
                         f"past {st.obstacle_id}, home lane not clear ({hit.id}): stay", st,

@@ -16,6 +16,7 @@ from controllers import AccParams, ProfileLimits, SpeedControllerParams, Steerin
 from maneuvers import LaneChangeComfort, LaneChangeConfig, TurnaroundConfig, VehicleParams
 from ssti_plan.cim import CimParams
 from ssti_plan.config.schema import Config
+from ssti_plan.nodes.safety_monitor import SafetyParams
 from ssti_plan.perception import LidarModel, Pose2D
 from ssti_plan.routing import RoutingParams
 
@@ -168,6 +169,15 @@ def cim_params(cfg: Config) -> CimParams:
                      **cfg.cim.model_dump())
 
 
+def safety_params(cfg: Config) -> SafetyParams:
+    """The Vehicle Controller's safety monitor (``collision`` section)."""
+    c = cfg.collision
+    return SafetyParams(enabled=c.monitor, horizon_s=c.monitor_horizon_s,
+                        margin_m=c.safety_margin_m,
+                        trigger_decel_mps2=c.monitor_trigger_decel_mps2,
+                        brake_mps2=c.monitor_brake_mps2, hold_s=c.monitor_hold_s)
+
+
 def collision_margin_m(cfg: Config) -> float:
     """The safety check's footprint inflation [m] (``collision.safety_margin_m``)."""
     return cfg.collision.safety_margin_m
@@ -184,6 +194,7 @@ __all__ = [
     "lidar_model",
     "profile_limits",
     "routing_params",
+    "safety_params",
     "speed_controller_params",
     "steering_params",
     "turnaround_config",

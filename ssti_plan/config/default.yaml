@@ -136,6 +136,11 @@ lidar:
   mount_x_m: 1.5
 collision:
   safety_margin_m: 0.3
+  monitor: true
+  monitor_horizon_s: 3.0
+  monitor_trigger_decel_mps2: 5.0
+  monitor_brake_mps2: 8.0
+  monitor_hold_s: 0.5
 service:
   host: 127.0.0.1
   port: 8080

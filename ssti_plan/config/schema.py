@@ -334,7 +334,20 @@ class CollisionConfig(Section):
     """FCL collision checking."""
 
     safety_margin_m: float = Field(0.3, ge=0.0, le=5.0,
-                                   description="footprint inflation of the safety check [m]")
+                                   description="footprint inflation of the safety check; the "
+                                   "gap the safety monitor keeps at its stop [m]")
+    monitor: bool = Field(True, description="the Vehicle Controller's safety monitor brakes "
+                          "when a predicted contact needs more than monitor_trigger_decel_mps2")
+    monitor_horizon_s: float = Field(3.0, gt=0.0, le=10.0,
+                                     description="the safety monitor's prediction horizon [s]")
+    monitor_trigger_decel_mps2: float = Field(
+        5.0, gt=0.0, le=12.0, description="the monitor intervenes when stopping short of the "
+        "first predicted contact needs more than this [m/s^2]")
+    monitor_brake_mps2: float = Field(8.0, gt=0.0, le=12.0,
+                                      description="the monitor's emergency brake [m/s^2]")
+    monitor_hold_s: float = Field(0.5, ge=0.0, le=10.0,
+                                  description="the monitor holds the stopped car this long "
+                                  "before handing back to the planner [s]")
 
 
 class ServiceConfig(Section):

@@ -60,6 +60,7 @@ class _RunState:
     passed_marks: set[int] = field(default_factory=set)
     ended_marks: set[int] = field(default_factory=set)
     stopped_since_s: float | None = None
+    cut_s_m: float | None = None  # the run ends here (the safety monitor stopped the move)
 
 
 class BasicMobility:
@@ -105,6 +106,8 @@ class BasicMobility:
             if target >= s_rear_m - p.stop_tolerance_m:
                 return StopTarget(max(target, 0.0), "stop_sign", m.label, m.s_m)
         end = run.path.length_m
+        if self._state.cut_s_m is not None:
+            end = min(end, self._state.cut_s_m)
         if self.is_last_run and not self.final:
             return StopTarget(end, "hold", "end", end)
         if self.is_last_run:
@@ -122,6 +125,22 @@ class BasicMobility:
             target = end - self.front_offset_m - p.spot_margin_m
             return StopTarget(max(target, 0.0), "cusp", "spot", end)
         return StopTarget(end, "cusp", "gear", end)
+
+    def cut_short(self, s_rear_m: float) -> bool:
+        """End the current run where the car stands (``s_rear_m``): the safety monitor stopped
+        a move (a back-up, a turnaround move) short of an object it did not plan for; the
+        move counts as driven, and the plan goes on with the next run (or, at a non-final
+        plan's end, holds there and the CIM decides afresh). Only runs with no stop sign or
+        checkpoint left are cut (a lane run's obstacles are the CIM's business); returns
+        whether it was cut."""
+        run = self.run
+        for k, m in enumerate(run.marks):
+            if m.kind in ("stop_sign", "checkpoint") and k not in self._state.passed_marks:
+                return False
+        if self.is_last_run and self.final:
+            return False
+        self._state.cut_s_m = max(min(s_rear_m, run.path.length_m), 0.0)
+        return True
 
     def update(self, t_s: float, s_rear_m: float, v_mps: float) -> tuple[list[Event], bool]:
         """Advance the state; returns the new events and whether a new run starts now."""

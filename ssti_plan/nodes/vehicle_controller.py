@@ -13,12 +13,19 @@ Two rates, as in the paper's hierarchy:
 
 A stop target is a rear-axle station; the caller turns "front bumper 0.5 m before the line"
 into it. Nothing here decides *when* to stop or go: that is Basic Mobility's job.
+
+Under both sits the :class:`~ssti_plan.nodes.safety_monitor.SafetyMonitor` (when given):
+:meth:`VehicleController.monitor` runs it at the deliberative rate with the current
+perception, and while it is engaged :meth:`VehicleController.control` brakes at its
+emergency deceleration whatever the profile and the ACC say (source ``"emergency"``).
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -36,6 +43,7 @@ from controllers import (
 )
 from ssti_plan.drive_plan import DriveRun
 from ssti_plan.messages import ControlCommand, EgoState, TurnSignal
+from ssti_plan.nodes.safety_monitor import SafetyMonitor, Threat
 from ssti_plan.nodes.vehicle_path import track_path
 from ssti_plan.sim.plant import Gear
 
@@ -88,8 +96,10 @@ class VehicleController:
 
     def __init__(self, limits: ProfileLimits, steering: SteeringParams,
                  speed: SpeedControllerParams | None = None, acc: AccParams | None = None,
-                 params: ControllerParams | None = None) -> None:
+                 params: ControllerParams | None = None,
+                 safety: SafetyMonitor | None = None) -> None:
         self.limits = limits
+        self.safety = safety
         self.params = params or ControllerParams()
         self.profiler = SpeedProfiler(limits)  # one ruckig instance for every profile
         self.acc = AccController(acc or AccParams())  # OSQP set up once
@@ -187,11 +197,32 @@ class VehicleController:
         self.last_plan = PlanInfo(mode, target, d_stop, info_src, info_status, solve_t)
         return self.last_plan
 
+    def monitor(self, ego: EgoState, objects: Sequence[Any]) -> Threat | None:
+        """The safety monitor's deliberative tick on the current run with ``objects`` (the
+        current perception); the threat on the tick it engages, else None."""
+        if self.safety is None:
+            return None
+        return self.safety.update(self.run, self.s_m, ego, objects)
+
+    @property
+    def emergency(self) -> bool:
+        """The safety monitor holds the car."""
+        return self.safety is not None and self.safety.engaged
+
     def control(self, ego: EgoState, dt_s: float, signal: TurnSignal = TurnSignal.OFF
                 ) -> ControlCommand:
         """One control tick."""
         if self.run is None or self.steer is None:
             raise RuntimeError("VehicleController.control before start_run")
+        if self.emergency:
+            assert self.safety is not None
+            sc = self.steer.step(ego.x_m, ego.y_m, ego.yaw_rad, ego.v_mps, dt_s)
+            self.s_m = sc.s_m
+            self.lateral_error_m = sc.lateral_error_m
+            self._profile = None  # the next plan starts from the measured state
+            self.speed.reset()
+            return ControlCommand(sc.steer_rad, -self.safety.params.brake_mps2, ego.gear,
+                                  signal, "emergency")
         if ego.gear is not self.run.gear and abs(ego.v_mps) > self.params.standstill_mps:
             # a new run in the other gear (a back-up handed over while the car still creeps):
             # brake to a standstill in the current gear first; never shift while moving

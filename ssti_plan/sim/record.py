@@ -85,7 +85,8 @@ def timeline(result: RunResult) -> str:
     lines.append("")
     lines.append(
         f"completed: {j['completed']}   checkpoints: {len(result.checkpoints_reached)}   "
-        f"collisions: {j['collisions']}   road violations: {j['road_violations']}")
+        f"collisions: {j['collisions']}   road violations: {j['road_violations']}   "
+        f"safety stops: {j['safety_interventions']}")
     lines.append(
         f"sim {j['sim_time_s']:.1f} s in {j['wall_time_s']:.1f} s wall "
         f"({j['real_time_factor']:.1f}x real time), worst planning tick "

@@ -74,6 +74,11 @@ class StaticObstacle(_Model):
     lateral_m: float = Field(0.0, description="left of the lane centre [m]")
     length_m: float = Field(4.5, gt=0.1, le=30.0)
     width_m: float = Field(1.8, gt=0.1, le=5.0)
+    appear_at_s: float = Field(0.0, ge=0.0, description="it is there from this simulated "
+                               "time on (a surprise: something falls on the road) [s]")
+    appear_within_m: float | None = Field(
+        None, gt=0.0, le=500.0, description="it appears (and stays) once the ego's rear axle "
+        "comes within this distance of its centre (a surprise from behind an occlusion) [m]")
 
     @model_validator(mode="after")
     def _where(self) -> StaticObstacle:

@@ -42,6 +42,7 @@ from ssti_plan.config.loader import ConfigError
 from ssti_plan.drive_plan import DrivePlan, DrivePlanner, DriveRun
 from ssti_plan.messages import EgoState, Event
 from ssti_plan.mlr import MultiLaneRoute
+from ssti_plan.nodes.safety_monitor import SafetyMonitor
 from ssti_plan.nodes.vehicle_controller import VehicleController
 from ssti_plan.perception import ObstacleBox, Pose2D, Tracker
 from ssti_plan.pipeline import Pipeline, lead_on_path
@@ -111,6 +112,7 @@ class RunResult:
     outcome: str = ""
     unreachable: dict[str, Any] | None = None
     metrics: RunMetrics | None = None  # the strict post-hoc metrics (ssti_plan/sim/metrics.py)
+    safety_interventions: int = 0  # the safety monitor's emergency stops
 
     def __post_init__(self) -> None:
         if not self.outcome:
@@ -140,6 +142,7 @@ class RunResult:
             "worst_cim_tick_s": round(self.worst_cim_tick_s, 5),
             "cim_curvature_ratio": round(self.cim_curvature_ratio, 4),
             "turnaround_plan_s": [round(x, 4) for x in self.turnaround_plan_s],
+            "safety_interventions": self.safety_interventions,
             "vehicle": self.vehicle,
         }
         if self.unreachable is not None:
@@ -317,7 +320,8 @@ class Simulation:
         # every node built from the config (ssti_plan/config/adapters.py)
         self.controller = VehicleController(
             adapters.profile_limits(config), adapters.steering_params(config),
-            speed=adapters.speed_controller_params(config), acc=adapters.acc_params(config))
+            speed=adapters.speed_controller_params(config), acc=adapters.acc_params(config),
+            safety=SafetyMonitor(self.dims, adapters.safety_params(config)))
         self.plant = Plant(PlantParams(
             wheelbase_m=v.wheelbase_m, max_steer_rad=v.max_steer_rad,
             max_steer_rate_radps=v.max_steer_rate_radps,
@@ -406,7 +410,7 @@ class Simulation:
                 break
             if tick % every == 0:
                 t0 = time.perf_counter()
-                boxes = self.traffic.boxes()
+                boxes = self.traffic.boxes((state.x_m, state.y_m))
                 if boxes and p.lidar:
                     scan = self.lidar.scan(Pose2D(state.x_m, state.y_m, state.yaw_rad), boxes,
                                            t, self.rng)
@@ -489,6 +493,8 @@ class Simulation:
             outcome=(OUTCOME_UNREACHABLE if pipe.unreachable is not None and not pipe.done
                      else ""),
             unreachable=None if pipe.unreachable is None else pipe.unreachable.to_json(),
+            safety_interventions=(0 if self.controller.safety is None
+                                  else self.controller.safety.interventions),
         )
         if self.scenario.expect is not None:
             from ssti_plan.sim.expect import check_expectations

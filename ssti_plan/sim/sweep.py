@@ -121,6 +121,7 @@ class RunRecord:
     wall_time_s: float = 0.0
     collisions: int = 0
     road_violations: int = 0
+    safety_interventions: int = 0
     min_clearance_m: float | None = None
     checkpoints: int = 0
     longest_still_s: float = 0.0
@@ -203,6 +204,7 @@ def run_scenario(path: str, meta: dict[str, Any], params: SweepParams | None = N
                      sim_time_s=round(res.sim_time_s, 2),
                      wall_time_s=round(time.perf_counter() - t0, 2),
                      collisions=res.collisions, road_violations=res.road_violations,
+                     safety_interventions=getattr(res, "safety_interventions", 0),
                      min_clearance_m=None if not math.isfinite(res.min_clearance_m)
                      else round(res.min_clearance_m, 3),
                      checkpoints=len(res.checkpoints_reached), longest_still_s=round(still, 1),
@@ -371,6 +373,7 @@ def summary(records: Sequence[RunRecord]) -> dict[str, Any]:
         "failed": [f"{r.name}: {r.cls}: {r.reason}" for r in records if r.failed],
         "collisions": sum(r.collisions for r in records),
         "road_violations": sum(r.road_violations for r in records),
+        "safety_interventions": sum(r.safety_interventions for r in records),
         "violations_per_hour": round(sum(r.road_violations + r.collisions for r in records)
                                      / (sims / 3600.0), 3) if sims > 0 else None,
         "sim_hours": round(sims / 3600.0, 3),

@@ -50,10 +50,16 @@ class Traffic:
     def __init__(self, net: RoadNetwork, routes: RoutePlanner, paths: DrivePlanner,
                  entries: tuple[StaticObstacle | Mover, ...]) -> None:
         self.static: list[ObstacleBox] = []
+        self.appear_at_s: list[float] = []  # per static box: when it appears [s]
+        self.appear_within_m: list[float | None] = []  # ... or how near the ego must come
+        self._shown: set[int] = set()
         self.movers: list[MoverState] = []
+        self.t_s = 0.0
         for e in entries:
             if isinstance(e, StaticObstacle):
                 self.static.append(self._place_static(net, paths, e))
+                self.appear_at_s.append(e.appear_at_s)
+                self.appear_within_m.append(e.appear_within_m)
             else:
                 self.movers.append(self._place_mover(routes, paths, e))
 
@@ -109,14 +115,26 @@ class Traffic:
         return st
 
     def step(self, t_s: float, dt_s: float) -> None:
+        self.t_s = t_s + dt_s
         for m in self.movers:
             v = m.speed_target(t_s)
             m.v_mps = v if m.s_m < m.path.length_m else 0.0
             m.s_m = min(m.s_m + m.v_mps * dt_s, m.path.length_m)
 
-    def boxes(self) -> list[ObstacleBox]:
-        """Every obstacle now (movers with their velocity)."""
-        out = list(self.static)
+    def boxes(self, ego_xy: tuple[float, float] | None = None) -> list[ObstacleBox]:
+        """Every obstacle now (movers with their velocity; static boxes once they appeared:
+        after their ``appear_at_s`` and, with ``appear_within_m``, once ``ego_xy`` came that
+        near)."""
+        out = []
+        for i, b in enumerate(self.static):
+            if self.appear_at_s[i] > self.t_s + 1e-9:
+                continue
+            near = self.appear_within_m[i]
+            if near is not None and i not in self._shown:
+                if ego_xy is None or math.hypot(b.x_m - ego_xy[0], b.y_m - ego_xy[1]) > near:
+                    continue
+                self._shown.add(i)
+            out.append(b)
         for m in self.movers:
             if m.spec.at_end == "leave" and m.s_m >= m.path.length_m:
                 continue
