@@ -26,7 +26,10 @@ from maneuvers.lane_change_length import (
     LaneChangeComfort,
     LaneChangeLength,
     lane_change_length,
+    minimal_lane_change_m,
     quintic_offset,
+    quintic_path_length_m,
+    shortest_lane_change_m,
 )
 from maneuvers.lane_change_plan import LaneChangePlan, plan_lane_change
 from maneuvers.reference import ReferencePath
@@ -80,6 +83,9 @@ __all__ = [
     "inflate_ellipse",
     "frenet_step_function",
     "lane_change_length",
+    "minimal_lane_change_m",
+    "quintic_path_length_m",
+    "shortest_lane_change_m",
     "moves_lower_bound",
     "plan_backup",
     "plan_lane_change",

@@ -54,6 +54,63 @@ def _duration(h: float, a: float, j: float) -> float:
     return max(math.sqrt(QUINTIC_PEAK_ACCEL * h / a), (QUINTIC_PEAK_JERK * h / j) ** (1.0 / 3.0))
 
 
+def shortest_lane_change_m(lateral_offset_m: float, min_turn_radius_m: float) -> float:
+    """The shortest lane change at any speed [m]: the quintic over ``|lateral_offset_m|``
+    whose peak path curvature is 1 / R_min, ``sqrt(5.774 h R_min)`` (what a car that slows
+    down can still drive; route management's minimal lane-change distance)."""
+    return math.sqrt(QUINTIC_PEAK_ACCEL * abs(float(lateral_offset_m)) * min_turn_radius_m)
+
+
+def minimal_lane_change_m(speed_mps: float, lateral_offset_m: float, min_turn_radius_m: float,
+                          max_lat_accel_mps2: float, max_steer_rate_radps: float,
+                          wheelbase_m: float) -> float:
+    """The shortest lane change the vehicle can drive at ``speed_mps`` [m] (see
+    :func:`lane_change_length`, ``minimal_m``), from the vehicle's numbers alone."""
+    h = abs(float(lateral_offset_m))
+    v = max(float(speed_mps), 1e-6)
+    a_m = min(max_lat_accel_mps2, v * v / min_turn_radius_m)
+    j_m = v * v * max_steer_rate_radps / wheelbase_m
+    return max(v * _duration(h, a_m, j_m), shortest_lane_change_m(h, min_turn_radius_m))
+
+
+_UNIT_TABLE_MAX = 4.0
+_UNIT_TABLE: tuple[object, object] | None = None
+
+
+def _unit_length(ratio: float, samples: int = 64) -> float:
+    """``int_0^1 sqrt(1 + (30 r tau^2 (1 - tau)^2)^2) dtau`` (Gauss-Legendre)."""
+    import numpy as np
+
+    x, w = np.polynomial.legendre.leggauss(samples)
+    tau = 0.5 * (x + 1.0)
+    slope = ratio * 30.0 * tau**2 * (1.0 - tau) ** 2
+    return float(0.5 * np.sum(w * np.sqrt(1.0 + slope * slope)))
+
+
+def quintic_path_length_m(lateral_offset_m: float, along_m: float) -> float:
+    """Arc length [m] of the quintic lane change over ``|lateral_offset_m|`` spread over
+    ``along_m`` of road: ``along * F(h / along)`` with F the unit quintic's length factor,
+    tabulated once (2001 Gauss-Legendre integrals up to h / along = 4, then interpolated:
+    route management calls this for every lane-change edge)."""
+    global _UNIT_TABLE
+    import numpy as np
+
+    h, L = abs(float(lateral_offset_m)), float(along_m)
+    if L <= 0.0:
+        return h
+    r = h / L
+    if r > _UNIT_TABLE_MAX:
+        return L * _unit_length(r)
+    if _UNIT_TABLE is None:
+        grid = np.linspace(0.0, _UNIT_TABLE_MAX, 2001)
+        x, w = np.polynomial.legendre.leggauss(64)
+        tau = 0.5 * (x + 1.0)
+        slope = grid[:, None] * (30.0 * tau**2 * (1.0 - tau) ** 2)[None, :]
+        _UNIT_TABLE = (grid, 0.5 * (np.sqrt(1.0 + slope * slope) @ w))
+    grid, vals = _UNIT_TABLE
+    return L * float(np.interp(r, grid, vals))  # type: ignore[arg-type]
+
+
 def lane_change_length(
     speed_mps: float,
     lateral_offset_m: float,
@@ -75,13 +132,10 @@ def lane_change_length(
     h = abs(float(lateral_offset_m))
     if not math.isfinite(h) or h == 0.0:
         raise ValueError(f"lateral_offset_m must be finite and non-zero, got {lateral_offset_m!r}")
-    geometric_m = math.sqrt(QUINTIC_PEAK_ACCEL * h * vehicle.min_turn_radius_m)
     v = max(speed_mps, 1e-6)
     t_c = max(_duration(h, comfort.lat_accel_mps2, comfort.lat_jerk_mps3), comfort.min_duration_s)
-    a_m = min(vehicle.max_lat_accel_mps2, v * v / vehicle.min_turn_radius_m)
-    j_m = v * v * vehicle.max_steer_rate_radps / vehicle.wheelbase_m
-    t_m = _duration(h, a_m, j_m)
-    minimal = max(v * t_m, geometric_m)
+    minimal = minimal_lane_change_m(v, h, vehicle.min_turn_radius_m, vehicle.max_lat_accel_mps2,
+                                    vehicle.max_steer_rate_radps, vehicle.wheelbase_m)
     comfortable = max(v * t_c, minimal)
     return LaneChangeLength(
         comfortable_m=comfortable,

@@ -6,6 +6,8 @@ import math
 from dataclasses import dataclass
 from typing import ClassVar
 
+from maneuvers import minimal_lane_change_m, shortest_lane_change_m
+
 
 @dataclass(frozen=True)
 class CimParams:
@@ -16,9 +18,11 @@ class CimParams:
     view_range_m: objects further ahead than this are not acted on [m].
     static_speed_mps: a mover slower than this counts as stationary [m/s].
     faster_margin_mps: a mover at least (desired - this) fast is "faster": carry on [m/s].
-    lane_change_time_s / min_lane_change_m: a lane change at v takes
-        max(min_lane_change_m, v * lane_change_time_s) metres (comfortable at speed, the
-        minimal one when slow) [s], [m].
+    lane_width_m, max_lat_accel_mps2, max_steer_rate_radps, wheelbase_m: the lane change
+        the CIM reckons with is the one lane-change model's (maneuvers.lane_change_length):
+        at v, the shortest the car can drive, :meth:`lane_change_m` (lateral acceleration,
+        turn radius and steer-rate limits, over a lane width); ``min_lane_change_m`` is the
+        shortest at any speed, the quintic at R_min [m], [m/s^2], [rad/s], [m].
     obstacle_margin_m: the lane change must end this far before the obstacle's rear [m].
     return_gap_m: the ego's rear bumper must be this far past the obstacle's front before
         changing back in front of it [m]; merge_gap_m: when pulling back behind a mover, its
@@ -64,13 +68,15 @@ class CimParams:
 
     front_m: float = 3.8
     rear_m: float = 1.0
-    width_m: float = 2.0
+    width_m: float = 1.9
     min_turn_radius_m: float = 6.0
     view_range_m: float = 60.0
     static_speed_mps: float = 0.5
     faster_margin_mps: float = 0.3
-    lane_change_time_s: float = 3.0
-    min_lane_change_m: float = 12.0
+    lane_width_m: float = 3.66
+    max_lat_accel_mps2: float = 2.5
+    max_steer_rate_radps: float = 0.7
+    wheelbase_m: float = 2.8
     obstacle_margin_m: float = 2.0
     return_gap_m: float = 6.0
     merge_gap_m: float = 4.0
@@ -100,9 +106,19 @@ class CimParams:
         for name, value in vars(self).items():
             if not math.isfinite(value) or value < 0:
                 raise ValueError(f"CimParams.{name} must be finite and >= 0, got {value!r}")
-        if self.pass_horizon_step_s <= 0 or self.min_lane_change_m <= 0:
-            raise ValueError("CimParams.pass_horizon_step_s and min_lane_change_m must be > 0")
+        for name in ("pass_horizon_step_s", "lane_width_m", "min_turn_radius_m",
+                     "max_lat_accel_mps2", "max_steer_rate_radps", "wheelbase_m"):
+            if getattr(self, name) <= 0:
+                raise ValueError(f"CimParams.{name} must be > 0")
+
+    @property
+    def min_lane_change_m(self) -> float:
+        """The shortest lane change at any speed (slowing down) [m]."""
+        return shortest_lane_change_m(self.lane_width_m, self.min_turn_radius_m)
 
     def lane_change_m(self, v_mps: float) -> float:
-        """Length of one lane change at speed ``v_mps`` [m]."""
-        return max(self.min_lane_change_m, abs(v_mps) * self.lane_change_time_s)
+        """Length of one lane change at speed ``v_mps`` [m]: the shortest the car can drive
+        at that speed (the one lane-change model, maneuvers.lane_change_length)."""
+        return minimal_lane_change_m(abs(v_mps), self.lane_width_m, self.min_turn_radius_m,
+                                     self.max_lat_accel_mps2, self.max_steer_rate_radps,
+                                     self.wheelbase_m)

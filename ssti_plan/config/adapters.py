@@ -166,6 +166,9 @@ def cim_params(cfg: Config) -> CimParams:
     v = cfg.vehicle
     return CimParams(front_m=v.length_m - v.rear_overhang_m, rear_m=v.rear_overhang_m,
                      width_m=v.width_m, min_turn_radius_m=v.min_turn_radius_m,
+                     lane_width_m=cfg.map.default_lane_width_m,
+                     max_lat_accel_mps2=v.max_lat_accel_mps2,
+                     max_steer_rate_radps=v.max_steer_rate_radps, wheelbase_m=v.wheelbase_m,
                      **cfg.cim.model_dump())
 
 

@@ -108,8 +108,6 @@ cim:
   view_range_m: 60.0
   static_speed_mps: 0.5
   faster_margin_mps: 0.3
-  lane_change_time_s: 3.0
-  min_lane_change_m: 12.0
   obstacle_margin_m: 2.0
   return_gap_m: 6.0
   merge_gap_m: 4.0

@@ -269,10 +269,6 @@ class CimConfig(Section):
                                     description="a mover slower than this is stationary [m/s]")
     faster_margin_mps: float = Field(
         0.3, ge=0.0, le=10.0, description="a mover at least (desired - this) fast: carry on [m/s]")
-    lane_change_time_s: float = Field(3.0, ge=0.0, le=30.0,
-                                      description="a lane change at v takes v times this [s]")
-    min_lane_change_m: float = Field(12.0, gt=0.0, le=200.0,
-                                     description="the shortest lane change [m]")
     obstacle_margin_m: float = Field(
         2.0, ge=0.0, le=50.0, description="lane change ends this far before the obstacle [m]")
     return_gap_m: float = Field(

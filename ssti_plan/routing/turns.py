@@ -1,4 +1,6 @@
-"""Lengths of feasible paths at a minimum turn radius: Dubins turns and two-arc lane changes.
+"""Lengths of feasible paths at a minimum turn radius: Dubins turns and lane changes (the one
+lane-change model of :mod:`maneuvers.lane_change_length`: the quintic, shortest where its peak
+curvature is 1 / R_min).
 
 These give the lane graph's exit and lane-change edges a length a car can actually drive.
 Headings are radians counter-clockwise from +x; radii and lengths metres.
@@ -9,6 +11,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from maneuvers import quintic_path_length_m, shortest_lane_change_m
 from ssti_plan.dubins import dubins_length as _dubins_length
 
 TWO_PI = 2.0 * math.pi
@@ -39,11 +42,15 @@ def dubins_length(
 
 @dataclass(frozen=True, slots=True)
 class LaneChangeGeometry:
-    """The minimal lane change: two opposite arcs at the minimum radius.
+    """The shortest lane change a car can drive: the quintic (minimum-jerk) lateral offset
+    whose peak path curvature is 1 / R_min -- the same model the drive plan drives and the
+    CIM and the NMPC plan with (:func:`maneuvers.lane_change_length`; its minimal length at
+    any speed is at least this, so a route's lane change can always be driven by slowing
+    down).
 
-    lateral_m: the lateral offset covered; radius_m: the arc radius; angle_rad: the heading
-    change of each arc; longitudinal_m: the distance along the road the two arcs take (the
-    paper's "minimal lane change distance"); arc_length_m: the length driven on the arcs.
+    lateral_m: the lateral offset covered; radius_m: R_min; angle_rad: the largest heading
+    change along it; longitudinal_m: the distance along the road it takes (the paper's
+    "minimal lane change distance", ``sqrt(5.774 h R_min)``); arc_length_m: the length driven.
     """
 
     lateral_m: float
@@ -53,24 +60,17 @@ class LaneChangeGeometry:
     arc_length_m: float
 
     def path_length_m(self, along_m: float) -> float:
-        """Length [m] of a lane change spread over ``along_m`` >= ``longitudinal_m`` of road:
-        straight driving for the surplus plus the two arcs."""
-        return max(along_m - self.longitudinal_m, 0.0) + self.arc_length_m
+        """Length [m] of the lane change spread over ``along_m`` (>= ``longitudinal_m``) of
+        road, as the drive plan blends the lanes."""
+        return quintic_path_length_m(self.lateral_m, max(along_m, self.longitudinal_m))
 
 
 def lane_change_geometry(lateral_m: float, radius_m: float) -> LaneChangeGeometry:
-    """The two-arc lane change over ``|lateral_m|`` at ``radius_m``.
-
-    Each arc turns by ``theta`` with ``2 R (1 - cos theta) = w``; the longitudinal extent is
-    ``2 R sin theta`` and the arcs' length ``2 R theta``. An offset beyond ``2 R`` needs a
-    straight piece at 90 degrees between the arcs.
-    """
+    """The shortest lane change over ``|lateral_m|`` at ``radius_m`` (see
+    :class:`LaneChangeGeometry`): peak heading ``atan(1.875 h / L)``."""
     if radius_m <= 0.0:
         raise ValueError(f"radius_m must be positive, got {radius_m}")
     w = abs(lateral_m)
-    if w >= 2.0 * radius_m:
-        return LaneChangeGeometry(w, radius_m, math.pi / 2.0, 2.0 * radius_m,
-                                  math.pi * radius_m + (w - 2.0 * radius_m))
-    theta = math.acos(1.0 - w / (2.0 * radius_m))
-    return LaneChangeGeometry(w, radius_m, theta, 2.0 * radius_m * math.sin(theta),
-                              2.0 * radius_m * theta)
+    L = shortest_lane_change_m(w, radius_m)
+    return LaneChangeGeometry(w, radius_m, math.atan(1.875 * w / L) if L > 0 else 0.0, L,
+                              quintic_path_length_m(w, L))

@@ -31,6 +31,8 @@ from typing import Any, Literal
 
 import numpy as np
 
+from ssti_plan.cim import CimParams
+
 #: generated maps: name -> built-in name or a file of ../shared/data/rndf
 MAPS: dict[str, str] = {
     "darpa_sample": "darpa_sample",
@@ -196,7 +198,7 @@ def _reference_graph(traffic: Sequence[dict[str, Any]], net: Any, default_width_
     def free(lane: Any, s0: float, s1: float) -> bool:
         return not any(s0 - 0.5 <= b <= s1 + 0.5 for b in cut.get(lane, ()))
 
-    change_m = 12.0  # the shortest lane change (CIM min_lane_change_m)
+    change_m = CimParams().min_lane_change_m  # the shortest lane change (the one model)
     for la in lanes:
         wp = ids[la.id]
         st = geo.lane(la.id).stations_m

@@ -80,7 +80,9 @@ def test_cim_section_mirrors_cim_params() -> None:
 
     from ssti_plan.cim import CimParams
 
-    geometry = {"front_m", "rear_m", "width_m", "min_turn_radius_m"}
+    # from the vehicle and map sections (the lane-change model's inputs among them)
+    geometry = {"front_m", "rear_m", "width_m", "min_turn_radius_m", "lane_width_m",
+                "max_lat_accel_mps2", "max_steer_rate_radps", "wheelbase_m"}
     ref = CimParams()
     fields = {f.name for f in dataclasses.fields(CimParams)} - geometry
     cfg = load_config().config
@@ -90,6 +92,9 @@ def test_cim_section_mirrors_cim_params() -> None:
         assert getattr(built, name) == getattr(ref, name), name
     v = cfg.vehicle
     assert built.front_m == v.length_m - v.rear_overhang_m and built.width_m == v.width_m
+    assert built.wheelbase_m == v.wheelbase_m and built.lane_width_m == cfg.map.default_lane_width_m
+    assert built.max_lat_accel_mps2 == v.max_lat_accel_mps2
+    assert built.max_steer_rate_radps == v.max_steer_rate_radps
     tuned = load_config(overrides={"cim.view_range_m": 90.0}).config
     assert A.cim_params(tuned).view_range_m == 90.0
 

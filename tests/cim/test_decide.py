@@ -4,7 +4,6 @@ both sides). Expected numbers are computed by hand from the synthetic road (stat
 
 from __future__ import annotations
 
-import math
 from dataclasses import replace
 
 import pytest
@@ -22,8 +21,8 @@ from ssti_plan.cim import (
 from ssti_plan.messages import BehaviorKind, TurnSignal
 
 P = CimParams()
-V = 10.0  # desired speed [m/s]; a lane change is max(12, 3 * 10) = 30 m
-LC = 30.0
+V = 10.0  # desired speed [m/s]; a lane change at it is the model's minimal 29.1 m
+LC = P.lane_change_m(V)
 
 
 def box(id_: str, lane: int, s_back: float, speed: float = 0.0, length: float = 4.5
@@ -346,10 +345,20 @@ def test_opposing_lane_ego_just_follows_route(road):
     assert d.kind is BehaviorKind.DRIVE_LANE and "opposing" in d.reason
 
 
-def test_lane_change_length_grows_with_speed():
-    assert P.lane_change_m(0.0) == P.min_lane_change_m
-    assert P.lane_change_m(10.0) == pytest.approx(30.0)
-    assert math.isclose(P.lane_change_m(-10.0), 30.0)
+def test_lane_change_length_is_the_one_model():
+    """The CIM's lane change is the model's minimal length at its speed (maneuvers'
+    lane_change_length with the vehicle of the params), the shortest at any speed at rest."""
+    from maneuvers import VehicleParams, lane_change_length
+
+    veh = VehicleParams(min_turn_radius_m=P.min_turn_radius_m, wheelbase_m=P.wheelbase_m,
+                        max_lat_accel_mps2=P.max_lat_accel_mps2,
+                        max_steer_rate_radps=P.max_steer_rate_radps)
+    for v in (0.5, 4.47, 10.0, 15.0):
+        want = lane_change_length(v, P.lane_width_m, veh).minimal_m
+        assert P.lane_change_m(v) == pytest.approx(want)
+        assert P.lane_change_m(-v) == pytest.approx(want)
+    assert P.lane_change_m(0.0) == pytest.approx(P.min_lane_change_m)
+    assert P.lane_change_m(10.0) > P.lane_change_m(4.47) > P.min_lane_change_m
 
 
 def test_params_reject_negative_values():
@@ -358,7 +367,7 @@ def test_params_reject_negative_values():
 
 
 def test_back_up_far_enough_for_a_lane_change_to_fit(road):
-    # gap 5 m: the change needs 12 + 2 m and 2 m stay free behind: back up 16 - 5 = 11 m
+    # gap 5 m: the change needs 11.3 + 2 m and 2 m stay free behind: back up 15.3 - 5 m
     d = decide(road(2, n_opp=1), CimEgo(0, 40.0, 0.0), world(box("o", 0, P.front_m + 5.0)),
                CimState())
     assert d.kind is BehaviorKind.BACK_UP and d.backup is not None

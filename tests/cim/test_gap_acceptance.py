@@ -17,8 +17,9 @@ from ssti_plan.messages import BehaviorKind, TurnSignal
 from tests.cim.scenario_runs import jitter_m, run_scenario
 
 P = cim.CimParams()
-V = 10.0  # desired and ego speed [m/s]: a lane change is max(12, 3 * 10) = 30 m, T = 3 s
-T = 3.0
+V = 10.0  # desired and ego speed [m/s]: a lane change is the model's 29.1 m, T = 2.9 s
+T = P.lane_change_m(V) / V
+T3 = 3.0  # the closed-form checks of check_gap below hand it a 30 m (3 s) change
 CAR = 4.5
 
 
@@ -31,7 +32,7 @@ def behind(id_: str, lane: int, gap_m: float, speed: float) -> SeenObject:
     return car(id_, lane, -P.rear_m - gap_m - CAR, speed)
 
 
-def gap(objs, length_m=V * T, speed_mps=V):
+def gap(objs, length_m=V * T3, speed_mps=V):
     return cim.check_gap(objs, length_m, speed_mps, P.front_m, P.rear_m, P.merge_gap_m,
                      P.max_cut_in_decel_mps2)
 
@@ -48,8 +49,8 @@ def test_rear_car_predicted_at_constant_speed_over_the_change():
     # 4^2 / (2 * 28)
     g = gap([behind("r", 1, 40.0, 14.0)])
     assert g.accepted and g.object_id == "r"
-    assert g.duration_s == pytest.approx(T)
-    assert g.gap_end_m == pytest.approx(40.0 - 4.0 * T)
+    assert g.duration_s == pytest.approx(T3)
+    assert g.gap_end_m == pytest.approx(40.0 - 4.0 * T3)
     assert g.required_decel_mps2 == pytest.approx(16.0 / (2.0 * 28.0))
 
 
@@ -67,7 +68,7 @@ def test_cut_in_too_tight_for_the_car_behind_is_rejected():
 def test_the_boundary_of_the_comfortable_deceleration():
     # braking = dv^2 / (2 (g0 - dv T)) = 2 m/s^2 at dv = 6 m/s: g0 = 9 + 18 = 27 m
     dv = 6.0
-    g0 = dv * dv / (2.0 * P.max_cut_in_decel_mps2) + dv * T
+    g0 = dv * dv / (2.0 * P.max_cut_in_decel_mps2) + dv * T3
     assert gap([behind("r", 1, g0 + 0.05, V + dv)]).accepted
     assert not gap([behind("r", 1, g0 - 0.05, V + dv)]).accepted
 
@@ -102,11 +103,13 @@ def test_alongside_is_rejected_and_an_empty_lane_accepted():
 
 
 def test_lane_change_gap_uses_the_lowest_change_speed_and_only_movers():
-    # at rest the change is driven at lane_change_min_speed_mps (4 m/s): 12 m take 3 s
+    # at rest the change is driven at lane_change_min_speed_mps (4 m/s): 14.7 m take 3.7 s
     w = CimWorld((behind("r", 1, 40.0, 14.0), car("parked", 1, 10.0, 0.0)), V)
     g = cim.lane_change_gap(CimEgo(0, 30.0, 0.0), w, 1, P)
-    assert g.duration_s == pytest.approx(P.min_lane_change_m / P.lane_change_min_speed_mps)
-    assert g.gap_end_m == pytest.approx(40.0 - 10.0 * 3.0) and g.object_id == "r"
+    v_min = P.lane_change_min_speed_mps
+    dur = P.lane_change_m(v_min) / v_min
+    assert g.duration_s == pytest.approx(dur)
+    assert g.gap_end_m == pytest.approx(40.0 - 10.0 * dur) and g.object_id == "r"
 
 
 # ---- the decisions -------------------------------------------------------------------------------

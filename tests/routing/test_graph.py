@@ -42,7 +42,8 @@ def test_lane_change_edges_reach_the_first_point_beyond_the_minimal_distance(tin
     assert g.kind[e] == EdgeKind.LANE_CHANGE
     assert g.longitudinal_m[e] == pytest.approx(20.0)
     assert g.lateral_m[e] == pytest.approx(3.5)  # 1.1 lies to the left: positive
-    assert g.length_m[e] == pytest.approx(20.0 - geo.longitudinal_m + geo.arc_length_m)
+    assert g.length_m[e] == pytest.approx(geo.path_length_m(20.0))
+    assert math.hypot(20.0, 3.5) < g.length_m[e] < 20.0 + 3.5
     assert g.cost[e] == pytest.approx(g.length_m[e] + 7.0)
     # a bigger radius makes the minimal distance longer than one waypoint spacing
     g2 = build_lane_graph(tiny_net, RoutingParams(min_turn_radius_m=30.0))

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -57,16 +58,29 @@ def test_dubins_bounds_and_symmetry(x: float, y: float, h0: float, h1: float, ro
     assert dubins_length(0.0, 0.0, -h0, x, -y, -h1, R) == pytest.approx(d, rel=1e-6, abs=1e-6)
 
 
-def test_lane_change_two_arcs_closed_form() -> None:
+def test_lane_change_is_the_quintic_at_the_turn_radius() -> None:
+    """The route's minimal lane change is the quintic whose peak curvature is 1 / R (the
+    drive plan's and the NMPC's model): checked on a sampled polyline of the quintic, an
+    independent numerical curvature, and against the two-arc bound it replaced."""
     w = 3.5
     g = lane_change_geometry(w, R)
-    theta = math.acos(1 - w / (2 * R))
-    assert g.angle_rad == pytest.approx(theta)
-    assert g.longitudinal_m == pytest.approx(2 * R * math.sin(theta))
-    assert g.arc_length_m == pytest.approx(2 * R * theta)
-    # the two arcs really cover the lateral offset: 2 R (1 - cos theta)
-    assert 2 * R * (1 - math.cos(g.angle_rad)) == pytest.approx(w)
-    assert g.path_length_m(20.0) == pytest.approx(20.0 - g.longitudinal_m + g.arc_length_m)
+    L = g.longitudinal_m
+    assert L == pytest.approx(math.sqrt(10.0 / math.sqrt(3.0) * w * R))
+    s = np.linspace(0.0, L, 20001)
+    tau = s / L
+    d = w * tau**3 * (10 - 15 * tau + 6 * tau**2)
+    d1, d2 = np.gradient(d, s), np.gradient(np.gradient(d, s), s)
+    kappa = np.abs(d2) / (1.0 + d1 * d1) ** 1.5
+    assert float(np.abs(d2[50:-50]).max()) == pytest.approx(1.0 / R, rel=0.01)  # d'' peaks at 1/R
+    assert 0.85 / R < float(kappa[50:-50].max()) <= 1.0 / R  # so the curvature stays within
+    assert g.angle_rad == pytest.approx(math.atan(float(np.abs(d1).max())), rel=1e-3)
+    assert g.arc_length_m == pytest.approx(float(np.sum(np.hypot(np.diff(s), np.diff(d)))),
+                                           rel=1e-6)
+    theta = math.acos(1 - w / (2 * R))  # two arcs at R: shorter, but not a drivable quintic
+    assert L > 2 * R * math.sin(theta)
+    # spread over 20 m of road: the blend is that quintic stretched, longer than the chord
+    assert g.path_length_m(20.0) > math.hypot(20.0, w)
+    assert g.path_length_m(5.0) == pytest.approx(g.arc_length_m)  # never shorter than L
 
 
 @settings(max_examples=100, deadline=None)
@@ -74,4 +88,4 @@ def test_lane_change_two_arcs_closed_form() -> None:
 def test_lane_change_length_grows_with_offset(w: float, r: float) -> None:
     a, b = lane_change_geometry(w, r), lane_change_geometry(w * 1.1, r)
     assert b.longitudinal_m >= a.longitudinal_m - 1e-9
-    assert a.arc_length_m >= math.hypot(a.longitudinal_m, w) - 1e-9  # arcs beat no chord
+    assert a.arc_length_m >= math.hypot(a.longitudinal_m, w) - 1e-9  # no path beats the chord
