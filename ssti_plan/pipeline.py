@@ -43,13 +43,17 @@ class TickPlan:
 
 
 def lead_on_path(run: DriveRun | None, s_ego_m: float, front_m: float, width_m: float,
-                 objects: Sequence[Any]) -> tuple[LeadState | None, str | None]:
+                 objects: Sequence[Any], movers_only: bool = False
+                 ) -> tuple[LeadState | None, str | None]:
     """The nearest object on ``run`` ahead of the front bumper whose box reaches within half
     the car's width (plus 0.3 m) of the path; beyond the run's end (the finish, a cusp) along
     the end's tangent. The box's extents across and along the path come from its heading
     (``yaw_rad``; without one it lies along the path): a closure fitted as one 10 m box
     across the road, its centre 2.6 m beside the lane, was no lead and the car drove into it
-    (campaign seed 3195). Objects need x_m, y_m, length_m, width_m, vx_mps, vy_mps, id."""
+    (campaign seed 3195). Objects need x_m, y_m, length_m, width_m, vx_mps, vy_mps, id.
+    ``movers_only``: static objects are no lead (a turnaround move was planned clear of
+    them: a cone 0.2 m beside a move's sweep stopped the car as a lead for good; the safety
+    monitor still brakes for a real contact)."""
     if run is None or run.gear is Gear.REVERSE:
         return None, None
     best: LeadState | None = None
@@ -58,6 +62,8 @@ def lead_on_path(run: DriveRun | None, s_ego_m: float, front_m: float, width_m: 
     xe, ye, yaw_e, _ = run.path.sample(end_s)
     ce, se = math.cos(yaw_e), math.sin(yaw_e)
     for ob in objects:
+        if movers_only and not _is_mover(ob):
+            continue
         pr = run.path.project(ob.x_m, ob.y_m, hint_s_m=s_ego_m + 60.0, window_m=80.0)
         s_ob, lat = pr.s_m, pr.lateral_m
         if s_ob >= end_s - 1e-6:
@@ -77,6 +83,14 @@ def lead_on_path(run: DriveRun | None, s_ego_m: float, front_m: float, width_m: 
             best = LeadState(gap_m=max(gap, 0.0), speed_mps=max(along, 0.0))
             best_id = str(ob.id)
     return best, best_id
+
+
+def _is_mover(ob: Any, static_mps: float = 0.5) -> bool:
+    """A tracked object classified moving (ground-truth boxes: faster than 0.5 m/s)."""
+    moving = getattr(ob, "is_moving", None)
+    if moving is not None:
+        return bool(moving)
+    return math.hypot(ob.vx_mps, ob.vy_mps) > static_mps
 
 
 class Pipeline:
@@ -168,8 +182,9 @@ class Pipeline:
                 cim_stop = ctl.s_m + out.stop_ahead_m
             if out.behavior not in ("drive_lane", "drive"):
                 cim_behavior = out.behavior
-        lead, lead_id = lead_on_path(ctl.run, ctl.s_m, self.front_m, self.width_m, objects) \
-            if objects else (None, None)
+        turning = ctl.run is not None and bool(ctl.run.marks_of("turnaround"))
+        lead, lead_id = lead_on_path(ctl.run, ctl.s_m, self.front_m, self.width_m, objects,
+                                     movers_only=turning) if objects else (None, None)
         stop = self.mobility.stop_target(ctl.s_m)
         stop_s = None if stop is None else stop.s_m
         if cim_stop is not None:

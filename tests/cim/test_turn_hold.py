@@ -121,13 +121,7 @@ expect:
 """
 
 
-LEAD_ON_PATH = ("the cone 1 m closer: the planned first move passes it within the ACC's lateral "
-                "slack (pipeline.lead_on_path, 0.3 m), the controller stops for it as a lead "
-                "and the K-turn stands until maneuver_timeout_s (not in the CIM's files)")
-
-
-@pytest.mark.parametrize("seed", [0, 1, pytest.param(2, marks=pytest.mark.xfail(
-    reason=LEAD_ON_PATH, strict=False))])
+@pytest.mark.parametrize("seed", [0, 1, 2, 3])
 def test_a_static_cone_in_the_turn_area_is_turned_around_not_waited_for(seed, tmp_path):
     # as cim_k_turn with a cone in 4.2 inside the turn area: it used to be a WAIT until
     # blocked_timeout_s; now the turnaround planner gets it as an obstacle
