@@ -20,7 +20,11 @@ from __future__ import annotations
 
 import time
 from collections.abc import Sequence
+from typing import Any
 
+import numpy as np
+
+from maneuvers import shortest_lane_change_m
 from rndf import Mission, RoadNetwork, WaypointId
 from ssti_plan.routing.contract import Engine, NodePath, Unreachable
 from ssti_plan.routing.graph import (
@@ -227,8 +231,55 @@ class RoutePlanner:
             else:
                 path = g.contracted.shortest(s, t, excl, self.engine, cut=cut)
         except Unreachable as exc:
-            raise NoRoute(index, s_id if offset is None else None, goal, exc.reason) from None
+            alt = None
+            if isinstance(start, Pose) and offset is not None:
+                alt = self._via_neighbour(start, loc, t, excl, cut)
+            if alt is None:
+                raise NoRoute(index, s_id if offset is None else None, goal,
+                              exc.reason) from None
+            offset, path = alt
         return self._make_leg(index, path, checkpoint, offset)
+
+    def _via_neighbour(self, pose: Pose, loc: Any, t: int, excl: frozenset[int],
+                       cut: frozenset[tuple[int, int]]) -> tuple[StartOffset, NodePath] | None:
+        """From a pose whose own lane has no way on (its next waypoint excluded: a blockage
+        ahead of the car), a lane change from the pose into an adjacent same-direction lane:
+        the leg starts at that lane's first waypoint at least the shortest lane change
+        (the one lane-change model's) ahead of the car, the cheapest of the lanes that have a
+        route. None when there is none."""
+        g = self.graph
+        lanes = g.lanes
+        try:
+            left, right = lanes.neighbours_at(loc.lane)
+        except KeyError:
+            return None
+        k = int(loc.piece)
+        best: tuple[float, StartOffset, NodePath] | None = None
+        xy = np.array([[pose.x_m, pose.y_m]])
+        for other, mask in (*left, *right):
+            near = mask[max(min(k, len(mask) - 1), 0)] or mask[min(k + 1, len(mask) - 1)]
+            if not near:
+                continue
+            pb = lanes.polyline(other)
+            s_b, lat_b, _, _, clamped = pb.project_many(xy)
+            if bool(clamped[0]):
+                continue  # the car stands beside the neighbour's start or end, not along it
+            sb, lat = float(s_b[0]), float(lat_b[0])
+            need = shortest_lane_change_m(lat, g.params.min_turn_radius_m)
+            for j in range(int(np.searchsorted(pb.stations, sb + need - 1e-9)), len(pb)):
+                node = g.index[pb.ids[j]]
+                if node in excl:
+                    continue
+                try:
+                    path = g.contracted.shortest(node, t, excl, self.engine, cut=cut)
+                except Unreachable:
+                    break
+                dist = float(pb.stations[j] - sb)
+                cost = path.cost + dist
+                if best is None or cost < best[0]:
+                    best = (cost, StartOffset(pose, other, sb, lat, dist), path)
+                break
+        return None if best is None else (best[1], best[2])
 
     def _loop(self, s: int, excl: frozenset[int],
               cut: frozenset[tuple[int, int]] = frozenset()) -> NodePath:

@@ -127,6 +127,31 @@ def test_pose_start_between_waypoints(tiny_planner: RoutePlanner) -> None:
         tiny_planner.route(Pose(5000.0, 5000.0, 0.0), "1.2.6")
 
 
+def test_a_pose_whose_lane_is_blocked_ahead_starts_with_a_lane_change(
+        tiny_planner: RoutePlanner) -> None:
+    """The car on 1.2 at x = 47 with 1.2.4 (x = 60) excluded, a blockage just ahead: its own
+    lane has no way on, the leg starts with a lane change into 1.1, at its first waypoint at
+    least the shortest lane change (sqrt(5.774 * 3.5 * 6) = 11.0 m) ahead: 1.1.4, 13 m on.
+    With 1.1.4 excluded too, 1.1.5; with every 1.1 waypoint ahead gone, no route."""
+    excl = Exclusion.of("1.2.4")
+    leg = tiny_planner.route(Pose(47.0, 0.3, 0.02), "1.2.11", excl).legs[0]
+    assert leg.start is not None and str(leg.start.lane) == "1.1"
+    assert leg.nodes[0] == W.parse("1.1.4")
+    assert leg.start.distance_m == pytest.approx(13.0, abs=0.05)
+    assert leg.start.lateral_m == pytest.approx(-3.2, abs=0.05)  # the car is right of 1.1
+    assert W.parse("1.2.4") not in leg.nodes
+    # the lane change may not start closer than the model's shortest: at x = 50, 1.1.4
+    # lies 10 m ahead, too close; 1.1.5 it is
+    leg = tiny_planner.route(Pose(50.0, 0.0, 0.0), "1.2.11", excl).legs[0]
+    assert leg.nodes[0] == W.parse("1.1.5") and leg.start is not None
+    leg = tiny_planner.route(Pose(47.0, 0.3, 0.02), "1.2.11",
+                             Exclusion.of("1.2.4", "1.1.4")).legs[0]
+    assert leg.nodes[0] == W.parse("1.1.5")
+    everything = Exclusion.of("1.2.4", *(f"1.1.{k}" for k in range(3, 12)))
+    with pytest.raises(NoRoute, match="1.2.4"):
+        tiny_planner.route(Pose(47.0, 0.3, 0.02), "1.2.11", everything)
+
+
 def test_darpa_sample_mission_routes(sample_planner: RoutePlanner) -> None:
     route = sample_planner.mission()
     mdf = sample_planner.mission_spec
