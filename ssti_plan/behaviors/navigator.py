@@ -59,6 +59,7 @@ from ssti_plan.cim import (
     station_on,
     turn_area_mover,
 )
+from ssti_plan.collision import VehicleDims
 from ssti_plan.drive_plan import DrivePlan, DrivePlanner, DriveRun, PlanError
 from ssti_plan.messages import BehaviorKind, EgoState, Event, TurnSignal
 from ssti_plan.mlr import MultiLaneRoute
@@ -67,6 +68,7 @@ from ssti_plan.perception import ObstacleBox
 from ssti_plan.routing import NO_EXCLUSION, Exclusion, NoRoute, Pose, RoutePlanner
 from ssti_plan.routing.locate import LocateError
 from ssti_plan.sim.plant import Gear
+from ssti_plan.verify import PlanVerifier
 
 EVENT_OF = {
     BehaviorKind.PASS: "pass",
@@ -212,6 +214,9 @@ class Navigator:
         self.checkpoints = tuple(checkpoints)
         self.vehicle = vehicle
         self._checker: Any = None  # the python-fcl checker of new plans, built when needed
+        self.verifier: PlanVerifier | None = PlanVerifier(
+            VehicleDims(vehicle.length_m, vehicle.width_m, vehicle.rear_overhang_m),
+            vehicle.min_turn_radius_m, vehicle.max_speed_mps, vehicle.max_reverse_speed_mps)
         self.params = params or CimParams(
             front_m=vehicle.length_m - vehicle.rear_overhang_m, rear_m=vehicle.rear_overhang_m,
             width_m=vehicle.width_m, min_turn_radius_m=vehicle.min_turn_radius_m)
@@ -271,6 +276,27 @@ class Navigator:
              checkpoints_done: int, lead: tuple[Any, str | None] | None = None,
              held: bool = False, run: DriveRun | None = None,
              s_run_m: float | None = None) -> NavOutput:
+        """One deliberative tick (see :meth:`_tick`); a behaviour's own runs are verified
+        (:class:`~ssti_plan.verify.PlanVerifier`) before they are released: a rejected plan
+        is a behaviour that could not be planned (safe stop, retried)."""
+        out = self._tick(ego, tracks, run_index, at_run_end, checkpoints_done, lead, held,
+                         run, s_run_m)
+        if out.plan is None or out.own_runs <= 0 or self.verifier is None:
+            return out
+        verdict = self.verifier.check(out.plan.runs[:out.own_runs], tracks)
+        if verdict.ok:
+            return out
+        events = list(out.events)
+        where = events[-1].where if events else ""
+        events.append(Event(ego.t_s, "plan_rejected", where, "; ".join(verdict.reasons)))
+        failed = self._fail(ego, "verify: " + verdict.reasons[0], events, where)
+        return replace(failed, events=tuple(events), plan_time_s=out.plan_time_s,
+                       decision=out.decision, behavior="stop")
+
+    def _tick(self, ego: EgoState, tracks: Sequence[Any], run_index: int, at_run_end: bool,
+              checkpoints_done: int, lead: tuple[Any, str | None] | None = None,
+              held: bool = False, run: DriveRun | None = None,
+              s_run_m: float | None = None) -> NavOutput:
         """One deliberative tick. ``run_index``: Basic Mobility's current run; ``at_run_end``:
         the car stands at the end of the plan's last run; ``checkpoints_done``: mission
         checkpoints reached so far (the next route starts at the next one); ``lead``: the
@@ -815,7 +841,7 @@ class Navigator:
         """Whether the first ``check_m`` of a new plan's first run keeps ``margin_m`` from
         every static object near the car (python-fcl on the footprints along the path; a
         turn out of the intersection in front of a closure can sweep across it)."""
-        from ssti_plan.collision import CollisionChecker, Trajectory, VehicleDims
+        from ssti_plan.collision import CollisionChecker, Trajectory
 
         statics = [b for b in _boxes(tracks, ego, check_m + 20.0)
                    if b.speed_mps < self.params.static_speed_mps]

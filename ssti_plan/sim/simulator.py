@@ -113,6 +113,7 @@ class RunResult:
     unreachable: dict[str, Any] | None = None
     metrics: RunMetrics | None = None  # the strict post-hoc metrics (ssti_plan/sim/metrics.py)
     safety_interventions: int = 0  # the safety monitor's emergency stops
+    plans: dict[str, Any] | None = None  # the CIM's verified / rejected plans (verify.py)
 
     def __post_init__(self) -> None:
         if not self.outcome:
@@ -143,6 +144,8 @@ class RunResult:
             "cim_curvature_ratio": round(self.cim_curvature_ratio, 4),
             "turnaround_plan_s": [round(x, 4) for x in self.turnaround_plan_s],
             "safety_interventions": self.safety_interventions,
+            "plans": self.plans if self.plans is not None else
+            {"released": 0, "rejected": 0, "runs_checked": 0, "warnings": 0, "rejections": []},
             "vehicle": self.vehicle,
         }
         if self.unreachable is not None:
@@ -495,6 +498,8 @@ class Simulation:
             unreachable=None if pipe.unreachable is None else pipe.unreachable.to_json(),
             safety_interventions=(0 if self.controller.safety is None
                                   else self.controller.safety.interventions),
+            plans=(nav.verifier.log.to_json() if nav is not None and nav.verifier is not None
+                   else None),
         )
         if self.scenario.expect is not None:
             from ssti_plan.sim.expect import check_expectations

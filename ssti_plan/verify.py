@@ -1,0 +1,176 @@
+"""Verification of the trajectories the CIM releases (issue 17.5, in part).
+
+Before the Navigator hands a behaviour's own runs (an obstacle lane change or pass, its
+return, a back-up, a U-/K-turn's moves) to the nodes below, :class:`PlanVerifier` checks
+each run against what the car can drive and what stands there:
+
+* curvature: ``max |kappa| <= (1 + curvature_tol) / R_min``;
+* speed caps: within the vehicle's forward / reverse limits;
+* static obstacles: the footprint swept along the run's path (python-fcl, as the simulator's
+  collision count) against the stationary objects perceived now: a contact rejects the run;
+  coming closer than ``margin_m`` is a warning (reported, not rejected: a pass squeezes by a
+  parked car at less than the safety margin by design).
+
+A rejected plan is never released: the Navigator treats it as a behaviour that could not be
+planned (a safe stop, retried). The counts go into run.json (``plans``).
+
+Not checked here yet (the rest of issue 17.5): moving obstacles along the timed profile, the
+road polygon for lane changes (turnarounds are planned inside it), steering-rate and
+acceleration limits of the timed profile, and the route drive plans from the map (some maps'
+intersections are tighter than R_min in the RNDF itself).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ssti_plan.collision import CollisionChecker, Trajectory, VehicleDims
+from ssti_plan.drive_plan import DriveRun
+from ssti_plan.perception import ObstacleBox
+from ssti_plan.sim.plant import Gear
+
+
+@dataclass(frozen=True)
+class VerifyParams:
+    """curvature_tol: relative slack on 1 / R_min [-]; speed_tol_mps: slack on the speed
+    limits [m/s]; margin_m: closer than this to a static obstacle is a warning [m];
+    static_mps: objects slower than this are static [m/s]; step_m: the footprint is checked
+    every this along the path [m]; range_m: objects further than this from the run are
+    ignored [m]."""
+
+    curvature_tol: float = 0.05
+    speed_tol_mps: float = 0.05
+    margin_m: float = 0.3
+    static_mps: float = 0.5
+    step_m: float = 0.25
+    range_m: float = 10.0
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """ok: every run passed; reasons: why a run is rejected; warnings: what passed with less
+    than the margin; min_clearance_m: to the static obstacles (inf without any)."""
+
+    ok: bool
+    runs: int
+    reasons: tuple[str, ...] = ()
+    warnings: tuple[str, ...] = ()
+    min_clearance_m: float = math.inf
+
+
+@dataclass
+class VerifyLog:
+    """The counts of one drive (run.json ``plans``)."""
+
+    released: int = 0  # behaviour plans handed down after verification
+    rejected: int = 0
+    runs_checked: int = 0
+    reasons: list[str] = field(default_factory=list)
+    warnings: int = 0
+
+    def to_json(self) -> dict[str, Any]:
+        return {"released": self.released, "rejected": self.rejected,
+                "runs_checked": self.runs_checked, "warnings": self.warnings,
+                "rejections": self.reasons[:20]}
+
+
+class PlanVerifier:
+    """Checks a behaviour's runs (built once per Navigator; one fcl checker reused)."""
+
+    def __init__(self, dims: VehicleDims, min_turn_radius_m: float, max_speed_mps: float,
+                 max_reverse_speed_mps: float, params: VerifyParams | None = None) -> None:
+        self.dims = dims
+        self.min_turn_radius_m = float(min_turn_radius_m)
+        self.max_speed_mps = float(max_speed_mps)
+        self.max_reverse_speed_mps = float(max_reverse_speed_mps)
+        self.params = params or VerifyParams()
+        self._checker = CollisionChecker(dims, safety_margin_m=0.0)
+        self.log = VerifyLog()
+
+    def statics(self, objects: Sequence[Any]) -> list[ObstacleBox]:
+        """The stationary objects among ``objects`` as boxes."""
+        out = []
+        for ob in objects:
+            moving = getattr(ob, "is_moving", None)
+            speed = math.hypot(ob.vx_mps, ob.vy_mps)
+            if moving or (moving is None and speed >= self.params.static_mps):
+                continue
+            out.append(ObstacleBox(str(ob.id), float(ob.x_m), float(ob.y_m),
+                                   float(getattr(ob, "yaw_rad", 0.0) or 0.0),
+                                   float(ob.length_m), float(ob.width_m)))
+        return out
+
+    def check(self, runs: Sequence[DriveRun], objects: Sequence[Any] = ()) -> Verdict:
+        p = self.params
+        reasons: list[str] = []
+        warnings: list[str] = []
+        clear = math.inf
+        statics = self.statics(objects)
+        for k, run in enumerate(runs):
+            what = f"run {k + 1}/{len(runs)} ({run.gear})"
+            path = run.path
+            ratio = float(np.max(np.abs(path.kappa_1pm))) * self.min_turn_radius_m
+            if ratio > 1.0 + p.curvature_tol:
+                reasons.append(f"{what}: curvature {ratio:.2f} x 1/R_min")
+            cap = float(np.max(run.v_cap_mps)) if len(run.v_cap_mps) else 0.0
+            limit = self.max_reverse_speed_mps if run.gear is Gear.REVERSE \
+                else self.max_speed_mps
+            if cap > limit + p.speed_tol_mps:
+                reasons.append(f"{what}: speed cap {cap:.2f} > {limit:.2f} m/s")
+            if not statics:
+                continue
+            near = [b for b in statics if _near_path(path, b, p.range_m)]
+            if not near:
+                continue
+            n = max(int(math.ceil(path.length_m / p.step_m)), 1) + 1
+            s = np.linspace(0.0, path.length_m, n)
+            yaw = np.interp(s, path.s_m, path.yaw_rad)
+            if run.gear is Gear.REVERSE:
+                yaw = yaw + math.pi
+            traj = Trajectory(np.arange(n, dtype=float), np.interp(s, path.s_m, path.x_m),
+                              np.interp(s, path.s_m, path.y_m), yaw)
+            res = self._checker.check(traj) if self._set(near) else None
+            while res is not None and res.first_contact is not None \
+                    and res.first_contact.interval_index == 0 \
+                    and not res.first_contact.between_samples:
+                # touching it where the run starts (after a contact): braking cannot undo
+                # that, and every plan would be refused; it is left out
+                near = [b for b in near if b.id != res.first_contact.obstacle_id]
+                res = self._checker.check(traj) if self._set(near) else None
+            if res is None:
+                continue
+            clear = min(clear, res.min_distance_m)
+            if res.collides and res.first_contact is not None:
+                i = res.first_contact.interval_index
+                reasons.append(f"{what}: hits {res.first_contact.obstacle_id} at "
+                               f"{float(s[min(i, n - 1)]):.1f} m")
+            elif res.min_distance_m < p.margin_m:
+                warnings.append(f"{what}: {res.min_distance_m:.2f} m from "
+                                f"{res.closest_obstacle_id}")
+        v = Verdict(not reasons, len(runs), tuple(reasons), tuple(warnings), clear)
+        self.log.runs_checked += len(runs)
+        self.log.warnings += len(warnings)
+        if v.ok:
+            self.log.released += 1
+        else:
+            self.log.rejected += 1
+            self.log.reasons.extend(reasons)
+        return v
+
+
+    def _set(self, boxes: list[ObstacleBox]) -> bool:
+        if not boxes:
+            return False
+        self._checker.set_obstacles(boxes)
+        return True
+
+
+def _near_path(path: Any, box: ObstacleBox, range_m: float) -> bool:
+    r = range_m + 0.5 * math.hypot(box.length_m, box.width_m)
+    d2 = (path.x_m - box.x_m) ** 2 + (path.y_m - box.y_m) ** 2
+    return bool(np.min(d2) <= r * r)

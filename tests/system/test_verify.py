@@ -1,0 +1,79 @@
+"""The CIM's plan verification (ssti_plan/verify.py): each check rejects what it must and
+passes what it must (every check shown failing on a run built to violate it)."""
+
+from __future__ import annotations
+
+import math
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from ssti_plan.behaviors.runs import make_run
+from ssti_plan.collision import VehicleDims
+from ssti_plan.path import ReferencePath
+from ssti_plan.sim.plant import Gear
+from ssti_plan.verify import PlanVerifier
+
+DIMS = VehicleDims(4.8, 1.9, 1.0)
+R = 6.0
+
+
+def verifier() -> PlanVerifier:
+    return PlanVerifier(DIMS, R, max_speed_mps=20.0, max_reverse_speed_mps=2.5)
+
+
+def straight(length: float = 40.0, gear: Gear = Gear.DRIVE, cap: float = 10.0):
+    sign = 1.0 if gear is Gear.DRIVE else -1.0
+    path = ReferencePath.from_points(np.array([[0.0, 0.0], [sign * length, 0.0]]), ds_m=0.5)
+    return make_run(path, gear, cap, 2.0)
+
+
+def arc(radius: float, angle: float = math.pi / 2):
+    th = np.linspace(0.0, angle, 200)
+    pts = np.column_stack([radius * np.sin(th), radius * (1 - np.cos(th))])
+    return make_run(ReferencePath.from_points(pts, ds_m=0.25), Gear.DRIVE, 3.0, 2.0)
+
+
+def box(oid: str, x: float, y: float, moving: bool = False, length=1.0, width=1.0):
+    return SimpleNamespace(id=oid, x_m=x, y_m=y, yaw_rad=0.0, length_m=length, width_m=width,
+                           vx_mps=2.0 if moving else 0.0, vy_mps=0.0, is_moving=moving)
+
+
+def test_curvature_beyond_the_turn_radius_is_rejected() -> None:
+    v = verifier()
+    assert v.check([arc(1.2 * R)]).ok
+    bad = v.check([arc(0.8 * R)])
+    assert not bad.ok and "curvature 1.2" in bad.reasons[0]
+    assert v.log.rejected == 1 and v.log.released == 1
+
+
+def test_speed_caps_beyond_the_vehicle_are_rejected() -> None:
+    v = verifier()
+    assert v.check([straight(cap=20.0), straight(10.0, Gear.REVERSE, cap=2.5)]).ok
+    assert not v.check([straight(cap=25.0)]).ok
+    bad = v.check([straight(10.0, Gear.REVERSE, cap=4.0)])
+    assert not bad.ok and "reverse" in bad.reasons[0]
+
+
+def test_a_run_through_a_static_obstacle_is_rejected_a_close_one_warned() -> None:
+    v = verifier()
+    hit = v.check([straight()], [box("cone", 20.0, 0.5)])
+    assert not hit.ok and "hits cone" in hit.reasons[0]
+    # 0.95 m half width + 0.5 m half box: 1.6 m off the path leaves 0.15 m: a warning only
+    close = v.check([straight()], [box("cone", 20.0, 1.6)])
+    assert close.ok and close.warnings and close.min_clearance_m == pytest.approx(0.15, abs=0.02)
+    far = v.check([straight()], [box("cone", 20.0, 4.0)])
+    assert far.ok and not far.warnings
+    # movers are not static obstacles (their check needs the timed profile)
+    assert v.check([straight()], [box("car", 20.0, 0.0, moving=True)]).ok
+
+
+def test_reverse_runs_sweep_behind_and_a_touching_start_is_left_out() -> None:
+    v = verifier()
+    # reversing 10 m towards -x: a post 6 m behind the axle (5 m behind the bumper) is hit
+    assert not v.check([straight(10.0, Gear.REVERSE, cap=2.0)], [box("post", -6.0, 0.0)]).ok
+    # the same post ahead of the car is not on a reverse run's sweep
+    assert v.check([straight(10.0, Gear.REVERSE, cap=2.0)], [box("post", 6.0, 0.0)]).ok
+    # an obstacle the car touches where the run starts (after a contact) is left out
+    assert v.check([straight(10.0, Gear.REVERSE, cap=2.0)], [box("touch", 4.0, 0.0)]).ok
