@@ -7,14 +7,18 @@ Nodes are every lane waypoint, zone perimeter point and parking-spot waypoint (a
 * ``exit``: an RNDF exit. Between lane waypoints the length is the Dubins path (the shortest
   path at the minimum turn radius) from the exit waypoint's arriving heading to the entry
   waypoint's leaving heading; to or from a perimeter point (no heading) the straight distance.
-  A turn (heading change above ``straight_tolerance_rad``) adds ``turn_penalty_m``.
+  A turn (heading change above ``straight_tolerance_rad``) adds ``turn_penalty_m``. An exit
+  whose ends coincide (within ``JOIN_TOLERANCE_M``: a lanelet map's lane joining the next)
+  is a join: its straight distance, no penalty.
 * ``u_turn``: an RNDF exit to an opposing lane of the same segment (a dead end); Dubins length
   plus ``u_turn_penalty_m``. No U-turn edges are invented where the RNDF has none.
 * ``lane_change``: from every waypoint of a lane to the first waypoint of the adjacent
   same-direction lane at least the minimal lane-change distance ahead. That distance is the
   longitudinal extent of two opposite arcs at the minimum turn radius covering the lateral
   offset measured there (:func:`~ssti_plan.routing.turns.lane_change_geometry`); the length is
-  the surplus straight plus the arcs; ``lane_change_penalty_m`` is added.
+  the surplus straight plus the arcs; ``lane_change_penalty_m`` is added. A map that lists its
+  lane changes (:func:`listed_lane_changes`: imported Lanelet2 / CommonRoad maps) gets only
+  those.
 * ``zone``: perimeter point to every other perimeter point and to every spot's entry, spot
   entry back to every perimeter point, and in and out of a spot (entry <-> centre): straight
   distance times ``zone_factor`` (>= 1).
@@ -39,7 +43,7 @@ from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
-from rndf import Mission, RoadNetwork, WaypointId
+from rndf import LaneId, Mission, RoadNetwork, WaypointId
 from ssti_plan.routing.lanes import LaneTable, heading_difference_rad
 from ssti_plan.routing.turns import dubins_length, lane_change_geometry
 from ssti_plan.routing.types import EdgeKind, NodeId
@@ -51,6 +55,8 @@ if TYPE_CHECKING:
     from ssti_plan.routing.contract import ContractedGraph
 
 MPH_TO_MPS = 0.44704
+JOIN_TOLERANCE_M = 0.05
+"""An exit whose ends are closer than this is a join of two lanes, not a turn [m]."""
 
 
 @dataclass(frozen=True)
@@ -326,6 +332,12 @@ def build_lane_graph(
                             f"no waypoint {missing}")
             continue
         fa, fb = ex.from_id, ex.to_id
+        if dist(a, b) <= JOIN_TOLERANCE_M:
+            # a join: the next lane starts where this one ends (Lanelet2 and CommonRoad maps);
+            # any turn is in the lanes' own shape, and a Dubins path between one point's two
+            # headings would be a loop the car never drives
+            buf.add(a, b, dist(a, b), 0.0, EdgeKind.EXIT, fb.a)
+            continue
         if kinds[a] == NODE_LANE and kinds[b] == NODE_LANE:
             pa, pb = lanes.polyline(fa.lane_id), lanes.polyline(fb.lane_id)
             h0 = pa.heading_in(pa.index_of(fa))
@@ -339,12 +351,16 @@ def build_lane_graph(
             buf.add(a, b, length, params.turn_penalty_m if turn else 0.0, EdgeKind.EXIT, fb.a)
         else:
             buf.add(a, b, dist(a, b), 0.0, EdgeKind.EXIT, fb.a)
-    # lane changes (to the adjacent same-direction lane on each side, waypoint by waypoint)
+    # lane changes (to the adjacent same-direction lane on each side, waypoint by waypoint;
+    # only the listed ones on a map that lists them)
+    listed = listed_lane_changes(network)
     for lid in lanes.relations:
         pa = lanes.polyline(lid)
         base = index[pa.ids[0]]
         left, right = lanes.neighbours_at(lid)
         for other, mask in (*left, *right):
+            if listed is not None and other not in listed.get(lid, ()):
+                continue
             pb = lanes.polyline(other)
             obase = index[pb.ids[0]]
             s, lat, _, _, _ = pb.project_many(pa.xy)
@@ -407,6 +423,24 @@ def build_lane_graph(
                 g.lateral_m, g.longitudinal_m, g.area, g.node_kind):
         arr.setflags(write=False)
     return g
+
+
+def listed_lane_changes(network: RoadNetwork) -> dict[LaneId, frozenset[LaneId]] | None:
+    """The lane changes a map allows, when it lists them: the network extension
+    ``lane_changes listed`` and, per lane, ``lane_change_to M.N`` extensions naming the lanes a
+    change from it may end on (maps imported from Lanelet2 or CommonRoad, whose traffic rules
+    say where a change is allowed; :mod:`ssti_plan.interop`). None for a map that lists none
+    (an RNDF): then every adjacent same-direction lane of the segment may be changed onto."""
+    if not any(e.keyword == "lane_changes" and e.values[:1] == ("listed",)
+               for e in network.extensions):
+        return None
+    out: dict[LaneId, frozenset[LaneId]] = {}
+    for lane in network.lanes():
+        to = [LaneId.parse(e.values[0]) for e in lane.extensions
+              if e.keyword == "lane_change_to" and e.values]
+        if to:
+            out[lane.id] = frozenset(to)
+    return out
 
 
 def _points(network: RoadNetwork):
