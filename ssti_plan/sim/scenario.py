@@ -110,7 +110,38 @@ class Mover(_Model):
         return tuple(_check_wp_id(x) for x in v)
 
 
-Traffic = Annotated[StaticObstacle | Mover, Field(discriminator="kind")]
+class RecordedPoint(_Model):
+    """One state of a recorded trajectory: the box centre at time ``t_s``."""
+
+    t_s: float = Field(..., ge=0.0)
+    x_m: float
+    y_m: float
+    yaw_rad: float
+    v_mps: float = Field(0.0, ge=0.0, le=80.0)
+
+
+class Recorded(_Model):
+    """A vehicle replaying a recorded trajectory (a CommonRoad dynamic obstacle): its box is at
+    the first point until ``t_s`` of it, moves linearly between points (yaw along the shorter
+    way), and after the last point leaves the map (``at_end: leave``, the default) or stays
+    there (``stop``)."""
+
+    kind: Literal["recorded"] = "recorded"
+    id: str
+    points: tuple[RecordedPoint, ...] = Field(..., min_length=1)
+    length_m: float = Field(4.5, gt=0.1, le=30.0)
+    width_m: float = Field(1.8, gt=0.1, le=5.0)
+    at_end: Literal["stop", "leave"] = "leave"
+
+    @model_validator(mode="after")
+    def _increasing(self) -> Recorded:
+        t = [p.t_s for p in self.points]
+        if any(b <= a for a, b in zip(t, t[1:], strict=False)):
+            raise ValueError("recorded points must have increasing t_s")
+        return self
+
+
+Traffic = Annotated[StaticObstacle | Mover | Recorded, Field(discriminator="kind")]
 
 
 class EndConditions(_Model):
@@ -182,7 +213,7 @@ def parse_scenario(text: str, source: str = "<scenario>") -> Scenario:
         lines = _key_lines(text)
         # the deepest located key that has a line (list indices are not keys in YAML)
         line = None
-        named = [x for x in loc if not x.isdigit() and x not in ("static", "mover")]
+        named = [x for x in loc if not x.isdigit() and x not in ("static", "mover", "recorded")]
         for k in range(len(named), 0, -1):
             cand = ".".join(named[:k])
             hits = [n for kk, n in lines.items() if kk.endswith(cand)]

@@ -20,11 +20,44 @@ from ssti_plan.drive_plan import DrivePlanner
 from ssti_plan.path import ReferencePath
 from ssti_plan.perception import ObstacleBox
 from ssti_plan.routing import RoutePlanner
-from ssti_plan.sim.scenario import Mover, StaticObstacle
+from ssti_plan.sim.scenario import Mover, Recorded, StaticObstacle
 
 
 class TrafficError(ValueError):
     """A traffic entry of a scenario cannot be placed (names the entry)."""
+
+
+@dataclass(frozen=True)
+class RecordedTrack:
+    """A recorded trajectory as arrays: times [s], centre x, y [m], unwrapped yaw [rad], speed
+    [m/s]."""
+
+    spec: Recorded
+    t_s: np.ndarray
+    x_m: np.ndarray
+    y_m: np.ndarray
+    yaw_rad: np.ndarray
+    v_mps: np.ndarray
+
+    @classmethod
+    def of(cls, spec: Recorded) -> RecordedTrack:
+        pts = spec.points
+        yaw = np.unwrap(np.array([p.yaw_rad for p in pts], dtype=float))
+        return cls(spec, np.array([p.t_s for p in pts], dtype=float),
+                   np.array([p.x_m for p in pts], dtype=float),
+                   np.array([p.y_m for p in pts], dtype=float), yaw,
+                   np.array([p.v_mps for p in pts], dtype=float))
+
+    def box(self, t_s: float) -> ObstacleBox | None:
+        """The box at time ``t_s`` (None once it has left the map)."""
+        if t_s > self.t_s[-1] and self.spec.at_end == "leave":
+            return None
+        x = float(np.interp(t_s, self.t_s, self.x_m))
+        y = float(np.interp(t_s, self.t_s, self.y_m))
+        yaw = float(np.interp(t_s, self.t_s, self.yaw_rad))
+        v = float(np.interp(t_s, self.t_s, self.v_mps)) if t_s <= self.t_s[-1] else 0.0
+        return ObstacleBox(self.spec.id, x, y, yaw, self.spec.length_m, self.spec.width_m,
+                           v * math.cos(yaw), v * math.sin(yaw))
 
 
 @dataclass
@@ -48,12 +81,16 @@ class Traffic:
     """All scripted obstacles of a scenario; :meth:`step` advances the movers."""
 
     def __init__(self, net: RoadNetwork, routes: RoutePlanner, paths: DrivePlanner,
-                 entries: tuple[StaticObstacle | Mover, ...]) -> None:
+                 entries: tuple[StaticObstacle | Mover | Recorded, ...]) -> None:
         self.static: list[ObstacleBox] = []
         self.movers: list[MoverState] = []
+        self.recorded: list[RecordedTrack] = []
+        self.t_s = 0.0
         for e in entries:
             if isinstance(e, StaticObstacle):
                 self.static.append(self._place_static(net, paths, e))
+            elif isinstance(e, Recorded):
+                self.recorded.append(RecordedTrack.of(e))
             else:
                 self.movers.append(self._place_mover(routes, paths, e))
 
@@ -109,6 +146,7 @@ class Traffic:
         return st
 
     def step(self, t_s: float, dt_s: float) -> None:
+        self.t_s = t_s + dt_s
         for m in self.movers:
             v = m.speed_target(t_s)
             m.v_mps = v if m.s_m < m.path.length_m else 0.0
@@ -123,4 +161,8 @@ class Traffic:
             x, y, yaw, _ = m.path.sample(m.s_m)
             out.append(ObstacleBox(m.spec.id, x, y, yaw, m.spec.length_m, m.spec.width_m,
                                    m.v_mps * math.cos(yaw), m.v_mps * math.sin(yaw)))
+        for r in self.recorded:
+            box = r.box(self.t_s)
+            if box is not None:
+                out.append(box)
         return out
