@@ -310,7 +310,12 @@ class Planner:
             if not p.is_file():
                 raise PlannerError(f"map {str(source)!r} is neither a built-in "
                                    f"({', '.join(rndf.builtin_names())}) nor a file", "map")
-            loaded = rndf.load(p)
+            from ssti_plan.interop import MissingExtraError, load_network
+
+            try:
+                loaded = load_network(p) or rndf.load(p)
+            except MissingExtraError as exc:
+                raise PlannerError(f"map {str(source)!r}: {exc}", "map") from None
             if not isinstance(loaded, RoadNetwork):
                 raise PlannerError(f"map {str(source)!r} is an MDF, not an RNDF", "map")
             net = loaded

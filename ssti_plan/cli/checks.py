@@ -175,7 +175,13 @@ def load_map(name: str, *, strict: bool = False, field: str | None = None,
     path = Path(name) if base is None or Path(name).is_absolute() else Path(base) / name
     if os.path.lexists(path):
         read_input(str(path), "map file", MAX_MAP_BYTES, field, keep=False)
-        return rndf.load(path, strict=strict)
+        from ssti_plan.interop import MissingExtraError, load_network
+
+        try:
+            return load_network(path) or rndf.load(path, strict=strict)
+        except MissingExtraError as exc:
+            raise CliError(f"{name}: {exc}", type="missing_dependency", file=name,
+                           field=field) from None
     if name in rndf.builtin_names():
         return builtin()
     raise _bad_file(name, "no such file or built-in map (built-in: "

@@ -157,10 +157,12 @@ def _load_file(name: str, base: Any) -> RoadNetwork | Mission:
         return rndf.load_builtin(name)
     from pathlib import Path
 
+    from ssti_plan.interop import load_network
+
     p = Path(name)
     if not p.is_absolute() and base is not None:
         p = Path(base) / p
-    return rndf.load(p)
+    return load_network(p) or rndf.load(p)
 
 
 def load_map(name: str, base: Any = None) -> RoadNetwork:

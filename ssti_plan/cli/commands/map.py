@@ -1,4 +1,5 @@
-"""``ssti-plan map info|check|plot|export``: inspect, validate, draw and export RNDF/MDF maps.
+"""``ssti-plan map info|check|plot|export``: inspect, validate, draw and export RNDF/MDF maps
+(and Lanelet2 ``.osm`` / CommonRoad ``.xml`` maps, read through :mod:`ssti_plan.interop`).
 
 FILE may be a path or the name of a built-in map (``rndf.builtin_names()``: darpa_sample,
 darpa_sample_mdf, ucfe, ucfe_mdf_1..3). Parse errors exit 2 with ``FILE:LINE: message`` on
@@ -10,6 +11,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from pathlib import Path
 from typing import Any
 
 from ssti_plan.cli import EXIT_BAD_INPUT, EXIT_OK
@@ -113,6 +115,43 @@ def info_record(obj) -> dict[str, Any]:
     }
 
 
+def imported_record(file: str) -> dict[str, Any] | None:
+    """The ``map info`` JSON object of a Lanelet2 or CommonRoad file (None for another file):
+    the RNDF counts plus the lanes with their neighbours, stops and speed limits."""
+    from ssti_plan.interop import MissingExtraError, map_format
+    from ssti_plan.interop.summary import summary
+
+    if not Path(file).is_file() or map_format(file) is None:
+        return None
+    try:
+        return summary(file)
+    except MissingExtraError as exc:
+        raise CliError(f"{file}: {exc}", type="missing_dependency", file=file,
+                       field="FILE") from None
+
+
+def _print_imported(file: str, rec: dict[str, Any]) -> None:
+    print(f"{file}: {rec['format']} map {rec['name']!r} ({rec['projection']})")
+    for key in ("lanelets", "lanes", "segments", "exits", "lane_changes", "opposing_pairs",
+                "stops", "zones", "checkpoints", "load_ms"):
+        print(f"  {key:17s} {rec[key]}")
+    print(f"  {'stops_by_reason':17s} " + (", ".join(
+        f"{k} {v}" for k, v in sorted(rec["stops_by_reason"].items())) or "none"))
+    print(f"  {'speed_limits_mps':17s} " + (", ".join(
+        f"{v:g}" for v in rec["speed_limits_distinct_mps"]) or "none"))
+    print("  lanes (lane = lanelet: left / right neighbours, * = lane change allowed; "
+          "opposing; stops):")
+    for la in rec["lane_list"]:
+        def nb(side: str, la: dict[str, Any] = la) -> str:
+            n = la[side]
+            return "-" if n is None else n["lane"] + ("*" if n["change"] else "")
+        opp = ",".join(la["opposing"]) or "-"
+        stops = ",".join(f"{s['waypoint']}:{s['reason']}" for s in la["stops"]) or "-"
+        print(f"    {la['lane']:>7s} = {la['lanelet']:<21s} L {nb('left'):<8s} "
+              f"R {nb('right'):<8s} opp {opp:<14s} stops {stops}")
+    print(f"  warnings          {len(rec['warnings'])}")
+
+
 def _print_text(file: str, obj, rec: dict[str, Any]) -> None:
     import rndf
 
@@ -141,6 +180,12 @@ def _info(args: argparse.Namespace) -> int:
     strict = _strict(args)
     for f in args.files:
         try:
+            imp = imported_record(f)
+            if imp is not None:
+                if not args.json:
+                    _print_imported(f, imp)
+                results.append({"file": f, **imp})
+                continue
             obj = load_map(f, strict=strict, field="FILE")
         except Exception as exc:
             err = as_cli_error(exc)

@@ -1,0 +1,66 @@
+"""Which map format a file is, and loading any of them into the planner's road network.
+
+A file is a Lanelet2 map when it ends in ``.osm`` or its XML root is ``<osm``, a CommonRoad
+scenario when it ends in ``.xml`` and its root is ``<commonRoad`` (or the root says so under
+another name); anything else is left to the RNDF/MDF parser.
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+from typing import Literal
+
+from rndf import RoadNetwork
+from ssti_plan.interop.lanelets import ImportedMap
+
+MapFormat = Literal["lanelet2", "commonroad"]
+
+SNIFF_BYTES = 4096
+"""How much of a file is read to find its XML root element."""
+
+_ROOT = re.compile(rb"<(?!\?|!)([A-Za-z][\w.-]*)")
+
+
+def map_format(path: str | Path) -> MapFormat | None:
+    """``"lanelet2"``, ``"commonroad"`` or None (not one of these: RNDF, MDF or unknown)."""
+    p = Path(path)
+    suffix = p.suffix.lower()
+    try:
+        with open(p, "rb") as fh:
+            head = fh.read(SNIFF_BYTES)
+    except OSError:
+        head = b""
+    m = _ROOT.search(head) if head.lstrip()[:1] == b"<" else None
+    root = m.group(1).decode("ascii", "replace").lower() if m else None
+    if root == "osm":
+        return "lanelet2"
+    if root == "commonroad":
+        return "commonroad"
+    if suffix == ".osm":
+        return "lanelet2"
+    if suffix == ".xml" and root is None:
+        return "commonroad"   # unreadable or not XML: the CommonRoad reader names the problem
+    return None
+
+
+def load_imported(path: str | Path) -> ImportedMap:
+    """The :class:`ImportedMap` of a Lanelet2 or CommonRoad file (ValueError for another)."""
+    fmt = map_format(path)
+    if fmt == "lanelet2":
+        from ssti_plan.interop.lanelet2_map import load_lanelet2
+
+        return load_lanelet2(path)
+    if fmt == "commonroad":
+        from ssti_plan.interop.commonroad_map import load_commonroad_map
+
+        return load_commonroad_map(path)
+    raise ValueError(f"{path}: neither a Lanelet2 (.osm) map nor a CommonRoad (.xml) scenario")
+
+
+def load_network(path: str | Path) -> RoadNetwork | None:
+    """The road network of a Lanelet2 or CommonRoad file, None when the file is neither (the
+    caller then reads it as an RNDF/MDF)."""
+    if map_format(path) is None:
+        return None
+    return load_imported(path).network
