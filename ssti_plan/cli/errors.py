@@ -36,6 +36,8 @@ ERROR_TYPES = {
     "infeasible": "no maneuver exists for the geometry",
     "not_completed": "the mission was not completed or the expectations were not met",
     "mission_check": "the mission does not fit the map",
+    "missing_dependency": "reading the file needs an optional package that is not installed "
+                          "(the message names the extra)",
     "interrupted": "interrupted (Ctrl-C)",
     "internal": "an unexpected internal error: a bug, please report it",
 }
