@@ -22,6 +22,10 @@ from ssti_plan.perception import ObstacleBox
 from ssti_plan.routing import RoutePlanner
 from ssti_plan.sim.scenario import Mover, Recorded, StaticObstacle
 
+TIME_EPS_S = 1e-6
+"""A recorded vehicle is still there this long after its last state [s]: the simulated clock
+sums control steps, so its last time step comes a rounding error late."""
+
 
 class TrafficError(ValueError):
     """A traffic entry of a scenario cannot be placed (names the entry)."""
@@ -50,7 +54,7 @@ class RecordedTrack:
 
     def box(self, t_s: float) -> ObstacleBox | None:
         """The box at time ``t_s`` (None once it has left the map)."""
-        if t_s > self.t_s[-1] and self.spec.at_end == "leave":
+        if t_s > self.t_s[-1] + TIME_EPS_S and self.spec.at_end == "leave":
             return None
         x = float(np.interp(t_s, self.t_s, self.x_m))
         y = float(np.interp(t_s, self.t_s, self.y_m))
