@@ -8,7 +8,13 @@ of them. See docs/interop.md.
 """
 
 from ssti_plan.interop.errors import EXTRA, ImportFileError, MissingExtraError
-from ssti_plan.interop.formats import MapFormat, load_imported, load_network, map_format
+from ssti_plan.interop.formats import (
+    MapFormat,
+    imported_of,
+    load_imported,
+    load_network,
+    map_format,
+)
 from ssti_plan.interop.lanelets import (
     AreaSpec,
     ImportedMap,
@@ -29,6 +35,7 @@ __all__ = [
     "MapFormat",
     "MissingExtraError",
     "build_network",
+    "imported_of",
     "load_imported",
     "load_network",
     "map_format",

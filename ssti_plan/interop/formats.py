@@ -8,6 +8,9 @@ another name); anything else is left to the RNDF/MDF parser.
 from __future__ import annotations
 
 import re
+import threading
+import weakref
+from collections import OrderedDict
 from pathlib import Path
 from typing import Literal
 
@@ -44,17 +47,40 @@ def map_format(path: str | Path) -> MapFormat | None:
     return None
 
 
+#: the imported maps of the networks loaded here, so that a consumer holding only the network
+#: (the simulator) finds its real lane bounds and speed limits; bounded like the routing cache
+KEEP = 8
+_SEEN: OrderedDict[int, tuple[weakref.ref, ImportedMap]] = OrderedDict()
+_LOCK = threading.Lock()
+
+
+def _remember(imported: ImportedMap) -> ImportedMap:
+    with _LOCK:
+        _SEEN[id(imported.network)] = (weakref.ref(imported.network), imported)
+        while len(_SEEN) > KEEP:
+            _SEEN.popitem(last=False)
+    return imported
+
+
+def imported_of(network: RoadNetwork) -> ImportedMap | None:
+    """The :class:`ImportedMap` a network loaded by :func:`load_imported` came from (None for
+    an RNDF, or once :data:`KEEP` later imports have pushed it out)."""
+    with _LOCK:
+        hit = _SEEN.get(id(network))
+    return hit[1] if hit is not None and hit[0]() is network else None
+
+
 def load_imported(path: str | Path) -> ImportedMap:
     """The :class:`ImportedMap` of a Lanelet2 or CommonRoad file (ValueError for another)."""
     fmt = map_format(path)
     if fmt == "lanelet2":
         from ssti_plan.interop.lanelet2_map import load_lanelet2
 
-        return load_lanelet2(path)
+        return _remember(load_lanelet2(path))
     if fmt == "commonroad":
         from ssti_plan.interop.commonroad_map import load_commonroad_map
 
-        return load_commonroad_map(path)
+        return _remember(load_commonroad_map(path))
     raise ValueError(f"{path}: neither a Lanelet2 (.osm) map nor a CommonRoad (.xml) scenario")
 
 

@@ -40,6 +40,7 @@ from ssti_plan.collision import (
 from ssti_plan.config import Config, adapters
 from ssti_plan.config.loader import ConfigError
 from ssti_plan.drive_plan import DrivePlan, DrivePlanner, DriveRun
+from ssti_plan.interop import imported_of, load_network
 from ssti_plan.messages import EgoState, Event
 from ssti_plan.mlr import MultiLaneRoute
 from ssti_plan.nodes.vehicle_controller import VehicleController
@@ -152,12 +153,15 @@ class RunResult:
         return out
 
 
+BOUNDS_SLACK_M = 0.25
+"""Slack around real lane bounds (Lanelet2, CommonRoad) in the road-edge check [m]: the
+digitised bounds of neighbouring lanes meet only within centimetres."""
+
+
 def _load_file(name: str, base: Any) -> RoadNetwork | Mission:
     if name in rndf.builtin_names():
         return rndf.load_builtin(name)
     from pathlib import Path
-
-    from ssti_plan.interop import load_network
 
     p = Path(name)
     if not p.is_absolute() and base is not None:
@@ -294,6 +298,10 @@ class Simulation:
                                 "an RNDF, not an MDF")
         self.mission = mission if isinstance(mission, Mission) else None
         self.checkpoints = mission.checkpoints if isinstance(mission, Mission) else mission
+        # a Lanelet2 / CommonRoad map: its speed limits, and its real lane bounds as the road
+        self.imported = imported_of(self.net)
+        if self.imported is not None and self.mission is None:
+            self.mission = self.imported.mission(self.checkpoints)
         self.vehicle = adapters.vehicle_params(config)
         v = self.vehicle
         self.routes = RoutePlanner(self.net, adapters.routing_params(config),
@@ -313,9 +321,10 @@ class Simulation:
         self.traffic = Traffic(self.net, self.routes, self.paths, scenario.traffic)
         self.front_m = v.length_m - v.rear_overhang_m
         self.dims = VehicleDims(v.length_m, v.width_m, v.rear_overhang_m)
-        self.road = RoadEdgeChecker(drivable_region(self.net, self.paths,
-                                                    config.map.default_lane_width_m),
-                                    self.dims)
+        region = (self.imported.drivable_region().buffer(BOUNDS_SLACK_M)
+                  if self.imported is not None else
+                  drivable_region(self.net, self.paths, config.map.default_lane_width_m))
+        self.road = RoadEdgeChecker(region, self.dims)
         # every node built from the config (ssti_plan/config/adapters.py)
         self.controller = VehicleController(
             adapters.profile_limits(config), adapters.steering_params(config),
