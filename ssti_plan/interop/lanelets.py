@@ -73,6 +73,10 @@ LANE_CHANGES_KEYWORD = "lane_changes"
 LANE_CHANGE_TO_KEYWORD = "lane_change_to"
 """Lane extension ``lane_change_to M.N``: a lane change from this lane onto lane ``M.N``."""
 
+CHECKPOINT_SNAP_M = 0.5
+"""A checkpoint lands on a centreline vertex within this distance of where it was asked for,
+else on a vertex inserted there [m]."""
+
 StopReason = Literal["stop_line", "traffic_light", "yield", "stop_sign"]
 
 
@@ -198,6 +202,18 @@ def _thin(xy: np.ndarray) -> np.ndarray:
     return np.asarray(xy, dtype=float)[keep]
 
 
+def _with_vertex_at(xy: np.ndarray, s_m: float, within_m: float) -> np.ndarray:
+    """The polyline with a vertex inserted at station ``s_m`` unless one is within
+    ``within_m`` of it (a checkpoint lands where it was asked for, not on a sparse vertex)."""
+    d = np.hypot(*np.diff(xy, axis=0).T)
+    st = np.concatenate(([0.0], np.cumsum(d)))
+    if len(xy) < 2 or np.min(np.abs(st - s_m)) <= within_m or not 0.0 < s_m < st[-1]:
+        return xy
+    k = int(np.searchsorted(st, s_m)) - 1
+    t = (s_m - st[k]) / d[k] if d[k] > 0 else 0.0
+    return np.vstack([xy[: k + 1], xy[k] + t * (xy[k + 1] - xy[k]), xy[k + 1:]])
+
+
 def _width_m(spec: LaneletSpec) -> float:
     """Mean distance between the bounds at the centreline vertices [m]."""
     left = shapely.LineString(spec.left_m) if len(spec.left_m) > 1 else shapely.Point(spec.left_m[0])
@@ -256,7 +272,8 @@ def build_network(
     """The road network of the lanelets ``specs`` (see the module docstring for the mapping).
 
     checkpoints_at: (lanelet, station [m]) of checkpoints to number 1, 2, ... in this order
-    (a mission's goals), each at the waypoint nearest the station.
+    (a mission's goals), each at a waypoint within :data:`CHECKPOINT_SNAP_M` of the station
+    (inserted into the centreline when no vertex is that near).
     Raises :class:`ImportFileError` naming ``source`` when no lanelet is usable.
     """
     usable = [s for s in specs if len(s.centre_m) >= 2]
@@ -274,6 +291,9 @@ def build_network(
     for s in usable:
         lid = lane_of[s.key]
         xy = _thin(s.centre_m)
+        for key, s_m in checkpoints_at:
+            if key == s.key:
+                xy = _with_vertex_at(xy, s_m, CHECKPOINT_SNAP_M)
         points[s.key] = tuple(
             Waypoint(WaypointId(lid.segment, lid.lane, k + 1), None, None, float(x), float(y))
             for k, (x, y) in enumerate(xy.tolist()))

@@ -24,6 +24,14 @@ def _read(path: Path):
     return read_commonroad(path)
 
 
+def _region(shape):
+    """The shapely region of a CommonRoad goal shape (a group: the union of its parts)."""
+    from shapely.ops import unary_union
+
+    parts = getattr(shape, "shapes", None)
+    return unary_union([_region(x) for x in parts]) if parts is not None else shape.shapely_object
+
+
 @pytest.mark.parametrize("path", COMMONROAD_FILES, ids=lambda p: p.stem)
 def test_every_lanelet_network_loads(path: Path) -> None:
     from ssti_plan.interop.commonroad_map import NOT_FOR_CARS, load_commonroad_map
@@ -85,15 +93,21 @@ def test_planning_problem_becomes_start_goal_and_traffic(stem: str,
     scenario, problems = _read(path)
     pp = problems.planning_problem_dict[imp.problem_id]
     st = imp.scenario.start
-    assert (st.x_m, st.y_m, st.yaw_rad) == pytest.approx(
-        (pp.initial_state.position[0], pp.initial_state.position[1],
-         pp.initial_state.orientation))
-    assert imp.scenario.mission == (1,)
-    goal = imp.imported.network.waypoint(imp.imported.network.checkpoint(1))
-    goal_shape = pp.goal.state_list[0].position
+    # CommonRoad's position is the car's centre, ours the rear axle 1.4 m behind it
+    yaw = pp.initial_state.orientation
+    assert (st.x_m + 1.4 * math.cos(yaw), st.y_m + 1.4 * math.sin(yaw), st.yaw_rad) == \
+        pytest.approx((pp.initial_state.position[0], pp.initial_state.position[1], yaw))
+    assert st.v_mps == pytest.approx(pp.initial_state.velocity)
+    # checkpoint 1 in the goal region (a vertex put there), checkpoint 2 past it
+    assert imp.scenario.mission == (1, 2)
+    net = imp.imported.network
+    goal = net.waypoint(net.checkpoint(1))
     from shapely.geometry import Point
 
-    assert goal_shape.shapely_object.distance(Point(goal.x_m, goal.y_m)) < 3.0
+    region = _region(pp.goal.state_list[0].position)
+    assert region.distance(Point(goal.x_m, goal.y_m)) < 0.6
+    past = net.waypoint(net.checkpoint(2))
+    assert math.hypot(past.x_m - goal.x_m, past.y_m - goal.y_m) > 5.0
     assert len(imp.scenario.traffic) == len(scenario.dynamic_obstacles) + len(
         scenario.static_obstacles)
     # a recorded vehicle is where commonroad-io says the obstacle is, at every time step
