@@ -30,7 +30,8 @@ HELP = "drive a mission in closed-loop simulation and write run.json, traces and
 
 def register(p: argparse.ArgumentParser) -> None:
     p.add_argument("scenario", nargs="?", metavar="SCENARIO",
-                   help="scenario YAML file or built-in scenario name (default: the DARPA "
+                   help="scenario YAML file, CommonRoad scenario XML (its planning problem and "
+                        "recorded traffic) or built-in scenario name (default: the DARPA "
                         "sample mission)")
     p.add_argument("--config", metavar="FILE", help="config YAML (partial)")
     p.add_argument("--set", metavar="KEY=VALUE", action="append", default=[],
@@ -60,6 +61,16 @@ def _scenario(args: argparse.Namespace):
     if not os.path.lexists(name):
         raise CliError(f"{name}: no such scenario file or built-in scenario (see --list)",
                        type="bad_file", file=name, field="SCENARIO")
+    from ssti_plan.interop import MissingExtraError, map_format
+
+    if map_format(name) == "commonroad":   # a CommonRoad scenario: its planning problem
+        from ssti_plan.interop.commonroad_scenario import load_commonroad_scenario
+
+        try:
+            return load_commonroad_scenario(name).scenario, Path(name).parent
+        except MissingExtraError as exc:
+            raise CliError(f"{name}: {exc}", type="missing_dependency", file=name,
+                           field="SCENARIO") from None
     scenario = parse_scenario(read_text(name, "scenario file", "SCENARIO"), name)
     return scenario, Path(name).parent
 
