@@ -29,9 +29,11 @@ def map_format(path: str | Path) -> MapFormat | None:
     """``"lanelet2"``, ``"commonroad"`` or None (not one of these: RNDF, MDF or unknown)."""
     p = Path(path)
     suffix = p.suffix.lower()
+    head = b""
     try:
-        with open(p, "rb") as fh:
-            head = fh.read(SNIFF_BYTES)
+        if p.is_file():   # never open a FIFO or a device (opening one may block)
+            with open(p, "rb") as fh:
+                head = fh.read(SNIFF_BYTES)
     except OSError:
         head = b""
     m = _ROOT.search(head) if head.lstrip()[:1] == b"<" else None

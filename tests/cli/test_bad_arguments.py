@@ -182,6 +182,15 @@ CASES = [
     Case("config check {dir}", file="dir", type="bad_file"),
     Case("config check {missing}", file="missing", type="bad_file"),
     # run: scenario files, their maps, --config, --out
+    Case("commonroad solve {zero} -o {tmp}/s.xml", file="zero", field="FILE", **H),
+    Case("commonroad solve {fifo} -o {tmp}/s.xml", file="fifo", field="FILE", **H),
+    Case("commonroad solve {huge} -o {tmp}/s.xml", file="huge", field="FILE", **H),
+    Case("commonroad solve {missing} -o {tmp}/s.xml", file="missing", field="FILE",
+         type="bad_file"),
+    Case("commonroad solve {dir} -o {tmp}/s.xml", file="dir", field="FILE", type="bad_file"),
+    Case("commonroad solve {plain} -o {dir}", field="--output", type="bad_output"),
+    Case("commonroad export {missing} -o {tmp}/s.xml", file="missing", type="bad_file"),
+    Case("commonroad export default -o {dir}", field="--output", type="bad_output"),
     Case("run {zero}", file="zero", field="SCENARIO", **H),
     Case("run {fifo}", file="fifo", field="SCENARIO", **H),
     Case("run {huge}", file="huge", **H),
@@ -387,7 +396,7 @@ def test_case_table_covers_every_sub_command() -> None:
     covered = {c.argv.split()[0] for c in CASES if c.argv}
     assert set(sub.choices) <= covered, set(sub.choices) - covered
     nested = {"map": {"info", "check", "plot", "export"}, "config": {"show", "check"},
-              "maneuver": {"lane-change", "turnaround"}}
+              "maneuver": {"lane-change", "turnaround"}, "commonroad": {"solve", "export"}}
     for cmd, actions in nested.items():
         assert actions <= {c.argv.split()[1] for c in CASES if c.argv.startswith(cmd + " ")}
 

@@ -13,10 +13,9 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from pathlib import Path
 
 from ssti_plan.cli import EXIT_NOT_COMPLETED, EXIT_OK
-from ssti_plan.cli.checks import output_file, writing
+from ssti_plan.cli.checks import MAX_MAP_BYTES, output_file, read_input, writing
 from ssti_plan.cli.errors import CliError
 
 NAME = "commonroad"
@@ -52,9 +51,7 @@ def _solve(args: argparse.Namespace) -> int:
     from ssti_plan.sim.simulator import Simulation
 
     out = output_file(args.output, "--output")
-    if not Path(args.file).is_file():
-        raise CliError(f"{args.file}: no such file", type="bad_file", file=args.file,
-                       field="FILE")
+    read_input(args.file, "CommonRoad scenario", MAX_MAP_BYTES, "FILE", keep=False)
     try:
         imp = load_commonroad_scenario(args.file)
         cfg = default_config()

@@ -15,7 +15,16 @@ from pathlib import Path
 from typing import Any
 
 from ssti_plan.cli import EXIT_BAD_INPUT, EXIT_OK
-from ssti_plan.cli.checks import PLOT_FORMATS, kind_of, load_map, number, output_file, writing
+from ssti_plan.cli.checks import (
+    MAX_MAP_BYTES,
+    PLOT_FORMATS,
+    kind_of,
+    load_map,
+    number,
+    output_file,
+    read_input,
+    writing,
+)
 from ssti_plan.cli.errors import CliError, as_cli_error
 
 NAME = "map"
@@ -123,6 +132,7 @@ def imported_record(file: str) -> dict[str, Any] | None:
 
     if not Path(file).is_file() or map_format(file) is None:
         return None
+    read_input(file, "map file", MAX_MAP_BYTES, "FILE", keep=False)
     try:
         return summary(file)
     except MissingExtraError as exc:

@@ -13,12 +13,14 @@ from pathlib import Path
 
 from ssti_plan.cli import EXIT_NO_ROUTE, EXIT_NOT_COMPLETED, EXIT_OK
 from ssti_plan.cli.checks import (
+    MAX_MAP_BYTES,
     check_config_file,
     finite_numbers,
     kind_of,
     load_map,
     output_dir,
     path_text,
+    read_input,
     read_text,
     writing,
 )
@@ -66,6 +68,7 @@ def _scenario(args: argparse.Namespace):
     if map_format(name) == "commonroad":   # a CommonRoad scenario: its planning problem
         from ssti_plan.interop.commonroad_scenario import load_commonroad_scenario
 
+        read_input(name, "CommonRoad scenario", MAX_MAP_BYTES, "SCENARIO", keep=False)
         try:
             return load_commonroad_scenario(name).scenario, Path(name).parent
         except MissingExtraError as exc:
