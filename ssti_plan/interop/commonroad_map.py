@@ -209,6 +209,5 @@ def load_commonroad_map(path: str | Path) -> ImportedMap:
     except ImportFileError:   # a map only, or a goal in time only: no mission to mark
         checkpoints = ()
     imported = commonroad_network(scenario, str(path), checkpoints)
-    imported.counts["planning_problems"] = len(problems.planning_problem_dict)
-    imported.counts["load_ms"] = round(1000.0 * (time.perf_counter() - t0))
-    return imported
+    return imported.with_counts(planning_problems=len(problems.planning_problem_dict),
+                                load_ms=round(1000.0 * (time.perf_counter() - t0)))

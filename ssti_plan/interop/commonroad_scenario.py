@@ -303,7 +303,7 @@ def load_commonroad_scenario(path: str | Path, name: str | None = None,
     cr, problems = read_commonroad(path)
     plan = mission_plan(cr, problems, str(path), centre_ahead_m, run_out_m)
     imported = commonroad_network(cr, str(path), plan.checkpoints)
-    imported.counts["load_ms"] = round(1000.0 * (time.perf_counter() - t0))
+    imported = imported.with_counts(load_ms=round(1000.0 * (time.perf_counter() - t0)))
     traffic, notes = _traffic(cr)
     if plan.unreachable is not None:
         notes.append(plan.unreachable)

@@ -194,8 +194,7 @@ def load_lanelet2(path: str | Path, options: Lanelet2Options = Lanelet2Options()
         projection=(f"Lanelet2 UtmProjector, origin lat {lat0}, lon {lon0} (UTM minus the "
                     "origin's UTM position)"),
         counts=counts)
-    imported.counts["load_ms"] = round(1000.0 * (time.perf_counter() - t0))
-    return imported
+    return imported.with_counts(load_ms=round(1000.0 * (time.perf_counter() - t0)))
 
 
 def routing_graph(path: str | Path, options: Lanelet2Options = Lanelet2Options()

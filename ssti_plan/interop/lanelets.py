@@ -34,7 +34,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Literal
 
 import numpy as np
@@ -157,6 +157,10 @@ class ImportedMap:
     zone_of_area: Mapping[int, int] = field(default_factory=dict)
     projection: str = ""
     counts: Mapping[str, int] = field(default_factory=dict)
+
+    def with_counts(self, **more: int) -> ImportedMap:
+        """A copy with more source counts (the load time, ...); this one is left as it is."""
+        return replace(self, counts={**self.counts, **more})
 
     def mission(self, checkpoints: Sequence[int] = (), name: str = "imported") -> Mission:
         """A mission over this map with its speed limits (MDF semantics: mph, 0 = none)."""
