@@ -6,6 +6,8 @@ each run against what the car can drive and what stands there:
 
 * curvature: ``max |kappa| <= (1 + curvature_tol) / R_min``;
 * speed caps: within the vehicle's forward / reverse limits;
+* the road: a turnaround's moves stay inside the road polygon from the map it was planned
+  in (the swept footprint more than 0.5 m^2 outside rejects, 0.05 m^2 warns);
 * static obstacles: the footprint swept along the run's path (python-fcl, as the simulator's
   collision count) against the stationary objects perceived now: a contact rejects the run;
   coming closer than ``margin_m`` is a warning (reported, not rejected: a pass squeezes by a
@@ -15,7 +17,7 @@ A rejected plan is never released: the Navigator treats it as a behaviour that c
 planned (a safe stop, retried). The counts go into run.json (``plans``).
 
 Not checked here yet (the rest of issue 17.5): moving obstacles along the timed profile, the
-road polygon for lane changes (turnarounds are planned inside it), steering-rate and
+road polygon for lane changes and back-ups, steering-rate and
 acceleration limits of the timed profile, and the route drive plans from the map (some maps'
 intersections are tighter than R_min in the RNDF itself).
 """
@@ -29,7 +31,7 @@ from typing import Any
 
 import numpy as np
 
-from ssti_plan.collision import CollisionChecker, Trajectory, VehicleDims
+from ssti_plan.collision import CollisionChecker, RoadEdgeChecker, Trajectory, VehicleDims
 from ssti_plan.drive_plan import DriveRun
 from ssti_plan.perception import ObstacleBox
 from ssti_plan.sim.plant import Gear
@@ -41,10 +43,13 @@ class VerifyParams:
     limits [m/s]; margin_m: closer than this to a static obstacle is a warning [m];
     static_mps: objects slower than this are static [m/s]; step_m: the footprint is checked
     every this along the path [m]; range_m: objects further than this from the run are
-    ignored [m]."""
+    ignored [m]; road_reject_m2 / road_warn_m2: a footprint this far outside the road polygon
+    (when one is given) rejects / warns [m^2]."""
 
     curvature_tol: float = 0.05
     speed_tol_mps: float = 0.05
+    road_reject_m2: float = 0.5
+    road_warn_m2: float = 0.05
     margin_m: float = 0.3
     static_mps: float = 0.5
     step_m: float = 0.25
@@ -105,7 +110,11 @@ class PlanVerifier:
                                    float(ob.length_m), float(ob.width_m)))
         return out
 
-    def check(self, runs: Sequence[DriveRun], objects: Sequence[Any] = ()) -> Verdict:
+    def check(self, runs: Sequence[DriveRun], objects: Sequence[Any] = (),
+              region: Any = None) -> Verdict:
+        """``region``: the road polygon the runs must stay in (a turnaround's lanes from the
+        map): a swept footprint more than ``road_reject_m2`` outside rejects, more than
+        ``road_warn_m2`` warns."""
         p = self.params
         reasons: list[str] = []
         warnings: list[str] = []
@@ -122,18 +131,20 @@ class PlanVerifier:
                 else self.max_speed_mps
             if cap > limit + p.speed_tol_mps:
                 reasons.append(f"{what}: speed cap {cap:.2f} > {limit:.2f} m/s")
+            traj = _poses(run, p.step_m)
+            if region is not None:
+                edge = RoadEdgeChecker(region, self.dims).check(traj)
+                if not edge.inside and edge.outside_area_m2 > p.road_reject_m2:
+                    reasons.append(f"{what}: leaves the road by {edge.outside_area_m2:.2f} m2")
+                elif not edge.inside and edge.outside_area_m2 > p.road_warn_m2:
+                    warnings.append(f"{what}: {edge.outside_area_m2:.2f} m2 off the road")
             if not statics:
                 continue
             near = [b for b in statics if _near_path(path, b, p.range_m)]
             if not near:
                 continue
-            n = max(int(math.ceil(path.length_m / p.step_m)), 1) + 1
+            n = traj.n
             s = np.linspace(0.0, path.length_m, n)
-            yaw = np.interp(s, path.s_m, path.yaw_rad)
-            if run.gear is Gear.REVERSE:
-                yaw = yaw + math.pi
-            traj = Trajectory(np.arange(n, dtype=float), np.interp(s, path.s_m, path.x_m),
-                              np.interp(s, path.s_m, path.y_m), yaw)
             res = self._checker.check(traj) if self._set(near) else None
             while res is not None and res.first_contact is not None \
                     and res.first_contact.interval_index == 0 \
@@ -168,6 +179,18 @@ class PlanVerifier:
             return False
         self._checker.set_obstacles(boxes)
         return True
+
+
+def _poses(run: DriveRun, step_m: float) -> Trajectory:
+    """The run's rear-axle poses every ``step_m`` (the car's heading; the time is an index)."""
+    path = run.path
+    n = max(int(math.ceil(path.length_m / step_m)), 1) + 1
+    s = np.linspace(0.0, path.length_m, n)
+    yaw = np.interp(s, path.s_m, path.yaw_rad)
+    if run.gear is Gear.REVERSE:
+        yaw = yaw + math.pi
+    return Trajectory(np.arange(n, dtype=float), np.interp(s, path.s_m, path.x_m),
+                      np.interp(s, path.s_m, path.y_m), yaw)
 
 
 def _near_path(path: Any, box: ObstacleBox, range_m: float) -> bool:

@@ -214,6 +214,7 @@ class Navigator:
         self.checkpoints = tuple(checkpoints)
         self.vehicle = vehicle
         self._checker: Any = None  # the python-fcl checker of new plans, built when needed
+        self._verify_region: Any = None  # the road polygon the last turnaround was planned in
         self.verifier: PlanVerifier | None = PlanVerifier(
             VehicleDims(vehicle.length_m, vehicle.width_m, vehicle.rear_overhang_m),
             vehicle.min_turn_radius_m, vehicle.max_speed_mps, vehicle.max_reverse_speed_mps)
@@ -283,7 +284,10 @@ class Navigator:
                          run, s_run_m)
         if out.plan is None or out.own_runs <= 0 or self.verifier is None:
             return out
-        verdict = self.verifier.check(out.plan.runs[:out.own_runs], tracks)
+        own = out.plan.runs[:out.own_runs]
+        turning = any(r.marks_of("turnaround") for r in own)
+        verdict = self.verifier.check(own, tracks,
+                                      region=self._verify_region if turning else None)
         if verdict.ok:
             return out
         events = list(out.events)
@@ -696,6 +700,7 @@ class Navigator:
             statics = [b for b in _boxes(tracks, ego, near)
                        if b.speed_mps < p.static_speed_mps]
             region, lane = self._turn_region(cim_ego)
+            self._verify_region = region
             res = self.turnaround.plan(d.turnaround, ego, statics, region=region, lane=lane)
             self.turnaround_times_s.append(time.perf_counter() - t0)
             if not res.success:
@@ -1201,6 +1206,7 @@ class Navigator:
             + getattr(self.turnaround, "max_backup_m", 0.0)
         statics = [b for b in _boxes(tracks, ego, near) if b.speed_mps < p.static_speed_mps]
         region, lane_path = self._turn_region(cim_ego)
+        self._verify_region = region
         t0 = time.perf_counter()
         res = self.turnaround.plan(req, ego, statics, region=region, lane=lane_path)
         self.turnaround_times_s.append(time.perf_counter() - t0)

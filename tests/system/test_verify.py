@@ -77,3 +77,16 @@ def test_reverse_runs_sweep_behind_and_a_touching_start_is_left_out() -> None:
     assert v.check([straight(10.0, Gear.REVERSE, cap=2.0)], [box("post", 6.0, 0.0)]).ok
     # an obstacle the car touches where the run starts (after a contact) is left out
     assert v.check([straight(10.0, Gear.REVERSE, cap=2.0)], [box("touch", 4.0, 0.0)]).ok
+
+
+def test_a_run_leaving_the_road_polygon_is_rejected() -> None:
+    import shapely
+
+    v = verifier()
+    road = shapely.box(-5.0, -2.0, 50.0, 2.0)  # a 4 m wide strip along the run
+    assert v.check([straight()], region=road).ok
+    narrow = shapely.box(-5.0, -0.5, 50.0, 2.0)  # the car's right side 0.45 m outside
+    bad = v.check([straight()], region=narrow)
+    assert not bad.ok and "leaves the road" in bad.reasons[0]
+    slight = shapely.box(-5.0, -0.87, 50.0, 2.0)  # 8 cm outside along the car: a warning
+    assert v.check([straight()], region=slight).warnings
