@@ -395,6 +395,18 @@ class Navigator:
         if new and d.kind is BehaviorKind.STOP and "blocked" in d.reason:
             events.append(Event(ego.t_s, "blocked", where, d.reason))
         out = self._act(d, ego, cim_ego, tracks, new, checkpoints_done, events, where)
+        if out.plan is None and stalled is not None and prev is not None \
+                and prev.state.mode is CimMode.RETURN and d.state.mode is not CimMode.RETURN:
+            # the change back stood behind a stationary object and was given up: the mission
+            # goes on from the pose (the object is then an obstacle of the lane it is in)
+            fwd = self._route_from((ego.x_m, ego.y_m, ego.yaw_rad), checkpoints_done)
+            if fwd is not None:
+                self.plan = fwd
+                self.active = _Active(key=("replanned",), runs=len(fwd.runs), final=True)
+                events.append(Event(ego.t_s, "resume", where,
+                                    f"the change back stood behind {stalled}: the mission "
+                                    "goes on from here"))
+                out = NavOutput(plan=fwd, final=True)
         if out.plan is None and d.kind in (BehaviorKind.DRIVE_LANE, BehaviorKind.FOLLOW):
             out = self._resume(ego, held, checkpoints_done, events, where) or out
         else:
@@ -446,7 +458,7 @@ class Navigator:
         MLR group of the lane it stands in, so that decision 6 applies there."""
         p = self.params
         obj, lead_id = lead if lead is not None else (None, None)
-        calm = self.state.mode in (CimMode.ROUTE, CimMode.FOLLOW)
+        calm = self.state.mode in (CimMode.ROUTE, CimMode.FOLLOW, CimMode.RETURN)
         if (obj is None or lead_id is None or abs(ego.v_mps) > p.stopped_mps or not calm
                 or obj.speed_mps >= p.static_speed_mps
                 or obj.gap_m > p.min_lane_change_m + p.obstacle_margin_m):

@@ -112,6 +112,12 @@ def decide(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, current: CimState,
     if st.mode is CimMode.REROUTE:
         return Decision(BehaviorKind.STOP, "waiting for the new route", st,
                         reroute=reroute_request(mlr, st))
+    if st.mode is CimMode.RETURN and st.target_lane is not None \
+            and world.stalled_id is not None:
+        # standing mid-change behind a stationary object for stopped_lead_timeout_s (it was
+        # not seen when the change began: a box the tracker split): the change is given up
+        # and the road evaluated afresh from the lane the car is in (a way out, not a wait)
+        st = CimState(since_s=ego.t_s, backed_up=st.backed_up)
     if st.mode is CimMode.RETURN and st.target_lane is not None:
         if not same_lane(mlr, ego.lane, st.target_lane):
             home = _home(mlr, ego, st.target_lane)

@@ -396,3 +396,19 @@ def test_avoidance_finds_its_obstacle_in_the_next_group(darpa_mlr):
     home1 = next(i for i in mlr.group(1) if str(mlr[i].lane) == "6.1")
     d = decide(mlr, CimEgo(1, 100.0, V), world(box("o", home1, 5.0)), st)
     assert d.kind is BehaviorKind.DRIVE_LANE and "driving past" in d.reason
+
+
+def test_a_return_that_stands_behind_a_stationary_object_is_given_up(road):
+    """Mid-change back into the home lane 0, stopped behind an object the change was not
+    planned for: once the Navigator reports it stalled (stopped_lead_timeout_s at rest
+    behind it), the CIM leaves RETURN and decides afresh from the lane it is in; without
+    that report it keeps changing back (and stood there for ever)."""
+    st = CimState(CimMode.RETURN, target_lane=0, since_s=0.0)
+    ego = CimEgo(1, 100.0, 0.0, t_s=30.0)
+    debris = box("debris", 0, P.front_m + 1.0, length=1.5)
+    keep = decide(road(2), ego, world(debris), st)
+    assert keep.kind is BehaviorKind.CHANGE_LANE and keep.state.mode is CimMode.RETURN
+    stalled = replace(world(debris), stalled_id="debris")
+    out = decide(road(2), ego, stalled, st)
+    assert out.state.mode is not CimMode.RETURN
+    assert not (out.kind is BehaviorKind.CHANGE_LANE and out.target_lane == 0)
