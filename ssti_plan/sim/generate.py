@@ -45,8 +45,13 @@ MAPS: dict[str, str] = {
 
 KINDS: tuple[str, ...] = ("mission", "lane_block", "closure", "exit_block",
                           "checkpoint_block", "parked", "slow_mover", "stop_and_go",
-                          "oncoming", "speeder")
-BLOCKING_KINDS = frozenset({"lane_block", "closure", "exit_block", "checkpoint_block", "parked"})
+                          "oncoming", "speeder", "surprise")
+BLOCKING_KINDS = frozenset({"lane_block", "closure", "exit_block", "checkpoint_block", "parked",
+                            "surprise"})
+
+#: the surprise kind's debris appears this far beyond the distance an emergency stop at the
+#: lane's speed limit needs (8 m/s^2 after 0.3 s, plus the car's front): 0 - 15 m [m]
+SURPRISE_SLACK_M = (0.0, 15.0)
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -441,16 +446,16 @@ def _route_lanes(route: Any, net: Any) -> frozenset[Any]:
 
 
 def _starts(ctx: _MapContext, kind: str) -> tuple[Any, ...]:
-    """Start waypoints that suit the kind: beside a same-direction lane for a speeder, on a
-    two-way road for oncoming traffic, anywhere else."""
-    if kind not in ("speeder", "oncoming"):
+    """Start waypoints that suit the kind: beside a same-direction lane for a speeder and a
+    surprise, on a two-way road for oncoming traffic, anywhere else."""
+    if kind not in ("speeder", "oncoming", "surprise"):
         return ctx.lane_wps
     geo = ctx.net.geometry(ctx.width_m)
     from rndf import LaneId
 
     def fits(w: Any) -> bool:
         nb = geo.neighbors(LaneId(w.a, w.b))
-        return bool(nb.same_direction if kind == "speeder" else nb.opposing)
+        return bool(nb.same_direction if kind in ("speeder", "surprise") else nb.opposing)
 
     return tuple(w for w in ctx.lane_wps if fits(w))
 
@@ -512,12 +517,31 @@ def _traffic(kind: str, ctx: _MapContext, rng: np.random.Generator, route: Any, 
     length = plan.length_m
     if kind == "mission":
         return []
-    if kind in ("lane_block", "closure", "parked"):
+    if kind in ("lane_block", "closure", "parked", "surprise"):
         s = rng.uniform(45.0, max(50.0, min(0.6 * length, 250.0)))
         here = _lane_at(ctx, *_along(plan, s))
         if here is None:
             return None
         _, wp, off = here
+        if kind == "surprise":
+            # debris (1.0 x 1.5 m) in the lane that is seen only once the car comes within
+            # reach of an emergency stop: the planner's braking cannot make it, the safety
+            # monitor's can (a mover's load, a box off a truck, behind an occlusion). Only
+            # where a same-direction lane goes on beside it: the reference's way around is
+            # planned from the start, which a car that sees the debris 15 m ahead on a
+            # one-lane road cannot take any more (seed 9005, DARPA 7.1)
+            from rndf import LaneId
+
+            lane_id = LaneId(*map(int, wp.split(".")[:2]))
+            if not ctx.net.geometry(ctx.width_m).neighbors(lane_id).same_direction:
+                return None
+            v = ctx.paths.speed_limit(int(wp.split(".")[0]))
+            need = v * v / (2.0 * 8.0) + 0.3 * v + 3.8 + 2.0
+            debris = place_blocks([Block(wp, off, "lane", 3.0, length_m=1.0, width_m=1.5)],
+                                  rng, ctx.paths, ctx.net, ctx.width_m, prefix)
+            for d in debris:
+                d["appear_within_m"] = round(need + float(rng.uniform(*SURPRISE_SLACK_M)), 2)
+            return debris
         if kind == "parked":
             w = ctx.net.lane(".".join(wp.split(".")[:2])).width_m or ctx.width_m
             block = Block(wp, off, "lane", 3.0, lateral_m=-(0.5 * w - 1.1), length_m=4.5,
