@@ -4,7 +4,9 @@ Before the Navigator hands a behaviour's own runs (an obstacle lane change or pa
 return, a back-up, a U-/K-turn's moves) to the nodes below, :class:`PlanVerifier` checks
 each run against what the car can drive and what stands there:
 
-* curvature: ``max |kappa| <= (1 + curvature_tol) / R_min``;
+* curvature: ``max |kappa| <= (1 + curvature_tol) / R_min`` over what the behaviour shaped
+  (a lane change run's change, a turnaround move, a back-up; the map's own curves after a
+  change are the route's);
 * speed caps: within the vehicle's forward / reverse limits;
 * the road: a turnaround's moves stay inside the road polygon from the map it was planned
   in (the swept footprint more than 0.5 m^2 outside rejects, 0.05 m^2 warns);
@@ -123,7 +125,7 @@ class PlanVerifier:
         for k, run in enumerate(runs):
             what = f"run {k + 1}/{len(runs)} ({run.gear})"
             path = run.path
-            ratio = float(np.max(np.abs(path.kappa_1pm))) * self.min_turn_radius_m
+            ratio = float(np.max(np.abs(_own_kappa(run)), initial=0.0)) * self.min_turn_radius_m
             if ratio > 1.0 + p.curvature_tol:
                 reasons.append(f"{what}: curvature {ratio:.2f} x 1/R_min")
             cap = float(np.max(run.v_cap_mps)) if len(run.v_cap_mps) else 0.0
@@ -179,6 +181,22 @@ class PlanVerifier:
             return False
         self._checker.set_obstacles(boxes)
         return True
+
+
+def _own_kappa(run: DriveRun) -> Any:
+    """The curvature samples of the part of ``run`` the behaviour shaped itself: a lane
+    change run's change (its ``lane_change`` marks; the lane it then follows is the map's,
+    whose intersections may be tighter than R_min in the RNDF itself), every sample of a
+    turnaround move or a back-up."""
+    path = run.path
+    marks = run.marks_of("lane_change")
+    if not marks or run.marks_of("turnaround") or run.marks_of("back_up"):
+        return path.kappa_1pm
+    keep = np.zeros(len(path.s_m), dtype=bool)
+    for m in marks:
+        end = m.end_s_m if m.end_s_m is not None else m.s_m
+        keep |= (path.s_m >= m.s_m - 1e-6) & (path.s_m <= end + 1e-6)
+    return path.kappa_1pm[keep]
 
 
 def _poses(run: DriveRun, step_m: float) -> Trajectory:

@@ -148,8 +148,10 @@ RESUME_AFTER_S = 3.0
 #: the car this far before the start of a route planned from its pose is on its first lane [m]
 ROUTE_START_SLACK_M = 10.0
 #: while a blockage is handled, the car this many lane widths off a same-direction lane's
-#: centreline (inside its stretch) is on it (the filleted path cuts a bend's corner)
-BLOCKED_LOCATE_LANES = 1.0
+#: centreline (inside its stretch) is on it (the filleted path cuts a bend's corner: UCFE
+#: 22.1 turns 72 degrees at 22.1.2 and the car stood 6.8 m inside the corner, in no lane,
+#: stopping for ever, campaign seed 3195)
+BLOCKED_LOCATE_LANES = 2.0
 #: the braking assumed when looking ahead for the route's next lane change [m/s^2]
 GAP_HOLD_BRAKE_MPS2 = 2.5
 #: a route lane change at the mission's start waits this long beyond the tracks'
@@ -293,7 +295,17 @@ class Navigator:
         events = list(out.events)
         where = events[-1].where if events else ""
         events.append(Event(ego.t_s, "plan_rejected", where, "; ".join(verdict.reasons)))
-        failed = self._fail(ego, "verify: " + verdict.reasons[0], events, where)
+        why = "verify: " + verdict.reasons[0]
+        d = out.decision if out.decision is not None else self.last
+        if d is not None and d.kind in (BehaviorKind.CHANGE_LANE, BehaviorKind.PASS):
+            # as a change that could not be planned: retried, then its lane counts as
+            # blocked (a rejection is never a wait: seed 9016 stood 560 s retrying it)
+            failed = self._lane_change_failed(d, ego, why, events, where, checkpoints_done,
+                                              d.state.mode is CimMode.RETURN)
+        else:
+            if d is not None and d.kind in (BehaviorKind.U_TURN, BehaviorKind.K_TURN):
+                self._turn_failure = why  # as a turnaround that found no turn: reroute
+            failed = self._fail(ego, why, events, where)
         return replace(failed, events=tuple(events), plan_time_s=out.plan_time_s,
                        decision=out.decision, behavior="stop")
 

@@ -250,7 +250,11 @@ def _entry_blocked(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, st: CimSta
     lanes = {o.lane for o in world.next_entry}
     for j in lanes:
         for o in world.next_entry:
-            if o.lane == j and not o.moving and o.s_back_m <= ENTRY_BLOCK_M \
+            # (a track whose class flickers to moving at walking pace is still a barrier:
+            # the wait restarted at every flicker and never reached entry_wait_s, UCFE 60.1,
+            # campaign seeds 3073 and 3082)
+            still = not o.moving or o.speed_mps < p.static_speed_mps
+            if o.lane == j and still and o.s_back_m <= ENTRY_BLOCK_M \
                     and (j not in blocking or o.s_back_m < blocking[j].s_back_m):
                 blocking[j] = o
     same = mlr.same_direction(next(iter(lanes)))
