@@ -390,6 +390,15 @@ def generate(seed: int, maps: Sequence[str] | None = None,
         if kind in BLOCKING_KINDS:
             lanes = _route_lanes(route, ctx.net)
             way = reference_route_m(start, (cp,), traffic, ctx.net, ctx.width_m, lanes)
+            seen = _discovery_start(plan, traffic)
+            if way is not None and seen is not None and seen != start \
+                    and reference_route_m(seen, (cp,), traffic, ctx.net, ctx.width_m,
+                                          lanes) is None:
+                # the way around leaves the route before the car can see the blockage: from
+                # where it does (DISCOVERY_M before it, with the CIM's back-up room) there is
+                # none (a block on a one-way one-lane street: the car in it, no turn, no
+                # lane beside; the reference from the start went round the block)
+                way = None
             expect = "completed" if way is not None else "unreachable"
             if way is not None and way > DETOUR_FACTOR * length:
                 # the way around is a drive of its own (UCFE: 4.9 km around a 280 m
@@ -410,6 +419,31 @@ def generate(seed: int, maps: Sequence[str] | None = None,
             doc["traffic"] = traffic
         return Generated(seed, mname, kind, doc, expect)
     raise GenerateError(f"seed {seed}: no valid {kind} episode on {mname} in {tries} tries")
+
+
+#: the car is taken to see a blockage, and to be committed to its route, this far before it
+#: along the route (the CIM stops 8-10 m short and may back up 15 m; an exit further back
+#: is behind it): the reference's way around is looked for from the route's last waypoint
+#: at least this far before the first blockage [m]
+DISCOVERY_M = 25.0
+
+
+def _discovery_start(plan: Any, traffic: Sequence[dict[str, Any]]) -> str | None:
+    """The route waypoint from which the car can still take the reference's way around
+    the blockages (see ``DISCOVERY_M``); None when the plan has no static box on it."""
+    run = plan.runs[0]
+    path = run.path
+    stations = [path.project(t["x_m"], t["y_m"]).s_m for t in traffic
+                if t.get("kind") == "static" and "x_m" in t
+                and abs(path.project(t["x_m"], t["y_m"]).lateral_m) < 6.0]
+    if not stations:
+        return None
+    limit = min(stations) - DISCOVERY_M
+    best = None
+    for wid, s in run.nodes:
+        if s <= limit and wid.b != 0:
+            best = str(wid)
+    return best
 
 
 #: a blocking episode is generated only when the reference's way around the blockage is at
