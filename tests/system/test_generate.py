@@ -49,10 +49,33 @@ def test_blockages_lie_on_the_route_and_the_expectation_is_the_reference() -> No
                                for x, y in zip(r.path.x_m, r.path.y_m, strict=True)])
             near = min(line.distance(Point(t["x_m"], t["y_m"])) for t in g.doc["traffic"])
             assert near < 2.5, (seed, kind, near)
+            lanes = G._route_lanes(route, ctx.net)
             reach = G.reference_reachable(g.doc["start"]["waypoint"], g.doc["mission"],
-                                          g.doc["traffic"], ctx.net, ctx.width_m,
-                                          G._route_lanes(route, ctx.net))
+                                          g.doc["traffic"], ctx.net, ctx.width_m, lanes)
+            seen = G._discovery_start(plan, g.doc["traffic"])
+            if reach and seen is not None:  # and from where the car sees the blockage
+                reach = G.reference_reachable(seen, g.doc["mission"], g.doc["traffic"],
+                                              ctx.net, ctx.width_m, lanes)
             assert g.expect == ("completed" if reach else "unreachable")
+
+
+def test_a_way_around_that_leaves_before_the_car_sees_the_block_is_none() -> None:
+    """DARPA sample, a car parked in 7.1 (a one-way street with one lane): from the start
+    the reference goes round the block by other streets, but where the car sees it (25 m
+    before) it is in 7.1, with no lane beside and none to turn into: unreachable, which is
+    what the planner reports (the campaign counted it a failure)."""
+    g = G.generate(3013, maps=["darpa_sample", "ucfe"],
+                   kinds=[k for k in G.KINDS if k != "surprise"])
+    assert g.kind == "parked" and g.expect == "unreachable"
+    ctx = G._context(G.MAPS[g.map])
+    route = ctx.routes.mission(g.doc["mission"], start=g.doc["start"]["waypoint"])
+    lanes = G._route_lanes(route, ctx.net)
+    assert G.reference_reachable(g.doc["start"]["waypoint"], g.doc["mission"],
+                                 g.doc["traffic"], ctx.net, ctx.width_m, lanes)
+    seen = G._discovery_start(ctx.paths.plan(route), g.doc["traffic"])
+    assert seen is not None and seen.startswith("7.1.")
+    assert not G.reference_reachable(seen, g.doc["mission"], g.doc["traffic"], ctx.net,
+                                     ctx.width_m, lanes)
 
 
 def test_bad_requests() -> None:
