@@ -153,7 +153,14 @@ def _evaluate(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, st: CimState,
     if entry is not None:
         return entry
     if st.entry_wait_since_s is not None:
-        st = replace(st, entry_wait_since_s=None)  # the road after the exit cleared
+        # the road after the exit looks clear: the wait ends once it has for ENTRY_CLEAR_S
+        # (a barrier whose track flickered to moving for a tick restarted the wait at every
+        # flicker, and it never reached entry_wait_s: UCFE 60.1, campaign seeds 3073, 3082)
+        clear = ego.t_s if st.entry_clear_since_s is None else st.entry_clear_since_s
+        if ego.t_s - clear >= ENTRY_CLEAR_S:
+            st = replace(st, entry_wait_since_s=None, entry_clear_since_s=None)
+        else:
+            st = replace(st, entry_clear_since_s=clear)
     blocker = _nearest_ahead(world.in_lane(ego.lane), p)
     keep = replace(st, mode=CimMode.ROUTE) if st.mode in (CimMode.FOLLOW, CimMode.WAIT) else st
     if blocker is None:
@@ -228,6 +235,10 @@ def _evaluate(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, st: CimState,
 #: it cannot turn around (the opposing lane may only begin nearer the blockage) [m]
 APPROACH_GAP_M = 8.0
 
+#: the wait before an exit for the blocked road after it ends when the road has looked
+#: clear this long [s]
+ENTRY_CLEAR_S = 2.0
+
 #: a static object this close after the entry of the road the route turns into blocks the
 #: turn: the car would stop in the intersection behind it [m]
 ENTRY_BLOCK_M = 20.0
@@ -250,11 +261,7 @@ def _entry_blocked(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, st: CimSta
     lanes = {o.lane for o in world.next_entry}
     for j in lanes:
         for o in world.next_entry:
-            # (a track whose class flickers to moving at walking pace is still a barrier:
-            # the wait restarted at every flicker and never reached entry_wait_s, UCFE 60.1,
-            # campaign seeds 3073 and 3082)
-            still = not o.moving or o.speed_mps < p.static_speed_mps
-            if o.lane == j and still and o.s_back_m <= ENTRY_BLOCK_M \
+            if o.lane == j and not o.moving and o.s_back_m <= ENTRY_BLOCK_M \
                     and (j not in blocking or o.s_back_m < blocking[j].s_back_m):
                 blocking[j] = o
     same = mlr.same_direction(next(iter(lanes)))
@@ -281,7 +288,7 @@ def _entry_blocked(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, st: CimSta
         # at rest before the exit: a stopped car may go again; wait a while, then reroute
         return Decision(BehaviorKind.STOP, f"{why}: wait for it to clear "
                         f"({ego.t_s - since:.0f} of {p.entry_wait_s:.0f} s)",
-                        replace(base, entry_wait_since_s=since),
+                        replace(base, entry_wait_since_s=since, entry_clear_since_s=None),
                         stop_ahead_m=stop_ahead, speed_cap_mps=None)
     return _reroute_now(mlr, base, ego, f"{why}: turning in would strand the car "
                         f"(it did not clear in {p.entry_wait_s:.0f} s)")

@@ -124,7 +124,8 @@ class CimState:
     turnaround holds at a cusp for an oncoming mover [s]; hold_until_s: when that mover,
     at constant speed, will have passed the turn area (the hold lasts until then even when
     its track is lost for a while) [s]; entry_wait_since_s: since when the car waits at rest
-    before an exit for the blocked road after it to clear [s].
+    before an exit for the blocked road after it to clear [s]; entry_clear_since_s: since
+    when that road has looked clear (the wait ends after ``ENTRY_CLEAR_S`` of it) [s].
     """
 
     mode: CimMode = CimMode.ROUTE
@@ -142,6 +143,7 @@ class CimState:
     hold_since_s: float | None = None
     hold_until_s: float | None = None
     entry_wait_since_s: float | None = None
+    entry_clear_since_s: float | None = None
 
 
 @dataclass(frozen=True)

@@ -9,6 +9,7 @@ from dataclasses import replace
 
 from rndf import LaneId, WaypointId
 from ssti_plan.cim import CimEgo, CimParams, CimState, decide, observe
+from ssti_plan.cim.decide import ENTRY_CLEAR_S
 from ssti_plan.messages import BehaviorKind
 from ssti_plan.perception import ObstacleBox
 
@@ -68,7 +69,17 @@ def test_a_blocked_entry_that_clears_while_waiting_is_driven_into(darpa_mlr, dar
     gone = replace(at_rest, t_s=at_rest.t_s + 10.0)
     d = decide(mlr, gone, observe(mlr, gone, [], P, 10.0), d.state, P)
     assert d.kind is BehaviorKind.DRIVE_LANE and d.reroute is None
-    assert d.state.entry_wait_since_s is None
+    # the wait is forgotten once the road has looked clear for ENTRY_CLEAR_S (a track that
+    # flickers for a tick does not restart it: the blocked tick after keeps the old start)
+    assert d.state.entry_wait_since_s == at_rest.t_s
+    flicker = replace(gone, t_s=gone.t_s + 0.5)
+    d2 = decide(mlr, flicker, observe(mlr, flicker, tracks, P, 10.0), d.state, P)
+    assert d2.kind is BehaviorKind.STOP and d2.state.entry_wait_since_s == at_rest.t_s
+    later = replace(gone, t_s=gone.t_s + ENTRY_CLEAR_S + 0.1)
+    d = decide(mlr, replace(gone, t_s=gone.t_s + 0.1), observe(mlr, gone, [], P, 10.0),
+               d.state, P)
+    d = decide(mlr, later, observe(mlr, later, [], P, 10.0), d.state, P)
+    assert d.kind is BehaviorKind.DRIVE_LANE and d.state.entry_wait_since_s is None
 
 
 def test_the_entry_is_open_when_the_object_is_further_in_or_moving(darpa_mlr, darpa_planner):
