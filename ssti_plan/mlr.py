@@ -160,9 +160,6 @@ class MultiLaneRoute:
                 # waypoint to its first: Victorville 64.1, whose first stretch then ended at
                 # station 0 and the CIM never found the car in it)
                 builder[a]["s_end_m"] = builder[b]["s_start_m"]
-            if builder[a]["visit"] == builder[b]["visit"] and builder[a]["lane"] is not None \
-                    and builder[b]["lane"] is not None and builder[a]["lane"] != builder[b]["lane"]:
-                _close_lane_change_gap(builder, builder[a]["group"], builder[b]["group"])
         # signed lane changes (+1 per lane to the right) the route still makes in each visit
         steps: list[int] = []
         for a, b in zip(route_order, route_order[1:], strict=False):
@@ -281,24 +278,6 @@ class MultiLaneRoute:
             }
             for m in self.lanes
         ]
-
-
-def _close_lane_change_gap(builder: list[dict], ga: int, gb: int) -> None:
-    """A route lane change between two groups of one visit (from its waypoint on lane A to
-    the first one of lane B past the minimal distance, up to a waypoint spacing on): the
-    stretches of group ``ga``'s same-direction lanes go on to where group ``gb``'s stretches
-    of the same lanes begin, so the road the car changes lanes on is in the MLR. Before, the
-    span of the change (60 m on the DARPA sample's 6.2.5 -> 6.1.6) lay in no group: the CIM
-    saw nothing there, not debris in the target lane (the car stood behind it, between the
-    lanes, for 557 s) nor a fast car coming up in it."""
-    starts = {d["lane"]: d["s_start_m"] for d in builder
-              if d["group"] == gb and d["role"] != "opposing" and d["lane"] is not None}
-    for d in builder:
-        if d["group"] != ga or d["role"] == "opposing" or d["lane"] not in starts:
-            continue
-        s1 = starts[d["lane"]]
-        if d["s_start_m"] <= d["s_end_m"] < s1:
-            d["s_end_m"] = s1
 
 
 def _group(graph: LaneGraph, out: list[dict], group: int, vi: int, visit: SegmentVisit,

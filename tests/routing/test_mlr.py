@@ -227,25 +227,3 @@ def test_mlr_pointer_invariants_over_random_routes(load, request) -> None:
         )
 
     run()
-
-
-def test_a_route_lane_change_span_lies_in_the_mlr(sample_planner) -> None:
-    """DARPA sample 6.2.5 -> 6.1.6: the route's lane change spans 60 m of road (6.1's
-    waypoints are far apart). Both lanes' stretches of the group before the change go on to
-    where the next group's begin, so a point on 6.1 in that span is inside the MLR (it lay in
-    no group: debris there was invisible to the CIM)."""
-    route = sample_planner.route("6.2.1", "5.1.1")
-    assert (rndf.WaypointId.parse("6.2.5"), rndf.WaypointId.parse("6.1.6")) in \
-        set(zip(route.nodes, route.nodes[1:], strict=False))
-    mlr = MultiLaneRoute.build(sample_planner.graph, route)
-    before = {str(m.lane): m for m in mlr.lanes if m.group == 0}
-    after = {str(m.lane): m for m in mlr.lanes if m.group == 1}
-    for lane in ("6.1", "6.2"):
-        assert before[lane].s_end_m == pytest.approx(after[lane].s_start_m)
-    # on 6.1 halfway through the change's span, 26 m past where 6.1's stretch used to end
-    # (abreast 6.2.5)
-    s_mid = 0.5 * (before["6.1"].s_start_m + after["6.1"].s_start_m) + 70.0
-    s_mid = min(s_mid, after["6.1"].s_start_m - 5.0)
-    x, y = before["6.1"].polyline.point_at(s_mid)
-    loc = mlr.locate(float(x), float(y), group=0)
-    assert loc.inside and str(mlr[loc.index].lane) == "6.1"
