@@ -433,9 +433,9 @@ def _discovery_start(plan: Any, traffic: Sequence[dict[str, Any]]) -> str | None
     the blockages (see ``DISCOVERY_M``); None when the plan has no static box on it."""
     run = plan.runs[0]
     path = run.path
-    stations = [path.project(t["x_m"], t["y_m"]).s_m for t in traffic
-                if t.get("kind") == "static" and "x_m" in t
-                and abs(path.project(t["x_m"], t["y_m"]).lateral_m) < 6.0]
+    proj = [path.project(t["x_m"], t["y_m"]) for t in traffic
+            if t.get("kind") == "static" and "x_m" in t]
+    stations = [pr.s_m for pr in proj if abs(pr.lateral_m) < 6.0]
     if not stations:
         return None
     limit = min(stations) - DISCOVERY_M
