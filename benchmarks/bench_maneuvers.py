@@ -8,6 +8,14 @@ ticks cold. ``lane_change_nmpc_sx``: the same warm ticks with the NLP evaluated 
 virtual machine (baseline: the compiled ticks). FATROP (compiled) side by side (warm, baseline the IPOPT warm ticks; and cold).
 ``lane_change_nmpc_mover``: the warm IPOPT ticks with a slower car ahead (the formulation
 with obstacle slots; without obstacles the planner uses its obstacle-free formulation).
+``lane_change_nmpc_rti``: the production per-tick mode, the SQP real-time iteration (one
+HPIPM QP per tick from the previous solution shifted, ``solver="rti"``; IPOPT seeds the first
+tick of every lane change, cold, as the closed loop does at each release, and is the
+fallback), the same ticks; baseline: the cold IPOPT ticks.
+``lane_change_nmpc_rti_mover``: the same with the slower car ahead; baseline: the warm IPOPT
+mover ticks. ``lane_change_one_shot``: what the closed loop solved before the receding horizon,
+one cold solve of the closed-loop formulation (N = 60, dt = 0.15 s, two obstacle slots) per
+decision, on the same states.
 ``turnaround_grid``: one sample per road of the test grid (parameter-only solves of the
 cached phase problems); ``turnaround_hard_7m``: the 7 m road, R_min 6 m, 4.5 x 1.8 m car;
 ``turnaround_narrow_6m``: the 6 m road, R_min 7 m, 4.9 x 1.9 m car (more moves than the
@@ -20,6 +28,7 @@ import math
 import statistics
 import time
 from collections.abc import Callable
+from dataclasses import replace
 
 from benchmarks.harness import Case
 from maneuvers import (
@@ -33,6 +42,7 @@ from maneuvers import (
     VehicleParams,
     plan_turnaround,
 )
+from ssti_plan.behaviors.lane_change import DEFAULT_NMPC_CONFIG
 
 VEH = VehicleParams(max_speed_mps=35.0)
 LANE_M = 3.5
@@ -47,8 +57,11 @@ def _planner(solver: str) -> LaneChangePlanner:
     of a new formulation compiles for ~1 min); ``ipopt_sx``: the same problem in CasADi's SX
     virtual machine."""
     if solver not in _planners:
-        cfg = LaneChangeConfig(horizon_steps=50, dt_s=0.1, solver=solver.removesuffix("_sx"),
-                               codegen=not solver.endswith("_sx"))
+        if solver == "one_shot":
+            cfg = replace(DEFAULT_NMPC_CONFIG, codegen=True)
+        else:
+            cfg = LaneChangeConfig(horizon_steps=50, dt_s=0.1, solver=solver.removesuffix("_sx"),
+                                   codegen=not solver.endswith("_sx"))
         _planners[solver] = LaneChangePlanner(VEH, cfg)
     return _planners[solver]
 
@@ -73,10 +86,15 @@ def _loop(solver: str, warm: bool, n: int, name: str, with_mover: bool = False) 
     solver_s: list[float] = []
     iters: list[int] = []
     failures = 0
+    fallbacks0 = sum(c.rti_fallbacks for c in pl._cores.values())
     for k in range(n):
         if k > 0 and k % 50 == 0:
             start_s, start_d = state.s_m, target
             target = 0.0 if target > 0 else LANE_M
+            if solver == "rti":
+                # production: a new lane change starts a new receding session (the closed
+                # loop resets the planner when the CIM releases a change), seeded cold
+                pl.reset()
         if not warm:
             pl.reset()
         t0 = time.perf_counter()
@@ -99,7 +117,8 @@ def _loop(solver: str, warm: bool, n: int, name: str, with_mover: bool = False) 
                     "median_solver_ms": round(1e3 * statistics.median(solver_s), 3),
                     "median_python_glue_ms": round(1e3 * statistics.median(glue_s), 3),
                     "failures": failures, "solver": solver, "warm": warm,
-                    "horizon_steps": 50, "dt_s": 0.1}
+                    "horizon_steps": pl.config.horizon_steps, "dt_s": pl.config.dt_s,
+                    "rti_fallbacks": sum(c.rti_fallbacks for c in pl._cores.values()) - fallbacks0}
     return times
 
 
@@ -205,6 +224,22 @@ def cases(quick: bool) -> list[Case]:
              baseline="lane_change_nmpc", repeats=200, quick_repeats=10, check=_check("ipopt"),
              extra=_extra("lane_change_nmpc_mover"), goal_s=0.005,
              description="IPOPT warm ticks with a slower car ahead (2 obstacle slots active)"),
+        Case("lane_change_nmpc_rti", measure=_measure("rti", True, "lane_change_nmpc_rti"),
+             baseline="lane_change_nmpc_cold", repeats=200, quick_repeats=10,
+             check=_check("rti"), extra=_extra("lane_change_nmpc_rti"), goal_s=0.002,
+             description="production per-tick receding NMPC: SQP real-time iteration (one "
+                         "OSQP QP per tick, warm: shifted primal and dual), N=50, dt=0.1 s; "
+                         "baseline = IPOPT cold"),
+        Case("lane_change_nmpc_rti_mover",
+             measure=_measure("rti", True, "lane_change_nmpc_rti_mover", True),
+             baseline="lane_change_nmpc_mover", repeats=200, quick_repeats=10,
+             check=_check("rti"), extra=_extra("lane_change_nmpc_rti_mover"), goal_s=0.002,
+             description="the RTI ticks with the slower car ahead; baseline = IPOPT warm"),
+        Case("lane_change_one_shot", measure=_measure("one_shot", False, "lane_change_one_shot"),
+             baseline="lane_change_nmpc_rti", repeats=50, quick_repeats=5,
+             check=_check("one_shot"), extra=_extra("lane_change_one_shot"),
+             description="the closed loop's one-shot cold solve per decision (N=60, dt=0.15 s, "
+                         "2 obstacle slots); baseline = the RTI ticks"),
         Case("turnaround_grid", measure=_turn_measure, repeats=len(GRID) * 3,
              quick_repeats=len(GRID), check=_turn_check, extra=lambda: dict(_stats["turnaround_grid"]),
              goal_s=0.3, description="plan_turnaround over the test grid (cached problems)"),

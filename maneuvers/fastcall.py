@@ -26,7 +26,16 @@ __all__ = ["BufferedFunction"]
 class BufferedFunction:
     """A CasADi Function evaluated in preallocated numpy buffers (dense column inputs)."""
 
-    def __init__(self, fn: ca.Function) -> None:
+    def __init__(self, fn: ca.Function, sparse_inputs: bool = False,
+                 fresh_memory: bool = False) -> None:
+        """sparse_inputs: accept sparse inputs, given as their nonzeros in CasADi's
+        column-major (CSC) order (a QP solver's Hessian and constraint matrix).
+        fresh_memory: evaluate in a new CasADi buffer (fresh work memory) on every call.
+        CasADi's HPIPM interface (3.7) depends on work memory that a reused buffer carries
+        over from the previous call: a reused buffer gave other QP solutions than a fresh one
+        on the same inputs (off by up to 0.07 m after three RTI ticks, each with a "success"
+        status), while a new buffer per call reproduces ``Function.__call__`` exactly."""
+        self._fresh = fresh_memory
         self.function = fn
         self.names_in = [fn.name_in(i) for i in range(fn.n_in())]
         self.names_out = [fn.name_out(i) for i in range(fn.n_out())]
@@ -35,9 +44,13 @@ class BufferedFunction:
         self._outs = [np.zeros(fn.nnz_out(i)) for i in range(fn.n_out())]
         self._defaults = [float(fn.default_in(i)) for i in range(fn.n_in())]
         for i in range(fn.n_in()):
-            if not fn.sparsity_in(i).is_dense():
+            if not sparse_inputs and not fn.sparsity_in(i).is_dense():
                 raise ValueError(f"BufferedFunction: input {self.names_in[i]!r} is not dense")
-        self._buffer, self._eval = fn.buffer()
+        self._attach()
+
+    def _attach(self) -> None:
+        """A CasADi buffer pointed at the numpy arrays."""
+        self._buffer, self._eval = self.function.buffer()
         for i, arr in enumerate(self._ins):
             self._buffer.set_arg(i, memoryview(arr))
         for i, arr in enumerate(self._outs):
@@ -55,6 +68,8 @@ class BufferedFunction:
         for i, arr in enumerate(self._ins):
             if i not in given:
                 arr.fill(self._defaults[i])
+        if self._fresh:
+            self._attach()
         self._eval()
         return dict(zip(self.names_out, self._outs, strict=True))
 

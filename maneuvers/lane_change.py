@@ -30,10 +30,11 @@ from maneuvers.fastcall import BufferedFunction
 from maneuvers.lane_change_length import LaneChangeComfort, lane_change_length, quintic_offset
 from maneuvers.reference import ReferencePath
 from maneuvers.result import ManeuverResult, ManeuverStatus, status_from_ipopt
+from maneuvers.rti import RtiQp, RtiSettings
 from maneuvers.trajectory import FORWARD, Trajectory
 from maneuvers.vehicle import VehicleParams
 
-SOLVERS = ("ipopt", "fatrop")
+SOLVERS = ("ipopt", "fatrop", "rti")
 PARKED_OFFSET_M = 500.0
 """Lateral offset of an unused obstacle slot [m]: far outside any corridor."""
 
@@ -89,6 +90,11 @@ class Obstacle:
                          self.semi_d_m], dtype=float)
 
 
+def _rw(weight: float, dt_s: float) -> float:
+    """The residual scale of a cost term ``weight e^2 dt_s``: sqrt(weight dt_s)."""
+    return math.sqrt(weight * dt_s)
+
+
 def inflate_ellipse(a_m: float, b_m: float, r_m: float, samples: int = 720) -> tuple[float, float]:
     """Semi-axes (a + k r, b + k r), k >= 1 minimal, of an ellipse that contains the ellipse
     (a, b) grown by a disc of radius r (its Minkowski sum with the disc).
@@ -137,7 +143,19 @@ class LaneChangeConfig:
         no constraint rows (one car ahead with two slots: 4.7 instead of 7.9 ms per warm tick,
         1.8 instead of 2.4 iterations). Each formulation adds ~0.6 s to the planner's build
         (and, with ``codegen``, one compiled library).
-    solver: "ipopt" (default) or "fatrop". max_iterations / tolerance: solver settings.
+    solver: "ipopt" (default), "fatrop" or "rti" (SQP real-time iteration: one Gauss-Newton
+        QP per tick, solved by OSQP, from the previous solution shifted; a tick without a
+        warm start is solved by IPOPT, and a tick whose QP fails or whose new point violates
+        a constraint by more than ``rti_max_violation`` falls back to a warm IPOPT solve; see
+        ``maneuvers.rti``). max_iterations / tolerance: solver settings.
+    rti_iterations: Gauss-Newton iterations per RTI tick (1 = the real-time iteration).
+    rti_max_iterations: more iterations (up to this many) while the new point violates a
+        constraint by more than ``rti_max_violation`` (a new lane change, a jump of the
+        measured state); beyond them the tick falls back to IPOPT.
+    rti_max_violation: largest constraint violation accepted after an RTI tick (metres for
+        the corridor rows, the normalised ellipse distance for the obstacle rows).
+    rti_qp_solver: the QP solver of the RTI (``maneuvers.rti.QP_SOLVERS``; HPIPM exploits
+        the stage structure and is the fastest measured).
     corridor_margin_m: kept between every footprint corner and the corridor bounds [m].
     obstacle_margin_m: added to every obstacle ellipse's semi-axes [m].
     terminal_offset_tol_m / terminal_heading_tol_rad: "centred and aligned" at the end
@@ -178,6 +196,10 @@ class LaneChangeConfig:
     codegen: bool = False
     codegen_dir: str | None = None
     codegen_flags: tuple[str, ...] = DEFAULT_FLAGS
+    rti_iterations: int = 1
+    rti_max_iterations: int = 4
+    rti_max_violation: float = 0.02
+    rti_qp_solver: str = "hpipm"
 
     def __post_init__(self) -> None:
         if self.solver not in SOLVERS:
@@ -188,6 +210,11 @@ class LaneChangeConfig:
             v = getattr(self, name)
             if not math.isfinite(v) or v <= 0:
                 raise ValueError(f"LaneChangeConfig.{name} must be finite and > 0, got {v!r}")
+        if self.rti_iterations < 1 or self.rti_max_iterations < self.rti_iterations or not (
+                math.isfinite(self.rti_max_violation) and self.rti_max_violation > 0):
+            raise ValueError("LaneChangeConfig: 1 <= rti_iterations <= rti_max_iterations and a "
+                             f"finite rti_max_violation > 0 required, got {self.rti_iterations}, "
+                             f"{self.rti_max_iterations}, {self.rti_max_violation!r}")
         if self.max_obstacles < 0 or self.n_vehicle_discs < 1 or self.max_iterations < 1:
             raise ValueError("LaneChangeConfig: max_obstacles >= 0, n_vehicle_discs >= 1, "
                              "max_iterations >= 1 required")
@@ -292,9 +319,16 @@ class _NmpcCore:
         self._build()
         self._solvers: dict[tuple[str, bool, int], BufferedFunction] = {}
         self._warm: dict[str, np.ndarray] | None = None
-        # build the default solvers now so the first tick does not pay for it
-        self._solver(self.config.solver, warm=False, max_iter=self.config.max_iterations)
-        self._solver(self.config.solver, warm=True, max_iter=self.config.max_iterations)
+        # build the default solvers now so the first tick does not pay for it (RTI: IPOPT
+        # seeds a tick without a warm start and is its fallback)
+        nlp_name = "ipopt" if self.config.solver == "rti" else self.config.solver
+        self._solver(nlp_name, warm=False, max_iter=self.config.max_iterations)
+        self._solver(nlp_name, warm=True, max_iter=self.config.max_iterations)
+        self._rti: RtiQp | None = None
+        if self.config.solver == "rti":
+            self._rti_qp()
+        self.rti_fallbacks = 0
+        """RTI ticks that fell back to a warm IPOPT solve (QP failure or violation)."""
 
     # ------------------------------------------------------------------ formulation
     def _build(self) -> None:
@@ -370,7 +404,7 @@ class _NmpcCore:
         lbg: list[float] = []
         ubg: list[float] = []
         eq: list[bool] = []
-        cost = 0.0
+        resid: list[ca.SX] = []
         for k in range(n):
             g_all.append(zs[k + 1] - step(zs[k], us[k], p_kappa[k]))
             lbg += [0.0] * nz
@@ -387,16 +421,14 @@ class _NmpcCore:
             ubg += hi
             eq += [False] * len(gk)
             z, u = zs[k], us[k]
-            cost += (
-                cfg.w_lateral * (z[1] - p_dref[k]) ** 2
-                + cfg.w_heading * z[2] ** 2
-                + cfg.w_speed * (z[3] - p_vref) ** 2
-                + cfg.w_accel * z[5] ** 2
-                + cfg.w_steer * z[4] ** 2
-                + cfg.w_steer_rate * u[0] ** 2
-                + cfg.w_jerk * u[1] ** 2
-                + cfg.w_lat_jerk * lat_jerk(z, u) ** 2
-            ) * dt
+            # the cost is a sum of squared residuals (so the RTI solver can use its
+            # Gauss-Newton Hessian): each term w e^2 dt is (sqrt(w dt) e)^2
+            resid += [
+                _rw(cfg.w_lateral, dt) * (z[1] - p_dref[k]), _rw(cfg.w_heading, dt) * z[2],
+                _rw(cfg.w_speed, dt) * (z[3] - p_vref), _rw(cfg.w_accel, dt) * z[5],
+                _rw(cfg.w_steer, dt) * z[4], _rw(cfg.w_steer_rate, dt) * u[0],
+                _rw(cfg.w_jerk, dt) * u[1], _rw(cfg.w_lat_jerk, dt) * lat_jerk(z, u),
+            ]
         zn = zs[n]
         gk, lo, hi = path(n, zn)
         g_all += gk
@@ -409,10 +441,13 @@ class _NmpcCore:
         lbg += [-1.0, -1.0]
         ubg += [1.0, 1.0]
         eq += [False] * 2
-        cost += (
-            cfg.w_lateral * (zn[1] - p_dref[n]) ** 2 + cfg.w_heading * zn[2] ** 2
-            + cfg.w_speed * (zn[3] - p_vref) ** 2 + cfg.w_steer * zn[4] ** 2
-        ) * dt * 10.0
+        dt_n = dt * 10.0
+        resid += [
+            _rw(cfg.w_lateral, dt_n) * (zn[1] - p_dref[n]), _rw(cfg.w_heading, dt_n) * zn[2],
+            _rw(cfg.w_speed, dt_n) * (zn[3] - p_vref), _rw(cfg.w_steer, dt_n) * zn[4],
+        ]
+        r_all = ca.vertcat(*resid)
+        cost = ca.sumsqr(r_all)
 
         self._layout = _Layout(n=n, nz=nz, nu=nu, n_obs=m, n_path=n_path)
         # index maps (built once): where z_k / u_k sit in w, and the one-stage shift
@@ -441,6 +476,7 @@ class _NmpcCore:
             [self._layout.path_rows(k)[:4] for k in range(n + 1)]
         )
         self._nlp = {"x": w, "p": p, "f": cost, "g": ca.vertcat(*g_all)}
+        self._residual = r_all
         self._lbg = np.array(lbg, dtype=float)
         self._ubg = np.array(ubg, dtype=float)
         self.n_constraints = len(lbg)
@@ -672,6 +708,15 @@ class _NmpcCore:
         if use_warm:
             args["lam_x0"] = self._shift_multipliers(self._warm["lam_x"], "x")
             args["lam_g0"] = self._shift_multipliers(self._warm["lam_g"], "g")
+        if name == "rti":
+            if use_warm:
+                rti = self._solve_rti(reference, tick, x_init, lbg, ubg, t0_s)
+                if rti is not None:
+                    return rti
+                self.rti_fallbacks += 1
+            # no warm start, or the real-time iteration failed: IPOPT (warm from the shifted
+            # solution when there is one) seeds the next real-time iteration
+            name = "ipopt"
         fn = self._solver(name, use_warm, max_iterations or cfg.max_iterations)
         t_start = time.perf_counter()
         sol = fn(args)
@@ -691,12 +736,65 @@ class _NmpcCore:
             return ManeuverResult(status, False, float("nan"), iters, elapsed, None,
                                   f"{name}: {ret}")
         self._warm = {"x": wopt, "lam_x": sol["lam_x"].copy(),
-                      "lam_g": sol["lam_g"].copy(), "solver": name}
+                      "lam_g": sol["lam_g"].copy(), "solver": solver or cfg.solver}
         z = wopt[self._zidx]
         traj = self.to_trajectory(reference, z, t0_s)
         return ManeuverResult(status, True, float(sol["f"][0]), iters, elapsed, traj,
                               f"{name}: {ret}; reference length "
                               f"{tick.length_m:.1f} m", frenet_states=z)
+
+    def _rti_qp(self) -> RtiQp:
+        if self._rti is None:
+            nlp = self._nlp
+            self._rti = RtiQp(nlp["x"], nlp["p"], self._residual, nlp["g"], self._lbx, self._ubx,
+                              RtiSettings(qp_solver=self.config.rti_qp_solver))
+        return self._rti
+
+    def _violation(self, w: np.ndarray, p: np.ndarray, lbg: np.ndarray,
+                   ubg: np.ndarray) -> float:
+        """The largest constraint violation of ``w`` (bounds and g)."""
+        g = self._rti_qp().constraints(w, p)
+        return float(max(np.max(lbg - g), np.max(g - ubg), np.max(self._lbx - w),
+                         np.max(w - self._ubx), 0.0))
+
+    def _solve_rti(self, reference: ReferencePath, tick: TickInputs, w: np.ndarray,
+                   lbg: np.ndarray, ubg: np.ndarray, t0_s: float) -> ManeuverResult | None:
+        """The real-time iteration(s) from the shifted guess ``w``; None when it must fall
+        back (QP failure, non-finite numbers, violation above ``rti_max_violation``)."""
+        cfg = self.config
+        qp = self._rti_qp()
+        warm = self._warm
+        assert warm is not None
+        lam_g = self._shift_multipliers(warm["lam_g"], "g")
+        lam_x = self._shift_multipliers(warm["lam_x"], "x")
+        elapsed, qp_iters, iters = 0.0, 0, 0
+        viol = math.inf
+        while iters < cfg.rti_max_iterations:
+            step = qp.step(w, tick.p, lbg, ubg, lam_g, lam_x)
+            elapsed += step.linearise_s + step.qp_s
+            qp_iters += step.qp_iterations
+            iters += 1
+            if not step.ok:
+                return None
+            assert step.w is not None and step.lam_g is not None and step.lam_x is not None
+            w, lam_g, lam_x = step.w, step.lam_g, step.lam_x
+            if iters < cfg.rti_iterations:
+                continue
+            t1 = time.perf_counter()
+            viol = self._violation(w, tick.p, lbg, ubg)
+            elapsed += time.perf_counter() - t1
+            if viol <= cfg.rti_max_violation:
+                break
+        if not viol <= cfg.rti_max_violation:
+            return None
+        self._warm = {"x": w, "lam_x": lam_x, "lam_g": lam_g, "solver": "rti"}
+        z = w[self._zidx]
+        traj = self.to_trajectory(reference, z, t0_s)
+        return ManeuverResult(ManeuverStatus.SOLVED, True, qp.cost(w, tick.p), iters, elapsed,
+                              traj, f"rti: {qp.settings.qp_solver} {step.status}, {iters} SQP "
+                              f"iteration(s), {qp_iters} QP iterations, max violation "
+                              f"{viol:.1e}; reference length {tick.length_m:.1f} m",
+                              frenet_states=z)
 
     def to_trajectory(self, reference: ReferencePath, z: np.ndarray, t0_s: float = 0.0) -> Trajectory:
         """Cartesian rear-axle trajectory of Frenet stage states z (shape (N + 1, 6))."""
