@@ -176,6 +176,8 @@ class Pipeline:
                     self.cim_kappa = max(self.cim_kappa,
                                          float(np.abs(r_own.path.kappa_1pm).max()))
                 self.plan = out.plan
+            elif not out.failed:
+                cim_t += self._refine(ego, objects)
             self.cim_cap = out.speed_cap_mps
             self.cim_signal = out.signal
             if out.stop_ahead_m is not None:
@@ -211,6 +213,23 @@ class Pipeline:
         events.extend(self._decision_events(ego.t_s, decision, where))
         events.extend(self._acc_events(ego.t_s, info, lead, lead_id, where))
         return TickPlan(tuple(events), behavior, lead, lead_id, info, decision, cim_t)
+
+    def _refine(self, ego: EgoState, objects: Sequence[Any]) -> float:
+        """The receding-horizon tick of a lane change in progress (the Navigator's
+        ``refine``): a checked refinement of the current run goes to Basic Mobility and the
+        controller. Returns the solve time [s]."""
+        refine = getattr(self.navigator, "refine", None)
+        if refine is None:
+            return 0.0
+        ctl = self.controller
+        ref = refine(ego, objects, ctl.run, ctl.s_m)
+        if ref is None:
+            return 0.0
+        if ref.run is not None:
+            self.mobility.replace_run(ref.run)
+            ctl.replace_run(ref.run, ego)
+            self.plan = self.mobility.plan
+        return ref.solve_time_s
 
     def _decision_events(self, t_s: float, decision: Any, where: str) -> list[Event]:
         """The CIM's ``follow`` decision event, once each time the CIM starts following (the

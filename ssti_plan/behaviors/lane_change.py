@@ -25,6 +25,7 @@ from maneuvers import (
 from maneuvers import ReferencePath as FrenetReference
 from maneuvers.lane_change_plan import planner_for
 from rndf import LaneId
+from ssti_plan.behaviors.receding import RecedingContext, RecedingLaneChange
 from ssti_plan.behaviors.result import BehaviorPlan, BehaviorStatus, failed
 from ssti_plan.behaviors.runs import lane_points, make_run
 from ssti_plan.behaviors.turnaround import move_path
@@ -70,7 +71,10 @@ class LaneChangeBehavior:
     the process and reused; every manoeuvre is a cold parameter solve)."""
 
     def __init__(self, vehicle: VehicleParams, paths: DrivePlanner,
-                 config: LaneChangeConfig | None = None, lat_accel_mps2: float = 2.0) -> None:
+                 config: LaneChangeConfig | None = None, lat_accel_mps2: float = 2.0,
+                 receding: LaneChangeConfig | None | bool = True) -> None:
+        """receding: the per-tick NMPC's formulation (True: ``RECEDING_NMPC_CONFIG``;
+        False or None: no receding solves, the released run is driven as planned)."""
         self.vehicle = vehicle
         self.paths = paths
         self.config = config or DEFAULT_NMPC_CONFIG
@@ -80,6 +84,10 @@ class LaneChangeBehavior:
         self.collider = CollisionChecker(VehicleDims(vehicle.length_m, vehicle.width_m,
                                                      vehicle.rear_overhang_m),
                                          safety_margin_m=0.2)
+        self.receding: RecedingLaneChange | None = None
+        if receding:
+            self.receding = RecedingLaneChange(
+                vehicle, self, None if receding is True else receding)
 
     def plan(self, target: LaneChangeTarget, ego: EgoState,
              obstacles: Sequence[ObstacleBox] = ()) -> BehaviorPlan:
@@ -107,7 +115,7 @@ class LaneChangeBehavior:
         _, h = ref.project(xb, yb)
         w = self.paths.default_lane_width_m
         d_lo, d_hi = min(0.0, h) - 0.5 * w - 0.3, max(0.0, h) + 0.5 * w + 0.3
-        obs = self._frenet_obstacles(ref, s0, obstacles)
+        obs = self.frenet_obstacles(ref, s0, obstacles, cfg.max_obstacles)
         req = LaneChangeRequest(
             state=FrenetState(s0, d0, mu0, v0, ego.steer_rad, 0.0),
             target_offset_m=h, target_speed_mps=v_ref, corridor_min_m=d_lo,
@@ -134,7 +142,7 @@ class LaneChangeBehavior:
         if viol:
             return failed(BehaviorStatus.INFEASIBLE, f"lane change: {viol[0].message}",
                           res.solve_time_s, traj)
-        hit = self._collides(traj, obstacles, ego.t_s)
+        hit = self.collides(traj, obstacles, ego.t_s)
         if hit:
             return failed(BehaviorStatus.COLLISION, f"lane change collides with {hit}",
                           res.solve_time_s, traj)
@@ -171,12 +179,17 @@ class LaneChangeBehavior:
                       target.side, s_set),)
         lanes = ((0.0, s_set, None), (s_set, path.length_m, target.to_lane))
         run = make_run(path, Gear.DRIVE, target.cap_mps, self.lat_accel_mps2, marks, lanes)
+        if self.receding is not None:
+            self.receding.start(RecedingContext(
+                ref, h, d_lo, d_hi, s0 if req.start_s_m is None else req.start_s_m,
+                d0, float(req.length_m or target.length_m), v_ref,
+                (float(run.path.x_m[0]), float(run.path.y_m[0])), target.label), traj, z)
         return BehaviorPlan(BehaviorStatus.OK, (run,), traj, res.solve_time_s,
                             f"{target.label} lane change over {s_set:.1f} m", "lane_change")
 
-    def _frenet_obstacles(self, ref: FrenetReference, s0: float,
-                          boxes: Sequence[ObstacleBox]) -> tuple[Obstacle, ...]:
-        """The nearest obstacles ahead (at most the planner's slots) as Frenet ellipses."""
+    def frenet_obstacles(self, ref: FrenetReference, s0: float, boxes: Sequence[ObstacleBox],
+                         max_obstacles: int) -> tuple[Obstacle, ...]:
+        """The nearest obstacles (at most ``max_obstacles``) as Frenet ellipses."""
         out: list[tuple[float, Obstacle]] = []
         for b in boxes:
             s, d = ref.project(b.x_m, b.y_m)
@@ -190,9 +203,11 @@ class LaneChangeBehavior:
             ld = abs(b.length_m * math.sin(dyaw)) + abs(b.width_m * math.cos(dyaw))
             out.append((abs(s - s0), Obstacle.from_box(s, d, ls, ld, vs, vd)))
         out.sort(key=lambda t: t[0])
-        return tuple(o for _, o in out[:self.config.max_obstacles])
+        return tuple(o for _, o in out[:max_obstacles])
 
-    def _collides(self, traj, boxes: Sequence[ObstacleBox], t0_s: float) -> str | None:
+    def collides(self, traj, boxes: Sequence[ObstacleBox], t0_s: float) -> str | None:
+        """The id of an obstacle the trajectory's footprint hits (movers at constant
+        velocity on the trajectory's timing), else None."""
         if not boxes:
             return None
         t = np.asarray(traj.t_s, dtype=float)

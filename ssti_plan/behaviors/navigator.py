@@ -38,6 +38,7 @@ from maneuvers import LaneChangeConfig, TurnaroundConfig, VehicleParams
 from rndf import WaypointId
 from ssti_plan.behaviors.backup import backup_run
 from ssti_plan.behaviors.lane_change import LaneChangeBehavior, LaneChangeTarget
+from ssti_plan.behaviors.receding import RecedingStats, Refinement
 from ssti_plan.behaviors.reroute import reroute
 from ssti_plan.behaviors.result import BehaviorPlan
 from ssti_plan.behaviors.route_change import route_change_hold
@@ -1024,6 +1025,21 @@ class Navigator:
         plan = splice(res.runs, fwd, self.paths, cap, self.paths.params.lat_accel_mps2)
         self._started(d, res, final=True)
         return NavOutput(plan=plan, final=True, signal=d.signal)
+
+    def refine(self, ego: EgoState, tracks: Sequence[Any], run: Any,
+               s_run_m: float) -> Refinement | None:
+        """The receding tick of the lane change being driven (``behaviors.receding``): the
+        run to hand to the controller, or None (no lane change in progress, or it keeps its
+        run)."""
+        lc = self._lane_change
+        if lc is None or lc.receding is None:
+            return None
+        return lc.receding.refine(ego, _boxes(tracks, ego, 90.0), run, s_run_m)
+
+    @property
+    def receding_stats(self) -> RecedingStats | None:
+        lc = self._lane_change
+        return None if lc is None or lc.receding is None else lc.receding.stats
 
     def _started(self, d: Decision, res: BehaviorPlan, final: bool) -> None:
         key = (d.kind, None if d.target_lane is None else self.mlr[d.target_lane].lane,

@@ -3,6 +3,7 @@ behaviour's run in front of a drive plan."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Sequence
 
@@ -13,6 +14,7 @@ from scipy.ndimage import gaussian_filter1d
 from rndf import LaneId
 from ssti_plan.drive_plan import DrivePlan, DrivePlanner, DriveRun, Mark
 from ssti_plan.path import ReferencePath
+from ssti_plan.path_join import join_path
 from ssti_plan.sim.plant import Gear
 
 FloatArray = NDArray[np.float64]
@@ -111,3 +113,94 @@ def splice(prefix: Sequence[DriveRun], plan: DrivePlan, paths: DrivePlanner,
         runs[-1] = join_runs(runs[-1], first)
         return DrivePlan(tuple(runs) + plan.runs[1:], plan.route)
     return DrivePlan(tuple(runs) + plan.runs, plan.route)
+
+
+JOIN_PIECE_M = 60.0
+"""The stretch of a run beyond a receding prefix that the join back onto it is fitted on [m]."""
+JOIN_SPACING_M = 0.5
+"""Sample spacing of that stretch [m]. The join resamples at the stretch's first spacing,
+so a slice starting a millimetre before a sample made the next join resample 60 m every
+millimetre: 800 000 samples after three ticks, and the memory ran out."""
+
+
+def _uniform(path: ReferencePath, s0_m: float, s1_m: float, ds_m: float) -> ReferencePath:
+    """The part of ``path`` between stations s0 and s1 resampled every ``ds_m`` (linear
+    interpolation of position, yaw and curvature; re-based to start at s = 0)."""
+    n = max(int(math.ceil((s1_m - s0_m) / ds_m)), 1) + 1
+    q = np.linspace(s0_m, s1_m, n)
+    return ReferencePath(q - s0_m, np.interp(q, path.s_m, path.x_m),
+                         np.interp(q, path.s_m, path.y_m), np.interp(q, path.s_m, path.yaw_rad),
+                         np.interp(q, path.s_m, path.kappa_1pm))
+
+
+def patch_run(run: DriveRun, s_car_m: float, prefix: ReferencePath,
+              prefix_cap_mps: FloatArray | None = None) -> DriveRun | None:
+    """``run`` driven from the car (at station ``s_car_m``) on along ``prefix`` (a path that
+    starts at the car: the receding NMPC's), then back onto the run's own path where the
+    prefix ends, by a smooth join from the prefix's end pose
+    (:func:`ssti_plan.path_join.join_path`). The part behind the car stays as it was.
+
+    Stations up to the car are unchanged (the CIM compares stations of the run it released:
+    a run re-based at the car every tick made it take an obstacle 25 m ahead as passed);
+    between the car and the prefix's end they move in proportion along the prefix; beyond it
+    through the join's station map. Every mark keeps its place in ``marks`` (Basic Mobility
+    counts passed marks by index). The speed caps are the run's, mapped the same way, and on
+    the prefix also at most ``prefix_cap_mps`` (one value per prefix sample: the NMPC's speed
+    plan). None when the prefix ends within 2 m of the run's end or within 0.5 m of the car.
+    """
+    length = run.path.length_m
+    xe, ye, yaw_e, _ = prefix.sample(prefix.length_m)
+    s_join = run.path.project(xe, ye, hint_s_m=s_car_m + prefix.length_m,
+                              window_m=prefix.length_m + 20.0).s_m
+    if s_join >= length - 2.0 or s_join <= s_car_m + 0.5:
+        return None
+    # the join is fitted on the next JOIN_PIECE_M of the run only (a spline through the whole
+    # rest of a route run, hundreds of metres, took 0.3 s a tick); the rest is appended as is
+    piece_end = min(s_join + JOIN_PIECE_M, length)
+    piece_old = _uniform(run.path, s_join, piece_end, JOIN_SPACING_M)
+    join = join_path(piece_old, xe, ye, yaw_e)
+    piece = piece_old if join is None else join.path
+    tail = piece if piece_end >= length - 1e-6 else piece.concat(
+        run.path.slice(piece_end, length))
+    path = prefix.concat(tail)
+    s_car = max(s_car_m, 0.0)
+    if s_car > 0.05:
+        path = run.path.slice(0.0, s_car).concat(path)
+    a = path.length_m - tail.length_m - prefix.length_m  # the prefix's first station
+    off = a + prefix.length_m  # the tail's first station
+    span = s_join - s_car
+
+    grow = piece.length_m - piece_old.length_m  # the join's change of the piece's length
+
+    def to_new(s_old: FloatArray) -> FloatArray:
+        s = np.asarray(s_old, dtype=float)
+        beyond = s - s_join if join is None else np.where(
+            s <= piece_end, join.new_station(np.maximum(s - s_join, 0.0)), s - s_join + grow)
+        inside = a + np.clip((s - s_car) / span, 0.0, 1.0) * prefix.length_m
+        return np.where(s >= s_join, off + beyond, np.where(s <= s_car, s, inside))
+
+    def to_old(s_new: FloatArray) -> FloatArray:
+        s = np.asarray(s_new, dtype=float)
+        beyond = s - off if join is None else np.where(
+            s - off <= piece.length_m, join.old_station(np.maximum(s - off, 0.0)),
+            s - off - grow)
+        inside = s_car + np.clip(s - a, 0.0, None) / max(prefix.length_m, 1e-9) * span
+        return np.where(s >= off, s_join + beyond, np.where(s <= a, np.minimum(s, s_car), inside))
+
+    v_cap = np.interp(to_old(path.s_m), run.path.s_m, run.v_cap_mps)
+    if prefix_cap_mps is not None:
+        on_prefix = (path.s_m >= a) & (path.s_m <= off)
+        lim = np.interp(path.s_m[on_prefix] - a, prefix.s_m,
+                        np.asarray(prefix_cap_mps, dtype=float))
+        v_cap[on_prefix] = np.minimum(v_cap[on_prefix], lim)
+
+    def at(s: float) -> float:
+        return float(to_new(s))
+
+    marks = tuple(dataclasses.replace(m, s_m=at(m.s_m),
+                                      end_s_m=None if m.end_s_m is None else at(m.end_s_m))
+                  for m in run.marks)
+    return dataclasses.replace(
+        run, path=path, v_cap_mps=v_cap, marks=marks,
+        nodes=tuple((w, at(s)) for w, s in run.nodes),
+        lanes=tuple((at(a0), at(b0), lane) for a0, b0, lane in run.lanes))

@@ -126,6 +126,16 @@ class BasicMobility:
             return StopTarget(max(target, 0.0), "cusp", "spot", end)
         return StopTarget(end, "cusp", "gear", end)
 
+    def replace_run(self, run: DriveRun) -> None:
+        """The current run refined in place (``behaviors.runs.patch_run``: same gear, marks in
+        the same order, so the passed and served marks keep their indices)."""
+        old = self.run
+        if run.gear is not old.gear or len(run.marks) != len(old.marks):
+            raise ValueError("replace_run: the refined run must keep the gear and the marks")
+        runs = list(self.plan.runs)
+        runs[self.run_index] = run
+        self.plan = DrivePlan(tuple(runs), self.plan.route)
+
     def cut_short(self, s_rear_m: float) -> bool:
         """End the current run where the car stands (``s_rear_m``): the safety monitor stopped
         a move (a back-up, a turnaround move) short of an object it did not plan for; the

@@ -126,6 +126,18 @@ class VehicleController:
         self._acc_cmd = None
         self._pre_steer_since = None
 
+    def replace_run(self, run: DriveRun, ego: EgoState) -> None:
+        """The current run's geometry refined (the receding lane change): the new path is
+        tracked from the car on, the speed profile, its PI and the ACC carry on (the caps
+        change with the next plan tick; resetting them every tick would restart the profile
+        from the measured state ten times a second)."""
+        if self.run is None or run.gear is not self.run.gear:
+            raise ValueError("replace_run: no run, or a run in another gear (use start_run)")
+        self.run = run
+        self.steer = SteeringController(track_path(run), self.steering_params)
+        self.steer.reset(steer_rad=ego.steer_rad)
+        self.s_m = run.path.project(ego.x_m, ego.y_m).s_m
+
     @property
     def gear(self) -> Gear:
         return Gear.DRIVE if self.run is None else self.run.gear

@@ -29,6 +29,7 @@ import rndf
 from controllers import LeadState
 from rndf import Mission, RoadNetwork, WaypointId
 from ssti_plan.behaviors.navigator import Navigator
+from ssti_plan.behaviors.receding import RecedingStats
 from ssti_plan.behaviors.route_turn import tight_u_turn
 from ssti_plan.collision import (
     CollisionChecker,
@@ -115,6 +116,7 @@ class RunResult:
     metrics: RunMetrics | None = None  # the strict post-hoc metrics (ssti_plan/sim/metrics.py)
     safety_interventions: int = 0  # the safety monitor's emergency stops
     plans: dict[str, Any] | None = None  # the CIM's verified / rejected plans (verify.py)
+    receding: dict[str, Any] | None = None  # the receding lane-change ticks (receding.py)
 
     def __post_init__(self) -> None:
         if not self.outcome:
@@ -147,6 +149,7 @@ class RunResult:
             "safety_interventions": self.safety_interventions,
             "plans": self.plans if self.plans is not None else
             {"released": 0, "rejected": 0, "runs_checked": 0, "warnings": 0, "rejections": []},
+            "receding": self.receding if self.receding is not None else RecedingStats().as_dict(),
             "vehicle": self.vehicle,
         }
         if self.unreachable is not None:
@@ -511,6 +514,8 @@ class Simulation:
                                   else self.controller.safety.interventions),
             plans=(nav.verifier.log.to_json() if nav is not None and nav.verifier is not None
                    else None),
+            receding=(None if nav is None or nav.receding_stats is None
+                      else nav.receding_stats.as_dict()),
         )
         if self.scenario.expect is not None:
             from ssti_plan.sim.expect import check_expectations
