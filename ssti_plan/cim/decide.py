@@ -401,6 +401,19 @@ def _avoiding(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, st: CimState,
         return _change(mlr, ego, st.target_lane, st, f"changing lanes around {st.obstacle_id}",
                        BehaviorKind.CHANGE_LANE, p)
     obj = _find(mlr, world, st.home_lane, st.obstacle_id)
+    if obj is None:
+        # a lost track is no passed obstacle: the tracker can split a parked car into a
+        # new track and drop the old one while the car is still 50 m short of it (seen on
+        # the static lane change once the receding NMPC changed the viewing angle), and the
+        # car then changed back into it. An object in the home lane that the car has not yet
+        # passed takes the place of the one lost.
+        home_lane = _home(mlr, ego, st.home_lane)
+        if home_lane is not None:
+            objs = world.in_lane(home_lane) + tuple(o for o in world.unconfirmed
+                                                    if o.lane == home_lane)
+            obj = _first_in(objs, -p.rear_m - p.return_gap_m + 0.01, p.view_range_m)
+            if obj is not None:
+                st = replace(st, obstacle_id=obj.id)
     ahead = _nearest_ahead(world.in_lane(ego.lane), p)
     if ahead is not None and (obj is None or obj.s_front_m + p.rear_m + p.return_gap_m > 0):
         blocking = ahead.s_back_m - p.front_m < p.lane_change_m(ego.v_mps) + p.obstacle_margin_m
