@@ -687,8 +687,7 @@ class Planner:
         (speed profile, ACC on the nearest object on the path) and control (LQR steering, PI
         speed). ``decision``, ``decision_reason`` and ``cim_mode`` report the CIM's decision.
         """
-        from ssti_plan.messages import EgoState
-        from ssti_plan.sim.plant import Gear
+        from ssti_plan.messages import EgoState, Gear
 
         world = _checked_world(world)
         if self._drive is None:

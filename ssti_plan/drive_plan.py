@@ -36,10 +36,10 @@ from scipy.ndimage import gaussian_filter1d
 from maneuvers import LaneChangeComfort, VehicleParams, lane_change_length
 from rndf import LaneId, Mission, RoadNetwork, WaypointId
 from ssti_plan.dubins import DubinsPath, dubins_path, dubins_paths
+from ssti_plan.messages import Gear
 from ssti_plan.path import ReferencePath, hermite_turn, smoothstep5, wrap_angle
 from ssti_plan.path_join import join_path
 from ssti_plan.routing import EdgeKind, Route
-from ssti_plan.sim.plant import Gear
 
 FloatArray = NDArray[np.float64]
 MPH_TO_MPS = 0.44704

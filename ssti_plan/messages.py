@@ -14,9 +14,20 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ssti_plan.path import ReferencePath
-from ssti_plan.sim.plant import Gear
 
 FloatArray = NDArray[np.float64]
+
+
+class Gear(StrEnum):
+    """The shifter (the simulated plant, ``ssti_plan.sim.plant``, takes it from here)."""
+
+    DRIVE = "drive"
+    REVERSE = "reverse"
+    PARK = "park"
+
+    @property
+    def sign(self) -> float:
+        return {Gear.DRIVE: 1.0, Gear.REVERSE: -1.0, Gear.PARK: 0.0}[self]
 
 
 class BehaviorKind(StrEnum):

@@ -20,11 +20,10 @@ import numpy as np
 
 from controllers import LeadState
 from ssti_plan.drive_plan import DrivePlan, DriveRun
-from ssti_plan.messages import BehaviorKind, ControlCommand, EgoState, Event, TurnSignal
+from ssti_plan.messages import BehaviorKind, ControlCommand, EgoState, Event, Gear, TurnSignal
 from ssti_plan.nodes.basic_mobility import BasicMobility
 from ssti_plan.nodes.vehicle_controller import PlanInfo, VehicleController, stopping_distance_m
 from ssti_plan.nodes.vehicle_path import turn_signal
-from ssti_plan.sim.plant import Gear
 
 
 @dataclass(frozen=True)

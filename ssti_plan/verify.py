@@ -35,8 +35,8 @@ import numpy as np
 
 from ssti_plan.collision import CollisionChecker, RoadEdgeChecker, Trajectory, VehicleDims
 from ssti_plan.drive_plan import DriveRun
+from ssti_plan.messages import Gear
 from ssti_plan.perception import ObstacleBox
-from ssti_plan.sim.plant import Gear
 
 
 @dataclass(frozen=True)

@@ -10,9 +10,8 @@ from maneuvers import VehicleParams, plan_backup
 from ssti_plan.behaviors.result import BehaviorPlan, BehaviorStatus, failed
 from ssti_plan.behaviors.runs import make_run
 from ssti_plan.drive_plan import Mark
-from ssti_plan.messages import EgoState
+from ssti_plan.messages import EgoState, Gear
 from ssti_plan.path import ReferencePath, smoothstep5, wrap_angle
-from ssti_plan.sim.plant import Gear
 
 #: the lane is followed when the car stands within this of its centreline [m] ...
 LANE_OFFSET_MAX_M = 2.0

@@ -35,9 +35,8 @@ from ssti_plan.collision import (
     VehicleDims,
 )
 from ssti_plan.drive_plan import DrivePlanner, Mark
-from ssti_plan.messages import EgoState
+from ssti_plan.messages import EgoState, Gear
 from ssti_plan.perception import ObstacleBox
-from ssti_plan.sim.plant import Gear
 
 SETTLED_M = 0.25
 DEFAULT_NMPC_CONFIG = LaneChangeConfig(horizon_steps=60, dt_s=0.15, max_obstacles=2,

@@ -61,13 +61,12 @@ from ssti_plan.cim import (
 )
 from ssti_plan.collision import VehicleDims
 from ssti_plan.drive_plan import DrivePlan, DrivePlanner, DriveRun, PlanError
-from ssti_plan.messages import BehaviorKind, EgoState, Event, TurnSignal
+from ssti_plan.messages import BehaviorKind, EgoState, Event, Gear, TurnSignal
 from ssti_plan.mlr import MultiLaneRoute
 from ssti_plan.path import wrap_angle
 from ssti_plan.perception import ObstacleBox
 from ssti_plan.routing import NO_EXCLUSION, Exclusion, NoRoute, Pose, RoutePlanner
 from ssti_plan.routing.locate import LocateError
-from ssti_plan.sim.plant import Gear
 from ssti_plan.verify import PlanVerifier
 
 EVENT_OF = {

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ssti_plan.drive_plan import DrivePlan, DriveRun, Mark
-from ssti_plan.sim.plant import Gear
+from ssti_plan.messages import Gear
 
 #: a U-turn curve is driven as planned up to this multiple of the car's curvature limit
 #: (the drive plan's smoothing leaves a few per cent on curves the car can drive)

@@ -12,8 +12,8 @@ from scipy.ndimage import gaussian_filter1d
 
 from rndf import LaneId
 from ssti_plan.drive_plan import DrivePlan, DrivePlanner, DriveRun, Mark
+from ssti_plan.messages import Gear
 from ssti_plan.path import ReferencePath
-from ssti_plan.sim.plant import Gear
 
 FloatArray = NDArray[np.float64]
 

@@ -73,11 +73,10 @@ from ssti_plan.behaviors.result import BehaviorPlan, BehaviorStatus, failed
 from ssti_plan.behaviors.runs import make_run
 from ssti_plan.cim import TurnaroundRequest
 from ssti_plan.drive_plan import DriveRun, Mark
-from ssti_plan.messages import EgoState
+from ssti_plan.messages import EgoState, Gear
 from ssti_plan.path import ReferencePath
 from ssti_plan.perception.types import ObstacleBox
 from ssti_plan.pipeline import lead_on_path
-from ssti_plan.sim.plant import Gear
 
 
 @dataclass(frozen=True)

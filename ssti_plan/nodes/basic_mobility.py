@@ -20,8 +20,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from ssti_plan.drive_plan import DrivePlan, DriveRun, Mark
-from ssti_plan.messages import Event
-from ssti_plan.sim.plant import Gear
+from ssti_plan.messages import Event, Gear
 
 
 @dataclass(frozen=True)

@@ -31,8 +31,7 @@ import numpy as np
 
 from ssti_plan.collision import CollisionChecker, PredictedObstacle, Trajectory, VehicleDims
 from ssti_plan.drive_plan import DriveRun
-from ssti_plan.messages import EgoState
-from ssti_plan.sim.plant import Gear
+from ssti_plan.messages import EgoState, Gear
 
 
 @dataclass(frozen=True)

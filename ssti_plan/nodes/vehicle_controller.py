@@ -42,10 +42,9 @@ from controllers import (
     speed_envelope,
 )
 from ssti_plan.drive_plan import DriveRun
-from ssti_plan.messages import ControlCommand, EgoState, TurnSignal
+from ssti_plan.messages import ControlCommand, EgoState, Gear, TurnSignal
 from ssti_plan.nodes.safety_monitor import SafetyMonitor, Threat
 from ssti_plan.nodes.vehicle_path import track_path
-from ssti_plan.sim.plant import Gear
 
 
 @dataclass(frozen=True)

@@ -15,8 +15,7 @@ import numpy as np
 
 from controllers import TrackPath
 from ssti_plan.drive_plan import DriveRun
-from ssti_plan.messages import TurnSignal
-from ssti_plan.sim.plant import Gear
+from ssti_plan.messages import Gear, TurnSignal
 
 
 @dataclass(frozen=True)

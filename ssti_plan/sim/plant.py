@@ -16,19 +16,8 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
-from enum import StrEnum
 
-
-class Gear(StrEnum):
-    """The shifter."""
-
-    DRIVE = "drive"
-    REVERSE = "reverse"
-    PARK = "park"
-
-    @property
-    def sign(self) -> float:
-        return {Gear.DRIVE: 1.0, Gear.REVERSE: -1.0, Gear.PARK: 0.0}[self]
+from ssti_plan.messages import Gear
 
 
 @dataclass(frozen=True)

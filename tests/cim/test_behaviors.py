@@ -26,10 +26,9 @@ from ssti_plan.behaviors import (
 from ssti_plan.cim import RerouteRequest, TurnaroundRequest
 from ssti_plan.collision import CollisionChecker, Trajectory, VehicleDims
 from ssti_plan.drive_plan import DrivePlanner
-from ssti_plan.messages import BehaviorKind, EgoState
+from ssti_plan.messages import BehaviorKind, EgoState, Gear
 from ssti_plan.perception import ObstacleBox
 from ssti_plan.routing import Pose, RoutePlanner
-from ssti_plan.sim.plant import Gear
 
 V = VehicleParams()
 

@@ -15,12 +15,11 @@ from rndf import LaneId, WaypointId
 from ssti_plan.behaviors import BehaviorStatus, failed, join_runs, make_run, splice
 from ssti_plan.behaviors.navigator import Navigator
 from ssti_plan.drive_plan import DrivePlan, DrivePlanner, Mark
-from ssti_plan.messages import EgoState
+from ssti_plan.messages import EgoState, Gear
 from ssti_plan.mlr import MultiLaneRoute
 from ssti_plan.path import ReferencePath
 from ssti_plan.perception import ObstacleBox
 from ssti_plan.routing import RoutePlanner
-from ssti_plan.sim.plant import Gear
 
 V = VehicleParams()
 

@@ -22,8 +22,8 @@ from ssti_plan.behaviors.route_turn import (
     truncate_run,
 )
 from ssti_plan.drive_plan import DrivePlan, DriveRun, Mark
+from ssti_plan.messages import Gear
 from ssti_plan.path import ReferencePath
-from ssti_plan.sim.plant import Gear
 from tests.cim.scenario_runs import jitter_m, run_scenario
 from tests.routing.shared_maps import SHARED_RNDF, shared_map
 

@@ -28,10 +28,9 @@ from ssti_plan.behaviors.turnaround import (
     lane_paths_region,
 )
 from ssti_plan.cim import TurnaroundRequest
-from ssti_plan.messages import BehaviorKind, EgoState
+from ssti_plan.messages import BehaviorKind, EgoState, Gear
 from ssti_plan.path import ReferencePath
 from ssti_plan.perception import ObstacleBox
-from ssti_plan.sim.plant import Gear
 from tests.cim.test_turnaround_region import run_footprints
 from tests.conftest import requires_shared
 

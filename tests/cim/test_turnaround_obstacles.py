@@ -18,9 +18,8 @@ from ssti_plan.behaviors import TurnaroundBehavior, road_for
 from ssti_plan.behaviors.result import BehaviorStatus
 from ssti_plan.behaviors.turnaround import merge_boxes, turn_area_boxes
 from ssti_plan.cim import TurnaroundRequest
-from ssti_plan.messages import BehaviorKind, EgoState
+from ssti_plan.messages import BehaviorKind, EgoState, Gear
 from ssti_plan.perception import ObstacleBox
-from ssti_plan.sim.plant import Gear
 
 V = VehicleParams()
 WIDTH_M = 7.32  # two 3.66 m lanes, one each way

@@ -26,8 +26,7 @@ from ssti_plan.behaviors.turnaround import (
     turn_region,
 )
 from ssti_plan.cim import TurnaroundRequest
-from ssti_plan.messages import BehaviorKind, EgoState
-from ssti_plan.sim.plant import Gear
+from ssti_plan.messages import BehaviorKind, EgoState, Gear
 
 V = VehicleParams()
 WIDTH_M = 7.32  # two 3.66 m lanes, one each way

@@ -178,8 +178,7 @@ def test_closed_loop_behaviour_turns_on_a_narrow_road_with_its_margin() -> None:
     road: more than 9 moves, one drive run per move, gears alternating from drive."""
     from ssti_plan.behaviors import TurnaroundBehavior
     from ssti_plan.cim import TurnaroundRequest
-    from ssti_plan.messages import BehaviorKind, EgoState
-    from ssti_plan.sim.plant import Gear
+    from ssti_plan.messages import BehaviorKind, EgoState, Gear
 
     veh = mv.VehicleParams()
     req = TurnaroundRequest(BehaviorKind.K_TURN, 0, 1, 3.25, 1, 6.5, 20.0, 10.0)

@@ -10,8 +10,8 @@ import pytest
 import rndf
 from maneuvers import LaneChangeComfort, VehicleParams, lane_change_length
 from ssti_plan.drive_plan import DrivePlanner, fillet
+from ssti_plan.messages import Gear
 from ssti_plan.routing import RoutePlanner
-from ssti_plan.sim.plant import Gear
 
 VEH = VehicleParams()
 

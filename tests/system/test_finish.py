@@ -68,8 +68,8 @@ def test_finish_target_caps() -> None:
     import numpy as np
 
     from ssti_plan.drive_plan import Mark
+    from ssti_plan.messages import Gear
     from ssti_plan.path import ReferencePath
-    from ssti_plan.sim.plant import Gear
 
     path = ReferencePath.through(np.array([[0.0, 0.0], [50.0, 0.0]]), ds_m=0.5)[0]
     end = path.length_m

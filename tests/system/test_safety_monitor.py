@@ -14,11 +14,10 @@ import pytest
 from controllers import ProfileLimits, SteeringParams
 from ssti_plan.behaviors.runs import make_run
 from ssti_plan.collision import VehicleDims
-from ssti_plan.messages import EgoState
+from ssti_plan.messages import EgoState, Gear
 from ssti_plan.nodes.safety_monitor import SafetyMonitor, SafetyParams
 from ssti_plan.nodes.vehicle_controller import VehicleController
 from ssti_plan.path import ReferencePath
-from ssti_plan.sim.plant import Gear
 
 DIMS = VehicleDims(4.8, 1.9, 1.0)
 FRONT_M = 4.8 - 1.0

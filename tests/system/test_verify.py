@@ -11,8 +11,8 @@ import pytest
 
 from ssti_plan.behaviors.runs import make_run
 from ssti_plan.collision import VehicleDims
+from ssti_plan.messages import Gear
 from ssti_plan.path import ReferencePath
-from ssti_plan.sim.plant import Gear
 from ssti_plan.verify import PlanVerifier
 
 DIMS = VehicleDims(4.8, 1.9, 1.0)
