@@ -298,10 +298,14 @@ class DrivePlanner:
             self._lanes[lid] = ReferencePath.filleted(xy, ds_m=self.params.ds_m)
         return self._lanes[lid]
 
-    def _is_lane_wp(self, w: WaypointId) -> bool:
+    def is_lane_waypoint(self, w: WaypointId) -> bool:
+        """Whether ``w`` is a waypoint of a lane of this map (not a zone's perimeter point or
+        spot)."""
         return w.b != 0 and w.a in self._segment_ids and self.net.has_lane(w.lane_id)
 
-    def _wp_station(self, w: WaypointId) -> tuple[ReferencePath, float]:
+    def waypoint_station(self, w: WaypointId) -> tuple[ReferencePath, float]:
+        """The lane path through lane waypoint ``w`` and ``w``'s station on it [m];
+        :class:`PlanError` when ``w`` is not on its lane."""
         path, knots = self.lane_path(w.lane_id)
         pos = self._lane_pos.get(w.lane_id)
         if pos is None:
@@ -312,11 +316,11 @@ class DrivePlanner:
             raise PlanError(f"waypoint {w} is not on lane {w.lane_id}")
         return path, float(knots[idx])
 
-    def _xy(self, w: WaypointId) -> tuple[float, float]:
+    def node_xy(self, w: WaypointId) -> tuple[float, float]:
         """Where the path passes a node: on a lane, the point of the lane's (corner-rounded)
         centreline at the waypoint's station; elsewhere the waypoint itself."""
-        if self._is_lane_wp(w):
-            path, s = self._wp_station(w)
+        if self.is_lane_waypoint(w):
+            path, s = self.waypoint_station(w)
             x, y, _, _ = path.sample(s)
             return x, y
         p = self.net.waypoint(w)
@@ -331,7 +335,7 @@ class DrivePlanner:
              ) -> DrivePlan:
         nodes, kinds = route.nodes, route.kinds
         if len(nodes) < 2 and not (len(nodes) == 1 and start_xy_yaw is not None
-                                   and self._is_lane_wp(nodes[0])):
+                                   and self.is_lane_waypoint(nodes[0])):
             # (from a pose, a route to the lane point just ahead is the lane up to it)
             raise PlanError("a route needs at least two nodes to drive")
         if not route.length_m <= self.params.max_route_length_m:
@@ -352,7 +356,7 @@ class DrivePlanner:
             if 0 in leg_end_positions:
                 cur.marks.append((cur.last, "checkpoint", leg_end_positions[0], None, None,
                                   float(self.checkpoint_of.get(nodes[0], -1))))
-                cur.at[len(cur.marks) - 1] = self._xy(nodes[0])
+                cur.at[len(cur.marks) - 1] = self.node_xy(nodes[0])
             if len(cur.pts) < 2:
                 raise PlanError(f"the car stands at {nodes[0]}: the route has no length "
                                 "to drive")
@@ -378,15 +382,15 @@ class DrivePlanner:
             else:  # pragma: no cover - EdgeKind is closed
                 raise PlanError(f"step {i} {u}->{v}: unknown edge kind {kind}")
             cur.node_idx.append((v, cur.last))
-            if kind is EdgeKind.EXIT and u.b == 0 and self._is_lane_wp(v):
+            if kind is EdgeKind.EXIT and u.b == 0 and self.is_lane_waypoint(v):
                 self._zone_reversal(cur, nodes, i, v, leg_end_positions)
             if v in self.stops:
                 cur.marks.append((cur.last, "stop_sign", str(v), None, None, None))
-                cur.at[len(cur.marks) - 1] = self._xy(v)
+                cur.at[len(cur.marks) - 1] = self.node_xy(v)
             if (i + 1) in leg_end_positions:
                 cur.marks.append((cur.last, "checkpoint", leg_end_positions[i + 1], None, None,
                                   float(self.checkpoint_of.get(v, -1))))
-                cur.at[len(cur.marks) - 1] = self._xy(v)
+                cur.at[len(cur.marks) - 1] = self.node_xy(v)
             if len(cur.pts) >= 2 and not (kind is EdgeKind.ZONE and len(cur.pts) < 2):
                 a, b = cur.pts[-2], cur.pts[-1]
                 heading = math.atan2(b.y - a.y, b.x - a.x)
@@ -406,31 +410,31 @@ class DrivePlanner:
         """Road beyond node ``w`` at the end of a route [m]: the rest of its lane, unbounded
         where the lane goes on through an exit from its last waypoint or ``w`` is not a lane
         waypoint (a zone's perimeter or a spot has its own margins)."""
-        if not self._is_lane_wp(w):
+        if not self.is_lane_waypoint(w):
             return math.inf
         lane = self.net.lane(w.lane_id)
         last = lane.waypoints[-1].id
         if any(e.from_id == last for e in lane.exits):
             return math.inf
-        path, s = self._wp_station(w)
+        path, s = self.waypoint_station(w)
         return max(path.length_m - s, 0.0)
 
     def _initial_heading(self, a: WaypointId, b: WaypointId,
                          start: tuple[float, float, float] | None) -> float:
         if start is not None:
             return start[2]
-        if self._is_lane_wp(a):
-            path, s = self._wp_station(a)
+        if self.is_lane_waypoint(a):
+            path, s = self.waypoint_station(a)
             return float(path.sample(s)[2])
-        xa, ya = self._xy(a)
-        xb, yb = self._xy(b)
+        xa, ya = self.node_xy(a)
+        xb, yb = self.node_xy(b)
         return math.atan2(yb - ya, xb - xa)
 
     def _start_node(self, run: _RunBuilder, w: WaypointId,
                     start: tuple[float, float, float] | None) -> None:
-        x, y = self._xy(w)
-        lane = w.lane_id if self._is_lane_wp(w) else None
-        s = self._wp_station(w)[1] if lane is not None else None
+        x, y = self.node_xy(w)
+        lane = w.lane_id if self.is_lane_waypoint(w) else None
+        s = self.waypoint_station(w)[1] if lane is not None else None
         if start is not None and lane is not None and s is not None:
             self._lead_in(run, lane, s, start, self.speed_limit(w.a), w.a)
         run.add(_Point(x, y, lane, s, w.a, self.speed_limit(w.a)))
@@ -457,8 +461,8 @@ class DrivePlanner:
                            area, cap))
 
     def _along(self, run: _RunBuilder, u: WaypointId, v: WaypointId) -> None:
-        path, su = self._wp_station(u)
-        _, sv = self._wp_station(v)
+        path, su = self.waypoint_station(u)
+        _, sv = self.waypoint_station(v)
         if sv < su - 1e-9:
             raise PlanError(f"along-lane step {u}->{v} goes backwards on lane {u.lane_id}")
         cap = self.speed_limit(u.a)
@@ -476,19 +480,20 @@ class DrivePlanner:
         for x, y, st in zip(xs, ys, ss, strict=True):
             add(_Point(x, y, lane, st, area, cap))
 
-    def _heading_at_node(self, w: WaypointId, incoming: bool) -> float | None:
-        if self._is_lane_wp(w):
-            path, s = self._wp_station(w)
+    def node_heading_rad(self, w: WaypointId) -> float | None:
+        """The lane path's heading at lane waypoint ``w`` [rad]; None off the lanes."""
+        if self.is_lane_waypoint(w):
+            path, s = self.waypoint_station(w)
             return float(path.sample(s)[2])
         return None
 
     def _exit(self, run: _RunBuilder, u: WaypointId, v: WaypointId, heading: float,
               kind: str, nxt: WaypointId | None = None) -> None:
-        h0 = self._heading_at_node(u, True)
+        h0 = self.node_heading_rad(u)
         h0 = heading if h0 is None else h0
         p0 = (run.pts[-1].x, run.pts[-1].y)
-        p1 = self._xy(v)
-        h1 = self._heading_at_node(v, False)
+        p1 = self.node_xy(v)
+        h1 = self.node_heading_rad(v)
         if h1 is None:
             h1 = math.atan2(p1[1] - p0[1], p1[0] - p0[0])
         if math.hypot(p1[0] - p0[0], p1[1] - p0[1]) < 1e-6:
@@ -502,14 +507,14 @@ class DrivePlanner:
             retract, extend, _ = f
             retract = min(retract, self._room_behind(run, u))
             # the turn may end past v only along v's lane (a perimeter point or a spot has none)
-            extend = min(extend, self._room_ahead(v, nxt)) if self._is_lane_wp(v) else 0.0
+            extend = min(extend, self._room_ahead(v, nxt)) if self.is_lane_waypoint(v) else 0.0
             if retract > 0 and run.pts[-1].lane is not None:
                 self._retract_to(run, run.pts[-1].lane, (run.pts[-1].lane_s or 0.0) - retract)
                 p0 = (run.pts[-1].x, run.pts[-1].y)
-                h0 = self._heading_at_node(u, True) if run.pts[-1].lane_s is None else float(
+                h0 = self.node_heading_rad(u) if run.pts[-1].lane_s is None else float(
                     self.lane_path(run.pts[-1].lane)[0].sample(run.pts[-1].lane_s)[2])
             if extend > 0:
-                pb, sv = self._wp_station(v)
+                pb, sv = self.waypoint_station(v)
                 s_end = min(sv + extend, pb.length_m)
                 x1, y1, h1, _ = pb.sample(s_end)
                 p1 = (x1, y1)
@@ -534,7 +539,7 @@ class DrivePlanner:
             # into a zone: enter heading as far toward the next zone target as a short,
             # curvature-feasible connection allows (else straight on); the zone step turns
             # the rest inside the zone
-            tx, ty = self._xy(nxt)
+            tx, ty = self.node_xy(nxt)
             want = math.atan2(ty - p1[1], tx - p1[0])
             r = self.vehicle.min_turn_radius_m * self.params.zone_radius_factor
             chord = math.hypot(p1[0] - p0[0], p1[1] - p0[1])
@@ -557,8 +562,8 @@ class DrivePlanner:
             run.add(_Point(float(x), float(y), None, None, v.a, cap))
         side = "straight" if abs(dh) < math.radians(30) else ("left" if dh > 0 else "right")
         run.marks.append((i0, kind, f"{u}->{v}", run.last, side, dh))
-        if self._is_lane_wp(v):
-            pb, sv = self._wp_station(v)
+        if self.is_lane_waypoint(v):
+            pb, sv = self.waypoint_station(v)
             run.pts[-1].lane = v.lane_id
             run.pts[-1].lane_s = max(sv, self._skip.get(v.lane_id, sv))
 
@@ -596,7 +601,7 @@ class DrivePlanner:
         turnaround on the road (behaviors/route_turn.py): UT Austin's zone 7 is entered and
         left by the same perimeter point, too cramped for any one-move turn."""
         k = i
-        while k >= 0 and not self._is_lane_wp(nodes[k]):
+        while k >= 0 and not self.is_lane_waypoint(nodes[k]):
             k -= 1
         if k < 0:
             return
@@ -609,22 +614,22 @@ class DrivePlanner:
         # turnaround would pass it by (UT Austin 1.1.14 -> 7.0.7 -> 1.2.2, checkpoint 16:
         # the car turned and turned again between the two zone reversals for ever)
         if leg_ends:
-            pw0, sw0 = self._wp_station(w)
+            pw0, sw0 = self.waypoint_station(w)
             front = self.vehicle.length_m - self.vehicle.rear_overhang_m
             xl, yl, _, _ = pw0.sample(sw0 - front)
-            pv0, _ = self._wp_station(v)
+            pv0, _ = self.waypoint_station(v)
             s_land = pv0.project(xl, yl).s_m
             for j in range(i + 1, len(nodes)):
-                if not self._is_lane_wp(nodes[j]) or nodes[j].lane_id != v.lane_id:
+                if not self.is_lane_waypoint(nodes[j]) or nodes[j].lane_id != v.lane_id:
                     break
-                if j in leg_ends and self._wp_station(nodes[j])[1] \
+                if j in leg_ends and self.waypoint_station(nodes[j])[1] \
                         < s_land + ZONE_CHECKPOINT_SLACK_M:
                     return
         idx = next((q for n, q in reversed(run.node_idx) if n == w), None)
         if idx is None or run.last - idx < 2:
             return
-        pw, sw = self._wp_station(w)
-        pv, sv = self._wp_station(v)
+        pw, sw = self.waypoint_station(w)
+        pv, sv = self.waypoint_station(v)
         if abs(wrap_angle(pv.sample(sv)[2] - pw.sample(sw)[2])) < 2.0 * math.pi / 3.0:
             return
         xy = np.array([(p.x, p.y) for p in run.pts[idx:]])
@@ -682,7 +687,7 @@ class DrivePlanner:
                 ground.append(zone_poly)
         except KeyError:
             pass
-        if self._is_lane_wp(other):
+        if self.is_lane_waypoint(other):
             lane = self.net.lane(other.lane_id)
             width = lane.width_m or self.default_lane_width_m
             ground.append(shapely.LineString(self.lane_path(other.lane_id)[0].xy)
@@ -808,10 +813,10 @@ class DrivePlanner:
         return max(0.0, (run.pts[-1].lane_s or 0.0) - (run.pts[k].lane_s or 0.0) - 0.5)
 
     def _room_ahead(self, v: WaypointId, nxt: WaypointId | None) -> float:
-        pb, sv = self._wp_station(v)
+        pb, sv = self.waypoint_station(v)
         end = pb.length_m
-        if nxt is not None and self._is_lane_wp(nxt) and nxt.lane_id == v.lane_id:
-            end = self._wp_station(nxt)[1]
+        if nxt is not None and self.is_lane_waypoint(nxt) and nxt.lane_id == v.lane_id:
+            end = self.waypoint_station(nxt)[1]
         return max(0.0, end - sv - 1.0)
 
     def _retract_to(self, run: _RunBuilder, lane: LaneId, s_keep: float) -> None:
@@ -828,7 +833,7 @@ class DrivePlanner:
 
     def _lane_change(self, run: _RunBuilder, u: WaypointId, v: WaypointId) -> None:
         pa, _ = self.lane_path(u.lane_id)
-        pb, sv = self._wp_station(v)
+        pb, sv = self.waypoint_station(v)
         xb, yb, _, _ = pb.sample(sv)
         end_on_a = pa.project(xb, yb).s_m
         lateral = abs(pa.project(xb, yb).lateral_m)
@@ -879,7 +884,7 @@ class DrivePlanner:
 
     def _zone_step(self, run: _RunBuilder, u: WaypointId, v: WaypointId, heading: float,
                    nxt: WaypointId | None) -> None:
-        p0, p1 = (run.pts[-1].x, run.pts[-1].y), self._xy(v)
+        p0, p1 = (run.pts[-1].x, run.pts[-1].y), self.node_xy(v)
         chord = math.hypot(p1[0] - p0[0], p1[1] - p0[1])
         if chord < 1e-6:
             return
@@ -889,12 +894,12 @@ class DrivePlanner:
             w1, w2 = spot.waypoints[0], spot.waypoints[-1]
             h1 = math.atan2(w2.y_m - w1.y_m, w2.x_m - w1.x_m)
             cap = self.params.spot_speed_mps
-        elif nxt is not None and self._is_lane_wp(nxt):
+        elif nxt is not None and self.is_lane_waypoint(nxt):
             # leaving the zone: arrive at the perimeter exit already heading along the lane
-            h1 = float(self._heading_at_node(nxt, False) or 0.0)
+            h1 = float(self.node_heading_rad(nxt) or 0.0)
             cap = min(self.params.zone_speed_mps, self.speed_limit(u.a))
         else:
-            target = self._xy(nxt) if nxt is not None else p1
+            target = self.node_xy(nxt) if nxt is not None else p1
             h1 = math.atan2(target[1] - p1[1], target[0] - p1[0]) if nxt is not None else \
                 math.atan2(p1[1] - p0[1], p1[0] - p0[0])
             cap = min(self.params.zone_speed_mps, self.speed_limit(u.a))
@@ -913,7 +918,7 @@ class DrivePlanner:
         that turns the car toward the next target; a new forward run starts there."""
         rev = _RunBuilder(Gear.REVERSE)
         runs.append(rev)
-        p0, p1 = self._xy(u), self._xy(v)
+        p0, p1 = self.node_xy(u), self.node_xy(v)
         cap = self.params.spot_speed_mps
         rev.add(_Point(p0[0], p0[1], None, None, u.a, cap))
         rev.node_idx.append((u, 0))
@@ -922,7 +927,7 @@ class DrivePlanner:
             rev.add(_Point(float(x), float(y), None, None, u.a, cap))
         car_yaw = math.atan2(p0[1] - p1[1], p0[0] - p1[0])  # the car faces into the spot
         if nxt is not None:
-            tx, ty = self._xy(nxt)
+            tx, ty = self.node_xy(nxt)
             want = math.atan2(ty - p1[1], tx - p1[0])
             turn = wrap_angle(want - car_yaw)
             ang = max(-self.params.max_reverse_arc_rad, min(self.params.max_reverse_arc_rad, turn))

@@ -115,7 +115,7 @@ def place_blocks(blocks: Sequence[Block], rng: np.random.Generator, paths: Any, 
     for k, b in enumerate(blocks):
         wid = WaypointId.parse(b.at)
         try:
-            path, s0 = paths._wp_station(wid)
+            path, s0 = paths.waypoint_station(wid)
         except Exception as exc:
             raise ValueError(f"{prefix}: block {k} at {b.at}: not a lane waypoint") from exc
         s = float(np.clip(s0 + b.offset_m + rng.uniform(-b.jitter_m, b.jitter_m),
@@ -537,7 +537,7 @@ def _lane_at(ctx: _MapContext, x: float, y: float, yaw: float) -> tuple[Any, str
         return None
     if abs(loc.lateral_m) > 1.0:
         return None  # in an intersection or a zone
-    path, s_prev = ctx.paths._wp_station(loc.prev_id)
+    path, s_prev = ctx.paths.waypoint_station(loc.prev_id)
     return loc.lane, str(loc.prev_id), float(path.project(x, y).s_m - s_prev)
 
 

@@ -303,9 +303,9 @@ def _corner(pu: FloatArray, hu: float, pv: FloatArray, hv: float) -> FloatArray 
 def _strict_hull(paths: DrivePlanner, u: Any, v: Any, half_m: float) -> shapely.Geometry:
     """An intersection: the hull of the exit, the entry and the corner where their lanes meet
     (when both are lane points), buffered by half a lane width: the lanes' edges, no margin."""
-    pu, pv = np.array(paths._xy(u)), np.array(paths._xy(v))
+    pu, pv = np.array(paths.node_xy(u)), np.array(paths.node_xy(v))
     pts = [pu, pv]
-    hu, hv = paths._heading_at_node(u, True), paths._heading_at_node(v, False)
+    hu, hv = paths.node_heading_rad(u), paths.node_heading_rad(v)
     if hu is not None and hv is not None:
         c = _corner(pu, hu, pv, hv)
         if c is not None:

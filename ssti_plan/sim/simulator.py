@@ -265,16 +265,16 @@ def _between_lanes(net: RoadNetwork, paths: DrivePlanner, default_width_m: float
 
 def _exit_hull(paths: DrivePlanner, u: WaypointId, v: WaypointId, half_m: float
                ) -> shapely.Geometry:
-    pu, pv = paths._xy(u), paths._xy(v)
+    pu, pv = paths.node_xy(u), paths.node_xy(v)
     pts = [pu, pv]
     # the intersection box reaches a little up the lanes on both sides (a turn may start
     # before the exit waypoint and end after the entry waypoint)
     for w, sign in ((u, -1.0), (v, 1.0)):
-        if paths._is_lane_wp(w):
-            lane_path, s_w = paths._wp_station(w)
+        if paths.is_lane_waypoint(w):
+            lane_path, s_w = paths.waypoint_station(w)
             x, y, _, _ = lane_path.sample(s_w + sign * INTERSECTION_REACH_M)
             pts.append((x, y))
-    hu, hv = paths._heading_at_node(u, True), paths._heading_at_node(v, False)
+    hu, hv = paths.node_heading_rad(u), paths.node_heading_rad(v)
     if hu is not None and hv is not None:
         d0 = np.array([math.cos(hu), math.sin(hu)])
         d1 = np.array([math.cos(hv), math.sin(hv)])
@@ -373,7 +373,7 @@ class Simulation:
                                     f"{self.checkpoints[0]} is not in the map") from exc
             v0 = 0.0
         try:
-            path, s = self.paths._wp_station(wid)
+            path, s = self.paths.waypoint_station(wid)
         except Exception as exc:
             raise ScenarioError(f"scenario {self.scenario.name!r}: start {wid} is not a lane "
                                 "waypoint") from exc

@@ -110,7 +110,7 @@ class Traffic:
             return ObstacleBox(e.id, e.x_m, e.y_m, e.yaw_rad, e.length_m, e.width_m)
         wid = WaypointId.parse(e.waypoint)
         try:
-            path, s0 = paths._wp_station(wid)
+            path, s0 = paths.waypoint_station(wid)
         except (KeyError, ValueError) as exc:
             raise TrafficError(f"traffic {e.id!r}: waypoint {e.waypoint} is not a lane "
                                f"waypoint of {net.name!r}") from exc
@@ -135,7 +135,7 @@ class Traffic:
             path = plan.runs[0].path
         else:
             wid = WaypointId.parse(e.start)
-            lane_path, s0 = paths._wp_station(wid)
+            lane_path, s0 = paths.waypoint_station(wid)
             path = lane_path.slice(s0, lane_path.length_m)
         del nodes
         t_knots = s_knots = None

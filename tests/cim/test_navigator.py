@@ -79,7 +79,7 @@ def test_unplannable_lane_change_is_a_safe_stop_retried_after_a_second():
     nav = Navigator(mlr, routes, paths, plan, [6], V, lane_change=fake,  # type: ignore[arg-type]
                     min_track_age_s=0.0)
     p62, _ = paths.lane_path(LaneId(6, 2))
-    s0 = p62.project(*paths._xy(WaypointId(6, 2, 5))).s_m
+    s0 = p62.project(*paths.node_xy(WaypointId(6, 2, 5))).s_m
     x, y, yaw, _ = p62.sample(s0)
     bx, by, byaw, _ = p62.sample(s0 + 40.0)
     parked = [ObstacleBox("parked", bx, by, byaw, 4.5, 1.8)]
@@ -107,7 +107,7 @@ def test_reroute_after_a_turnaround_starts_on_the_lane_turned_into():
     opp = next(i for i, m in enumerate(mlr.lanes) if m.lane == LaneId(4, 2)
                and m.group == mlr[ego_lane].group)
     p41, _ = paths.lane_path(LaneId(4, 1))
-    s5 = p41.project(*paths._xy(WaypointId(4, 1, 5))).s_m
+    s5 = p41.project(*paths.node_xy(WaypointId(4, 1, 5))).s_m
     bx, by, byaw, _ = p41.sample(s5 + 40.0)
     barrier = [ObstacleBox("barrier", bx, by, byaw, 2.0, 3.0)]
     p42, _ = paths.lane_path(LaneId(4, 2))
@@ -134,7 +134,7 @@ def test_a_back_up_that_cannot_be_planned_is_skipped_not_retried_for_ever():
     routes, paths, plan, mlr = _darpa(13, WaypointId(4, 1, 5))
     nav = Navigator(mlr, routes, paths, plan, [13], V, min_track_age_s=0.0)
     p41, _ = paths.lane_path(LaneId(4, 1))
-    s5 = p41.project(*paths._xy(WaypointId(4, 1, 5))).s_m
+    s5 = p41.project(*paths.node_xy(WaypointId(4, 1, 5))).s_m
     bx, by, byaw, _ = p41.sample(s5 + 20.0)
     barrier = [ObstacleBox("barrier", bx, by, byaw, 2.0, 3.0)]
     x, y, yaw, _ = p41.sample(s5 + 5.0)
@@ -167,7 +167,7 @@ def test_a_reroute_that_keeps_failing_ends_as_unreachable_not_a_wait(monkeypatch
     nav = Navigator(mlr, routes, paths, plan, [13], V, min_track_age_s=0.0)
     ego_lane = next(i for i, m in enumerate(mlr.lanes) if m.lane == LaneId(4, 1))
     p41, _ = paths.lane_path(LaneId(4, 1))
-    s5 = p41.project(*paths._xy(WaypointId(4, 1, 5))).s_m
+    s5 = p41.project(*paths.node_xy(WaypointId(4, 1, 5))).s_m
     x, y, yaw, _ = p41.sample(s5 + 5.0)
     nav.state = CimState(CimMode.REROUTE, since_s=0.0, blocked_lane=ego_lane,
                          blocked_s_m=mlr[ego_lane].polyline.project(x, y).s_m + 20.0,

@@ -139,7 +139,7 @@ def test_from_a_pose_just_before_the_checkpoint_the_plan_is_the_lane_up_to_it(be
     cp = next(c for c in sorted(net.checkpoints(), key=lambda c: c.checkpoint_id)
               if c.waypoint_id.c > 2)
     path, _ = paths.lane_path(cp.waypoint_id.lane_id)
-    s_cp = path.project(*paths._xy(cp.waypoint_id)).s_m
+    s_cp = path.project(*paths.node_xy(cp.waypoint_id)).s_m
     x, y, yaw, _ = path.sample(s_cp - before_m)
     route = routes.mission([cp.checkpoint_id], start=Pose(x, y, yaw))
     plan = paths.plan(route, start_xy_yaw=(x, y, yaw))
@@ -159,8 +159,8 @@ def test_a_zone_exit_a_metre_from_its_lane_is_a_straight_hop() -> None:
     net = rndf.load_builtin("ucfe")
     paths = DrivePlanner(net, None, VehicleParams())
     u, v = WaypointId.parse("61.0.3"), WaypointId.parse("35.1.1")
-    p0, p1 = paths._xy(u), paths._xy(v)
-    h1 = paths._heading_at_node(v, False)
+    p0, p1 = paths.node_xy(u), paths.node_xy(v)
+    h1 = paths.node_heading_rad(v)
     pts = paths._zone_link(p0, h1 - 0.04, p1, h1, u, v)
     length = float(np.sum(np.hypot(*np.diff(np.asarray(pts), axis=0).T)))
     assert length == pytest.approx(math.dist(p0, p1), abs=0.05)
