@@ -18,6 +18,7 @@ from pathlib import Path
 
 import rndf
 from benchmarks.harness import Case
+from rndf import network_geometry
 from rndf.builtin import builtin_text
 from rndf.geometry import NetworkGeometry
 from rndf.lexer import tokenize
@@ -71,7 +72,7 @@ def _cpu_extra(stats: dict[str, list[float]], key: str,
 
 def _full(text: str, name: str) -> rndf.RoadNetwork:
     net = rndf.parse_rndf(text, filename=name)
-    net.geometry()
+    network_geometry(net)
     return net
 
 
@@ -81,7 +82,7 @@ def cases(quick: bool) -> list[Case]:
     def check_sample() -> None:
         net = _full(sample, "darpa_sample")
         assert net.counts().waypoints == 146
-        assert net.geometry().neighbors(rndf.LaneId(1, 1)).right == rndf.LaneId(1, 2)
+        assert network_geometry(net).neighbors(rndf.LaneId(1, 1)).right == rndf.LaneId(1, 2)
 
     out = [
         Case(name="parse_sample", fn=lambda: _full(sample, "darpa_sample"),
@@ -100,7 +101,7 @@ def cases(quick: bool) -> list[Case]:
         net = _full(text, VICTORVILLE)
         c = net.counts()
         assert (c.waypoints, c.lanes, c.segments, c.exits) == (9055, 232, 109, 772), c
-        geo = net.geometry()
+        geo = network_geometry(net)
         assert len(geo.lanes()) == 232
         assert all(lg.length_m > 0 for lg in geo.lanes())
 

@@ -16,6 +16,7 @@ from rndf.geometry import (
     NetworkGeometry,
     PolylineProjection,
     haversine_m,
+    network_geometry,
     project_to_polyline,
 )
 from rndf.ids import CheckpointId, LaneId, PerimeterPointId, SegmentId, SpotId, WaypointId, ZoneId
@@ -78,6 +79,7 @@ __all__ = [
     "haversine_m",
     "load",
     "load_builtin",
+    "network_geometry",
     "parse",
     "parse_mdf",
     "parse_rndf",

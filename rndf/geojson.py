@@ -22,6 +22,7 @@ import numpy as np
 import shapely
 from shapely.geometry.polygon import orient
 
+from rndf.geometry import network_geometry
 from rndf.ids import LaneId
 from rndf.model import RoadNetwork
 
@@ -35,7 +36,7 @@ def direction_groups(net: RoadNetwork, default_lane_width_m: float = 3.66) -> di
     """Per lane, 0 or 1: lanes of a segment with the same number run the same way (group 0 is
     the group of the segment's first lane). Lanes whose direction is undetermined get their own
     comparison with the first lane's group by heading."""
-    geo = net.geometry(default_lane_width_m)
+    geo = network_geometry(net, default_lane_width_m)
     out: dict[LaneId, int] = {}
     for seg in net.segments:
         if not seg.lanes:
@@ -108,7 +109,7 @@ def to_geojson(net: RoadNetwork, frame: ExportFrame = "wgs84",
     Raises ValueError for ``frame="wgs84"`` on a local x/y network.
     """
     c = _Coords(net, frame)
-    geo = net.geometry(default_lane_width_m)
+    geo = network_geometry(net, default_lane_width_m)
     groups = direction_groups(net, default_lane_width_m)
     feats: list[dict[str, Any]] = []
     for seg in net.segments:

@@ -2,7 +2,7 @@
 lane polygons, and which lanes of a segment run the same way (and in which left/right order).
 
 Everything is computed once per network in a few vectorised numpy/shapely calls
-(:class:`NetworkGeometry`, cached by :meth:`rndf.RoadNetwork.geometry`). Conventions: x east,
+(:class:`NetworkGeometry`, cached on the network by :func:`network_geometry`). Conventions: x east,
 y north [m]; headings [rad] counter-clockwise from +x in (-pi, pi]; a lateral offset is positive
 to the *left* of the direction of travel.
 
@@ -23,6 +23,7 @@ from functools import lru_cache
 import numpy as np
 import shapely
 
+from rndf._gc import gc_paused
 from rndf.frame import LocalFrame, looks_local_xy
 from rndf.ids import LaneId, SegmentId
 from rndf.model import Lane, RoadNetwork
@@ -318,7 +319,7 @@ def _batch_pair_means(groups: list[list[LaneGeometry]]) -> tuple[np.ndarray, np.
 class NetworkGeometry:
     """Lane geometry of a whole network, computed once in vectorised passes.
 
-    Use :meth:`rndf.RoadNetwork.geometry` (cached) rather than constructing this directly.
+    Use :func:`network_geometry` (cached) rather than constructing this directly.
     """
 
     def __init__(self, net: RoadNetwork, default_lane_width_m: float = 3.66) -> None:
@@ -563,3 +564,15 @@ class NetworkGeometry:
             return (0.0, 0.0, 0.0, 0.0)
         return (float(xy[:, 0].min()), float(xy[:, 1].min()),
                 float(xy[:, 0].max()), float(xy[:, 1].max()))
+
+
+def network_geometry(net: RoadNetwork, default_lane_width_m: float = 3.66) -> NetworkGeometry:
+    """The derived lane geometry of ``net``, computed once per ``default_lane_width_m`` [m]
+    and cached on the network."""
+    width_m = float(default_lane_width_m)
+
+    def build() -> NetworkGeometry:
+        with gc_paused():
+            return NetworkGeometry(net, default_lane_width_m=width_m)
+
+    return net.derived(("geometry", width_m), build)

@@ -11,17 +11,15 @@ do not take part in equality, so a network written and parsed again equals the o
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Callable, Hashable, Iterator
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any
+from typing import Any, TypeVar
 
-from rndf._gc import gc_paused
 from rndf.errors import ParseWarning
 from rndf.frame import LocalFrame
 from rndf.ids import CheckpointId, LaneId, SegmentId, SpotId, WaypointId, ZoneId
 
-if TYPE_CHECKING:  # geometry imports this module
-    from rndf.geometry import NetworkGeometry
+T = TypeVar("T")
 
 FEET_TO_M = 0.3048
 """International foot [m]."""
@@ -241,7 +239,8 @@ class RoadNetwork:
     extensions: non-DARPA top-level keywords and blocks (e.g. Stanford intersections).
 
     Lookups (:meth:`waypoint`, :meth:`lane`, ...) are dict-backed and raise KeyError naming the
-    missing id. Derived lane geometry is computed once on demand (see :meth:`geometry`).
+    missing id. Derived values (the lane geometry: :func:`rndf.geometry.network_geometry`) are computed
+    once on demand and kept with the network (:meth:`derived`).
     """
 
     name: str
@@ -395,19 +394,16 @@ class RoadNetwork:
             lanes_with_width=sum(1 for la in lanes if la.width_ft is not None),
         )
 
-    # ---- geometry ------------------------------------------------------------------------
-    def geometry(self, default_lane_width_m: float = 3.66) -> NetworkGeometry:
-        """The derived lane geometry (:class:`rndf.geometry.NetworkGeometry`), computed once per
-        ``default_lane_width_m`` [m] and cached on this network."""
-        from rndf.geometry import NetworkGeometry
-
-        key = ("geometry", float(default_lane_width_m))
-        geo = self._cache.get(key)
-        if geo is None:
-            with gc_paused():
-                geo = NetworkGeometry(self, default_lane_width_m=float(default_lane_width_m))
-            self._cache[key] = geo
-        return geo
+    # ---- derived values ------------------------------------------------------------------
+    def derived(self, key: Hashable, build: Callable[[], T]) -> T:
+        """A value derived from this (immutable) network, built by ``build()`` the first time
+        ``key`` is asked for and kept with the network (e.g. the lane geometry,
+        :func:`rndf.geometry.network_geometry`)."""
+        try:
+            return self._cache[key]
+        except KeyError:
+            value = self._cache[key] = build()
+            return value
 
 
 @dataclass(frozen=True, slots=True)

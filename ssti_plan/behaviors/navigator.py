@@ -35,7 +35,7 @@ from typing import Any
 import numpy as np
 
 from maneuvers import LaneChangeConfig, TurnaroundConfig, VehicleParams
-from rndf import WaypointId
+from rndf import WaypointId, network_geometry
 from ssti_plan.behaviors.backup import backup_run
 from ssti_plan.behaviors.lane_change import LaneChangeBehavior, LaneChangeTarget
 from ssti_plan.behaviors.reroute import reroute
@@ -853,7 +853,7 @@ class Navigator:
         lane = self.mlr[cim_ego.lane].lane
         if lane is None:
             return None, None
-        geo = self.paths.net.geometry(self.paths.default_lane_width_m)
+        geo = network_geometry(self.paths.net, self.paths.default_lane_width_m)
         try:
             ids = [lane, *geo.neighbors(lane).opposing]
             paths = [self.paths.lane_path(i)[0] for i in ids]

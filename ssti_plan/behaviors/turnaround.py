@@ -435,7 +435,7 @@ def _hit_boxes(tr: ManeuverTrajectory, vehicle: VehicleParams, boxes: tuple[Area
 
 class LaneAreas(Protocol):
     """What ``turn_region`` reads of a map: ``rndf.geometry.NetworkGeometry`` (from
-    ``net.geometry(default_lane_width_m)``) has both."""
+    ``network_geometry(net, default_lane_width_m)``) has both."""
 
     def polygon(self, lane_id: Hashable) -> shapely.Geometry: ...
 

@@ -1,7 +1,7 @@
 """Adapter from the ``rndf`` road network to the fusion's ``LaneShape`` / ``LaneMap``.
 
 Lane polygons, centrelines and the same-direction / opposing relations come from
-``rndf.RoadNetwork.geometry()`` (computed once per network and cached there). Lanes whose
+``rndf.network_geometry(net)`` (computed once per network and cached on it). Lanes whose
 centreline has fewer than two distinct points (one-waypoint lanes) have no direction and are
 skipped; their ids are listed in ``MapLanes.skipped``.
 """
@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 import rndf
+from rndf import network_geometry
 from ssti_plan.perception.fusion import LaneMap
 from ssti_plan.perception.lanes import LaneShape
 
@@ -40,7 +41,7 @@ def lane_shapes_from_network(
     net: rndf.RoadNetwork, default_lane_width_m: float = 3.66
 ) -> MapLanes:
     """``LaneShape`` for every lane of ``net`` (local metric frame of the network)."""
-    geo = net.geometry(default_lane_width_m)
+    geo = network_geometry(net, default_lane_width_m)
     shapes: list[LaneShape] = []
     skipped: list[str] = []
     for lg in geo.lanes():

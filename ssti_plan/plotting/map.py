@@ -21,6 +21,7 @@ from matplotlib.patches import Patch
 from mpl_toolkits.axes_grid1.anchored_artists import AnchoredSizeBar
 
 import rndf
+from rndf import network_geometry
 from rndf.geojson import DEFAULT_SPOT_WIDTH_M, direction_groups
 
 GROUP_COLOURS = ("tab:blue", "tab:orange")
@@ -50,7 +51,7 @@ def _rings(poly) -> list[np.ndarray]:
 def draw_network(ax, net: rndf.RoadNetwork, default_lane_width_m: float = 3.66,
                  show_waypoints: bool = True) -> None:
     """Draw ``net`` on a matplotlib Axes (local frame, metres)."""
-    geo = net.geometry(default_lane_width_m)
+    geo = network_geometry(net, default_lane_width_m)
     groups = direction_groups(net, default_lane_width_m)
     polys: list[np.ndarray] = []
     colours: list[str] = []
@@ -123,7 +124,7 @@ def plot_network(net: rndf.RoadNetwork, out: str | Path, default_lane_width_m: f
     fig = Figure(figsize=(size_in, size_in * 0.8))
     ax = fig.add_subplot(1, 1, 1)
     draw_network(ax, net, default_lane_width_m)
-    x0, y0, x1, y1 = net.geometry(default_lane_width_m).bounds_m()
+    x0, y0, x1, y1 = network_geometry(net, default_lane_width_m).bounds_m()
     pad = 0.03 * max(x1 - x0, y1 - y0, 10.0)
     ax.set_xlim(x0 - pad, x1 + pad)
     ax.set_ylim(y0 - pad, y1 + pad)

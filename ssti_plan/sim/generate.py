@@ -31,6 +31,7 @@ from typing import Any, Literal
 
 import numpy as np
 
+from rndf import network_geometry
 from ssti_plan.cim import CimParams
 
 #: generated maps: name -> built-in name or a file of ../shared/data/rndf
@@ -110,7 +111,7 @@ def place_blocks(blocks: Sequence[Block], rng: np.random.Generator, paths: Any, 
     and, for a closure, ``_{lane}`` per lane). ValueError naming a bad waypoint."""
     from rndf import SegmentId, WaypointId
 
-    geo = net.geometry(default_width_m)
+    geo = network_geometry(net, default_width_m)
     out: list[dict[str, Any]] = []
     for k, b in enumerate(blocks):
         wid = WaypointId.parse(b.at)
@@ -162,7 +163,7 @@ def _reference_graph(traffic: Sequence[dict[str, Any]], net: Any, default_width_
     import networkx as nx
     from shapely.geometry import LineString, Point
 
-    geo = net.geometry(default_width_m)
+    geo = network_geometry(net, default_width_m)
     g = nx.DiGraph()
     lanes = [la for la in net.lanes() if len(la.waypoints) >= 2]
     lines = {la.id: LineString(geo.centerline(la.id)) for la in lanes}
@@ -484,7 +485,7 @@ def _starts(ctx: _MapContext, kind: str) -> tuple[Any, ...]:
     surprise, on a two-way road for oncoming traffic, anywhere else."""
     if kind not in ("speeder", "oncoming", "surprise"):
         return ctx.lane_wps
-    geo = ctx.net.geometry(ctx.width_m)
+    geo = network_geometry(ctx.net, ctx.width_m)
     from rndf import LaneId
 
     def fits(w: Any) -> bool:
@@ -567,7 +568,7 @@ def _traffic(kind: str, ctx: _MapContext, rng: np.random.Generator, route: Any, 
             from rndf import LaneId
 
             lane_id = LaneId(*map(int, wp.split(".")[:2]))
-            if not ctx.net.geometry(ctx.width_m).neighbors(lane_id).same_direction:
+            if not network_geometry(ctx.net, ctx.width_m).neighbors(lane_id).same_direction:
                 return None
             v = ctx.paths.speed_limit(int(wp.split(".")[0]))
             need = v * v / (2.0 * 8.0) + 0.3 * v + 3.8 + 2.0
@@ -627,7 +628,7 @@ def _traffic(kind: str, ctx: _MapContext, rng: np.random.Generator, route: Any, 
 def _oncoming(ctx: _MapContext, rng: np.random.Generator, route: Any, prefix: str
               ) -> list[dict[str, Any]] | None:
     """A car in an opposing lane of a route segment, driving toward the ego."""
-    geo = ctx.net.geometry(ctx.width_m)
+    geo = network_geometry(ctx.net, ctx.width_m)
     lanes = sorted(_route_lanes(route, ctx.net))
     # (not a lane the route itself drives: after a U-turn the route's later lane is the
     # opposing lane of its first one, and a car there comes from behind the ego in its own
@@ -676,7 +677,7 @@ def _speeder(ctx: _MapContext, rng: np.random.Generator, start: str, route: Any,
     no same-direction neighbour."""
     from rndf import LaneId
 
-    geo = ctx.net.geometry(ctx.width_m)
+    geo = network_geometry(ctx.net, ctx.width_m)
     lane = LaneId(*map(int, start.split(".")[:2]))
     side = [o for o in geo.neighbors(lane).same_direction if ctx.net.has_lane(o)]
     if not side:

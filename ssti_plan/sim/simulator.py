@@ -27,7 +27,7 @@ import shapely
 
 import rndf
 from controllers import LeadState
-from rndf import Mission, RoadNetwork, WaypointId
+from rndf import Mission, RoadNetwork, WaypointId, network_geometry
 from ssti_plan.behaviors.navigator import Navigator
 from ssti_plan.behaviors.route_turn import tight_u_turn
 from ssti_plan.collision import (
@@ -233,7 +233,7 @@ def _between_lanes(net: RoadNetwork, paths: DrivePlanner, default_width_m: float
     3.66 m widths: a lane change crossed a sliver outside every lane strip): the quads
     between each lane's samples and their projections on the neighbour, where the neighbour
     runs alongside."""
-    geo = net.geometry(default_width_m)
+    geo = network_geometry(net, default_width_m)
     out = []
     done: set[frozenset] = set()
     for lane in net.lanes():

@@ -18,6 +18,7 @@ from shapely import affinity
 
 import rndf
 from maneuvers import VehicleParams
+from rndf import network_geometry
 from ssti_plan.behaviors.result import BehaviorStatus
 from ssti_plan.behaviors.turnaround import (
     TURN_REGION_MARGIN_M,
@@ -227,7 +228,7 @@ def test_ucfe_washington_st_pose_turns_inside_the_lanes() -> None:
     where Washington St (segment 11) bends: the region the navigator builds (the ego lane
     11.1 and the opposing lane 11.2, RNDF lane polygons 4.95 m apart) holds the turn."""
     net = rndf.load_builtin("ucfe")
-    geo = net.geometry(3.66)
+    geo = network_geometry(net, 3.66)
     lanes = [rndf.LaneId(11, 1), *geo.neighbors(rndf.LaneId(11, 1)).opposing]
     assert lanes == [rndf.LaneId(11, 1), rndf.LaneId(11, 2)]
     region = turn_region(geo, lanes)

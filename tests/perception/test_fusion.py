@@ -13,6 +13,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import rndf
+from rndf import network_geometry
 from ssti_plan.perception import ObstacleBox, Pose2D
 from ssti_plan.perception.fusion import EgoState, LaneMap
 from ssti_plan.perception.lanes import LaneShape, lane_from_centerline
@@ -164,7 +165,7 @@ def test_every_lane_of_the_sample_map_converts(darpa) -> None:
 
 def test_objects_at_waypoints_are_assigned_to_their_lane(darpa) -> None:
     net, m = darpa
-    geo = net.geometry()
+    geo = network_geometry(net)
     boxes = []
     expected = []
     for lane in net.lanes():
@@ -186,7 +187,7 @@ def test_objects_at_waypoints_are_assigned_to_their_lane(darpa) -> None:
 
 def test_world_view_on_the_sample_map(darpa) -> None:
     net, m = darpa
-    geo = net.geometry()
+    geo = network_geometry(net)
     lid = rndf.LaneId(3, 1)
     lg = geo.lane(lid)
     wp = net.lane(lid).waypoints

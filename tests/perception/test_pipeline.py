@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 import rndf
+from rndf import network_geometry
 from ssti_plan.collision import CollisionChecker, PredictedObstacle, Trajectory, VehicleDims
 from ssti_plan.perception import (
     EgoState,
@@ -30,7 +31,7 @@ def test_scanned_cars_at_waypoints_are_tracked_in_their_lanes(sample) -> None:
     """Cars stopped at waypoints of segment 3 (both directions) around the ego at 3.1.3: every
     car the scanner sees well is tracked and its track is placed in the waypoint's lane."""
     net, lane_map = sample
-    geo = net.geometry()
+    geo = network_geometry(net)
     ego_lane = rndf.LaneId(3, 1)
     ego_w = net.lane(ego_lane).waypoints[2]
     ego = Pose2D(ego_w.x_m, ego_w.y_m, float(geo.lane(ego_lane).headings_rad[2]))

@@ -10,6 +10,7 @@ from pathlib import Path
 import pytest
 
 import rndf
+from rndf import network_geometry
 from rndf.writer import write_mdf, write_rndf
 from tests.conftest import requires_shared, shared_files
 
@@ -184,5 +185,5 @@ def test_mdf_round_trip(path: Path) -> None:
 def test_victorville_is_big(shared_rndf_dir: Path) -> None:
     net = parsed(shared_rndf_dir / "cornell_victorville_1.2.rndf")
     assert net.counts().waypoints == 9055
-    geo = net.geometry()
+    geo = network_geometry(net)
     assert len(geo.lanes()) == 232

@@ -14,7 +14,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import rndf
-from rndf import LaneId, LocalFrame, haversine_m, project_to_polyline
+from rndf import LaneId, LocalFrame, haversine_m, network_geometry, project_to_polyline
 from rndf.frame import looks_local_xy
 from tests.conftest import requires_shared
 
@@ -39,7 +39,7 @@ def test_haversine_known_answer() -> None:
 
 
 def test_sample_lane_lengths_against_haversine_and_geodesic(sample_net) -> None:
-    geo = sample_net.geometry()
+    geo = network_geometry(sample_net)
     for lane in sample_net.lanes():
         length = geo.length_m(lane.id)
         assert length > 0
@@ -54,7 +54,7 @@ def test_sample_lane_lengths_against_haversine_and_geodesic(sample_net) -> None:
                                   "darpa_ucfe_rndf_2007-11-02.rndf"])
 def test_corpus_lane_lengths_against_geodesic(shared_rndf_dir, name: str) -> None:
     net = rndf.load(shared_rndf_dir / name)
-    geo = net.geometry()
+    geo = network_geometry(net)
     for lane in net.lanes():
         ref = _geodesic_length(lane)
         # tmerc scale error grows as x^2 / (2 R^2): < 2e-7 within 3 km of the centre
@@ -64,7 +64,7 @@ def test_corpus_lane_lengths_against_geodesic(shared_rndf_dir, name: str) -> Non
 
 
 def test_sample_lane_directions(sample_net) -> None:
-    geo = sample_net.geometry()
+    geo = network_geometry(sample_net)
     L = LaneId
     # segment 1: two lanes in the same direction (east); 1.2 is south of 1.1, i.e. on its right
     n11, n12 = geo.neighbors(L(1, 1)), geo.neighbors(L(1, 2))
@@ -87,13 +87,13 @@ def test_sample_lane_directions(sample_net) -> None:
 
 
 def test_adjacent_offset_is_about_one_lane_width(sample_net) -> None:
-    geo = sample_net.geometry()
+    geo = network_geometry(sample_net)
     off = geo.neighbors(LaneId(1, 1)).offsets_m[LaneId(1, 2)]
     assert -2 * 3.66 < off < -0.5 * 3.66
 
 
 def test_headings_known_answers(tiny_net) -> None:
-    geo = tiny_net.geometry()
+    geo = network_geometry(tiny_net)
     east = geo.headings_rad(LaneId(1, 1))          # along a parallel, lon increasing
     west = geo.headings_rad(LaneId(1, 2))
     north = geo.headings_rad(LaneId(2, 1))
@@ -104,7 +104,7 @@ def test_headings_known_answers(tiny_net) -> None:
 
 
 def test_polygon_area_is_length_times_width(tiny_net) -> None:
-    geo = tiny_net.geometry()
+    geo = network_geometry(tiny_net)
     lg = geo.lane(LaneId(1, 1))
     assert lg.width_m == pytest.approx(12 * 0.3048)
     assert lg.width_from_file
@@ -116,9 +116,9 @@ def test_polygon_area_is_length_times_width(tiny_net) -> None:
 def test_default_width_and_cache(sample_net) -> None:
     lid = LaneId(2, 1)                                   # no lane_width in the sample
     assert sample_net.lane(lid).width_m is None
-    g1 = sample_net.geometry()
-    assert g1 is sample_net.geometry()                   # computed once
-    g2 = sample_net.geometry(default_lane_width_m=5.0)
+    g1 = network_geometry(sample_net)
+    assert g1 is network_geometry(sample_net)                   # computed once
+    g2 = network_geometry(sample_net, default_lane_width_m=5.0)
     assert g1.lane(lid).width_m == pytest.approx(3.66)
     assert g2.lane(lid).width_m == pytest.approx(5.0)
     assert not g1.lane(lid).width_from_file
@@ -128,7 +128,7 @@ def test_default_width_and_cache(sample_net) -> None:
 
 
 def test_stations_and_readonly(sample_net) -> None:
-    lg = sample_net.geometry().lane(LaneId(3, 1))
+    lg = network_geometry(sample_net).lane(LaneId(3, 1))
     assert lg.stations_m[0] == 0.0
     assert lg.stations_m[-1] == pytest.approx(lg.length_m)
     assert np.all(np.diff(lg.stations_m) >= 0)
@@ -177,7 +177,7 @@ def test_local_xy_file_is_right_hand_traffic(shared_rndf_dir) -> None:
     mirror the map and put them all on the right."""
     net = rndf.load(shared_rndf_dir / "cornell_arbiter_sample5.rndf")
     assert net.frame.kind == "local_xy"
-    geo = net.geometry()
+    geo = network_geometry(net)
     offsets = [geo.neighbors(la.id).offsets_m[o] for la in net.lanes()
                for o in geo.neighbors(la.id).opposing]
     assert len(offsets) > 50 and all(o > 0 for o in offsets)
@@ -195,7 +195,7 @@ def test_relations_agree_with_brute_force_projection(name: str) -> None:
     """The batched relation statistics equal a direct per-pair computation with the
     independent brute-force ``project_to_polyline`` (up to the 24-waypoint sampling)."""
     net = rndf.load_builtin(name)
-    geo = net.geometry()
+    geo = network_geometry(net)
     checked = 0
     for seg in net.segments:
         for a in seg.lanes:
@@ -218,7 +218,7 @@ def test_relations_agree_with_brute_force_projection(name: str) -> None:
 
 
 def _check_consistent(net: rndf.RoadNetwork) -> int:
-    geo = net.geometry()
+    geo = network_geometry(net)
     links = 0
     for lane in net.lanes():
         nb = geo.neighbors(lane.id)
@@ -286,7 +286,7 @@ def test_project_to_polyline_sign_convention() -> None:
 
 
 def test_zone_polygon(sample_net) -> None:
-    geo = sample_net.geometry()
+    geo = network_geometry(sample_net)
     poly = geo.zone_polygon(14)
     assert poly.is_valid and poly.area > 1000.0
     for spot in sample_net.zone(14).spots:

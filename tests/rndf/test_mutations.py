@@ -9,6 +9,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import rndf
+from rndf import network_geometry
 from rndf.builtin import builtin_text
 from rndf.writer import write_mdf, write_rndf
 
@@ -72,7 +73,7 @@ def mutated(draw) -> str:
 def _check_success(obj) -> None:
     if isinstance(obj, rndf.RoadNetwork):
         assert rndf.parse_rndf(write_rndf(obj)) == obj
-        geo = obj.geometry()
+        geo = network_geometry(obj)
         for lg in geo.lanes():
             assert np.isfinite(lg.headings_rad).all()
             assert np.isfinite(lg.length_m) and lg.length_m >= 0

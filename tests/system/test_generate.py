@@ -7,6 +7,7 @@ from __future__ import annotations
 import pytest
 import yaml
 
+from rndf import network_geometry
 from ssti_plan.sim import generate as G
 from ssti_plan.sim.scenario import parse_scenario
 
@@ -118,7 +119,7 @@ def test_oncoming_traffic_only_where_it_can_pass() -> None:
     from tests.routing.shared_maps import shared_map
 
     ctx = g._context(g.MAPS["darpa_sample"])
-    geo = ctx.net.geometry(ctx.width_m)
+    geo = network_geometry(ctx.net, ctx.width_m)
     pairs = [(la.id, o) for la in ctx.net.lanes() for o in geo.neighbors(la.id).opposing]
     assert pairs and all(g._passable(ctx, a, b) for a, b in pairs)
     shared_map("utaustin_prc_large.rndf")  # skips cleanly without the shared corpus

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 import rndf
+from rndf import network_geometry
 from ssti_plan.collision import VehicleDims
 from ssti_plan.config import adapters, load_config
 from ssti_plan.drive_plan import DrivePlanner
@@ -159,7 +160,7 @@ def test_the_opposing_lane_and_its_authorisation(darpa) -> None:
     road, paths, net = darpa
     x, y, yaw = _lane_stretch(paths, "3.1")
     lid, opp = rndf.LaneId.parse("3.1"), rndf.LaneId.parse("3.2")
-    offset = net.geometry(3.66).neighbors(lid).offsets_m[opp]  # left positive
+    offset = network_geometry(net, 3.66).neighbors(lid).offsets_m[opp]  # left positive
     tr = _along(x, y, yaw, offset, seconds=6.0)  # on 3.2's centreline, 3.1's way
     m, _ = M.road_metrics(tr, road, DIMS, ["drive", "pass"])
     assert m.opposing_lane_s == pytest.approx(6.0, abs=0.1) and m.no_lane_s == 0.0
