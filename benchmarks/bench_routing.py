@@ -24,7 +24,7 @@ import numpy as np
 
 import rndf
 from benchmarks.harness import RESULTS_DIR, Case
-from ssti_plan.routing import Exclusion, LaneGraph, RoutePlanner
+from ssti_plan.routing import Exclusion, LaneGraph, RoutePlanner, contracted
 
 SHARED = Path(os.environ.get("SSTI_SHARED_DATA")
               or Path(__file__).resolve().parents[2] / "shared" / "data" / "rndf")
@@ -140,7 +140,7 @@ def _leg_cases(label: str, name: str, goal_s: float, repeats: int) -> list[Case]
     base = f"route_leg_{label}"
     info = lambda: {"nodes": _planner(name).graph.n_nodes,  # noqa: E731
                     "edges": _planner(name).graph.n_edges,
-                    "decision_nodes": _planner(name).graph.contracted.n_nodes}
+                    "decision_nodes": contracted(_planner(name).graph).n_nodes}
     cases = [
         Case(base, measure=_measure_planner(name, "scipy"), baseline=f"{base}_nx_dijkstra_full",
              repeats=repeats, quick_repeats=5, check=_check(name), goal_s=goal_s, extra=info,
@@ -237,7 +237,7 @@ def _scale_case(target: int, quick: bool) -> Case:
             nx_s = float(np.median(_measure_planner(name, "networkx")(min(n, 20))))
         g = p.graph
         _SCALE[target] = {
-            "waypoints": g.n_nodes, "edges": g.n_edges, "decision_nodes": g.contracted.n_nodes,
+            "waypoints": g.n_nodes, "edges": g.n_edges, "decision_nodes": contracted(g).n_nodes,
             "build_s": build_s, "median_s": float(np.median(xs)),
             "p99_s": float(np.percentile(xs, 99)), "median_networkx_s": nx_s, **meta,
         }

@@ -10,7 +10,7 @@
 See docs/routing.md for the graph, the cost model and the performance work.
 """
 
-from ssti_plan.routing.contract import ENGINES, ContractedGraph, Engine, NodePath
+from ssti_plan.routing.contract import ENGINES, ContractedGraph, Engine, NodePath, contracted
 from ssti_plan.routing.graph import (
     DEFAULT_PARAMS,
     LaneGraph,
@@ -72,6 +72,7 @@ __all__ = [
     "SegmentVisit",
     "StartOffset",
     "build_lane_graph",
+    "contracted",
     "dubins_length",
     "lane_change_geometry",
     "lane_graph",

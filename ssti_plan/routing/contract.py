@@ -31,11 +31,12 @@ from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
+from ssti_plan.routing.graph import LaneGraph
+
 if TYPE_CHECKING:
     import networkx as nx
     import scipy.sparse as sp
 
-    from ssti_plan.routing.graph import LaneGraph
 
 Engine = Literal["networkx", "astar", "scipy"]
 BIDIRECTIONAL_MIN_NODES = 20_000
@@ -504,3 +505,9 @@ def _morton(xy: np.ndarray, bits: int = 16) -> np.ndarray:
 
 def _pos(inner: np.ndarray, node: int) -> int:
     return int(np.flatnonzero(inner == node)[0])
+
+
+def contracted(g: LaneGraph) -> ContractedGraph:
+    """``g`` with chains of single-in/single-out nodes collapsed, built once and cached on
+    ``g`` (:meth:`LaneGraph.cached`)."""
+    return g.cached("contracted", lambda: ContractedGraph.build(g))

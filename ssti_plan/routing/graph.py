@@ -52,7 +52,6 @@ if TYPE_CHECKING:
     import networkx as nx
     import scipy.sparse as sp
 
-    from ssti_plan.routing.contract import ContractedGraph
 
 MPH_TO_MPS = 0.44704
 JOIN_TOLERANCE_M = 0.05
@@ -249,14 +248,6 @@ class LaneGraph:
 
         n = self.n_nodes
         return sp.csr_matrix((self.cost, (self.src, self.dst)), shape=(n, n))
-
-    @property
-    def contracted(self) -> ContractedGraph:
-        """The graph with chains of single-in/single-out nodes collapsed (see
-        :mod:`ssti_plan.routing.contract`)."""
-        from ssti_plan.routing.contract import ContractedGraph
-
-        return self.cached("contracted", lambda: ContractedGraph.build(self))
 
 
 # ---- building ------------------------------------------------------------------------------

@@ -26,7 +26,7 @@ import numpy as np
 
 from maneuvers import shortest_lane_change_m
 from rndf import Mission, RoadNetwork, WaypointId
-from ssti_plan.routing.contract import Engine, NodePath, Unreachable
+from ssti_plan.routing.contract import Engine, NodePath, Unreachable, contracted
 from ssti_plan.routing.graph import (
     DEFAULT_PARAMS,
     LaneGraph,
@@ -80,7 +80,7 @@ class RoutePlanner:
         self._locate_params = locate_params
         self._locator: Locator | None = None
         # build the search structures now, so that no query pays for them
-        c = self.graph.contracted
+        c = contracted(self.graph)
         if engine == "scipy":
             import scipy.sparse.csgraph  # noqa: F401  (its first import takes ~0.1 s)
 
@@ -229,7 +229,7 @@ class RoutePlanner:
             if s == t and loop and offset is None:
                 path = self._loop(s, excl, cut)
             else:
-                path = g.contracted.shortest(s, t, excl, self.engine, cut=cut)
+                path = contracted(g).shortest(s, t, excl, self.engine, cut=cut)
         except Unreachable as exc:
             alt = None
             if isinstance(start, Pose) and offset is not None:
@@ -271,7 +271,7 @@ class RoutePlanner:
                 if node in excl:
                     continue
                 try:
-                    path = g.contracted.shortest(node, t, excl, self.engine, cut=cut)
+                    path = contracted(g).shortest(node, t, excl, self.engine, cut=cut)
                 except Unreachable:
                     break
                 dist = float(pb.stations[j] - sb)
@@ -291,7 +291,7 @@ class RoutePlanner:
             if b in excl or (a, b) in cut:
                 continue
             try:
-                p = g.contracted.shortest(b, s, excl, self.engine, cut=cut)
+                p = contracted(g).shortest(b, s, excl, self.engine, cut=cut)
             except Unreachable as exc:
                 reasons.append(exc.reason)
                 continue

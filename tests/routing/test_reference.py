@@ -14,7 +14,7 @@ from shared_maps import shared_map
 
 import rndf
 from ssti_plan.routing import ENGINES, NoRoute, RoutePlanner
-from ssti_plan.routing.contract import Unreachable
+from ssti_plan.routing.contract import Unreachable, contracted
 
 N_PAIRS = 1000
 
@@ -74,7 +74,7 @@ def test_two_sided_scipy_search_matches_scipy(load) -> None:
     excluded nodes; forced on here for maps small enough to check many pairs."""
     net = load()
     g = RoutePlanner(net).graph
-    c = g.contracted
+    c = contracted(g)
     rng = random.Random(5)
     ref = _reference_csr(g)
     for k in range(300):
