@@ -170,7 +170,7 @@ MIN_ALTERNATIVE_ITERATIONS = 40
 """An alternative with a smaller iteration cap than this is not solved (the probes' cap)."""
 TURN_REGION_MARGIN_M = 0.5
 """``turn_region``'s default growth of the lane polygons [m]: the lane markings are not
-walls (the simulator's road check allows 0.75 m, ``sim.simulator.drivable_region``); 0.25 m
+walls (the simulator's road check allows 0.75 m, ``sim.road.drivable_region``); 0.25 m
 of that is left to the controller's tracking error."""
 REGION_TOLERANCE_M2 = 1e-4
 """A footprint or strip counts as inside the region when less than this lies outside [m^2]

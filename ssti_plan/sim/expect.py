@@ -2,12 +2,8 @@
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
+from ssti_plan.sim.result import RunResult
 from ssti_plan.sim.scenario import Expectations
-
-if TYPE_CHECKING:
-    from ssti_plan.sim.simulator import RunResult
 
 
 def check_expectations(expect: Expectations, result: RunResult) -> list[str]:

@@ -29,6 +29,7 @@ from rndf import LaneId, RoadNetwork
 from ssti_plan.collision import VehicleDims, swept_boxes
 from ssti_plan.drive_plan import DrivePlanner
 from ssti_plan.perception.types import box_corners_xy
+from ssti_plan.sim.road import between_lanes
 
 FloatArray = np.ndarray
 
@@ -315,8 +316,6 @@ def _strict_hull(paths: DrivePlanner, u: Any, v: Any, half_m: float) -> shapely.
 
 def strict_road(net: RoadNetwork, paths: DrivePlanner, default_width_m: float) -> StrictRoad:
     """Build the strict road of a map (see :class:`StrictRoad`)."""
-    from ssti_plan.sim.simulator import _between_lanes
-
     lanes = [ln for ln in net.lanes() if len(ln.waypoints) >= 2]
     halves = np.array([0.5 * (ln.width_m or default_width_m) for ln in lanes])
     xys = [paths.lane_path(ln.id)[0].xy for ln in lanes]
@@ -349,7 +348,7 @@ def strict_road(net: RoadNetwork, paths: DrivePlanner, default_width_m: float) -
             areas.append(_strict_hull(paths, e.from_id, e.to_id,
                                       half_of.get(e.to_id.lane_id, 0.5 * default_width_m)))
     area_u = shapely.union_all(areas) if areas else shapely.Polygon()
-    between = _between_lanes(net, paths, default_width_m)
+    between = between_lanes(net, paths, default_width_m)
     region = shapely.union_all([*strips, area_u, *between])
     shapely.prepare(region)
     shapely.prepare(area_u)

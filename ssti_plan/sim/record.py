@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from ssti_plan.sim.metrics import FLAG_COLUMNS, SAMPLE_COLUMNS, RunMetrics
-from ssti_plan.sim.simulator import RunResult
+from ssti_plan.sim.result import RunResult
 
 GEAR_NAMES = {1.0: "drive", -1.0: "reverse", 0.0: "park"}
 

@@ -19,15 +19,14 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-import shapely
 
 import rndf
 from controllers import LeadState
-from rndf import Mission, RoadNetwork, WaypointId, network_geometry
+from rndf import Mission, RoadNetwork, WaypointId
 from ssti_plan.behaviors.navigator import Navigator
 from ssti_plan.behaviors.route_turn import tight_u_turn
 from ssti_plan.collision import (
@@ -39,7 +38,7 @@ from ssti_plan.collision import (
 )
 from ssti_plan.config import Config, adapters
 from ssti_plan.config.loader import ConfigError
-from ssti_plan.drive_plan import DrivePlan, DrivePlanner, DriveRun
+from ssti_plan.drive_plan import DrivePlanner, DriveRun
 from ssti_plan.interop import imported_of, load_network
 from ssti_plan.messages import EgoState, Event
 from ssti_plan.mlr import MultiLaneRoute
@@ -48,8 +47,11 @@ from ssti_plan.nodes.vehicle_controller import VehicleController
 from ssti_plan.perception import ObstacleBox, Pose2D, Tracker
 from ssti_plan.pipeline import Pipeline, lead_on_path
 from ssti_plan.routing import Pose, Route, RoutePlanner
-from ssti_plan.sim.metrics import RunMetrics, run_metrics
+from ssti_plan.sim.expect import check_expectations
+from ssti_plan.sim.metrics import run_metrics
 from ssti_plan.sim.plant import ActuatorCommand, Plant, PlantParams, PlantState
+from ssti_plan.sim.result import OUTCOME_UNREACHABLE, RunResult
+from ssti_plan.sim.road import drivable_region
 from ssti_plan.sim.scenario import PoseStart, Scenario, WaypointStart
 from ssti_plan.sim.traffic import Traffic
 
@@ -58,17 +60,9 @@ ROAD_AREA_TOL_M2 = 0.01
 drivable region (smaller slivers are the polygon approximation of the lane edges)."""
 
 
-INTERSECTION_REACH_M = 12.0
-"""How far up each lane an intersection's drivable hull extends from its exit/entry point."""
-
-
-OUTCOME_COMPLETED = "completed"
-"""The mission's finish (or ``stop_after_checkpoints``) was reached."""
-OUTCOME_UNREACHABLE = "unreachable"
-"""Route Management found no route to the next checkpoint around the blocked points: the run
-ended there (``RunResult.unreachable`` names the leg and the excluded points)."""
-OUTCOME_TIME_LIMIT = "time_limit"
-"""The simulated time limit ended the run before the finish."""
+BOUNDS_SLACK_M = 0.25
+"""Slack around real lane bounds (Lanelet2, CommonRoad) in the road-edge check [m]: the
+digitised bounds of neighbouring lanes meet only within centimetres."""
 
 
 class ScenarioError(ValueError):
@@ -82,86 +76,6 @@ class SimParams:
     lidar: bool = True
     record_every: int = 1  # trace row every N control ticks
     cim: bool = True  # Advanced Navigation (the CIM) in the loop when there is traffic
-
-
-@dataclass
-class RunResult:
-    """Everything a run produced (see docs/scenarios.md for the JSON form)."""
-
-    completed: bool
-    checkpoints_reached: list[str]
-    events: list[Event]
-    collisions: int
-    road_violations: int
-    max_curvature_ratio: float
-    planned_curvature_ratio: float
-    min_clearance_m: float
-    sim_time_s: float
-    wall_time_s: float
-    worst_plan_tick_s: float
-    vehicle: dict[str, float]
-    trace: np.ndarray  # rows t, x, y, yaw, v, steer, accel, gear(+1/-1/0), behaviour, lat err
-    behaviors: list[str]
-    obstacles: list[tuple[float, str, float, float, float, float, float]]
-    plan: DrivePlan
-    network: RoadNetwork
-    expectations_met: bool | None = None
-    expectation_failures: list[str] = field(default_factory=list)
-    worst_cim_tick_s: float = 0.0
-    cim_curvature_ratio: float = 0.0
-    turnaround_plan_s: list[float] = field(default_factory=list)
-    outcome: str = ""
-    unreachable: dict[str, Any] | None = None
-    metrics: RunMetrics | None = None  # the strict post-hoc metrics (ssti_plan/sim/metrics.py)
-    safety_interventions: int = 0  # the safety monitor's emergency stops
-    plans: dict[str, Any] | None = None  # the CIM's verified / rejected plans (verify.py)
-
-    def __post_init__(self) -> None:
-        if not self.outcome:
-            self.outcome = OUTCOME_COMPLETED if self.completed else OUTCOME_TIME_LIMIT
-
-    @property
-    def real_time_factor(self) -> float:
-        return self.sim_time_s / self.wall_time_s if self.wall_time_s > 0 else math.inf
-
-    def to_json(self) -> dict[str, Any]:
-        out: dict[str, Any] = {
-            "outcome": self.outcome,
-            "completed": self.completed,
-            "checkpoints_reached": self.checkpoints_reached,
-            "events": [{"t": round(e.t_s, 3), "kind": e.kind, "where": e.where,
-                        "detail": e.detail} for e in self.events],
-            "collisions": self.collisions,
-            "road_violations": self.road_violations,
-            "max_curvature_ratio": round(self.max_curvature_ratio, 4),
-            "planned_curvature_ratio": round(self.planned_curvature_ratio, 4),
-            "min_clearance_m": None if math.isinf(self.min_clearance_m)
-            else round(self.min_clearance_m, 3),
-            "sim_time_s": round(self.sim_time_s, 3),
-            "wall_time_s": round(self.wall_time_s, 3),
-            "real_time_factor": round(self.real_time_factor, 2),
-            "worst_plan_tick_s": round(self.worst_plan_tick_s, 5),
-            "worst_cim_tick_s": round(self.worst_cim_tick_s, 5),
-            "cim_curvature_ratio": round(self.cim_curvature_ratio, 4),
-            "turnaround_plan_s": [round(x, 4) for x in self.turnaround_plan_s],
-            "safety_interventions": self.safety_interventions,
-            "plans": self.plans if self.plans is not None else
-            {"released": 0, "rejected": 0, "runs_checked": 0, "warnings": 0, "rejections": []},
-            "vehicle": self.vehicle,
-        }
-        if self.unreachable is not None:
-            out["unreachable"] = self.unreachable
-        if self.metrics is not None:
-            out["metrics"] = self.metrics.to_json()
-        if self.expectations_met is not None:
-            out["expectations_met"] = self.expectations_met
-            out["expectation_failures"] = self.expectation_failures
-        return out
-
-
-BOUNDS_SLACK_M = 0.25
-"""Slack around real lane bounds (Lanelet2, CommonRoad) in the road-edge check [m]: the
-digitised bounds of neighbouring lanes meet only within centimetres."""
 
 
 def _load_file(name: str, base: Any) -> RoadNetwork | Mission:
@@ -192,99 +106,6 @@ def load_mission(spec: str | tuple[int, ...], base: Any = None) -> Mission | tup
     if not isinstance(obj, Mission):
         raise ConfigError(f"scenario mission {spec!r} is an RNDF, not an MDF", spec, "mission")
     return obj
-
-
-def drivable_region(net: RoadNetwork, paths: DrivePlanner, default_width_m: float,
-                    margin_m: float = 0.75) -> shapely.Geometry:
-    """The drivable region of a map: every lane's corner-rounded centreline buffered by half
-    its width (plus ``margin_m``: the lane markings are not walls), every exit's
-    intersection hull (exit point, entry point and the corner where their lanes meet,
-    buffered likewise), and every zone's perimeter."""
-    parts = []
-    for lane in net.lanes():
-        if len(lane.waypoints) < 2:
-            continue
-        half = 0.5 * (lane.width_m or default_width_m) + margin_m
-        path, _ = paths.lane_path(lane.id)
-        parts.append(shapely.LineString(path.xy).buffer(half, cap_style="flat"))
-        for e in lane.exits:
-            into_zone = e.to_id.b == 0
-            # an intersection is wider than the lane strips leading into it: half a lane
-            # width more around its hull
-            parts.append(_exit_hull(paths, e.from_id, e.to_id,
-                                    default_width_m + margin_m if into_zone
-                                    else half + 0.5 * (lane.width_m or default_width_m)))
-    parts.extend(_between_lanes(net, paths, default_width_m))
-    for zone in net.zones:
-        pts = [(w.x_m, w.y_m) for w in zone.perimeter.points]
-        if len(pts) >= 3:
-            parts.append(shapely.Polygon(pts).buffer(margin_m + 1.0))
-        for e in zone.perimeter.exits:
-            # a zone exit has no lane on one side: allow a full lane width around it
-            parts.append(_exit_hull(paths, e.from_id, e.to_id, default_width_m + margin_m))
-    return shapely.union_all(parts).buffer(0)
-
-
-def _between_lanes(net: RoadNetwork, paths: DrivePlanner, default_width_m: float
-                   ) -> list[shapely.Geometry]:
-    """The ground between neighbouring lanes of a segment (same-direction neighbours, and
-    opposing lanes without a median: centres at most 1.6 lane widths apart), which is road
-    however far apart the RNDF puts the centrelines (Victorville's lanes are 5.3 m apart with
-    3.66 m widths: a lane change crossed a sliver outside every lane strip): the quads
-    between each lane's samples and their projections on the neighbour, where the neighbour
-    runs alongside."""
-    geo = network_geometry(net, default_width_m)
-    out = []
-    done: set[frozenset] = set()
-    for lane in net.lanes():
-        if len(lane.waypoints) < 2:
-            continue
-        nb = geo.neighbors(lane.id)
-        w = lane.width_m or default_width_m
-        others = [o for o in (nb.left, nb.right) if o is not None] + [
-            o for o in nb.opposing if abs(nb.offsets_m.get(o, math.inf)) <= 1.6 * w]
-        if not others:
-            continue
-        path, _ = paths.lane_path(lane.id)
-        xy = path.xy[:: max(len(path.xy) // 400, 1)]
-        for o in others:
-            if frozenset((o, lane.id)) in done:
-                continue
-            done.add(frozenset((o, lane.id)))
-            line = shapely.LineString(paths.lane_path(o)[0].xy).simplify(0.05)
-            d = shapely.line_locate_point(line, shapely.points(xy))
-            proj = shapely.get_coordinates(shapely.line_interpolate_point(line, d))
-            ok = (np.hypot(*(proj - xy).T) <= 1.6 * w) & (d > 1e-6) & (d < line.length - 1e-6)
-            k = np.flatnonzero(ok[:-1] & ok[1:])
-            if len(k):
-                rings = np.stack([xy[k], xy[k + 1], proj[k + 1], proj[k], xy[k]], axis=1)
-                quads = shapely.make_valid(shapely.polygons(rings))
-                out.append(shapely.union_all(quads).buffer(0.05))
-    return out
-
-
-def _exit_hull(paths: DrivePlanner, u: WaypointId, v: WaypointId, half_m: float
-               ) -> shapely.Geometry:
-    pu, pv = paths.node_xy(u), paths.node_xy(v)
-    pts = [pu, pv]
-    # the intersection box reaches a little up the lanes on both sides (a turn may start
-    # before the exit waypoint and end after the entry waypoint)
-    for w, sign in ((u, -1.0), (v, 1.0)):
-        if paths.is_lane_waypoint(w):
-            lane_path, s_w = paths.waypoint_station(w)
-            x, y, _, _ = lane_path.sample(s_w + sign * INTERSECTION_REACH_M)
-            pts.append((x, y))
-    hu, hv = paths.node_heading_rad(u), paths.node_heading_rad(v)
-    if hu is not None and hv is not None:
-        d0 = np.array([math.cos(hu), math.sin(hu)])
-        d1 = np.array([math.cos(hv), math.sin(hv)])
-        a = np.column_stack([d0, -d1])
-        if abs(np.linalg.det(a)) > 1e-6:
-            t, w = np.linalg.solve(a, np.array(pv) - np.array(pu))
-            chord = math.dist(pu, pv)
-            if 0 <= t <= 2 * chord + 20 and -2 * chord - 20 <= w <= 0:
-                pts.append(tuple(np.array(pu) + t * d0))
-    return shapely.MultiPoint(pts).convex_hull.buffer(half_m)
 
 
 class Simulation:
@@ -513,8 +334,6 @@ class Simulation:
                    else None),
         )
         if self.scenario.expect is not None:
-            from ssti_plan.sim.expect import check_expectations
-
             fails = check_expectations(self.scenario.expect, result)
             result.expectations_met = not fails
             result.expectation_failures = fails

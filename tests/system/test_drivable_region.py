@@ -11,7 +11,7 @@ import rndf
 from ssti_plan.config import default_config
 from ssti_plan.config.adapters import vehicle_params
 from ssti_plan.drive_plan import DrivePlanner
-from ssti_plan.sim.simulator import drivable_region
+from ssti_plan.sim.road import drivable_region
 
 
 def _region(net):
@@ -20,12 +20,12 @@ def _region(net):
 
 
 def test_victorville_between_lanes_is_road_and_the_median_is_not(shared_rndf_dir) -> None:
-    from ssti_plan.sim import simulator
+    from ssti_plan.sim import road
 
     net = rndf.load(shared_rndf_dir / "cornell_victorville_1.2.rndf")
     reg = _region(net)
     paths = DrivePlanner(net, None, vehicle_params(default_config()))
-    strips = simulator.shapely.union_all(simulator._between_lanes(net, paths, 3.66))
+    strips = road.shapely.union_all(road.between_lanes(net, paths, 3.66))
     # segment 3: two lanes the same way, centres 5.3 m apart with 3.66 m lanes: a strip
     # between the buffered lanes that a lane change crosses
     a, b = net.waypoint("3.1.5"), net.waypoint("3.2.5")
@@ -40,11 +40,11 @@ def test_victorville_between_lanes_is_road_and_the_median_is_not(shared_rndf_dir
 def test_the_strips_only_fill_slivers(name, monkeypatch) -> None:
     """On the embedded maps the lanes' buffers nearly meet already: the strips add less than
     0.2 % to the region (nothing beside the road)."""
-    from ssti_plan.sim import simulator
+    from ssti_plan.sim import road
 
     net = rndf.load_builtin(name)
     full = _region(net)
-    monkeypatch.setattr(simulator, "_between_lanes", lambda *a: [])
+    monkeypatch.setattr(road, "between_lanes", lambda *a: [])
     without = _region(net)
     assert without.area < full.area < 1.002 * without.area
     assert full.contains(without.buffer(-0.01))

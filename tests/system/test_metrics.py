@@ -15,7 +15,7 @@ from ssti_plan.collision import VehicleDims
 from ssti_plan.config import adapters, load_config
 from ssti_plan.drive_plan import DrivePlanner
 from ssti_plan.sim import metrics as M
-from ssti_plan.sim.simulator import drivable_region
+from ssti_plan.sim.road import drivable_region
 
 DIMS = VehicleDims(4.8, 1.9, 1.0)
 R_MIN = 6.0
