@@ -15,7 +15,6 @@ mapping to the model is described in :mod:`ssti_plan.interop.lanelets`.
 
 from __future__ import annotations
 
-import time
 from pathlib import Path
 from typing import Any
 
@@ -189,25 +188,3 @@ def commonroad_network(scenario: Any, source: str,
                 "dynamic_obstacles": len(scenario.dynamic_obstacles),
                 "static_obstacles": len(scenario.static_obstacles)},
         checkpoints_at=checkpoints_at)
-
-
-def load_commonroad_map(path: str | Path) -> ImportedMap:
-    """Read the lanelet network of a CommonRoad XML file into an :class:`ImportedMap`; the
-    checkpoints are the mission of its first planning problem when its goal has a position
-    (:func:`ssti_plan.interop.commonroad_scenario.mission_plan`: the goal, then a point past
-    it), none otherwise.
-
-    Raises :class:`MissingExtraError` without ``commonroad-io`` and :class:`ImportFileError`
-    naming the file when it cannot be read or has no drivable lanelet.
-    """
-    from ssti_plan.interop.commonroad_scenario import mission_plan
-
-    t0 = time.perf_counter()
-    scenario, problems = read_commonroad(path)
-    try:
-        checkpoints = mission_plan(scenario, problems, str(path)).checkpoints
-    except ImportFileError:   # a map only, or a goal in time only: no mission to mark
-        checkpoints = ()
-    imported = commonroad_network(scenario, str(path), checkpoints)
-    return imported.with_counts(planning_problems=len(problems.planning_problem_dict),
-                                load_ms=round(1000.0 * (time.perf_counter() - t0)))

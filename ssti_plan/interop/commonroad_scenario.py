@@ -21,6 +21,7 @@ mission, the obstacles become scenario traffic.
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -291,14 +292,11 @@ def load_commonroad_scenario(path: str | Path, name: str | None = None,
                              centre_ahead_m: float = CENTRE_AHEAD_M,
                              run_out_m: float = RUN_OUT_M) -> ImportedScenario:
     """Read a CommonRoad XML file as one of our scenarios (see the module docstring); its map
-    is the one :func:`~ssti_plan.interop.commonroad_map.load_commonroad_map` reads (the same
-    checkpoints), so ``ssti-plan run`` on the scenario drives the same mission.
+    is the one :func:`load_commonroad_map` reads (the same checkpoints), so ``ssti-plan run`` on the scenario drives the same mission.
 
     Raises :class:`ImportFileError` naming the file when it cannot be read, has no planning
     problem, or its goal has no position on a drivable lanelet.
     """
-    import time
-
     t0 = time.perf_counter()
     cr, problems = read_commonroad(path)
     plan = mission_plan(cr, problems, str(path), centre_ahead_m, run_out_m)
@@ -324,3 +322,22 @@ def scenario_yaml(doc: Scenario) -> str:
     data = doc.model_dump(mode="json", exclude_defaults=False)
     return yaml.safe_dump(data, sort_keys=False)
 
+
+def load_commonroad_map(path: str | Path) -> ImportedMap:
+    """Read the lanelet network of a CommonRoad XML file into an :class:`ImportedMap`; the
+    checkpoints are the mission of its first planning problem when its goal has a position
+    (:func:`mission_plan`: the goal, then a point past
+    it), none otherwise.
+
+    Raises :class:`MissingExtraError` without ``commonroad-io`` and :class:`ImportFileError`
+    naming the file when it cannot be read or has no drivable lanelet.
+    """
+    t0 = time.perf_counter()
+    scenario, problems = read_commonroad(path)
+    try:
+        checkpoints = mission_plan(scenario, problems, str(path)).checkpoints
+    except ImportFileError:   # a map only, or a goal in time only: no mission to mark
+        checkpoints = ()
+    imported = commonroad_network(scenario, str(path), checkpoints)
+    return imported.with_counts(planning_problems=len(problems.planning_problem_dict),
+                                load_ms=round(1000.0 * (time.perf_counter() - t0)))

@@ -80,7 +80,7 @@ def load_imported(path: str | Path) -> ImportedMap:
 
         return _remember(load_lanelet2(path))
     if fmt == "commonroad":
-        from ssti_plan.interop.commonroad_map import load_commonroad_map
+        from ssti_plan.interop.commonroad_scenario import load_commonroad_map
 
         return _remember(load_commonroad_map(path))
     raise ValueError(f"{path}: neither a Lanelet2 (.osm) map nor a CommonRoad (.xml) scenario")

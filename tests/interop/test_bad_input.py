@@ -77,7 +77,7 @@ def test_osm_without_lanelets_names_the_file(tmp_path: Path) -> None:
 @requires_commonroad
 def test_truncated_commonroad_names_the_file(truncated_xml: Path) -> None:
     from ssti_plan.interop import ImportFileError
-    from ssti_plan.interop.commonroad_map import load_commonroad_map
+    from ssti_plan.interop.commonroad_scenario import load_commonroad_map
 
     with pytest.raises(ImportFileError, match=r"truncated\.xml:\d+: not a valid CommonRoad"):
         load_commonroad_map(truncated_xml)
@@ -86,7 +86,7 @@ def test_truncated_commonroad_names_the_file(truncated_xml: Path) -> None:
 @requires_commonroad
 def test_xml_that_is_not_commonroad_names_the_file(tmp_path: Path) -> None:
     from ssti_plan.interop import ImportFileError
-    from ssti_plan.interop.commonroad_map import load_commonroad_map
+    from ssti_plan.interop.commonroad_scenario import load_commonroad_map
 
     p = tmp_path / "other.xml"
     p.write_text('<?xml version="1.0"?>\n<svg><rect/></svg>\n')

@@ -34,7 +34,8 @@ def _region(shape):
 
 @pytest.mark.parametrize("path", COMMONROAD_FILES, ids=lambda p: p.stem)
 def test_every_lanelet_network_loads(path: Path) -> None:
-    from ssti_plan.interop.commonroad_map import NOT_FOR_CARS, load_commonroad_map
+    from ssti_plan.interop.commonroad_map import NOT_FOR_CARS
+    from ssti_plan.interop.commonroad_scenario import load_commonroad_map
 
     imported = load_commonroad_map(path)
     scenario, _ = _read(path)
@@ -58,7 +59,7 @@ def test_every_lanelet_network_loads(path: Path) -> None:
 
 @pytest.mark.parametrize("path", COMMONROAD_FILES, ids=lambda p: p.stem)
 def test_lane_changes_only_onto_same_direction_neighbours(path: Path) -> None:
-    from ssti_plan.interop.commonroad_map import load_commonroad_map
+    from ssti_plan.interop.commonroad_scenario import load_commonroad_map
 
     imported = load_commonroad_map(path)
     scenario, _ = _read(path)
@@ -74,7 +75,7 @@ def test_lane_changes_only_onto_same_direction_neighbours(path: Path) -> None:
 
 
 def test_speed_limits_come_from_max_speed_signs(commonroad_files: list[Path]) -> None:
-    from ssti_plan.interop.commonroad_map import load_commonroad_map
+    from ssti_plan.interop.commonroad_scenario import load_commonroad_map
 
     imported = load_commonroad_map(next(p for p in commonroad_files if "DEU_A9" in p.name))
     # every lanelet of the A9 scenario carries sign 274 (max speed) with 27.78 m/s
