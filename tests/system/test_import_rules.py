@@ -278,8 +278,12 @@ TABLE = """
 """
 
 
+EMPTY = ("lib/__init__.py", "app/__init__.py", "app/types.py", "app/low.py", "app/high.py")
+
+
 def _package(tmp_path: Path, files: dict[str, str]) -> dict[str, list[Edge]]:
-    for rel, text in files.items():
+    """A package ``app`` and a library ``lib`` of the given files (the others of EMPTY empty)."""
+    for rel, text in {**dict.fromkeys(EMPTY, ""), **files}.items():
         f = tmp_path / rel
         f.parent.mkdir(parents=True, exist_ok=True)
         f.write_text(text)
@@ -301,9 +305,6 @@ def test_a_clean_synthetic_package_passes(tmp_path: Path) -> None:
 
 def test_the_checker_catches_an_upward_import_in_a_function(tmp_path: Path) -> None:
     g = _package(tmp_path, {
-        "lib/__init__.py": "",
-        "app/__init__.py": "",
-        "app/types.py": "",
         "app/low.py": "def f():\n    from app.high import g\n    return g\n",
         "app/high.py": "from app.low import f\n",
     })
@@ -316,11 +317,9 @@ def test_the_checker_catches_type_checking_imports_and_libraries(tmp_path: Path)
     g = _package(tmp_path, {
         "lib/__init__.py": "from typing import TYPE_CHECKING\nif TYPE_CHECKING:\n"
                            "    from app.types import X\n",
-        "app/__init__.py": "",
         "app/types.py": "import app.low\n",
         "app/low.py": "from typing import TYPE_CHECKING\nif TYPE_CHECKING:\n"
                       "    from app import types\n",
-        "app/high.py": "",
         "app/stray.py": "",
     })
     bad = layer_violations(g, parse_layers(TABLE))
