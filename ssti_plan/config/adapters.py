@@ -181,17 +181,11 @@ def safety_params(cfg: Config) -> SafetyParams:
                         brake_mps2=c.monitor_brake_mps2, hold_s=c.monitor_hold_s)
 
 
-def collision_margin_m(cfg: Config) -> float:
-    """The safety check's footprint inflation [m] (``collision.safety_margin_m``)."""
-    return cfg.collision.safety_margin_m
-
-
 __all__ = [
     "acc_params",
     "cim_lane_change_config",
     "cim_params",
     "cim_turnaround_config",
-    "collision_margin_m",
     "lane_change_comfort",
     "lane_change_config",
     "lidar_model",

@@ -330,8 +330,9 @@ class CollisionConfig(Section):
     """FCL collision checking."""
 
     safety_margin_m: float = Field(0.3, ge=0.0, le=5.0,
-                                   description="footprint inflation of the safety check; the "
-                                   "gap the safety monitor keeps at its stop [m]")
+                                   description="the gap the safety monitor keeps at its stop, "
+                                   "and the clearance below which the run metrics count a "
+                                   "margin violation [m]")
     monitor: bool = Field(True, description="the Vehicle Controller's safety monitor brakes "
                           "when a predicted contact needs more than monitor_trigger_decel_mps2")
     monitor_horizon_s: float = Field(3.0, gt=0.0, le=10.0,

@@ -13,7 +13,7 @@ import yaml
 from ssti_plan.cli import main
 from ssti_plan.config import Config, ConfigError, load_config
 from ssti_plan.config import adapters as A
-from ssti_plan.config.docs import section_table
+from ssti_plan.config.docs import readers, readers_table, section_table
 
 DOCS = Path(__file__).resolve().parents[2] / "docs" / "config.md"
 NEW = ("routing", "lane_change", "turnaround", "acc", "profile", "steering", "speed_control",
@@ -29,6 +29,20 @@ def test_default_yaml_equals_schema_defaults() -> None:
 def test_docs_tables_match_schema(section: str) -> None:
     assert section_table(section) in DOCS.read_text("utf-8"), \
         f"docs/config.md is stale for {section}: python -m ssti_plan.config.docs {section}"
+
+
+def test_docs_who_reads_what_matches_the_code() -> None:
+    assert readers_table() in DOCS.read_text("utf-8"), \
+        "docs/config.md's who-reads-what table is stale: python -m ssti_plan.config.docs --readers"
+
+
+def test_every_section_is_read_somewhere_and_the_scan_sees_the_simulator() -> None:
+    by_section = {r.section: r for r in readers()}
+    assert set(by_section) == set(Config.model_fields)
+    unread = [s for s, r in by_section.items() if not (r.via_adapters or r.direct)]
+    assert not unread, f"config sections nothing reads: {unread}"
+    assert "ssti_plan/sim/simulator.py" in by_section["acc"].via_adapters
+    assert "safety_params" in by_section["collision"].adapters
 
 
 @pytest.mark.parametrize("text, where", [
@@ -63,7 +77,7 @@ def test_adapters_build_valid_params_from_a_file(tmp_path: Path) -> None:
     rp = A.routing_params(cfg)
     assert abs(rp.straight_tolerance_rad - 1.5707963) < 1e-6 and rp.min_turn_radius_m == 7.0
     assert A.vehicle_params(cfg).min_turn_radius_m == 7.0
-    assert A.collision_margin_m(cfg) == 0.3
+    assert A.safety_params(cfg).margin_m == 0.3  # collision.safety_margin_m
 
 
 def test_config_show_lists_new_sections(capsys) -> None:
