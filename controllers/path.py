@@ -11,9 +11,13 @@ import numpy as np
 __all__ = ["TrackPath", "wrap_angle_rad"]
 
 
-def wrap_angle_rad(angle_rad: float) -> float:
-    """Angle wrapped to [-pi, pi)."""
-    return (angle_rad + math.pi) % (2.0 * math.pi) - math.pi
+def wrap_angle_rad(angle_rad: float | np.ndarray, period_rad: float = 2.0 * math.pi
+                   ) -> float | np.ndarray:
+    """Angle(s) wrapped to [-period/2, period/2) [rad]: [-pi, pi) by default; ``period_rad=pi``
+    for an axis without direction, ``pi/2`` for a box's axes. The one angle-wrap helper of
+    the project (``ssti_plan`` uses it too; ``rndf`` and ``maneuvers`` need none)."""
+    half_rad = 0.5 * period_rad
+    return (angle_rad + half_rad) % period_rad - half_rad
 
 
 @dataclass(frozen=True, eq=False)

@@ -33,11 +33,12 @@ import shapely
 from numpy.typing import NDArray
 from scipy.ndimage import gaussian_filter1d
 
+from controllers import wrap_angle_rad
 from maneuvers import LaneChangeComfort, VehicleParams, lane_change_length
 from rndf import LaneId, Mission, RoadNetwork, WaypointId
 from ssti_plan.dubins import DubinsPath, dubins_path, dubins_paths
 from ssti_plan.messages import Gear
-from ssti_plan.path import ReferencePath, hermite_turn, smoothstep5, wrap_angle
+from ssti_plan.path import ReferencePath, hermite_turn, smoothstep5
 from ssti_plan.path_join import join_path
 from ssti_plan.routing import EdgeKind, Route
 
@@ -207,7 +208,7 @@ def fillet(p0: tuple[float, float], h0: float, p1: tuple[float, float], h1: floa
     largest that needs no retraction or extension, but at least ``r_min_m``). None when the
     lines do not make a corner (nearly straight, a reversal, or a corner behind p0 / past p1).
     """
-    dh = wrap_angle(h1 - h0)
+    dh = wrap_angle_rad(h1 - h0)
     if abs(dh) < math.radians(15.0) or abs(dh) > math.radians(165.0):
         return None
     d0 = np.array([math.cos(h0), math.sin(h0)])
@@ -235,9 +236,9 @@ def _short_hop(p0: tuple[float, float], h0: float, p1: tuple[float, float], h1: 
     if chord >= SHORT_HOP_M:
         return False
     if chord < 1e-6:
-        return abs(wrap_angle(h1 - h0)) < SHORT_HOP_RAD
+        return abs(wrap_angle_rad(h1 - h0)) < SHORT_HOP_RAD
     c = math.atan2(p1[1] - p0[1], p1[0] - p0[0])
-    return all(abs(wrap_angle(h - c)) < SHORT_HOP_RAD for h in (h0, h1))
+    return all(abs(wrap_angle_rad(h - c)) < SHORT_HOP_RAD for h in (h0, h1))
 
 
 def _max_curvature(pts: FloatArray) -> float:
@@ -395,7 +396,7 @@ class DrivePlanner:
                 a, b = cur.pts[-2], cur.pts[-1]
                 heading = math.atan2(b.y - a.y, b.x - a.x)
                 if cur.gear is Gear.REVERSE:
-                    heading = wrap_angle(heading + math.pi)
+                    heading = wrap_angle_rad(heading + math.pi)
         done = tuple(self._finish(r) for r in runs if len(r.pts) >= 2)
         if not done:
             raise PlanError("the route has no length to drive (its nodes all lie at one point)")
@@ -448,7 +449,7 @@ class DrivePlanner:
         path, _ = self.lane_path(lane)
         p = self.params
         proj = path.project(start[0], start[1], hint_s_m=s_w, window_m=p.lead_in_max_m)
-        err = wrap_angle(start[2] - proj.heading_error_rad)  # the lane's yaw at the car
+        err = wrap_angle_rad(start[2] - proj.heading_error_rad)  # the lane's yaw at the car
         if not (p.ds_m < s_w - proj.s_m <= p.lead_in_max_m) or abs(err) > math.pi / 3 \
                 or abs(proj.lateral_m) > p.lead_in_max_offset_m:
             return
@@ -499,7 +500,7 @@ class DrivePlanner:
         if math.hypot(p1[0] - p0[0], p1[1] - p0[1]) < 1e-6:
             return
         cap = min(self.speed_limit(u.a), self.speed_limit(v.a), self.params.turn_speed_mps)
-        dh = wrap_angle(h1 - h0)
+        dh = wrap_angle_rad(h1 - h0)
         r_turn = self.vehicle.min_turn_radius_m * self.params.turn_radius_factor
         f = fillet(p0, h0, p1, h1, r_turn) if kind == "turn" else None
         use_dubins: DubinsPath | None = None
@@ -545,7 +546,7 @@ class DrivePlanner:
             chord = math.hypot(p1[0] - p0[0], p1[1] - p0[1])
             pts = None
             for frac in (1.0, 0.75, 0.5, 0.25):
-                h_in = h0 + frac * wrap_angle(want - h0)
+                h_in = h0 + frac * wrap_angle_rad(want - h0)
                 cand = dubins_path(p0[0], p0[1], h0, p1[0], p1[1], h_in, r)
                 if cand.length_m <= 1.5 * chord + 2.0:
                     pts = cand.sample(self.params.ds_m)[:, :2]
@@ -577,7 +578,7 @@ class DrivePlanner:
             return np.array([p0, p1])
         region = self._zone_region(zone) if zone is not None else None
         cands = dubins_paths(p0[0], p0[1], h0, p1[0], p1[1], h1, r)
-        if cands[0].length_m > 1.5 * chord + 2.0 and abs(wrap_angle(h1 - h0)) < math.pi / 3:
+        if cands[0].length_m > 1.5 * chord + 2.0 and abs(wrap_angle_rad(h1 - h0)) < math.pi / 3:
             # a short hop with a small heading change: the Dubins answer is a loop around;
             # a gentle Hermite curve is the sensible path when its curvature is small enough
             pts = hermite_turn(p0, h0, p1, h1, n=max(int(chord / self.params.ds_m), 6))
@@ -630,7 +631,7 @@ class DrivePlanner:
             return
         pw, sw = self.waypoint_station(w)
         pv, sv = self.waypoint_station(v)
-        if abs(wrap_angle(pv.sample(sv)[2] - pw.sample(sw)[2])) < 2.0 * math.pi / 3.0:
+        if abs(wrap_angle_rad(pv.sample(sv)[2] - pw.sample(sw)[2])) < 2.0 * math.pi / 3.0:
             return
         xy = np.array([(p.x, p.y) for p in run.pts[idx:]])
         d = np.diff(xy, axis=0)
@@ -667,7 +668,7 @@ class DrivePlanner:
         if _short_hop(p0, h0, p1, h1):
             return np.array([p0, p1])
         cands = dubins_paths(p0[0], p0[1], h0, p1[0], p1[1], h1, r)
-        if cands[0].length_m > 1.5 * chord + 2.0 and abs(wrap_angle(h1 - h0)) < math.pi / 3:
+        if cands[0].length_m > 1.5 * chord + 2.0 and abs(wrap_angle_rad(h1 - h0)) < math.pi / 3:
             pts = hermite_turn(p0, h0, p1, h1, n=max(int(chord / self.params.ds_m), 6))
             if _max_curvature(pts) * self.vehicle.min_turn_radius_m <= 0.9:
                 return pts
@@ -774,7 +775,7 @@ class DrivePlanner:
             chord = math.hypot(p1[0] - p0[0], p1[1] - p0[1])
             return hermite_turn(p0, h0, p1, h1, n=max(int(chord / ds), 6))
         _, _, radius = f
-        dh = wrap_angle(h1 - h0)
+        dh = wrap_angle_rad(h1 - h0)
         d0 = np.array([math.cos(h0), math.sin(h0)])
         d1 = np.array([math.cos(h1), math.sin(h1)])
         t, u = np.linalg.solve(np.column_stack([d0, -d1]), np.array(p1) - np.array(p0))
@@ -929,7 +930,7 @@ class DrivePlanner:
         if nxt is not None:
             tx, ty = self.node_xy(nxt)
             want = math.atan2(ty - p1[1], tx - p1[0])
-            turn = wrap_angle(want - car_yaw)
+            turn = wrap_angle_rad(want - car_yaw)
             ang = max(-self.params.max_reverse_arc_rad, min(self.params.max_reverse_arc_rad, turn))
             r = self.vehicle.min_turn_radius_m * self.params.reverse_arc_radius_factor
             region = self._zone_region(u.a)
@@ -943,7 +944,7 @@ class DrivePlanner:
                 yaw_path = np.arctan2(d[:, 1], d[:, 0])
                 if region is None or region.contains(
                         self._swept(pts[:, 0], pts[:, 1], yaw_path, reverse=True)):
-                    chosen, car_yaw = pts, wrap_angle(car_yaw + a)
+                    chosen, car_yaw = pts, wrap_angle_rad(car_yaw + a)
                     break
             if chosen is not None:
                 for x, y in chosen:

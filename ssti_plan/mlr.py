@@ -18,12 +18,12 @@ degrees away and point back at me; next/prev are mutual.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
 
+from controllers import wrap_angle_rad
 from rndf import LaneId
 from ssti_plan.routing.graph import LaneGraph
 from ssti_plan.routing.lanes import LanePolyline
@@ -368,5 +368,5 @@ def heading_gap_rad(a: MlrLane, b: MlrLane, s_a_m: float) -> float:
     """|heading of ``a`` at ``s_a_m`` - heading of ``b`` abreast it| in [0, pi] [rad]."""
     x, y = a.polyline.point_at(s_a_m)
     pb = b.polyline.project(x, y)
-    d = (a.heading_at(s_a_m) - pb.heading_rad + math.pi) % (2 * math.pi) - math.pi
+    d = wrap_angle_rad(a.heading_at(s_a_m) - pb.heading_rad)
     return abs(d)

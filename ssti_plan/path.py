@@ -252,11 +252,6 @@ class ReferencePath:
         return Projection(s_m=s, lateral_m=lateral, heading_error_rad=yaw, index=i)
 
 
-def wrap_angle(a: float) -> float:
-    """Wrap to [-pi, pi)."""
-    return (a + math.pi) % (2.0 * math.pi) - math.pi
-
-
 def hermite_turn(p0: tuple[float, float], yaw0_rad: float, p1: tuple[float, float],
                  yaw1_rad: float, n: int = 24, tangent_scale: float = 0.9) -> FloatArray:
     """Points of a cubic Hermite curve from p0 heading yaw0 to p1 heading yaw1 (N x 2).

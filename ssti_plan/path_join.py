@@ -20,7 +20,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ssti_plan.path import FloatArray, PathError, ReferencePath, wrap_angle
+from controllers import wrap_angle_rad
+from ssti_plan.path import FloatArray, PathError, ReferencePath
 
 
 @dataclass(frozen=True)
@@ -123,7 +124,7 @@ def join_path(path: ReferencePath, x_m: float, y_m: float, yaw_rad: float,
     base, behind = ext
     proj = base.project(x_m, y_m)
     d0 = proj.lateral_m
-    err = wrap_angle(yaw_rad - proj.heading_error_rad)  # Projection holds the path's yaw
+    err = wrap_angle_rad(yaw_rad - proj.heading_error_rad)  # Projection holds the path's yaw
     if abs(d0) < params.min_offset_m and abs(err) < params.min_heading_rad and behind == 0.0:
         return None
     if abs(err) > params.max_heading_rad:

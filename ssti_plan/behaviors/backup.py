@@ -6,12 +6,13 @@ from __future__ import annotations
 
 import numpy as np
 
+from controllers import wrap_angle_rad
 from maneuvers import VehicleParams, plan_backup
 from ssti_plan.behaviors.result import BehaviorPlan, BehaviorStatus, failed
 from ssti_plan.behaviors.runs import make_run
 from ssti_plan.drive_plan import Mark
 from ssti_plan.messages import EgoState, Gear
-from ssti_plan.path import ReferencePath, smoothstep5, wrap_angle
+from ssti_plan.path import ReferencePath, smoothstep5
 
 #: the lane is followed when the car stands within this of its centreline [m] ...
 LANE_OFFSET_MAX_M = 2.0
@@ -25,7 +26,7 @@ def _along_lane(lane: ReferencePath, ego: EgoState, length_m: float,
     (its offset from the centreline blended out over the back-up); None when the car is not
     driving along the lane or the lane behind is too short."""
     proj = lane.project(ego.x_m, ego.y_m)
-    err = wrap_angle(ego.yaw_rad - proj.heading_error_rad)  # Projection holds the lane's yaw
+    err = wrap_angle_rad(ego.yaw_rad - proj.heading_error_rad)  # Projection holds the lane's yaw
     if abs(proj.lateral_m) > LANE_OFFSET_MAX_M or abs(err) > LANE_HEADING_MAX_RAD \
             or proj.s_m - length_m < 0.0 or length_m <= ds_m:
         return None

@@ -34,6 +34,7 @@ from typing import Any
 
 import numpy as np
 
+from controllers import wrap_angle_rad
 from maneuvers import LaneChangeConfig, TurnaroundConfig, VehicleParams
 from rndf import WaypointId, network_geometry
 from ssti_plan.behaviors.backup import backup_run
@@ -63,7 +64,6 @@ from ssti_plan.collision import VehicleDims
 from ssti_plan.drive_plan import DrivePlan, DrivePlanner, DriveRun, PlanError
 from ssti_plan.messages import BehaviorKind, EgoState, Event, Gear, TurnSignal
 from ssti_plan.mlr import MultiLaneRoute
-from ssti_plan.path import wrap_angle
 from ssti_plan.perception import ObstacleBox
 from ssti_plan.routing import NO_EXCLUSION, Exclusion, NoRoute, Pose, RoutePlanner
 from ssti_plan.routing.locate import LocateError
@@ -545,7 +545,7 @@ class Navigator:
             loc = self.mlr.locate(ego.x_m, ego.y_m, group=g)
             ml = self.mlr[loc.index]
             if loc.inside and ml.role != "opposing" \
-                    and abs(wrap_angle(ego.yaw_rad - self._lane_yaw(loc.index, loc.s_m))) \
+                    and abs(wrap_angle_rad(ego.yaw_rad - self._lane_yaw(loc.index, loc.s_m))) \
                     < math.pi / 3:
                 self.group = g
                 return CimEgo(loc.index, loc.s_m, ego.v_mps, ego.t_s)
@@ -599,7 +599,7 @@ class Navigator:
         s0, s1 = (s_m, s_m + 1.0) if s_m + 1.0 <= poly.length_m else (s_m - 1.0, s_m)
         (x0, y0), (x1, y1) = poly.point_at(s0), poly.point_at(s1)
         yaw = math.atan2(y1 - y0, x1 - x0)
-        return yaw if ml.heading_sign > 0 else wrap_angle(yaw + math.pi)
+        return yaw if ml.heading_sign > 0 else wrap_angle_rad(yaw + math.pi)
 
     def _locate_in(self, ego: EgoState, group: int) -> CimEgo:
         """The ego on the nearest same-direction lane of ``group`` (even when outside it)."""
@@ -702,7 +702,7 @@ class Navigator:
             rev = res.runs[0]
             # the car's heading where the reverse run ends (it runs in the direction of travel)
             end = (float(rev.path.x_m[-1]), float(rev.path.y_m[-1]),
-                   wrap_angle(float(rev.path.yaw_rad[-1]) + math.pi))
+                   wrap_angle_rad(float(rev.path.yaw_rad[-1]) + math.pi))
             fwd = self._route_from(end, done_cps)
             plan = DrivePlan((rev,) + (fwd.runs if fwd is not None else ()), self.plan.route)
             self.active = _Active(key=(d.kind, None, d.state.mode), runs=1,

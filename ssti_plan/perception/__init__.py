@@ -36,7 +36,6 @@ from ssti_plan.perception.types import (
     Scan,
     TrackedObject,
     box_corners_xy,
-    wrap_angle_rad,
 )
 
 __all__ = [
@@ -71,5 +70,4 @@ __all__ = [
     "lane_map_from_network",
     "lane_shapes_from_network",
     "segment",
-    "wrap_angle_rad",
 ]

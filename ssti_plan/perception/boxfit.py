@@ -35,6 +35,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from controllers import wrap_angle_rad
 from ssti_plan.perception.types import BoxFit, Cluster, FloatArray, IntArray
 
 
@@ -298,7 +299,7 @@ def _finish(
         yaw = theta + math.pi / 2
         vis_len, vis_wid, length, width = ext_b, ext_a, full_b, full_a
         len_seen, wid_seen, dir_len, dir_wid = seen_b, seen_a, dir_b, dir_a
-    yaw = (yaw + math.pi / 2) % math.pi - math.pi / 2
+    yaw = wrap_angle_rad(yaw, math.pi)
     cx, cy = extend_box_center(vis_center, vis_len, vis_wid, length, width, dir_len, dir_wid)
     return BoxFit(
         x_m=cx,

@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from controllers import wrap_angle_rad
 from ssti_plan.perception.types import (
     FloatArray,
     IntArray,
@@ -185,8 +186,8 @@ class LidarModel:
         rel_p = np.arctan2(p[:, 1] - sensor.y_m, p[:, 0] - sensor.x_m) - sensor.yaw_rad
         q = p + e
         rel_q = np.arctan2(q[:, 1] - sensor.y_m, q[:, 0] - sensor.x_m) - sensor.yaw_rad
-        rel_p = (rel_p + math.pi) % (2.0 * math.pi) - math.pi
-        span = (rel_q - rel_p + math.pi) % (2.0 * math.pi) - math.pi
+        rel_p = wrap_angle_rad(rel_p)
+        span = wrap_angle_rad(rel_q - rel_p)
         lo = np.minimum(rel_p, rel_p + span)
         hi = np.maximum(rel_p, rel_p + span)
         edge_ids = np.arange(p.shape[0])

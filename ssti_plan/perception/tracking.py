@@ -32,6 +32,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
+from controllers import wrap_angle_rad
 from ssti_plan.perception.boxfit import BoxFitConfig, extend_box_center, fit_boxes
 from ssti_plan.perception.clustering import SegmenterConfig, segment
 from ssti_plan.perception.types import BoxFit, Cluster, FloatArray, Scan, TrackedObject
@@ -107,17 +108,6 @@ class _Track:
         self.misses = 0
         self.t_first = t_s
         self.moving = False
-
-
-def _half_pi_diff(a: float, b: float) -> float:
-    """a - b wrapped into [-pi/4, pi/4) (box axes are equivalent modulo pi/2)."""
-    q = math.pi / 2
-    return (a - b + q / 2) % q - q / 2
-
-
-def _pi_diff(a: float, b: float) -> float:
-    """a - b wrapped into [-pi/2, pi/2) (an axis without direction)."""
-    return (a - b + math.pi / 2) % math.pi - math.pi / 2
 
 
 class Tracker:
@@ -205,9 +195,9 @@ class Tracker:
             yaw = tr.box_yaw
             if tr.moving:
                 heading = math.atan2(vy, vx)
-                d = _pi_diff(tr.box_yaw, heading)
+                d = wrap_angle_rad(tr.box_yaw - heading, math.pi)  # an axis without direction
                 yaw = heading + d if abs(d) <= math.pi / 4 else heading
-                yaw = (yaw + math.pi) % (2 * math.pi) - math.pi
+                yaw = wrap_angle_rad(yaw)
             p = self._p[k]
             out.append(
                 TrackedObject(
@@ -277,7 +267,7 @@ class Tracker:
             full_len, full_wid = fit.length_m, fit.width_m
             len_seen, wid_seen = fit.length_seen, fit.width_seen
             grow_len, grow_wid = fit.grow_length_xy, fit.grow_width_xy
-            if abs(_pi_diff(yaw, tr.box_yaw)) > math.pi / 4:
+            if abs(wrap_angle_rad(yaw - tr.box_yaw, math.pi)) > math.pi / 4:
                 # the fit's length axis is the track's width axis
                 yaw += math.pi / 2
                 vis_len, vis_wid = vis_wid, vis_len
@@ -290,7 +280,9 @@ class Tracker:
                 tr.wid_obs = max(tr.wid_obs, vis_wid)
             tr.length = tr.len_obs if tr.len_obs >= thin else max(full_len, vis_len)
             tr.width = tr.wid_obs if tr.wid_obs >= thin else max(full_wid, vis_wid)
-            tr.box_yaw = _pi_diff(tr.box_yaw + cfg.yaw_gain * _half_pi_diff(yaw, tr.box_yaw), 0.0)
+            # box axes are equivalent modulo pi/2
+            tr.box_yaw = wrap_angle_rad(
+                tr.box_yaw + cfg.yaw_gain * wrap_angle_rad(yaw - tr.box_yaw, math.pi / 2), math.pi)
             z[n] = extend_box_center(
                 fit.visible_center_xy, vis_len, vis_wid, tr.length, tr.width, grow_len, grow_wid
             )

@@ -15,6 +15,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
+from controllers import wrap_angle_rad
+
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
 BoolArray = NDArray[np.bool_]
@@ -25,11 +27,6 @@ def _frozen_array(values: object, dtype: type = np.float64) -> NDArray:
     arr = np.array(values, dtype=dtype, copy=True)
     arr.flags.writeable = False
     return arr
-
-
-def wrap_angle_rad(angle_rad: float | FloatArray) -> float | FloatArray:
-    """Angle(s) wrapped into [-pi, pi)."""
-    return (np.asarray(angle_rad) + math.pi) % (2.0 * math.pi) - math.pi
 
 
 def box_corners_xy(

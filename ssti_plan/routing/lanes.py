@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from controllers import wrap_angle_rad
 from rndf import Lane, LaneId, RoadNetwork, WaypointId
 
 #: a lane whose median offset from another is below this is not beside it [m]
@@ -529,5 +530,4 @@ def _median(a: np.ndarray) -> float:
 
 def heading_difference_rad(a_rad: float, b_rad: float) -> float:
     """|a - b| wrapped to [0, pi] [rad]."""
-    d = (a_rad - b_rad + math.pi) % (2.0 * math.pi) - math.pi
-    return abs(d)
+    return abs(wrap_angle_rad(a_rad - b_rad))

@@ -14,19 +14,6 @@ from dataclasses import dataclass
 from maneuvers import quintic_path_length_m, shortest_lane_change_m
 from ssti_plan.dubins import dubins_length as _dubins_length
 
-TWO_PI = 2.0 * math.pi
-_EPS = 1e-9  # tolerance on the words' feasibility tests (tangent cases round to -1e-16)
-
-
-def _mod2pi(a: float) -> float:
-    r = a - TWO_PI * math.floor(a / TWO_PI)
-    return 0.0 if r > TWO_PI - _EPS else r  # -1e-17 is no full turn
-
-
-def wrap_angle(a_rad: float) -> float:
-    """``a`` wrapped to [-pi, pi) [rad]."""
-    return (a_rad + math.pi) % TWO_PI - math.pi
-
 
 def dubins_length(
     x0_m: float, y0_m: float, h0_rad: float, x1_m: float, y1_m: float, h1_rad: float,

@@ -17,6 +17,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, replace
 
+from controllers import wrap_angle_rad
 from ssti_plan.messages import Gear
 
 
@@ -70,10 +71,6 @@ def _lag(current: float, target: float, tau_s: float, dt_s: float) -> float:
     if tau_s <= 0.0:
         return target
     return target + (current - target) * math.exp(-dt_s / tau_s)
-
-
-def _wrap(a: float) -> float:
-    return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
 class Plant:
@@ -135,7 +132,7 @@ class Plant:
             state,
             x_m=state.x_m + dx,
             y_m=state.y_m + dy,
-            yaw_rad=_wrap(state.yaw_rad + dyaw),
+            yaw_rad=wrap_angle_rad(state.yaw_rad + dyaw),
             v_mps=v1,
             steer_rad=steer_new,
             accel_mps2=a_new if not moving_against else -actual_accel,

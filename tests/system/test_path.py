@@ -9,7 +9,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from ssti_plan.path import PathError, ReferencePath, hermite_turn, smoothstep5, wrap_angle
+from controllers import wrap_angle_rad
+from ssti_plan.path import PathError, ReferencePath, hermite_turn, smoothstep5
 
 
 def circle_points(r: float, n: int, arc: float = math.pi) -> np.ndarray:
@@ -73,7 +74,7 @@ def test_smoothstep_and_wrap() -> None:
     u = np.linspace(0, 1, 101)
     w = smoothstep5(u)
     assert w[0] == 0.0 and w[-1] == 1.0 and np.all(np.diff(w) >= 0)
-    assert wrap_angle(3 * math.pi) == pytest.approx(-math.pi)
+    assert wrap_angle_rad(3 * math.pi) == pytest.approx(-math.pi)
 
 
 def test_bad_points_are_path_errors() -> None:

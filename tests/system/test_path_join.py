@@ -13,9 +13,9 @@ import numpy as np
 import pytest
 
 import rndf
+from controllers import wrap_angle_rad
 from maneuvers import VehicleParams
 from ssti_plan.drive_plan import DrivePlanner
-from ssti_plan.path import wrap_angle
 from ssti_plan.path_join import JoinParams, join_path
 from ssti_plan.routing import Pose, RoutePlanner
 
@@ -48,7 +48,7 @@ def test_a_plan_from_a_pose_starts_at_the_car_and_follows_the_lane(ucfe, seed: i
     run = paths.plan(route, start_xy_yaw=(x, y, yaw)).runs[0]
     # it starts at the car, with the car's heading
     assert math.hypot(run.path.x_m[0] - x, run.path.y_m[0] - y) < 0.05
-    assert abs(wrap_angle(run.path.yaw_rad[0] - yaw)) < 0.05
+    assert abs(wrap_angle_rad(run.path.yaw_rad[0] - yaw)) < 0.05
     # from 25 m on (the merge is done) it lies on the lane's centreline
     for k in np.flatnonzero((run.path.s_m > 25.0) & (run.path.s_m < 60.0))[::5]:
         p = lane_path.project(run.path.x_m[k], run.path.y_m[k], hint_s_m=s + run.path.s_m[k])
