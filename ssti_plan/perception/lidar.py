@@ -2,9 +2,11 @@
 beams x edges, with occlusion by the nearest hit.
 
 The model is a planar (single-layer) scanner such as a roof-mounted automotive laser scanner:
-by default a full 360 degree sweep at 0.25 degree resolution (1,440 beams), 200 m range,
-2 cm range noise, 12.5 Hz. The scanner is mounted at ``mount`` relative to the ego vehicle's rear
-axle (the pose the planner tracks).
+a full 360 degree sweep, 200 m range, 2 cm range noise, 12.5 Hz. The closed loop builds it from
+the config (``config.adapters.lidar_model``): 0.5 degree between beams (720 beams,
+``sim.lidar_resolution_deg``); the class's own default, for tests and benchmarks that build it
+directly, is 0.25 degree (1,440 beams). The scanner is mounted at ``mount`` relative to the ego
+vehicle's rear axle (the pose the planner tracks).
 
 Ray casting: back-facing outline edges (outward normal pointing away from the scanner) are
 dropped first (from outside a closed outline the first hit is always on a front-facing edge).
