@@ -15,7 +15,6 @@ from rndf.geometry import (
     LaneNeighbors,
     NetworkGeometry,
     PolylineProjection,
-    haversine_m,
     network_geometry,
     project_to_polyline,
 )
@@ -76,7 +75,6 @@ __all__ = [
     "ZoneId",
     "builtin_names",
     "check_mission",
-    "haversine_m",
     "load",
     "load_builtin",
     "network_geometry",

@@ -34,7 +34,6 @@ __all__ = [
     "LocalFrame",
     "NetworkGeometry",
     "PolylineProjection",
-    "haversine_m",
     "looks_local_xy",
     "project_to_polyline",
 ]
@@ -43,24 +42,6 @@ __all__ = [
 ADJACENT_WIDTHS = 2.5
 #: |mean cos(angle)| below this: lanes neither clearly same-direction nor opposing
 DIRECTION_THRESHOLD = 0.3
-EARTH_RADIUS_M = 6371008.8
-"""Mean Earth radius [m] (IUGG), for the haversine reference."""
-
-
-def haversine_m(lat1_deg, lon1_deg, lat2_deg, lon2_deg) -> np.ndarray:
-    """Great-circle distance [m] on a sphere of radius :data:`EARTH_RADIUS_M` (arrays ok).
-
-    An independent reference for lane lengths (differs from the ellipsoidal projection by up to
-    ~0.5 %, depending on latitude and direction).
-    """
-    p1 = np.radians(np.asarray(lat1_deg, dtype=float))
-    p2 = np.radians(np.asarray(lat2_deg, dtype=float))
-    dp = p2 - p1
-    dl = np.radians(np.asarray(lon2_deg, dtype=float) - np.asarray(lon1_deg, dtype=float))
-    a = np.sin(dp / 2) ** 2 + np.cos(p1) * np.cos(p2) * np.sin(dl / 2) ** 2
-    return 2 * EARTH_RADIUS_M * np.arcsin(np.sqrt(np.clip(a, 0.0, 1.0)))
-
-
 @dataclass(frozen=True)
 class PolylineProjection:
     """Points projected onto a polyline (arrays of length = number of points).

@@ -1,4 +1,4 @@
-"""Geometry against independent references: haversine and ellipsoidal geodesics for lengths,
+"""Geometry against independent references: spherical and ellipsoidal geodesics for lengths,
 shapely for point-to-polyline projection, closed-form headings and areas, and the lane
 directions of DARPA's sample map."""
 
@@ -14,17 +14,20 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import rndf
-from rndf import LaneId, LocalFrame, haversine_m, network_geometry, project_to_polyline
+from rndf import LaneId, LocalFrame, network_geometry, project_to_polyline
 from rndf.frame import looks_local_xy
 from tests.conftest import requires_shared
 
 GEOD = pyproj.Geod(ellps="WGS84")
+EARTH_RADIUS_M = 6371008.8  # the mean sphere (IUGG)
+SPHERE = pyproj.Geod(a=EARTH_RADIUS_M, b=EARTH_RADIUS_M)
 
 
-def _haversine_length(lane: rndf.Lane) -> float:
-    lat = np.array([w.lat_deg for w in lane.waypoints])
-    lon = np.array([w.lon_deg for w in lane.waypoints])
-    return float(haversine_m(lat[:-1], lon[:-1], lat[1:], lon[1:]).sum())
+def _sphere_length(lane: rndf.Lane) -> float:
+    """The great-circle length on the mean sphere (what a haversine gives)."""
+    lat = [w.lat_deg for w in lane.waypoints]
+    lon = [w.lon_deg for w in lane.waypoints]
+    return float(SPHERE.line_length(lon, lat))
 
 
 def _geodesic_length(lane: rndf.Lane) -> float:
@@ -33,18 +36,19 @@ def _geodesic_length(lane: rndf.Lane) -> float:
     return float(GEOD.line_length(lon, lat))
 
 
-def test_haversine_known_answer() -> None:
+def test_sphere_known_answer() -> None:
     # one degree of latitude on the mean sphere is 2*pi*R/360
-    assert haversine_m(0.0, 0.0, 1.0, 0.0) == pytest.approx(2 * math.pi * 6371008.8 / 360, 1e-12)
+    assert SPHERE.line_length([0.0, 0.0], [0.0, 1.0]) == pytest.approx(
+        2 * math.pi * EARTH_RADIUS_M / 360, 1e-12)
 
 
-def test_sample_lane_lengths_against_haversine_and_geodesic(sample_net) -> None:
+def test_sample_lane_lengths_against_sphere_and_geodesic(sample_net) -> None:
     geo = network_geometry(sample_net)
     for lane in sample_net.lanes():
         length = geo.length_m(lane.id)
         assert length > 0
         # sphere vs ellipsoid: within 0.5 % at 39 deg N
-        assert length == pytest.approx(_haversine_length(lane), rel=5e-3)
+        assert length == pytest.approx(_sphere_length(lane), rel=5e-3)
         # ellipsoidal geodesic (Karney) vs the projected chord: scale error < 1e-6 here
         assert length == pytest.approx(_geodesic_length(lane), rel=1e-6)
 
@@ -59,7 +63,7 @@ def test_corpus_lane_lengths_against_geodesic(shared_rndf_dir, name: str) -> Non
         ref = _geodesic_length(lane)
         # tmerc scale error grows as x^2 / (2 R^2): < 2e-7 within 3 km of the centre
         assert geo.length_m(lane.id) == pytest.approx(ref, rel=1e-6, abs=1e-6)
-        assert geo.length_m(lane.id) == pytest.approx(_haversine_length(lane), rel=6e-3,
+        assert geo.length_m(lane.id) == pytest.approx(_sphere_length(lane), rel=6e-3,
                                                       abs=1e-6)
 
 
