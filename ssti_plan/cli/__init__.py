@@ -64,6 +64,16 @@ class _Parser(argparse.ArgumentParser):
         err.prog = self.prog
         raise err
 
+    def parse_known_args(self, args=None, namespace=None):  # type: ignore[override]
+        """argparse's, then the required options that have a deprecated alias (``checks.option``:
+        argparse cannot know that either spelling satisfies them)."""
+        ns, extras = super().parse_known_args(args, namespace)
+        missing = [new for new, dest in getattr(self, "required_options", ())
+                   if getattr(ns, dest, None) is None]
+        if missing:
+            self.error(f"the following arguments are required: {', '.join(missing)}")
+        return ns, extras
+
 
 def build_parser() -> argparse.ArgumentParser:
     from ssti_plan.cli import commands

@@ -14,6 +14,7 @@ import math
 import os
 import re
 import stat
+import sys
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -73,6 +74,39 @@ finite_numbers = first_non_finite  # the dotted key of the first NaN/inf in nest
 _KINDS = ((stat.S_ISDIR, "a directory"), (stat.S_ISFIFO, "a FIFO (named pipe)"),
           (stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device"),
           (stat.S_ISSOCK, "a socket"))
+
+
+class DeprecatedAlias(argparse.Action):
+    """An option's old spelling (``--speed`` for ``--speed-mps``): accepted, with a warning on
+    stderr, and hidden from ``--help``, so that scripts written against it keep working."""
+
+    def __init__(self, option_strings: list[str], dest: str, new: str, **kwargs: Any) -> None:
+        kwargs["help"] = argparse.SUPPRESS
+        super().__init__(option_strings, dest, **kwargs)
+        self.new = new
+
+    def __call__(self, parser: argparse.ArgumentParser, namespace: argparse.Namespace,
+                 values: Any, option_string: str | None = None) -> None:
+        print(f"{parser.prog}: {option_string} is deprecated, use {self.new}", file=sys.stderr)
+        setattr(namespace, self.dest, values)
+
+
+def option(p: argparse.ArgumentParser, new: str, *, old: str | None = None,
+           required: bool = False, **kwargs: Any) -> None:
+    """``p.add_argument(new, **kwargs)``, with ``old`` as a :class:`DeprecatedAlias` of it. A
+    required option with an alias is checked after parsing (either spelling satisfies it):
+    the parser's ``required_options`` list, which ``ssti_plan.cli`` reads."""
+    dest = kwargs.setdefault("dest", new.lstrip("-").replace("-", "_"))
+    if old is None:
+        p.add_argument(new, required=required, **kwargs)
+        return
+    p.add_argument(new, **kwargs)
+    p.add_argument(old, action=DeprecatedAlias, new=new, dest=dest, type=kwargs.get("type"),
+                   metavar=kwargs.get("metavar"), choices=kwargs.get("choices"))
+    if required:
+        if not hasattr(p, "required_options"):
+            p.required_options = []  # type: ignore[attr-defined]
+        p.required_options.append((new, dest))  # type: ignore[attr-defined]
 
 
 def _size(n: int) -> str:

@@ -81,7 +81,7 @@ class Case:
 
 H = dict(hazardous=True)
 LC = "maneuver lane-change --direction left"
-TURN = "maneuver turnaround --road-width 7 --lanes-each-way 1"
+TURN = "maneuver turnaround --road-width-m 7 --lanes-each-way 1"
 ROUTE = "route darpa_sample --from 1.1.1 --to 1.2.6"
 
 CASES = [
@@ -104,14 +104,14 @@ CASES = [
     Case("map plot darpa_sample -o {dir}", field="--output", type="bad_output"),
     Case("map plot darpa_sample -o {under_file}", field="--output", type="bad_output"),
     Case("map plot darpa_sample -o /proc/no.png", field="--output", type="bad_output"),
-    Case("map plot darpa_sample -o {tmp}/m.png --lane-width nan", field="--lane-width",
+    Case("map plot darpa_sample -o {tmp}/m.png --lane-width-m nan", field="--lane-width-m",
          type="usage"),
-    Case("map plot darpa_sample -o {tmp}/m.png --lane-width 1e308", field="--lane-width"),
-    Case("map plot darpa_sample -o {tmp}/m.png --lane-width 0", field="--lane-width"),
+    Case("map plot darpa_sample -o {tmp}/m.png --lane-width-m 1e308", field="--lane-width-m"),
+    Case("map plot darpa_sample -o {tmp}/m.png --lane-width-m 0", field="--lane-width-m"),
     Case("map export {zero} -o {tmp}/m.geojson", file="zero", **H),
     Case("map export darpa_sample -o {dir}", field="--output", type="bad_output"),
     Case("map export darpa_sample -o {under_file}", field="--output", type="bad_output"),
-    Case("map export darpa_sample -o {tmp}/m.geojson --lane-width inf", field="--lane-width"),
+    Case("map export darpa_sample -o {tmp}/m.geojson --lane-width-m inf", field="--lane-width-m"),
     Case("map export darpa_sample -o {tmp}/m.geojson --frame mars", field="--frame"),
     # route
     Case("route {zero} --to 1.2.6", file="zero", field="RNDF", **H),
@@ -134,38 +134,38 @@ CASES = [
     Case("route darpa_sample --from 1.1.1 --to 1.2.6 --exclude 1.2.5-1.2.6", code=3,
          type="no_route"),
     # maneuver turnaround / lane-change: numbers and the plot
-    Case(TURN + " --radius 1e308", field="--radius", type="usage"),
-    Case(TURN + " --radius nan", field="--radius"),
-    Case(TURN + " --radius -6", field="--radius"),
-    Case("maneuver turnaround --road-width inf --lanes-each-way 1 --radius 6",
-         field="--road-width"),
-    Case("maneuver turnaround --road-width 7 --lanes-each-way 0 --radius 6",
+    Case(TURN + " --min-turn-radius-m 1e308", field="--min-turn-radius-m", type="usage"),
+    Case(TURN + " --min-turn-radius-m nan", field="--min-turn-radius-m"),
+    Case(TURN + " --min-turn-radius-m -6", field="--min-turn-radius-m"),
+    Case("maneuver turnaround --road-width-m inf --lanes-each-way 1 --min-turn-radius-m 6",
+         field="--road-width-m"),
+    Case("maneuver turnaround --road-width-m 7 --lanes-each-way 0 --min-turn-radius-m 6",
          field="--lanes-each-way"),
-    Case("maneuver turnaround --road-width 7 --lanes-each-way 1000000000 --radius 6",
+    Case("maneuver turnaround --road-width-m 7 --lanes-each-way 1000000000 --min-turn-radius-m 6",
          field="--lanes-each-way"),
-    Case("maneuver turnaround --road-width 7 --lanes-each-way 1.5 --radius 6",
+    Case("maneuver turnaround --road-width-m 7 --lanes-each-way 1.5 --min-turn-radius-m 6",
          field="--lanes-each-way"),
-    Case("maneuver turnaround --road-width 7 --lanes-each-way 1" + "0" * 400 + " --radius 6",
+    Case("maneuver turnaround --road-width-m 7 --lanes-each-way 1" + "0" * 400 + " --min-turn-radius-m 6",
          field="--lanes-each-way"),  # an integer too large for a float
-    Case(TURN + " --radius 6 --vehicle-length nan", field="--vehicle-length"),
-    Case(TURN + " --radius 6 --wheelbase 1e308", field="--wheelbase"),
-    Case(TURN + " --radius 6 --space-ahead-m 0", field="--space-ahead-m"),
-    Case(TURN + " --radius 6 --space-behind-m -1", field="--space-behind-m"),
-    Case(TURN + " --radius 6 --wheelbase 9", type="bad_value"),  # longer than the car
-    Case(TURN + " --radius 6 --plot {tmp}/t.xyz", field="--plot", type="bad_output"),
-    Case(TURN + " --radius 6 --plot {dir}", field="--plot", type="bad_output"),
-    Case(LC + " --speed 10 --lane-width inf", field="--lane-width"),
-    Case(LC + " --speed nan --lane-width 3.5", field="--speed"),
-    Case(LC + " --speed 0 --lane-width 3.5", field="--speed"),
-    Case(LC + " --speed 1e308 --lane-width 3.5", field="--speed"),
-    Case(LC + " --speed 40 --lane-width 3.5", field="--speed", type="bad_value"),
-    Case(LC + " --speed 10 --lane-width 3.5 --obstacle-s nan", field="--obstacle-s"),
-    Case(LC + " --speed 10 --lane-width 3.5 --obstacle-s 0", field="--obstacle-s"),
-    Case(LC + " --speed 10 --lane-width 3.5 --obstacle-s -5", field="--obstacle-s"),
-    Case(LC + " --speed 10 --lane-width 3.5 --obstacle-s 1e308", field="--obstacle-s"),
-    Case(LC + " --speed 10 --lane-width 3.5 --max-speed-mps inf", field="--max-speed-mps"),
-    Case(LC + " --speed 10 --lane-width 3.5 --plot {under_file}", field="--plot"),
-    Case(LC + " --speed 10 --lane-width 3.5 --direction up", field="--direction",
+    Case(TURN + " --min-turn-radius-m 6 --vehicle-length-m nan", field="--vehicle-length-m"),
+    Case(TURN + " --min-turn-radius-m 6 --wheelbase-m 1e308", field="--wheelbase-m"),
+    Case(TURN + " --min-turn-radius-m 6 --space-ahead-m 0", field="--space-ahead-m"),
+    Case(TURN + " --min-turn-radius-m 6 --space-behind-m -1", field="--space-behind-m"),
+    Case(TURN + " --min-turn-radius-m 6 --wheelbase-m 9", type="bad_value"),  # longer than the car
+    Case(TURN + " --min-turn-radius-m 6 --plot {tmp}/t.xyz", field="--plot", type="bad_output"),
+    Case(TURN + " --min-turn-radius-m 6 --plot {dir}", field="--plot", type="bad_output"),
+    Case(LC + " --speed-mps 10 --lane-width-m inf", field="--lane-width-m"),
+    Case(LC + " --speed-mps nan --lane-width-m 3.5", field="--speed-mps"),
+    Case(LC + " --speed-mps 0 --lane-width-m 3.5", field="--speed-mps"),
+    Case(LC + " --speed-mps 1e308 --lane-width-m 3.5", field="--speed-mps"),
+    Case(LC + " --speed-mps 40 --lane-width-m 3.5", field="--speed-mps", type="bad_value"),
+    Case(LC + " --speed-mps 10 --lane-width-m 3.5 --obstacle-s-m nan", field="--obstacle-s-m"),
+    Case(LC + " --speed-mps 10 --lane-width-m 3.5 --obstacle-s-m 0", field="--obstacle-s-m"),
+    Case(LC + " --speed-mps 10 --lane-width-m 3.5 --obstacle-s-m -5", field="--obstacle-s-m"),
+    Case(LC + " --speed-mps 10 --lane-width-m 3.5 --obstacle-s-m 1e308", field="--obstacle-s-m"),
+    Case(LC + " --speed-mps 10 --lane-width-m 3.5 --max-speed-mps inf", field="--max-speed-mps"),
+    Case(LC + " --speed-mps 10 --lane-width-m 3.5 --plot {under_file}", field="--plot"),
+    Case(LC + " --speed-mps 10 --lane-width-m 3.5 --direction up", field="--direction",
          type="usage"),
     # config show / check
     Case("config show --config {zero}", file="zero", field="--config", **H),
@@ -373,7 +373,7 @@ def test_no_route_document_keeps_its_keys(capsys) -> None:
 
 @pytest.mark.parametrize("argv", [
     ["map", "info", "/dev/zero", "--json"],
-    ["maneuver", "turnaround", "--road-width", "7", "--lanes-each-way", "1", "--radius",
+    ["maneuver", "turnaround", "--road-width-m", "7", "--lanes-each-way", "1", "--min-turn-radius-m",
      "1e308", "--json"],
 ])
 def test_console_end_to_end(argv: list[str]) -> None:

@@ -23,10 +23,10 @@ def _run(argv: list[str], capsys) -> tuple[int, dict]:
 
 def test_turnaround_json_hard_case(capsys, tmp_path) -> None:
     png = tmp_path / "turn.png"
-    code, doc = _run(["maneuver", "turnaround", "--road-width", "7", "--lanes-each-way", "1",
-                      "--radius", "6", "--vehicle-length", "4.5", "--vehicle-width", "1.8",
-                      "--wheelbase", "2.7", "--rear-overhang", "0.9", "--json",
-                      "--plot", str(png)], capsys)
+    code, doc = _run(["maneuver", "turnaround", "--road-width-m", "7", "--lanes-each-way", "1",
+                      "--min-turn-radius-m", "6", "--vehicle-length-m", "4.5",
+                      "--vehicle-width-m", "1.8", "--wheelbase-m", "2.7", "--rear-overhang-m",
+                      "0.9", "--json", "--plot", str(png)], capsys)
     assert code == EXIT_OK
     assert TURN_KEYS <= doc.keys()
     assert doc["kind"] == "k_turn" and doc["feasible"] is True
@@ -44,14 +44,15 @@ def test_turnaround_json_hard_case(capsys, tmp_path) -> None:
 
 
 def test_turnaround_u_turn(capsys) -> None:
-    code, doc = _run(["maneuver", "turnaround", "--road-width", "20", "--lanes-each-way", "2",
-                      "--radius", "6", "--json"], capsys)
+    code, doc = _run(["maneuver", "turnaround", "--road-width-m", "20", "--lanes-each-way", "2",
+                      "--min-turn-radius-m", "6", "--json"], capsys)
     assert code == EXIT_OK and doc["kind"] == "u_turn" and doc["cusps"] == 0
 
 
 def test_turnaround_infeasible_exit_4(capsys) -> None:
-    code = main(["maneuver", "turnaround", "--road-width", "7", "--lanes-each-way", "1",
-                 "--radius", "6", "--space-ahead-m", "4.5", "--space-behind-m", "1.2", "--json"])
+    code = main(["maneuver", "turnaround", "--road-width-m", "7", "--lanes-each-way", "1",
+                 "--min-turn-radius-m", "6", "--space-ahead-m", "4.5", "--space-behind-m", "1.2",
+                 "--json"])
     cap = capsys.readouterr()
     doc = json.loads(cap.out)
     assert code == EXIT_INFEASIBLE
@@ -60,16 +61,16 @@ def test_turnaround_infeasible_exit_4(capsys) -> None:
 
 
 def test_turnaround_bad_input_exit_2(capsys) -> None:
-    code = main(["maneuver", "turnaround", "--road-width", "7", "--lanes-each-way", "1",
-                 "--radius", "6", "--wheelbase", "9"])
+    code = main(["maneuver", "turnaround", "--road-width-m", "7", "--lanes-each-way", "1",
+                 "--min-turn-radius-m", "6", "--wheelbase-m", "9"])
     assert code == EXIT_BAD_INPUT
     assert "wheelbase_m" in capsys.readouterr().err
 
 
 def test_lane_change_json_and_plot(capsys, tmp_path) -> None:
     png = tmp_path / "lc.png"
-    code, doc = _run(["maneuver", "lane-change", "--speed", "15", "--lane-width", "3.5",
-                      "--direction", "left", "--obstacle-s", "70", "--json", "--plot", str(png)],
+    code, doc = _run(["maneuver", "lane-change", "--speed-mps", "15", "--lane-width-m", "3.5",
+                      "--direction", "left", "--obstacle-s-m", "70", "--json", "--plot", str(png)],
                      capsys)
     assert code == EXIT_OK
     assert LC_KEYS <= doc.keys() and doc["feasible"] is True
@@ -80,14 +81,68 @@ def test_lane_change_json_and_plot(capsys, tmp_path) -> None:
 
 
 def test_lane_change_infeasible_exit_4(capsys) -> None:
-    code = main(["maneuver", "lane-change", "--speed", "20", "--lane-width", "3.5",
-                 "--direction", "right", "--obstacle-s", "12", "--json"])
+    code = main(["maneuver", "lane-change", "--speed-mps", "20", "--lane-width-m", "3.5",
+                 "--direction", "right", "--obstacle-s-m", "12", "--json"])
     doc = json.loads(capsys.readouterr().out)
     assert code == EXIT_INFEASIBLE and doc["feasible"] is False and doc["length_m"] is None
 
 
 def test_lane_change_text_output(capsys) -> None:
-    code = main(["maneuver", "lane-change", "--speed", "10", "--lane-width", "3.0",
+    code = main(["maneuver", "lane-change", "--speed-mps", "10", "--lane-width-m", "3.0",
                  "--direction", "right"])
     out = capsys.readouterr().out
     assert code == EXIT_OK and out.startswith("lane change right:")
+
+
+def test_old_option_spellings_still_work_with_a_warning(capsys) -> None:
+    new = ["maneuver", "turnaround", "--road-width-m", "20", "--lanes-each-way", "2",
+           "--min-turn-radius-m", "6", "--wheelbase-m", "2.7", "--json"]
+    old = ["maneuver", "turnaround", "--road-width", "20", "--lanes-each-way", "2",
+           "--radius", "6", "--wheelbase", "2.7", "--json"]
+    _, doc_new = _run(new, capsys)
+    code = main(old)
+    cap = capsys.readouterr()
+    doc_old = json.loads(cap.out)
+    assert code == EXIT_OK
+    assert "--radius is deprecated, use --min-turn-radius-m" in cap.err
+    assert "--road-width is deprecated, use --road-width-m" in cap.err
+    drop = {"solve_time_s"}
+    assert {k: v for k, v in doc_old.items() if k not in drop} == \
+        {k: v for k, v in doc_new.items() if k not in drop}
+    # a required option given only by its old spelling satisfies it; neither is a usage error
+    assert main(["maneuver", "lane-change", "--speed", "10", "--lane-width", "3.0",
+                 "--direction", "right"]) == EXIT_OK
+    capsys.readouterr()
+    assert main(["maneuver", "lane-change", "--lane-width-m", "3.0", "--direction", "right",
+                 "--json"]) == EXIT_BAD_INPUT
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["error"]["type"] == "usage" and "--speed-mps" in doc["error"]["message"]
+
+
+def test_lane_change_max_speed_is_the_config_vehicles(capsys, tmp_path) -> None:
+    lc = ["maneuver", "lane-change", "--speed-mps", "25", "--lane-width-m", "3.5",
+          "--direction", "left", "--json"]
+    # the package's vehicle: 20 m/s (the flag's old default of 35 let 25 through)
+    assert main(lc) == EXIT_BAD_INPUT
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["error"]["field"] == "--speed-mps" and "20 m/s" in doc["error"]["message"]
+    assert main([*lc, "--set", "vehicle.max_speed_mps=30"]) == EXIT_OK
+    capsys.readouterr()
+    cfg = tmp_path / "slow.yaml"
+    cfg.write_text("vehicle:\n  max_speed_mps: 12.0\n")
+    assert main([*lc[:3], "11", *lc[4:], "--config", str(cfg)]) == EXIT_OK
+    capsys.readouterr()
+    assert main([*lc[:3], "13", *lc[4:], "--config", str(cfg)]) == EXIT_BAD_INPUT
+    assert "12 m/s" in json.loads(capsys.readouterr().out)["error"]["message"]
+    assert main([*lc[:3], "13", *lc[4:], "--config", str(cfg), "--max-speed-mps", "14"]) == EXIT_OK
+
+
+def test_turnaround_vehicle_comes_from_the_config(capsys, tmp_path) -> None:
+    cfg = tmp_path / "car.yaml"
+    cfg.write_text("vehicle:\n  min_turn_radius_m: 7.5\n  length_m: 5.0\n")
+    turn = ["maneuver", "turnaround", "--road-width-m", "20", "--lanes-each-way", "2", "--json"]
+    _, doc = _run([*turn, "--config", str(cfg)], capsys)
+    assert doc["vehicle"]["min_turn_radius_m"] == 7.5 and doc["vehicle"]["length_m"] == 5.0
+    _, doc = _run([*turn, "--config", str(cfg), "--min-turn-radius-m", "6.5"], capsys)
+    assert doc["vehicle"]["min_turn_radius_m"] == 6.5 and doc["vehicle"]["length_m"] == 5.0
+    assert main([*turn, "--config", str(tmp_path / "missing.yaml")]) == EXIT_BAD_INPUT

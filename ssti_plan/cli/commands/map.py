@@ -21,6 +21,7 @@ from ssti_plan.cli.checks import (
     kind_of,
     load_map,
     number,
+    option,
     output_file,
     read_input,
     writing,
@@ -32,7 +33,7 @@ HELP = "inspect, check, plot and export RNDF/MDF maps"
 
 
 LANE_WIDTH = number(1.5, 10.0, lo_open=True)
-"""``--lane-width``: the range of the config's ``map.default_lane_width_m``."""
+"""``--lane-width-m``: the range of the config's ``map.default_lane_width_m``."""
 
 
 def register(p: argparse.ArgumentParser) -> None:
@@ -55,8 +56,8 @@ def register(p: argparse.ArgumentParser) -> None:
     plot = sub.add_parser("plot", help="draw the map to an image")
     plot.add_argument("file", metavar="FILE")
     plot.add_argument("-o", "--output", required=True, metavar="OUT.png")
-    plot.add_argument("--lane-width", type=LANE_WIDTH, default=None, metavar="M",
-                      help="default lane width [m] where the file gives none")
+    option(plot, "--lane-width-m", old="--lane-width", type=LANE_WIDTH, default=None,
+           metavar="M", help="default lane width [m] where the file gives none")
     plot.add_argument("--json", action="store_true", help="print one JSON document on stdout")
     plot.set_defaults(func=_plot)
 
@@ -65,8 +66,8 @@ def register(p: argparse.ArgumentParser) -> None:
     export.add_argument("-o", "--output", required=True, metavar="OUT.geojson")
     export.add_argument("--frame", choices=("wgs84", "local"), default="wgs84",
                         help="WGS84 lon/lat (default, as GeoJSON requires) or local metres")
-    export.add_argument("--lane-width", type=LANE_WIDTH, default=None, metavar="M",
-                        help="default lane width [m] where the file gives none")
+    option(export, "--lane-width-m", old="--lane-width", type=LANE_WIDTH, default=None,
+           metavar="M", help="default lane width [m] where the file gives none")
     export.add_argument("--json", action="store_true", help="print one JSON document on stdout")
     export.set_defaults(func=_export)
 
@@ -75,8 +76,8 @@ def register(p: argparse.ArgumentParser) -> None:
 
 
 def _default_lane_width(args: argparse.Namespace) -> float:
-    if getattr(args, "lane_width", None) is not None:
-        return float(args.lane_width)
+    if getattr(args, "lane_width_m", None) is not None:
+        return float(args.lane_width_m)
     from ssti_plan.config import default_config
 
     return float(default_config().map.default_lane_width_m)
