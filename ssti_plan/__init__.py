@@ -5,9 +5,14 @@ basic mobility, vehicle path, vehicle controller, perception, simulator, API).
 lazily so that ``import ssti_plan`` stays cheap for the CLI.
 """
 
+from importlib.metadata import PackageNotFoundError
+from importlib.metadata import version as _distribution_version
 from typing import Any
 
-__version__ = "0.1.0"
+try:
+    __version__ = _distribution_version("ssti-plan")
+except PackageNotFoundError:  # a source tree on sys.path without the package installed
+    __version__ = "0+unknown"
 
 __all__ = ["Planner", "__version__"]
 

@@ -33,6 +33,7 @@ import sys
 import traceback
 from typing import NoReturn
 
+from ssti_plan import __version__
 from ssti_plan.cli.errors import (
     EXIT_BAD_INPUT,
     EXIT_INFEASIBLE,
@@ -82,6 +83,8 @@ def build_parser() -> argparse.ArgumentParser:
         prog="ssti-plan",
         description="Urban motion planner after SwRI's SSTI system (RNDF/MDF maps).",
     )
+    parser.add_argument("--version", action="version", version=f"ssti-plan {__version__}",
+                        help="print the installed version (the package metadata) and exit")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
     mods = [
