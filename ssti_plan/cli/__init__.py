@@ -65,12 +65,37 @@ class _Parser(argparse.ArgumentParser):
         err.prog = self.prog
         raise err
 
+    def _formatted(self, fmt):
+        """``fmt()`` with the aliased required options marked required (as during parsing they
+        are not: see :meth:`parse_known_args`)."""
+        aliased = getattr(self, "required_options", ())
+        was = [a.required for a in aliased]
+        for a in aliased:
+            a.required = True
+        try:
+            return fmt()
+        finally:
+            for a, r in zip(aliased, was, strict=True):
+                a.required = r
+
+    def format_usage(self) -> str:
+        return self._formatted(super().format_usage)
+
+    def format_help(self) -> str:
+        return self._formatted(super().format_help)
+
     def parse_known_args(self, args=None, namespace=None):  # type: ignore[override]
         """argparse's, then the required options that have a deprecated alias (``checks.option``:
         argparse cannot know that either spelling satisfies them)."""
-        ns, extras = super().parse_known_args(args, namespace)
-        missing = [new for new, dest in getattr(self, "required_options", ())
-                   if getattr(ns, dest, None) is None]
+        aliased = getattr(self, "required_options", ())
+        for action in aliased:
+            action.required = False
+        try:
+            ns, extras = super().parse_known_args(args, namespace)
+        finally:
+            for action in aliased:
+                action.required = True
+        missing = [a.option_strings[0] for a in aliased if getattr(ns, a.dest, None) is None]
         if missing:
             self.error(f"the following arguments are required: {', '.join(missing)}")
         return ns, extras

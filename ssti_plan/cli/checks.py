@@ -94,19 +94,19 @@ class DeprecatedAlias(argparse.Action):
 def option(p: argparse.ArgumentParser, new: str, *, old: str | None = None,
            required: bool = False, **kwargs: Any) -> None:
     """``p.add_argument(new, **kwargs)``, with ``old`` as a :class:`DeprecatedAlias` of it. A
-    required option with an alias is checked after parsing (either spelling satisfies it):
-    the parser's ``required_options`` list, which ``ssti_plan.cli`` reads."""
+    required option with an alias goes on the parser's ``required_options`` list: the parser
+    of ``ssti_plan.cli`` checks it after parsing, so that either spelling satisfies it."""
     dest = kwargs.setdefault("dest", new.lstrip("-").replace("-", "_"))
     if old is None:
         p.add_argument(new, required=required, **kwargs)
         return
-    p.add_argument(new, **kwargs)
+    action = p.add_argument(new, required=required, **kwargs)  # required: shown so in --help
     p.add_argument(old, action=DeprecatedAlias, new=new, dest=dest, type=kwargs.get("type"),
                    metavar=kwargs.get("metavar"), choices=kwargs.get("choices"))
     if required:
         if not hasattr(p, "required_options"):
             p.required_options = []  # type: ignore[attr-defined]
-        p.required_options.append((new, dest))  # type: ignore[attr-defined]
+        p.required_options.append(action)  # type: ignore[attr-defined]
 
 
 def _size(n: int) -> str:

@@ -146,3 +146,11 @@ def test_turnaround_vehicle_comes_from_the_config(capsys, tmp_path) -> None:
     _, doc = _run([*turn, "--config", str(cfg), "--min-turn-radius-m", "6.5"], capsys)
     assert doc["vehicle"]["min_turn_radius_m"] == 6.5 and doc["vehicle"]["length_m"] == 5.0
     assert main([*turn, "--config", str(tmp_path / "missing.yaml")]) == EXIT_BAD_INPUT
+
+
+def test_help_shows_the_new_spellings_only(capsys) -> None:
+    with pytest.raises(SystemExit):
+        main(["maneuver", "lane-change", "--help"])
+    out = capsys.readouterr().out
+    assert "--speed-mps V" in out and "[--speed-mps" not in out  # required, not optional
+    assert "--speed " not in out and "--lane-width " not in out and "--obstacle-s " not in out
