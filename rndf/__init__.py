@@ -15,7 +15,7 @@ from rndf.geometry import (
     LaneNeighbors,
     NetworkGeometry,
     PolylineProjection,
-    haversine_m,
+    network_geometry,
     project_to_polyline,
 )
 from rndf.ids import CheckpointId, LaneId, PerimeterPointId, SegmentId, SpotId, WaypointId, ZoneId
@@ -75,9 +75,9 @@ __all__ = [
     "ZoneId",
     "builtin_names",
     "check_mission",
-    "haversine_m",
     "load",
     "load_builtin",
+    "network_geometry",
     "parse",
     "parse_mdf",
     "parse_rndf",

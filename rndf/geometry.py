@@ -2,7 +2,7 @@
 lane polygons, and which lanes of a segment run the same way (and in which left/right order).
 
 Everything is computed once per network in a few vectorised numpy/shapely calls
-(:class:`NetworkGeometry`, cached by :meth:`rndf.RoadNetwork.geometry`). Conventions: x east,
+(:class:`NetworkGeometry`, cached on the network by :func:`network_geometry`). Conventions: x east,
 y north [m]; headings [rad] counter-clockwise from +x in (-pi, pi]; a lateral offset is positive
 to the *left* of the direction of travel.
 
@@ -23,6 +23,7 @@ from functools import lru_cache
 import numpy as np
 import shapely
 
+from rndf._gc import gc_paused
 from rndf.frame import LocalFrame, looks_local_xy
 from rndf.ids import LaneId, SegmentId
 from rndf.model import Lane, RoadNetwork
@@ -33,7 +34,6 @@ __all__ = [
     "LocalFrame",
     "NetworkGeometry",
     "PolylineProjection",
-    "haversine_m",
     "looks_local_xy",
     "project_to_polyline",
 ]
@@ -42,24 +42,6 @@ __all__ = [
 ADJACENT_WIDTHS = 2.5
 #: |mean cos(angle)| below this: lanes neither clearly same-direction nor opposing
 DIRECTION_THRESHOLD = 0.3
-EARTH_RADIUS_M = 6371008.8
-"""Mean Earth radius [m] (IUGG), for the haversine reference."""
-
-
-def haversine_m(lat1_deg, lon1_deg, lat2_deg, lon2_deg) -> np.ndarray:
-    """Great-circle distance [m] on a sphere of radius :data:`EARTH_RADIUS_M` (arrays ok).
-
-    An independent reference for lane lengths (differs from the ellipsoidal projection by up to
-    ~0.5 %, depending on latitude and direction).
-    """
-    p1 = np.radians(np.asarray(lat1_deg, dtype=float))
-    p2 = np.radians(np.asarray(lat2_deg, dtype=float))
-    dp = p2 - p1
-    dl = np.radians(np.asarray(lon2_deg, dtype=float) - np.asarray(lon1_deg, dtype=float))
-    a = np.sin(dp / 2) ** 2 + np.cos(p1) * np.cos(p2) * np.sin(dl / 2) ** 2
-    return 2 * EARTH_RADIUS_M * np.arcsin(np.sqrt(np.clip(a, 0.0, 1.0)))
-
-
 @dataclass(frozen=True)
 class PolylineProjection:
     """Points projected onto a polyline (arrays of length = number of points).
@@ -318,7 +300,7 @@ def _batch_pair_means(groups: list[list[LaneGeometry]]) -> tuple[np.ndarray, np.
 class NetworkGeometry:
     """Lane geometry of a whole network, computed once in vectorised passes.
 
-    Use :meth:`rndf.RoadNetwork.geometry` (cached) rather than constructing this directly.
+    Use :func:`network_geometry` (cached) rather than constructing this directly.
     """
 
     def __init__(self, net: RoadNetwork, default_lane_width_m: float = 3.66) -> None:
@@ -563,3 +545,15 @@ class NetworkGeometry:
             return (0.0, 0.0, 0.0, 0.0)
         return (float(xy[:, 0].min()), float(xy[:, 1].min()),
                 float(xy[:, 0].max()), float(xy[:, 1].max()))
+
+
+def network_geometry(net: RoadNetwork, default_lane_width_m: float = 3.66) -> NetworkGeometry:
+    """The derived lane geometry of ``net``, computed once per ``default_lane_width_m`` [m]
+    and cached on the network."""
+    width_m = float(default_lane_width_m)
+
+    def build() -> NetworkGeometry:
+        with gc_paused():
+            return NetworkGeometry(net, default_lane_width_m=width_m)
+
+    return net.derived(("geometry", width_m), build)

@@ -73,11 +73,10 @@ from ssti_plan.behaviors.result import BehaviorPlan, BehaviorStatus, failed
 from ssti_plan.behaviors.runs import make_run
 from ssti_plan.cim import TurnaroundRequest
 from ssti_plan.drive_plan import DriveRun, Mark
-from ssti_plan.messages import EgoState
+from ssti_plan.messages import EgoState, Gear
 from ssti_plan.path import ReferencePath
 from ssti_plan.perception.types import ObstacleBox
 from ssti_plan.pipeline import lead_on_path
-from ssti_plan.sim.plant import Gear
 
 
 @dataclass(frozen=True)
@@ -171,7 +170,7 @@ MIN_ALTERNATIVE_ITERATIONS = 40
 """An alternative with a smaller iteration cap than this is not solved (the probes' cap)."""
 TURN_REGION_MARGIN_M = 0.5
 """``turn_region``'s default growth of the lane polygons [m]: the lane markings are not
-walls (the simulator's road check allows 0.75 m, ``sim.simulator.drivable_region``); 0.25 m
+walls (the simulator's road check allows 0.75 m, ``sim.road.drivable_region``); 0.25 m
 of that is left to the controller's tracking error."""
 REGION_TOLERANCE_M2 = 1e-4
 """A footprint or strip counts as inside the region when less than this lies outside [m^2]
@@ -436,7 +435,7 @@ def _hit_boxes(tr: ManeuverTrajectory, vehicle: VehicleParams, boxes: tuple[Area
 
 class LaneAreas(Protocol):
     """What ``turn_region`` reads of a map: ``rndf.geometry.NetworkGeometry`` (from
-    ``net.geometry(default_lane_width_m)``) has both."""
+    ``network_geometry(net, default_lane_width_m)``) has both."""
 
     def polygon(self, lane_id: Hashable) -> shapely.Geometry: ...
 

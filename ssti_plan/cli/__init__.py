@@ -33,6 +33,7 @@ import sys
 import traceback
 from typing import NoReturn
 
+from ssti_plan import __version__
 from ssti_plan.cli.errors import (
     EXIT_BAD_INPUT,
     EXIT_INFEASIBLE,
@@ -64,6 +65,41 @@ class _Parser(argparse.ArgumentParser):
         err.prog = self.prog
         raise err
 
+    def _formatted(self, fmt):
+        """``fmt()`` with the aliased required options marked required (as during parsing they
+        are not: see :meth:`parse_known_args`)."""
+        aliased = getattr(self, "required_options", ())
+        was = [a.required for a in aliased]
+        for a in aliased:
+            a.required = True
+        try:
+            return fmt()
+        finally:
+            for a, r in zip(aliased, was, strict=True):
+                a.required = r
+
+    def format_usage(self) -> str:
+        return self._formatted(super().format_usage)
+
+    def format_help(self) -> str:
+        return self._formatted(super().format_help)
+
+    def parse_known_args(self, args=None, namespace=None):  # type: ignore[override]
+        """argparse's, then the required options that have a deprecated alias (``checks.option``:
+        argparse cannot know that either spelling satisfies them)."""
+        aliased = getattr(self, "required_options", ())
+        for action in aliased:
+            action.required = False
+        try:
+            ns, extras = super().parse_known_args(args, namespace)
+        finally:
+            for action in aliased:
+                action.required = True
+        missing = [a.option_strings[0] for a in aliased if getattr(ns, a.dest, None) is None]
+        if missing:
+            self.error(f"the following arguments are required: {', '.join(missing)}")
+        return ns, extras
+
 
 def build_parser() -> argparse.ArgumentParser:
     from ssti_plan.cli import commands
@@ -72,6 +108,8 @@ def build_parser() -> argparse.ArgumentParser:
         prog="ssti-plan",
         description="Urban motion planner after SwRI's SSTI system (RNDF/MDF maps).",
     )
+    parser.add_argument("--version", action="version", version=f"ssti-plan {__version__}",
+                        help="print the installed version (the package metadata) and exit")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
     mods = [

@@ -2,9 +2,11 @@
 beams x edges, with occlusion by the nearest hit.
 
 The model is a planar (single-layer) scanner such as a roof-mounted automotive laser scanner:
-by default a full 360 degree sweep at 0.25 degree resolution (1,440 beams), 200 m range,
-2 cm range noise, 12.5 Hz. The scanner is mounted at ``mount`` relative to the ego vehicle's rear
-axle (the pose the planner tracks).
+a full 360 degree sweep, 200 m range, 2 cm range noise, 12.5 Hz. The closed loop builds it from
+the config (``config.adapters.lidar_model``): 0.5 degree between beams (720 beams,
+``sim.lidar_resolution_deg``); the class's own default, for tests and benchmarks that build it
+directly, is 0.25 degree (1,440 beams). The scanner is mounted at ``mount`` relative to the ego
+vehicle's rear axle (the pose the planner tracks).
 
 Ray casting: back-facing outline edges (outward normal pointing away from the scanner) are
 dropped first (from outside a closed outline the first hit is always on a front-facing edge).
@@ -23,6 +25,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from controllers import wrap_angle_rad
 from ssti_plan.perception.types import (
     FloatArray,
     IntArray,
@@ -185,8 +188,8 @@ class LidarModel:
         rel_p = np.arctan2(p[:, 1] - sensor.y_m, p[:, 0] - sensor.x_m) - sensor.yaw_rad
         q = p + e
         rel_q = np.arctan2(q[:, 1] - sensor.y_m, q[:, 0] - sensor.x_m) - sensor.yaw_rad
-        rel_p = (rel_p + math.pi) % (2.0 * math.pi) - math.pi
-        span = (rel_q - rel_p + math.pi) % (2.0 * math.pi) - math.pi
+        rel_p = wrap_angle_rad(rel_p)
+        span = wrap_angle_rad(rel_q - rel_p)
         lo = np.minimum(rel_p, rel_p + span)
         hi = np.maximum(rel_p, rel_p + span)
         edge_ids = np.arange(p.shape[0])

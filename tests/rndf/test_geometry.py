@@ -1,4 +1,4 @@
-"""Geometry against independent references: haversine and ellipsoidal geodesics for lengths,
+"""Geometry against independent references: spherical and ellipsoidal geodesics for lengths,
 shapely for point-to-polyline projection, closed-form headings and areas, and the lane
 directions of DARPA's sample map."""
 
@@ -14,17 +14,20 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import rndf
-from rndf import LaneId, LocalFrame, haversine_m, project_to_polyline
+from rndf import LaneId, LocalFrame, network_geometry, project_to_polyline
 from rndf.frame import looks_local_xy
 from tests.conftest import requires_shared
 
 GEOD = pyproj.Geod(ellps="WGS84")
+EARTH_RADIUS_M = 6371008.8  # the mean sphere (IUGG)
+SPHERE = pyproj.Geod(a=EARTH_RADIUS_M, b=EARTH_RADIUS_M)
 
 
-def _haversine_length(lane: rndf.Lane) -> float:
-    lat = np.array([w.lat_deg for w in lane.waypoints])
-    lon = np.array([w.lon_deg for w in lane.waypoints])
-    return float(haversine_m(lat[:-1], lon[:-1], lat[1:], lon[1:]).sum())
+def _sphere_length(lane: rndf.Lane) -> float:
+    """The great-circle length on the mean sphere (what a haversine gives)."""
+    lat = [w.lat_deg for w in lane.waypoints]
+    lon = [w.lon_deg for w in lane.waypoints]
+    return float(SPHERE.line_length(lon, lat))
 
 
 def _geodesic_length(lane: rndf.Lane) -> float:
@@ -33,18 +36,19 @@ def _geodesic_length(lane: rndf.Lane) -> float:
     return float(GEOD.line_length(lon, lat))
 
 
-def test_haversine_known_answer() -> None:
+def test_sphere_known_answer() -> None:
     # one degree of latitude on the mean sphere is 2*pi*R/360
-    assert haversine_m(0.0, 0.0, 1.0, 0.0) == pytest.approx(2 * math.pi * 6371008.8 / 360, 1e-12)
+    assert SPHERE.line_length([0.0, 0.0], [0.0, 1.0]) == pytest.approx(
+        2 * math.pi * EARTH_RADIUS_M / 360, 1e-12)
 
 
-def test_sample_lane_lengths_against_haversine_and_geodesic(sample_net) -> None:
-    geo = sample_net.geometry()
+def test_sample_lane_lengths_against_sphere_and_geodesic(sample_net) -> None:
+    geo = network_geometry(sample_net)
     for lane in sample_net.lanes():
         length = geo.length_m(lane.id)
         assert length > 0
         # sphere vs ellipsoid: within 0.5 % at 39 deg N
-        assert length == pytest.approx(_haversine_length(lane), rel=5e-3)
+        assert length == pytest.approx(_sphere_length(lane), rel=5e-3)
         # ellipsoidal geodesic (Karney) vs the projected chord: scale error < 1e-6 here
         assert length == pytest.approx(_geodesic_length(lane), rel=1e-6)
 
@@ -54,17 +58,17 @@ def test_sample_lane_lengths_against_haversine_and_geodesic(sample_net) -> None:
                                   "darpa_ucfe_rndf_2007-11-02.rndf"])
 def test_corpus_lane_lengths_against_geodesic(shared_rndf_dir, name: str) -> None:
     net = rndf.load(shared_rndf_dir / name)
-    geo = net.geometry()
+    geo = network_geometry(net)
     for lane in net.lanes():
         ref = _geodesic_length(lane)
         # tmerc scale error grows as x^2 / (2 R^2): < 2e-7 within 3 km of the centre
         assert geo.length_m(lane.id) == pytest.approx(ref, rel=1e-6, abs=1e-6)
-        assert geo.length_m(lane.id) == pytest.approx(_haversine_length(lane), rel=6e-3,
+        assert geo.length_m(lane.id) == pytest.approx(_sphere_length(lane), rel=6e-3,
                                                       abs=1e-6)
 
 
 def test_sample_lane_directions(sample_net) -> None:
-    geo = sample_net.geometry()
+    geo = network_geometry(sample_net)
     L = LaneId
     # segment 1: two lanes in the same direction (east); 1.2 is south of 1.1, i.e. on its right
     n11, n12 = geo.neighbors(L(1, 1)), geo.neighbors(L(1, 2))
@@ -87,13 +91,13 @@ def test_sample_lane_directions(sample_net) -> None:
 
 
 def test_adjacent_offset_is_about_one_lane_width(sample_net) -> None:
-    geo = sample_net.geometry()
+    geo = network_geometry(sample_net)
     off = geo.neighbors(LaneId(1, 1)).offsets_m[LaneId(1, 2)]
     assert -2 * 3.66 < off < -0.5 * 3.66
 
 
 def test_headings_known_answers(tiny_net) -> None:
-    geo = tiny_net.geometry()
+    geo = network_geometry(tiny_net)
     east = geo.headings_rad(LaneId(1, 1))          # along a parallel, lon increasing
     west = geo.headings_rad(LaneId(1, 2))
     north = geo.headings_rad(LaneId(2, 1))
@@ -104,7 +108,7 @@ def test_headings_known_answers(tiny_net) -> None:
 
 
 def test_polygon_area_is_length_times_width(tiny_net) -> None:
-    geo = tiny_net.geometry()
+    geo = network_geometry(tiny_net)
     lg = geo.lane(LaneId(1, 1))
     assert lg.width_m == pytest.approx(12 * 0.3048)
     assert lg.width_from_file
@@ -116,9 +120,9 @@ def test_polygon_area_is_length_times_width(tiny_net) -> None:
 def test_default_width_and_cache(sample_net) -> None:
     lid = LaneId(2, 1)                                   # no lane_width in the sample
     assert sample_net.lane(lid).width_m is None
-    g1 = sample_net.geometry()
-    assert g1 is sample_net.geometry()                   # computed once
-    g2 = sample_net.geometry(default_lane_width_m=5.0)
+    g1 = network_geometry(sample_net)
+    assert g1 is network_geometry(sample_net)                   # computed once
+    g2 = network_geometry(sample_net, default_lane_width_m=5.0)
     assert g1.lane(lid).width_m == pytest.approx(3.66)
     assert g2.lane(lid).width_m == pytest.approx(5.0)
     assert not g1.lane(lid).width_from_file
@@ -128,7 +132,7 @@ def test_default_width_and_cache(sample_net) -> None:
 
 
 def test_stations_and_readonly(sample_net) -> None:
-    lg = sample_net.geometry().lane(LaneId(3, 1))
+    lg = network_geometry(sample_net).lane(LaneId(3, 1))
     assert lg.stations_m[0] == 0.0
     assert lg.stations_m[-1] == pytest.approx(lg.length_m)
     assert np.all(np.diff(lg.stations_m) >= 0)
@@ -177,7 +181,7 @@ def test_local_xy_file_is_right_hand_traffic(shared_rndf_dir) -> None:
     mirror the map and put them all on the right."""
     net = rndf.load(shared_rndf_dir / "cornell_arbiter_sample5.rndf")
     assert net.frame.kind == "local_xy"
-    geo = net.geometry()
+    geo = network_geometry(net)
     offsets = [geo.neighbors(la.id).offsets_m[o] for la in net.lanes()
                for o in geo.neighbors(la.id).opposing]
     assert len(offsets) > 50 and all(o > 0 for o in offsets)
@@ -195,7 +199,7 @@ def test_relations_agree_with_brute_force_projection(name: str) -> None:
     """The batched relation statistics equal a direct per-pair computation with the
     independent brute-force ``project_to_polyline`` (up to the 24-waypoint sampling)."""
     net = rndf.load_builtin(name)
-    geo = net.geometry()
+    geo = network_geometry(net)
     checked = 0
     for seg in net.segments:
         for a in seg.lanes:
@@ -218,7 +222,7 @@ def test_relations_agree_with_brute_force_projection(name: str) -> None:
 
 
 def _check_consistent(net: rndf.RoadNetwork) -> int:
-    geo = net.geometry()
+    geo = network_geometry(net)
     links = 0
     for lane in net.lanes():
         nb = geo.neighbors(lane.id)
@@ -286,7 +290,7 @@ def test_project_to_polyline_sign_convention() -> None:
 
 
 def test_zone_polygon(sample_net) -> None:
-    geo = sample_net.geometry()
+    geo = network_geometry(sample_net)
     poly = geo.zone_polygon(14)
     assert poly.is_valid and poly.area > 1000.0
     for spot in sample_net.zone(14).spots:

@@ -20,9 +20,8 @@ from maneuvers.trajectory import Trajectory as ManeuverTrajectory
 from ssti_plan.behaviors.receding import RecedingLaneChange, RecedingStats
 from ssti_plan.behaviors.runs import make_run, patch_run
 from ssti_plan.drive_plan import Mark
-from ssti_plan.messages import EgoState
+from ssti_plan.messages import EgoState, Gear
 from ssti_plan.path import ReferencePath
-from ssti_plan.sim.plant import Gear
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "cim"))
 from scenario_runs import jitter_m, run_scenario  # noqa: E402
