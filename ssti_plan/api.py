@@ -666,6 +666,7 @@ class Planner:
                               self._drive_planner, plan, checkpoints, v,
                               params=self._cim_params,
                               lane_change_config=cfgmap.cim_lane_change_config(self.config),
+                              receding_config=cfgmap.receding_lane_change_config(self.config),
                               turnaround_config=cfgmap.cim_turnaround_config(self.config))
         pipe = Pipeline(plan, ctl, v.length_m - v.rear_overhang_m, v.width_m, navigator)
         self._drive = _Drive(r, plan, pipe)

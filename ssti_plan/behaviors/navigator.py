@@ -208,7 +208,8 @@ class Navigator:
                  turnaround: TurnaroundBehavior | None = None,
                  lane_change_config: LaneChangeConfig | None = None,
                  turnaround_config: TurnaroundConfig | None = None,
-                 max_reroute_failures: int = 3, max_lane_change_failures: int = 3) -> None:
+                 max_reroute_failures: int = 3, max_lane_change_failures: int = 3,
+                 receding_config: LaneChangeConfig | None | bool = True) -> None:
         self.mlr = mlr
         self.routes = routes
         self.paths = paths
@@ -228,6 +229,7 @@ class Navigator:
         self._lane_change = lane_change
         self._turnaround = turnaround
         self._lane_change_config = lane_change_config
+        self._receding_config = receding_config
         self._turnaround_config = turnaround_config
         self.state = CimState()
         self.exclusion: Exclusion = NO_EXCLUSION
@@ -265,7 +267,8 @@ class Navigator:
     def lane_change(self) -> LaneChangeBehavior:
         if self._lane_change is None:  # built on first use: most missions never need it
             self._lane_change = LaneChangeBehavior(self.vehicle, self.paths,
-                                                   self._lane_change_config)
+                                                   self._lane_change_config,
+                                                   receding=self._receding_config)
         return self._lane_change
 
     @property

@@ -80,6 +80,17 @@ def cim_lane_change_config(cfg: Config) -> LaneChangeConfig:
                    dt_s=lc.cim_dt_s, max_iterations=lc.cim_max_iterations, max_obstacles=2)
 
 
+def receding_lane_change_config(cfg: Config) -> LaneChangeConfig | None:
+    """The per-tick NMPC of a released lane change (``lane_change.receding*``; RTI, two
+    obstacle slots), None when ``lane_change.receding`` is off."""
+    lc = cfg.lane_change
+    if not lc.receding:
+        return None
+    return replace(lane_change_config(cfg), horizon_steps=lc.receding_horizon_steps,
+                   dt_s=lc.receding_dt_s, max_iterations=lc.cim_max_iterations,
+                   max_obstacles=2, solver="rti")
+
+
 def turnaround_config(cfg: Config) -> TurnaroundConfig:
     """The U-turn / K-point-turn problems (``turnaround`` section)."""
     t = cfg.turnaround
@@ -184,6 +195,7 @@ def safety_params(cfg: Config) -> SafetyParams:
 __all__ = [
     "acc_params",
     "cim_lane_change_config",
+    "receding_lane_change_config",
     "cim_params",
     "cim_turnaround_config",
     "lane_change_comfort",

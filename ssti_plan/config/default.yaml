@@ -53,6 +53,9 @@ lane_change:
   cim_horizon_steps: 60
   cim_dt_s: 0.15
   cim_max_iterations: 150
+  receding: true
+  receding_horizon_steps: 50
+  receding_dt_s: 0.1
   codegen: false
 turnaround:
   intervals_per_phase: 14

@@ -153,6 +153,14 @@ class LaneChangeSection(Section):
                             description="NMPC stage length of the closed-loop lane changes [s]")
     cim_max_iterations: int = Field(
         150, ge=1, le=10000, description="solver iteration cap of the closed-loop lane changes [-]")
+    receding: bool = Field(
+        True, description="re-solve a released lane change every deliberative tick (the "
+                          "receding-horizon NMPC, SQP real-time iteration) until it settles")
+    receding_horizon_steps: int = Field(
+        50, ge=5, le=400, description="NMPC stages of the receding lane change [-]")
+    receding_dt_s: float = Field(
+        0.1, gt=0.0, le=1.0, description="NMPC stage length of the receding lane change: the "
+                                         "deliberative period, so that a tick shifts one stage [s]")
     codegen: bool = Field(
         False, description="evaluate the NMPC as compiled C (gcc; cached on disk by a hash of "
                            "the formulation; the first build compiles for ~30-60 s per "

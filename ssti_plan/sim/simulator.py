@@ -177,6 +177,7 @@ class Simulation:
                 mlr, self.routes, self.paths, self.plan, self.checkpoints, v,
                 params=adapters.cim_params(config),
                 lane_change_config=adapters.cim_lane_change_config(config),
+                receding_config=adapters.receding_lane_change_config(config),
                 turnaround_config=adapters.cim_turnaround_config(config))
             _ = self.navigator.lane_change  # build the NMPC now, not in a tick
 

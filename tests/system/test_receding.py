@@ -145,3 +145,13 @@ def test_settling_ends_the_receding_solves() -> None:
     rec = RecedingLaneChange(VehicleParams(), checks=None)
     assert rec.refine(EgoState(0, 0, 0, 0, 0, 0, 0, Gear.DRIVE), (), None, 0.0) is None
     assert math.isfinite(rec.stats.max_prediction_error_m)
+
+
+def test_the_config_builds_the_default_receding_nmpc_and_can_turn_it_off() -> None:
+    from ssti_plan.behaviors.receding import RECEDING_NMPC_CONFIG
+    from ssti_plan.config import adapters, load_config
+
+    cfg = load_config(None, None).config
+    assert adapters.receding_lane_change_config(cfg) == RECEDING_NMPC_CONFIG
+    off = load_config(None, {"lane_change": {"receding": False}}).config
+    assert adapters.receding_lane_change_config(off) is None
