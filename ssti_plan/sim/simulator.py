@@ -50,6 +50,7 @@ from ssti_plan.pipeline import Pipeline, lead_on_path
 from ssti_plan.routing import Pose, Route, RoutePlanner
 from ssti_plan.sim.metrics import RunMetrics, run_metrics
 from ssti_plan.sim.plant import ActuatorCommand, Plant, PlantParams, PlantState
+from ssti_plan.sim.progress import ProgressHook, SimProgress
 from ssti_plan.sim.scenario import PoseStart, Scenario, WaypointStart
 from ssti_plan.sim.traffic import Traffic
 
@@ -381,7 +382,11 @@ class Simulation:
         return PlantState(x, y, yaw, v0)
 
     # ------------------------------------------------------------------------------------
-    def run(self) -> RunResult:
+    def run(self, progress: ProgressHook | None = None,
+            progress_every_s: float = 1.0) -> RunResult:
+        """Drive the scenario to its end. ``progress`` (when given) is called with a
+        :class:`SimProgress` at t = 0, every ``progress_every_s`` of simulated time and once
+        when the run has ended (``done``)."""
         p = self.params
         dt = 1.0 / p.control_hz
         every = max(int(round(p.control_hz / p.plan_hz)), 1)
@@ -415,7 +420,19 @@ class Simulation:
         t = 0.0
         behavior = "drive"
         stop_after = self.scenario.end.stop_after_checkpoints
+        n_first = 1 if at_first else 0
+        n_total = len(self.checkpoints)
+
+        def report(done: bool = False) -> None:
+            if progress is not None:
+                progress(SimProgress(t, t_limit, n_first + pipe.n_reached, n_total, behavior,
+                                     done))
+
+        next_report = 0.0
         while t < t_limit and not pipe.done:
+            if t >= next_report:
+                report()
+                next_report += max(progress_every_s, dt)
             if stop_after is not None and pipe.n_reached >= stop_after:
                 events.append(Event(t, "end", f"{stop_after} checkpoints reached"))
                 break
@@ -475,6 +492,7 @@ class Simulation:
                              state.steer_rad, state.accel_mps2, state.gear.sign,
                              beh_index[behavior], self.controller.lateral_error_m))
         wall = time.perf_counter() - wall0
+        report(done=True)
         v = self.vehicle
         planned = max(float(np.abs(r.path.kappa_1pm).max()) for pl in pipe.plans
                       for r in pl.runs)

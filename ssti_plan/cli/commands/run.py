@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 
-from ssti_plan.cli import EXIT_NO_ROUTE, EXIT_NOT_COMPLETED, EXIT_OK
+from ssti_plan.cli import EXIT_NO_ROUTE, EXIT_NOT_COMPLETED, EXIT_OK, progress
 from ssti_plan.cli.checks import (
     MAX_MAP_BYTES,
     check_config_file,
@@ -42,6 +42,7 @@ def register(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true", help="print run.json on stdout")
     p.add_argument("--gif", action="store_true", help="also write run.gif")
     p.add_argument("--list", action="store_true", help="list the built-in scenarios")
+    progress.add_flags(p)
     p.set_defaults(func=_run)
 
 
@@ -118,6 +119,13 @@ class _StartResult:
     road_violations: int = 0
 
 
+def _say(text: str) -> None:
+    """A line on stderr that does not tear a progress bar drawn there."""
+    from tqdm import tqdm
+
+    tqdm.write(text, file=sys.stderr)
+
+
 def _unreachable_at_start(scenario, base: Path | None, exc, out: Path, as_json: bool) -> int:
     """No route exists before the car moves: the run ends at t = 0 with outcome
     ``unreachable`` (exit 3). run.json is written as for any run (nothing was driven, so there
@@ -149,7 +157,7 @@ def _unreachable_at_start(scenario, base: Path | None, exc, out: Path, as_json: 
     with writing(out, "--out", folder=True):
         out.mkdir(parents=True, exist_ok=True)
         (out / "run.json").write_text(json.dumps(doc, indent=2) + "\n", "utf-8")
-    print(f"ssti-plan run: {scenario.name}: {what}", file=sys.stderr)
+    _say(f"ssti-plan run: {scenario.name}: {what}")
     doc["error"] = CliError(what, code=EXIT_NO_ROUTE, type="no_route", details=dict(u)).to_json()
     if as_json:
         print(json.dumps(doc, indent=2))
@@ -159,10 +167,6 @@ def _unreachable_at_start(scenario, base: Path | None, exc, out: Path, as_json: 
 
 
 def _run(args: argparse.Namespace) -> int:
-    from ssti_plan.config import load_config
-    from ssti_plan.sim.record import timeline, write_outputs
-    from ssti_plan.sim.simulator import Simulation
-
     if args.list:
         rows = []
         for name, text in sorted(builtin_scenarios().items()):
@@ -173,6 +177,16 @@ def _run(args: argparse.Namespace) -> int:
         for row in rows if not args.json else ():
             print(f"{row['name']}\t{row['title']}")
         return EXIT_OK
+    # the bar is drawn before the heavy imports: progress shows within a second of starting
+    with progress.bar(progress.wanted(args), None, "loading", unit="s") as b:
+        return _drive(args, progress.SimBar(b))
+
+
+def _drive(args: argparse.Namespace, bar: progress.SimBar) -> int:
+    from ssti_plan.config import load_config
+    from ssti_plan.sim.record import timeline, write_outputs
+    from ssti_plan.sim.simulator import Simulation
+
     out = output_dir(args.out, "--out")
     check_config_file(args.config)
     scenario, base = _scenario(args)
@@ -184,18 +198,23 @@ def _run(args: argparse.Namespace) -> int:
                                            overrides.items()] + list(args.set))
     from ssti_plan.routing.types import NoRoute
 
+    bar.stage("planning")
     try:
         sim = Simulation(scenario, loaded.config, base)
     except KeyError as exc:  # an unknown waypoint or lane id in the scenario
         raise CliError(f"{scenario.name}: {exc.args[0] if exc.args else exc}",
                        type="config_error") from None
     except NoRoute as exc:  # the goal is cut off before the car moves
+        bar.close()
         return _unreachable_at_start(scenario, base, exc, out, args.json)
-    print(f"ssti-plan run: {scenario.name}: {len(sim.plan.runs)} runs, "
-          f"{sim.plan.length_m:.0f} m planned; simulating ...", file=sys.stderr)
-    result = sim.run()
+    _say(f"ssti-plan run: {scenario.name}: {len(sim.plan.runs)} runs, "
+         f"{sim.plan.length_m:.0f} m planned; simulating ...")
+    result = sim.run(progress=bar)
+    bar.stage(f"simulated {result.sim_time_s:.0f} s; writing outputs")
     with writing(out, "--out", folder=True):
         write_outputs(result, out, gif=args.gif)
+    bar.stage(f"simulated {result.sim_time_s:.0f} s; outputs written")
+    bar.close()
     ok = result.completed if result.expectations_met is None else result.expectations_met
     doc = result.to_json()
     code = EXIT_OK if ok else EXIT_NOT_COMPLETED
@@ -206,14 +225,14 @@ def _run(args: argparse.Namespace) -> int:
         what = (f"unreachable: no route for leg {u['leg']} ({u['from']} -> checkpoint "
                 f"{u['checkpoint']} {u['to']}) excluding {', '.join(u['excluded']) or 'nothing'}"
                 f": {u['reason']} (at t = {u['t']:.1f} s)")
-        print(f"ssti-plan run: {scenario.name}: {what}", file=sys.stderr)
+        _say(f"ssti-plan run: {scenario.name}: {what}")
         doc["error"] = CliError(what, code=EXIT_NO_ROUTE, type="no_route",
                                 details=dict(u)).to_json()
         code = EXIT_NO_ROUTE
     elif not ok:
         what = ("expectations not met: " + "; ".join(result.expectation_failures)
                 if result.expectations_met is False else "mission not completed")
-        print(f"ssti-plan run: {scenario.name}: {what}", file=sys.stderr)
+        _say(f"ssti-plan run: {scenario.name}: {what}")
         doc["error"] = CliError(what, code=EXIT_NOT_COMPLETED, type="not_completed").to_json()
     if args.json:
         print(json.dumps(doc, indent=2))
