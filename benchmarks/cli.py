@@ -7,6 +7,7 @@ import json
 import sys
 
 from benchmarks import harness
+from ssti_plan.cli import progress
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -14,6 +15,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--quick", action="store_true", help="smoke mode: few repeats, no warm-up")
     p.add_argument("--json", action="store_true", help="print the JSON report on stdout")
     p.add_argument("--list", action="store_true", help="list the benchmarks and exit")
+    progress.add_flags(p)
 
 
 def run_args(args: argparse.Namespace) -> int:
@@ -21,8 +23,18 @@ def run_args(args: argparse.Namespace) -> int:
         for mod_name, case, _ in harness.select(harness.discover(), (), args.quick):
             print(f"{case.name}\t{mod_name}\t{case.description}")
         return 0
+    show = progress.wanted(args)
     try:
-        report = harness.run(args.names, quick=args.quick)
+        with progress.bar(show, None, "bench", unit="case") as b:
+
+            def on_case(done: int, total: int, name: str) -> None:
+                b.total = total
+                b.set_postfix_str(name, refresh=False)
+                b.update(done - b.n)
+
+            # the per-case lines go above the bar (and, without progress, to stderr as before)
+            report = harness.run(args.names, quick=args.quick, on_case=on_case,
+                                 log=lambda s: b.write(s, file=sys.stderr))
     except KeyError as exc:
         print(f"ssti-plan bench: {exc.args[0]}", file=sys.stderr)
         return 2

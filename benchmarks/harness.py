@@ -225,10 +225,14 @@ def run(
     names: Iterable[str] = (),
     quick: bool = False,
     log: Callable[[str], None] = lambda s: print(s, file=sys.stderr),
+    on_case: Callable[[int, int, str], None] | None = None,
 ) -> dict[str, Any]:
-    """Run the selected benchmarks; returns the JSON report (also written to disk)."""
+    """Run the selected benchmarks; returns the JSON report (also written to disk).
+    ``on_case(done, total, name)`` is called after each case (baselines included)."""
     mods = discover()
     chosen = select(mods, names, quick)
+    n_total = len({c.name for _, c, _ in chosen} | {c.baseline for _, c, _ in chosen
+                                                     if c.baseline is not None})
     records: dict[str, Record] = {}
     order: list[str] = []
     for mod_name, case, siblings in chosen:
@@ -246,6 +250,8 @@ def run(
             rec = run_case(c, mod_name, quick)
             records[c.name] = rec
             order.append(c.name)
+            if on_case is not None:
+                on_case(len(records), n_total, c.name)
             log(f"bench: {c.name}: median {rec.median_s * 1e3:.3f} ms, p99 {rec.p99_s * 1e3:.3f} ms, n={rec.n}")
     # attach baselines and ratios
     final = []

@@ -19,7 +19,7 @@ rebuilding anything. A query runs Dijkstra on the contracted graph
 from __future__ import annotations
 
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
@@ -119,11 +119,13 @@ class RoutePlanner:
         start: Start | None = None,
         exclude: Exclusion = NO_EXCLUSION,
         first_checkpoint: int = 0,
+        on_leg: Callable[[int, int], None] | None = None,
     ) -> Route:
         """Route the mission's checkpoints in order (the planner's MDF when ``mission`` is
         None). ``start`` None: from the first checkpoint (``first_checkpoint`` lets a reroute
         resume at a later one: legs then go from ``start`` to checkpoint ``first_checkpoint``
-        and on). Raises :class:`NoRoute` naming the first leg without a route."""
+        and on). ``on_leg(done, total)`` is called after each leg (progress of a long
+        mission). Raises :class:`NoRoute` naming the first leg without a route."""
         t0 = time.perf_counter()
         cps = self._checkpoints(mission)
         if not cps:
@@ -147,6 +149,8 @@ class RoutePlanner:
                             cut=cut)
             legs.append(leg)
             cur = node
+            if on_leg is not None:
+                on_leg(len(legs), len(targets))
         if not legs:  # a one-checkpoint mission without a start: nothing to drive
             node = self._checkpoint_node(cps[first_checkpoint])
             legs.append(Leg(0, node, node, (node,), (), 0.0, 0.0, 0.0, (), cps[first_checkpoint]))

@@ -99,3 +99,27 @@ def test_config_min_turn_radius_reaches_the_lane_changes(tmp_path, capsys) -> No
     bad = tmp_path / "bad.yaml"
     bad.write_text("vehicle:\n  min_turn_radius_mm: 4\n", encoding="utf-8")
     assert main([*argv, "--config", str(bad)]) == EXIT_BAD_INPUT
+
+
+def test_mission_progress_on_stderr_only(capsys) -> None:
+    """``--json --progress``: the legs counted on stderr, one JSON document on stdout; plain
+    ``--json`` keeps stderr quiet."""
+    assert main(["route", "darpa_sample", "darpa_sample_mdf", "--json", "--progress"]) == EXIT_OK
+    out, err = capsys.readouterr()
+    doc = json.loads(out)
+    n = len(doc["legs"])
+    assert n == 17 and f"{n}/{n}" in err.replace("\r", "\n").splitlines()[-1]
+    assert main(["route", "darpa_sample", "darpa_sample_mdf", "--json"]) == EXIT_OK
+    out, err = capsys.readouterr()
+    assert json.loads(out) == {**doc, "query_ms": json.loads(out)["query_ms"]} and err == ""
+
+
+def test_mission_on_leg_counts_every_leg() -> None:
+    from ssti_plan.routing import RoutePlanner
+
+    mission = rndf.load_builtin("darpa_sample_mdf")
+    planner = RoutePlanner(rndf.load_builtin("darpa_sample"), mission=mission)
+    seen: list[tuple[int, int]] = []
+    route = planner.mission(on_leg=lambda done, total: seen.append((done, total)))
+    n = len(route.legs)
+    assert seen == [(k, n) for k in range(1, n + 1)]

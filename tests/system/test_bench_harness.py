@@ -71,9 +71,12 @@ def test_run_attaches_baseline_ratio(monkeypatch: pytest.MonkeyPatch, tmp_path) 
     monkeypatch.setattr(harness, "discover", _fake_modules)
     monkeypatch.setattr(harness, "RESULTS_DIR", tmp_path)
     monkeypatch.setattr(harness, "write", lambda report, directory=tmp_path: (None, None))
-    report = harness.run(["fast"], quick=True, log=lambda s: None)
+    done: list[tuple[int, int, str]] = []
+    report = harness.run(["fast"], quick=True, log=lambda s: None,
+                         on_case=lambda *a: done.append(a))
     names = [b["name"] for b in report["benchmarks"]]
     assert names == ["slow_ref", "fast"]  # the baseline runs in the same run
+    assert done == [(1, 2, "slow_ref"), (2, 2, "fast")]  # progress counts the baseline
     fast = report["benchmarks"][1]
     assert fast["baseline"] == {"name": "slow_ref", "median_s": pytest.approx(0.004)}
     assert fast["ratio"] == pytest.approx(0.25)
@@ -84,6 +87,23 @@ def test_run_attaches_baseline_ratio(monkeypatch: pytest.MonkeyPatch, tmp_path) 
     assert "numpy" in env["libraries"] and env["python"]
     md = harness.markdown(report)
     assert "| fast |" in md and "0.25" in md
+
+
+def test_cli_json_with_progress(monkeypatch: pytest.MonkeyPatch, tmp_path,
+                                capsys: pytest.CaptureFixture[str]) -> None:
+    """``--json --progress``: one JSON document on stdout, the bar on stderr only."""
+    from benchmarks.cli import main
+
+    monkeypatch.setattr(harness, "discover", _fake_modules)
+    monkeypatch.setattr(harness, "write", lambda report, directory=tmp_path: (None, None))
+    assert main(["fast", "--quick", "--json", "--progress"]) == 0
+    out, err = capsys.readouterr()
+    assert [b["name"] for b in json.loads(out)["benchmarks"]] == ["slow_ref", "fast"]
+    assert "2/2" in err and "bench:" in err and "%|" not in out
+    assert main(["fast", "--quick", "--json"]) == 0
+    out, err = capsys.readouterr()
+    json.loads(out)
+    assert "%|" not in err and "bench: fast" in err  # the case lines stay, no bar
 
 
 def test_cli_unknown_benchmark_exit_2() -> None:

@@ -77,10 +77,13 @@ def test_sweep_json_and_resume(tmp_path, capsys) -> None:
         assert r["kind"] == "mission" and r["seed"] in (11, 12)
     assert (out / "report.md").is_file() and (out / "sweep.png").is_file()
     first = {r["name"]: r["wall_time_s"] for r in doc["records"]}
-    # resumed: nothing runs again (the records come back from runs/)
-    main(argv)
-    again = json.loads(capsys.readouterr().out)
+    # resumed: nothing runs again (the records come back from runs/); with --progress the
+    # bar counts them on stderr and stdout is still one JSON document
+    main([*argv, "--progress"])
+    out, err = capsys.readouterr()
+    again = json.loads(out)
     assert {r["name"]: r["wall_time_s"] for r in again["records"]} == first
+    assert "2/2 [" in err and "%|" not in out
     assert code == (5 if doc["summary"]["failed"] else 0)
 
 

@@ -18,7 +18,7 @@ from __future__ import annotations
 import argparse
 import json
 
-from ssti_plan.cli import EXIT_OK
+from ssti_plan.cli import EXIT_OK, progress
 from ssti_plan.cli.checks import (
     PLOT_FORMATS,
     check_config_file,
@@ -58,6 +58,7 @@ def register(p: argparse.ArgumentParser) -> None:
                    help="config YAML (the routing section, vehicle.min_turn_radius_m)")
     p.add_argument("--plot", metavar="OUT.png", help="draw the map, route and MLR lanes")
     p.add_argument("--json", action="store_true", help="print one JSON document on stdout")
+    progress.add_flags(p)
     p.set_defaults(func=_run)
 
 
@@ -107,17 +108,25 @@ def _run(args: argparse.Namespace) -> int:
         raise _bad(exc, "--exclude") from None
     start = Pose(*args.from_pose) if args.from_pose else args.from_id
     try:
-        planner = RoutePlanner(net, routing_params(cfg), mission=mission,
-                               engine=args.engine or cfg.routing.engine)
-        if args.to_id is not None:
-            if start is None:
-                if mission is None:
-                    raise CliError("--to needs --from or --from-pose (or an MDF to start at "
-                                   "its first checkpoint)", field="--from")
-                start = net.checkpoint(mission.checkpoints[0])
-            route = planner.route(start, args.to_id, exclude)
-        else:
-            route = planner.mission(mission, start=start, exclude=exclude)
+        # a bar while the lane graph is built and the legs are routed (a big map's mission)
+        with progress.bar(progress.wanted(args), None, "lane graph", unit="leg") as b:
+            planner = RoutePlanner(net, routing_params(cfg), mission=mission,
+                                   engine=args.engine or cfg.routing.engine)
+            b.set_description_str("routing")
+
+            def on_leg(done: int, total: int) -> None:
+                b.total = total
+                b.update(done - b.n)
+
+            if args.to_id is not None:
+                if start is None:
+                    if mission is None:
+                        raise CliError("--to needs --from or --from-pose (or an MDF to start "
+                                       "at its first checkpoint)", field="--from")
+                    start = net.checkpoint(mission.checkpoints[0])
+                route = planner.route(start, args.to_id, exclude)
+            else:
+                route = planner.mission(mission, start=start, exclude=exclude, on_leg=on_leg)
     except (KeyError, ValueError) as exc:  # unknown ids, a waypoint id that does not parse
         if as_cli_error(exc) is not None:
             raise

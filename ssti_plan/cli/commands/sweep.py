@@ -9,7 +9,7 @@ import json
 import sys
 from pathlib import Path
 
-from ssti_plan.cli import EXIT_NOT_COMPLETED, EXIT_OK
+from ssti_plan.cli import EXIT_NOT_COMPLETED, EXIT_OK, progress
 from ssti_plan.cli.checks import output_dir, writing
 from ssti_plan.cli.errors import CliError
 
@@ -32,7 +32,7 @@ def register(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", default="sweep", help="output folder (default sweep/); a second "
                    "sweep into it runs only what is not finished")
     p.add_argument("--json", action="store_true", help="print the summary document on stdout")
-    p.add_argument("--progress", action="store_true", help="progress on stderr with --json too")
+    progress.add_flags(p)
     p.add_argument("--list-kinds", action="store_true", help="list the maps and kinds and exit")
     p.set_defaults(func=_run)
 
@@ -72,18 +72,22 @@ def _run(args: argparse.Namespace) -> int:
                 jobs = generated_jobs(out, args.n, args.seed, maps, kinds)
             except generate.GenerateError as exc:
                 raise CliError(str(exc), type="bad_value", field="--maps") from None
-    show = args.progress or not args.json
-
-    def progress(rec, k: int, total: int) -> None:
-        if show:
-            mark = "ok" if not rec.failed else f"FAIL {rec.cls}: {rec.reason}"
-            print(f"[{k}/{total}] {rec.name}: {rec.cls} ({rec.wall_time_s:.0f} s) {mark}",
-                  file=sys.stderr, flush=True)
-
+    show = progress.wanted(args)
     if show:
         print(f"ssti-plan sweep: {len(jobs)} runs into {out}/ ...", file=sys.stderr)
-    records, engine = execute(jobs, out, workers=args.workers, address=args.address,
-                              on_record=progress, engine=args.engine)
+    with progress.bar(show, len(jobs), "sweep", unit="run") as b:
+
+        def on_record(rec, k: int, total: int) -> None:
+            if show:
+                mark = "ok" if not rec.failed else f"FAIL {rec.cls}: {rec.reason}"
+                b.write(f"[{k}/{total}] {rec.name}: {rec.cls} ({rec.wall_time_s:.0f} s) {mark}",
+                        file=sys.stderr)
+            b.set_postfix_str(f"last {rec.name}: {rec.cls}", refresh=False)
+            b.update(k - b.n)
+
+        records, engine = execute(jobs, out, workers=args.workers, address=args.address,
+                                  on_record=on_record, engine=args.engine)
+        b.update(len(records) - b.n)  # the runs resumed from runs/ (no on_record for them)
     with writing(out, "--out", folder=True):
         doc = write_report(records, out, engine)
     for r in doc["records"]:
