@@ -16,7 +16,7 @@ session of :meth:`Planner.step`), so **one Planner must be used from one thread 
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -742,10 +742,13 @@ class Planner:
                       float(run.v_cap_mps[i])) for i in idx)
 
     # ---- closed loop -----------------------------------------------------------------------
-    def simulate(self, scenario: Any, base_dir: str | Path | None = None) -> Any:
+    def simulate(self, scenario: Any, base_dir: str | Path | None = None,
+                 progress: Callable[[Any], None] | None = None) -> Any:
         """Run a scenario (a :class:`ssti_plan.sim.scenario.Scenario`, scenario YAML text or a
         path) closed loop with this Planner's config (plus the scenario's own overrides).
-        Returns the simulator's ``RunResult`` (``to_json()`` gives run.json)."""
+        ``progress``: called with a :class:`ssti_plan.sim.progress.SimProgress` every
+        simulated second and at the end. Returns the simulator's ``RunResult``
+        (``to_json()`` gives run.json)."""
         from ssti_plan.sim.scenario import Scenario, load_scenario, parse_scenario
         from ssti_plan.sim.simulator import Simulation
 
@@ -762,7 +765,7 @@ class Planner:
             flat = _flatten(cfg.model_dump(mode="json"))
             flat.update(sc.config)
             cfg = load_config(overrides=flat).config
-        return Simulation(sc, cfg, base_dir).run()
+        return Simulation(sc, cfg, base_dir).run(progress=progress)
 
 
 def _flatten(d: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:

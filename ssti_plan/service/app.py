@@ -23,6 +23,7 @@ import os
 import re
 import tempfile
 import threading
+import time
 import traceback
 from collections.abc import AsyncIterator
 from importlib import resources
@@ -617,9 +618,20 @@ def create_app(config: Config | None = None, state_dir: str | Path | None = None
             from ssti_plan.sim.record import write_outputs
 
             store.set_status(d, "running")
+            last_wall_s = -math.inf
+            last: dict[str, Any] | None = None  # the last SimProgress report, as JSON
+
+            def progress(sp: Any) -> None:  # status.json at most every 0.5 s of wall time
+                nonlocal last_wall_s, last
+                last = sp.to_json()
+                now = time.monotonic()
+                if now - last_wall_s >= 0.5 and not sp.done:
+                    last_wall_s = now
+                    store.set_status(d, "running", progress=last)
+
             try:
                 p = Planner(store.config)
-                result = p.simulate(sc, base_dir=d)
+                result = p.simulate(sc, base_dir=d, progress=progress)
                 doc = result.to_json()
                 if images:
                     write_outputs(result, d / "out")
@@ -631,10 +643,12 @@ def create_app(config: Config | None = None, state_dir: str | Path | None = None
                 np.save(d / "path.npy", result.trace[:, 1:3] if len(result.trace) else
                         np.zeros((0, 2)))
                 files = sorted(f.name for f in (d / "out").iterdir())
-                store.set_status(d, "done", result=doc, files=files)
+                store.set_status(d, "done", result=doc, files=files,
+                                 progress=last)
             except Exception as exc:  # a failed run is a status, reported to the poller
                 log.error("simulation %s failed: %s", sim_id, traceback.format_exc())
-                store.set_status(d, "failed", error=f"{type(exc).__name__}: {exc}")
+                store.set_status(d, "failed", error=f"{type(exc).__name__}: {exc}",
+                                 progress=last)
 
         store.submit(work)
         return _fast(M.SimulationOut(id=sim_id, status="queued"), 202)
@@ -646,7 +660,8 @@ def create_app(config: Config | None = None, state_dir: str | Path | None = None
             st = store.status(_check_id("simulation", sim_id))
             return _fast(M.SimulationOut(id=sim_id, status=st.get("status", "failed"),
                                          error=st.get("error", ""), result=st.get("result"),
-                                         files=st.get("files", [])))
+                                         files=st.get("files", []),
+                                         progress=st.get("progress")))
 
         return await asyncio.to_thread(work)
 

@@ -427,12 +427,28 @@ class SimulationIn(Body):
         return self
 
 
+class SimProgressOut(Out):
+    """How far a simulation is (ssti_plan/sim/progress.py): simulated time of its limit,
+    checkpoints reached of the mission's, the behaviour now; ``done`` once the run ended."""
+
+    t_s: float
+    time_limit_s: float
+    fraction: float = Field(..., ge=0.0, le=1.0)
+    checkpoints_reached: int
+    checkpoints_total: int
+    behavior: str
+    done: bool
+
+
 class SimulationOut(Out):
     id: str
     status: Literal["queued", "running", "done", "failed"]
     error: str = ""
     result: dict | None = None
     files: list[str] = Field(default_factory=list)
+    progress: SimProgressOut | None = Field(
+        None, description="while running and after: the simulator's last progress report "
+        "(at most twice a second of wall time); null while queued")
 
 
 class PathOut(Out):

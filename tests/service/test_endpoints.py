@@ -416,6 +416,11 @@ def test_simulation_with_images(client: httpx.Client, sample_map: str) -> None:
     st = _wait(client, r.json()["id"])
     assert st["status"] == "done", st
     assert st["result"]["completed"] is True and st["result"]["checkpoints_reached"] == ["2"]
+    # the simulator's last progress report: the run ended with its one checkpoint
+    prog = st["progress"]
+    assert prog["done"] is True and prog["fraction"] == 1.0, prog
+    assert prog["checkpoints_reached"] == prog["checkpoints_total"] == 1
+    assert prog["t_s"] == pytest.approx(st["result"]["sim_time_s"], abs=0.05)
     sim = r.json()["id"]
     run = client.get(f"/api/simulations/{sim}/files/run.json")
     assert run.status_code == 200 and json.loads(run.text) == st["result"]
