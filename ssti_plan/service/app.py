@@ -61,7 +61,8 @@ STATE_DIR_ENV = "SSTI_PLAN_STATE_DIR"
 """The shared state directory of all workers (set by ``ssti-plan serve``)."""
 CONFIG_ENV = "SSTI_PLAN_CONFIG"
 """A config YAML for worker processes started by uvicorn (set by ``ssti-plan serve``)."""
-SIM_FILES = ("run.json", "trace.csv", "obstacles.csv", "map.geojson", "run.png", "traces.png")
+SIM_FILES = ("run.json", "trace.csv", "obstacles.csv", "map.geojson", "run.png", "traces.png",
+             "run.png.json", "traces.png.json")
 _SAFE_ID = re.compile(r"^[A-Za-z0-9_-]{1,64}$")
 
 

@@ -17,8 +17,11 @@ from ssti_plan.sim.simulator import RunResult
 GEAR_NAMES = {1.0: "drive", -1.0: "reverse", 0.0: "park"}
 
 
-def write_outputs(result: RunResult, out_dir: Path, gif: bool = False) -> dict[str, Path]:
-    """Write every output file into ``out_dir`` (created); returns {name: path}."""
+def write_outputs(result: RunResult, out_dir: Path, gif: bool = False,
+                  title: str | None = None) -> dict[str, Path]:
+    """Write every output file into ``out_dir`` (created); returns {name: path}. The figures
+    (titled ``title``, default the map's name) each get a sidecar JSON of what they show
+    (``run.png.json``, ``traces.png.json``, ``run.gif.json``; docs/plotting.md)."""
     import rndf.geojson
 
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -35,14 +38,17 @@ def write_outputs(result: RunResult, out_dir: Path, gif: bool = False) -> dict[s
     doc = rndf.geojson.to_geojson(result.network, frame="local")
     paths["map.geojson"].write_text(json.dumps(doc) + "\n", "utf-8")
     from ssti_plan.plotting.run import plot_run, plot_traces
+    from ssti_plan.plotting.style import sidecar_path
 
-    plot_run(result, paths["run.png"])
-    plot_traces(result, paths["traces.png"])
+    plot_run(result, paths["run.png"], title)
+    plot_traces(result, paths["traces.png"], title)
     if gif:
         from ssti_plan.plotting.run import animate_run
 
         paths["run.gif"] = out_dir / "run.gif"
         animate_run(result, paths["run.gif"])
+    for name in [n for n in paths if n.endswith((".png", ".gif"))]:
+        paths[f"{name}.json"] = sidecar_path(paths[name])
     return paths
 
 

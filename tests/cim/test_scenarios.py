@@ -13,6 +13,9 @@ from pathlib import Path
 import pytest
 
 from ssti_plan.config import load_config
+from ssti_plan.plotting.run import sidecar_problems
+from ssti_plan.plotting.style import read_sidecar
+from ssti_plan.sim.record import write_outputs
 from ssti_plan.sim.scenario import load_scenario
 from ssti_plan.sim.simulator import Simulation
 
@@ -43,7 +46,7 @@ def test_every_cim_scenario_file_is_checked():
 
 
 @pytest.mark.parametrize("name", sorted(CASES))
-def test_cim_scenario(name):
+def test_cim_scenario(name, tmp_path):
     scenario, base = load_scenario(SCENARIOS / f"{name}.yaml")
     cfg = load_config(None, dict(scenario.config) or None).config
     res = Simulation(scenario, cfg, base).run()
@@ -55,3 +58,11 @@ def test_cim_scenario(name):
     assert res.events[-1].kind == end and res.completed
     for k in kinds:
         assert k in res.behaviors, f"{name}: behaviour {k!r} never in the trace"
+    # the figures show every event of the timeline: run.png lists each (a CIM event inside
+    # its inset, turnarounds with footprints), traces.png has a line at each CIM event
+    paths = write_outputs(res, tmp_path, title=scenario.name)
+    run_doc, traces_doc = read_sidecar(paths["run.png"]), read_sidecar(paths["traces.png"])
+    assert sidecar_problems(res, run_doc, traces_doc) == []
+    cim_kinds = {e["kind"] for e in run_doc["events"] if e["cim"]}
+    assert cim_kinds and run_doc["insets"], f"{name}: no CIM event drawn"
+    assert run_doc["title"].startswith(scenario.name)

@@ -146,3 +146,26 @@ def test_expectation_failure_exit_5(tmp_path: Path) -> None:
                            str(tmp_path / "o")], capture_output=True, text=True, timeout=300)
     assert proc.returncode == 5
     assert "event 'u_turn' missing" in proc.stdout
+
+
+def test_sample_mission_figures_show_its_events(sample_run, tmp_path: Path) -> None:
+    """run.png lists every timeline event of the sample mission, its lane changes in insets;
+    traces.png has the speed cap, the steering limit and the gear band with park and reverse
+    (the parking spot)."""
+    from ssti_plan.plotting.run import sidecar_problems
+    from ssti_plan.plotting.style import read_sidecar
+    from ssti_plan.sim.record import write_outputs
+
+    _, res = sample_run
+    paths = write_outputs(res, tmp_path, title="darpa-sample-mission")
+    run_doc, traces_doc = read_sidecar(paths["run.png"]), read_sidecar(paths["traces.png"])
+    assert sidecar_problems(res, run_doc, traces_doc) == []
+    # its lane changes are its only CIM-styled events: an inset each where they happened
+    assert {k for i in run_doc["insets"] for k in i["kinds"]} == {"lane_change"}
+    assert sum(e.kind == "lane_change" for e in res.events) == sum(
+        len(i["events"]) for i in run_doc["insets"])
+    assert run_doc["title"].startswith("darpa-sample-mission: completed")
+    assert {b["gear"] for b in traces_doc["bands"]["gear"]} >= {"drive", "reverse"}
+    assert "speed cap of the last plan" in traces_doc["panels"]["speed"]
+    assert traces_doc["steer_limit_deg"] > 0 and not traces_doc["lead"]["shown"]
+    assert paths["run.png.json"].is_file() and paths["traces.png.json"].is_file()

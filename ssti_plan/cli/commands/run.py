@@ -212,7 +212,7 @@ def _drive(args: argparse.Namespace, bar: progress.SimBar) -> int:
     result = sim.run(progress=bar)
     bar.stage(f"simulated {result.sim_time_s:.0f} s; writing outputs")
     with writing(out, "--out", folder=True):
-        write_outputs(result, out, gif=args.gif)
+        write_outputs(result, out, gif=args.gif, title=scenario.name)
     bar.stage(f"simulated {result.sim_time_s:.0f} s; outputs written")
     bar.close()
     ok = result.completed if result.expectations_met is None else result.expectations_met
@@ -239,5 +239,6 @@ def _drive(args: argparse.Namespace, bar: progress.SimBar) -> int:
     else:
         print(timeline(result))
         print(f"outputs in {out}/: run.json run.png traces.png trace.csv obstacles.csv "
-              f"map.geojson{' run.gif' if args.gif else ''}")
+              f"map.geojson{' run.gif' if args.gif else ''} (each figure with its .json "
+              "sidecar of what it shows)")
     return code
