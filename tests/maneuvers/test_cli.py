@@ -41,6 +41,14 @@ def test_turnaround_json_hard_case(capsys, tmp_path) -> None:
     length = sum(math.hypot(b[1] - a[1], b[2] - a[2]) for a, b in zip(traj, traj[1:], strict=False))
     assert doc["length_m"] == pytest.approx(length, rel=1e-9)
     assert png.stat().st_size > 10_000
+    # the figure's sidecar: footprints in both gears, the cusps, the three time panels, the
+    # legend beside the plan (not over the start)
+    side = json.loads((tmp_path / "turn.png.json").read_text())
+    assert side["kind"] == "turnaround" and len(side["cusps"]) == doc["cusps"]
+    assert {f["gear"] for f in side["footprints"]} == {"drive", "reverse"}
+    assert side["start_m"] == pytest.approx([traj[0][1], traj[0][2]], abs=1e-3)
+    assert set(side["panels"]) == {"speed [m/s]", "steering [deg]", "lateral accel [m/s²]"}
+    assert side["legend"]["outside_plan"] and "footprint, reverse" in side["legend"]["entries"]
 
 
 def test_turnaround_u_turn(capsys) -> None:
@@ -77,6 +85,12 @@ def test_lane_change_json_and_plot(capsys, tmp_path) -> None:
     assert doc["max_lat_accel_mps2"] <= 2.5
     assert doc["trajectory"][-1][2] == pytest.approx(3.5, abs=0.06)
     assert png.stat().st_size > 10_000
+    side = json.loads((tmp_path / "lc.png.json").read_text())
+    (box,) = side["obstacles"]  # the parked car drawn as its box (the ellipse only dotted)
+    assert box["s_m"] == pytest.approx(70.0, abs=3.0) and 3.0 < box["length_m"] < 6.0
+    lat = side["panels"]["lateral accel [m/s²]"]
+    assert lat["max_abs"] == pytest.approx(doc["max_lat_accel_mps2"], abs=0.05)
+    assert lat["limit"] == 2.5
 
 
 def test_lane_change_infeasible_exit_4(capsys) -> None:
