@@ -7,11 +7,11 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
 from ssti_plan.mlr import MultiLaneRoute
+from ssti_plan.plotting import style as S
 from ssti_plan.plotting.map import draw_network
 from ssti_plan.routing import EdgeKind, LaneGraph, Route
 
@@ -87,9 +87,17 @@ def plot_route(graph: LaneGraph, route: Route, out: str | Path, mlr: MultiLaneRo
         Line2D([], [], marker="*", color="gold", mec="black", ls="", label="checkpoint reached"),
         Line2D([], [], marker="x", color="red", mew=2.5, ls="", label="excluded"),
     ]
-    ax.legend(handles=handles, loc="upper left", fontsize=7, framealpha=0.8)
-    path = Path(out)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    FigureCanvasAgg(fig)
-    fig.savefig(path, dpi=130, bbox_inches="tight")
-    return path
+    ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7,
+              frameon=False)
+    legs = []
+    for leg in route.legs:
+        p = graph.xy[graph.index[leg.to_id]]
+        legs.append({"index": leg.index, "from": str(leg.from_id), "to": str(leg.to_id),
+                     "checkpoint": leg.checkpoint, "length_m": round(leg.length_m, 2),
+                     "end_m": [round(float(p[0]), 2), round(float(p[1]), 2)]})
+    sidecar = {"kind": "route", "title": ax.get_title(), "map": net.name, "legs": legs,
+               "lane_changes": n_lc, "excluded": sorted(str(w) for w in
+                                                       route.excluded.node_ids()),
+               "view_m": [round(v, 2) for v in (*ax.get_xlim(), *ax.get_ylim())],
+               "legend": {"outside_map": True, "entries": [h.get_label() for h in handles]}}
+    return S.save(fig, out, sidecar, dpi=130)
