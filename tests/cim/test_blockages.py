@@ -74,6 +74,18 @@ def test_run_exits_3_naming_the_leg_and_the_excluded_points(name, tmp_path, caps
     saved = json.loads((tmp_path / "run.json").read_text("utf-8"))
     assert saved["outcome"] == "unreachable" and saved["unreachable"] == u
     assert doc["sim_time_s"] < 0.5 * 300.0
+    # run.png lists every event of the timeline, the blockage and the unreachable end in an
+    # inset, and marks the excluded points
+    fig = json.loads((tmp_path / "run.png.json").read_text("utf-8"))
+    drawn = {(e["t_s"], e["kind"]): e for e in fig["events"]}
+    for e in doc["events"]:
+        if not e["kind"].endswith("_done"):
+            assert (e["t"], e["kind"]) in drawn, e
+    insets = {i["label"]: i for i in fig["insets"]}
+    end = next(e for e in fig["events"] if e["kind"] == "unreachable")
+    assert end["inset"] in insets and end["index"] in insets[end["inset"]]["events_shown"]
+    ids = {p["id"] for p in fig["excluded"]}
+    assert ids and ids <= {w for x in u["excluded"] for w in x.replace("-", " ").split()}
 
 
 def test_completed_run_still_exits_0_with_outcome_completed(tmp_path, capsys):
