@@ -39,7 +39,7 @@ if TYPE_CHECKING:
 
 MAX_INSETS = 6
 """At most this many insets; CIM events are grouped by place until they fit."""
-GROUP_RADII_M = (30.0, 60.0, 120.0, 240.0, 480.0, math.inf)
+GROUP_RADII_M = (40.0, 80.0, 160.0, 320.0, 640.0, math.inf)
 """The distances [m] tried in turn to group CIM events into insets."""
 INSET_MIN_M = 36.0
 """An inset spans at least this many metres each way."""
@@ -49,6 +49,11 @@ WINDOW_BEFORE_S, WINDOW_AFTER_S = 4.0, 10.0
 """An inset shows the path driven from this long before its first event to this long after
 its last (and to the end of the manoeuvre its events started)."""
 MAX_FOOTPRINTS = 40
+SOLO_KINDS = frozenset({"k_turn", "u_turn"})
+"""Turnarounds get an inset of their own, framing just the manoeuvre (from 1 s before it to
+2 s after its last move), so that its footprints can be told apart."""
+SOLO_MIN_M = 22.0
+"""A turnaround's inset spans at least this many metres each way."""
 
 
 @dataclass(frozen=True)
@@ -191,8 +196,9 @@ def find_insets(result: RunResult, events: Sequence[PlacedEvent],
     for radius in GROUP_RADII_M:
         groups = []
         for e in cim:
-            for g in groups:
-                if math.hypot(e.x_m - g[0].x_m, e.y_m - g[0].y_m) <= radius:
+            for g in groups if e.kind not in SOLO_KINDS else ():
+                if g[0].kind not in SOLO_KINDS and \
+                        math.hypot(e.x_m - g[0].x_m, e.y_m - g[0].y_m) <= radius:
                     g.append(e)
                     break
             else:
@@ -203,24 +209,31 @@ def find_insets(result: RunResult, events: Sequence[PlacedEvent],
     tracks = obstacle_tracks(result)
     out = []
     for k, g in enumerate(groups):
-        t0 = min(e.t_s for e in g) - WINDOW_BEFORE_S
-        t1 = _window_end(result, g)
+        solo = g[0].kind in SOLO_KINDS
+        if solo:  # the manoeuvre alone
+            t0 = g[0].t_s - 1.0
+            t1 = _window_end(result, g) - WINDOW_AFTER_S + 2.0
+        else:
+            t0 = min(e.t_s for e in g) - WINDOW_BEFORE_S
+            t1 = _window_end(result, g)
         ex = np.array([(e.x_m, e.y_m) for e in g])
         cx, cy = ex.mean(axis=0)
+        reach = math.inf if solo else INSET_REACH_M
         pts = [ex]
         if len(tr):
             m = (tr[:, 0] >= t0) & (tr[:, 0] <= t1)
             seg = tr[m][:, 1:3]
-            near = np.hypot(seg[:, 0] - cx, seg[:, 1] - cy) <= INSET_REACH_M
+            near = np.hypot(seg[:, 0] - cx, seg[:, 1] - cy) <= min(reach, 60.0)
             pts.append(seg[near])
         for ob in tracks:
             m = (ob.t_s >= t0) & (ob.t_s <= t1)
             xy = np.column_stack([ob.x_m[m], ob.y_m[m]])
             pts.append(xy[np.hypot(xy[:, 0] - cx, xy[:, 1] - cy) <= INSET_REACH_M])
         a = np.vstack([p for p in pts if len(p)])
-        x0, y0 = a.min(axis=0) - 6.0
-        x1, y1 = a.max(axis=0) + 6.0
-        half = max(x1 - x0, y1 - y0, INSET_MIN_M) / 2  # square: equal aspect fills it
+        margin = 4.0 if solo else 6.0
+        x0, y0 = a.min(axis=0) - margin
+        x1, y1 = a.max(axis=0) + margin
+        half = max(x1 - x0, y1 - y0, SOLO_MIN_M if solo else INSET_MIN_M) / 2  # square
         mx, my = (x0 + x1) / 2, (y0 + y1) / 2
         out.append(Inset(chr(ord("A") + k), tuple(e.index for e in g), t0, t1,
                          mx - half, mx + half, my - half, my + half))
@@ -467,13 +480,20 @@ def _draw_inset(ax: Any, result: RunResult, ins: Inset, events: Sequence[PlacedE
     here = [e for e in events if ins.contains(e.x_m, e.y_m)
             and ins.t_start_s <= e.t_s <= ins.t_end_s]
     _draw_events(ax, here, 60)
-    for e in here:
-        if e.cim:
-            ax.annotate(f"{e.kind} {e.t_s:.0f} s", (e.x_m, e.y_m), fontsize=6.5,
-                        xytext=(4, -10 if e.index % 2 else 5), textcoords="offset points",
-                        zorder=9, clip_on=True,
-                        bbox={"boxstyle": "round,pad=0.15", "fc": "white", "alpha": 0.75,
-                              "lw": 0})
+    spots: list[list[PlacedEvent]] = []  # CIM events within 1.5 m share one label
+    for e in (e for e in here if e.cim):
+        spot = next((g for g in spots if math.hypot(e.x_m - g[0].x_m, e.y_m - g[0].y_m)
+                     <= 1.5), None)
+        if spot is None:
+            spots.append([e])
+        else:
+            spot.append(e)
+    for k, g in enumerate(spots):
+        text = "\n".join(f"{e.kind} {e.t_s:.0f} s" for e in g)
+        ax.annotate(text, (g[0].x_m, g[0].y_m), fontsize=6.5, va="top" if k % 2 else "bottom",
+                    xytext=(5, -5 if k % 2 else 5), textcoords="offset points", zorder=9,
+                    clip_on=True, bbox={"boxstyle": "round,pad=0.15", "fc": "white",
+                                        "alpha": 0.75, "lw": 0})
     ex = [p for p in excluded if ins.contains(p[1], p[2])]
     if ex:
         ax.scatter([p[1] for p in ex], [p[2] for p in ex], marker="X", s=70, color=S.EXCLUDED,

@@ -35,11 +35,14 @@ def test_k_turn_figures(k_turn) -> None:
     res, paths = k_turn
     run_doc, traces_doc = read_sidecar(paths["run.png"]), read_sidecar(paths["traces.png"])
     assert sidecar_problems(res, run_doc, traces_doc) == []
-    (inset,) = run_doc["insets"]  # the blockage, back-up, K-turn and reroute in one place
-    assert inset["kinds"] == ["blocked", "back_up", "k_turn", "reroute"]
-    # the K-turn's footprints in both gears, the barrier in the inset
-    assert {f["gear"] for f in inset["footprints"]} == {"drive", "reverse"}
-    assert inset["obstacles"] == ["barrier"]
+    # the blockage, back-up and reroute in one inset, the K-turn alone in its own
+    block, turn = run_doc["insets"]
+    assert block["kinds"] == ["blocked", "back_up", "reroute"] and turn["kinds"] == ["k_turn"]
+    assert block["obstacles"] == ["barrier"]
+    # the K-turn's footprints in both gears, its inset tighter than the blockage's
+    assert {f["gear"] for f in turn["footprints"]} == {"drive", "reverse"}
+    assert turn["extent_m"][1] - turn["extent_m"][0] < block["extent_m"][1] - block["extent_m"][0]
+    assert turn["t_start_s"] < 26.3 < turn["t_end_s"] < 49.3 + 2.0
     assert [p["id"] for p in run_doc["excluded"]] == ["4.1.6"]
     (ob,) = run_doc["obstacles"]
     assert ob["id"] == "barrier" and not ob["moving"]
@@ -68,10 +71,10 @@ def test_check_fails_when_the_figure_leaves_something_out(k_turn) -> None:
     assert broken(lambda d: d["events"].pop(k)) == [
         f"event k_turn at {run_doc['events'][k]['t_s']:.1f} s not in run.png"]
     assert any("has no inset" in p for p in broken(lambda d: d["insets"].clear()))
-    moved = broken(lambda d: d["insets"][0].update(extent_m=[0.0, 1.0, 0.0, 1.0]))
-    assert moved and all("not shown in inset A" in p for p in moved)
-    assert "inset A of k_turn has no footprints" in broken(
-        lambda d: d["insets"][0].update(footprints=[]))
+    moved = broken(lambda d: d["insets"][1].update(extent_m=[0.0, 1.0, 0.0, 1.0]))
+    assert moved == ["CIM event k_turn at 26.3 s not shown in inset B"]
+    assert "inset B of k_turn has no footprints" in broken(
+        lambda d: d["insets"][1].update(footprints=[]))
     assert broken(lambda d: d["obstacles"].clear()) == ["obstacle barrier not in run.png"]
     assert broken(lambda d: d["excluded"].clear()) == ["excluded point 4.1.6 not in run.png"]
     lines = copy.deepcopy(traces_doc)
