@@ -40,6 +40,11 @@ CASES = {
 }
 
 
+INSET_KINDS = {"blocked", "back_up", "k_turn", "u_turn", "reroute", "pass", "abort_pass",
+               "lane_change", "wait", "follow"}
+"""Events that must each be drawn in a zoomed inset of run.png."""
+
+
 def test_every_cim_scenario_file_is_checked():
     files = {p.stem for p in SCENARIOS.glob("cim_*.yaml")}
     assert files == set(CASES)
@@ -65,4 +70,8 @@ def test_cim_scenario(name, tmp_path):
     assert sidecar_problems(res, run_doc, traces_doc) == []
     cim_kinds = {e["kind"] for e in run_doc["events"] if e["cim"]}
     assert cim_kinds and run_doc["insets"], f"{name}: no CIM event drawn"
+    # the issue's CIM events (listed here, not taken from the plotting style) each in an inset
+    for e in run_doc["events"]:
+        if e["kind"] in INSET_KINDS:
+            assert e["inset"] is not None, f"{name}: {e['kind']} at {e['t_s']} s has no inset"
     assert run_doc["title"].startswith(scenario.name)
