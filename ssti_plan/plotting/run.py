@@ -544,15 +544,16 @@ def speed_cap_mps(result: RunResult) -> np.ndarray:
 
 def lead_gap(result: RunResult) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """From the obstacle log (ground truth, every deliberative tick): (t, gap, ttc) of the
-    nearest box ahead in the car's corridor (its half width plus the box's half size plus
-    0.5 m): gap from the front bumper to the box's near side along the heading [m], time to
-    collision at the closing speed of the last tick [s] (inf when not closing)."""
+    nearest box ahead in the car's corridor (its half width plus the box's half extent across
+    the heading plus 0.3 m: a car in the next lane is not a lead): gap from the front bumper
+    to the box's near side along the heading [m], time to collision at the closing speed of
+    the last tick [s] (inf when not closing)."""
     tr = result.trace
     if not result.obstacles or len(tr) == 0:
         return np.zeros(0), np.zeros(0), np.zeros(0)
     ids = [o[1] for o in result.obstacles]
     a = np.array([(o[0], o[2], o[3], o[4], o[5], o[6]) for o in result.obstacles])
-    t, x, y, length, width = a[:, 0], a[:, 1], a[:, 2], a[:, 4], a[:, 5]
+    t, x, y, oyaw, length, width = a[:, 0], a[:, 1], a[:, 2], a[:, 3], a[:, 4], a[:, 5]
     vx, vy = np.zeros(len(a)), np.zeros(len(a))
     uid = np.array(ids)
     for oid in set(ids):
@@ -568,8 +569,12 @@ def lead_gap(result: RunResult) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     dy = -(x - ex) * s + (y - ey) * c
     v = result.vehicle
     front = v["length_m"] - v["rear_overhang_m"]
-    ahead = (dx > 0) & (np.abs(dy) <= v["width_m"] / 2 + np.maximum(length, width) / 2 + 0.5)
-    gap = np.where(ahead, dx - front - length / 2, np.inf)
+    # the box's half extents along and across the car's heading
+    rel = oyaw - eyaw
+    half_along = np.abs(length / 2 * np.cos(rel)) + np.abs(width / 2 * np.sin(rel))
+    half_across = np.abs(length / 2 * np.sin(rel)) + np.abs(width / 2 * np.cos(rel))
+    ahead = (dx > 0) & (np.abs(dy) <= v["width_m"] / 2 + half_across + 0.3)
+    gap = np.where(ahead, dx - front - half_along, np.inf)
     closing = ev - (vx * c + vy * s)
     ttc = np.where(ahead & (closing > 0.1) & (gap > 0), np.maximum(gap, 0) / np.maximum(
         closing, 0.1), np.inf)

@@ -49,7 +49,12 @@ def test_k_turn_figures(k_turn) -> None:
     assert run_doc["legend"]["outside_map"] and "k_turn" in run_doc["legend"]["entries"]
     assert {x["kind"] for x in traces_doc["event_lines"]} == {
         "blocked", "back_up", "k_turn", "reroute"}
-    assert traces_doc["lead"]["shown"] and traces_doc["lead"]["min_gap_m"] > 0
+    # the lead gap and TTC from the obstacle log agree with the strict metrics' clearance and
+    # TTC (the barrier is dead ahead, so the gap along the heading is the clearance)
+    lead = traces_doc["lead"]
+    assert lead["shown"]
+    assert lead["min_gap_m"] == pytest.approx(res.metrics.clearance.min_clearance_m, abs=0.3)
+    assert lead["min_ttc_s"] == pytest.approx(res.metrics.clearance.min_ttc_s, abs=0.5)
     gif = read_sidecar(paths["run.gif"])
     assert len(gif["frames"]) == 120 and any(f["gear"] == "reverse" for f in gif["frames"])
     assert any("barrier" in f["obstacles"] for f in gif["frames"])
