@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import json
 import logging
 import math
 import os
@@ -33,7 +34,13 @@ from typing import Any
 import numpy as np
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
-from fastapi.responses import FileResponse, HTMLResponse, JSONResponse, Response
+from fastapi.responses import (
+    FileResponse,
+    HTMLResponse,
+    JSONResponse,
+    Response,
+    StreamingResponse,
+)
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
 import rndf
@@ -638,8 +645,6 @@ def create_app(config: Config | None = None, state_dir: str | Path | None = None
                     write_outputs(result, d / "out")
                 else:
                     (d / "out").mkdir(exist_ok=True)
-                    import json
-
                     (d / "out" / "run.json").write_text(json.dumps(doc, indent=2), "utf-8")
                 np.save(d / "path.npy", result.trace[:, 1:3] if len(result.trace) else
                         np.zeros((0, 2)))
@@ -665,6 +670,31 @@ def create_app(config: Config | None = None, state_dir: str | Path | None = None
                                          progress=st.get("progress")))
 
         return await asyncio.to_thread(work)
+
+    @app.get("/api/simulations/{sim_id}/events", tags=["simulations"],
+             responses={200: {"content": {"text/event-stream": {}},
+                              "description": "server-sent events: `progress` with the "
+                              "status and the progress report whenever they change, every "
+                              "0.25 s at most, the last one when the run is done or failed"},
+                        **_responses(404)})
+    async def sim_events(sim_id: str) -> StreamingResponse:
+        d = await asyncio.to_thread(store.sim_dir, _check_id("simulation", sim_id))
+
+        async def stream() -> AsyncIterator[str]:
+            last: dict[str, Any] | None = None
+            while True:
+                st = await asyncio.to_thread(store.status_of, d)
+                doc = {"status": st.get("status", "failed"), "progress": st.get("progress"),
+                       "error": st.get("error", "")}
+                if doc != last:
+                    last = doc
+                    yield f"event: progress\ndata: {json.dumps(doc)}\n\n"
+                if doc["status"] in ("done", "failed"):
+                    return
+                await asyncio.sleep(0.25)
+
+        return StreamingResponse(stream(), media_type="text/event-stream",
+                                 headers={"Cache-Control": "no-cache"})
 
     @app.get("/api/simulations/{sim_id}/path", response_model=M.PathOut, tags=["simulations"],
              responses=_responses(404))

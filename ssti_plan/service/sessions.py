@@ -306,6 +306,10 @@ class Store:
     def status(self, sim_id: str) -> dict[str, Any]:
         return self._status(self.sim_dir(sim_id))
 
+    def status_of(self, d: Path) -> dict[str, Any]:
+        """The status of the simulation in folder ``d`` (``{}`` while it cannot be read)."""
+        return self._status(d)
+
     @property
     def n_simulations(self) -> int:
         return sum(1 for _ in (self.dir / "sims").iterdir())

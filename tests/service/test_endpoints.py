@@ -435,6 +435,31 @@ def test_simulation_with_images(client: httpx.Client, sample_map: str) -> None:
     assert math.dist(path[-1], (end.x_m, end.y_m)) < 8.0
 
 
+def test_simulation_events_stream_progress(client: httpx.Client, sample_map: str) -> None:
+    """``GET /api/simulations/{id}/events``: server-sent ``progress`` events while the run
+    goes on, the last one when it is done; 404 for an unknown simulation."""
+    r = client.post("/api/simulations", json={"scenario": SCENARIO.format(map=sample_map),
+                                              "images": False})
+    assert r.status_code == 202, r.text
+    docs = []
+    with client.stream("GET", f"/api/simulations/{r.json()['id']}/events") as resp:
+        assert resp.status_code == 200
+        assert resp.headers["content-type"].startswith("text/event-stream")
+        event = None
+        for line in resp.iter_lines():
+            if line.startswith("event: "):
+                event = line.removeprefix("event: ")
+            elif line.startswith("data: "):
+                assert event == "progress"
+                docs.append(json.loads(line.removeprefix("data: ")))
+    assert docs and docs[-1]["status"] == "done", docs[-3:]
+    assert docs[-1]["progress"]["done"] is True and docs[-1]["progress"]["fraction"] == 1.0
+    assert all(a != b for a, b in zip(docs, docs[1:], strict=False))  # only changes are sent
+    ts = [d["progress"]["t_s"] for d in docs if d["progress"] is not None]
+    assert ts == sorted(ts)
+    assert client.get("/api/simulations/r999999/events").status_code == 404
+
+
 @pytest.mark.parametrize("body, field", [
     ({"scenario": "name: t\nmap: /etc/passwd\nmission: [2]\n"}, "scenario"),
     ({"scenario": "name: t\nmap: darpa_sample\nmission: /etc/mdf\n"}, "scenario"),
