@@ -17,12 +17,14 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import json
 import logging
 import math
 import os
 import re
 import tempfile
 import threading
+import time
 import traceback
 from collections.abc import AsyncIterator
 from importlib import resources
@@ -32,7 +34,13 @@ from typing import Any
 import numpy as np
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
-from fastapi.responses import FileResponse, HTMLResponse, JSONResponse, Response
+from fastapi.responses import (
+    FileResponse,
+    HTMLResponse,
+    JSONResponse,
+    Response,
+    StreamingResponse,
+)
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
 import rndf
@@ -60,7 +68,8 @@ STATE_DIR_ENV = "SSTI_PLAN_STATE_DIR"
 """The shared state directory of all workers (set by ``ssti-plan serve``)."""
 CONFIG_ENV = "SSTI_PLAN_CONFIG"
 """A config YAML for worker processes started by uvicorn (set by ``ssti-plan serve``)."""
-SIM_FILES = ("run.json", "trace.csv", "obstacles.csv", "map.geojson", "run.png", "traces.png")
+SIM_FILES = ("run.json", "trace.csv", "obstacles.csv", "map.geojson", "run.png", "traces.png",
+             "run.png.json", "traces.png.json")
 _SAFE_ID = re.compile(r"^[A-Za-z0-9_-]{1,64}$")
 
 
@@ -617,24 +626,35 @@ def create_app(config: Config | None = None, state_dir: str | Path | None = None
             from ssti_plan.sim.record import write_outputs
 
             store.set_status(d, "running")
+            last_wall_s = -math.inf
+            last: dict[str, Any] | None = None  # the last SimProgress report, as JSON
+
+            def progress(sp: Any) -> None:  # status.json at most every 0.5 s of wall time
+                nonlocal last_wall_s, last
+                last = sp.to_json()
+                now = time.monotonic()
+                if now - last_wall_s >= 0.5 and not sp.done:
+                    last_wall_s = now
+                    store.set_status(d, "running", progress=last)
+
             try:
                 p = Planner(store.config)
-                result = p.simulate(sc, base_dir=d)
+                result = p.simulate(sc, base_dir=d, progress=progress)
                 doc = result.to_json()
                 if images:
                     write_outputs(result, d / "out")
                 else:
                     (d / "out").mkdir(exist_ok=True)
-                    import json
-
                     (d / "out" / "run.json").write_text(json.dumps(doc, indent=2), "utf-8")
                 np.save(d / "path.npy", result.trace[:, 1:3] if len(result.trace) else
                         np.zeros((0, 2)))
                 files = sorted(f.name for f in (d / "out").iterdir())
-                store.set_status(d, "done", result=doc, files=files)
+                store.set_status(d, "done", result=doc, files=files,
+                                 progress=last)
             except Exception as exc:  # a failed run is a status, reported to the poller
                 log.error("simulation %s failed: %s", sim_id, traceback.format_exc())
-                store.set_status(d, "failed", error=f"{type(exc).__name__}: {exc}")
+                store.set_status(d, "failed", error=f"{type(exc).__name__}: {exc}",
+                                 progress=last)
 
         store.submit(work)
         return _fast(M.SimulationOut(id=sim_id, status="queued"), 202)
@@ -646,9 +666,35 @@ def create_app(config: Config | None = None, state_dir: str | Path | None = None
             st = store.status(_check_id("simulation", sim_id))
             return _fast(M.SimulationOut(id=sim_id, status=st.get("status", "failed"),
                                          error=st.get("error", ""), result=st.get("result"),
-                                         files=st.get("files", [])))
+                                         files=st.get("files", []),
+                                         progress=st.get("progress")))
 
         return await asyncio.to_thread(work)
+
+    @app.get("/api/simulations/{sim_id}/events", tags=["simulations"],
+             responses={200: {"content": {"text/event-stream": {}},
+                              "description": "server-sent events: `progress` with the "
+                              "status and the progress report whenever they change, every "
+                              "0.25 s at most, the last one when the run is done or failed"},
+                        **_responses(404)})
+    async def sim_events(sim_id: str) -> StreamingResponse:
+        d = await asyncio.to_thread(store.sim_dir, _check_id("simulation", sim_id))
+
+        async def stream() -> AsyncIterator[str]:
+            last: dict[str, Any] | None = None
+            while True:
+                st = await asyncio.to_thread(store.status_of, d)
+                doc = {"status": st.get("status", "failed"), "progress": st.get("progress"),
+                       "error": st.get("error", "")}
+                if doc != last:
+                    last = doc
+                    yield f"event: progress\ndata: {json.dumps(doc)}\n\n"
+                if doc["status"] in ("done", "failed"):
+                    return
+                await asyncio.sleep(0.25)
+
+        return StreamingResponse(stream(), media_type="text/event-stream",
+                                 headers={"Cache-Control": "no-cache"})
 
     @app.get("/api/simulations/{sim_id}/path", response_model=M.PathOut, tags=["simulations"],
              responses=_responses(404))

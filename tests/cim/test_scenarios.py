@@ -13,6 +13,9 @@ from pathlib import Path
 import pytest
 
 from ssti_plan.config import load_config
+from ssti_plan.plotting.run import sidecar_problems
+from ssti_plan.plotting.style import read_sidecar
+from ssti_plan.sim.record import write_outputs
 from ssti_plan.sim.scenario import load_scenario
 from ssti_plan.sim.simulator import Simulation
 
@@ -37,13 +40,18 @@ CASES = {
 }
 
 
+INSET_KINDS = {"blocked", "back_up", "k_turn", "u_turn", "reroute", "pass", "abort_pass",
+               "lane_change", "wait", "follow"}
+"""Events that must each be drawn in a zoomed inset of run.png."""
+
+
 def test_every_cim_scenario_file_is_checked():
     files = {p.stem for p in SCENARIOS.glob("cim_*.yaml")}
     assert files == set(CASES)
 
 
 @pytest.mark.parametrize("name", sorted(CASES))
-def test_cim_scenario(name):
+def test_cim_scenario(name, tmp_path):
     scenario, base = load_scenario(SCENARIOS / f"{name}.yaml")
     cfg = load_config(None, dict(scenario.config) or None).config
     res = Simulation(scenario, cfg, base).run()
@@ -55,3 +63,15 @@ def test_cim_scenario(name):
     assert res.events[-1].kind == end and res.completed
     for k in kinds:
         assert k in res.behaviors, f"{name}: behaviour {k!r} never in the trace"
+    # the figures show every event of the timeline: run.png lists each (a CIM event inside
+    # its inset, turnarounds with footprints), traces.png has a line at each CIM event
+    paths = write_outputs(res, tmp_path, title=scenario.name)
+    run_doc, traces_doc = read_sidecar(paths["run.png"]), read_sidecar(paths["traces.png"])
+    assert sidecar_problems(res, run_doc, traces_doc) == []
+    cim_kinds = {e["kind"] for e in run_doc["events"] if e["cim"]}
+    assert cim_kinds and run_doc["insets"], f"{name}: no CIM event drawn"
+    # the issue's CIM events (listed here, not taken from the plotting style) each in an inset
+    for e in run_doc["events"]:
+        if e["kind"] in INSET_KINDS:
+            assert e["inset"] is not None, f"{name}: {e['kind']} at {e['t_s']} s has no inset"
+    assert run_doc["title"].startswith(scenario.name)

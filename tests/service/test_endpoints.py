@@ -416,6 +416,11 @@ def test_simulation_with_images(client: httpx.Client, sample_map: str) -> None:
     st = _wait(client, r.json()["id"])
     assert st["status"] == "done", st
     assert st["result"]["completed"] is True and st["result"]["checkpoints_reached"] == ["2"]
+    # the simulator's last progress report: the run ended with its one checkpoint
+    prog = st["progress"]
+    assert prog["done"] is True and prog["fraction"] == 1.0, prog
+    assert prog["checkpoints_reached"] == prog["checkpoints_total"] == 1
+    assert prog["t_s"] == pytest.approx(st["result"]["sim_time_s"], abs=0.05)
     sim = r.json()["id"]
     run = client.get(f"/api/simulations/{sim}/files/run.json")
     assert run.status_code == 200 and json.loads(run.text) == st["result"]
@@ -428,6 +433,31 @@ def test_simulation_with_images(client: httpx.Client, sample_map: str) -> None:
     end = net.waypoint(net.checkpoint(2))
     assert math.dist(path[0], (start.x_m, start.y_m)) < 1.0
     assert math.dist(path[-1], (end.x_m, end.y_m)) < 8.0
+
+
+def test_simulation_events_stream_progress(client: httpx.Client, sample_map: str) -> None:
+    """``GET /api/simulations/{id}/events``: server-sent ``progress`` events while the run
+    goes on, the last one when it is done; 404 for an unknown simulation."""
+    r = client.post("/api/simulations", json={"scenario": SCENARIO.format(map=sample_map),
+                                              "images": False})
+    assert r.status_code == 202, r.text
+    docs = []
+    with client.stream("GET", f"/api/simulations/{r.json()['id']}/events") as resp:
+        assert resp.status_code == 200
+        assert resp.headers["content-type"].startswith("text/event-stream")
+        event = None
+        for line in resp.iter_lines():
+            if line.startswith("event: "):
+                event = line.removeprefix("event: ")
+            elif line.startswith("data: "):
+                assert event == "progress"
+                docs.append(json.loads(line.removeprefix("data: ")))
+    assert docs and docs[-1]["status"] == "done", docs[-3:]
+    assert docs[-1]["progress"]["done"] is True and docs[-1]["progress"]["fraction"] == 1.0
+    assert all(a != b for a, b in zip(docs, docs[1:], strict=False))  # only changes are sent
+    ts = [d["progress"]["t_s"] for d in docs if d["progress"] is not None]
+    assert ts == sorted(ts)
+    assert client.get("/api/simulations/r999999/events").status_code == 404
 
 
 @pytest.mark.parametrize("body, field", [
