@@ -77,6 +77,7 @@ def _figures(records: Sequence[S.RunRecord]) -> dict[str, Any]:
         "road_violations": road,
         "safety_interventions": sum(r.safety_interventions for r in records),
         "safety_intervention_runs": sum(r.safety_interventions > 0 for r in records),
+        "receding": S.receding_summary(records),
         "violations_per_hour": _per_hour(collisions + road, sim_s),
         "stuck_runs": by.get("stuck", 0),
         "strict_runs": st["runs_with_violations"],
@@ -158,7 +159,11 @@ def headline(doc: dict[str, Any]) -> str:
             f"off-road {s['offroad_s']:g} s (max {s['offroad_max_m2']:g} m2), opposing lane "
             f"{s['opposing_unauthorised_s']:g} s unauthorised of {s['opposing_lane_s']:g} s, "
             f"max curvature ratio {s['curvature_ratio_max']:g}, "
-            f"{s['clearance_violation_runs']} runs below the clearance margin\n"
+            f"{s['clearance_violation_runs']} runs below the clearance margin; receding lane "
+            f"changes: {s['receding']['applied']}/{s['receding']['ticks']} ticks applied, "
+            f"{s['receding']['rejected']} rejected, {s['receding']['failed']} failed, driven vs "
+            f"checked max {s['receding']['max_prediction_error_m']:g} m "
+            f"({s['receding']['runs_over_0_3_m']} runs over 0.3 m)\n"
             f"throughput: {t['runs_per_minute']} runs/min ({t['executed']} run, "
             f"{t['resumed']} resumed, {t['workers']} worker(s), {t['engine']}); wall per run "
             f"median {t['wall_s_median']} s, p99 {t['wall_s_p99']} s; real-time factor "

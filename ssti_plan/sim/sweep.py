@@ -122,6 +122,7 @@ class RunRecord:
     collisions: int = 0
     road_violations: int = 0
     safety_interventions: int = 0
+    receding: dict[str, Any] = field(default_factory=dict)  # run.json's receding counts
     min_clearance_m: float | None = None
     checkpoints: int = 0
     longest_still_s: float = 0.0
@@ -205,6 +206,7 @@ def run_scenario(path: str, meta: dict[str, Any], params: SweepParams | None = N
                      wall_time_s=round(time.perf_counter() - t0, 2),
                      collisions=res.collisions, road_violations=res.road_violations,
                      safety_interventions=getattr(res, "safety_interventions", 0),
+                     receding=dict(getattr(res, "receding", None) or {}),
                      min_clearance_m=None if not math.isfinite(res.min_clearance_m)
                      else round(res.min_clearance_m, 3),
                      checkpoints=len(res.checkpoints_reached), longest_still_s=round(still, 1),
@@ -357,6 +359,19 @@ def strict_summary(records: Sequence[RunRecord]) -> dict[str, Any]:
     }
 
 
+def receding_summary(records: Sequence[RunRecord]) -> dict[str, Any]:
+    """The receding lane-change ticks over ``records``: ticks, applied, rejected, failed,
+    the largest driven-vs-checked distance and the runs where it exceeds 0.3 m."""
+    rec = [r.receding for r in records if r.receding]
+    keys = ("ticks", "applied", "rejected", "failed", "not_applied")
+    out: dict[str, Any] = {k: sum(int(d.get(k, 0)) for d in rec) for k in keys}
+    errs = [float(d.get("max_prediction_error_m", 0.0)) for d in rec if d.get("ticks")]
+    out["max_prediction_error_m"] = round(max(errs), 4) if errs else 0.0
+    out["runs_over_0_3_m"] = sum(e > 0.3 for e in errs)
+    out["runs_with_ticks"] = len(errs)
+    return out
+
+
 def summary(records: Sequence[RunRecord]) -> dict[str, Any]:
     """Counts per class, per map and kind; failures; figures; the strict metrics (overall and
     per map/kind)."""
@@ -374,6 +389,7 @@ def summary(records: Sequence[RunRecord]) -> dict[str, Any]:
         "collisions": sum(r.collisions for r in records),
         "road_violations": sum(r.road_violations for r in records),
         "safety_interventions": sum(r.safety_interventions for r in records),
+        "receding": receding_summary(records),
         "violations_per_hour": round(sum(r.road_violations + r.collisions for r in records)
                                      / (sims / 3600.0), 3) if sims > 0 else None,
         "sim_hours": round(sims / 3600.0, 3),

@@ -155,3 +155,21 @@ def test_the_config_builds_the_default_receding_nmpc_and_can_turn_it_off() -> No
     assert adapters.receding_lane_change_config(cfg) == RECEDING_NMPC_CONFIG
     off = load_config(None, {"lane_change": {"receding": False}}).config
     assert adapters.receding_lane_change_config(off) is None
+
+
+def test_the_sweep_summary_counts_the_receding_ticks_and_flags_runs_over_0_3_m() -> None:
+    from ssti_plan.sim.sweep import RunRecord, receding_summary
+
+    def rec(name: str, receding: dict) -> RunRecord:
+        return RunRecord(name=name, seed=1, map="m", kind="k", expect="complete",
+                         outcome="completed", cls="completed", as_expected=True, reason="",
+                         scenario="", receding=receding)
+
+    out = receding_summary([
+        rec("a", {"ticks": 10, "applied": 9, "rejected": 1, "max_prediction_error_m": 0.12}),
+        rec("b", {"ticks": 5, "applied": 5, "max_prediction_error_m": 0.41}),
+        rec("c", {}),
+    ])
+    assert out["ticks"] == 15 and out["applied"] == 14 and out["rejected"] == 1
+    assert out["max_prediction_error_m"] == pytest.approx(0.41)
+    assert out["runs_over_0_3_m"] == 1 and out["runs_with_ticks"] == 2
