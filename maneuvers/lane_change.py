@@ -148,6 +148,8 @@ class LaneChangeConfig:
         warm start is solved by IPOPT, and a tick whose QP fails or whose new point violates
         a constraint by more than ``rti_max_violation`` falls back to a warm IPOPT solve; see
         ``maneuvers.rti``). max_iterations / tolerance: solver settings.
+    prebuild_warm: build the warm-start solver with the planner (else on its first use: a
+        one-shot planner never needs it; each instance costs ~0.3 s to build).
     rti_iterations: Gauss-Newton iterations per RTI tick (1 = the real-time iteration).
     rti_max_iterations: more iterations (up to this many) while the new point violates a
         constraint by more than ``rti_max_violation`` (a new lane change, a jump of the
@@ -196,6 +198,7 @@ class LaneChangeConfig:
     codegen: bool = False
     codegen_dir: str | None = None
     codegen_flags: tuple[str, ...] = DEFAULT_FLAGS
+    prebuild_warm: bool = True
     rti_iterations: int = 1
     rti_max_iterations: int = 4
     rti_max_violation: float = 0.02
@@ -323,7 +326,8 @@ class _NmpcCore:
         # seeds a tick without a warm start and is its fallback)
         nlp_name = "ipopt" if self.config.solver == "rti" else self.config.solver
         self._solver(nlp_name, warm=False, max_iter=self.config.max_iterations)
-        self._solver(nlp_name, warm=True, max_iter=self.config.max_iterations)
+        if self.config.prebuild_warm:
+            self._solver(nlp_name, warm=True, max_iter=self.config.max_iterations)
         self._rti: RtiQp | None = None
         if self.config.solver == "rti":
             self._rti_qp()

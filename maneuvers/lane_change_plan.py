@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 import threading
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import shapely
@@ -133,7 +133,12 @@ def plan_lane_change(
         # finish the lateral move before the obstacle's ellipse (front of the car included)
         room = obstacle_s_m - obs.semi_s_m - vehicle.front_length_m - config.obstacle_margin_m
         length = float(np.clip(room, lengths.minimal_m, length))
-    planner = planner_for(vehicle, config)
+    # one cold solve of a known obstacle count: only that formulation and its cold solver
+    # are built (a planner with every slot count and warm solvers took 2.5-4 s to build for
+    # a 10-30 ms solve; this one ~0.4 s)
+    one_shot = replace(config, max_obstacles=len(obstacles), count_variants=False,
+                       obstacle_free_variant=False, prebuild_warm=False)
+    planner = planner_for(vehicle, one_shot)
     planner.reset()
     request = LaneChangeRequest(
         state=FrenetState(0.0, 0.0, 0.0, speed_mps),
