@@ -73,12 +73,13 @@ def test_quintic_peaks_match_the_closed_form() -> None:
 def test_length_grows_with_speed_and_minimal_below_comfortable(v: float, dv: float, h: float) -> None:
     a = lane_change_length(v, h, VEH)
     b = lane_change_length(v + dv, h, VEH)
-    # non-decreasing; strictly growing once above the low-speed geometric floor
+    # non-decreasing (to rounding: at the low-speed floor v * T and the floor itself differ
+    # in the last bit, CI found v = 1.0 vs 1.5 m/s 1 ulp apart); strictly growing above it
     geometric = math.sqrt(QUINTIC_PEAK_ACCEL * h * VEH.min_turn_radius_m)
-    assert b.comfortable_m >= a.comfortable_m
+    assert b.comfortable_m >= a.comfortable_m * (1.0 - 1e-12)
     if a.comfortable_m > geometric + 1e-9:
         assert b.comfortable_m > a.comfortable_m
-    assert b.minimal_m >= a.minimal_m
+    assert b.minimal_m >= a.minimal_m * (1.0 - 1e-12)
     assert a.minimal_m <= a.comfortable_m
     # the comfortable duration respects the comfort limits of the quintic
     c = LaneChangeComfort()
