@@ -137,10 +137,19 @@ class SteeringController:
     def segment(self) -> int:
         return self._segment
 
-    def reset(self, steer_rad: float = 0.0, segment: int = 0) -> None:
-        """Start over at move ``segment`` with the wheels at ``steer_rad``."""
+    def reset(self, steer_rad: float = 0.0, segment: int = 0,
+              s_hint_m: float | None = None) -> None:
+        """Start over at move ``segment`` with the wheels at ``steer_rad``; the projection
+        searches around station ``s_hint_m`` (default: the move's start). A path replaced
+        under a car that is already part-way along it needs the hint: the search window
+        (``search_window_m``) around the start held the reference point 4 m behind a car 14 m
+        along, and the car under-steered a bend by 0.5 m."""
         self._segment = segment
-        self._index = self.path.segments[segment][0]
+        first, last = self.path.segments[segment]
+        self._index = first
+        if s_hint_m is not None:
+            i = int(np.searchsorted(self.path.s_m, s_hint_m)) - 1
+            self._index = min(max(i, first), last - 1)
         self._steer = steer_rad
 
     def _project(self, x: float, y: float) -> tuple[int, float]:

@@ -98,12 +98,20 @@ class LaneChangeBehavior:
         v0 = max(abs(ego.v_mps), 0.5)
         v_ref = max(min(target.speed_mps, target.cap_mps), 1.0)
         horizon_m = max(v0, v_ref) * cfg.horizon_steps * cfg.dt_s + 20.0
+        if self.receding is not None:
+            # the receding ticks plan from further on: the reference reaches their horizons
+            rc = self.receding.config
+            horizon_m += max(v0, target.cap_mps) * rc.horizon_steps * rc.dt_s
         # the Frenet reference: lane A from a little behind the ego, extended straight
         ref_pts = lane_points(self.paths, target.from_lane, s_a - 5.0, s_a + horizon_m, 2.0)
         if len(ref_pts) < 3:
             return failed(BehaviorStatus.INVALID, f"lane {target.from_lane} too short here")
-        ref_pts = _extend_straight(ref_pts, s_a + horizon_m - path_a.length_m)
+        lane_end_xy = ref_pts[-1].copy()
+        beyond_m = s_a + horizon_m - path_a.length_m
+        ref_pts = _extend_straight(ref_pts, beyond_m)
         ref = FrenetReference.from_waypoints(ref_pts, spacing_m=0.5)
+        # where lane A really ends on the reference (its straight extension is no road)
+        lane_end_s = ref.length_m if beyond_m <= 0.5 else float(ref.project(*lane_end_xy)[0])
         s0, d0 = ref.project(ego.x_m, ego.y_m)
         _, _, yaw_ref = ref.pose(s0)
         mu0 = math.remainder(ego.yaw_rad - float(yaw_ref), 2 * math.pi)
@@ -182,7 +190,8 @@ class LaneChangeBehavior:
             self.receding.start(RecedingContext(
                 ref, h, d_lo, d_hi, s0 if req.start_s_m is None else req.start_s_m,
                 d0, float(req.length_m or target.length_m), v_ref,
-                (float(run.path.x_m[0]), float(run.path.y_m[0])), target.label), traj, z)
+                (float(run.path.x_m[0]), float(run.path.y_m[0])), target.label, lane_end_s),
+                traj, z)
         return BehaviorPlan(BehaviorStatus.OK, (run,), traj, res.solve_time_s,
                             f"{target.label} lane change over {s_set:.1f} m", "lane_change")
 

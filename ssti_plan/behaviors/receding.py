@@ -51,7 +51,7 @@ RECEDING_NMPC_CONFIG = LaneChangeConfig(horizon_steps=50, dt_s=0.1, max_obstacle
                                         max_iterations=150, solver="rti")
 """The per-tick NMPC: N = 50 stages of the deliberative period (10 Hz), 5 s ahead."""
 
-STITCH_POSITION_M = 0.3
+STITCH_POSITION_M = 0.25
 STITCH_HEADING_RAD = 0.1
 """A tick starts from the last checked plan's state at the current time while the car is
 within these of it, else from the measured state. Re-planning from the measured state on
@@ -73,7 +73,10 @@ lane's centre and this well aligned with it, past the reference's end."""
 class RecedingContext:
     """What a released lane change hands to the receding solves: the Frenet reference and
     the released request's target offset, corridor, start and length; the target speed; the
-    released run's first point (which run of the plan is the change's); the CIM's label."""
+    released run's first point (which run of the plan is the change's); the CIM's label; the
+    station on the reference where the lane it follows ends (beyond, the reference is a
+    straight extension, no road: a receding plan is cut there and joined back onto the
+    released run, which follows the road)."""
 
     reference: FrenetReference
     target_offset_m: float
@@ -85,6 +88,7 @@ class RecedingContext:
     speed_mps: float
     run_start_xy: tuple[float, float]
     label: str
+    reference_end_m: float = math.inf
 
 
 @dataclass
@@ -239,12 +243,22 @@ class RecedingLaneChange:
         if hit:
             self.stats.rejected += 1
             return Refinement(None, "rejected", f"collides with {hit}", res.solve_time_s)
-        prefix = move_path(np.asarray(traj.x_m), np.asarray(traj.y_m),
-                           np.asarray(traj.yaw_rad), np.asarray(traj.steer_rad), 1,
-                           self.vehicle.wheelbase_m, 0.5)
+        # only the part on the lane's real reference: beyond its end the reference (and so
+        # the corridor) runs straight on where the road may turn (a Victorville pass planned
+        # straight past a bend and the join back onto the road asked for R = 8 m at 4.5 m/s)
+        z = np.asarray(res.frenet_states)
+        keep = int(np.searchsorted(z[:, 0], ctx.reference_end_m - 1.0))
+        if keep < 3:
+            self.stats.not_applied += 1
+            self.stop()
+            return Refinement(None, "not_applied", "the horizon is past the lane's end",
+                              res.solve_time_s)
+        prefix = move_path(np.asarray(traj.x_m)[:keep], np.asarray(traj.y_m)[:keep],
+                           np.asarray(traj.yaw_rad)[:keep], np.asarray(traj.steer_rad)[:keep],
+                           1, self.vehicle.wheelbase_m, 0.5)
         new_run = None
         if prefix is not None and prefix.length_m > 2.0:
-            v_prefix = np.interp(prefix.s_m, _arc(traj), np.asarray(traj.v_mps))
+            v_prefix = np.interp(prefix.s_m, _arc(traj)[:keep], np.asarray(traj.v_mps)[:keep])
             new_run = patch_run(run, s_run_m, prefix, np.maximum(v_prefix + 0.5, 1.5))
         if new_run is None:
             self.stats.not_applied += 1

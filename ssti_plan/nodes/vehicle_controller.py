@@ -133,9 +133,9 @@ class VehicleController:
         if self.run is None or run.gear is not self.run.gear:
             raise ValueError("replace_run: no run, or a run in another gear (use start_run)")
         self.run = run
+        self.s_m = run.path.project(ego.x_m, ego.y_m, hint_s_m=self.s_m, window_m=40.0).s_m
         self.steer = SteeringController(track_path(run), self.steering_params)
-        self.steer.reset(steer_rad=ego.steer_rad)
-        self.s_m = run.path.project(ego.x_m, ego.y_m).s_m
+        self.steer.reset(steer_rad=ego.steer_rad, s_hint_m=self.s_m)
 
     @property
     def gear(self) -> Gear:

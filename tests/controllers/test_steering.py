@@ -247,3 +247,22 @@ def test_three_point_turn_at_r_min_like_maneuvers_produces() -> None:
     assert np.abs(np.array(errs)).max() < 0.35
     assert math.hypot(car.x - path.x_m[-1], car.y - path.y_m[-1]) < 0.35
     assert abs(wrap_angle_rad(car.yaw - path.yaw_rad[-1])) < math.radians(5)
+
+
+def test_reset_with_a_station_hint_tracks_a_path_replaced_under_a_moving_car() -> None:
+    # a straight path along x, the car 30 m along it on the line: with the hint the
+    # reference point is abreast the car (no lateral error); without it the search window
+    # around the path's start holds the reference point metres behind the car
+    from controllers import SteeringController, TrackPath
+
+    n = 201
+    x = np.linspace(0.0, 100.0, n)
+    path = TrackPath(x, np.zeros(n), np.zeros(n), np.zeros(n), np.ones(n, dtype=int))
+    hinted = SteeringController(path)
+    hinted.reset(0.0, s_hint_m=30.0)
+    cmd = hinted.step(30.0, 0.05, 0.0, 5.0, 0.02)
+    assert cmd.s_m == pytest.approx(30.0, abs=0.01)
+    assert abs(cmd.lateral_error_m) < 0.06
+    plain = SteeringController(path)
+    plain.reset(0.0)
+    assert plain.step(30.0, 0.05, 0.0, 5.0, 0.02).s_m < 15.0
