@@ -83,6 +83,7 @@ def _loop(solver: str, warm: bool, n: int, name: str, with_mover: bool = False) 
     state = FrenetState(0.0, 0.0, 0.0, SPEED_MPS)
     target, start_s, start_d = LANE_M, 0.0, 0.0
     times: list[float] = []
+    kinds: list[str] = []
     solver_s: list[float] = []
     iters: list[int] = []
     failures = 0
@@ -101,6 +102,7 @@ def _loop(solver: str, warm: bool, n: int, name: str, with_mover: bool = False) 
         obs = _mover(0.1 * k) if with_mover else ()
         res = pl.solve(_ref, _request(state, target, start_s, start_d, obs), warm_start=warm)
         times.append(time.perf_counter() - t0)
+        kinds.append(res.message.split(":")[0])
         solver_s.append(res.solve_time_s)
         iters.append(res.iterations)
         if not res.success:
@@ -119,6 +121,15 @@ def _loop(solver: str, warm: bool, n: int, name: str, with_mover: bool = False) 
                     "failures": failures, "solver": solver, "warm": warm,
                     "horizon_steps": pl.config.horizon_steps, "dt_s": pl.config.dt_s,
                     "rti_fallbacks": sum(c.rti_fallbacks for c in pl._cores.values()) - fallbacks0}
+    if solver == "rti":
+        # the ticks the RTI solved, without the cold IPOPT seed of each new lane change
+        own = sorted(t for t, k in zip(times, kinds, strict=True) if k == "rti")
+        if own:
+            _stats[name].update({
+                "rti_ticks": len(own), "seed_ticks": len(times) - len(own),
+                "rti_only_median_ms": round(1e3 * statistics.median(own), 3),
+                "rti_only_p99_ms": round(1e3 * own[min(int(0.99 * len(own)), len(own) - 1)], 3),
+            })
     return times
 
 
