@@ -78,6 +78,8 @@ def _figures(records: Sequence[S.RunRecord]) -> dict[str, Any]:
         "safety_interventions": sum(r.safety_interventions for r in records),
         "safety_intervention_runs": sum(r.safety_interventions > 0 for r in records),
         "receding": S.receding_summary(records),
+        "mover_conflicts": sum(r.mover_conflicts for r in records),
+        "mover_conflict_runs": sum(r.mover_conflicts > 0 for r in records),
         "violations_per_hour": _per_hour(collisions + road, sim_s),
         "stuck_runs": by.get("stuck", 0),
         "strict_runs": st["runs_with_violations"],
@@ -163,7 +165,8 @@ def headline(doc: dict[str, Any]) -> str:
             f"changes: {s['receding']['applied']}/{s['receding']['ticks']} ticks applied, "
             f"{s['receding']['rejected']} rejected, {s['receding']['failed']} failed, driven vs "
             f"checked max {s['receding']['max_prediction_error_m']:g} m "
-            f"({s['receding']['runs_over_0_3_m']} runs over 0.3 m)\n"
+            f"({s['receding']['runs_over_0_3_m']} runs over 0.3 m); released plans meeting a "
+            f"predicted mover: {s['mover_conflicts']} in {s['mover_conflict_runs']} runs\n"
             f"throughput: {t['runs_per_minute']} runs/min ({t['executed']} run, "
             f"{t['resumed']} resumed, {t['workers']} worker(s), {t['engine']}); wall per run "
             f"median {t['wall_s_median']} s, p99 {t['wall_s_p99']} s; real-time factor "

@@ -18,10 +18,18 @@ each run against what the car can drive and what stands there:
 A rejected plan is never released: the Navigator treats it as a behaviour that could not be
 planned (a safe stop, retried). The counts go into run.json (``plans``).
 
-Not checked here yet (the rest of issue 17.5): moving obstacles along the timed profile, the
-road polygon for lane changes and back-ups, steering-rate and
-acceleration limits of the timed profile, and the route drive plans from the map (some maps'
-intersections are tighter than R_min in the RNDF itself).
+* moving obstacles (reported, not enforced yet): the first run timed by the fastest profile
+  the caps and the acceleration limit allow from the car's speed, against the movers
+  predicted at constant velocity over ``mover_horizon_s``; a contact is counted in run.json
+  (``plans.mover_conflicts``) as a warning. It rejects nothing yet: what the planners
+  already check against movers (the lane change's FCL on its own timing, the CIM's gap
+  checks) decides, and a campaign has to show first that the check does not refuse plans the
+  car drives safely (the ACC slows a run for a lead this timing ignores).
+
+Not checked here yet (the rest of issue 17.5): enforcing the mover check, the road polygon for
+lane changes and back-ups, steering-rate and acceleration limits of the timed profile, and the
+route drive plans from the map (some maps' intersections are tighter than R_min in the RNDF
+itself).
 """
 
 from __future__ import annotations
@@ -33,7 +41,13 @@ from typing import Any
 
 import numpy as np
 
-from ssti_plan.collision import CollisionChecker, RoadEdgeChecker, Trajectory, VehicleDims
+from ssti_plan.collision import (
+    CollisionChecker,
+    PredictedObstacle,
+    RoadEdgeChecker,
+    Trajectory,
+    VehicleDims,
+)
 from ssti_plan.drive_plan import DriveRun
 from ssti_plan.messages import Gear
 from ssti_plan.perception import ObstacleBox
@@ -46,7 +60,9 @@ class VerifyParams:
     static_mps: objects slower than this are static [m/s]; step_m: the footprint is checked
     every this along the path [m]; range_m: objects further than this from the run are
     ignored [m]; road_reject_m2 / road_warn_m2: a footprint this far outside the road polygon
-    (when one is given) rejects / warns [m^2]."""
+    (when one is given) rejects / warns [m^2]; mover_horizon_s: how far ahead the movers are
+    predicted against the first run [s]; accel_mps2: the acceleration of the run's fastest
+    timing [m/s^2]."""
 
     curvature_tol: float = 0.05
     speed_tol_mps: float = 0.05
@@ -56,6 +72,8 @@ class VerifyParams:
     static_mps: float = 0.5
     step_m: float = 0.25
     range_m: float = 10.0
+    mover_horizon_s: float = 6.0
+    accel_mps2: float = 2.0
 
 
 @dataclass(frozen=True)
@@ -79,11 +97,14 @@ class VerifyLog:
     runs_checked: int = 0
     reasons: list[str] = field(default_factory=list)
     warnings: int = 0
+    mover_conflicts: int = 0  # released plans whose first run meets a predicted mover
+    conflicts: list[str] = field(default_factory=list)
 
     def to_json(self) -> dict[str, Any]:
         return {"released": self.released, "rejected": self.rejected,
                 "runs_checked": self.runs_checked, "warnings": self.warnings,
-                "rejections": self.reasons[:20]}
+                "rejections": self.reasons[:20], "mover_conflicts": self.mover_conflicts,
+                "conflicts": self.conflicts[:20]}
 
 
 class PlanVerifier:
@@ -103,9 +124,7 @@ class PlanVerifier:
         """The stationary objects among ``objects`` as boxes."""
         out = []
         for ob in objects:
-            moving = getattr(ob, "is_moving", None)
-            speed = math.hypot(ob.vx_mps, ob.vy_mps)
-            if moving or (moving is None and speed >= self.params.static_mps):
+            if not self._static(ob):
                 continue
             out.append(ObstacleBox(str(ob.id), float(ob.x_m), float(ob.y_m),
                                    float(getattr(ob, "yaw_rad", 0.0) or 0.0),
@@ -113,10 +132,11 @@ class PlanVerifier:
         return out
 
     def check(self, runs: Sequence[DriveRun], objects: Sequence[Any] = (),
-              region: Any = None) -> Verdict:
+              region: Any = None, v0_mps: float | None = None, t0_s: float = 0.0) -> Verdict:
         """``region``: the road polygon the runs must stay in (a turnaround's lanes from the
         map): a swept footprint more than ``road_reject_m2`` outside rejects, more than
-        ``road_warn_m2`` warns."""
+        ``road_warn_m2`` warns. ``v0_mps`` / ``t0_s``: the car's speed and the time now, for
+        the mover check of the first run (skipped without ``v0_mps``)."""
         p = self.params
         reasons: list[str] = []
         warnings: list[str] = []
@@ -165,7 +185,15 @@ class PlanVerifier:
             elif res.min_distance_m < p.margin_m:
                 warnings.append(f"{what}: {res.min_distance_m:.2f} m from "
                                 f"{res.closest_obstacle_id}")
+        conflict = None
+        if v0_mps is not None and runs:
+            conflict = self._mover_conflict(runs[0], objects, abs(v0_mps), t0_s)
+            if conflict is not None:
+                warnings.append(conflict)
         v = Verdict(not reasons, len(runs), tuple(reasons), tuple(warnings), clear)
+        if conflict is not None and v.ok:
+            self.log.mover_conflicts += 1
+            self.log.conflicts.append(conflict)
         self.log.runs_checked += len(runs)
         self.log.warnings += len(warnings)
         if v.ok:
@@ -175,6 +203,48 @@ class PlanVerifier:
             self.log.reasons.extend(reasons)
         return v
 
+
+    def _mover_conflict(self, run: DriveRun, objects: Sequence[Any], v0_mps: float,
+                        t0_s: float) -> str | None:
+        """The first predicted mover the run's footprint meets on the fastest timing the
+        caps allow (None: none, a reverse run, or no mover near)."""
+        p = self.params
+        if run.gear is Gear.REVERSE:
+            return None
+        movers = [ob for ob in objects if not self._static(ob)]
+        if not movers:
+            return None
+        traj = _poses(run, p.step_m)
+        s = np.linspace(0.0, run.path.length_m, traj.n)
+        cap = np.interp(s, run.path.s_m, run.v_cap_mps)
+        v = np.minimum(cap, np.sqrt(v0_mps * v0_mps + 2.0 * p.accel_mps2 * s))
+        v = np.maximum(v, 0.5)
+        t = t0_s + np.concatenate([[0.0], np.cumsum(np.diff(s) / (0.5 * (v[1:] + v[:-1])))])
+        keep = t <= t0_s + p.mover_horizon_s
+        if int(np.count_nonzero(keep)) < 2:
+            return None
+        timed = Trajectory(t[keep], traj.x_m[keep], traj.y_m[keep], traj.yaw_rad[keep])
+        boxes = [ObstacleBox(str(ob.id), float(ob.x_m), float(ob.y_m),
+                             float(getattr(ob, "yaw_rad", 0.0) or 0.0), float(ob.length_m),
+                             float(ob.width_m), float(ob.vx_mps), float(ob.vy_mps))
+                 for ob in movers]
+        pred = [PredictedObstacle.constant_velocity(b, timed.t_s, t0_s) for b in boxes]
+        self._checker.set_obstacles((), pred, timed.t_s)
+        res = self._checker.check(timed)
+        if not res.collides or res.first_contact is None:
+            return None
+        c = res.first_contact
+        if c.interval_index == 0 and not c.between_samples:
+            return None  # touching where the run starts: the safety monitor's case
+        i = min(c.interval_index, timed.n - 1)
+        return (f"run 1 ({run.gear}) meets mover {c.obstacle_id} at "
+                f"{float(s[keep][i]):.1f} m, t+{float(timed.t_s[i] - t0_s):.1f} s")
+
+    def _static(self, ob: Any) -> bool:
+        moving = getattr(ob, "is_moving", None)
+        if moving is not None:
+            return not moving
+        return math.hypot(ob.vx_mps, ob.vy_mps) < self.params.static_mps
 
     def _set(self, boxes: list[ObstacleBox]) -> bool:
         if not boxes:

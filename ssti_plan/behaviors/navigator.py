@@ -292,7 +292,8 @@ class Navigator:
         own = out.plan.runs[:out.own_runs]
         turning = any(r.marks_of("turnaround") for r in own)
         verdict = self.verifier.check(own, tracks,
-                                      region=self._verify_region if turning else None)
+                                      region=self._verify_region if turning else None,
+                                      v0_mps=ego.v_mps, t0_s=ego.t_s)
         if verdict.ok:
             return out
         events = list(out.events)

@@ -123,6 +123,7 @@ class RunRecord:
     road_violations: int = 0
     safety_interventions: int = 0
     receding: dict[str, Any] = field(default_factory=dict)  # run.json's receding counts
+    mover_conflicts: int = 0  # released plans meeting a predicted mover (verify.py, reported)
     min_clearance_m: float | None = None
     checkpoints: int = 0
     longest_still_s: float = 0.0
@@ -207,6 +208,8 @@ def run_scenario(path: str, meta: dict[str, Any], params: SweepParams | None = N
                      collisions=res.collisions, road_violations=res.road_violations,
                      safety_interventions=getattr(res, "safety_interventions", 0),
                      receding=dict(getattr(res, "receding", None) or {}),
+                     mover_conflicts=int((getattr(res, "plans", None) or {}).get(
+                         "mover_conflicts", 0)),
                      min_clearance_m=None if not math.isfinite(res.min_clearance_m)
                      else round(res.min_clearance_m, 3),
                      checkpoints=len(res.checkpoints_reached), longest_still_s=round(still, 1),
@@ -390,6 +393,7 @@ def summary(records: Sequence[RunRecord]) -> dict[str, Any]:
         "road_violations": sum(r.road_violations for r in records),
         "safety_interventions": sum(r.safety_interventions for r in records),
         "receding": receding_summary(records),
+        "mover_conflicts": sum(r.mover_conflicts for r in records),
         "violations_per_hour": round(sum(r.road_violations + r.collisions for r in records)
                                      / (sims / 3600.0), 3) if sims > 0 else None,
         "sim_hours": round(sims / 3600.0, 3),

@@ -90,3 +90,32 @@ def test_a_run_leaving_the_road_polygon_is_rejected() -> None:
     assert not bad.ok and "leaves the road" in bad.reasons[0]
     slight = shapely.box(-5.0, -0.87, 50.0, 2.0)  # 8 cm outside along the car: a warning
     assert v.check([straight()], region=slight).warnings
+
+
+def _crosser(oid: str, x: float, y0: float, vy: float):
+    """A car crossing the run's line x at ``vy`` m/s from y0 (heading along y)."""
+    return SimpleNamespace(id=oid, x_m=x, y_m=y0, yaw_rad=math.pi / 2, length_m=4.5,
+                           width_m=1.8, vx_mps=0.0, vy_mps=vy, is_moving=True)
+
+
+def test_a_mover_meeting_the_first_run_on_its_timing_is_counted_but_not_rejected() -> None:
+    # the car at 10 m/s reaches x = 30 m in about 2.5 s; a car 20 m to the side crossing at
+    # 8 m/s reaches the line then: a conflict. The same car 60 m to the side does not.
+    v = verifier()
+    run = straight(60.0, cap=10.0)
+    verdict = v.check([run], [_crosser("x", 32.0, -20.0, 8.0)], v0_mps=10.0, t0_s=5.0)
+    assert verdict.ok and any("meets mover x" in w for w in verdict.warnings)
+    assert v.log.mover_conflicts == 1 and "t+" in v.log.conflicts[0]
+    far = v.check([run], [_crosser("y", 32.0, -60.0, 8.0)], v0_mps=10.0, t0_s=5.0)
+    assert far.ok and not far.warnings and v.log.mover_conflicts == 1
+
+
+def test_the_mover_check_skips_statics_reverse_runs_and_calls_without_a_speed() -> None:
+    v = verifier()
+    crossing = _crosser("x", 32.0, -20.0, 8.0)
+    parked = box("p", 30.0, 3.0)  # static and clear of the run
+    assert not v.check([straight(60.0)], [parked], v0_mps=10.0).warnings
+    assert not v.check([straight(60.0)], [crossing]).warnings  # no speed: no timing
+    assert not v.check([straight(20.0, Gear.REVERSE, cap=2.0)], [crossing],
+                       v0_mps=1.0).warnings
+    assert v.log.mover_conflicts == 0
