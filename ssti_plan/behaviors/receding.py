@@ -63,6 +63,14 @@ Starting from the plan (the stitching of Apollo's planner, and this project's sp
 leaves small errors to the tracker's feedback and keeps the plan consistent from tick to
 tick; beyond the tolerance the plan restarts from where the car really is."""
 
+CORRIDOR_EXIT_M = 0.5
+CORRIDOR_EXIT_RAD = 0.4
+"""A receding plan replaces the run only up to where the released run leaves the change's
+corridor (offset beyond it by this [m], or heading this far off the reference's [rad]):
+there the route turns off the lanes of the change, while the NMPC runs on along its
+reference. Joined back only beyond, a plan 0.24 rad off the run's heading swung 1.8 m wide
+of a right turn and the car left the road."""
+
 SETTLED_OFFSET_M = 0.15
 SETTLED_HEADING_RAD = 0.03
 """The change is over (the receding solves stop) once the car is this close to the target
@@ -248,10 +256,13 @@ class RecedingLaneChange:
         # straight past a bend and the join back onto the road asked for R = 8 m at 4.5 m/s)
         z = np.asarray(res.frenet_states)
         keep = int(np.searchsorted(z[:, 0], ctx.reference_end_m - 1.0))
+        # and only while the released run stays in the change's corridor: where the route
+        # turns off the lanes of the change, the NMPC runs on along its reference
+        s_exit = _corridor_end(ctx, run, s_run_m, float(_arc(traj)[-1]) + 5.0)
+        keep = min(keep, int(np.searchsorted(z[:, 0], s_exit - 1.0)))
         if keep < 3:
             self.stats.not_applied += 1
-            self.stop()
-            return Refinement(None, "not_applied", "the horizon is past the lane's end",
+            return Refinement(None, "not_applied", "the run leaves the lanes of the change here",
                               res.solve_time_s)
         prefix = move_path(np.asarray(traj.x_m)[:keep], np.asarray(traj.y_m)[:keep],
                            np.asarray(traj.yaw_rad)[:keep], np.asarray(traj.steer_rad)[:keep],
@@ -265,8 +276,9 @@ class RecedingLaneChange:
             return Refinement(None, "not_applied", "the horizon does not join the run",
                               res.solve_time_s)
         self.stats.applied += 1
-        self._checked = traj
-        self._checked_z = np.asarray(res.frenet_states)
+        # what was released: the part of the plan the run now follows (the rest is the run's)
+        self._checked = _head(traj, keep)
+        self._checked_z = z[:keep]
         self.context = replace(ctx, run_start_xy=(float(new_run.path.x_m[0]),
                                                   float(new_run.path.y_m[0])))
         return Refinement(new_run, "applied", res.message, res.solve_time_s)
@@ -296,6 +308,30 @@ class RecedingLaneChange:
         if not t[0] <= t_s <= t[-1]:
             return None
         return FrenetState(*(float(np.interp(t_s, t, z[:, i])) for i in range(z.shape[1])))
+
+
+def _corridor_end(ctx: RecedingContext, run: DriveRun, s_run_m: float, ahead_m: float,
+                  step_m: float = 1.0) -> float:
+    """The reference station where ``run`` (from the car on, ``ahead_m`` of it) leaves the
+    change's corridor: its offset beyond the corridor by ``CORRIDOR_EXIT_M`` or its heading
+    more than ``CORRIDOR_EXIT_RAD`` off the reference's (inf: it stays in)."""
+    ref = ctx.reference
+    path = run.path
+    for s in np.arange(s_run_m, min(s_run_m + ahead_m, path.length_m), step_m):
+        x, y, yaw, _ = path.sample(float(s))
+        sr, d = ref.project(x, y)
+        _, _, yaw_ref = ref.pose(sr)
+        mu = abs(math.remainder(yaw - float(yaw_ref), 2 * math.pi))
+        if (d < ctx.corridor_min_m - CORRIDOR_EXIT_M or d > ctx.corridor_max_m + CORRIDOR_EXIT_M
+                or mu > CORRIDOR_EXIT_RAD):
+            return float(sr)
+    return math.inf
+
+
+def _head(traj: ManeuverTrajectory, n: int) -> ManeuverTrajectory:
+    """The first ``n`` samples of ``traj``."""
+    return ManeuverTrajectory(*(np.asarray(getattr(traj, f))[:n] for f in (
+        "t_s", "x_m", "y_m", "yaw_rad", "v_mps", "steer_rad", "accel_mps2", "gear")))
 
 
 def _arc(traj: ManeuverTrajectory) -> np.ndarray:

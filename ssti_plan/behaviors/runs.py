@@ -155,13 +155,22 @@ def patch_run(run: DriveRun, s_car_m: float, prefix: ReferencePath,
     if s_join >= length - 2.0 or s_join <= s_car_m + 0.5:
         return None
     # the join is fitted on the next JOIN_PIECE_M of the run only (a spline through the whole
-    # rest of a route run, hundreds of metres, took 0.3 s a tick); the rest is appended as is
+    # rest of a route run, hundreds of metres, took 0.3 s a tick), and only its merge is
+    # kept: past the merge point the run's own samples follow unchanged (refitting them every
+    # tick smoothed a right turn 36 m ahead a little more each time, 1.7 m after 40 ticks,
+    # and the car drove past the turn)
     piece_end = min(s_join + JOIN_PIECE_M, length)
     piece_old = _uniform(run.path, s_join, piece_end, JOIN_SPACING_M)
     join = join_path(piece_old, xe, ye, yaw_e)
-    piece = piece_old if join is None else join.path
-    tail = piece if piece_end >= length - 1e-6 else piece.concat(
-        run.path.slice(piece_end, length))
+    if join is None:
+        merge_old, merge_new = s_join, 0.0
+        tail = run.path.slice(s_join, length)
+    else:
+        merge_new = float(join.merge_s_m)
+        merge_old = s_join + float(join.old_station(np.array(merge_new)))
+        if merge_old >= length - 0.5:
+            return None
+        tail = join.path.slice(0.0, merge_new).concat(run.path.slice(merge_old, length))
     path = prefix.concat(tail)
     s_car = max(s_car_m, 0.0)
     if s_car > 0.05:
@@ -169,21 +178,25 @@ def patch_run(run: DriveRun, s_car_m: float, prefix: ReferencePath,
     a = path.length_m - tail.length_m - prefix.length_m  # the prefix's first station
     off = a + prefix.length_m  # the tail's first station
     span = s_join - s_car
-
-    grow = piece.length_m - piece_old.length_m  # the join's change of the piece's length
+    grow = merge_new - (merge_old - s_join)  # the merge's change of length
 
     def to_new(s_old: FloatArray) -> FloatArray:
         s = np.asarray(s_old, dtype=float)
-        beyond = s - s_join if join is None else np.where(
-            s <= piece_end, join.new_station(np.maximum(s - s_join, 0.0)), s - s_join + grow)
+        if join is None:
+            beyond = s - s_join
+        else:
+            beyond = np.where(s <= merge_old, join.new_station(np.maximum(s - s_join, 0.0)),
+                              s - s_join + grow)
         inside = a + np.clip((s - s_car) / span, 0.0, 1.0) * prefix.length_m
         return np.where(s >= s_join, off + beyond, np.where(s <= s_car, s, inside))
 
     def to_old(s_new: FloatArray) -> FloatArray:
         s = np.asarray(s_new, dtype=float)
-        beyond = s - off if join is None else np.where(
-            s - off <= piece.length_m, join.old_station(np.maximum(s - off, 0.0)),
-            s - off - grow)
+        if join is None:
+            beyond = s - off
+        else:
+            beyond = np.where(s - off <= merge_new,
+                              join.old_station(np.maximum(s - off, 0.0)), s - off - grow)
         inside = s_car + np.clip(s - a, 0.0, None) / max(prefix.length_m, 1e-9) * span
         return np.where(s >= off, s_join + beyond, np.where(s <= a, np.minimum(s, s_car), inside))
 

@@ -111,7 +111,10 @@ def test_lane_changes_are_re_solved_every_tick_and_driven_as_checked(name: str,
     # every tick of a change after its release: re-solved, checked and handed over
     assert rec["ticks"] >= 20 and rec["rti"] >= 0.9 * rec["ticks"]
     assert rec["applied"] + rec["rejected"] + rec["failed"] + rec["not_applied"] == rec["ticks"]
-    assert rec["applied"] >= 0.9 * rec["ticks"]
+    # not applied: ticks where the route leaves the lanes of the change within the horizon
+    # (the car drives the released run there); rejected or failed: at most one tick in ten
+    assert rec["applied"] >= 0.7 * rec["ticks"]
+    assert rec["rejected"] + rec["failed"] <= 0.1 * rec["ticks"]
     assert rec["max_prediction_error_m"] <= 0.3
     assert res.safety_interventions == 0
 
