@@ -25,6 +25,7 @@ position and the previous checked trajectory's position at that time.
 from __future__ import annotations
 
 import math
+import threading
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 
@@ -39,7 +40,6 @@ from maneuvers import (
     check_feasibility,
 )
 from maneuvers import ReferencePath as FrenetReference
-from maneuvers.lane_change_plan import planner_for
 from maneuvers.trajectory import Trajectory as ManeuverTrajectory
 from ssti_plan.behaviors.runs import patch_run
 from ssti_plan.behaviors.turnaround import move_path
@@ -75,6 +75,27 @@ SETTLED_OFFSET_M = 0.15
 SETTLED_HEADING_RAD = 0.03
 """The change is over (the receding solves stop) once the car is this close to the target
 lane's centre and this well aligned with it, past the reference's end."""
+
+
+_PLANNERS: dict[tuple[VehicleParams, LaneChangeConfig, int], LaneChangePlanner] = {}
+_PLANNERS_LOCK = threading.Lock()
+
+
+def thread_planner(vehicle: VehicleParams, config: LaneChangeConfig) -> LaneChangePlanner:
+    """The per-tick NMPC of this thread (one per vehicle, formulation and thread). The
+    planner keeps the warm start of the drive it serves: two drives in one process (two
+    service simulations, each in its own thread) with one shared planner started each tick
+    from the other's solution. One drive runs in one thread, so a planner per thread is one
+    per concurrent drive; the simulator and the tests use one."""
+    key = (vehicle, config, threading.get_ident())
+    pl = _PLANNERS.get(key)
+    if pl is None:
+        with _PLANNERS_LOCK:  # one CasADi build at a time
+            pl = _PLANNERS.get(key)
+            if pl is None:
+                pl = LaneChangePlanner(vehicle, config)
+                _PLANNERS[key] = pl
+    return pl
 
 
 @dataclass(frozen=True)
@@ -158,7 +179,7 @@ class RecedingLaneChange:
         self.config = config or RECEDING_NMPC_CONFIG
         # built now (with the behaviour, which the simulator builds before its first tick):
         # a build inside a tick took that tick to 1.0-1.6 s
-        self._planner: LaneChangePlanner = planner_for(vehicle, self.config)
+        self._planner: LaneChangePlanner = thread_planner(vehicle, self.config)
         self.context: RecedingContext | None = None
         self.stats = RecedingStats()
         self._checked: ManeuverTrajectory | None = None

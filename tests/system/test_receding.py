@@ -176,3 +176,19 @@ def test_the_sweep_summary_counts_the_receding_ticks_and_flags_runs_over_0_3_m()
     assert out["ticks"] == 15 and out["applied"] == 14 and out["rejected"] == 1
     assert out["max_prediction_error_m"] == pytest.approx(0.41)
     assert out["runs_over_0_3_m"] == 1 and out["runs_with_ticks"] == 2
+
+
+def test_each_thread_has_its_own_receding_planner() -> None:
+    # two drives at once (two service simulations, one thread each) must not share a warm start
+    import threading
+
+    from ssti_plan.behaviors.receding import RECEDING_NMPC_CONFIG, thread_planner
+
+    veh = VehicleParams()
+    here = thread_planner(veh, RECEDING_NMPC_CONFIG)
+    assert thread_planner(veh, RECEDING_NMPC_CONFIG) is here
+    other: list = []
+    t = threading.Thread(target=lambda: other.append(thread_planner(veh, RECEDING_NMPC_CONFIG)))
+    t.start()
+    t.join()
+    assert other and other[0] is not here
