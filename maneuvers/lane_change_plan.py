@@ -33,13 +33,16 @@ OBSTACLE_WIDTH_M = 1.9
 SETTLED_M = 0.1
 """The lane change counts as done once |d - target| stays below this [m]."""
 
-_PLANNERS: dict[tuple[VehicleParams, LaneChangeConfig], LaneChangePlanner] = {}
+_PLANNERS: dict[tuple[VehicleParams, LaneChangeConfig, int | None], LaneChangePlanner] = {}
 _PLANNERS_LOCK = threading.Lock()
 
 
-def planner_for(vehicle: VehicleParams, config: LaneChangeConfig) -> LaneChangePlanner:
-    """A cached planner per (vehicle, config): build once, solve many."""
-    key = (vehicle, config)
+def planner_for(vehicle: VehicleParams, config: LaneChangeConfig,
+                per_thread: bool = False) -> LaneChangePlanner:
+    """A cached planner per (vehicle, config): build once, solve many. ``per_thread``: one
+    per calling thread as well, for a planner that keeps a drive's warm start (the receding
+    NMPC: two service simulations, each in its own thread, must not share one)."""
+    key = (vehicle, config, threading.get_ident() if per_thread else None)
     pl = _PLANNERS.get(key)
     if pl is None:
         # one build per key, one build at a time: two threads building CasADi solvers at once

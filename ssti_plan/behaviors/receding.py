@@ -25,7 +25,6 @@ position and the previous checked trajectory's position at that time.
 from __future__ import annotations
 
 import math
-import threading
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 
@@ -40,6 +39,7 @@ from maneuvers import (
     check_feasibility,
 )
 from maneuvers import ReferencePath as FrenetReference
+from maneuvers.lane_change_plan import planner_for
 from maneuvers.trajectory import Trajectory as ManeuverTrajectory
 from ssti_plan.behaviors.runs import patch_run
 from ssti_plan.behaviors.turnaround import move_path
@@ -77,25 +77,13 @@ SETTLED_HEADING_RAD = 0.03
 lane's centre and this well aligned with it, past the reference's end."""
 
 
-_PLANNERS: dict[tuple[VehicleParams, LaneChangeConfig, int], LaneChangePlanner] = {}
-_PLANNERS_LOCK = threading.Lock()
-
-
 def thread_planner(vehicle: VehicleParams, config: LaneChangeConfig) -> LaneChangePlanner:
-    """The per-tick NMPC of this thread (one per vehicle, formulation and thread). The
-    planner keeps the warm start of the drive it serves: two drives in one process (two
-    service simulations, each in its own thread) with one shared planner started each tick
-    from the other's solution. One drive runs in one thread, so a planner per thread is one
-    per concurrent drive; the simulator and the tests use one."""
-    key = (vehicle, config, threading.get_ident())
-    pl = _PLANNERS.get(key)
-    if pl is None:
-        with _PLANNERS_LOCK:  # one CasADi build at a time
-            pl = _PLANNERS.get(key)
-            if pl is None:
-                pl = LaneChangePlanner(vehicle, config)
-                _PLANNERS[key] = pl
-    return pl
+    """The per-tick NMPC of this thread (``planner_for(..., per_thread=True)``). The planner
+    keeps the warm start of the drive it serves: two drives in one process (two service
+    simulations, each in its own thread) with one shared planner started each tick from the
+    other's solution. One drive runs in one thread, so a planner per thread is one per
+    concurrent drive; the simulator and the tests use one."""
+    return planner_for(vehicle, config, per_thread=True)
 
 
 @dataclass(frozen=True)
