@@ -112,7 +112,12 @@ def test_health_answers_while_heavy_requests_run(served: ThreadServer) -> None:
         took = [j.result()[1] for j in jobs]
     # the heavy work was real: it kept the server busy for a while, and health was asked
     assert max(took) > 1.0 and polls_during >= 10, (took, polls_during)
-    assert max(latencies) < 1.0, (max(latencies), took)
+    # never queued behind a heavy request: every answer well inside the shortest heavy
+    # request, and most at once (a fixed 1.0 s bound failed at 1.24 s on a loaded CI run, the
+    # GIL shared with four parses and routes; a serialised health check takes the heavy
+    # request's whole duration, 2-4 s)
+    assert max(latencies) < 0.6 * min(took), (max(latencies), took)
+    assert sorted(latencies)[len(latencies) // 2] < 0.2, (latencies, took)
 
 
 def test_cancelled_maneuver_is_not_solved(served: ThreadServer, monkeypatch) -> None:
