@@ -139,9 +139,13 @@ class MultiLaneRoute:
 
     # ---- building --------------------------------------------------------------------------
     @classmethod
-    def build(cls, graph: LaneGraph, route: Route,
-              segments: RndfSegments | None = None) -> MultiLaneRoute:
-        """The MLR of ``route`` (its RNDF Segments computed when not given)."""
+    def build(cls, graph: LaneGraph, route: Route, segments: RndfSegments | None = None,
+              start_xy: tuple[float, float] | None = None) -> MultiLaneRoute:
+        """The MLR of ``route`` (its RNDF Segments computed when not given). ``start_xy``: the
+        car's position for a route planned from its pose, which starts at the lane point
+        ahead of the car: the first group's stretches then reach back to abreast the car (a
+        car 100 m before that point, as between the DARPA sample's sparse waypoints, was in
+        no group, and the CIM saw nothing until it got there)."""
         segs = segments if segments is not None else RndfSegments.from_route(graph, route)
         builder: list[dict] = []
         route_order: list[int] = []
@@ -150,6 +154,8 @@ class MultiLaneRoute:
             for run in visit.runs:
                 route_order.append(_group(graph, builder, group, vi, visit, run))
                 group += 1
+        if start_xy is not None and route_order:
+            _reach_back(builder, builder[route_order[0]]["group"], start_xy)
         for a, b in zip(route_order, route_order[1:], strict=False):
             builder[a]["next"] = b
             builder[b]["prev"] = a
@@ -160,6 +166,9 @@ class MultiLaneRoute:
                 # waypoint to its first: Victorville 64.1, whose first stretch then ended at
                 # station 0 and the CIM never found the car in it)
                 builder[a]["s_end_m"] = builder[b]["s_start_m"]
+            if builder[a]["visit"] == builder[b]["visit"] and builder[a]["lane"] is not None \
+                    and builder[b]["lane"] is not None and builder[a]["lane"] != builder[b]["lane"]:
+                _close_lane_change_gap(builder, builder[a]["group"], builder[b]["group"])
         # signed lane changes (+1 per lane to the right) the route still makes in each visit
         steps: list[int] = []
         for a, b in zip(route_order, route_order[1:], strict=False):
@@ -278,6 +287,37 @@ class MultiLaneRoute:
             }
             for m in self.lanes
         ]
+
+
+def _close_lane_change_gap(builder: list[dict], ga: int, gb: int) -> None:
+    """A route lane change between two groups of one visit (from its waypoint on lane A to
+    the first one of lane B past the minimal distance, up to a waypoint spacing on): the
+    stretches of group ``ga``'s same-direction lanes go on to where group ``gb``'s stretches
+    of the same lanes begin, so the road the car changes lanes on is in the MLR. Before, the
+    span of the change (60 m on the DARPA sample's 6.2.5 -> 6.1.6) lay in no group: the CIM
+    saw nothing there, not debris in the target lane (the car stood behind it, between the
+    lanes, for 557 s) nor a fast car coming up in it."""
+    starts = {d["lane"]: d["s_start_m"] for d in builder
+              if d["group"] == gb and d["role"] != "opposing" and d["lane"] is not None}
+    for d in builder:
+        if d["group"] != ga or d["role"] == "opposing" or d["lane"] not in starts:
+            continue
+        s1 = starts[d["lane"]]
+        if d["s_start_m"] <= d["s_end_m"] < s1:
+            d["s_end_m"] = s1
+
+
+def _reach_back(builder: list[dict], group: int, start_xy: tuple[float, float]) -> None:
+    """Extend the stretches of ``group``'s lanes back to abreast ``start_xy`` (stations
+    decrease backwards on a same-direction lane and increase on an opposing one)."""
+    for d in builder:
+        if d["group"] != group or d["lane"] is None:
+            continue
+        s = d["polyline"].project(float(start_xy[0]), float(start_xy[1])).s_m
+        if d["role"] == "opposing":
+            d["s_start_m"] = max(d["s_start_m"], s)
+        else:
+            d["s_start_m"] = min(d["s_start_m"], s)
 
 
 def _group(graph: LaneGraph, out: list[dict], group: int, vi: int, visit: SegmentVisit,

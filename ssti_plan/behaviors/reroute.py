@@ -139,7 +139,7 @@ def _reroute(routes: RoutePlanner, paths: DrivePlanner, checkpoints: Sequence[in
         plan = paths.plan(route, start_xy_yaw=(pose.x_m, pose.y_m, pose.yaw_rad))
     except PlanError as exc:
         return Reroute(False, route, None, None, excl, f"the new route cannot be driven: {exc}")
-    mlr = MultiLaneRoute.build(routes.graph, route)
+    mlr = MultiLaneRoute.build(routes.graph, route, start_xy=(pose.x_m, pose.y_m))
     return Reroute(True, route, mlr, plan, excl,
                    f"new route {route.length_m:.0f} m excluding {', '.join(excl.names())}",
                    route.query_s)

@@ -227,3 +227,51 @@ def test_mlr_pointer_invariants_over_random_routes(load, request) -> None:
         )
 
     run()
+
+
+def test_a_route_lane_change_span_lies_in_the_mlr(sample_planner) -> None:
+    """DARPA sample 6.2.5 -> 6.1.6: the route's lane change spans 60 m of road (6.1's
+    waypoints are far apart). Both lanes' stretches of the group before the change go on to
+    where the next group's begin, so a point on 6.1 in that span is inside the MLR (it lay in
+    no group: debris there was invisible to the CIM)."""
+    route = sample_planner.route("6.2.1", "5.1.1")
+    assert (rndf.WaypointId.parse("6.2.5"), rndf.WaypointId.parse("6.1.6")) in \
+        set(zip(route.nodes, route.nodes[1:], strict=False))
+    mlr = MultiLaneRoute.build(sample_planner.graph, route)
+    before = {str(m.lane): m for m in mlr.lanes if m.group == 0}
+    after = {str(m.lane): m for m in mlr.lanes if m.group == 1}
+    for lane in ("6.1", "6.2"):
+        assert before[lane].s_end_m == pytest.approx(after[lane].s_start_m)
+    # on 6.1 halfway through the change's span, 26 m past where 6.1's stretch used to end
+    # (abreast 6.2.5)
+    s_mid = 0.5 * (before["6.1"].s_start_m + after["6.1"].s_start_m) + 70.0
+    s_mid = min(s_mid, after["6.1"].s_start_m - 5.0)
+    x, y = before["6.1"].polyline.point_at(s_mid)
+    loc = mlr.locate(float(x), float(y), group=0)
+    assert loc.inside and str(mlr[loc.index].lane) == "6.1"
+
+
+@pytest.mark.parametrize("behind_m", [20.0, 60.0, 95.0])
+def test_a_route_from_a_pose_reaches_back_to_the_car(sample_planner, behind_m) -> None:
+    """A route from a pose starts at the lane point ahead of the car; on the DARPA sample's
+    1.1, 1.1.3 and 1.1.4 lie 100 m apart. Built with ``start_xy``, the first group's
+    stretches reach back to abreast the car, so the CIM finds it there (without, a car
+    between them was in no group and the CIM saw nothing until it got to 1.1.4)."""
+    from ssti_plan.routing import Pose
+
+    poly = sample_planner.graph.lanes.polyline(LaneId(1, 1))
+    s4 = float(poly.stations[poly.index_of(rndf.WaypointId.parse("1.1.4"))])
+    x, y = (float(c) for c in poly.point_at(s4 - behind_m))
+    yaw = poly.heading_at(s4 - behind_m)
+    route = sample_planner.mission([1], start=Pose(x, y, yaw))
+    assert route.nodes[0] == rndf.WaypointId.parse("1.1.4")
+    first = MultiLaneRoute.build(sample_planner.graph, route).locate(x, y, group=0)
+    assert not first.inside  # before the route's first lane point
+    mlr = MultiLaneRoute.build(sample_planner.graph, route, start_xy=(x, y))
+    loc = mlr.locate(x, y, group=0)
+    assert loc.inside and str(mlr[loc.index].lane) == "1.1"
+    assert loc.s_m == pytest.approx(s4 - behind_m, abs=0.5)
+    # the lane beside reaches back as far, in its own stations
+    beside = next(m for m in mlr.lanes if m.group == 0 and str(m.lane) == "1.2")
+    bx, by = (float(c) for c in beside.polyline.point_at(beside.s_start_m))
+    assert math.hypot(bx - x, by - y) < 1.5 * beside.width_m
