@@ -46,6 +46,9 @@ FloatArray = NDArray[np.float64]
 MPH_TO_MPS = 0.44704
 
 LOOP_SLACK_RAD = math.pi / 3
+#: a route lane change followed by a turn ends this much before where the turn's corner fillet
+#: would start on the target lane [m]
+TURN_RESERVE_SLACK_M = 1.0
 #: a zone exit's or entry's path may leave the zone's polygon and the lanes by this much
 #: [m2] (the footprint's corner over the perimeter line where the car crosses it)
 LINK_TOLERANCE_M2 = 0.5
@@ -74,7 +77,9 @@ class DrivePlanParams:
     kilometres away would exhaust the memory); a longer one is a PlanError naming it;
     lead_in_max_m / lead_in_max_offset_m: a plan from the car's pose starts with the lane
     from the car to the route's first waypoint when the car stands on that lane at most this
-    far behind it and this far beside it [m].
+    far behind it and this far beside it [m] (as far as RNDF waypoints lie apart on a
+    straight road: the DARPA sample's 1.1.3 and 1.1.4 are 100 m apart, and a plan from a car
+    between them had no lead-in, so its lane change had no room).
     """
 
     ds_m: float = 0.5
@@ -91,7 +96,7 @@ class DrivePlanParams:
     zone_edge_margin_m: float = 1.0
     max_lane_length_m: float = 100_000.0
     max_route_length_m: float = 300_000.0
-    lead_in_max_m: float = 80.0
+    lead_in_max_m: float = 250.0
     lead_in_max_offset_m: float = 4.0
 
 
@@ -372,7 +377,8 @@ class DrivePlanner:
                 self._exit(cur, u, v, heading, "u_turn" if kind is EdgeKind.U_TURN else "turn",
                            nxt)
             elif kind is EdgeKind.LANE_CHANGE:
-                self._lane_change(cur, u, v)
+                turn_next = i + 1 < len(kinds) and kinds[i + 1] is EdgeKind.EXIT
+                self._lane_change(cur, u, v, nxt if turn_next else None)
             elif kind is EdgeKind.ZONE:
                 if u.b != 0 and v.b == u.b and v.c < u.c:
                     # out of a parking spot: reverse run, then forward again
@@ -832,7 +838,13 @@ class DrivePlanner:
         run.node_idx = [(w, min(i, run.last)) for w, i in run.node_idx]
         run.marks = [(min(m[0], run.last),) + m[1:] for m in run.marks]
 
-    def _lane_change(self, run: _RunBuilder, u: WaypointId, v: WaypointId) -> None:
+    def _lane_change(self, run: _RunBuilder, u: WaypointId, v: WaypointId,
+                     turn_to: WaypointId | None = None) -> None:
+        """The change from lane waypoint ``u`` onto ``v`` of the lane beside. ``turn_to``: the
+        route turns at ``v`` into that waypoint; the change then ends early enough on ``v``'s
+        lane for the turn's corner fillet to start on that lane (with the change ending at
+        ``v`` itself the turn had no room behind and came out tighter than the car can
+        steer: DARPA sample 1.1.4 -> 1.2.6 -> 4.1.1 at 1.11 x the curvature limit)."""
         pa, _ = self.lane_path(u.lane_id)
         pb, sv = self.waypoint_station(v)
         xb, yb, _, _ = pb.sample(sv)
@@ -848,6 +860,18 @@ class DrivePlanner:
                             for m in run.marks if m[1] in ("turn", "lane_change", "u_turn")):
             k -= 1
         earliest = run.pts[k].lane_s if run.pts[k].lane_s is not None else end_on_a
+        sv_end = sv
+        reserve = self._turn_reserve_m(pb, sv, turn_to)
+        if reserve > 0.0:
+            # the car slows for the turn anyway: the change keeps at least the length that
+            # is comfortable at the turn's speed (a shorter one is driven slower, below)
+            slow = lane_change_length(min(cap, self.params.turn_speed_mps), max(lateral, 0.5),
+                                      self.vehicle, self.comfort).comfortable_m
+            reserve = min(reserve, max(end_on_a - earliest - slow, 0.0),
+                          max(sv - float(pb.s_m[0]), 0.0))
+            sv_end = sv - reserve
+            xb, yb, _, _ = pb.sample(sv_end)
+            end_on_a = pa.project(xb, yb).s_m
         start_on_a = max(earliest, end_on_a - lengths.comfortable_m)
         avail = end_on_a - start_on_a
         if avail < 1.0:
@@ -876,12 +900,31 @@ class DrivePlanner:
         for uu in np.linspace(0.0, 1.0, n + 1):
             w = float(smoothstep5(np.array(uu)))
             ax, ay, _, _ = pa.sample(start_on_a + uu * (end_on_a - start_on_a))
-            sb = start_on_b + uu * (sv - start_on_b)
+            sb = start_on_b + uu * (sv_end - start_on_b)
             bx, by, _, _ = pb.sample(sb)
             on_b = uu >= 1.0
             run.add(_Point((1 - w) * ax + w * bx, (1 - w) * ay + w * by,
                            v.lane_id if on_b else None, sb if on_b else None, u.a, cap))
         run.marks.append((i0, "lane_change", f"{u}->{v}", run.last, side, avail))
+        if sv_end < sv - 1e-6:  # on along lane B to v, where the turn can start earlier
+            ss = pb.s_m[(pb.s_m > sv_end + 1e-6) & (pb.s_m < sv - 1e-6)].tolist() + [sv]
+            for st in ss:
+                x, y, _, _ = pb.sample(float(st))
+                run.add(_Point(x, y, v.lane_id, float(st), v.a, self.speed_limit(v.a)))
+
+    def _turn_reserve_m(self, pb: ReferencePath, sv: float, turn_to: WaypointId | None
+                        ) -> float:
+        """How far before the exit waypoint at station ``sv`` of lane path ``pb`` the corner
+        fillet of the turn into ``turn_to`` starts (0: no turn, or none needed) [m]."""
+        if turn_to is None:
+            return 0.0
+        h1 = self.node_heading_rad(turn_to)
+        if h1 is None:
+            return 0.0
+        x, y, h0, _ = pb.sample(sv)
+        r_turn = self.vehicle.min_turn_radius_m * self.params.turn_radius_factor
+        f = fillet((x, y), float(h0), self.node_xy(turn_to), h1, r_turn)
+        return 0.0 if f is None else f[0] + TURN_RESERVE_SLACK_M
 
     def _zone_step(self, run: _RunBuilder, u: WaypointId, v: WaypointId, heading: float,
                    nxt: WaypointId | None) -> None:

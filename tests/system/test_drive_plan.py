@@ -167,3 +167,46 @@ def test_a_zone_exit_a_metre_from_its_lane_is_a_straight_hop() -> None:
     # a real turn is still a turn: the same exit from a heading 90 degrees off
     turned = paths._zone_link(p0, h1 + math.pi / 2, p1, h1, u, v)
     assert float(np.sum(np.hypot(*np.diff(np.asarray(turned), axis=0).T))) > 5.0
+
+
+@pytest.mark.parametrize("map_name", ["darpa_sample", "ucfe"])
+def test_a_lane_change_into_an_exit_waypoint_leaves_the_turn_its_room(map_name) -> None:
+    """Every route lane change u -> v that ends at an exit waypoint v followed by the turn
+    v -> w: the change ends early enough on v's lane for the turn's corner fillet, so the
+    plan stays within the car's curvature limit. With the change ending at v itself the turn
+    had no room behind and came out at 1.11 x the limit (DARPA sample 1.1.4 -> 1.2.6 ->
+    4.1.1, the plan after a lane change was given up for a speeder)."""
+    from ssti_plan.routing import EdgeKind, Leg, Route
+
+    net = rndf.load_builtin(map_name)
+    routes = RoutePlanner(net)
+    paths = DrivePlanner(net, None, VEH)
+    g = routes.graph
+    exits: dict[int, list[int]] = {}
+    for a, b, k in zip(g.src, g.dst, g.kind, strict=True):
+        if k == EdgeKind.EXIT:
+            exits.setdefault(int(a), []).append(int(b))
+    checked = 0
+    for a, b, k in zip(g.src, g.dst, g.kind, strict=True):
+        if k != EdgeKind.LANE_CHANGE or int(b) not in exits:
+            continue
+        u, v = g.ids[int(a)], g.ids[int(b)]
+        before = rndf.WaypointId(u.a, u.b, u.c - 1)  # from the lane point before the change
+        if u.c < 2 or before not in g.index:
+            continue
+        for w_i in exits[int(b)]:
+            w = g.ids[w_i]
+            after = rndf.WaypointId(w.a, w.b, w.c + 1)  # on along the lane turned into
+            if after not in g.index:
+                continue
+            nodes = (before, u, v, w, after)
+            kinds = (EdgeKind.ALONG, EdgeKind.LANE_CHANGE, EdgeKind.EXIT, EdgeKind.ALONG)
+            route = Route((Leg(0, before, after, nodes, kinds, 0.0, 0.0, 0.0),))
+            plan = paths.plan(route)
+            worst = max(float(np.abs(r.path.kappa_1pm).max()) for r in plan.runs)
+            assert worst * VEH.min_turn_radius_m <= 1.0 + 1e-6, f"{u}->{v}->{w}: {worst}"
+            (lc,) = plan.runs[0].marks_of("lane_change")
+            (turn,) = plan.runs[0].marks_of("turn")
+            assert lc.end_s_m is not None and lc.end_s_m <= turn.s_m + 1e-6
+            checked += 1
+    assert checked > 0, "no lane change into an exit waypoint on the shortest routes"
