@@ -42,7 +42,7 @@ from ssti_plan.behaviors.lane_change import LaneChangeBehavior, LaneChangeTarget
 from ssti_plan.behaviors.receding import RecedingStats, Refinement
 from ssti_plan.behaviors.reroute import reroute
 from ssti_plan.behaviors.result import BehaviorPlan
-from ssti_plan.behaviors.route_change import route_change_hold
+from ssti_plan.behaviors.route_change import route_change_abort, route_change_hold
 from ssti_plan.behaviors.route_turn import RouteTurn, cut_before_u_turn
 from ssti_plan.behaviors.runs import splice
 from ssti_plan.behaviors.turnaround import TurnaroundBehavior, lane_paths_region
@@ -430,7 +430,8 @@ class Navigator:
         if out.plan is None and d.kind in (BehaviorKind.DRIVE_LANE, BehaviorKind.FOLLOW) \
                 and d.state.mode in (CimMode.ROUTE, CimMode.FOLLOW) and run is not None \
                 and s_run_m is not None:
-            out = self._route_change_gap(out, run, s_run_m, cim_ego, world, ego, events, where)
+            out = self._route_change_gap(out, run, s_run_m, cim_ego, world, ego, events, where,
+                                         checkpoints_done)
         else:
             self._gap_hold = None
         out = self._with_route_turn(out)
@@ -443,10 +444,21 @@ class Navigator:
 
     def _route_change_gap(self, out: NavOutput, run: DriveRun, s_run_m: float,
                           cim_ego: CimEgo, world: Any, ego: EgoState, events: list[Event],
-                          where: str) -> NavOutput:
+                          where: str, done_cps: int) -> NavOutput:
         """Hold before the route's next lane change while its gap is refused
         (:mod:`ssti_plan.behaviors.route_change`): a stop at the change's start, the signal
-        on, a ``gap_wait`` event when the hold begins."""
+        on, a ``gap_wait`` event when the hold begins. A change under way whose gap is now
+        refused while the car is still in the lane it leaves is given up: the rest of the
+        mission is planned from the car's pose (a ``lane_change_abort`` event), so that its
+        change is held until the gap opens."""
+        abort = route_change_abort(run, s_run_m, self.mlr, cim_ego, world, self.params,
+                                   ego.x_m, ego.y_m)
+        if abort is not None:
+            why = f"lane change {abort.mark.label} given up: {abort.reason}"
+            fresh = self._replan_from_pose(ego, done_cps, events, where, why)
+            if fresh is not None:
+                events.insert(len(events) - 1, Event(ego.t_s, "lane_change_abort", where, why))
+                return fresh
         if self._t_first is None:
             self._t_first = ego.t_s
         settled = ego.t_s - self._t_first >= self.min_track_age_s + GAP_SETTLE_S
@@ -1101,13 +1113,16 @@ class Navigator:
         """The rest of the mission from the car's pose (or the first of ``poses`` that has a
         route), with a new MLR; the CIM starts afresh (None: no plan from here)."""
         fwd = None
-        for pose in poses or (Pose(ego.x_m, ego.y_m, ego.yaw_rad),):
+        start = Pose(ego.x_m, ego.y_m, ego.yaw_rad)
+        for pose in poses or (start,):
             fwd = self._route_from((pose.x_m, pose.y_m, pose.yaw_rad), done_cps)
             if fwd is not None and fwd.route is not None:
+                start = pose
                 break
         if fwd is None or fwd.route is None:
             return None
-        self.mlr = MultiLaneRoute.build(self.routes.graph, fwd.route)
+        self.mlr = MultiLaneRoute.build(self.routes.graph, fwd.route,
+                                        start_xy=(start.x_m, start.y_m))
         self.plan = fwd
         self.group = 0
         self.state = CimState(since_s=ego.t_s)

@@ -26,6 +26,10 @@ LOOKAHEAD_S = 4.0
 LOOKAHEAD_MIN_M = 15.0
 #: a change the car's rear axle is this far into is under way: not held [m]
 STARTED_M = 0.5
+#: a change under way is given up for a refused gap while the car's rear axle is at most
+#: this far from the centreline of the lane it leaves (a 2 m wide car in a 3.66 m lane
+#: still has its whole body in that lane at 0.8 m) [m]
+ABORT_LATERAL_M = 0.6
 
 
 @dataclass(frozen=True)
@@ -43,17 +47,70 @@ class RouteChangeHold:
     check: GapCheck | None  # None: the tracks are not settled yet
 
 
-def _target_lane(mlr: MultiLaneRoute, ego: CimEgo, mark: Mark) -> int | None:
-    """The MLR lane (in the ego's group) a route lane-change mark ``a.b.c->d.e.f`` goes into;
-    None for a CIM change (its label names lanes, not waypoints) or a lane not beside."""
+@dataclass(frozen=True)
+class RouteChangeAbort:
+    """Give up the route lane change ``mark`` under way: ``check`` refused its gap with the
+    car ``lateral_m`` [m] from the centreline of the lane it leaves."""
+
+    mark: Mark
+    check: GapCheck
+    lateral_m: float
+
+    @property
+    def reason(self) -> str:
+        return (f"{self.check.reason} ({self.lateral_m:.2f} m into the change, still in the "
+                "lane it leaves)")
+
+
+def _lanes_of(mlr: MultiLaneRoute, ego: CimEgo, mark: Mark
+              ) -> tuple[int | None, int | None] | None:
+    """The MLR lanes (in the ego's group; None: not in it) a route lane-change mark
+    ``a.b.c->d.e.f`` leaves and goes into; None for a CIM change (its label names lanes, not
+    waypoints)."""
     parts = mark.label.split("->")
     if len(parts) != 2:
         return None
     try:
-        to = WaypointId.parse(parts[1])
+        frm, to = WaypointId.parse(parts[0]), WaypointId.parse(parts[1])
     except ValueError:
         return None
-    return next((j for j in mlr.group(ego.lane) if mlr[j].lane == to.lane_id), None)
+    group = mlr.group(ego.lane)
+    a = next((j for j in group if mlr[j].lane == frm.lane_id), None)
+    b = next((j for j in group if mlr[j].lane == to.lane_id), None)
+    return a, b
+
+
+def route_change_abort(run: DriveRun, s_ego_m: float, mlr: MultiLaneRoute, ego: CimEgo,
+                       world: CimWorld, p: CimParams, x_m: float, y_m: float
+                       ) -> RouteChangeAbort | None:
+    """The route lane change under way on ``run`` (the car's rear axle at station
+    ``s_ego_m``, at ``x_m, y_m``) to give up, or None: none under way, the car already
+    further than ``ABORT_LATERAL_M`` from the lane it leaves, or the gap to the confirmed
+    movers of the target lane still accepted over the rest of the change."""
+    for mark in run.marks_of("lane_change"):
+        if mark.end_s_m is None or not mark.s_m + STARTED_M < s_ego_m < mark.end_s_m:
+            continue
+        a, b = _lanes_of(mlr, ego, mark) or (None, None)
+        if a is None or b is None:
+            return None
+        lateral = abs(mlr[a].polyline.project(x_m, y_m).lateral_m)
+        if lateral > ABORT_LATERAL_M:
+            return None
+        v_check = max(abs(ego.v_mps), min(world.desired_speed_mps,
+                                          p.lane_change_min_speed_mps), 0.5)
+        movers = [o for o in world.in_lane(b)
+                  if o.moving and abs(o.speed_mps) >= p.static_speed_mps]
+        chk = check_gap(movers, mark.end_s_m - s_ego_m, v_check, p.front_m, p.rear_m,
+                        p.merge_gap_m, p.max_cut_in_decel_mps2)
+        return None if chk.accepted else RouteChangeAbort(mark, chk, lateral)
+    return None
+
+
+def _target_lane(mlr: MultiLaneRoute, ego: CimEgo, mark: Mark) -> int | None:
+    """The MLR lane (in the ego's group) a route lane-change mark ``a.b.c->d.e.f`` goes into;
+    None for a CIM change (its label names lanes, not waypoints) or a lane not beside."""
+    lanes = _lanes_of(mlr, ego, mark)
+    return None if lanes is None else lanes[1]
 
 
 def route_change_hold(run: DriveRun, s_ego_m: float, mlr: MultiLaneRoute, ego: CimEgo,

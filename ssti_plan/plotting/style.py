@@ -86,6 +86,7 @@ EVENT_STYLES: dict[str, EventStyle] = {
     "safety.cut": EventStyle("8", "dimgray", True),
     "plan_rejected": EventStyle("x", "black", True),
     "lane_change_failed": EventStyle("x", "tab:purple", True),
+    "lane_change_abort": EventStyle("v", "tab:purple", True),
     "unreachable": EventStyle("X", "black", True),
     "collision": EventStyle("X", "black", True),
     "road_violation": EventStyle("x", "magenta", True),
