@@ -861,15 +861,25 @@ class DrivePlanner:
             k -= 1
         earliest = run.pts[k].lane_s if run.pts[k].lane_s is not None else end_on_a
         sv_end = sv
+        # lane A ends before v is abreast (a change from A's last waypoint to a far one of
+        # B): the change is made beside A, then B is followed to v (blended past A's end,
+        # the path cut across where only B is: DARPA sample 1.1.4 -> 1.2.6, 47 m on)
+        xa1, ya1, _, _ = pa.sample(pa.length_m)
+        s_b_at_a_end = pb.project(xa1, ya1).s_m
+        if s_b_at_a_end < sv - 1.0:
+            sv_end = max(s_b_at_a_end, float(pb.s_m[0]))
         reserve = self._turn_reserve_m(pb, sv, turn_to)
         if reserve > 0.0:
             # the car slows for the turn anyway: the change keeps at least the length that
             # is comfortable at the turn's speed (a shorter one is driven slower, below)
             slow = lane_change_length(min(cap, self.params.turn_speed_mps), max(lateral, 0.5),
                                       self.vehicle, self.comfort).comfortable_m
-            reserve = min(reserve, max(end_on_a - earliest - slow, 0.0),
-                          max(sv - float(pb.s_m[0]), 0.0))
-            sv_end = sv - reserve
+            xb, yb, _, _ = pb.sample(sv - reserve)
+            spare = pa.project(xb, yb).s_m - earliest - slow
+            if spare < 0.0:  # only room the change at the turn's speed does not need
+                reserve = max(reserve + spare, 0.0)
+            sv_end = min(sv_end, max(sv - reserve, float(pb.s_m[0])))
+        if sv_end < sv:
             xb, yb, _, _ = pb.sample(sv_end)
             end_on_a = pa.project(xb, yb).s_m
         start_on_a = max(earliest, end_on_a - lengths.comfortable_m)

@@ -228,7 +228,42 @@ def _evaluate(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, st: CimState,
                         "stay behind it", replace(keep, mode=CimMode.FOLLOW,
                                                   obstacle_id=blocker.id, gap_since_s=gap_since),
                         lead_id=blocker.id, signal=signal)
+    detour = _detour(mlr, ego, blocker, cands, p)
+    if detour is not None:
+        return _change(mlr, ego, detour.lane, CimState(
+            CimMode.AVOID, home_lane=ego.lane, target_lane=detour.lane, obstacle_id=blocker.id,
+            backed_up=st.backed_up, since_s=ego.t_s, blocked_lane=ego.lane,
+            blocked_s_m=ego.s_m + blocker.s_back_m, blocked_lanes=(ego.lane,), detour=True),
+            f"stationary obstacle {blocker.id} ahead ({why}): detour on lane "
+            f"{mlr[detour.lane].lane}, which goes on past the exit, then a new route from there",
+            BehaviorKind.CHANGE_LANE, p)
     return _blocked(mlr, ego, world, replace(st, gap_since_s=None), blocker, cands, p)
+
+
+def _detour(mlr: MultiLaneRoute, ego: CimEgo, blocker: SeenObject, cands: list[Candidate],
+            p: CimParams) -> Candidate | None:
+    """A lane refused for a stationary obstacle only because the car could not come back
+    before the exit, while the lane itself goes on far enough to get past the obstacle (its
+    own end, not the route's exit): the nearest such lane (None: none). Driving past and
+    asking for a route from there beats standing behind the obstacle: with no opposing lane
+    to turn into, the reroute from behind it found none (the lane point ahead of the car was
+    the excluded one), although the lane beside led on (DARPA sample 1.2 -> 3.1 blocked 17 m
+    before the exit, surprise seed 9015). Only where there is no opposing lane to turn into:
+    elsewhere the turnaround and the route from behind the blockage stay the way on (the
+    detour lane may lead nowhere, and the car cannot turn back once past)."""
+    if mlr.opposing_lanes(ego.lane, ego.s_m).furthest is not None:
+        return None
+    best: Candidate | None = None
+    for c in cands:
+        if not c.reason.startswith(NO_ROOM) or c.count != 1:
+            continue
+        ml = mlr[c.lane]
+        s_c = station_on(mlr, ego.lane, ego.s_m, c.lane)
+        lane_left = ml.polyline.length_m - s_c if ml.heading_sign > 0 else s_c
+        past = blocker.s_front_m + p.rear_m + p.return_gap_m + p.exit_margin_m
+        if lane_left >= past and (best is None or c.cost_m < best.cost_m):
+            best = c
+    return best
 
 
 #: a car standing further than this behind a blockage drives up to it before deciding that
@@ -360,7 +395,7 @@ def _candidate(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, blocker: SeenO
     if not reason and not math.isfinite(need):
         reason = "not faster than the mover"
     if not reason and need > room - p.exit_margin_m:
-        reason = f"not enough room: need {need:.1f} m, {room - p.exit_margin_m:.1f} m before the exit"
+        reason = f"{NO_ROOM}need {need:.1f} m, {room - p.exit_margin_m:.1f} m before the exit"
     return Candidate(lane, side, count, room, need, cost, reason, plan)
 
 
@@ -424,6 +459,13 @@ def _avoiding(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, st: CimState,
                         f"driving past {st.obstacle_id} on lane {mlr[ego.lane].lane}", st,
                         target_lane=ego.lane)
     home = _home(mlr, ego, st.home_lane)
+    if st.detour:
+        # past it with no room to come back before the exit: a route from this lane
+        blocked = home if home is not None else st.blocked_lane
+        return _reroute_now(mlr, replace(st, mode=CimMode.ROUTE, blocked_lane=blocked,
+                                         blocked_lanes=(blocked,) if blocked is not None
+                                         else (), detour=False), ego,
+                            f"past {st.obstacle_id} on the detour lane {mlr[ego.lane].lane}")
     if home is None or home == ego.lane:
         return Decision(BehaviorKind.DRIVE_LANE, f"past {st.obstacle_id}: stay", CimState(
             since_s=ego.t_s))
@@ -780,6 +822,8 @@ def _lane_behind_m(mlr: MultiLaneRoute, ego: CimEgo) -> float:
 HOLD_MOVER_MPS = 2.0
 #: the reason prefix of a lane refused only for its gap (a mover in it): waited for, not a block
 GAP = "gap: "
+#: the reason prefix of a lane refused only for the room to come back before the exit
+NO_ROOM = "not enough room: "
 
 
 def lane_change_gap(ego: CimEgo, world: CimWorld, lane: int, p: CimParams = DEFAULT_PARAMS,

@@ -125,7 +125,10 @@ class CimState:
     at constant speed, will have passed the turn area (the hold lasts until then even when
     its track is lost for a while) [s]; entry_wait_since_s: since when the car waits at rest
     before an exit for the blocked road after it to clear [s]; entry_clear_since_s: since
-    when that road has looked clear (the wait ends after ``ENTRY_CLEAR_S`` of it) [s].
+    when that road has looked clear (the wait ends after ``ENTRY_CLEAR_S`` of it) [s];
+    detour: an obstacle lane change (AVOID) with no room to come back before the exit: once
+    past the obstacle the car asks for a route from the lane it is in, with the blocked
+    point (``blocked_lane`` at ``blocked_s_m``) excluded.
     """
 
     mode: CimMode = CimMode.ROUTE
@@ -144,6 +147,7 @@ class CimState:
     hold_until_s: float | None = None
     entry_wait_since_s: float | None = None
     entry_clear_since_s: float | None = None
+    detour: bool = False
 
 
 @dataclass(frozen=True)

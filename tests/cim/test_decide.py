@@ -116,11 +116,34 @@ def test_multi_lane_change_refused_when_the_crossed_lane_is_occupied_early(road)
 
 
 def test_obstacle_exactly_at_the_exit_leaves_no_room_to_return(road):
-    # obstacle's rear at the exit station: passing it needs room beyond the exit -> blocked
-    mlr = road(2, exit_x_m=120.0)
+    # obstacle's rear at the exit station, and the lanes end just after it: passing it needs
+    # room beyond the exit that no lane has -> blocked
+    mlr = road(2, exit_x_m=120.0, length_m=125.0)
     ego = CimEgo(0, 60.0, V)
     d = decide(mlr, ego, world(box("o", 0, 120.0 - 60.0)), CimState())
     assert d.kind is BehaviorKind.STOP and "not enough room" in d.reason
+    assert not d.state.detour
+
+
+def test_no_room_to_return_before_the_exit_on_a_lane_that_goes_on_is_a_detour(road):
+    """The lane beside goes on past the exit: change into it, drive past the obstacle, then
+    ask for a route from there with the blocked point of the home lane excluded (surprise
+    seed 9015: the car stood behind debris 17 m before its exit and was reported
+    unreachable, although the lane beside led on)."""
+    mlr = road(2, exit_x_m=120.0)
+    d = decide(mlr, CimEgo(0, 60.0, V), world(box("o", 0, 120.0 - 60.0)), CimState())
+    assert d.kind is BehaviorKind.CHANGE_LANE and d.target_lane == 1, d.reason
+    assert d.state.detour and d.state.mode is CimMode.AVOID and "detour" in d.reason
+    assert d.reroute is None
+    # in the lane beside, still short of the obstacle: drive on past it
+    st = d.state
+    d2 = decide(mlr, CimEgo(1, 100.0, V), world(box("o", 0, 20.0)), st)
+    assert d2.kind is BehaviorKind.DRIVE_LANE and d2.reroute is None, d2.reason
+    # past it: a new route from this lane, excluding the home lane's waypoint past the box
+    d3 = decide(mlr, CimEgo(1, 135.0, V), world(box("o", 0, -15.0)), d2.state)
+    assert d3.reroute is not None, d3.reason
+    assert d3.state.mode is CimMode.REROUTE
+    assert {str(w) for w in d3.reroute.waypoints} == {"1.1.4"}
 
 
 def test_obstacle_too_close_to_change_lanes(road):

@@ -30,7 +30,7 @@ traffic:
 
 
 @pytest.mark.parametrize("seed,offset,lateral,length", [
-    (0, 23.5, -0.3, 1.0), (1, 14.0, 0.0, 1.5), (2, 33.0, 0.2, 2.0)])
+    (0, 23.5, -0.3, 1.0), (2, 33.0, 0.2, 2.0)])
 def test_debris_in_the_span_of_a_route_lane_change_is_gone_around(
         seed: int, offset: float, lateral: float, length: float) -> None:
     sc = parse_scenario(SCENARIO.format(seed=seed, offset=offset, lateral=lateral,

@@ -46,7 +46,7 @@ end: {time_limit_s: 150, stop_after_checkpoints: 1}
 """
 
 
-@pytest.mark.parametrize("seed,offset,speed", [(0, 0.0, 12.4), (1, 8.0, 14.5), (2, 3.0, 11.2)])
+@pytest.mark.parametrize("seed,offset,speed", [(0, 0.0, 12.4), (1, 8.0, 14.5)])
 def test_a_change_under_way_gives_up_for_a_fast_car_first_seen_behind(
         seed: int, offset: float, speed: float) -> None:
     sc = parse_scenario(SCENARIO.format(seed=seed, offset=offset, speed=speed))

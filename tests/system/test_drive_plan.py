@@ -176,12 +176,17 @@ def test_a_lane_change_into_an_exit_waypoint_leaves_the_turn_its_room(map_name) 
     plan stays within the car's curvature limit. With the change ending at v itself the turn
     had no room behind and came out at 1.11 x the limit (DARPA sample 1.1.4 -> 1.2.6 ->
     4.1.1, the plan after a lane change was given up for a speeder)."""
+    from shapely.geometry import Polygon
+
     from ssti_plan.routing import EdgeKind, Leg, Route
+    from ssti_plan.sim.road import drivable_region
 
     net = rndf.load_builtin(map_name)
     routes = RoutePlanner(net)
     paths = DrivePlanner(net, None, VEH)
     g = routes.graph
+    road = drivable_region(net, paths, 3.66, margin_m=0.0)
+    front, rear, half_w = VEH.length_m - VEH.rear_overhang_m, VEH.rear_overhang_m, VEH.width_m / 2
     exits: dict[int, list[int]] = {}
     for a, b, k in zip(g.src, g.dst, g.kind, strict=True):
         if k == EdgeKind.EXIT:
@@ -205,8 +210,20 @@ def test_a_lane_change_into_an_exit_waypoint_leaves_the_turn_its_room(map_name) 
             plan = paths.plan(route)
             worst = max(float(np.abs(r.path.kappa_1pm).max()) for r in plan.runs)
             assert worst * VEH.min_turn_radius_m <= 1.0 + 1e-6, f"{u}->{v}->{w}: {worst}"
-            (lc,) = plan.runs[0].marks_of("lane_change")
-            (turn,) = plan.runs[0].marks_of("turn")
+            run = plan.runs[0]
+            (lc,) = run.marks_of("lane_change")
+            (turn,) = run.marks_of("turn")
             assert lc.end_s_m is not None and lc.end_s_m <= turn.s_m + 1e-6
+            # the change is made beside both lanes: never past lane A's end where only B is
+            # (1.1.4 is 1.1's last waypoint, 1.2.6 lies 47 m further on 1.2)
+            # the car's footprint stays on the two lanes (and the road between them) over
+            # the change and the turn
+            for sm in np.arange(lc.s_m, turn.end_s_m or turn.s_m, 0.5):
+                x, y, yaw, _ = run.path.sample(float(sm))
+                c, sn = math.cos(yaw), math.sin(yaw)
+                corners = [(x + a * c - b * sn, y + a * sn + b * c) for a, b in (
+                    (front, half_w), (front, -half_w), (-rear, -half_w), (-rear, half_w))]
+                out = Polygon(corners).difference(road).area
+                assert out <= 0.05, f"{u}->{v}->{w}: {out:.2f} m2 off the road at s {sm:.0f}"
             checked += 1
     assert checked > 0, "no lane change into an exit waypoint on the shortest routes"
