@@ -58,7 +58,8 @@ def geometry_out(mid: str, p: Planner) -> M.MapGeometryOut:
     default_w = p.config.map.default_lane_width_m
     for lane in net.lanes():
         lanes.append(M.LaneGeom(id=str(lane.id), width_m=lane.width_m or default_w,
-                                xy=[(r3(w.x_m), r3(w.y_m)) for w in lane.waypoints]))
+                                xy=[(r3(w.x_m), r3(w.y_m)) for w in lane.waypoints],
+                                waypoints=[str(w.id) for w in lane.waypoints]))
     for cp in net.checkpoints():
         w = net.waypoint(cp.waypoint_id)
         cps.append(M.CheckpointGeom(id=str(cp.waypoint_id), checkpoint=int(cp.checkpoint_id),

@@ -47,6 +47,16 @@ MAX_MAP_EXTENT_M = 50_000.0
 sampled along the lanes, so a map with far outliers would make every session on it huge."""
 MAX_SESSION_ROUTE_M = 100_000.0
 """Route length of one vehicle session [m] (its drive plan is sampled along the route)."""
+MAX_SNAP_M = 25.0
+"""How far a drive's start or goal point may be from the waypoint it snaps to [m]: farther
+is off the map (422 naming the field)."""
+MAX_DRIVE_ROUTE_M = 20_000.0
+"""Route length of one drive (``POST /api/maps/{id}/drives``) [m]."""
+MAX_DRIVE_TIME_S = 3_600.0
+"""Simulated time limit of one drive [s] (the default: twice the route's travel time and a
+minute, at most this)."""
+MAX_REPLAY_FRAMES = 2_000
+"""Frames of a finished simulation's replay (evenly spaced in its recorded trace)."""
 
 # ---- what one worker keeps ---------------------------------------------------------------
 MAX_HELD_SOURCE_BYTES = 8_000_000

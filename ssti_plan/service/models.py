@@ -142,6 +142,8 @@ class LaneGeom(Out):
     id: str
     width_m: float
     xy: list[Point]
+    waypoints: list[str] = Field(default_factory=list,
+                                 description="the waypoint id of each point of ``xy``")
 
 
 class PointGeom(Out):
@@ -456,6 +458,80 @@ class PathOut(Out):
 
     id: str
     xy: list[Point]
+
+
+# ---- drives: a start and a goal driven in closed loop ----------------------------------------
+class PointIn(Body):
+    """A point of the map's local frame: x east, y north [m]."""
+
+    x_m: float = fin(ge=-1e7, le=1e7)
+    y_m: float = fin(ge=-1e7, le=1e7)
+
+
+class DriveIn(Body):
+    """Drive from ``start`` to ``goal`` in closed-loop simulation on the map: each a waypoint
+    id or a map point (snapped to the nearest lane waypoint; the goal also to a parking spot's
+    checkpoint) within limits.MAX_SNAP_M. ``time_limit_s``: simulated time (default twice the
+    route's travel time and 60 s)."""
+
+    start: Annotated[str, Field(pattern=WP_PATTERN)] | PointIn
+    goal: Annotated[str, Field(pattern=WP_PATTERN)] | PointIn
+    time_limit_s: float | None = fin(None, gt=0.0, le=L.MAX_DRIVE_TIME_S)
+    images: bool = Field(False, description="render run.png and traces.png")
+
+
+class SnappedOut(Out):
+    """Where a drive's start or goal is: the waypoint, its position, its distance from the
+    point asked for (0 for an id) and the checkpoint the run drives to (the goal)."""
+
+    id: str
+    x_m: float
+    y_m: float
+    snap_m: float
+    checkpoint: int | None = None
+
+
+class DriveOut(SimulationOut):
+    """A queued drive: a simulation (poll ``/api/simulations/{id}``, its ``events``, ``path``
+    and ``replay``) with where it starts and ends, its route and time limit."""
+
+    map_id: str
+    start: SnappedOut
+    goal: SnappedOut
+    route: RouteOut
+    time_limit_s: float
+
+
+Row6 = Annotated[list[float], Field(min_length=6, max_length=6)]
+
+
+class ReplayVehicleOut(Out):
+    length_m: float
+    width_m: float
+    rear_overhang_m: float
+
+
+class ReplayEventOut(Out):
+    t_s: float
+    kind: str
+    where: str
+
+
+class ReplayOut(Out):
+    """A finished simulation frame by frame (at most limits.MAX_REPLAY_FRAMES, evenly spaced):
+    the car's rear-axle ``pose`` (x_m, y_m, yaw_rad, v_mps), its ``gear`` (+1 drive, -1
+    reverse, 0 park) and ``behavior`` at ``t_s``; per frame the obstacle boxes there, each
+    [index into ``obstacle_ids``, centre x_m, y_m, yaw_rad, length_m, width_m]; the events."""
+
+    id: str
+    vehicle: ReplayVehicleOut
+    t_s: list[float]
+    pose: list[Row4]
+    gear: list[int]
+    behavior: list[str]
+    obstacle_ids: list[str]
+    obstacles: list[list[Row6]]
+    events: list[ReplayEventOut]
 
 
 def finite(x: float | None) -> float | None:

@@ -30,7 +30,9 @@ from ssti_plan.service.common import (
     fast,
     r3,
     responses,
+    route_out,
 )
+from ssti_plan.service.drives import NoRoute, plan_drive, replay_doc
 from ssti_plan.service.sessions import NotFound, Store
 
 log = logging.getLogger("ssti_plan.service")
@@ -53,6 +55,49 @@ def _no_yaml_aliases(text: str) -> None:
         return  # parse_scenario reports it with its line
 
 
+
+
+def run_in_background(store: Store, sim_id: str, d: Path, sc: Any, images: bool) -> None:
+    """Queue scenario ``sc`` for the worker's simulation threads; the run writes its status
+    (with the progress reports, at most every 0.5 s of wall time), outputs, driven path and
+    replay into folder ``d``."""
+
+    def work() -> None:
+        from ssti_plan.sim.record import write_outputs
+
+        store.set_status(d, "running")
+        last_wall_s = -math.inf
+        last: dict[str, Any] | None = None  # the last SimProgress report, as JSON
+
+        def progress(sp: Any) -> None:  # status.json at most every 0.5 s of wall time
+            nonlocal last_wall_s, last
+            last = sp.to_json()
+            now = time.monotonic()
+            if now - last_wall_s >= 0.5 and not sp.done:
+                last_wall_s = now
+                store.set_status(d, "running", progress=last)
+
+        try:
+            p = Planner(store.config)
+            result = p.simulate(sc, base_dir=d, progress=progress)
+            doc = result.to_json()
+            if images:
+                write_outputs(result, d / "out")
+            else:
+                (d / "out").mkdir(exist_ok=True)
+                (d / "out" / "run.json").write_text(json.dumps(doc, indent=2), "utf-8")
+            np.save(d / "path.npy", result.trace[:, 1:3] if len(result.trace) else
+                    np.zeros((0, 2)))
+            (d / "replay.json").write_text(json.dumps(replay_doc(result)), "utf-8")
+            files = sorted(f.name for f in (d / "out").iterdir())
+            store.set_status(d, "done", result=doc, files=files,
+                             progress=last)
+        except Exception as exc:  # a failed run is a status, reported to the poller
+            log.error("simulation %s failed: %s", sim_id, traceback.format_exc())
+            store.set_status(d, "failed", error=f"{type(exc).__name__}: {exc}",
+                             progress=last)
+
+    store.submit(work)
 
 
 def register(app: FastAPI, store: Store) -> None:
@@ -120,43 +165,7 @@ def register(app: FastAPI, store: Store) -> None:
         except (PlannerError, NotFound) as exc:
             store.set_status(d, "failed", error=str(exc))
             return err(422, ["body", "scenario"], str(exc), "scenario_error")
-        images = body.images
-
-        def work() -> None:
-            from ssti_plan.sim.record import write_outputs
-
-            store.set_status(d, "running")
-            last_wall_s = -math.inf
-            last: dict[str, Any] | None = None  # the last SimProgress report, as JSON
-
-            def progress(sp: Any) -> None:  # status.json at most every 0.5 s of wall time
-                nonlocal last_wall_s, last
-                last = sp.to_json()
-                now = time.monotonic()
-                if now - last_wall_s >= 0.5 and not sp.done:
-                    last_wall_s = now
-                    store.set_status(d, "running", progress=last)
-
-            try:
-                p = Planner(store.config)
-                result = p.simulate(sc, base_dir=d, progress=progress)
-                doc = result.to_json()
-                if images:
-                    write_outputs(result, d / "out")
-                else:
-                    (d / "out").mkdir(exist_ok=True)
-                    (d / "out" / "run.json").write_text(json.dumps(doc, indent=2), "utf-8")
-                np.save(d / "path.npy", result.trace[:, 1:3] if len(result.trace) else
-                        np.zeros((0, 2)))
-                files = sorted(f.name for f in (d / "out").iterdir())
-                store.set_status(d, "done", result=doc, files=files,
-                                 progress=last)
-            except Exception as exc:  # a failed run is a status, reported to the poller
-                log.error("simulation %s failed: %s", sim_id, traceback.format_exc())
-                store.set_status(d, "failed", error=f"{type(exc).__name__}: {exc}",
-                                 progress=last)
-
-        store.submit(work)
+        run_in_background(store, sim_id, d, sc, body.images)
         return fast(M.SimulationOut(id=sim_id, status="queued"), 202)
 
     @app.get("/api/simulations/{sim_id}", response_model=M.SimulationOut, tags=["simulations"],
@@ -210,6 +219,45 @@ def register(app: FastAPI, store: Store) -> None:
                                                   if math.isfinite(x) and math.isfinite(y)]))
 
         return await asyncio.to_thread(work)
+
+    @app.get("/api/simulations/{sim_id}/replay", response_model=M.ReplayOut,
+             tags=["simulations"], responses=responses(404))
+    async def sim_replay(sim_id: str) -> M.ReplayOut:
+        def work() -> Response:
+            f = store.sim_dir(check_id("simulation", sim_id)) / "replay.json"
+            if not f.is_file():
+                raise NotFound("finished simulation", sim_id)
+            doc = json.loads(f.read_text("utf-8"))
+            return fast(M.ReplayOut(id=sim_id, **doc))
+
+        return await asyncio.to_thread(work)
+
+    # ---- drives: a start and a goal on a map ---------------------------------------------
+    @app.post("/api/maps/{map_id}/drives", response_model=M.DriveOut, status_code=202,
+              tags=["simulations"], responses=responses(404, 429, *BODY_ERRORS))
+    async def start_drive(map_id: str, body: M.DriveIn) -> M.DriveOut:
+        return await asyncio.to_thread(_start_drive, map_id, body)
+
+    def _start_drive(map_id: str, body: M.DriveIn) -> Response:
+        from ssti_plan.sim.scenario import Scenario
+
+        slot = store.map_slot(check_id("map", map_id))
+        with slot.lock:
+            try:
+                drive = plan_drive(slot.planner, map_id, body)
+            except NoRoute as exc:
+                return err(422, ["body", "goal"], str(exc), "no_route")
+            ro = route_out(slot.planner.network, slot.planner, drive.outcome)
+        sim_id, d = store.new_sim()
+        sc = Scenario.model_validate(drive.scenario)
+        if drive.rndf_text is not None:  # the goal is no checkpoint: the map with one there
+            (d / "map.rndf").write_text(drive.rndf_text, "utf-8")
+        else:
+            sc = _resolve_sources(sc, d)
+        run_in_background(store, sim_id, d, sc, body.images)
+        return fast(M.DriveOut(id=sim_id, status="queued", map_id=map_id,
+                               start=drive.start.out(), goal=drive.goal.out(), route=ro,
+                               time_limit_s=round(drive.time_limit_s, 3)), 202)
 
     @app.get("/api/simulations/{sim_id}/files/{name}", tags=["simulations"],
              responses={200: {"content": {"application/json": {}, "image/png": {},

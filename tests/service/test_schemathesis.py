@@ -31,6 +31,8 @@ SEMANTIC_422 = {
     "POST /api/missions/{mission_id}/route": "waypoint ids must be nodes of the map",
     "POST /api/sessions": "waypoint ids must be nodes of the map, with a route between",
     "POST /api/simulations": "scenario text must parse and name a known map",
+    "POST /api/maps/{map_id}/drives": "start and goal must be lane waypoints of the map (or "
+                                      "points near one), with a route between",
     "POST /api/maneuvers/turnaround": "a box needs x_min_m < x_max_m and y_min_m < y_max_m",
 }
 
