@@ -1,13 +1,17 @@
 """The web map end to end in headless Chromium (Debian's ``chromium`` driven by Playwright's
-Python package, never a downloaded browser): load the page, click a start and a destination,
-see the route and the MLR lanes drawn; run a simulation and see the driven path.
+Python package, never a downloaded browser): the map with its legend, scale bar and
+checkpoint labels; zoom and pan (buttons, wheel, drag); a start and a goal clicked on the map
+driven in closed loop with live progress to the outcome "completed"; the replay slider moving
+the drawn car; a scenario with an obstacle replayed with the obstacle drawn.
 
 Skips with the reason when chromium or playwright is missing; install with
 ``apt-get install -y chromium`` and ``pip install playwright`` (see docs/api.md)."""
 
 from __future__ import annotations
 
+import math
 import shutil
+from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
@@ -15,7 +19,7 @@ import pytest
 CHROMIUM = shutil.which("chromium") or ("/usr/bin/chromium"
                                         if Path("/usr/bin/chromium").exists() else None)
 try:
-    from playwright.sync_api import sync_playwright
+    from playwright.sync_api import Page, sync_playwright
 except ImportError:  # pragma: no cover - depends on the machine
     sync_playwright = None  # type: ignore[assignment]
 
@@ -30,41 +34,168 @@ FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-ne
          "--disable-component-update", "--disable-sync", "--no-first-run"]
 
 
-def test_click_destination_draws_route_and_simulation_path(server, tmp_path: Path) -> None:
+@pytest.fixture
+def page(server, tmp_path: Path) -> Iterator[Page]:
     external: list[str] = []
+    errors: list[str] = []
     with sync_playwright() as pw:
         ctx = pw.chromium.launch_persistent_context(
             str(tmp_path / "profile"), executable_path=CHROMIUM, headless=True, args=FLAGS,
             viewport={"width": 1200, "height": 800})
         try:
-            page = ctx.new_page()
-            page.on("request", lambda req: external.append(req.url)
-                    if not req.url.startswith(server.url) else None)
-            page.goto(server.url + "/")
-            page.wait_for_function("document.getElementById('status').textContent"
-                                   ".startsWith('map ')", timeout=30_000)
-            lanes = page.locator("#lanes polyline")
-            assert lanes.count() == 21  # darpa_sample, the first built-in
-            assert page.locator("#marks circle.stop").count() > 0
-            assert page.locator("#zones polygon").count() == 1
-            cps = page.locator("#marks circle.checkpoint")
-            assert cps.count() == 17
-            # click near checkpoint 0 (start) and checkpoint 10 (destination)
-            for k in (0, 10):
-                box = cps.nth(k).bounding_box()
-                assert box is not None
-                page.mouse.click(box["x"] + box["width"] / 2, box["y"] + box["height"] / 2)
-            page.wait_for_selector("#route-line", timeout=30_000)
-            assert int(page.get_attribute("#route-line", "data-nodes") or 0) >= 2
-            assert page.locator("#mlr polyline[data-role='route']").count() >= 1
-            assert page.text_content("#start") != "-" and page.text_content("#goal") != "-"
-            assert "route" in (page.text_content("#route-info") or "")
-            # a short simulation (the prefilled scenario: checkpoints 1 and 2)
-            page.click("#simulate")
-            page.wait_for_selector("#driven-line", timeout=120_000)
-            pts = page.get_attribute("#driven-line", "points") or ""
-            assert len(pts.split()) > 10
-            assert "completed true" in (page.text_content("#sim-info") or "")
+            pg = ctx.new_page()
+            pg.on("request", lambda req: external.append(req.url)
+                  if not req.url.startswith((server.url, "data:")) else None)
+            pg.on("pageerror", lambda exc: errors.append(str(exc)))
+            pg.goto(server.url + "/")
+            pg.wait_for_function("document.getElementById('status').textContent"
+                                 ".startsWith('map ')", timeout=30_000)
+            yield pg
         finally:
             ctx.close()
     assert not external, f"the page fetched external resources: {external[:3]}"
+    assert not errors, f"script errors on the page: {errors[:3]}"
+
+
+def _view_box(page: Page) -> list[float]:
+    return [float(v) for v in (page.get_attribute("#map", "viewBox") or "").split()]
+
+
+def _centre(page: Page, selector: str) -> tuple[float, float]:
+    box = page.locator(selector).bounding_box()
+    assert box is not None, selector
+    return box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
+
+
+def _car_xy(page: Page) -> tuple[float, float]:
+    return (float(page.get_attribute("#car", "data-x") or "nan"),
+            float(page.get_attribute("#car", "data-y") or "nan"))
+
+
+def _set_slider(page: Page, frame: int) -> None:
+    page.locator("#replay").fill(str(frame))  # sets the value and fires "input"
+
+
+def test_map_has_legend_scale_labels_and_zooms(page: Page) -> None:
+    assert page.locator("#lanes polyline").count() == 21  # darpa_sample, the first built-in
+    assert page.locator("#marks circle.stop").count() > 0
+    assert page.locator("#zones polygon").count() == 1
+    assert page.locator("#marks circle.checkpoint").count() == 17
+    labels = page.locator("#labels text.cp-label")
+    assert sorted(int(t) for t in labels.all_text_contents()) == list(range(1, 18))
+    assert page.locator("#legend").is_visible()
+    for item in ("lane", "stop sign", "checkpoint", "route", "driven path", "car", "obstacle"):
+        assert item in (page.text_content("#legend") or "")
+    label = page.text_content("#scalebar-label") or ""
+    assert label.endswith((" m", " km")), label
+    # the bar is as long on screen as its label says at the view's metres per pixel
+    x, y, w, h = _view_box(page)
+    width_px = page.locator("#map").bounding_box()["width"]  # type: ignore[index]
+    metres = float(page.get_attribute("#scalebar", "data-metres") or 0)
+    bar_px = page.locator("#scalebar-bar").bounding_box()["width"]  # type: ignore[index]
+    assert bar_px == pytest.approx(metres / (w / width_px), rel=0.05, abs=3)
+    home = _view_box(page)
+
+    page.click("#zoom-in")
+    zoomed = _view_box(page)
+    assert zoomed[2] == pytest.approx(home[2] / 1.5, rel=1e-6)
+    assert float(page.get_attribute("#scalebar", "data-metres") or 0) <= metres
+    cx, cy = _centre(page, "#map")
+    page.mouse.move(cx, cy)
+    page.mouse.wheel(0, 400)  # out, about the cursor
+    page.wait_for_function(f"document.getElementById('map').getAttribute('viewBox')"
+                           f".split(' ')[2] > {zoomed[2] * 1.01}")
+    # a drag pans (the width stays) and sets no start
+    before = _view_box(page)
+    page.mouse.move(cx, cy)
+    page.mouse.down()
+    page.mouse.move(cx + 120, cy + 60, steps=6)
+    page.mouse.up()
+    after = _view_box(page)
+    assert after[2] == pytest.approx(before[2])
+    metres_per_px = before[2] / width_px
+    assert after[0] == pytest.approx(before[0] - 120 * metres_per_px, rel=0.02, abs=0.5)
+    assert after[1] == pytest.approx(before[1] - 60 * metres_per_px, rel=0.02, abs=0.5)
+    assert page.text_content("#start") == "-"
+    page.click("#zoom-fit")
+    assert _view_box(page) == pytest.approx(home)
+
+
+def test_clicked_route_is_driven_to_completion_and_replayed(page: Page, server) -> None:
+    start = page.locator("#marks circle.checkpoint[data-checkpoint='1']")
+    goal = page.locator("#marks circle.checkpoint[data-checkpoint='3']")
+    start_wp, goal_wp = start.get_attribute("data-waypoint"), goal.get_attribute("data-waypoint")
+    for sel in ("#marks circle.checkpoint[data-checkpoint='1']",
+                "#marks circle.checkpoint[data-checkpoint='3']"):
+        x, y = _centre(page, sel)
+        assert page.evaluate(f"document.elementFromPoint({x}, {y}).closest('#map') !== null")
+        page.mouse.click(x, y)
+    page.wait_for_selector("#route-line", timeout=30_000)
+    assert page.text_content("#start") == start_wp and page.text_content("#goal") == goal_wp
+    assert int(page.get_attribute("#route-line", "data-nodes") or 0) >= 2
+    assert page.locator("#mlr polyline[data-role='route']").count() >= 1
+    page.wait_for_function("!document.getElementById('drive').disabled")
+
+    page.click("#drive")
+    page.wait_for_function("['done', 'failed'].includes("
+                           "document.getElementById('sim-progress').dataset.status)",
+                           timeout=240_000)
+    bar = page.locator("#sim-progress")
+    assert bar.get_attribute("data-status") == "done"
+    assert float(bar.evaluate("b => b.value")) == 1.0
+    # live progress: the page heard the run running before it was done
+    assert bar.get_attribute("data-saw-running") == "1"
+    assert int(bar.get_attribute("data-events") or 0) >= 2
+    assert "checkpoints 1/1" in (page.text_content("#sim-progress-text") or "")
+    page.wait_for_function("document.getElementById('sim-info').dataset.outcome", timeout=30_000)
+    assert page.get_attribute("#sim-info", "data-outcome") == "completed"
+    assert "outcome completed" in (page.text_content("#sim-info") or "")
+    assert len((page.get_attribute("#driven-line", "points") or "").split()) > 10
+
+    # what the service ran: this start and goal, to the goal's checkpoint
+    sim_id = bar.get_attribute("data-sim-id")
+    with server.client() as c:
+        st = c.get(f"/api/simulations/{sim_id}").json()
+        wp = {w["id"]: (w["x_m"], w["y_m"]) for w in
+              c.get(f"/api/maps/{page.get_attribute('#map', 'data-map-id')}/geometry"
+                    ).json()["checkpoints"]}
+    assert st["result"]["outcome"] == "completed"
+    assert st["result"]["events"][0]["where"] == start_wp
+    assert st["result"]["checkpoints_reached"] == ["3"]
+
+    # the replay: the slider moves the drawn car, from the start to the goal
+    assert page.locator("#replay-box").is_visible()
+    n = int(page.get_attribute("#replay", "max") or 0)
+    assert n > 50
+    end_xy = _car_xy(page)
+    assert math.dist(end_xy, wp[goal_wp]) < 8.0  # stopped at the goal (front past it)
+    _set_slider(page, 0)
+    start_xy = _car_xy(page)
+    assert math.dist(start_xy, wp[start_wp]) < 1.0
+    assert "t = 0.0 s" in (page.text_content("#clock") or "")
+    _set_slider(page, n // 2)
+    mid_xy = _car_xy(page)
+    assert math.dist(mid_xy, start_xy) > 20.0 and math.dist(mid_xy, end_xy) > 20.0
+    assert page.get_attribute("#car", "data-frame") == str(n // 2)
+    # the car is drawn as its footprint: 4 corners, the vehicle's length apart front to back
+    corners = [tuple(map(float, p.split(","))) for p in
+               (page.get_attribute("#car", "points") or "").split()]
+    assert len(corners) == 4
+    assert math.dist(corners[0], corners[1]) == pytest.approx(4.8, abs=0.01)
+
+
+def test_scenario_with_an_obstacle_is_replayed_with_it(page: Page) -> None:
+    mid = page.get_attribute("#map", "data-map-id")
+    page.click("#scenario-box summary")
+    page.fill("#scenario", f"name: parked\nmap: {mid}\nmission: [1, 2]\n"
+                           "traffic: [{kind: static, id: parked, waypoint: 9.2.2}]\n"
+                           "end: {time_limit_s: 200}\n")
+    page.click("#simulate")
+    page.wait_for_function("document.getElementById('sim-info').dataset.outcome",
+                           timeout=240_000)
+    assert page.get_attribute("#sim-info", "data-outcome") == "completed"
+    for frame in (0, int(page.get_attribute("#replay", "max") or 0)):
+        _set_slider(page, frame)
+        ob = page.locator("#obstacles polygon[data-id='parked']")
+        assert ob.count() == 1
+        assert len((ob.get_attribute("points") or "").split()) == 4
