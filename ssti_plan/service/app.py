@@ -23,7 +23,6 @@ import logging
 import os
 import re
 import tempfile
-import threading
 import traceback
 from collections.abc import AsyncIterator
 from importlib import resources
@@ -41,7 +40,13 @@ from ssti_plan.config import Config, ConfigError, default_config
 from ssti_plan.service import maps_api, simulations_api, vehicles_api
 from ssti_plan.service import models as M
 from ssti_plan.service.common import err
-from ssti_plan.service.limits import BodySizeLimit, ClientGone, SolverGate, SolverTimeout
+from ssti_plan.service.limits import (
+    BodySizeLimit,
+    ClientGone,
+    SolverGate,
+    SolverTimeout,
+    SolverWarmup,
+)
 from ssti_plan.service.sessions import NotFound, Store, WrongWorker
 
 log = logging.getLogger("ssti_plan.service")
@@ -64,27 +69,22 @@ def create_app(config: Config | None = None, state_dir: str | Path | None = None
     sd = Path(state_dir or os.environ.get(STATE_DIR_ENV) or tempfile.mkdtemp(prefix="ssti-"))
     store = Store(config, sd)
     limits = config.service
-    gate = SolverGate(store.maneuver_lock, limits.solver_time_limit_s)
-    warmed = threading.Event()
 
-    def warm_solvers() -> None:
-        """Build the lane-change NMPC and the turnaround problems once, under the maneuver
-        lock, so that no request pays for (or times out on) the build."""
-        try:
-            with store.maneuver_lock:
-                p = store.maneuvers.planner
-                p.plan_lane_change(LaneChangeQuery(8.0, 3.5, "left"))
-                p.plan_turnaround(TurnaroundQuery(7.0))  # the K-turn phase problems
-                p.plan_turnaround(TurnaroundQuery(16.0, 2))  # the U-turn
-        except Exception:  # a failed warm-up only costs the first request the build
-            log.error("solver warm-up failed: %s", traceback.format_exc())
-        finally:
-            warmed.set()
+    def build_solvers() -> None:
+        """The lane-change NMPC and the turnaround problems, built once (under the maneuver
+        lock, held by the warm-up) so that no request pays for (or times out on) the build."""
+        p = store.maneuvers.planner
+        p.plan_lane_change(LaneChangeQuery(8.0, 3.5, "left"))
+        p.plan_turnaround(TurnaroundQuery(7.0))  # the K-turn phase problems
+        p.plan_turnaround(TurnaroundQuery(16.0, 2))  # the U-turn
+
+    warmup = SolverWarmup(store.maneuver_lock, build_solvers)
+    gate = SolverGate(store.maneuver_lock, limits.solver_time_limit_s, warmup)
 
     @contextlib.asynccontextmanager
     async def lifespan(_: FastAPI) -> AsyncIterator[None]:
         # in a thread: the server answers (health first of all) while the solvers build
-        threading.Thread(target=warm_solvers, name="ssti-warm", daemon=True).start()
+        warmup.start()
         yield
         store.close()
 
@@ -93,7 +93,7 @@ def create_app(config: Config | None = None, state_dir: str | Path | None = None
                               "sessions, simulations. See docs/api.md.")
     app.state.store = store
     app.state.gate = gate
-    app.state.warmed = warmed
+    app.state.warmed = warmup.done
 
     # ---- error handling --------------------------------------------------------------------
     @app.exception_handler(RequestValidationError)

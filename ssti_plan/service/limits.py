@@ -19,11 +19,14 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import json
+import logging
 import threading
+import traceback
 from collections.abc import Awaitable, Callable
 from typing import Any, TypeVar
 
 T = TypeVar("T")
+log = logging.getLogger("ssti_plan.service")
 
 Scope = dict[str, Any]
 Receive = Callable[[], Awaitable[dict[str, Any]]]
@@ -179,6 +182,46 @@ async def _watch_disconnect(receive: Receive, gone: asyncio.Event) -> None:
             return
 
 
+class SolverWarmup:
+    """Build a worker's solvers once, in a thread, holding the maneuver ``lock``.
+
+    :meth:`start` is called by the app's start-up and again by every maneuver request (it
+    does nothing after the first call), so the build runs first even where the app's lifespan
+    never ran (a ``TestClient`` used without ``with``): the calling thread takes the lock
+    before it returns when the lock is free, so no solve can slip in before the build, and
+    the solve's time limit never counts the build. ``done`` is set when the build has ended
+    (a failed build is logged and costs the first request the build instead).
+    """
+
+    def __init__(self, lock: threading.Lock, build: Callable[[], None]) -> None:
+        self.lock = lock
+        self.build = build
+        self.done = threading.Event()
+        self._guard = threading.Lock()
+        self._started = False
+
+    def start(self) -> None:
+        with self._guard:
+            if self._started:
+                return
+            self._started = True
+        held = self.lock.acquire(blocking=False)  # handed to the build thread, which frees it
+        threading.Thread(target=self._run, args=(held,), name="ssti-warm", daemon=True).start()
+
+    def _run(self, held: bool) -> None:
+        try:
+            if not held:
+                self.lock.acquire()
+            try:
+                self.build()
+            finally:
+                self.lock.release()
+        except Exception:  # a failed warm-up only costs the first request the build
+            log.error("solver warm-up failed: %s", traceback.format_exc())
+        finally:
+            self.done.set()
+
+
 class SolverGate:
     """One worker's maneuver solvers: shared, built once, one solve at a time.
 
@@ -191,15 +234,19 @@ class SolverGate:
     ``solved`` and ``skipped`` count solves run and skipped (for tests and health).
     """
 
-    def __init__(self, lock: threading.Lock, limit_s: float) -> None:
+    def __init__(self, lock: threading.Lock, limit_s: float,
+                 warmup: SolverWarmup | None = None) -> None:
         self.lock = lock
         self.limit_s = limit_s
+        self.warmup = warmup
         self.wait_s = max(SOLVER_MIN_WAIT_S, SOLVER_WAIT_FACTOR * limit_s)
         self.solved = 0
         self.skipped = 0
         self._queue: asyncio.Lock | None = None
 
     async def run(self, fn: Callable[[], T], what: str, receive: Receive | None = None) -> T:
+        if self.warmup is not None:  # the build first (a no-op once started)
+            self.warmup.start()
         loop = asyncio.get_running_loop()
         if self._queue is None:
             self._queue = asyncio.Lock()

@@ -1,13 +1,17 @@
 """Issue 14.2 and the memory bound, against uvicorn serving the app in a thread of this process
 (loopback only, so that the test can look inside the app): heavy requests in flight do not
 delay ``GET /api/health`` beyond 1 s; a maneuver request whose client has gone is not solved;
-the first lane change on a fresh server is not a 503; uvicorn's own 400s are the JSON error;
+the first lane change on a fresh server, and on a fresh app in a fresh interpreter with or
+without its start-up (a ``TestClient`` used without ``with``), is not a 503; uvicorn's own 400s are the JSON error;
 the kept maps are bounded in bytes and an evicted map still answers."""
 
 from __future__ import annotations
 
 import gc
+import json
 import socket
+import subprocess
+import sys
 import threading
 import time
 import weakref
@@ -169,6 +173,40 @@ def test_first_lane_change_on_a_fresh_server(tmp_path) -> None:
         stop_server(proc)
 
 
+FRESH_APP = """
+import json, sys, tempfile, time
+from fastapi.testclient import TestClient
+from ssti_plan.config import load_config
+from ssti_plan.service import create_app
+cfg = load_config(overrides=["service.solver_time_limit_s=%(limit)s"]).config
+app = create_app(cfg, tempfile.mkdtemp())
+body = {"speed_mps": 8.0, "lane_width_m": 3.5, "direction": "left"}
+def first(c):
+    t0 = time.perf_counter()
+    r = c.post("/api/maneuvers/lane-change", json=body)
+    return {"status": r.status_code, "body": r.json(), "wall_s": time.perf_counter() - t0}
+if sys.argv[1] == "lifespan":
+    with TestClient(app) as c:  # start-up ran: the warm-up is building
+        print(json.dumps(first(c)))
+else:
+    print(json.dumps(first(TestClient(app))))  # no start-up: the request starts the build
+"""
+
+
+@pytest.mark.parametrize("startup", ["lifespan", "none"])
+def test_first_lane_change_on_a_fresh_app(startup: str) -> None:
+    # a fresh interpreter: no solver of this test process is built there yet
+    limit_s = 0.3  # the NMPC build takes about 1.4 s; a warm solve about 15 ms
+    out = subprocess.run([sys.executable, "-c", FRESH_APP % {"limit": limit_s}, startup],
+                         capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr[-2000:]
+    doc = json.loads(out.stdout.strip().splitlines()[-1])
+    assert doc["status"] == 200, doc["body"]
+    assert doc["body"]["feasible"] and doc["body"]["solve_time_s"] < limit_s
+    if startup == "none":  # the build was on this request's way, and not counted as its solve
+        assert doc["wall_s"] > limit_s
+
+
 # ---- uvicorn's own 400s ----------------------------------------------------------------------
 def _raw(port: int, data: bytes) -> bytes:
     with socket.create_connection(("127.0.0.1", port), timeout=10.0) as s:
@@ -187,8 +225,6 @@ def _raw(port: int, data: bytes) -> bytes:
     b"GET /api/he\x00alth HTTP/1.1\r\nHost: x\r\n\r\n",
 ])
 def test_protocol_400_is_json(tmp_path, impl: str, request_bytes: bytes) -> None:
-    import json
-
     app = create_app(load_config().config, tmp_path)
     with ThreadServer(app, http=impl) as srv:
         out = _raw(srv.port, request_bytes)
