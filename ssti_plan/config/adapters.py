@@ -5,24 +5,36 @@ Each function takes the whole config and returns one frozen parameter object, so
 built from config with e.g. ``AccController(acc_params(cfg))``. Cross-section rules live here
 (the speed-profile limits are capped by the vehicle's comfort limits, the steering limits come
 from the vehicle geometry) and nowhere else.
+
+The node packages are imported inside each function, not at the top: importing this module
+costs nothing beyond the config schema, so a command that needs one adapter (``maneuver``:
+the vehicle and the NMPC settings; ``route``: the routing costs) does not import the CIM, the
+controllers (OSQP, scipy), perception and collision checking as well (about 1.2 s). The
+imports are the same modules (``tests/system/test_import_rules.py`` counts function-level
+imports), so the layering is unchanged.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import replace
+from typing import TYPE_CHECKING
 
-from controllers import AccParams, ProfileLimits, SpeedControllerParams, SteeringParams
-from maneuvers import LaneChangeComfort, LaneChangeConfig, TurnaroundConfig, VehicleParams
-from ssti_plan.cim import CimParams
 from ssti_plan.config.schema import Config
-from ssti_plan.nodes.safety_monitor import SafetyParams
-from ssti_plan.perception import LidarModel, Pose2D
-from ssti_plan.routing import RoutingParams
+
+if TYPE_CHECKING:
+    from controllers import AccParams, ProfileLimits, SpeedControllerParams, SteeringParams
+    from maneuvers import LaneChangeComfort, LaneChangeConfig, TurnaroundConfig, VehicleParams
+    from ssti_plan.cim import CimParams
+    from ssti_plan.nodes.safety_monitor import SafetyParams
+    from ssti_plan.perception import LidarModel
+    from ssti_plan.routing import RoutingParams
 
 
 def vehicle_params(cfg: Config) -> VehicleParams:
     """The ego vehicle (``vehicle`` section) as the maneuvers' :class:`VehicleParams`."""
+    from maneuvers import VehicleParams
+
     v = cfg.vehicle
     return VehicleParams(
         length_m=v.length_m, width_m=v.width_m, wheelbase_m=v.wheelbase_m,
@@ -37,6 +49,8 @@ def vehicle_params(cfg: Config) -> VehicleParams:
 def routing_params(cfg: Config) -> RoutingParams:
     """The routing cost model (``routing`` section; turn radius from ``vehicle``, lane width
     from ``map``)."""
+    from ssti_plan.routing import RoutingParams
+
     r = cfg.routing
     return RoutingParams(
         min_turn_radius_m=cfg.vehicle.min_turn_radius_m,
@@ -53,6 +67,8 @@ def routing_params(cfg: Config) -> RoutingParams:
 
 def lane_change_comfort(cfg: Config) -> LaneChangeComfort:
     """The lane-change reference's comfort limits (``lane_change`` section)."""
+    from maneuvers import LaneChangeComfort
+
     lc = cfg.lane_change
     return LaneChangeComfort(lat_accel_mps2=lc.comfort_lat_accel_mps2,
                              lat_jerk_mps3=lc.comfort_lat_jerk_mps3,
@@ -61,6 +77,8 @@ def lane_change_comfort(cfg: Config) -> LaneChangeComfort:
 
 def lane_change_config(cfg: Config) -> LaneChangeConfig:
     """The lane-change NMPC formulation and solver settings (``lane_change`` section)."""
+    from maneuvers import LaneChangeConfig
+
     lc = cfg.lane_change
     return LaneChangeConfig(
         horizon_steps=lc.horizon_steps, dt_s=lc.dt_s, solver=lc.solver,
@@ -93,6 +111,8 @@ def receding_lane_change_config(cfg: Config) -> LaneChangeConfig | None:
 
 def turnaround_config(cfg: Config) -> TurnaroundConfig:
     """The U-turn / K-point-turn problems (``turnaround`` section)."""
+    from maneuvers import TurnaroundConfig
+
     t = cfg.turnaround
     return TurnaroundConfig(
         intervals_per_phase=t.intervals_per_phase, u_turn_intervals=t.u_turn_intervals,
@@ -110,6 +130,8 @@ def cim_turnaround_config(cfg: Config) -> TurnaroundConfig:
 
 def acc_params(cfg: Config) -> AccParams:
     """The ACC QP (``acc`` section)."""
+    from controllers import AccParams
+
     a = cfg.acc
     return AccParams(
         horizon_steps=a.horizon_steps, dt_s=a.dt_s, standstill_gap_m=a.standstill_gap_m,
@@ -125,6 +147,8 @@ def acc_params(cfg: Config) -> AccParams:
 
 def profile_limits(cfg: Config) -> ProfileLimits:
     """Speed-profile limits: the ``profile`` section, each capped by the vehicle's limit."""
+    from controllers import ProfileLimits
+
     p, v = cfg.profile, cfg.vehicle
     return ProfileLimits(
         max_speed_mps=v.max_speed_mps, reverse_max_speed_mps=v.max_reverse_speed_mps,
@@ -141,6 +165,8 @@ def profile_limits(cfg: Config) -> ProfileLimits:
 
 def steering_params(cfg: Config) -> SteeringParams:
     """The LQR steering controller: gains from ``steering``, limits from ``vehicle``."""
+    from controllers import SteeringParams
+
     s, v = cfg.steering, cfg.vehicle
     return SteeringParams(
         wheelbase_m=v.wheelbase_m, max_steer_rad=v.max_steer_rad,
@@ -152,6 +178,8 @@ def steering_params(cfg: Config) -> SteeringParams:
 
 def speed_controller_params(cfg: Config) -> SpeedControllerParams:
     """The PI speed controller (``speed_control`` section)."""
+    from controllers import SpeedControllerParams
+
     s = cfg.speed_control
     return SpeedControllerParams(
         kp_per_s=s.kp_per_s, ki_per_s2=s.ki_per_s2, accel_min_mps2=s.accel_min_mps2,
@@ -162,6 +190,8 @@ def speed_controller_params(cfg: Config) -> SpeedControllerParams:
 
 def lidar_model(cfg: Config) -> LidarModel:
     """The simulated scanner (``lidar`` section, beam spacing ``sim.lidar_resolution_deg``)."""
+    from ssti_plan.perception import LidarModel, Pose2D
+
     li = cfg.lidar
     return LidarModel(
         fov_rad=math.radians(li.fov_deg), resolution_rad=math.radians(cfg.sim.lidar_resolution_deg),
@@ -174,6 +204,8 @@ def lidar_model(cfg: Config) -> LidarModel:
 def cim_params(cfg: Config) -> CimParams:
     """The CIM's thresholds (``cim`` section) with the footprint and turn radius of
     ``vehicle`` (front_m / rear_m measured from the rear axle)."""
+    from ssti_plan.cim import CimParams
+
     v = cfg.vehicle
     return CimParams(front_m=v.length_m - v.rear_overhang_m, rear_m=v.rear_overhang_m,
                      width_m=v.width_m, min_turn_radius_m=v.min_turn_radius_m,
@@ -185,6 +217,8 @@ def cim_params(cfg: Config) -> CimParams:
 
 def safety_params(cfg: Config) -> SafetyParams:
     """The Vehicle Controller's safety monitor (``collision`` section)."""
+    from ssti_plan.nodes.safety_monitor import SafetyParams
+
     c = cfg.collision
     return SafetyParams(enabled=c.monitor, horizon_s=c.monitor_horizon_s,
                         margin_m=c.safety_margin_m,
