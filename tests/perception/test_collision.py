@@ -323,7 +323,12 @@ def test_fcl_distance_box_to_convex_piece_matches_shapely() -> None:
     shapely's planar distance on 2,000 random pairs, including the configuration where 1 m
     tall prisms made fcl's GJK return witness points on opposite faces (4.945 m read as
     5.045 m)."""
-    from ssti_plan.collision import _BOX_HEIGHT_M, _one_box, _polygon_pieces, _prism_convex
+    from ssti_plan.collision.fcl_checker import (
+        _BOX_HEIGHT_M,
+        _one_box,
+        _polygon_pieces,
+        _prism_convex,
+    )
 
     def box_poly(b: np.ndarray) -> shapely.Polygon:
         return shapely.Polygon(box_corners_xy(b[0], b[1], b[2], b[3], b[4]))
