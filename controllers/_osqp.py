@@ -82,13 +82,6 @@ class QpSolver:
         else:
             self._osqp.warm_start(x=x, y=y)
 
-    def warm_start_dual(self, y: np.ndarray) -> None:
-        """Replace the dual iterate only; OSQP keeps its primal iterate."""
-        if self._core is not None:
-            self._core.warm_start(None, y)
-        else:
-            self._osqp.warm_start(y=y)
-
     def solve_raw(self) -> tuple[int, int, float, np.ndarray]:
         """Solve; (status value, iterations, objective, primal solution), no dual copy: the
         per-tick path (a tuple, not a dataclass; :meth:`dual` reads y when it is needed)."""

@@ -55,7 +55,6 @@ TIME_GAP_RANGE_S = (0.8, 2.2)  # ISO 15622 selectable time-gap range
 # clearance [m] the reduced QP (no safe-gap rows) needs between the farthest any feasible plan
 # can reach and the safe gap; covers OSQP's tolerance on the bounds (a few cm at most)
 _REDUCED_GAP_MARGIN_M = 1.0
-_WARM_START_SHIFTS = ("dual", "inputs", "none", "primal_dual")
 
 
 class AccStatus(enum.Enum):
@@ -144,16 +143,12 @@ class AccParams:
     reduce_inactive_gap_rows: solve the QP without the safe-gap rows and their slacks on ticks
         where no plan the hard limits allow can come near the safe gap (then both QPs have the
         same solution; see ``AccController._gap_rows_inactive``). False: always the full QP.
-    warm_start_shift: what the warm start moves one step along the horizon.
-        ``"inputs"`` (default): the primal iterate is the last plan's jerks (and slacks)
-        shifted one step, the states re-simulated from the measured state (so the dynamics
-        rows hold exactly), and the multipliers shifted one step (the active jerk and
-        acceleration limits move one step per tick, so do their multipliers);
-        ``"dual"``: OSQP keeps its own primal iterate, the multipliers shifted;
-        ``"none"``: OSQP's own warm start from the unshifted previous solution;
-        ``"primal_dual"``: the whole solution shifted, positions re-based on the new speed.
-        Measured on the ``acc_qp`` scenario (alpha 1.4): mean iterations inputs 6.4, dual
-        10.4, none 11.4, primal_dual 10.3 (see docs/controllers.md).
+    The warm start (when ``warm_start``): the primal iterate is the last plan's jerks (and
+        slacks) shifted one step, the states re-simulated from the measured state (so the
+        dynamics rows hold exactly), and the multipliers shifted one step (the active jerk and
+        acceleration limits move one step per tick, so do their multipliers). It won against
+        three other warm starts on the ``acc_qp`` benchmark (docs/controllers.md, which has the
+        measurements); those were removed.
     """
 
     horizon_steps: int = 30
@@ -187,7 +182,6 @@ class AccParams:
     terminal_weight: float = 5.0
     max_iter: int = 1000
     warm_start: bool = True
-    warm_start_shift: str = "inputs"
     reduce_inactive_gap_rows: bool = True
     osqp_rho: float = 3.0
     osqp_alpha: float = 1.4
@@ -233,11 +227,6 @@ class AccParams:
             raise ValueError(
                 f"AccParams.standstill_gap_m = {self.standstill_gap_m} must be >= "
                 f"safe_standstill_gap_m = {self.safe_standstill_gap_m}"
-            )
-        if self.warm_start_shift not in _WARM_START_SHIFTS:
-            raise ValueError(
-                f"AccParams.warm_start_shift = {self.warm_start_shift!r} must be one of "
-                f"{', '.join(map(repr, _WARM_START_SHIFTS))}"
             )
         if not 0.0 < self.osqp_alpha < 2.0:
             raise ValueError(
@@ -473,7 +462,6 @@ class AccController:
         self._reduce = p.reduce_inactive_gap_rows
         self._have_good = False
         self._last_x = np.zeros(self._nz)
-        self._last_v0 = 0.0
         self._in_emergency = False
         self._last_cmd = 0.0
 
@@ -618,7 +606,6 @@ class AccController:
         p = self.params
         n = self._n
         self._t_k = p.dt_s * np.arange(1, n + 1)
-        self._t_all = p.dt_s * np.arange(0, n + 1)
         self._sl_s = slice(1, n + 1)
         self._sl_v = slice(n + 2, 2 * n + 2)
         self._sl_a = slice(2 * n + 3, 3 * n + 3)
@@ -976,23 +963,18 @@ class AccController:
         if max_iter != slot.max_iter:
             solver.update_settings(max_iter=int(max_iter))
             slot.max_iter = int(max_iter)
-        shift = p.warm_start_shift
         if not self._warm:
             solver.warm_start(x=self._zeros_x[: slot.nz], y=self._zeros_y[: slot.m])
         elif self._have_good and not switched:
-            if shift == "dual":
-                solver.warm_start_dual(self._last_y[slot.dual_shift])
-            elif shift == "inputs":
-                x_ws = np.dot(self._resim_u[: slot.nz], self._last_x[self._sl_u])
-                x_ws += a0 * self._resim_a0[: slot.nz]
-                if slot.nz > self._nz_reduced:
-                    # the slacks one step on (zeros in the resimulation would restart an
-                    # active slack from nothing: 25-55 iterations after a cut-in)
-                    np.take(self._last_x, self._e_shift_idx, out=x_ws[self._nz_reduced :])
-                solver.warm_start(x_ws, self._last_y[slot.dual_shift])
-            elif shift == "primal_dual":
-                x_ws, y_ws = self._shifted(v0)
-                solver.warm_start(x=x_ws[: slot.nz], y=y_ws[: slot.m])
+            # the last plan's jerks one step on, the states re-simulated from the measured
+            # state, the multipliers one step on
+            x_ws = np.dot(self._resim_u[: slot.nz], self._last_x[self._sl_u])
+            x_ws += a0 * self._resim_a0[: slot.nz]
+            if slot.nz > self._nz_reduced:
+                # the slacks one step on (zeros in the resimulation would restart an
+                # active slack from nothing: 25-55 iterations after a cut-in)
+                np.take(self._last_x, self._e_shift_idx, out=x_ws[self._nz_reduced :])
+            solver.warm_start(x_ws, self._last_y[slot.dual_shift])
         solver.update_vectors(slot.q, slot.l, slot.u)
         status_val, iterations, objective, x = solver.solve_raw()
         status = _OSQP_STATUS.get(status_val, AccStatus.SOLVER_ERROR)
@@ -1005,10 +987,8 @@ class AccController:
             solver.warm_start(x=self._zeros_x[: slot.nz], y=self._zeros_y[: slot.m])
             return self._fallback(v0, a0, lead, status, iterations, t0, mode)
         self._last_x = x
-        self._last_v0 = v0
         self._have_good = True
-        if shift != "none":
-            self._last_y = solver.dual()
+        self._last_y = solver.dual()
         # the first planned acceleration, clamped to this tick's hard bounds: OSQP meets them
         # only to its tolerance, and the command itself must respect the limits exactly
         dt = p.dt_s
@@ -1056,42 +1036,8 @@ class AccController:
         x[: prev.nz] = self._last_x[: prev.nz]
         y = self._y_inactive_gap.copy()
         y[: prev.m] = prev.solver.dual()[: prev.m]
-        if self.params.warm_start_shift != "none":  # as on every other tick
-            y = y[self._dual_shift]
+        y = y[self._dual_shift]  # one step on, as on every other tick
         slot.solver.warm_start(x=x[: slot.nz], y=y[: slot.m])
-
-    def _shifted(self, v0: float) -> tuple[np.ndarray, np.ndarray]:
-        """The previous primal/dual solution (padded to the full problem's size) shifted one
-        step (the last step repeated), the deviation coordinates re-based on the new speed
-        ``v0``."""
-        n = self._n
-        n1 = n + 1
-        x_old = np.zeros(self._nz)
-        x_old[: self._last_x.size] = self._last_x
-        x = np.empty_like(x_old)
-        t = self._t_all
-        # absolute displacement and speed of the old plan, one step on
-        s_abs = x_old[0:n1] + self._last_v0 * t
-        v_abs = x_old[n1 : 2 * n1] + self._last_v0
-        x[0 : n1 - 1] = s_abs[1:] - s_abs[1]
-        x[n1 - 1] = x[n1 - 2] + (s_abs[-1] - s_abs[-2])
-        x[0:n1] -= v0 * t
-        x[n1 : 2 * n1 - 1] = v_abs[1:] - v0
-        x[2 * n1 - 1] = v_abs[-1] - v0
-        for lo, hi in ((2 * n1, 3 * n1), (3 * n1, 3 * n1 + n), (3 * n1 + n, 3 * n1 + 2 * n)):
-            x[lo : hi - 1] = x_old[lo + 1 : hi]
-            x[hi - 1] = x_old[hi - 1]
-        y_old = np.zeros(self._m)
-        y_old[: self._last_y.size] = self._last_y
-        y = np.empty_like(y_old)
-        y[0:3] = y_old[0:3]
-        d0, d1 = self._row_dyn, self._row_acc
-        y[d0 : d1 - 3] = y_old[d0 + 3 : d1]
-        y[d1 - 3 : d1] = y_old[d1 - 3 : d1]
-        for lo in (self._row_acc, self._row_spd, self._row_jerk, self._row_gap, self._row_eps):
-            y[lo : lo + n - 1] = y_old[lo + 1 : lo + n]
-            y[lo + n - 1] = y_old[lo + n - 1]
-        return x, y
 
     def _emergency_layer(
         self, accel: float, b_req: float, ttc: float, source: AccSource

@@ -379,18 +379,6 @@ def test_any_finite_state_gives_a_finite_bounded_reported_command(
         assert r.status is AccStatus.SOLVED
 
 
-@pytest.mark.parametrize("shift", ["dual", "none", "primal_dual"])
-def test_every_warm_start_shift_gives_the_same_commands(shift: str) -> None:
-    """The warm start changes the iterations, never the answer (to solver tolerance): the
-    default (shifted jerks, re-simulated states, shifted multipliers) against the shifted
-    multipliers alone, OSQP's plain warm start and the shifted whole solution."""
-    kwargs = dict(ego_v0=25.0, lead_v0=25.0, gap0=40.0, lead_accel=-3.0, duration_s=15.0)
-    default = simulate(AccParams(), **kwargs)
-    other = simulate(AccParams(warm_start_shift=shift), **kwargs)
-    assert np.allclose(default.cmd_mps2, other.cmd_mps2, atol=0.01)  # measured <= 0.0031
-    assert all(r.status.success for r in other.results)
-
-
 @pytest.mark.parametrize("alpha", [0.0, 2.0, -1.0])
 def test_alpha_outside_the_admm_range_is_rejected_naming_the_field(alpha: float) -> None:
     with pytest.raises(ValueError, match="osqp_alpha"):
@@ -430,11 +418,6 @@ def test_commands_match_a_tight_solve_along_the_benchmark_scenario() -> None:
     # warm start (max 0.029, p99 0.009) fail this
     assert errors.max() < 0.01
     assert np.percentile(errors, 99) < 0.004
-
-
-def test_unknown_warm_start_shift_is_rejected_naming_the_field() -> None:
-    with pytest.raises(ValueError, match=r"warm_start_shift = 'shifted' must be one of"):
-        AccParams(warm_start_shift="shifted")
 
 
 @settings(max_examples=30, deadline=None)
