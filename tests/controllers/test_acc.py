@@ -430,40 +430,40 @@ def test_resimulated_warm_start_satisfies_the_dynamics_rows(a0: float, jerks: li
     are the reference), the jerks are copied, the slacks are 0."""
     ctrl = AccController(AccParams())
     theta = np.array([a0, *jerks])
-    x = ctrl._resim @ theta
-    rows = slice(0, ctrl._row_acc)
-    residual = ctrl._A[rows] @ x
-    expected = np.zeros(ctrl._row_acc)
+    x = ctrl.qp.resim @ theta
+    rows = slice(0, ctrl.qp.row_acc)
+    residual = ctrl.qp.A[rows] @ x
+    expected = np.zeros(ctrl.qp.row_acc)
     expected[2] = a0  # a_0 = a0; every other row is an equality to 0
     assert np.allclose(residual, expected, atol=1e-12)
-    assert np.array_equal(x[ctrl._i_u], theta[1:])
-    assert np.all(x[ctrl._i_e] == 0.0)
+    assert np.array_equal(x[ctrl.qp.i_u], theta[1:])
+    assert np.all(x[ctrl.qp.i_e] == 0.0)
     # the shift picks u_1..u_(N-1) and holds the last
-    assert np.array_equal(ctrl._u_shift_idx[:-1], ctrl._i_u[1:])
-    assert ctrl._u_shift_idx[-1] == ctrl._i_u[-1]
+    assert np.array_equal(ctrl.qp.u_shift_idx[:-1], ctrl.qp.i_u[1:])
+    assert ctrl.qp.u_shift_idx[-1] == ctrl.qp.i_u[-1]
     # and the per-tick form (shift folded into the matrix) is the same map
-    last = np.zeros(ctrl._nz)
-    last[ctrl._i_u] = theta[1:]
-    shifted = np.concatenate(([a0], last[ctrl._u_shift_idx]))
-    folded = ctrl._resim_u @ last[ctrl._sl_u] + a0 * ctrl._resim_a0
-    assert np.allclose(folded, ctrl._resim @ shifted, atol=1e-12)
+    last = np.zeros(ctrl.qp.nz)
+    last[ctrl.qp.i_u] = theta[1:]
+    shifted = np.concatenate(([a0], last[ctrl.qp.u_shift_idx]))
+    folded = ctrl.qp.resim_u @ last[ctrl.qp.sl_u] + a0 * ctrl.qp.resim_a0
+    assert np.allclose(folded, ctrl.qp.resim @ shifted, atol=1e-12)
 
 
 def test_dual_shift_moves_every_block_one_step() -> None:
     """y[_dual_shift]: stage k takes stage k+1's multiplier in every block, the last stage
     keeps its own, the initial-state rows stay."""
     ctrl = AccController(AccParams())
-    n = ctrl._n
-    y = np.arange(ctrl._m, dtype=float)
-    s = y[ctrl._dual_shift]
+    n = ctrl.qp.n
+    y = np.arange(ctrl.qp.m, dtype=float)
+    s = y[ctrl.qp.dual_shift]
     assert np.array_equal(s[:3], y[:3])
-    d0, d1 = ctrl._row_dyn, ctrl._row_acc
+    d0, d1 = ctrl.qp.row_dyn, ctrl.qp.row_acc
     assert np.array_equal(s[d0 : d1 - 3], y[d0 + 3 : d1])
     assert np.array_equal(s[d1 - 3 : d1], y[d1 - 3 : d1])
-    for lo in (ctrl._row_acc, ctrl._row_spd, ctrl._row_jerk, ctrl._row_gap, ctrl._row_eps):
+    for lo in (ctrl.qp.row_acc, ctrl.qp.row_spd, ctrl.qp.row_jerk, ctrl.qp.row_gap, ctrl.qp.row_eps):
         assert np.array_equal(s[lo : lo + n - 1], y[lo + 1 : lo + n])
         assert s[lo + n - 1] == y[lo + n - 1]
-    assert np.all(ctrl._dual_shift[: ctrl._row_gap] < ctrl._row_gap)  # a prefix serves
+    assert np.all(ctrl.qp.dual_shift[: ctrl.qp.row_gap] < ctrl.qp.row_gap)  # a prefix serves
 
 
 def test_time_to_collision_triggers_and_is_reported() -> None:

@@ -25,7 +25,8 @@ from controllers import (
     AccStatus,
     LeadState,
 )
-from controllers.acc import _REDUCED_GAP_MARGIN_M, _new_result
+from controllers.acc.qp import _REDUCED_GAP_MARGIN_M
+from controllers.acc.result import _new_result
 
 TIGHT = dict(eps_abs=1e-7, eps_rel=1e-7, max_iter=20000)
 # the clearance the tests require of every dropped row: a literal, not the module's constant
@@ -42,9 +43,9 @@ def _lp_max_reach_m(ctrl: AccController) -> np.ndarray:
     (scipy's HiGHS), on the bounds the controller has just filled in."""
     p = ctrl.params
     n = p.horizon_steps
-    nz, m = ctrl._nz_reduced, ctrl._row_gap
-    A = ctrl._A[:m, :nz].toarray()
-    lo, up = ctrl._l[:m].copy(), ctrl._u[:m].copy()
+    nz, m = ctrl.qp.nz_reduced, ctrl.qp.row_gap
+    A = ctrl.qp.A[:m, :nz].toarray()
+    lo, up = ctrl.qp.lower[:m].copy(), ctrl.qp.upper[:m].copy()
     eq = lo == up
     A_ub = np.vstack([A[~eq], -A[~eq]])
     b_ub = np.concatenate([up[~eq], -lo[~eq]])
@@ -79,14 +80,14 @@ def test_rows_are_dropped_only_when_no_feasible_plan_reaches_them(
     ctrl = AccController(p)
     if v0 <= p.standstill_speed_mps and a0 < 0.0:
         a0 = 0.0  # what step() does at standstill
-    ctrl._l[2] = ctrl._u[2] = a0
-    v_cap = ctrl._set_state_bounds(v0, a0, v_set)
+    ctrl.qp.lower[2] = ctrl.qp.upper[2] = a0
+    v_cap = ctrl.qp.set_state_bounds(v0, a0, v_set)
     reach = _lp_max_reach_m(ctrl)
     decided = []
     for gap in gaps:
-        rel, _ = ctrl._lead_path(LeadState(gap, vl, al), v0)
+        rel, _ = ctrl.qp.lead_path(LeadState(gap, vl, al), v0)
         g = rel - (p.safe_standstill_gap_m + v0 * p.safe_time_gap_s)
-        inactive = ctrl._gap_rows_inactive(g, v0, a0, v_cap)
+        inactive = ctrl.qp.gap_rows_inactive(g, v0, a0, v_cap)
         decided.append(inactive)
         if inactive:
             assert np.all(reach <= g - CLEARANCE_M + 1e-6), (gap, reach - g)
@@ -101,15 +102,15 @@ def test_reachability_test_drops_the_rows_in_most_following_states() -> None:
     for v0 in (5.0, 15.0, 25.0):
         for a0 in (-1.0, 0.0, 1.0):
             ctrl = AccController(p)
-            ctrl._l[2] = ctrl._u[2] = a0
-            v_cap = ctrl._set_state_bounds(v0, a0, v0 + 3.0)
+            ctrl.qp.lower[2] = ctrl.qp.upper[2] = a0
+            v_cap = ctrl.qp.set_state_bounds(v0, a0, v0 + 3.0)
             reach = _lp_max_reach_m(ctrl)
             for gap in np.linspace(5.0, 60.0, 12):
                 for lead_accel in (0.0, -2.0):  # constant speed (g linear), braking (concave)
                     lead = LeadState(float(gap), v0, lead_accel)
-                    rel, _ = ctrl._lead_path(lead, v0)
+                    rel, _ = ctrl.qp.lead_path(lead, v0)
                     g = rel - (p.safe_standstill_gap_m + v0 * p.safe_time_gap_s)
-                    if ctrl._gap_rows_inactive(g, v0, a0, v_cap):
+                    if ctrl.qp.gap_rows_inactive(g, v0, a0, v_cap):
                         dropped += 1
                         assert np.all(reach <= g - CLEARANCE_M + 1e-6)
                     else:
@@ -126,9 +127,9 @@ def test_the_bound_is_not_vacuous_in_steady_following() -> None:
     p = AccParams()
     ctrl = AccController(p)
     follow = ctrl.step(20.0, 0.0, 25.0, LeadState(p.desired_gap_m(20.0), 20.0))
-    assert follow.plan_x.size == ctrl._nz_reduced
+    assert follow.plan_x.size == ctrl.qp.nz_reduced
     closing = AccController(p).step(20.0, 0.0, 25.0, LeadState(20.0, 12.0))
-    assert closing.plan_x.size == ctrl._nz
+    assert closing.plan_x.size == ctrl.qp.nz
 
 
 @settings(max_examples=40, deadline=None)
@@ -234,12 +235,12 @@ def test_affine_lead_terms_equal_the_explicit_prediction(
     ctrl = AccController(AccParams())
     p = ctrl.params
     lead = LeadState(gap, vl, al)
-    rel = ctrl._fill_lead_terms(lead, v0)
-    ref_rel, dv_rel = ctrl._lead_path(lead, v0)
+    rel = ctrl.qp.fill_lead_terms(lead, v0)
+    ref_rel, dv_rel = ctrl.qp.lead_path(lead, v0)
     c = ref_rel - (p.standstill_gap_m + v0 * p.time_gap_s)
     assert np.allclose(rel, ref_rel, rtol=1e-12, atol=1e-9)
-    assert np.allclose(ctrl._q[ctrl._sl_s], ctrl._q_gap_s * c, rtol=1e-12, atol=1e-9)
-    assert np.allclose(ctrl._q[ctrl._sl_v], ctrl._q_gap_v * c + dv_rel, rtol=1e-12, atol=1e-9)
-    assert ctrl._q[p.horizon_steps + 1] == 0.0  # v~_0 has no linear cost
+    assert np.allclose(ctrl.qp.q[ctrl.qp.sl_s], ctrl.qp.q_gap_s * c, rtol=1e-12, atol=1e-9)
+    assert np.allclose(ctrl.qp.q[ctrl.qp.sl_v], ctrl.qp.q_gap_v * c + dv_rel, rtol=1e-12, atol=1e-9)
+    assert ctrl.qp.q[p.horizon_steps + 1] == 0.0  # v~_0 has no linear cost
     ref_up = ref_rel - (p.safe_standstill_gap_m + v0 * p.safe_time_gap_s)
-    assert np.allclose(ctrl._u[ctrl._r_gap], ref_up, rtol=1e-12, atol=1e-9)
+    assert np.allclose(ctrl.qp.upper[ctrl.qp.r_gap], ref_up, rtol=1e-12, atol=1e-9)
