@@ -13,15 +13,8 @@ from maneuvers.feasibility import (
     check_feasibility,
 )
 from maneuvers.geometric import ArcMove, GeometricTurnaround, construct
-from maneuvers.lane_change import (
-    FrenetState,
-    LaneChangeConfig,
-    LaneChangePlanner,
-    LaneChangeRequest,
-    Obstacle,
-    TickInputs,
-    inflate_ellipse,
-)
+from maneuvers.lane_change import LaneChangePlanner
+from maneuvers.lane_change_core import TickInputs
 from maneuvers.lane_change_length import (
     LaneChangeComfort,
     LaneChangeLength,
@@ -32,6 +25,13 @@ from maneuvers.lane_change_length import (
     shortest_lane_change_m,
 )
 from maneuvers.lane_change_plan import LaneChangePlan, plan_lane_change
+from maneuvers.lane_change_problem import (
+    FrenetState,
+    LaneChangeConfig,
+    LaneChangeRequest,
+    Obstacle,
+    inflate_ellipse,
+)
 from maneuvers.reference import ReferencePath
 from maneuvers.result import ManeuverResult, ManeuverStatus
 from maneuvers.road import Box, Road

@@ -14,14 +14,14 @@ from dataclasses import dataclass, replace
 import numpy as np
 import shapely
 
-from maneuvers.lane_change import (
+from maneuvers.lane_change import LaneChangePlanner
+from maneuvers.lane_change_length import LaneChangeLength, lane_change_length
+from maneuvers.lane_change_problem import (
     FrenetState,
     LaneChangeConfig,
-    LaneChangePlanner,
     LaneChangeRequest,
     Obstacle,
 )
-from maneuvers.lane_change_length import LaneChangeLength, lane_change_length
 from maneuvers.reference import ReferencePath
 from maneuvers.result import ManeuverResult, ManeuverStatus
 from maneuvers.vehicle import VehicleParams

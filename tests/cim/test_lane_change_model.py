@@ -15,7 +15,7 @@ from maneuvers import (
     plan_lane_change,
     shortest_lane_change_m,
 )
-from maneuvers.lane_change import Obstacle
+from maneuvers.lane_change_problem import Obstacle
 from ssti_plan.cim import CimParams
 from ssti_plan.config import adapters, load_config
 from ssti_plan.routing import EdgeKind, lane_graph

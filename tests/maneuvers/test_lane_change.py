@@ -327,7 +327,7 @@ def test_minimal_length_is_feasible_for_the_nmpc(speed: float) -> None:
     """The CIM relies on `minimal_m`: a parked car that leaves exactly that much room (its rear
     minus the ego's front length) must still be passable."""
     from maneuvers import lane_change_length
-    from maneuvers.lane_change import Obstacle
+    from maneuvers.lane_change_problem import Obstacle
 
     lengths = lane_change_length(speed, 3.5, VEH)
     obs = Obstacle.from_box(0.0, 0.0, 4.8, 1.9)

@@ -9,7 +9,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from maneuvers import VehicleParams, check_feasibility, plan_lane_change
-from maneuvers.lane_change import inflate_ellipse
+from maneuvers.lane_change_problem import inflate_ellipse
 
 VEH = VehicleParams(max_speed_mps=35.0)
 

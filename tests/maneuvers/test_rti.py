@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 import maneuvers as mn
-from maneuvers.lane_change import _NmpcCore
+from maneuvers.lane_change_core import NmpcCore
 from maneuvers.result import ManeuverStatus
 from maneuvers.rti import RtiQp, RtiStep
 
@@ -23,8 +23,8 @@ REF = mn.ReferencePath.straight(3000.0)
 LANE_M = 3.5
 
 
-def _core(m: int, solver: str = "ipopt", **kw) -> _NmpcCore:
-    return _NmpcCore(VEH, mn.LaneChangeConfig(horizon_steps=40, dt_s=0.1, max_obstacles=m,
+def _core(m: int, solver: str = "ipopt", **kw) -> NmpcCore:
+    return NmpcCore(VEH, mn.LaneChangeConfig(horizon_steps=40, dt_s=0.1, max_obstacles=m,
                                            solver=solver, **kw))
 
 
@@ -35,7 +35,7 @@ def _request(state: mn.FrenetState, target: float, obstacles=(), start=(0.0, 0.0
                              length_m=length)
 
 
-def _gauss_newton(core: _NmpcCore, req: mn.LaneChangeRequest, iterations: int,
+def _gauss_newton(core: NmpcCore, req: mn.LaneChangeRequest, iterations: int,
                   start: np.ndarray | None = None):
     """Iterate RTI steps on one fixed parameter vector from ``start`` (default: the cold
     initial guess)."""
