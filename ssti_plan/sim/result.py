@@ -52,7 +52,7 @@ class RunResult:
     turnaround_plan_s: list[float] = field(default_factory=list)
     outcome: str = ""
     unreachable: dict[str, Any] | None = None
-    metrics: RunMetrics | None = None  # the strict post-hoc metrics (ssti_plan/sim/metrics.py)
+    metrics: RunMetrics | None = None  # the strict post-hoc metrics (ssti_plan/sim/metrics/)
     safety_interventions: int = 0  # the safety monitor's emergency stops
     plans: dict[str, Any] | None = None  # the CIM's verified / rejected plans (verify.py)
     receding: dict[str, Any] | None = None  # the receding lane-change ticks (receding.py)

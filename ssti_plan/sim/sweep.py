@@ -16,7 +16,7 @@ scenario path). Classes, first match wins:
 - ``completed``.
 
 Separately, each record carries the strict metrics' headline figures (``strict``: the run's
-``metrics`` block, ssti_plan/sim/metrics.py, reduced to :data:`STRICT_FIGURES`) and the names
+``metrics`` block, ssti_plan/sim/metrics/, reduced to :data:`STRICT_FIGURES`) and the names
 of the strict checks it fails (``strict_violations``, :data:`STRICT_CHECKS`: any time, area or
 count above zero). They do not change the class, ``as_expected`` or ``failed``: the in-loop
 checks above still classify; the summary and the report count both.
@@ -80,7 +80,7 @@ STRICT_CHECKS: dict[str, str] = {
     "speed_limits": "speed_over_limit_samples",
 }
 """The strict checks (``RunRecord.strict_violations``): a run fails one when its figure is
-above zero (the metrics have no margins: their own tolerances are in metrics.py)."""
+above zero (the metrics have no margins: their own tolerances are in sim/metrics/results.py)."""
 
 
 def strict_of(metrics: dict[str, Any]) -> tuple[dict[str, float], list[str]]:

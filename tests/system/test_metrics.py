@@ -1,4 +1,4 @@
-"""The strict run metrics (ssti_plan/sim/metrics.py, issue 16.1): each one fails on a
+"""The strict run metrics (ssti_plan/sim/metrics/, issue 16.1): each one fails on a
 trajectory built to violate it and passes on a good one (closed-form cases)."""
 
 from __future__ import annotations
