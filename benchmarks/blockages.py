@@ -46,8 +46,8 @@ from typing import Any, Literal
 import numpy as np
 import yaml
 
-from ssti_plan.sim import generate
-from ssti_plan.sim.generate import Block
+from ssti_plan.sim import maps, reachability
+from ssti_plan.sim.reachability import Block
 
 REPO = Path(__file__).resolve().parents[1]
 Expect = Literal["completed", "unreachable"]
@@ -156,7 +156,7 @@ CASES: tuple[Case, ...] = (
 def map_source(case: Case) -> str | None:
     """The scenario's ``map`` value: the built-in name, or the absolute path of the shared
     file (None when ../shared is absent)."""
-    return generate.map_source(case.map)
+    return maps.map_source(case.map)
 
 
 class CaseError(ValueError):
@@ -168,7 +168,7 @@ def place(case: Case, seed: int, paths: Any, net: Any, default_width_m: float
     """The case's blockages for one seed as scenario ``traffic`` entries (map-frame boxes)."""
     rng = np.random.default_rng([seed, sum(map(ord, case.name))])
     try:
-        return generate.place_blocks(case.blocks, rng, paths, net, default_width_m, case.name)
+        return reachability.place_blocks(case.blocks, rng, paths, net, default_width_m, case.name)
     except ValueError as exc:
         raise CaseError(str(exc)) from exc
 
@@ -176,9 +176,9 @@ def place(case: Case, seed: int, paths: Any, net: Any, default_width_m: float
 def reference_reachable(case: Case, traffic: list[dict[str, Any]], net: Any,
                         default_width_m: float, route_lanes: frozenset[Any] = frozenset()
                         ) -> bool:
-    """The independent reachability answer (:func:`ssti_plan.sim.generate.reference_reachable`)
+    """The independent reachability answer (:func:`ssti_plan.sim.reachability.reference_reachable`)
     for the case's start and mission."""
-    return generate.reference_reachable(case.start, case.mission, traffic, net,
+    return reachability.reference_reachable(case.start, case.mission, traffic, net,
                                         default_width_m, route_lanes)
 
 

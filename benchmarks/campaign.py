@@ -249,7 +249,8 @@ def _names(value: str, known: Sequence[str], what: str) -> list[str] | None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from ssti_plan.sim.generate import KINDS, MAPS
+    from ssti_plan.sim.generate import KINDS
+    from ssti_plan.sim.maps import MAPS
 
     p = argparse.ArgumentParser(prog="python -m benchmarks campaign", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)

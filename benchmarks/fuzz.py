@@ -88,7 +88,7 @@ class FuzzInput:
 
 def shared_data_dir() -> Path | None:
     """``$SSTI_SHARED_DATA`` or ``../shared/data/rndf`` (None: absent)."""
-    from ssti_plan.sim.generate import shared_dir
+    from ssti_plan.sim.maps import shared_dir
 
     return shared_dir()
 

@@ -9,6 +9,8 @@ import yaml
 
 from rndf import network_geometry
 from ssti_plan.sim import generate as G
+from ssti_plan.sim import reachability as R
+from ssti_plan.sim.maps import MAPS
 from ssti_plan.sim.scenario import parse_scenario
 
 
@@ -43,7 +45,7 @@ def test_blockages_lie_on_the_route_and_the_expectation_is_the_reference() -> No
     for seed in range(4):
         for kind in ("lane_block", "closure", "checkpoint_block"):
             g = G.generate(seed, maps=["darpa_sample", "ucfe"], kinds=[kind])
-            ctx = G._context(G.MAPS[g.map])
+            ctx = G._context(MAPS[g.map])
             route = ctx.routes.mission(g.doc["mission"], start=g.doc["start"]["waypoint"])
             plan = ctx.paths.plan(route)
             line = LineString([(x, y) for r in plan.runs
@@ -51,11 +53,11 @@ def test_blockages_lie_on_the_route_and_the_expectation_is_the_reference() -> No
             near = min(line.distance(Point(t["x_m"], t["y_m"])) for t in g.doc["traffic"])
             assert near < 2.5, (seed, kind, near)
             lanes = G._route_lanes(route, ctx.net)
-            reach = G.reference_reachable(g.doc["start"]["waypoint"], g.doc["mission"],
+            reach = R.reference_reachable(g.doc["start"]["waypoint"], g.doc["mission"],
                                           g.doc["traffic"], ctx.net, ctx.width_m, lanes)
             seen = G._discovery_start(plan, g.doc["traffic"])
             if reach and seen is not None:  # and from where the car sees the blockage
-                reach = G.reference_reachable(seen, g.doc["mission"], g.doc["traffic"],
+                reach = R.reference_reachable(seen, g.doc["mission"], g.doc["traffic"],
                                               ctx.net, ctx.width_m, lanes)
             assert g.expect == ("completed" if reach else "unreachable")
 
@@ -68,14 +70,14 @@ def test_a_way_around_that_leaves_before_the_car_sees_the_block_is_none() -> Non
     g = G.generate(3013, maps=["darpa_sample", "ucfe"],
                    kinds=[k for k in G.KINDS if k != "surprise"])
     assert g.kind == "parked" and g.expect == "unreachable"
-    ctx = G._context(G.MAPS[g.map])
+    ctx = G._context(MAPS[g.map])
     route = ctx.routes.mission(g.doc["mission"], start=g.doc["start"]["waypoint"])
     lanes = G._route_lanes(route, ctx.net)
-    assert G.reference_reachable(g.doc["start"]["waypoint"], g.doc["mission"],
+    assert R.reference_reachable(g.doc["start"]["waypoint"], g.doc["mission"],
                                  g.doc["traffic"], ctx.net, ctx.width_m, lanes)
     seen = G._discovery_start(ctx.paths.plan(route), g.doc["traffic"])
     assert seen is not None and seen.startswith("7.1.")
-    assert not G.reference_reachable(seen, g.doc["mission"], g.doc["traffic"], ctx.net,
+    assert not R.reference_reachable(seen, g.doc["mission"], g.doc["traffic"], ctx.net,
                                      ctx.width_m, lanes)
 
 
@@ -118,12 +120,12 @@ def test_oncoming_traffic_only_where_it_can_pass() -> None:
     from ssti_plan.sim import generate as g
     from tests.routing.shared_maps import shared_map
 
-    ctx = g._context(g.MAPS["darpa_sample"])
+    ctx = g._context(MAPS["darpa_sample"])
     geo = network_geometry(ctx.net, ctx.width_m)
     pairs = [(la.id, o) for la in ctx.net.lanes() for o in geo.neighbors(la.id).opposing]
     assert pairs and all(g._passable(ctx, a, b) for a, b in pairs)
     shared_map("utaustin_prc_large.rndf")  # skips cleanly without the shared corpus
-    ut = g._context(g.MAPS["utaustin_prc"])
+    ut = g._context(MAPS["utaustin_prc"])
     from rndf import LaneId
 
     assert not g._passable(ut, LaneId(4, 1), LaneId(4, 2))

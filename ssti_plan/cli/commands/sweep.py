@@ -39,11 +39,12 @@ def register(p: argparse.ArgumentParser) -> None:
 
 def _run(args: argparse.Namespace) -> int:
     from ssti_plan.sim import generate
+    from ssti_plan.sim.maps import MAPS, map_source
     from ssti_plan.sim.sweep import execute, generated_jobs, listed_jobs, write_report
 
     if args.list_kinds:
-        doc = {"maps": {m: generate.map_source(s) is not None
-                        for m, s in generate.MAPS.items()}, "kinds": list(generate.KINDS)}
+        doc = {"maps": {m: map_source(s) is not None
+                        for m, s in MAPS.items()}, "kinds": list(generate.KINDS)}
         print(json.dumps(doc) if args.json else
               "maps: " + ", ".join(f"{m}{'' if ok else ' (absent)'}"
                                    for m, ok in doc["maps"].items())
@@ -55,8 +56,8 @@ def _run(args: argparse.Namespace) -> int:
     maps = [m for m in args.maps.split(",") if m] or None
     kinds = [k for k in args.kinds.split(",") if k] or None
     for m in maps or ():
-        if m not in generate.MAPS:
-            raise CliError(f"unknown map {m!r}; known: {', '.join(generate.MAPS)}",
+        if m not in MAPS:
+            raise CliError(f"unknown map {m!r}; known: {', '.join(MAPS)}",
                            type="bad_value", field="--maps")
     for k in kinds or ():
         if k not in generate.KINDS:
