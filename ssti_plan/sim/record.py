@@ -37,13 +37,14 @@ def write_outputs(result: RunResult, out_dir: Path, gif: bool = False,
                         f"{width:.3f}"])
     doc = rndf.geojson.to_geojson(result.network, frame="local")
     paths["map.geojson"].write_text(json.dumps(doc) + "\n", "utf-8")
-    from ssti_plan.plotting.run import plot_run, plot_traces
+    from ssti_plan.plotting.run import plot_run
     from ssti_plan.plotting.style import sidecar_path
+    from ssti_plan.plotting.traces import plot_traces
 
     plot_run(result, paths["run.png"], title)
     plot_traces(result, paths["traces.png"], title)
     if gif:
-        from ssti_plan.plotting.run import animate_run
+        from ssti_plan.plotting.run_gif import animate_run
 
         paths["run.gif"] = out_dir / "run.gif"
         animate_run(result, paths["run.gif"])

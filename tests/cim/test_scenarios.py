@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 
 from ssti_plan.config import load_config
-from ssti_plan.plotting.run import sidecar_problems
+from ssti_plan.plotting.sidecar_check import sidecar_problems
 from ssti_plan.plotting.style import read_sidecar
 from ssti_plan.sim.record import write_outputs
 from ssti_plan.sim.scenario import load_scenario

@@ -152,7 +152,7 @@ def test_sample_mission_figures_show_its_events(sample_run, tmp_path: Path) -> N
     """run.png lists every timeline event of the sample mission, its lane changes in insets;
     traces.png has the speed cap, the steering limit and the gear band with park and reverse
     (the parking spot)."""
-    from ssti_plan.plotting.run import sidecar_problems
+    from ssti_plan.plotting.sidecar_check import sidecar_problems
     from ssti_plan.plotting.style import read_sidecar
     from ssti_plan.sim.record import write_outputs
 

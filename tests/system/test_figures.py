@@ -1,4 +1,4 @@
-"""The run figures' sidecars (ssti_plan/plotting/run.py): what run.png and traces.png draw
+"""The run figures' sidecars (ssti_plan/plotting/run.py, traces.py, sidecar_check.py): what run.png and traces.png draw
 of a run, and the check that fails when a figure leaves something out."""
 
 from __future__ import annotations
@@ -12,7 +12,8 @@ import pytest
 
 from ssti_plan.config import load_config
 from ssti_plan.messages import Event
-from ssti_plan.plotting.run import find_insets, place_events, sidecar_problems
+from ssti_plan.plotting.run_content import find_insets, place_events
+from ssti_plan.plotting.sidecar_check import sidecar_problems
 from ssti_plan.plotting.style import read_sidecar, sidecar_path
 from ssti_plan.sim.record import write_outputs
 from ssti_plan.sim.scenario import load_scenario
