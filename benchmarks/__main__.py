@@ -1,5 +1,5 @@
 """``python -m benchmarks [NAME ...] [--quick] [--json]``; ``python -m benchmarks fuzz ...``
-runs the fuzz campaign (benchmarks/fuzz.py), ``python -m benchmarks blockages ...`` the
+runs the fuzz campaign (benchmarks/fuzz/), ``python -m benchmarks blockages ...`` the
 road-block campaign (benchmarks/blockages.py), ``python -m benchmarks campaign ...`` the
 randomized scenario campaign (benchmarks/campaign.py)."""
 

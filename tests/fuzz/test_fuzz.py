@@ -1,4 +1,4 @@
-"""The fuzz campaign (benchmarks/fuzz.py, issue 14) in CI: a few hundred inputs through
+"""The fuzz campaign (benchmarks/fuzz/, issue 14) in CI: a few hundred inputs through
 parse -> lane graph -> route -> drive plan with 0 FAILURE and 0 HANG; the classifier itself
 (a crashing stage is a FAILURE, a sleeping one a HANG); the saved regression cases."""
 
@@ -12,6 +12,7 @@ import pytest
 
 import rndf
 from benchmarks import fuzz
+from benchmarks.fuzz.pipeline import check_parse_error
 
 CASES = Path(__file__).resolve().parent / "cases"
 
@@ -35,7 +36,7 @@ def die(inp: fuzz.FuzzInput, probe: fuzz.Probe) -> str:
 
 
 def lineless_parse_error(inp: fuzz.FuzzInput, probe: fuzz.Probe) -> str:
-    fuzz._check_parse_error(rndf.ParseError("no line here", file="x"), inp.filename)
+    check_parse_error(rndf.ParseError("no line here", file="x"), inp.filename)
     return "accepted"
 
 
