@@ -65,36 +65,35 @@ class SpeedProfiler:
     ) -> Trajectory:
         """Velocity interface from (v0, a0) to v_target with a = 0, into ``out`` (default: the
         scratch trajectory used by feasibility checks). Raises ``RuckigError``."""
-        inp = self._inp
-        inp.control_interface = ControlInterface.Velocity
-        inp.current_position = [0.0]
-        inp.current_velocity = [v0]
-        inp.current_acceleration = [a0]
+        inp = self._start(ControlInterface.Velocity, v0, a0)
         inp.target_velocity = [v_target]
-        inp.target_acceleration = [0.0]
         inp.max_velocity = [max(v0, v_target, 1e-3)]
-        traj = self._traj_aux if out is None else out
-        result = self._ruckig.calculate(inp, traj)
-        if result not in (Result.Working, Result.Finished):
-            raise RuckigError(f"ruckig velocity interface returned {result}")
-        return traj
+        return self._calculate(self._traj_aux if out is None else out, "velocity")
 
     def _calc_position(
         self, v0: float, a0: float, distance: float, v_max: float, out: Trajectory
     ) -> Trajectory:
         """Position interface: from (0, v0, a0) to rest at ``distance``, speed <= v_max."""
+        inp = self._start(ControlInterface.Position, v0, a0)
+        inp.target_position = [distance]
+        inp.target_velocity = [0.0]
+        inp.max_velocity = [v_max]
+        return self._calculate(out, "position")
+
+    def _start(self, interface: ControlInterface, v0: float, a0: float) -> InputParameter:
+        """The input set for a plan from (0, v0, a0) that ends at a = 0 on ``interface``."""
         inp = self._inp
-        inp.control_interface = ControlInterface.Position
+        inp.control_interface = interface
         inp.current_position = [0.0]
         inp.current_velocity = [v0]
         inp.current_acceleration = [a0]
-        inp.target_position = [distance]
-        inp.target_velocity = [0.0]
         inp.target_acceleration = [0.0]
-        inp.max_velocity = [v_max]
-        result = self._ruckig.calculate(inp, out)
+        return inp
+
+    def _calculate(self, out: Trajectory, interface: str) -> Trajectory:
+        result = self._ruckig.calculate(self._inp, out)
         if result not in (Result.Working, Result.Finished):
-            raise RuckigError(f"ruckig position interface returned {result}")
+            raise RuckigError(f"ruckig {interface} interface returned {result}")
         return out
 
     # ------------------------------------------------------------------ profiles
