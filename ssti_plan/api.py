@@ -95,17 +95,31 @@ class RouteOutcome:
     """A routing answer: ``ok`` with the :class:`Route`, or not ok with the reason (no route).
 
     route: the route (None exactly when not ok); reason: why there is none ("" when ok);
-    leg: the failing leg of a mission (-1 when ok).
+    leg: the failing leg (0-based; -1 when ok); from_id / to_id: its ends (from_id None for a
+    start pose on no lane); checkpoint: the MDF checkpoint number it was for (None: a single
+    route); excluded: the waypoints excluded by the query (also when there is no route).
     """
 
     ok: bool
     route: Route | None
     reason: str = ""
     leg: int = -1
+    from_id: str | None = None
+    to_id: str | None = None
+    checkpoint: int | None = None
+    excluded: tuple[str, ...] = ()
 
     @property
     def status(self) -> str:
         return "ok" if self.ok else "no_route"
+
+
+def _no_route(exc: NoRoute, excl: Exclusion, checkpoint: int | None = None) -> RouteOutcome:
+    """The not-ok outcome of a ``NoRoute``, with the query's exclusions."""
+    return RouteOutcome(False, None, exc.reason, exc.leg,
+                        None if exc.from_id is None else str(exc.from_id),
+                        None if exc.to_id is None else str(exc.to_id), checkpoint,
+                        tuple(sorted(str(w) for w in excl.node_ids())))
 
 
 @dataclass(frozen=True)
@@ -465,7 +479,7 @@ class Planner:
         try:
             r = self.routes.route(s, g, excl)
         except NoRoute as exc:
-            return RouteOutcome(False, None, exc.reason, exc.leg)
+            return _no_route(exc, excl)
         except KeyError as exc:
             raise PlannerError(f"unknown node {exc}", "goal") from None
         self._last_route = r
@@ -482,7 +496,11 @@ class Planner:
         try:
             r = self.routes.mission(list(self.checkpoints), start=s, exclude=excl)
         except NoRoute as exc:
-            return RouteOutcome(False, None, exc.reason, exc.leg)
+            # without a start the mission starts at its first checkpoint: leg i ends at the
+            # (i+1)-th; from a start, leg i ends at the i-th
+            i = exc.leg if s is not None else exc.leg + 1
+            cp = self.checkpoints[i] if 0 <= i < len(self.checkpoints) else None
+            return _no_route(exc, excl, cp)
         self._last_route = r
         self._last_goal = (start, None)
         return RouteOutcome(True, r)
