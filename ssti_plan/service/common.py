@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 from fastapi.responses import JSONResponse, Response
 
-import rndf
+from ssti_plan import schemas as S
 from ssti_plan.api import Planner, PlannerError, RouteOutcome
 from ssti_plan.service import models as M
 from ssti_plan.service.sessions import NotFound, PlannerSlot, Store
@@ -29,25 +29,21 @@ def check_id(kind: str, ident: str) -> str:
     return ident
 
 
-def r3(x: float) -> float:
-    return round(float(x), 3)
+r3 = S.r3
 
 
-def route_out(net: rndf.RoadNetwork, planner: Planner, out: RouteOutcome) -> M.RouteOut:
+def route_out(planner: Planner, out: RouteOutcome) -> M.RouteOut:
+    """A routing outcome in the shared vocabulary (``ssti_plan.schemas``, as the CLI prints)."""
+    mission = planner.mission_spec
+    names: dict[str, Any] = {
+        "map_name": planner.network.name if planner.network is not None else None,
+        "mission_name": None if mission is None else mission.name,
+        "engine": planner.routes.engine}
     if not out.ok or out.route is None:
-        return M.RouteOut(ok=False, reason=out.reason)
-    r = out.route
-    g = planner.routes.graph
-    xy = [(r3(g.xy[g.index[n]][0]), r3(g.xy[g.index[n]][1])) for n in r.nodes]
-    legs = [M.LegOut(index=leg.index, from_id=str(leg.from_id), to_id=str(leg.to_id),
-                     checkpoint=leg.checkpoint, length_m=r3(leg.length_m),
-                     travel_time_s=r3(leg.travel_time_s), nodes=[str(n) for n in leg.nodes])
-            for leg in r.legs]
-    excluded = sorted(str(w) for w in r.excluded.node_ids()) if r.excluded else []
-    return M.RouteOut(ok=True, length_m=r3(r.length_m), travel_time_s=r3(r.travel_time_s),
-                      cost=r3(r.cost), nodes=[str(n) for n in r.nodes],
-                      kinds=[k.label for k in r.kinds], xy=xy, legs=legs, excluded=excluded,
-                      query_s=r.query_s)
+        return S.no_route_answer(S.NoRouteOut(
+            leg=out.leg, from_id=out.from_id, to_id=out.to_id, checkpoint=out.checkpoint,
+            excluded=list(out.excluded), reason=out.reason), **names)
+    return S.route_out(planner.routes.graph, out.route, **names)
 
 
 def geometry_out(mid: str, p: Planner) -> M.MapGeometryOut:
@@ -100,10 +96,6 @@ def fast(model: M.Out, status: int = 200) -> Response:
     return Response(model.model_dump_json(), status_code=status, media_type="application/json")
 
 
-def num(x: float | None) -> float | None:
-    return M.finite(x)
-
-
 DESCRIPTIONS = {
     400: "the body is not UTF-8 JSON",
     404: "unknown id",
@@ -123,13 +115,6 @@ def responses(*codes: int) -> dict[int | str, dict[str, Any]]:
 BODY_ERRORS = (400, 413, 422)
 """What any route with a JSON body can answer besides its own statuses."""
 
-
-
-def traj(tr: Any) -> list[list[float]]:
-    """A maneuver trajectory's rows, rounded (none: an empty list)."""
-    if tr is None:
-        return []
-    return [[round(v, 4) for v in row] for row in tr.to_list()]
 
 
 def route_slot(store: Store, map_id: str, mission_id: str | None) -> PlannerSlot:

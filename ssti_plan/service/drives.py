@@ -11,7 +11,6 @@ run's folder); the geometry, and so the local frame, are the map's own.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, replace
 from typing import Any
 
@@ -20,6 +19,7 @@ import numpy as np
 import rndf
 from rndf import Checkpoint, RoadNetwork, WaypointId
 from ssti_plan.api import Planner, PlannerError, RouteOutcome
+from ssti_plan.schemas import events_out
 from ssti_plan.service import limits as L
 from ssti_plan.service import models as M
 
@@ -197,6 +197,5 @@ def replay_doc(result: Any, max_frames: int = L.MAX_REPLAY_FRAMES) -> dict[str, 
                      for b in rows[:, 8].tolist()],
         "obstacle_ids": ids,
         "obstacles": frames,
-        "events": [{"t_s": round(e.t_s, 3), "kind": e.kind, "where": e.where}
-                   for e in result.events if math.isfinite(e.t_s)],
+        "events": [e.model_dump() for e in events_out(result.events)],
     }

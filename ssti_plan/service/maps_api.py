@@ -12,6 +12,7 @@ from fastapi.responses import Response
 import rndf
 from ssti_plan.api import Planner
 from ssti_plan.routing import Pose
+from ssti_plan.schemas import map_info_out
 from ssti_plan.service import models as M
 from ssti_plan.service.common import (
     BODY_ERRORS,
@@ -35,9 +36,8 @@ def register(app: FastAPI, store: Store) -> None:
         return [n for n in rndf.builtin_names() if "mdf" not in n]
 
     def _map_out(mid: str, p: Planner) -> M.MapOut:
-        i = p.map_info()
-        return M.MapOut(id=mid, name=i.name, segments=i.segments, lanes=i.lanes, zones=i.zones,
-                        waypoints=i.waypoints, checkpoints=i.checkpoints, bounds_m=i.bounds_m)
+        """``ssti-plan map info --json``'s document with the map's id."""
+        return M.MapOut(id=mid, **dict(map_info_out(p.network)))
 
     async def _on_map(map_id: str, view: Callable[[Planner], M.Out]) -> Response:
         """``view`` of the map's Planner, computed in a worker thread under its lock."""
@@ -99,7 +99,7 @@ def register(app: FastAPI, store: Store) -> None:
             with slot.lock:
                 p = slot.planner
                 out = p.mission(body.start, body.exclude)
-                return fast(route_out(p.network, p, out))
+                return fast(route_out(p, out))
 
         return await asyncio.to_thread(work)
 
@@ -117,7 +117,7 @@ def register(app: FastAPI, store: Store) -> None:
             with slot.lock:
                 p = slot.planner
                 out = p.route(body.goal, _start(body), body.exclude)
-                return fast(route_out(p.network, p, out))
+                return fast(route_out(p, out))
 
         return await asyncio.to_thread(work)
 
@@ -131,7 +131,7 @@ def register(app: FastAPI, store: Store) -> None:
         with slot.lock:
             p = slot.planner
             out = p.route(body.goal, _start(body), body.exclude)
-            ro = route_out(p.network, p, out)
+            ro = route_out(p, out)
             if not out.ok:
                 return fast(M.MlrOut(route=ro, lanes=[]))
             m = p.mlr(out.route)

@@ -11,7 +11,6 @@ does not parse, ids that are not in the map, a box whose corners are swapped.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from importlib import resources
 from typing import Annotated, Any, Literal
@@ -19,7 +18,25 @@ from typing import Annotated, Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 import rndf
+from ssti_plan.schemas import (
+    Bounds,
+    EventOut,
+    LaneChangeOut,
+    LegOut,
+    ManeuverOut,
+    MapInfoOut,
+    NoRouteOut,
+    Out,
+    Point,
+    RouteOut,
+    RunSummaryOut,
+    TurnaroundOut,
+    finite,
+)
 from ssti_plan.service import limits as L
+
+__all__ = ["EventOut", "LaneChangeOut", "LegOut", "ManeuverOut", "MapInfoOut", "NoRouteOut",
+           "RouteOut", "RunSummaryOut", "TurnaroundOut", "finite"]
 
 WP_PATTERN = r"^\d+\.\d+\.\d+$"
 """A waypoint id ``segment.lane.waypoint`` (``zone.0.k`` perimeter, ``zone.spot.k`` spot)."""
@@ -37,10 +54,6 @@ BuiltinMap = Literal[BUILTIN_MAPS]  # type: ignore[valid-type]
 BuiltinMdf = Literal[BUILTIN_MDFS]  # type: ignore[valid-type]
 BuiltinScenario = Literal[BUILTIN_SCENARIOS]  # type: ignore[valid-type]
 
-Point = Annotated[list[float], Field(min_length=2, max_length=2)]
-"""x [m], y [m]."""
-Bounds = Annotated[list[float], Field(min_length=4, max_length=4,
-                                      description="x_min, y_min, x_max, y_max [m]")]
 Pose3 = Annotated[list[float], Field(min_length=3, max_length=3,
                                      description="x [m], y [m], yaw [rad]")]
 Row4 = Annotated[list[float], Field(min_length=4, max_length=4)]
@@ -66,12 +79,6 @@ class Body(BaseModel):
     """Base of every request body: unknown fields rejected, strict types, finite floats."""
 
     model_config = ConfigDict(extra="forbid", frozen=True, strict=True)
-
-
-class Out(BaseModel):
-    """Base of every response body."""
-
-    model_config = ConfigDict(frozen=True)
 
 
 def fin(default: float | None = ..., **kw: object):  # type: ignore[assignment]
@@ -127,15 +134,11 @@ class MapIn(Body):
         return self
 
 
-class MapOut(Out):
+class MapOut(MapInfoOut):
+    """An uploaded map: its id and :class:`~ssti_plan.schemas.MapInfoOut` (what
+    ``ssti-plan map info --json`` prints)."""
+
     id: str
-    name: str
-    segments: int
-    lanes: int
-    zones: int
-    waypoints: int
-    checkpoints: int
-    bounds_m: Bounds
 
 
 class LaneGeom(Out):
@@ -235,33 +238,6 @@ class MissionRouteIn(Body):
         default_factory=list, max_length=L.MAX_EXCLUDE)
 
 
-class LegOut(Out):
-    index: int
-    from_id: str
-    to_id: str
-    checkpoint: int | None
-    length_m: float
-    travel_time_s: float
-    nodes: list[str]
-
-
-class RouteOut(Out):
-    """A routing answer. ``ok`` false (HTTP 200) when no route exists, with the reason."""
-
-    ok: bool
-    reason: str = ""
-    length_m: float | None = None
-    travel_time_s: float | None = None
-    cost: float | None = None
-    nodes: list[str] = Field(default_factory=list)
-    kinds: list[str] = Field(default_factory=list)
-    xy: list[Point] = Field(default_factory=list,
-                            description="node positions, local frame [m]")
-    legs: list[LegOut] = Field(default_factory=list)
-    excluded: list[str] = Field(default_factory=list)
-    query_s: float = 0.0
-
-
 class MlrLaneOut(Out):
     index: int
     group: int
@@ -312,21 +288,6 @@ class TurnaroundIn(Body):
     space_ahead_m: float = fin(30.0, gt=0.0, le=500.0)
     space_behind_m: float = fin(10.0, gt=0.0, le=500.0)
     obstacles: list[BoxIn] = Field(default_factory=list, max_length=2)
-
-
-class ManeuverOut(Out):
-    """A maneuver answer. ``feasible`` false (HTTP 200) with ``status`` and ``reason`` when
-    none exists. trajectory rows: t [s], x [m], y [m], yaw [rad], v [m/s], steer [rad]."""
-
-    kind: str
-    feasible: bool
-    status: str
-    reason: str = ""
-    length_m: float | None = None
-    duration_s: float | None = None
-    cusps: int | None = None
-    solve_time_s: float
-    trajectory: list[list[float]] = Field(default_factory=list)
 
 
 # ---- vehicle sessions ----------------------------------------------------------------------
@@ -401,8 +362,8 @@ class StepOut(Out):
     lead_gap_m: float | None
     progress_m: float
     lateral_error_m: float
-    events: list[tuple[float, str, str, str]]
-    checkpoints_reached: list[str]
+    events: list[EventOut]
+    checkpoints_reached: list[int] = Field(..., description="MDF checkpoint numbers")
     done: bool
     decision: str = Field("", description="the CIM's decision (advisory, see docs/api.md)")
     decision_reason: str = ""
@@ -446,7 +407,8 @@ class SimulationOut(Out):
     id: str
     status: Literal["queued", "running", "done", "failed"]
     error: str = ""
-    result: dict | None = None
+    result: RunSummaryOut | None = Field(
+        None, description="the run's summary (``ssti-plan run --json``) once done")
     files: list[str] = Field(default_factory=list)
     progress: SimProgressOut | None = Field(
         None, description="while running and after: the simulator's last progress report "
@@ -511,12 +473,6 @@ class ReplayVehicleOut(Out):
     rear_overhang_m: float
 
 
-class ReplayEventOut(Out):
-    t_s: float
-    kind: str
-    where: str
-
-
 class ReplayOut(Out):
     """A finished simulation frame by frame (at most limits.MAX_REPLAY_FRAMES, evenly spaced):
     the car's rear-axle ``pose`` (x_m, y_m, yaw_rad, v_mps), its ``gear`` (+1 drive, -1
@@ -531,9 +487,4 @@ class ReplayOut(Out):
     behavior: list[str]
     obstacle_ids: list[str]
     obstacles: list[list[Row6]]
-    events: list[ReplayEventOut]
-
-
-def finite(x: float | None) -> float | None:
-    """JSON-safe float: NaN / inf -> None."""
-    return None if x is None or not math.isfinite(x) else float(x)
+    events: list[EventOut]

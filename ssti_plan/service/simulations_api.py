@@ -21,6 +21,7 @@ from fastapi.responses import FileResponse, Response, StreamingResponse
 import rndf
 from ssti_plan.api import Planner, PlannerError
 from ssti_plan.config import ConfigError
+from ssti_plan.schemas import run_summary_out
 from ssti_plan.service import models as M
 from ssti_plan.service.common import (
     BODY_ERRORS,
@@ -90,7 +91,8 @@ def run_in_background(store: Store, sim_id: str, d: Path, sc: Any, images: bool)
                     np.zeros((0, 2)))
             (d / "replay.json").write_text(json.dumps(replay_doc(result)), "utf-8")
             files = sorted(f.name for f in (d / "out").iterdir())
-            store.set_status(d, "done", result=doc, files=files,
+            summary = run_summary_out(doc).model_dump(mode="json")  # the CLI's names
+            store.set_status(d, "done", result=summary, files=files,
                              progress=last)
         except Exception as exc:  # a failed run is a status, reported to the poller
             log.error("simulation %s failed: %s", sim_id, traceback.format_exc())
@@ -171,10 +173,12 @@ def register(app: FastAPI, store: Store) -> None:
     @app.get("/api/simulations/{sim_id}", response_model=M.SimulationOut, tags=["simulations"],
              responses=responses(404))
     async def get_simulation(sim_id: str) -> M.SimulationOut:
-        def work() -> Response:  # a finished run's status holds its whole run.json
+        def work() -> Response:  # a finished run's status holds its run summary
             st = store.status(check_id("simulation", sim_id))
+            res = st.get("result")
             return fast(M.SimulationOut(id=sim_id, status=st.get("status", "failed"),
-                                         error=st.get("error", ""), result=st.get("result"),
+                                         error=st.get("error", ""),
+                                         result=None if res is None else run_summary_out(res),
                                          files=st.get("files", []),
                                          progress=st.get("progress")))
 
@@ -247,7 +251,7 @@ def register(app: FastAPI, store: Store) -> None:
                 drive = plan_drive(slot.planner, map_id, body)
             except NoRoute as exc:
                 return err(422, ["body", "goal"], str(exc), "no_route")
-            ro = route_out(slot.planner.network, slot.planner, drive.outcome)
+            ro = route_out(slot.planner, drive.outcome)
         sim_id, d = store.new_sim()
         sc = Scenario.model_validate(drive.scenario)
         if drive.rndf_text is not None:  # the goal is no checkpoint: the map with one there

@@ -15,6 +15,7 @@ from ssti_plan.api import (
     TurnaroundQuery,
     WorldState,
 )
+from ssti_plan.schemas import events_out, finite, lane_change_out, turnaround_out
 from ssti_plan.service import limits as L
 from ssti_plan.service import models as M
 from ssti_plan.service.common import (
@@ -22,12 +23,10 @@ from ssti_plan.service.common import (
     check_id,
     err,
     fast,
-    num,
     r3,
     responses,
     route_out,
     route_slot,
-    traj,
 )
 from ssti_plan.service.limits import SolverGate
 from ssti_plan.service.sessions import Store
@@ -36,26 +35,19 @@ from ssti_plan.service.sessions import Store
 def register(app: FastAPI, store: Store, gate: SolverGate) -> None:
     """Add the maneuver and vehicle-session endpoints to ``app``."""
     # ---- maneuvers -------------------------------------------------------------------------
-    @app.post("/api/maneuvers/lane-change", response_model=M.ManeuverOut, tags=["maneuvers"],
-              responses=responses(503, *BODY_ERRORS))
-    async def lane_change(body: M.LaneChangeIn, request: Request) -> M.ManeuverOut:
+    @app.post("/api/maneuvers/lane-change", response_model=M.LaneChangeOut,
+              tags=["maneuvers"], responses=responses(503, *BODY_ERRORS))
+    async def lane_change(body: M.LaneChangeIn, request: Request) -> M.LaneChangeOut:
         q = LaneChangeQuery(body.speed_mps, body.lane_width_m, body.direction, body.obstacle_s_m)
 
-        def solve() -> M.ManeuverOut:
-            plan = store.maneuvers.planner.plan_lane_change(q)  # under the gate's lock
-            res = plan.result
-            return M.ManeuverOut(
-                kind="lane_change", feasible=plan.feasible, status=res.status.value,
-                reason="" if plan.feasible else res.message or res.status.value,
-                length_m=num(plan.length_m), duration_s=num(plan.duration_s),
-                solve_time_s=res.solve_time_s,
-                trajectory=traj(res.trajectory) if plan.feasible else [])
+        def solve() -> M.LaneChangeOut:  # under the gate's lock
+            return lane_change_out(store.maneuvers.planner.plan_lane_change(q))
 
         return fast(await gate.run(solve, "lane change", request.receive))
 
-    @app.post("/api/maneuvers/turnaround", response_model=M.ManeuverOut, tags=["maneuvers"],
-              responses=responses(503, *BODY_ERRORS))
-    async def turnaround(body: M.TurnaroundIn, request: Request) -> M.ManeuverOut:
+    @app.post("/api/maneuvers/turnaround", response_model=M.TurnaroundOut,
+              tags=["maneuvers"], responses=responses(503, *BODY_ERRORS))
+    async def turnaround(body: M.TurnaroundIn, request: Request) -> M.TurnaroundOut:
         from maneuvers import Box
 
         try:
@@ -65,14 +57,9 @@ def register(app: FastAPI, store: Store, gate: SolverGate) -> None:
         q = TurnaroundQuery(body.road_width_m, body.lanes_each_way, body.space_ahead_m,
                             body.space_behind_m, boxes)
 
-        def solve() -> M.ManeuverOut:
-            res = store.maneuvers.planner.plan_turnaround(q)  # under the gate's lock
-            tr = res.trajectory
-            return M.ManeuverOut(
-                kind=res.kind.value, feasible=res.feasible, status=res.result.status.value,
-                reason=res.reason, length_m=num(tr.length_m) if tr is not None else None,
-                duration_s=num(tr.duration_s) if tr is not None else None, cusps=res.cusps,
-                solve_time_s=res.solve_time_s, trajectory=traj(tr))
+        def solve() -> M.TurnaroundOut:  # under the gate's lock
+            p = store.maneuvers.planner
+            return turnaround_out(p.plan_turnaround(q), p.vehicle)
 
         return fast(await gate.run(solve, "turnaround", request.receive))
 
@@ -90,7 +77,7 @@ def register(app: FastAPI, store: Store, gate: SolverGate) -> None:
                 out = base.route(body.goal, body.start)
             else:
                 out = base.mission(body.start)
-            ro = route_out(base.network, base, out)
+            ro = route_out(base, out)
         if not out.ok or out.route is None:
             return err(422, ["body", "goal"], f"no route: {out.reason}", "no_route")
         if out.route.length_m > L.MAX_SESSION_ROUTE_M:
@@ -129,9 +116,9 @@ def register(app: FastAPI, store: Store, gate: SolverGate) -> None:
             command=M.CommandOut(steer_rad=c.steer_rad, accel_mps2=c.accel_mps2, gear=c.gear,
                                  turn_signal=c.turn_signal, source=c.source),
             trajectory=[(r3(a), r3(b), round(yw, 5), r3(v)) for a, b, yw, v in r.trajectory],
-            lead_id=r.lead_id, lead_gap_m=num(r.lead_gap_m), progress_m=r.progress_m,
-            lateral_error_m=r.lateral_error_m, events=list(r.events),
-            checkpoints_reached=list(r.checkpoints_reached), done=r.done,
+            lead_id=r.lead_id, lead_gap_m=finite(r.lead_gap_m), progress_m=r.progress_m,
+            lateral_error_m=r.lateral_error_m, events=events_out(r.events),
+            checkpoints_reached=[int(c) for c in r.checkpoints_reached], done=r.done,
             decision=r.decision, decision_reason=r.decision_reason, cim_mode=r.cim_mode))
 
     @app.delete("/api/sessions/{session_id}", status_code=204, tags=["sessions"],

@@ -161,7 +161,7 @@ def test_clicked_route_is_driven_to_completion_and_replayed(page: Page, server) 
                     ).json()["checkpoints"]}
     assert st["result"]["outcome"] == "completed"
     assert st["result"]["events"][0]["where"] == start_wp
-    assert st["result"]["checkpoints_reached"] == ["3"]
+    assert st["result"]["checkpoints_reached"] == [3]
 
     # the replay: the slider moves the drawn car, from the start to the goal
     assert page.locator("#replay-box").is_visible()

@@ -83,7 +83,7 @@ def test_drive_between_waypoints_completes_and_replays(client: httpx.Client, sam
     st = _wait(client, d["id"])
     assert st["status"] == "done", st["error"]
     res = st["result"]
-    assert res["outcome"] == "completed" and res["checkpoints_reached"] == ["2"]
+    assert res["outcome"] == "completed" and res["checkpoints_reached"] == [2]
     assert st["progress"]["done"] and st["progress"]["checkpoints_total"] == 1
     rp = client.get(f"/api/simulations/{d['id']}/replay")
     assert rp.status_code == 200, rp.text
@@ -117,7 +117,7 @@ def test_drive_from_points_to_a_waypoint_not_a_checkpoint(client: httpx.Client,
     st = _wait(client, d["id"])
     assert st["status"] == "done", st["error"]
     assert st["result"]["outcome"] == "completed"
-    assert st["result"]["checkpoints_reached"] == [str(new_cp)]
+    assert st["result"]["checkpoints_reached"] == [new_cp]
 
 
 def test_a_short_time_limit_ends_the_drive_with_that_outcome(client: httpx.Client,

@@ -16,6 +16,7 @@ import rndf
 from ssti_plan.config import default_config
 from ssti_plan.config.adapters import routing_params
 from ssti_plan.routing import Exclusion, RoutePlanner
+from ssti_plan.schemas import run_summary_out
 
 from .conftest import MAX_BODY_BYTES
 
@@ -44,7 +45,8 @@ def test_health_and_openapi(client: httpx.Client) -> None:
                  "/api/simulations", "/api/simulations/{sim_id}"):
         assert path in spec["paths"], path
     schemas = spec["components"]["schemas"]
-    for model in ("RouteIn", "RouteOut", "LaneChangeIn", "ManeuverOut", "StepIn", "StepOut"):
+    for model in ("RouteIn", "RouteOut", "LaneChangeIn", "LaneChangeOut",
+                  "TurnaroundOut", "StepIn", "StepOut"):
         assert model in schemas, model
     assert "speed_mps" in schemas["LaneChangeIn"]["properties"]
 
@@ -415,7 +417,7 @@ def test_simulation_with_images(client: httpx.Client, sample_map: str) -> None:
     assert r.status_code == 202, r.text
     st = _wait(client, r.json()["id"])
     assert st["status"] == "done", st
-    assert st["result"]["completed"] is True and st["result"]["checkpoints_reached"] == ["2"]
+    assert st["result"]["completed"] is True and st["result"]["checkpoints_reached"] == [2]
     # the simulator's last progress report: the run ended with its one checkpoint
     prog = st["progress"]
     assert prog["done"] is True and prog["fraction"] == 1.0, prog
@@ -423,7 +425,9 @@ def test_simulation_with_images(client: httpx.Client, sample_map: str) -> None:
     assert prog["t_s"] == pytest.approx(st["result"]["sim_time_s"], abs=0.05)
     sim = r.json()["id"]
     run = client.get(f"/api/simulations/{sim}/files/run.json")
-    assert run.status_code == 200 and json.loads(run.text) == st["result"]
+    # run.json keeps the simulator's names; the result is it in the shared vocabulary
+    assert run.status_code == 200
+    assert run_summary_out(json.loads(run.text)).model_dump(mode="json") == st["result"]
     png = client.get(f"/api/simulations/{sim}/files/run.png")
     assert png.status_code == 200 and png.content[:8] == b"\x89PNG\r\n\x1a\n"
     assert client.get(f"/api/simulations/{sim}/files/passwd").status_code == 404
