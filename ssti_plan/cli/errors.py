@@ -118,8 +118,9 @@ def as_cli_error(exc: BaseException) -> CliError | None:
             return CliError(str(exc), type="config_error")
     no_route = _loaded("ssti_plan.routing.types", "NoRoute")
     if no_route is not None and isinstance(exc, no_route):
-        where = {"leg": exc.leg, "from": None if exc.from_id is None else str(exc.from_id),
-                 "to": None if exc.to_id is None else str(exc.to_id), "reason": exc.reason}
+        where = {"leg": exc.leg,
+                 "from_id": None if exc.from_id is None else str(exc.from_id),
+                 "to_id": None if exc.to_id is None else str(exc.to_id), "reason": exc.reason}
         return CliError(str(exc), code=EXIT_NO_ROUTE, type="no_route", details=where,
                         context=where)
     return None

@@ -364,11 +364,13 @@ def test_map_info_list_keeps_good_files(files: dict[str, str], capsys) -> None:
     assert doc[1]["file"] == files["dir"] and doc[1]["error"]["type"] == "bad_file"
 
 
-def test_no_route_document_keeps_its_keys(capsys) -> None:
+def test_no_route_document_is_the_route_answer(capsys) -> None:
     main(["route", "darpa_sample", "--from", "1.1.1", "--to", "1.2.6", "--exclude",
           "1.2.5-1.2.6", "--json"])
     doc = json.loads(capsys.readouterr().out)
-    assert doc["leg"] == 0 and doc["error"]["leg"] == 0 and doc["error"]["to"] == "1.2.6"
+    assert doc["ok"] is False and doc["no_route"]["leg"] == 0
+    assert doc["excluded"] == doc["no_route"]["excluded"] == ["1.2.5", "1.2.6"]
+    assert doc["error"]["leg"] == 0 and doc["error"]["to_id"] == "1.2.6"
 
 
 @pytest.mark.parametrize("argv", [

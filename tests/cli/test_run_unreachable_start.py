@@ -31,11 +31,15 @@ def test_unreachable_at_start_writes_run_json_and_exits_3(tmp_path, capsys):
     doc = json.loads(cap.out)  # exactly one JSON document on stdout
     assert doc["outcome"] == "unreachable" and doc["completed"] is False
     assert doc["unreachable"]["leg"] == 0 and doc["unreachable"]["checkpoint"] == 23
-    assert doc["unreachable"]["from"] == "4.1.2" and doc["unreachable"]["to"] == "15.2.4"
+    assert doc["unreachable"]["from_id"] == "4.1.2" and doc["unreachable"]["to_id"] == "15.2.4"
+    assert doc["unreachable"]["excluded"] == [] and doc["unreachable"]["t_s"] == 0.0
+    assert all(set(e) == {"t_s", "kind", "where", "detail"} for e in doc["events"])
     assert [e["kind"] for e in doc["events"]] == ["start", "unreachable", "end"]
     assert doc["error"]["type"] == "no_route"
     written = json.loads((tmp_path / "out" / "run.json").read_text())
     assert written["outcome"] == "unreachable" and "error" not in written
+    # the file keeps the simulator's run.json names (ssti_plan.sim.result)
+    assert written["unreachable"]["from"] == "4.1.2" and "t" in written["events"][0]
     assert "checkpoint 23" in cap.err and "before the car moved" in cap.err
 
 

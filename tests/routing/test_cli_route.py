@@ -20,15 +20,15 @@ def test_single_leg_json(capsys) -> None:
     rc, doc = _json(capsys, ["route", "darpa_sample", "--from", "1.1.1", "--to", "1.2.6",
                              "--exclude", "1.2.3", "--json"])
     assert rc == EXIT_OK
-    assert {"legs", "length_m", "segments", "query_ms"} <= doc.keys()
+    assert {"legs", "length_m", "segments", "query_s", "nodes"} <= doc.keys()
     (leg,) = doc["legs"]
-    assert {"from", "to", "length_m", "path", "lane_changes"} <= leg.keys()
-    assert leg["from"] == "1.1.1" and leg["to"] == "1.2.6"
-    assert "1.2.3" not in leg["path"] and leg["path"][0] == "1.1.1"
+    assert {"index", "from_id", "to_id", "length_m", "nodes", "lane_changes"} <= leg.keys()
+    assert leg["index"] == 0 and leg["from_id"] == "1.1.1" and leg["to_id"] == "1.2.6"
+    assert "1.2.3" not in leg["nodes"] and leg["nodes"][0] == "1.1.1" and doc["nodes"] == leg["nodes"]
     assert leg["lane_changes"][0]["side"] == "right"
     assert doc["length_m"] == pytest.approx(leg["length_m"])
     assert set(doc["segments"]) == {"1.1", "1.2"}
-    assert doc["query_ms"] > 0
+    assert doc["query_s"] > 0 and doc["excluded"] == ["1.2.3"]
 
 
 def test_mission_json_starts_at_the_first_checkpoint(capsys) -> None:
@@ -37,8 +37,8 @@ def test_mission_json_starts_at_the_first_checkpoint(capsys) -> None:
     mdf = rndf.load_builtin("darpa_sample_mdf")
     net = rndf.load_builtin("darpa_sample")
     assert len(doc["legs"]) == len(mdf.checkpoints) - 1
-    assert doc["legs"][0]["from"] == str(net.checkpoint(mdf.checkpoints[0]))
-    assert [leg["to"] for leg in doc["legs"]] == [str(net.checkpoint(c))
+    assert doc["legs"][0]["from_id"] == str(net.checkpoint(mdf.checkpoints[0]))
+    assert [leg["to_id"] for leg in doc["legs"]] == [str(net.checkpoint(c))
                                                    for c in mdf.checkpoints[1:]]
     assert doc["length_m"] == pytest.approx(sum(leg["length_m"] for leg in doc["legs"]), abs=0.01)
 
@@ -48,7 +48,7 @@ def test_pose_start(capsys) -> None:
     w = net.waypoint(rndf.WaypointId.parse("1.1.2"))
     rc, doc = _json(capsys, ["route", "darpa_sample", f"--from-pose={w.x_m + 2},{w.y_m},0.05",
                              "--to", "1.2.6", "--json"])
-    assert rc == EXIT_OK and doc["legs"][0]["path"][0] == "1.1.3"
+    assert rc == EXIT_OK and doc["legs"][0]["nodes"][0] == "1.1.3"
 
 
 def test_no_route_exits_3_with_the_leg_and_why(capsys) -> None:
@@ -57,7 +57,7 @@ def test_no_route_exits_3_with_the_leg_and_why(capsys) -> None:
     cap = capsys.readouterr()
     assert rc == EXIT_NO_ROUTE
     doc = json.loads(cap.out)
-    assert doc["leg"] == 0 and "excluded" in doc["reason"]
+    assert doc["ok"] is False and doc["no_route"]["leg"] == 0 and "excluded" in doc["reason"]
     assert "leg 0" in cap.err
 
 
@@ -111,7 +111,7 @@ def test_mission_progress_on_stderr_only(capsys) -> None:
     assert n == 17 and f"{n}/{n}" in err.replace("\r", "\n").splitlines()[-1]
     assert main(["route", "darpa_sample", "darpa_sample_mdf", "--json"]) == EXIT_OK
     out, err = capsys.readouterr()
-    assert json.loads(out) == {**doc, "query_ms": json.loads(out)["query_ms"]} and err == ""
+    assert json.loads(out) == {**doc, "query_s": json.loads(out)["query_s"]} and err == ""
 
 
 def test_mission_on_leg_counts_every_leg() -> None:

@@ -5,7 +5,8 @@ the vehicle options come from the config (``--config FILE``, ``--set KEY=VALUE``
 defaults without them); the vehicle options given override it. Old option spellings without
 units (``--speed``, ``--radius``, ...) still work, with a warning (docs/cli.md).
 
-With ``--json`` stdout holds one JSON document (the keys of docs/maneuvers.md); exit 0 when
+With ``--json`` stdout holds one JSON document, the service's maneuver answer
+(``ssti_plan.schemas.LaneChangeOut`` / ``TurnaroundOut``, docs/maneuvers.md); exit 0 when
 feasible, 4 when no maneuver exists (the reason on stderr and in the JSON, which then has an
 ``error`` object too), 2 on bad input (the options' ranges are in their help and docs/cli.md).
 """
@@ -14,7 +15,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 from typing import Any
 
@@ -115,11 +115,6 @@ def register(p: argparse.ArgumentParser) -> None:
     lc.set_defaults(func=_lane_change)
 
 
-def _num(x: float) -> float | None:
-    """JSON-safe float (NaN/inf -> null)."""
-    return float(x) if math.isfinite(float(x)) else None
-
-
 def _err(msg: str) -> None:
     print(f"ssti-plan maneuver: {msg}", file=sys.stderr)
 
@@ -157,6 +152,7 @@ def _vehicle(args: argparse.Namespace, cfg):
 def _turnaround(args: argparse.Namespace) -> int:
     from maneuvers import Road, plan_turnaround
     from ssti_plan.config.adapters import turnaround_config
+    from ssti_plan.schemas import turnaround_out
 
     plot = _plot_path(args)
     cfg = _config(args)
@@ -168,21 +164,7 @@ def _turnaround(args: argparse.Namespace) -> int:
         raise CliError(str(exc)) from None
     res = plan_turnaround(road, vehicle, turnaround_config(cfg))
     tr = res.trajectory
-    doc: dict[str, Any] = {
-        "kind": res.kind.value,
-        "feasible": res.feasible,
-        "cusps": res.cusps,
-        "moves_lower_bound": res.moves_lower_bound,
-        "length_m": _num(tr.length_m) if tr is not None else None,
-        "solve_time_s": res.solve_time_s,
-        "vehicle": vehicle.summary(),
-        "trajectory": tr.to_list() if tr is not None else [],
-        "status": res.result.status.value,
-        "u_turn_tried": res.u_turn_tried,
-        "opposing_distance_m": res.opposing_distance_m,
-        "phases_tried": [a.n_phases for a in res.attempts],
-        "reason": res.reason,
-    }
+    doc: dict[str, Any] = turnaround_out(res, vehicle).model_dump(mode="json")
     if plot is not None:
         from ssti_plan.plotting.maneuver import plot_turnaround
 
@@ -200,6 +182,7 @@ def _turnaround(args: argparse.Namespace) -> int:
 def _lane_change(args: argparse.Namespace) -> int:
     from maneuvers import plan_lane_change
     from ssti_plan.config.adapters import lane_change_config
+    from ssti_plan.schemas import lane_change_out
 
     plot = _plot_path(args)
     cfg = _config(args)
@@ -215,21 +198,7 @@ def _lane_change(args: argparse.Namespace) -> int:
                             obstacle_s_m=args.obstacle_s_m, vehicle=vehicle,
                             config=lane_change_config(cfg), solver=args.solver)
     res = plan.result
-    doc: dict[str, Any] = {
-        "feasible": plan.feasible,
-        "length_m": _num(plan.length_m),
-        "duration_s": _num(plan.duration_s),
-        "max_lat_accel_mps2": _num(plan.max_lat_accel_mps2),
-        "max_lat_jerk_mps3": _num(plan.max_lat_jerk_mps3),
-        "solve_time_s": res.solve_time_s,
-        "trajectory": res.trajectory.to_list() if res.trajectory is not None else [],
-        "status": res.status.value,
-        "iterations": res.iterations,
-        "comfortable_length_m": _num(plan.lengths.comfortable_m) if plan.lengths else None,
-        "minimal_length_m": _num(plan.lengths.minimal_m) if plan.lengths else None,
-        "target_offset_m": plan.target_offset_m,
-        "message": res.message,
-    }
+    doc: dict[str, Any] = lane_change_out(plan).model_dump(mode="json")
     if plot is not None:
         from ssti_plan.plotting.maneuver import plot_lane_change
 

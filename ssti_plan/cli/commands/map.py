@@ -95,25 +95,14 @@ def _warnings_json(ws) -> list[dict[str, Any]]:
 
 
 def info_record(obj) -> dict[str, Any]:
-    """The ``map info`` JSON object of a parsed RNDF or MDF (without the ``file`` key)."""
+    """The ``map info`` JSON object of a parsed RNDF (``ssti_plan.schemas.MapInfoOut``, as the
+    service's ``GET /api/maps/{id}`` without the id) or MDF (without the ``file`` key)."""
     import rndf
 
-    if isinstance(obj, rndf.RoadNetwork):
-        c = obj.counts()
-        return {
-            "name": obj.name,
-            "segments": c.segments,
-            "lanes": c.lanes,
-            "waypoints": c.waypoints,
-            "zones": c.zones,
-            "spots": c.spots,
-            "perimeter_points": c.perimeter_points,
-            "exits": c.exits,
-            "stops": c.stops,
-            "checkpoints": c.checkpoints,
-            "lanes_with_width": c.lanes_with_width,
-            "warnings": _warnings_json(obj.warnings),
-        }
+    if isinstance(obj, rndf.RoadNetwork):  # the service's map answer (without the id)
+        from ssti_plan.schemas import map_info_out
+
+        return map_info_out(obj).model_dump(mode="json")
     return {
         "name": obj.name,
         "rndf": obj.rndf_name,

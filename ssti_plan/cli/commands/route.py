@@ -6,11 +6,12 @@ without ``--from`` it starts at the first checkpoint). RNDF/MDF are paths or bui
 is x, y [m] in the map's local frame and yaw [rad] counter-clockwise from east (finite,
 |x|, |y| <= 1e7 m, |yaw| <= 1000 rad).
 
-JSON (``--json``): ``legs`` (each ``from``, ``to``, ``length_m``, ``path`` node ids in order,
-``lane_changes``, ``travel_time_s``, ``checkpoint``), ``length_m``, ``travel_time_s``,
-``segments`` (lane ids of the RNDF Segments: route, passing, opposing), ``query_ms``,
-``excluded``, ``engine``. No route: exit 3 with the leg and the reason on stderr (and, with
-``--json``, a document with ``leg``, ``from``, ``to``, ``reason`` and the ``error`` object).
+JSON (``--json``): the service's route answer, ``ssti_plan.schemas.RouteOut`` (``ok``,
+``nodes``, ``legs`` with ``index`` from 0, ``from_id``, ``to_id``, ``nodes``, ``checkpoint``, ...;
+``segments``: lane ids of the RNDF Segments; ``excluded``; ``query_s``), plus ``plot`` with
+``--plot``. No route: exit 3 with the leg and the reason on stderr (and, with ``--json``, the
+answer with ``ok`` false, ``no_route`` naming the leg, its ends, its checkpoint and the
+excluded points, and the ``error`` object).
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ from __future__ import annotations
 import argparse
 import json
 
-from ssti_plan.cli import EXIT_OK, progress
+from ssti_plan.cli import EXIT_NO_ROUTE, EXIT_OK, progress
 from ssti_plan.cli.checks import (
     PLOT_FORMATS,
     check_config_file,
@@ -62,6 +63,25 @@ def register(p: argparse.ArgumentParser) -> None:
     p.set_defaults(func=_run)
 
 
+def _no_route(args: argparse.Namespace, exc, exclude, mission, start,
+              names: dict) -> CliError:
+    """The exit-3 error: the leg and why on stderr; with ``--json`` the not-ok route answer
+    (the leg, its checkpoint, the points excluded) with the ``error`` object."""
+    from ssti_plan import schemas as S
+
+    cp = None
+    if args.to_id is None and mission is not None:  # a mission: the leg's checkpoint
+        i = exc.leg if start is not None else exc.leg + 1
+        cp = mission.checkpoints[i] if 0 <= i < len(mission.checkpoints) else None
+    nr = S.NoRouteOut(leg=exc.leg, from_id=None if exc.from_id is None else str(exc.from_id),
+                      to_id=None if exc.to_id is None else str(exc.to_id), checkpoint=cp,
+                      excluded=sorted(str(w) for w in exclude.node_ids()), reason=exc.reason)
+    doc = S.no_route_answer(nr, **names).model_dump(mode="json")
+    # main prints the message on stderr and, with --json, the answer with the error object
+    return CliError(str(exc), code=EXIT_NO_ROUTE, type="no_route",
+                    details=nr.model_dump(mode="json", exclude={"t_s"}), context=doc)
+
+
 def _pose(text: str) -> tuple[float, float, float]:
     """``--from-pose X,Y,YAW``: finite, |x|, |y| <= 1e7 m, |yaw| <= 1000 rad."""
     parts = text.split(",")
@@ -79,8 +99,9 @@ def _pose(text: str) -> tuple[float, float, float]:
 
 def _run(args: argparse.Namespace) -> int:
     import rndf
+    from ssti_plan import schemas as S
     from ssti_plan.mlr import MultiLaneRoute
-    from ssti_plan.routing import Exclusion, Pose, RndfSegments, RoutePlanner
+    from ssti_plan.routing import Exclusion, NoRoute, Pose, RndfSegments, RoutePlanner
 
     plot = output_file(args.plot, "--plot", PLOT_FORMATS) if args.plot else None
     check_config_file(args.config)
@@ -127,26 +148,21 @@ def _run(args: argparse.Namespace) -> int:
                 route = planner.route(start, args.to_id, exclude)
             else:
                 route = planner.mission(mission, start=start, exclude=exclude, on_leg=on_leg)
+    except NoRoute as exc:
+        raise _no_route(args, exc, exclude, mission, start, names={
+            "map_name": net.name, "mission_name": None if mission is None else mission.name,
+            "engine": planner.engine}) from None
     except (KeyError, ValueError) as exc:  # unknown ids, a waypoint id that does not parse
         if as_cli_error(exc) is not None:
             raise
         raise _bad(exc, None) from None
-    segments = RndfSegments.from_route(planner.graph, route)
-    doc = {
-        "rndf": net.name,
-        "mdf": None if mission is None else mission.name,
-        "engine": planner.engine,
-        "legs": [leg.to_json() for leg in route.legs],
-        "length_m": round(route.length_m, 3),
-        "travel_time_s": round(route.travel_time_s, 3),
-        "lane_changes": len(route.lane_changes),
-        "segments": segments.to_json(),
-        "excluded": sorted(str(w) for w in exclude.node_ids()),
-        "query_ms": round(route.query_s * 1e3, 4),
-    }
+    out = S.route_out(planner.graph, route, map_name=net.name, engine=planner.engine,
+                      mission_name=None if mission is None else mission.name)
+    doc = out.model_dump(mode="json")
     if plot is not None:
         from ssti_plan.plotting.route import plot_route
 
+        segments = RndfSegments.from_route(planner.graph, route)
         mlr = MultiLaneRoute.build(planner.graph, route, segments)
         with writing(plot, "--plot"):
             doc["plot"] = str(plot_route(planner.graph, route, plot, mlr))

@@ -1,5 +1,9 @@
 """``ssti-plan run [SCENARIO] [--config FILE] [--out DIR] [--json] [--gif]``: a closed-loop
-mission in simulation (the embedded default: DARPA's sample mission on the sample map)."""
+mission in simulation (the embedded default: DARPA's sample mission on the sample map).
+
+``--json`` prints the run summary (``ssti_plan.schemas.RunSummaryOut``, what the service's
+``GET /api/simulations/{id}`` holds as ``result``); the run.json file keeps the simulator's
+names (``ssti_plan.sim.result``: events' ``t``, ``unreachable.from`` / ``to`` / ``t``)."""
 
 from __future__ import annotations
 
@@ -158,12 +162,22 @@ def _unreachable_at_start(scenario, base: Path | None, exc, out: Path, as_json: 
         out.mkdir(parents=True, exist_ok=True)
         (out / "run.json").write_text(json.dumps(doc, indent=2) + "\n", "utf-8")
     _say(f"ssti-plan run: {scenario.name}: {what}")
-    doc["error"] = CliError(what, code=EXIT_NO_ROUTE, type="no_route", details=dict(u)).to_json()
+    doc = _summary(doc)
+    doc["error"] = CliError(what, code=EXIT_NO_ROUTE, type="no_route",
+                            details=doc["unreachable"]).to_json()
     if as_json:
         print(json.dumps(doc, indent=2))
     else:
         print(f"outputs in {out}/: run.json")
     return EXIT_NO_ROUTE
+
+
+def _summary(run_json: dict) -> dict:
+    """run.json (the simulator's names) as the run summary of ``--json`` and the service
+    (``ssti_plan.schemas.RunSummaryOut``: events' ``t_s``, ``unreachable.from_id``, ...)."""
+    from ssti_plan.schemas import run_summary_out
+
+    return run_summary_out(run_json).model_dump(mode="json")
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -216,7 +230,7 @@ def _drive(args: argparse.Namespace, bar: progress.SimBar) -> int:
     bar.stage(f"simulated {result.sim_time_s:.0f} s; outputs written")
     bar.close()
     ok = result.completed if result.expectations_met is None else result.expectations_met
-    doc = result.to_json()
+    doc = _summary(result.to_json())
     code = EXIT_OK if ok else EXIT_NOT_COMPLETED
     if result.outcome == "unreachable" and result.unreachable is not None:
         # the goal cannot be reached around the blockage: exit 3 (no route), whatever the
@@ -227,7 +241,7 @@ def _drive(args: argparse.Namespace, bar: progress.SimBar) -> int:
                 f": {u['reason']} (at t = {u['t']:.1f} s)")
         _say(f"ssti-plan run: {scenario.name}: {what}")
         doc["error"] = CliError(what, code=EXIT_NO_ROUTE, type="no_route",
-                                details=dict(u)).to_json()
+                                details=doc["unreachable"]).to_json()
         code = EXIT_NO_ROUTE
     elif not ok:
         what = ("expectations not met: " + "; ".join(result.expectation_failures)
