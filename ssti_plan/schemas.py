@@ -282,10 +282,8 @@ class TurnaroundOut(ManeuverOut):
 
 
 def _rows(tr: Any) -> list[list[float]]:
-    """A maneuver trajectory's rows, rounded (none: an empty list)."""
-    if tr is None:
-        return []
-    return [[round(v, 4) for v in row] for row in tr.to_list()]
+    """A maneuver trajectory's rows at full precision (none: an empty list)."""
+    return [] if tr is None else [[float(v) for v in row] for row in tr.to_list()]
 
 
 def lane_change_out(plan: Any) -> LaneChangeOut:

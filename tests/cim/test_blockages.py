@@ -68,11 +68,14 @@ def test_run_exits_3_naming_the_leg_and_the_excluded_points(name, tmp_path, caps
     doc = json.loads(cap.out)
     assert doc["outcome"] == "unreachable" and doc["expectations_met"] is True
     u = doc["unreachable"]
-    assert u["excluded"] and u["leg"] == 0 and u["to"]
+    assert u["excluded"] and u["leg"] == 0 and u["to_id"]
     assert doc["error"]["code"] == 3 and doc["error"]["type"] == "no_route"
-    assert "unreachable" in cap.err and u["excluded"][0] in cap.err and u["to"] in cap.err
+    assert "unreachable" in cap.err and u["excluded"][0] in cap.err and u["to_id"] in cap.err
     saved = json.loads((tmp_path / "run.json").read_text("utf-8"))
-    assert saved["outcome"] == "unreachable" and saved["unreachable"] == u
+    # run.json keeps the simulator's names (from / to / t); --json prints the shared ones
+    assert saved["outcome"] == "unreachable"
+    assert (saved["unreachable"]["to"], saved["unreachable"]["excluded"]) == (u["to_id"],
+                                                                              u["excluded"])
     assert doc["sim_time_s"] < 0.5 * 300.0
     # run.png lists every event of the timeline, the blockage and the unreachable end in an
     # inset, and marks the excluded points
@@ -80,7 +83,7 @@ def test_run_exits_3_naming_the_leg_and_the_excluded_points(name, tmp_path, caps
     drawn = {(e["t_s"], e["kind"]): e for e in fig["events"]}
     for e in doc["events"]:
         if not e["kind"].endswith("_done"):
-            assert (e["t"], e["kind"]) in drawn, e
+            assert (e["t_s"], e["kind"]) in drawn, e
     insets = {i["label"]: i for i in fig["insets"]}
     end = next(e for e in fig["events"] if e["kind"] == "unreachable")
     assert end["inset"] in insets and end["index"] in insets[end["inset"]]["events_shown"]
@@ -92,4 +95,4 @@ def test_completed_run_still_exits_0_with_outcome_completed(tmp_path, capsys):
     code = main(["run", str(SCENARIOS / "block_after_exit.yaml"), "--out", str(tmp_path),
                  "--json"])
     doc = json.loads(capsys.readouterr().out)
-    assert code == 0 and doc["outcome"] == "completed" and "unreachable" not in doc
+    assert code == 0 and doc["outcome"] == "completed" and doc["unreachable"] is None

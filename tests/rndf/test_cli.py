@@ -12,7 +12,7 @@ import pytest
 from ssti_plan.cli import EXIT_BAD_INPUT, EXIT_OK, main
 
 RNDF_KEYS = {"name", "segments", "lanes", "waypoints", "zones", "spots", "perimeter_points",
-             "exits", "stops", "checkpoints", "lanes_with_width", "warnings"}
+             "exits", "stops", "checkpoints", "lanes_with_width", "bounds_m", "warnings"}
 MDF_KEYS = {"name", "rndf", "checkpoints", "speed_limits", "warnings"}
 
 

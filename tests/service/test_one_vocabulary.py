@@ -86,6 +86,31 @@ def test_no_route_names_the_real_exclusions(capsys, client: TestClient, map_id: 
     assert c["no_route"]["leg"] == 0 and c["no_route"]["to_id"] == "1.2.6"
 
 
+def test_mission_no_route_names_the_leg_and_its_checkpoint(capsys, client: TestClient,
+                                                           map_id: str) -> None:
+    """Legs from 0, checkpoints the MDF's numbers: leg 1 of the sample mission (checkpoint 2
+    -> 3) with checkpoint 3's waypoint excluded, on both interfaces."""
+    c = cli(capsys, "route", "darpa_sample", "darpa_sample_mdf", "--exclude", "13.1.6", "--json")
+    mission = client.post(f"/api/maps/{map_id}/missions",
+                          json={"builtin": "darpa_sample_mdf"}).json()["id"]
+    s = client.post(f"/api/missions/{mission}/route", json={"exclude": ["13.1.6"]}).json()
+    same_schema(S.RouteOut, c, s)
+    assert c["no_route"] == s["no_route"] == {
+        "leg": 1, "from_id": "4.1.6", "to_id": "13.1.6", "checkpoint": 3,
+        "excluded": ["13.1.6"], "reason": "the goal 13.1.6 is excluded", "t_s": None}
+    assert c["mission"] == s["mission"] and c["mission"]
+
+
+def test_shared_models_need_no_fastapi() -> None:
+    """The CLI imports ssti_plan.schemas without the ``service`` extra."""
+    import subprocess
+    import sys
+
+    code = ("import sys, ssti_plan.schemas; "
+            "assert not {'fastapi', 'starlette'} & set(sys.modules), sorted(sys.modules)")
+    subprocess.run([sys.executable, "-c", code], check=True, timeout=60)
+
+
 def test_map_info(capsys, client: TestClient, map_id: str) -> None:
     c = cli(capsys, "map", "info", "darpa_sample", "--json")
     s = client.get(f"/api/maps/{map_id}").json()

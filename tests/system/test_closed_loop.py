@@ -116,7 +116,7 @@ def test_cli_run_json_and_files(tmp_path: Path) -> None:
         assert key in doc
     assert set(doc["vehicle"]) == {"length_m", "width_m", "wheelbase_m", "rear_overhang_m",
                                    "min_turn_radius_m"}
-    assert all({"t", "kind", "where"} <= set(e) for e in doc["events"])
+    assert all(set(e) == {"t_s", "kind", "where", "detail"} for e in doc["events"])
     for f in ("run.json", "run.png", "traces.png", "trace.csv", "obstacles.csv", "map.geojson"):
         assert (out / f).stat().st_size > 0
     header = (out / "trace.csv").read_text().splitlines()[0]
