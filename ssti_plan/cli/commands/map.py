@@ -124,16 +124,19 @@ def imported_record(file: str) -> dict[str, Any] | None:
         return None
     read_input(file, "map file", MAX_MAP_BYTES, "FILE", keep=False)
     try:
-        return summary(file)
+        rec = summary(file)
     except MissingExtraError as exc:
         raise CliError(f"{file}: {exc}", type="missing_dependency", file=file,
                        field="FILE") from None
+    # one vocabulary: wall times in seconds (interop.summary reports milliseconds)
+    return {(k if k != "load_ms" else "load_s"): (v if k != "load_ms" else round(v / 1e3, 6))
+            for k, v in rec.items()}
 
 
 def _print_imported(file: str, rec: dict[str, Any]) -> None:
     print(f"{file}: {rec['format']} map {rec['name']!r} ({rec['projection']})")
     for key in ("lanelets", "lanes", "segments", "exits", "lane_changes", "opposing_pairs",
-                "stops", "zones", "checkpoints", "load_ms"):
+                "stops", "zones", "checkpoints", "load_s"):
         print(f"  {key:17s} {rec[key]}")
     print(f"  {'stops_by_reason':17s} " + (", ".join(
         f"{k} {v}" for k, v in sorted(rec["stops_by_reason"].items())) or "none"))
