@@ -95,25 +95,14 @@ def _warnings_json(ws) -> list[dict[str, Any]]:
 
 
 def info_record(obj) -> dict[str, Any]:
-    """The ``map info`` JSON object of a parsed RNDF or MDF (without the ``file`` key)."""
+    """The ``map info`` JSON object of a parsed RNDF (``ssti_plan.schemas.MapInfoOut``, as the
+    service's ``GET /api/maps/{id}`` without the id) or MDF (without the ``file`` key)."""
     import rndf
 
-    if isinstance(obj, rndf.RoadNetwork):
-        c = obj.counts()
-        return {
-            "name": obj.name,
-            "segments": c.segments,
-            "lanes": c.lanes,
-            "waypoints": c.waypoints,
-            "zones": c.zones,
-            "spots": c.spots,
-            "perimeter_points": c.perimeter_points,
-            "exits": c.exits,
-            "stops": c.stops,
-            "checkpoints": c.checkpoints,
-            "lanes_with_width": c.lanes_with_width,
-            "warnings": _warnings_json(obj.warnings),
-        }
+    if isinstance(obj, rndf.RoadNetwork):  # the service's map answer (without the id)
+        from ssti_plan.schemas import map_info_out
+
+        return map_info_out(obj).model_dump(mode="json")
     return {
         "name": obj.name,
         "rndf": obj.rndf_name,
@@ -135,16 +124,19 @@ def imported_record(file: str) -> dict[str, Any] | None:
         return None
     read_input(file, "map file", MAX_MAP_BYTES, "FILE", keep=False)
     try:
-        return summary(file)
+        rec = summary(file)
     except MissingExtraError as exc:
         raise CliError(f"{file}: {exc}", type="missing_dependency", file=file,
                        field="FILE") from None
+    # one vocabulary: wall times in seconds (interop.summary reports milliseconds)
+    return {(k if k != "load_ms" else "load_s"): (v if k != "load_ms" else round(v / 1e3, 6))
+            for k, v in rec.items()}
 
 
 def _print_imported(file: str, rec: dict[str, Any]) -> None:
     print(f"{file}: {rec['format']} map {rec['name']!r} ({rec['projection']})")
     for key in ("lanelets", "lanes", "segments", "exits", "lane_changes", "opposing_pairs",
-                "stops", "zones", "checkpoints", "load_ms"):
+                "stops", "zones", "checkpoints", "load_s"):
         print(f"  {key:17s} {rec[key]}")
     print(f"  {'stops_by_reason':17s} " + (", ".join(
         f"{k} {v}" for k, v in sorted(rec["stops_by_reason"].items())) or "none"))
