@@ -22,7 +22,7 @@ STILL_OVER: dict[str, int] = {
     "ssti_plan/behaviors/turnaround.py": 1295,
     "ssti_plan/drive_plan.py": 1076,
     "ssti_plan/cim/decide.py": 953,
-    "ssti_plan/api.py": 832,
+    "ssti_plan/api.py": 684,
 }
 
 
