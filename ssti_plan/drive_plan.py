@@ -38,7 +38,7 @@ from maneuvers import LaneChangeComfort, VehicleParams, lane_change_length
 from rndf import LaneId, Mission, RoadNetwork, WaypointId
 from ssti_plan.dubins import DubinsPath, dubins_path, dubins_paths
 from ssti_plan.messages import Gear
-from ssti_plan.path import ReferencePath, hermite_turn, smoothstep5
+from ssti_plan.path import ReferencePath, fillet, hermite_turn, max_curvature, smoothstep5
 from ssti_plan.path_join import join_path
 from ssti_plan.routing import EdgeKind, Route
 
@@ -203,34 +203,6 @@ class _RunBuilder:
         return len(self.pts) - 1
 
 
-def fillet(p0: tuple[float, float], h0: float, p1: tuple[float, float], h1: float,
-           r_min_m: float) -> tuple[float, float, float] | None:
-    """The corner fillet of a turn: two straight lines (through p0 heading h0, through p1
-    heading h1) joined by a circular arc of radius >= ``r_min_m``.
-
-    Returns (retract_m, extend_m, radius_m): how far before p0 the arc must start (0 if it
-    starts at or after p0), how far after p1 it ends (0 if at or before), and its radius (the
-    largest that needs no retraction or extension, but at least ``r_min_m``). None when the
-    lines do not make a corner (nearly straight, a reversal, or a corner behind p0 / past p1).
-    """
-    dh = wrap_angle_rad(h1 - h0)
-    if abs(dh) < math.radians(15.0) or abs(dh) > math.radians(165.0):
-        return None
-    d0 = np.array([math.cos(h0), math.sin(h0)])
-    d1 = np.array([math.cos(h1), math.sin(h1)])
-    a = np.column_stack([d0, -d1])
-    if abs(np.linalg.det(a)) < 1e-9:
-        return None
-    t, u = np.linalg.solve(a, np.array(p1) - np.array(p0))
-    if t < -2.0 * r_min_m or u > 2.0 * r_min_m:
-        return None
-    tan_half = math.tan(abs(dh) / 2.0)
-    natural = min(t, -u) / tan_half if t > 0 and u < 0 else 0.0
-    radius = max(natural, r_min_m)
-    tangent = radius * tan_half
-    return max(0.0, tangent - t), max(0.0, u + tangent), radius
-
-
 def _short_hop(p0: tuple[float, float], h0: float, p1: tuple[float, float], h1: float
                ) -> bool:
     """Two points closer than ``SHORT_HOP_M`` along about the same heading (both headings
@@ -244,15 +216,6 @@ def _short_hop(p0: tuple[float, float], h0: float, p1: tuple[float, float], h1: 
         return abs(wrap_angle_rad(h1 - h0)) < SHORT_HOP_RAD
     c = math.atan2(p1[1] - p0[1], p1[0] - p0[0])
     return all(abs(wrap_angle_rad(h - c)) < SHORT_HOP_RAD for h in (h0, h1))
-
-
-def _max_curvature(pts: FloatArray) -> float:
-    """Largest discrete curvature (turning angle per mean step) of a polyline [1/m]."""
-    d = np.diff(pts, axis=0)
-    step = np.hypot(d[:, 0], d[:, 1])
-    ang = np.abs(np.diff(np.unwrap(np.arctan2(d[:, 1], d[:, 0]))))
-    mean = 0.5 * (step[1:] + step[:-1])
-    return float(np.max(ang / np.maximum(mean, 1e-9))) if len(ang) else 0.0
 
 
 class DrivePlanner:
@@ -588,7 +551,7 @@ class DrivePlanner:
             # a short hop with a small heading change: the Dubins answer is a loop around;
             # a gentle Hermite curve is the sensible path when its curvature is small enough
             pts = hermite_turn(p0, h0, p1, h1, n=max(int(chord / self.params.ds_m), 6))
-            if _max_curvature(pts) * self.vehicle.min_turn_radius_m <= 0.9:
+            if max_curvature(pts) * self.vehicle.min_turn_radius_m <= 0.9:
                 return pts
         if region is None:
             return cands[0].sample(self.params.ds_m)[:, :2]
@@ -676,7 +639,7 @@ class DrivePlanner:
         cands = dubins_paths(p0[0], p0[1], h0, p1[0], p1[1], h1, r)
         if cands[0].length_m > 1.5 * chord + 2.0 and abs(wrap_angle_rad(h1 - h0)) < math.pi / 3:
             pts = hermite_turn(p0, h0, p1, h1, n=max(int(chord / self.params.ds_m), 6))
-            if _max_curvature(pts) * self.vehicle.min_turn_radius_m <= 0.9:
+            if max_curvature(pts) * self.vehicle.min_turn_radius_m <= 0.9:
                 return pts
             # a sideways step too sharp for the zone radius: the words at (about) the car's
             # own radius too, which have an S where the zone radius only has loops (UCFE
@@ -864,10 +827,17 @@ class DrivePlanner:
         # lane A ends before v is abreast (a change from A's last waypoint to a far one of
         # B): the change is made beside A, then B is followed to v (blended past A's end,
         # the path cut across where only B is: DARPA sample 1.1.4 -> 1.2.6, 47 m on)
+        # (a change that starts at A's last waypoint is a merge where A tapers into B: it has
+        # no room beside A, and keeps the blend past A's end, Victorville 2.1.13 -> 2.2.14)
         xa1, ya1, _, _ = pa.sample(pa.length_m)
-        s_b_at_a_end = pb.project(xa1, ya1).s_m
-        if s_b_at_a_end < sv - 1.0:
-            sv_end = max(s_b_at_a_end, float(pb.s_m[0]))
+        at_a_end = pb.project(xa1, ya1)
+        beside_a = pa.length_m - earliest
+        slowest = lane_change_length(0.5, max(lateral, 0.5), self.vehicle,
+                                     self.comfort).minimal_m
+        inside_b = 1e-6 < at_a_end.s_m < pb.length_m - 1e-6
+        if end_on_a >= pa.length_m - 1e-6 and inside_b and at_a_end.s_m < sv - 1.0 \
+                and beside_a >= slowest:
+            sv_end = max(at_a_end.s_m, float(pb.s_m[0]))
         reserve = self._turn_reserve_m(pb, sv, turn_to)
         if reserve > 0.0:
             # the car slows for the turn anyway: the change keeps at least the length that

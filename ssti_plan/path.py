@@ -17,6 +17,8 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.interpolate import CubicSpline
 
+from controllers import wrap_angle_rad
+
 FloatArray = NDArray[np.float64]
 
 
@@ -277,3 +279,40 @@ def smoothstep5(u: FloatArray) -> FloatArray:
     """Quintic smoothstep on [0, 1]: zero first and second derivatives at both ends."""
     u = np.clip(u, 0.0, 1.0)
     return u**3 * (10 - 15 * u + 6 * u**2)
+
+
+def fillet(p0: tuple[float, float], h0: float, p1: tuple[float, float], h1: float,
+           r_min_m: float) -> tuple[float, float, float] | None:
+    """The corner fillet of a turn: two straight lines (through p0 heading h0, through p1
+    heading h1) joined by a circular arc of radius >= ``r_min_m``.
+
+    Returns (retract_m, extend_m, radius_m): how far before p0 the arc must start (0 if it
+    starts at or after p0), how far after p1 it ends (0 if at or before), and its radius (the
+    largest that needs no retraction or extension, but at least ``r_min_m``). None when the
+    lines do not make a corner (nearly straight, a reversal, or a corner behind p0 / past p1).
+    """
+    dh = wrap_angle_rad(h1 - h0)
+    if abs(dh) < math.radians(15.0) or abs(dh) > math.radians(165.0):
+        return None
+    d0 = np.array([math.cos(h0), math.sin(h0)])
+    d1 = np.array([math.cos(h1), math.sin(h1)])
+    a = np.column_stack([d0, -d1])
+    if abs(np.linalg.det(a)) < 1e-9:
+        return None
+    t, u = np.linalg.solve(a, np.array(p1) - np.array(p0))
+    if t < -2.0 * r_min_m or u > 2.0 * r_min_m:
+        return None
+    tan_half = math.tan(abs(dh) / 2.0)
+    natural = min(t, -u) / tan_half if t > 0 and u < 0 else 0.0
+    radius = max(natural, r_min_m)
+    tangent = radius * tan_half
+    return max(0.0, tangent - t), max(0.0, u + tangent), radius
+
+
+def max_curvature(pts: FloatArray) -> float:
+    """Largest discrete curvature (turning angle per mean step) of a polyline [1/m]."""
+    d = np.diff(pts, axis=0)
+    step = np.hypot(d[:, 0], d[:, 1])
+    ang = np.abs(np.diff(np.unwrap(np.arctan2(d[:, 1], d[:, 0]))))
+    mean = 0.5 * (step[1:] + step[:-1])
+    return float(np.max(ang / np.maximum(mean, 1e-9))) if len(ang) else 0.0

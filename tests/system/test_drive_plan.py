@@ -227,3 +227,38 @@ def test_a_lane_change_into_an_exit_waypoint_leaves_the_turn_its_room(map_name) 
                 assert out <= 0.05, f"{u}->{v}->{w}: {out:.2f} m2 off the road at s {sm:.0f}"
             checked += 1
     assert checked > 0, "no lane change into an exit waypoint on the shortest routes"
+
+
+def test_every_route_lane_change_of_the_victorville_map_can_be_planned(shared_rndf_dir) -> None:
+    """Each of Victorville's ~3,300 lane-change edges, driven from the lane point before it to
+    the one after, gives a plan (campaign seed 3138: the change-beside-lane-A rule, applied
+    to 2.1.13 -> 2.2.14 where B's start lies beside A's end, left no room and the run ended
+    in an internal PlanError). Sampled with a fixed seed to keep the test short; the curvature
+    stays within the limit but for 13.6.6 -> 13.4.85 (1.05, as before the rule)."""
+    from ssti_plan.routing import EdgeKind, Leg, Route
+
+    net = rndf.load(shared_rndf_dir / "cornell_victorville_1.2.rndf")
+    assert isinstance(net, rndf.RoadNetwork)
+    routes = RoutePlanner(net)
+    paths = DrivePlanner(net, None, VEH)
+    g = routes.graph
+    edges = [(g.ids[int(a)], g.ids[int(b)]) for a, b, k in zip(g.src, g.dst, g.kind, strict=True)
+             if k == EdgeKind.LANE_CHANGE]
+    rng = np.random.default_rng(3138)
+    picked = [edges[i] for i in rng.choice(len(edges), size=min(600, len(edges)), replace=False)]
+    picked.append((rndf.WaypointId.parse("2.1.13"), rndf.WaypointId.parse("2.2.14")))
+    planned, over = 0, []
+    for u, v in picked:
+        before = rndf.WaypointId(u.a, u.b, u.c - 1)
+        after = rndf.WaypointId(v.a, v.b, v.c + 1)
+        if u.c < 2 or before not in g.index or after not in g.index:
+            continue
+        kinds = (EdgeKind.ALONG, EdgeKind.LANE_CHANGE, EdgeKind.ALONG)
+        plan = paths.plan(Route((Leg(0, before, after, (before, u, v, after), kinds,
+                                     0.0, 0.0, 0.0),)))
+        worst = max(float(np.abs(r.path.kappa_1pm).max()) for r in plan.runs)
+        if worst * VEH.min_turn_radius_m > 1.0 + 1e-6:
+            over.append(f"{u}->{v}")
+        planned += 1
+    assert planned > 400
+    assert set(over) <= {"13.6.6->13.4.85"}, over

@@ -20,7 +20,7 @@ STILL_OVER: dict[str, int] = {
     # changes to them); none of them was split then because other work was editing them
     "ssti_plan/behaviors/navigator.py": 1399,
     "ssti_plan/behaviors/turnaround.py": 1295,
-    "ssti_plan/drive_plan.py": 1076,
+    "ssti_plan/drive_plan.py": 1046,
     "ssti_plan/cim/decide.py": 953,
     "ssti_plan/api.py": 684,
 }
