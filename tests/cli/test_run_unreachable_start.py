@@ -52,3 +52,23 @@ def test_expectations_are_checked_at_start(tmp_path, capsys):
     doc = json.loads(cap.out)
     assert code == 3 and doc["expectations_met"] is False
     assert doc["expectation_failures"] == ["outcome is unreachable, expected completed"]
+
+
+def test_a_route_the_drive_plan_cannot_drive_is_exit_4_not_an_internal_error(
+        tmp_path, capsys, monkeypatch):
+    """A mission whose route the drive plan refuses (a lane change with no room, as campaign
+    seed 3138 hit through a bug) is a clear infeasible answer naming the step, exit 4, not
+    "internal error: this is a bug"."""
+    from ssti_plan import drive_plan
+
+    def refuse(self, route, start_xy_yaw=None):
+        raise drive_plan.PlanError("lane change 2.1.13->2.2.14: no room on lane 2.1")
+
+    monkeypatch.setattr(drive_plan.DrivePlanner, "plan", refuse)
+    text = SCENARIO.replace("start: {waypoint: 4.1.2}", "start: {waypoint: 1.1.1}")
+    code, cap = _run(tmp_path, text, capsys)
+    assert code == 4
+    doc = json.loads(cap.out)
+    assert doc["error"]["type"] == "infeasible"
+    assert "cannot be driven" in doc["error"]["message"] and "2.1.13->2.2.14" in cap.err
+    assert "internal error" not in cap.err

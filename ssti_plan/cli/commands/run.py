@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 
-from ssti_plan.cli import EXIT_NO_ROUTE, EXIT_NOT_COMPLETED, EXIT_OK, progress
+from ssti_plan.cli import EXIT_INFEASIBLE, EXIT_NO_ROUTE, EXIT_NOT_COMPLETED, EXIT_OK, progress
 from ssti_plan.cli.checks import (
     MAX_MAP_BYTES,
     check_config_file,
@@ -210,6 +210,7 @@ def _drive(args: argparse.Namespace, bar: progress.SimBar) -> int:
     if args.set:
         loaded = load_config(args.config, [f"{k}={json.dumps(v)}" for k, v in
                                            overrides.items()] + list(args.set))
+    from ssti_plan.drive_plan import PlanError
     from ssti_plan.routing.types import NoRoute
 
     bar.stage("planning")
@@ -221,6 +222,9 @@ def _drive(args: argparse.Namespace, bar: progress.SimBar) -> int:
     except NoRoute as exc:  # the goal is cut off before the car moves
         bar.close()
         return _unreachable_at_start(scenario, base, exc, out, args.json)
+    except PlanError as exc:  # a route whose geometry cannot be made a drivable path
+        raise CliError(f"{scenario.name}: the mission's route cannot be driven: {exc}",
+                       code=EXIT_INFEASIBLE, type="infeasible") from None
     _say(f"ssti-plan run: {scenario.name}: {len(sim.plan.runs)} runs, "
          f"{sim.plan.length_m:.0f} m planned; simulating ...")
     result = sim.run(progress=bar)
