@@ -16,7 +16,7 @@ EMBEDDED_DIR = REPO / "rndf" / "data"
 DEFAULT_N = 10_000
 DEFAULT_TIME_LIMIT_S = 10.0
 MAX_DRIVE_LEGS = 3  # the drive plan is built for the first legs of a mission (cost)
-MEMORY_LIMIT_BYTES = 3 << 30  # per worker (address space): a blow-up is a MemoryError
+MEMORY_LIMIT_BYTES = 3 << 30  # per worker, beyond what it maps when it starts: a blow-up is a MemoryError
 OUTCOMES = ("accepted", "parse", "typed", "FAILURE", "HANG")
 
 

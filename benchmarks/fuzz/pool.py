@@ -21,7 +21,12 @@ def _worker_main(conn: Any, stage: Callable[[FuzzInput, Probe], str],
         try:
             import resource
 
-            resource.setrlimit(resource.RLIMIT_AS, (memory_limit, memory_limit))
+            # on top of what the forked worker already maps: a parent that has imported
+            # much (a pytest worker after the service, Ray and browser tests) leaves a child
+            # whose inherited address space is most of a fixed 3 GB, and an ordinary 50 km
+            # lane's plan then hit the limit (a MemoryError reported as a FAILURE in CI)
+            limit = memory_limit + _mapped_bytes()
+            resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
         except (ImportError, ValueError, OSError):
             pass
     sys.setrecursionlimit(max(sys.getrecursionlimit(), 1000))
@@ -38,6 +43,17 @@ def _worker_main(conn: Any, stage: Callable[[FuzzInput, Probe], str],
             res = {"id": inp.id, "outcome": "FAILURE", "error": "MemoryError",
                    "where": "-", "last_frame": "-", "stage": "?", "elapsed_s": 0.0}
         conn.send(res)
+
+
+def _mapped_bytes() -> int:
+    """This process's current address-space size [bytes] (0 where /proc is not there)."""
+    import os
+
+    try:
+        with open("/proc/self/statm") as f:
+            return int(f.read().split()[0]) * os.sysconf("SC_PAGE_SIZE")
+    except (OSError, ValueError, IndexError):
+        return 0
 
 
 class _Worker:

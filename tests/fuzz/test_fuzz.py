@@ -123,3 +123,26 @@ def test_regression_case(case: str) -> None:
     assert res["outcome"] not in ("FAILURE", "HANG"), (
         f"{res['outcome']} {res.get('error')} at {res.get('where')} [{res.get('stage')}]: "
         f"{res.get('message', '')}")
+
+
+def _allocate(inp, probe) -> str:
+    """A stage that allocates the number of MiB named in the input's id."""
+    block = bytearray(int(inp.id) << 20)
+    return str(len(block))
+
+
+def test_the_memory_limit_is_a_budget_beyond_what_the_worker_inherits() -> None:
+    """A forked worker inherits its parent's address space (a pytest worker that has run the
+    service and Ray tests maps GBs): the limit is a budget on top of it, so 64 MiB passes
+    and a 512 MiB blow-up is a MemoryError FAILURE, whatever the parent had mapped (a fixed
+    3 GB address-space cap made an ordinary long-lane plan fail in CI)."""
+    from benchmarks.fuzz.inputs import FuzzInput
+    from benchmarks.fuzz.pool import run_inputs
+
+    ballast = bytearray(300 << 20)  # the parent maps more than the whole budget
+    inputs = [FuzzInput(str(mib), "generated", "alloc", "rndf", "") for mib in (64, 512)]
+    out = {inp.id: res for inp, res in run_inputs(inputs, _allocate, workers=1,
+                                                  time_limit_s=30.0, memory_limit=256 << 20)}
+    assert len(ballast) > 0
+    assert out["64"]["outcome"] == "accepted", out["64"]
+    assert out["512"]["outcome"] == "FAILURE" and out["512"]["error"] == "MemoryError", out
