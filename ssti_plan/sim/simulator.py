@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -64,6 +64,12 @@ drivable region (smaller slivers are the polygon approximation of the lane edges
 BOUNDS_SLACK_M = 0.25
 """Slack around real lane bounds (Lanelet2, CommonRoad) in the road-edge check [m]: the
 digitised bounds of neighbouring lanes meet only within centimetres."""
+
+
+START_STEP_M = 0.1
+"""Step of the search for a start on the road (``Simulation._onto_road``) [m]."""
+START_SLACK_M = 0.5
+"""A waypoint start moves forward at most the rear overhang and this much [m]."""
 
 
 class ScenarioError(ValueError):
@@ -153,6 +159,9 @@ class Simulation:
                   if self.imported is not None else
                   drivable_region(self.net, self.paths, config.map.default_lane_width_m))
         self.road = RoadEdgeChecker(region, self.dims)
+        self.start_moved_m = 0.0
+        if not isinstance(scenario.start, PoseStart):
+            self.start, self.start_moved_m = self._onto_road(self.start)
         # every node built from the config (ssti_plan/config/adapters.py)
         self.controller = VehicleController(
             adapters.profile_limits(config), adapters.steering_params(config),
@@ -203,6 +212,24 @@ class Simulation:
         x, y, yaw, _ = path.sample(s)
         return PlantState(x, y, yaw, v0)
 
+    def _onto_road(self, st: PlantState) -> tuple[PlantState, float]:
+        """A start on a waypoint (the rear axle there) whose footprint leaves the road, as at
+        a lane's first waypoint with nothing behind it (the rear overhang stood 1 m past the
+        lane's end, and every such run began with a road violation at t = 0.1 s): moved
+        forward along its heading, at most the overhang and ``START_SLACK_M``, to where the
+        footprint is on the road. Returns the state and how far it moved [m]."""
+        limit = self.vehicle.rear_overhang_m + START_SLACK_M
+        c, s = math.cos(st.yaw_rad), math.sin(st.yaw_rad)
+        for k in range(int(math.ceil(limit / START_STEP_M)) + 1):
+            d = min(k * START_STEP_M, limit)
+            x, y = st.x_m + d * c, st.y_m + d * s
+            pose = Trajectory(np.array([0.0]), np.array([x]), np.array([y]),
+                              np.array([st.yaw_rad]))
+            res = self.road.check(pose)
+            if res.inside or res.outside_area_m2 <= ROAD_AREA_TOL_M2:
+                return (st if d == 0.0 else replace(st, x_m=x, y_m=y)), d
+        return st, 0.0  # off the road however far it moves: start where asked (the metrics say)
+
     # ------------------------------------------------------------------------------------
     def run(self, progress: ProgressHook | None = None,
             progress_every_s: float = 1.0) -> RunResult:
@@ -222,7 +249,9 @@ class Simulation:
         pipe.start(ego)
         start_label = (f"checkpoint {self.checkpoints[0]}" if at_first
                        else str(self.route.nodes[0]))
-        events: list[Event] = [Event(0.0, "start", start_label)]
+        moved = (f"moved {self.start_moved_m:.1f} m forward: the footprint at the waypoint "
+                 "left the road" if self.start_moved_m > 0.0 else "")
+        events: list[Event] = [Event(0.0, "start", start_label, moved)]
         behaviors: list[str] = ["drive"]
         beh_index = {"drive": 0}
         rows: list[tuple[float, ...]] = []
