@@ -166,6 +166,7 @@ class MultiLaneRoute:
                 # waypoint to its first: Victorville 64.1, whose first stretch then ended at
                 # station 0 and the CIM never found the car in it)
                 builder[a]["s_end_m"] = builder[b]["s_start_m"]
+                _opposing_to_end(builder, a)
             if builder[a]["visit"] == builder[b]["visit"] and builder[a]["lane"] is not None \
                     and builder[b]["lane"] is not None and builder[a]["lane"] != builder[b]["lane"]:
                 _close_lane_change_gap(builder, builder[a]["group"], builder[b]["group"])
@@ -287,6 +288,19 @@ class MultiLaneRoute:
             }
             for m in self.lanes
         ]
+
+
+def _opposing_to_end(builder: list[dict], route_i: int) -> None:
+    """The opposing stretches of route entry ``route_i``'s group reach abreast its (just
+    extended) end: a run's opposing lanes are those beside the piece after its last waypoint
+    too (a run of one waypoint before a bend, NQE 1.2.1, had an opposing stretch of zero
+    length)."""
+    d = builder[route_i]
+    x, y = d["polyline"].point_at(d["s_end_m"])
+    for o in builder:
+        if o["group"] == d["group"] and o["role"] == "opposing":
+            s = o["polyline"].project(float(x), float(y)).s_m
+            o["s_end_m"] = min(o["s_end_m"], s)
 
 
 def _close_lane_change_gap(builder: list[dict], ga: int, gb: int) -> None:

@@ -164,13 +164,50 @@ def _split_by_beside(graph: LaneGraph, lane: LaneId, area: int,
     """Cut the lane run ``nodes[first..last]`` where the lanes beside it change."""
     out: list[RouteRun] = []
     pts = graph.xy[[graph.index[nodes[k]] for k in range(first, last + 1)]]
-    sigs = [(tuple(same), tuple(opp)) for same, opp in graph.lanes.beside_each(lane, pts)]
+    sigs = [(tuple(same), tuple(opp)) for same, opp in _with_opposing_between(
+        graph, lane, pts, graph.lanes.beside_each(lane, pts))]
+    if last - first >= 1 and _ids(sigs[-1]) != _ids(sigs[-2]):
+        # the run's last waypoint alone would be a run of no length (DARPA sample 6.2.13, past
+        # the end of 6.1 beside it): a blockage just before it fell in that empty stretch and
+        # was taken for one on the road after the exit (surprise seed 9012)
+        sigs[-1] = sigs[-2]
     start = first
     for k in range(first + 1, last + 2):
         if k == last + 1 or _ids(sigs[k - first]) != _ids(sigs[start - first]):
             same, opp = sigs[start - first]
             out.append(RouteRun("lane", area, lane, nodes[start:k], start, k - 1, same, opp))
             start = k
+    return out
+
+
+#: spacing of the points between two waypoints at which the opposing lanes are looked for [m]
+BETWEEN_SAMPLE_M = 8.0
+
+
+def _with_opposing_between(graph: LaneGraph, lane: LaneId, pts: np.ndarray,
+                           sigs: list[tuple[list, list]]) -> list[tuple[list, list]]:
+    """Each waypoint's signature with the opposing lanes seen beside the piece after it: at
+    sparse waypoints round a bend the opposing lane projects outside itself or across the
+    corner at the waypoints themselves, and the stretch between them ran without one (NQE
+    1.2.1-1.2.2 beside 1.1.4-1.1.6: a closure at the corner ended "no opposing lane to turn
+    into", campaign seed 3146). Same-direction lanes stay judged at the waypoints."""
+    samples: list[np.ndarray] = []
+    owner: list[int] = []
+    for k in range(len(pts) - 1):
+        a, b = pts[k], pts[k + 1]
+        n = int(float(np.hypot(*(b - a))) // BETWEEN_SAMPLE_M)
+        for i in range(1, n + 1):
+            samples.append(a + (b - a) * (i / (n + 1)))
+            owner.append(k)
+    if not samples:
+        return sigs
+    out = [(same, list(opp)) for same, opp in sigs]
+    for k, (_, opp) in zip(owner, graph.lanes.beside_each(lane, np.array(samples)),
+                           strict=True):
+        have = {x for x, _ in out[k][1]}
+        out[k][1].extend(o for o in opp if o[0] not in have)
+    for _, opp in out:
+        opp.sort(key=lambda t: abs(t[1]))
     return out
 
 

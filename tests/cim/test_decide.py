@@ -19,6 +19,7 @@ from ssti_plan.cim import (
     lane_room_m,
 )
 from ssti_plan.messages import BehaviorKind, TurnSignal
+from ssti_plan.mlr import MultiLaneRoute
 
 P = CimParams()
 V = 10.0  # desired speed [m/s]; a lane change at it is the model's minimal 29.1 m
@@ -152,7 +153,13 @@ def test_obstacle_too_close_to_change_lanes(road):
 
 
 def test_zero_length_segment_does_not_break_the_decision(darpa_mlr):
-    mlr = darpa_mlr("1.2.1", "1.2.6")
+    # the MLR no longer makes a lane's last waypoint a stretch of its own (it made this one:
+    # 1.2.6, past the end of 1.1 beside it); one of no length is built here
+    built = darpa_mlr("1.2.1", "1.2.6")
+    last = built.route_order[-1]
+    lanes = tuple(replace(ml, s_start_m=ml.s_end_m) if ml.index == last else ml
+                  for ml in built.lanes)
+    mlr = MultiLaneRoute(lanes, built.route_order, built.segments)
     zero = next(i for i, ml in enumerate(mlr.lanes) if ml.s_start_m == ml.s_end_m)
     s = mlr[zero].s_start_m
     assert lane_room_m(mlr, zero, s) == 0.0

@@ -133,10 +133,11 @@ def _laterals_beside(a, b) -> np.ndarray:
 
 def _gaps_beside(a, b) -> np.ndarray:
     """Heading gaps [rad] between lane segment ``a`` (at its stations within its stretch) and
-    lane ``b`` where ``b`` runs beside it (projection inside ``b``, within 30 m)."""
+    lane ``b`` where ``b`` runs beside it (projection inside ``b``, within 30 m); also
+    between the waypoints, where an opposing lane round a bend is seen."""
     lo, hi = sorted((a.s_start_m, a.s_end_m))
     st_ = a.polyline.stations
-    ss = np.concatenate(([lo, hi], st_[(st_ >= lo) & (st_ <= hi)]))
+    ss = np.concatenate(([lo, hi], st_[(st_ >= lo) & (st_ <= hi)], np.arange(lo, hi, 2.0)))
     out = []
     for s in ss:
         x, y = a.polyline.point_at(float(s))
@@ -275,3 +276,23 @@ def test_a_route_from_a_pose_reaches_back_to_the_car(sample_planner, behind_m) -
     beside = next(m for m in mlr.lanes if m.group == 0 and str(m.lane) == "1.2")
     bx, by = (float(c) for c in beside.polyline.point_at(beside.s_start_m))
     assert math.hypot(bx - x, by - y) < 1.5 * beside.width_m
+
+
+def test_an_opposing_lane_round_a_bend_between_sparse_waypoints() -> None:
+    """NQE segment 1 bends 90 degrees at 1.2.2 / 1.1.4. Between 1.2.1 and 1.2.2 lane 1.1
+    (1.1.4-1.1.6) runs beside 1.2 the other way, but at both waypoints it projects outside
+    itself or across the corner: the MLR's first stretch of 1.2 had no opposing lane, and a
+    closure at the corner ended "no opposing lane to turn into" (campaign seed 3146)."""
+    net = shared_map("darpa_nqe_rndf.rndf")
+    planner = RoutePlanner(net)
+    _, m = _mlr(planner, "41.2.5", "1.1.5")
+    first_12 = next(ml for ml in m.lanes if ml.lane == LaneId(1, 2) and ml.role == "route")
+    opp = m.opposing_lanes(first_12.index, first_12.s_start_m + 20.0)
+    assert [m[j].lane for j in opp.lanes] == [LaneId(1, 1)]
+    assert opp.lateral_m == pytest.approx(4.4, abs=0.5)
+    o = m[opp.furthest]
+    # the opposing stretch covers the piece beside 1.2.1-1.2.2 (1.1 from 1.1.6 back to 1.1.4)
+    assert o.s_start_m - o.s_end_m > 30.0
+    x, y = first_12.polyline.point_at(first_12.s_start_m + 20.0)
+    s_o = o.polyline.project(x, y).s_m
+    assert o.s_end_m <= s_o <= o.s_start_m
