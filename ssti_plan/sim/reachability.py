@@ -77,14 +77,21 @@ def place_blocks(blocks: Sequence[Block], rng: np.random.Generator, paths: Any, 
     return out
 
 
+#: a lane change lands on a lane at most this many lane widths beside (Victorville 2.1's end
+#: lies 13 m from the start of 2.2, its same-direction neighbour where the loop began: the
+#: reference changed lanes across that, campaign seed 3138)
+ADJACENT_WIDTHS = 2.5
+
+
 def reference_reachable(start: str, mission: Sequence[int], traffic: Sequence[dict[str, Any]],
                         net: Any, default_width_m: float,
                         route_lanes: frozenset[Any] = frozenset(),
                         car_diagonal_m: float = math.hypot(4.8, 1.9) + 0.5) -> bool:
     """An independent answer to "can the mission be completed around these blockages?",
     from the raw RNDF (networkx, none of the planner's routing): waypoints joined along lanes,
-    by exits (not one whose straight line passes within 1.3 m of a barrier), by lane changes to same-direction neighbours (a change takes 12 m), and through
-    zones (every perimeter point and spot of a zone joined to every other); each lane is cut
+    by exits (not one whose straight line passes within 1.3 m of a barrier), by lane changes
+    to same-direction neighbours (a change takes 12 m and lands where the other lane lies
+    within ``ADJACENT_WIDTHS`` lane widths), and through zones (every perimeter point and spot of a zone joined to every other); each lane is cut
     where a static box stands on it; a turnaround is an edge from the waypoint before a cut
     on a lane of the first route (``route_lanes``: where the car meets the blockage) to the
     next waypoint of an opposing lane of the same segment abreast the barrier, where the road
@@ -166,7 +173,10 @@ def _reference_graph(traffic: Sequence[dict[str, Any]], net: Any, default_width_
                     s_end = min(s0 + change_m, st[-1])
                     if not free(la.id, st[k], s_end):
                         break  # a barrier ahead on this lane: later starts are cut too
-                    s_o = o_line.project(lines[la.id].interpolate(s_end))
+                    land = lines[la.id].interpolate(s_end)
+                    if o_line.distance(land) > ADJACENT_WIDTHS * geo.lane(la.id).width_m:
+                        continue  # the other lane is not beside here (a loop's far side)
+                    s_o = o_line.project(land)
                     j = int(np.searchsorted(o_st, s_o))
                     if j < len(o_st) and free(other, s_o, o_st[j]):
                         g.add_edge(wp[k], ids[other][j])
