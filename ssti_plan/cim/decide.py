@@ -38,6 +38,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, replace
 
+from ssti_plan.cim import machine
 from ssti_plan.cim.gap import GapCheck, check_gap
 from ssti_plan.cim.params import CimParams
 from ssti_plan.cim.types import (
@@ -87,7 +88,15 @@ class Candidate:
 
 def decide(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, current: CimState,
            params: CimParams = DEFAULT_PARAMS) -> Decision:
-    """The next behaviour and why (see the module docstring)."""
+    """The next behaviour and why (see the module docstring). The change of mode is one of
+    the state machine's (:mod:`ssti_plan.cim.machine`), checked in strict mode."""
+    d = _decide(mlr, ego, world, current, params)
+    machine.check(current.mode, d.state.mode, d.reason)
+    return d
+
+
+def _decide(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, current: CimState,
+            params: CimParams) -> Decision:
     p = params
     ml = mlr[ego.lane]
     if ml.role == "opposing" or ml.lane is None:
@@ -162,6 +171,13 @@ def _evaluate(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, st: CimState,
         else:
             st = replace(st, entry_clear_since_s=clear)
     blocker = _nearest_ahead(world.in_lane(ego.lane), p)
+    if blocker is None and world.stalled_id is not None and world.stalled_gap_m is not None:
+        # the car has stood behind it for stopped_lead_timeout_s, but it lies on no lane of
+        # the MLR (past where the route leaves the road, in the turn into a zone: UCFE 1.1.4
+        # -> 61.0.8 runs through a car parked after 1.1.4, campaign seed 3047): it is in the
+        # way all the same, on the lane the car is in
+        s_back = p.front_m + world.stalled_gap_m
+        blocker = SeenObject(world.stalled_id, ego.lane, s_back, s_back + 1.0, 0.0, False)
     keep = replace(st, mode=CimMode.ROUTE) if st.mode in (CimMode.FOLLOW, CimMode.WAIT) else st
     if blocker is None:
         return Decision(BehaviorKind.DRIVE_LANE, "lane ahead clear",
@@ -653,9 +669,6 @@ def _blocked(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, st: CimState,
                     f"{p.blocked_timeout_s:.0f} s)")
     else:
         why_wait = ""
-    if abs(ego.v_mps) > p.stopped_mps:
-        return Decision(BehaviorKind.STOP, f"all lanes blocked at {blocker.id} ({why}): stop",
-                        base, lead_id=blocker.id, speed_cap_mps=0.0)
     behind = [o for o in world.in_lane(ego.lane) if o.s_front_m <= 0.0]
     free_behind = min((-o.s_front_m - p.rear_m for o in behind), default=math.inf)
     # back up at least backup_distance_m, and enough for a lane change to fit in front
@@ -695,9 +708,15 @@ def _blocked(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, st: CimState,
                         f"all lanes blocked at {blocker.id} ({why}); the road has an opposing "
                         "lane nearer the blockage: approach it", base, lead_id=blocker.id)
     if not cands and (opp.furthest is None or opp.lateral_m is None):
-        # one lane and nowhere to turn: backing up gains nothing; only another route can
+        # one lane and nowhere to turn: backing up gains nothing; only another route can, and
+        # at once, still moving: an exit between the car and the blockage is still ahead
+        # (Victorville 2.1.32, 54 m before a car parked on 2.1.37: the car drove up to it
+        # and stood past the exit, campaign seed 3138)
         return _reroute_now(mlr, base, ego, "the only lane is blocked at "
                             f"{blocker.id} and there is no opposing lane to turn into")
+    if abs(ego.v_mps) > p.stopped_mps:
+        return Decision(BehaviorKind.STOP, f"all lanes blocked at {blocker.id} ({why}): stop",
+                        base, lead_id=blocker.id, speed_cap_mps=0.0)
     if not st.backed_up and dist >= p.backup_distance_m:
         return Decision(BehaviorKind.BACK_UP,
                         f"all lanes blocked at {blocker.id} ({why}): back up {dist:.1f} m "

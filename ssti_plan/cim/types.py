@@ -68,7 +68,8 @@ class CimWorld:
     are too young to be classified static or moving; they are not acted on, except that a
     turnaround waits for one in an opposing lane. ``stalled_id``: the object the ego has
     stood behind, at rest, for longer than ``stopped_lead_timeout_s``: a blockage whatever
-    its class. ``changing``: the lower nodes are driving a lane change the CIM ordered (its
+    its class; ``stalled_gap_m``: its gap ahead of the front bumper along the car's path [m].
+    ``changing``: the lower nodes are driving a lane change the CIM ordered (its
     plan was made); until then a change back is re-checked for its gap every tick.
     ``turn_remaining_s``: during a turnaround, the time the moves not yet finished take
     (None: unknown) [s]. ``unplannable``: RNDF lanes the lower nodes could not plan a lane
@@ -82,6 +83,7 @@ class CimWorld:
     maneuver_done: bool = False
     unconfirmed: tuple[SeenObject, ...] = ()
     stalled_id: str | None = None
+    stalled_gap_m: float | None = None
     changing: bool = False
     turn_remaining_s: float | None = None
     unplannable: tuple[LaneId, ...] = ()
