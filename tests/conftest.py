@@ -13,6 +13,11 @@ from pathlib import Path
 
 import pytest
 
+# every closed-loop run of the suite checks the CIM's changes of mode against the state
+# machine's table (ssti_plan.cim.machine); set before anything imports ssti_plan, inherited by
+# the CLI subprocesses and forked workers
+os.environ.setdefault("SSTI_CIM_STRICT", "1")
+
 REPO = Path(__file__).resolve().parent.parent
 
 
