@@ -386,8 +386,7 @@ class Navigator:
             pending = observe(self.mlr, cim_ego, young, self.params, desired).objects
             world = replace(world, unconfirmed=pending)
         if stalled is not None:
-            world = replace(world, stalled_id=stalled,
-                            stalled_gap_m=None if lead is None else lead[0].gap_m)
+            world = replace(world, stalled_id=stalled, stalled_gap_m=lead[0].gap_m if lead else None)
         if self._changing():
             world = replace(world, changing=True)
         self._run_index = run_index

@@ -40,7 +40,18 @@ from dataclasses import dataclass, replace
 
 from ssti_plan.cim import machine
 from ssti_plan.cim.gap import GapCheck, check_gap
-from ssti_plan.cim.params import CimParams
+from ssti_plan.cim.lanes import (
+    home_entry,
+    lane_behind_m,
+    lane_room_m,
+    reroute_request,
+    room_to_exit,
+    same_lane,
+    side_of,
+    station_on,
+)
+from ssti_plan.cim.params import DEFAULT_PARAMS, CimParams
+from ssti_plan.cim.turn import turnaround_progress
 from ssti_plan.cim.types import (
     BackupOrder,
     CimEgo,
@@ -50,15 +61,12 @@ from ssti_plan.cim.types import (
     Decision,
     LaneChangeOrder,
     PassPlan,
-    RerouteRequest,
     SeenObject,
     Side,
     TurnaroundRequest,
 )
 from ssti_plan.messages import BehaviorKind, TurnSignal
 from ssti_plan.mlr import MultiLaneRoute
-
-DEFAULT_PARAMS = CimParams()
 
 
 @dataclass(frozen=True)
@@ -101,7 +109,7 @@ def _decide(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, current: CimState
     ml = mlr[ego.lane]
     if ml.role == "opposing" or ml.lane is None:
         if current.mode is CimMode.TURNAROUND:
-            return _turnaround_progress(mlr, ego, world, current, params)
+            return turnaround_progress(mlr, ego, world, current, params)
         if current.mode is CimMode.REROUTE:
             # the request again: a reroute that failed is retried (and ends as unreachable
             # after the Navigator's max_reroute_failures), never waited for
@@ -117,7 +125,7 @@ def _decide(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, current: CimState
         st = CimState(backed_up=True, since_s=ego.t_s, blocked_lane=st.blocked_lane,
                       blocked_s_m=st.blocked_s_m, blocked_since_s=st.blocked_since_s)
     if st.mode is CimMode.TURNAROUND:
-        return _turnaround_progress(mlr, ego, world, st, p)
+        return turnaround_progress(mlr, ego, world, st, p)
     if st.mode is CimMode.REROUTE:
         return Decision(BehaviorKind.STOP, "waiting for the new route", st,
                         reroute=reroute_request(mlr, st))
@@ -129,7 +137,7 @@ def _decide(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, current: CimState
         st = CimState(since_s=ego.t_s, backed_up=st.backed_up)
     if st.mode is CimMode.RETURN and st.target_lane is not None:
         if not same_lane(mlr, ego.lane, st.target_lane):
-            home = _home(mlr, ego, st.target_lane)
+            home = home_entry(mlr, ego, st.target_lane)
             if home is not None and not world.changing:
                 # not being driven yet (its plan failed, or it waits): re-check the gap
                 wait = _wait_for_gap(mlr, ego, world, home, st, p)
@@ -447,7 +455,7 @@ def _avoiding(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, st: CimState,
     when the manoeuvre no longer applies (the general evaluation takes over)."""
     assert st.home_lane is not None and st.target_lane is not None
     if not same_lane(mlr, ego.lane, st.target_lane):
-        if _home(mlr, ego, st.target_lane) is None:
+        if home_entry(mlr, ego, st.target_lane) is None:
             return None
         return _change(mlr, ego, st.target_lane, st, f"changing lanes around {st.obstacle_id}",
                        BehaviorKind.CHANGE_LANE, p)
@@ -458,7 +466,7 @@ def _avoiding(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, st: CimState,
         # the static lane change once the receding NMPC changed the viewing angle), and the
         # car then changed back into it. An object in the home lane that the car has not yet
         # passed takes the place of the one lost.
-        home_lane = _home(mlr, ego, st.home_lane)
+        home_lane = home_entry(mlr, ego, st.home_lane)
         if home_lane is not None:
             objs = world.in_lane(home_lane) + tuple(o for o in world.unconfirmed
                                                     if o.lane == home_lane)
@@ -474,7 +482,7 @@ def _avoiding(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, st: CimState,
         return Decision(BehaviorKind.DRIVE_LANE,
                         f"driving past {st.obstacle_id} on lane {mlr[ego.lane].lane}", st,
                         target_lane=ego.lane)
-    home = _home(mlr, ego, st.home_lane)
+    home = home_entry(mlr, ego, st.home_lane)
     if st.detour:
         # past it with no room to come back before the exit: a route from this lane
         blocked = home if home is not None else st.blocked_lane
@@ -494,7 +502,7 @@ def _avoiding(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, st: CimState,
     if hit is not None and hit.id != st.obstacle_id:
         return Decision(BehaviorKind.DRIVE_LANE,
                         f"past {st.obstacle_id}, home lane not clear ({hit.id}): stay", st,
-                        target_lane=ego.lane, signal=_signal(_side(mlr, ego.lane, home)))
+                        target_lane=ego.lane, signal=_signal(side_of(mlr, ego.lane, home)))
     wait = _wait_for_gap(mlr, ego, world, home, st, p)
     if wait is not None:
         return wait
@@ -508,7 +516,7 @@ def _passing(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, st: CimState,
     """Decision 4 in progress, with the abort of decision 5."""
     assert st.home_lane is not None and st.target_lane is not None
     obj = _find(mlr, world, st.home_lane, st.obstacle_id)
-    home = _home(mlr, ego, st.home_lane) or st.home_lane
+    home = home_entry(mlr, ego, st.home_lane) or st.home_lane
     if obj is None:
         return _change(mlr, ego, home, CimState(CimMode.RETURN, target_lane=home,
                                                 since_s=ego.t_s),
@@ -527,7 +535,7 @@ def _passing(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, st: CimState,
                            BehaviorKind.CHANGE_LANE, p)
     v_pass = max(world.desired_speed_mps, abs(ego.v_mps))
     dv = v_pass - obj.speed_mps
-    lane = _home(mlr, ego, st.target_lane) or st.target_lane
+    lane = home_entry(mlr, ego, st.target_lane) or st.target_lane
     room = lane_room_m(mlr, lane, station_on(mlr, ego.lane, ego.s_m, lane))
     back = mlr.lane_changes_to_exit(lane).count
     t_pass = max(rel, 0.0) / dv if dv > 0 else math.inf
@@ -540,7 +548,7 @@ def _passing(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, st: CimState,
                         f"(need {need:.0f} m, {room - p.exit_margin_m:.0f} m left): abort",
                         replace(st, mode=CimMode.ABORT, since_s=ego.t_s), target_lane=ego.lane,
                         speed_cap_mps=cap, pass_plan=plan)
-    side = _side(mlr, home, lane)
+    side = side_of(mlr, home, lane)
     if back_wait is not None:  # stay in the passing lane and re-check every tick
         return Decision(BehaviorKind.PASS, f"passed {obj.id}; {back_wait.reason}", st,
                         target_lane=lane, signal=back_wait.signal, pass_plan=plan)
@@ -555,7 +563,7 @@ def _aborting(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, st: CimState,
     """Decision 5: slow down, let the mover go, pull back in behind it."""
     assert st.home_lane is not None
     obj = _find(mlr, world, st.home_lane, st.obstacle_id)
-    home = _home(mlr, ego, st.home_lane) or st.home_lane
+    home = home_entry(mlr, ego, st.home_lane) or st.home_lane
     if same_lane(mlr, ego.lane, home):
         return Decision(BehaviorKind.DRIVE_LANE, "back in the home lane", CimState(
             since_s=ego.t_s))
@@ -572,80 +580,6 @@ def _aborting(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, st: CimState,
     cap = max(obj.speed_mps - p.abort_speed_margin_mps, 0.0)
     return Decision(BehaviorKind.ABORT_PASS, f"aborting the pass: let {obj.id} go ahead", st,
                     target_lane=ego.lane, speed_cap_mps=cap)
-
-
-def _turnaround_progress(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld,
-                         st: CimState, p: CimParams = DEFAULT_PARAMS) -> Decision:
-    """A turnaround in progress (issue 15.5): the turn area is re-checked every tick, at the
-    cusps and during the moves; a mover approaching it (in an opposing lane from ahead, or
-    in a same-direction lane from behind) that reaches it within the remaining moves' time
-    (plus ``turn_hold_margin_s``) makes the car hold at a cusp (``WAIT`` in mode
-    ``TURNAROUND``: the Navigator chooses the cusp) until it has passed, has stopped, or the
-    hold has lasted ``turn_hold_timeout_s``; then the remaining moves go on."""
-    kind = st.turn or BehaviorKind.K_TURN
-    if not world.maneuver_done and ego.t_s - st.since_s < p.maneuver_timeout_s:
-        mover = turn_area_mover(mlr, ego, world, p)
-        since = ego.t_s if st.hold_since_s is None else st.hold_since_s
-        if ego.t_s - since <= p.turn_hold_timeout_s:
-            if mover is not None:
-                o, t_in = mover
-                v = abs(o.speed_mps)
-                t_out = ((o.s_front_m + p.turn_area_behind_m) if o.speed_mps < 0.0
-                         else (p.turn_area_ahead_m - o.s_back_m)) / v
-                return Decision(BehaviorKind.WAIT,
-                                f"{kind.value}: {o.id} approaching in lane "
-                                f"{mlr[o.lane].lane} (in the turn area in {t_in:.1f} s): "
-                                "hold at the cusp",
-                                replace(st, hold_since_s=since,
-                                        hold_until_s=ego.t_s + max(t_out, 0.0)),
-                                target_lane=o.lane, signal=TurnSignal.LEFT, lead_id=o.id,
-                                speed_cap_mps=0.0)
-            if st.hold_until_s is not None and ego.t_s < st.hold_until_s \
-                    and not _seen_standing(world, p):
-                # its track is lost for a moment: it has not passed yet at constant speed
-                return Decision(BehaviorKind.WAIT,
-                                f"{kind.value}: the mover held for passes the turn area in "
-                                f"{st.hold_until_s - ego.t_s:.1f} s: hold at the cusp", st,
-                                signal=TurnSignal.LEFT, speed_cap_mps=0.0)
-        st = replace(st, hold_since_s=None, hold_until_s=None)
-        return Decision(kind, f"{kind.value} in progress", st, signal=TurnSignal.LEFT)
-    req = reroute_request(mlr, st)
-    return Decision(BehaviorKind.STOP, f"{kind.value} done: reroute around the blockage",
-                    replace(st, mode=CimMode.REROUTE, since_s=ego.t_s), reroute=req)
-
-
-def turn_area_mover(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld,
-                    p: CimParams = DEFAULT_PARAMS) -> tuple[SeenObject, float] | None:
-    """The mover that will reach the turn area before the turnaround is over, with when [s]:
-    approaching it at constant speed (from ahead in an opposing lane, not yet past the turn
-    area; from behind in a same-direction lane, its rear behind the ego's rear axle),
-    reaching it within ``world.turn_remaining_s`` (unknown:
-    ``approach_clear_s``) plus ``turn_hold_margin_s``; the soonest. One that has passed,
-    stands (slower than ``static_speed_mps``) or drives away is not waited for."""
-    horizon = (p.approach_clear_s if world.turn_remaining_s is None
-               else world.turn_remaining_s) + p.turn_hold_margin_s
-    best: tuple[SeenObject, float] | None = None
-    # young tracks do not count: a new or split track of a static object can show several
-    # m/s; a mover whose track is re-created while it passes is covered by the prediction
-    # of the hold (``hold_until_s``)
-    for o in world.objects:
-        if not o.moving or abs(o.speed_mps) < HOLD_MOVER_MPS:
-            continue
-        if o.speed_mps < 0.0 and o.s_front_m > -p.turn_area_behind_m:      # from ahead
-            t_in = max(o.s_back_m - p.turn_area_ahead_m, 0.0) / -o.speed_mps
-        elif o.speed_mps > 0.0 and o.s_back_m < 0.0:                       # from behind
-            t_in = max(-p.turn_area_behind_m - o.s_front_m, 0.0) / o.speed_mps
-        else:
-            continue
-        if t_in <= horizon and (best is None or t_in < best[1]):
-            best = (o, t_in)
-    return best
-
-
-def _seen_standing(world: CimWorld, p: CimParams) -> bool:
-    """Whether a tracked object that moved has come to a stop (a mover that stopped far
-    away ends a hold)."""
-    return any(o.moving and abs(o.speed_mps) < p.static_speed_mps for o in world.objects)
 
 
 # ---- decision 6 ------------------------------------------------------------------------------
@@ -676,7 +610,7 @@ def _blocked(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, st: CimState,
     want = max(p.backup_distance_m,
                p.min_lane_change_m + p.obstacle_margin_m + p.backup_clear_m - gap)
     dist = min(want, free_behind - p.backup_clear_m, p.max_space_behind_m - p.backup_clear_m,
-               _lane_behind_m(mlr, ego) - p.rear_m)
+               lane_behind_m(mlr, ego) - p.rear_m)
     opp = mlr.opposing_lanes(ego.lane, ego.s_m)
     nxt = mlr[ego.lane].next
     if (opp.furthest is None or opp.lateral_m is None) and nxt is not None \
@@ -796,49 +730,7 @@ def _reroute_now(mlr: MultiLaneRoute, base: CimState, ego: CimEgo, why: str) -> 
                     reroute=reroute_request(mlr, st))
 
 
-def reroute_request(mlr: MultiLaneRoute, st: CimState, beyond_m: float = 0.0) -> RerouteRequest:
-    """The blocked points (decision 7): on every same-direction lane of the blocked stretch
-    (those in ``st.blocked_lanes`` when it is given), the first waypoint at or past the
-    blockage (no route can then drive through it: the
-    stretch from the waypoint before it is cut, while a route may still join the lane later
-    through an exit) and any within ``beyond_m`` [m] after the blockage."""
-    if st.blocked_lane is None or st.blocked_s_m is None:
-        return RerouteRequest((), ())
-    lane0 = mlr[st.blocked_lane]
-    x, y = lane0.polyline.point_at(st.blocked_s_m)
-    wps = []
-    lanes = []
-    for j in mlr.same_direction(st.blocked_lane):
-        if st.blocked_lanes and j not in st.blocked_lanes:
-            continue  # free where the blockage is (only unusable from where the car stands)
-        poly = mlr[j].polyline
-        s = poly.project(x, y).s_m
-        ids = [w for w, sw in zip(poly.ids, poly.stations, strict=True)
-               if s - 1e-6 <= sw <= s + beyond_m]
-        if not ids:
-            after = [w for w, sw in zip(poly.ids, poly.stations, strict=True) if sw >= s]
-            ids = after[:1]
-        wps.extend(ids)
-        if mlr[j].lane is not None:
-            lanes.append(mlr[j].lane)
-    return RerouteRequest(tuple(dict.fromkeys(wps)), tuple(lanes))
-
-
-def _lane_behind_m(mlr: MultiLaneRoute, ego: CimEgo) -> float:
-    """The ego's RNDF lane behind its rear axle, back to the lane's first waypoint [m]: a
-    back-up stays on it. Just after a turn the lane begins at the intersection; backing
-    further reversed straight across it, off the road (a generated exit blockage on the
-    DARPA sample: 13 m back from 4.1.1)."""
-    ml = mlr[ego.lane]
-    if ml.heading_sign > 0:
-        return max(ego.s_m, 0.0)
-    return max(ml.polyline.length_m - ego.s_m, 0.0)
-
-
 # ---- gap acceptance (issue 15.4) ---------------------------------------------------------------
-#: during a turnaround, a mover is held for from this speed [m/s]: a split track of a static
-#: object can show 0.7 m/s, a car coming at walking pace is not in a hurry
-HOLD_MOVER_MPS = 2.0
 #: the reason prefix of a lane refused only for its gap (a mover in it): waited for, not a block
 GAP = "gap: "
 #: the reason prefix of a lane refused only for the room to come back before the exit
@@ -869,60 +761,10 @@ def _wait_for_gap(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, lane: int, 
         return None
     return Decision(BehaviorKind.DRIVE_LANE,
                     f"waiting for a gap to change into lane {mlr[lane].lane}: {gap.reason}", st,
-                    target_lane=ego.lane, signal=_signal(_side(mlr, ego.lane, lane)))
+                    target_lane=ego.lane, signal=_signal(side_of(mlr, ego.lane, lane)))
 
 
 # ---- helpers ---------------------------------------------------------------------------------
-def station_on(mlr: MultiLaneRoute, lane_a: int, s_a_m: float, lane_b: int) -> float:
-    """The station on lane ``lane_b`` abreast station ``s_a_m`` of lane ``lane_a`` [m]."""
-    if lane_a == lane_b or mlr[lane_a].lane == mlr[lane_b].lane:
-        return s_a_m
-    x, y = mlr[lane_a].polyline.point_at(s_a_m)
-    return mlr[lane_b].polyline.project(x, y).s_m
-
-
-def _stretch_end_m(mlr: MultiLaneRoute, lane: int) -> float:
-    """Station where the lane's availability ends along the route in this road segment: the
-    end of its stretch, extended through later groups of the same visit holding the same
-    lane [m]."""
-    ml = mlr[lane]
-    end = ml.s_end_m
-    r: int | None = mlr.route_lane(lane)
-    while r is not None:
-        nxt = mlr[r].next
-        if nxt is None or mlr[nxt].visit != ml.visit:
-            break
-        same = [j for j in mlr.group(nxt) if mlr[j].lane == ml.lane]
-        if not same:
-            break
-        end = max(end, mlr[same[0]].s_end_m)
-        r = nxt
-    return end
-
-
-def lane_room_m(mlr: MultiLaneRoute, lane: int, s_m: float) -> float:
-    """Free distance [m] along same-direction lane ``lane`` from station ``s_m`` before the
-    route's exit from the road segment or the lane's end, whichever comes first (>= 0)."""
-    end = _stretch_end_m(mlr, lane) - s_m
-    return max(min(end, mlr.remaining_distance_m(lane, s_m)), 0.0)
-
-
-def room_to_exit(mlr: MultiLaneRoute, lane: int, s_m: float) -> float:
-    """Distance [m] from station ``s_m`` on ``lane`` to abreast the exit (>= 0)."""
-    return mlr.remaining_distance_m(lane, s_m)
-
-
-def same_lane(mlr: MultiLaneRoute, a: int, b: int) -> bool:
-    """Whether two MLR entries are the same RNDF lane (possibly in different groups)."""
-    return a == b or (mlr[a].lane is not None and mlr[a].lane == mlr[b].lane)
-
-
-def _home(mlr: MultiLaneRoute, ego: CimEgo, home: int) -> int | None:
-    """The home lane's MLR entry in the ego's current group (groups change along the road)."""
-    want = mlr[home].lane
-    return next((j for j in mlr.same_direction(ego.lane) if mlr[j].lane == want), None)
-
-
 def _find(mlr: MultiLaneRoute, world: CimWorld, lane: int, obj_id: str | None
           ) -> SeenObject | None:
     """The object ``obj_id`` as placed on RNDF lane ``lane`` (any group's entry of it)."""
@@ -940,11 +782,6 @@ def _first_in(objs: tuple[SeenObject, ...], lo_m: float, hi_m: float) -> SeenObj
     return min(hits, key=lambda o: o.s_back_m, default=None)
 
 
-def _side(mlr: MultiLaneRoute, a: int, b: int) -> Side:
-    same = mlr.same_direction(a)
-    return "right" if same.index(b) > same.index(a) else "left"
-
-
 def _signal(side: Side) -> TurnSignal:
     return TurnSignal.LEFT if side == "left" else TurnSignal.RIGHT
 
@@ -954,14 +791,14 @@ def _order(mlr: MultiLaneRoute, ego: CimEgo, to_lane: int, p: CimParams) -> Lane
     count = abs(same.index(to_lane) - same.index(ego.lane))
     length = count * p.lane_change_m(ego.v_mps)
     s_to = station_on(mlr, ego.lane, ego.s_m, to_lane)
-    return LaneChangeOrder(ego.lane, to_lane, _side(mlr, ego.lane, to_lane), count, ego.s_m,
+    return LaneChangeOrder(ego.lane, to_lane, side_of(mlr, ego.lane, to_lane), count, ego.s_m,
                            s_to + length)
 
 
 def _change(mlr: MultiLaneRoute, ego: CimEgo, to_lane: int | None, state: CimState,
             reason: str, kind: BehaviorKind, p: CimParams) -> Decision:
     if to_lane is not None:
-        to_lane = _home(mlr, ego, to_lane)
+        to_lane = home_entry(mlr, ego, to_lane)
     if to_lane is None:
         return Decision(BehaviorKind.DRIVE_LANE, reason + " (target lane not beside: stay)",
                         CimState(since_s=ego.t_s))

@@ -122,3 +122,7 @@ class CimParams:
         return minimal_lane_change_m(abs(v_mps), self.lane_width_m, self.min_turn_radius_m,
                                      self.max_lat_accel_mps2, self.max_steer_rate_radps,
                                      self.wheelbase_m)
+
+
+#: the defaults (``decide``'s and the turnaround's when no parameters are given)
+DEFAULT_PARAMS = CimParams()

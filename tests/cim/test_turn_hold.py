@@ -9,7 +9,7 @@ from __future__ import annotations
 import pytest
 
 from ssti_plan.cim import CimEgo, CimMode, CimParams, CimState, CimWorld, SeenObject, decide
-from ssti_plan.cim.decide import turn_area_mover
+from ssti_plan.cim.turn import turn_area_mover
 from ssti_plan.messages import BehaviorKind
 from tests.cim.scenario_runs import jitter_m, run_scenario
 
