@@ -166,7 +166,8 @@ def _split_by_beside(graph: LaneGraph, lane: LaneId, area: int,
     pts = graph.xy[[graph.index[nodes[k]] for k in range(first, last + 1)]]
     sigs = [(tuple(same), tuple(opp)) for same, opp in _with_opposing_between(
         graph, lane, pts, graph.lanes.beside_each(lane, pts))]
-    if last - first >= 1 and _ids(sigs[-1]) != _ids(sigs[-2]):
+    if last - first >= 1 and nodes[last] == graph.lanes.polyline(lane).ids[-1] \
+            and _fewer(sigs[-1], sigs[-2]):
         # the run's last waypoint alone would be a run of no length (DARPA sample 6.2.13, past
         # the end of 6.1 beside it): a blockage just before it fell in that empty stretch and
         # was taken for one on the road after the exit (surprise seed 9012)
@@ -182,6 +183,8 @@ def _split_by_beside(graph: LaneGraph, lane: LaneId, area: int,
 
 #: spacing of the points between two waypoints at which the opposing lanes are looked for [m]
 BETWEEN_SAMPLE_M = 8.0
+#: the most points between two waypoints (a longer piece is sampled more sparsely)
+BETWEEN_SAMPLES_MAX = 16
 
 
 def _with_opposing_between(graph: LaneGraph, lane: LaneId, pts: np.ndarray,
@@ -195,7 +198,9 @@ def _with_opposing_between(graph: LaneGraph, lane: LaneId, pts: np.ndarray,
     owner: list[int] = []
     for k in range(len(pts) - 1):
         a, b = pts[k], pts[k + 1]
-        n = int(float(np.hypot(*(b - a))) // BETWEEN_SAMPLE_M)
+        # at most BETWEEN_SAMPLES_MAX a piece (a far outlier waypoint made one piece of
+        # thousands of km: millions of samples, the fuzz campaign's MLR timed out)
+        n = min(int(float(np.hypot(*(b - a))) // BETWEEN_SAMPLE_M), BETWEEN_SAMPLES_MAX)
         for i in range(1, n + 1):
             samples.append(a + (b - a) * (i / (n + 1)))
             owner.append(k)
@@ -209,6 +214,12 @@ def _with_opposing_between(graph: LaneGraph, lane: LaneId, pts: np.ndarray,
     for _, opp in out:
         opp.sort(key=lambda t: abs(t[1]))
     return out
+
+
+def _fewer(a: tuple, b: tuple) -> bool:
+    """Whether signature ``a`` holds fewer lanes than ``b`` and none that ``b`` lacks."""
+    (sa, oa), (sb, ob) = _ids(a), _ids(b)
+    return set(sa) <= set(sb) and set(oa) <= set(ob) and (sa, oa) != (sb, ob)
 
 
 def _ids(sig: tuple) -> tuple:
