@@ -1,19 +1,42 @@
 """From the tracked objects (world frame) to the CIM's view: each object placed on the MLR
-lanes of the ego's group in route coordinates (see :mod:`ssti_plan.cim.types`)."""
+lanes of the ego's group in route coordinates (see :mod:`ssti_plan.cim.types`).
+
+This is the project's one placement of objects on lanes; the closed loop calls it every
+deliberative tick (``behaviors.navigator.Navigator.tick``). Per lane of the ego's group, all
+object centres are projected onto the lane's centreline (``LanePolyline.project_many``, the
+routing polyline through the RNDF waypoints) in one vectorised call. An object is in a lane
+when its box, seen across the lane, overlaps the lane's width less ``lateral_slack_m``; its
+ends are its centre's station plus and minus its half extent along the lane, measured from
+the ego's rear axle abreast on that lane and signed in the route's direction of travel (so an
+opposing lane's objects ahead of the ego have positive stations too, and one coming towards
+the ego has a negative speed: what ``decide`` reads as *approaching*).
+"""
 
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
+
+import numpy as np
 
 from ssti_plan.cim.params import CimParams
 from ssti_plan.cim.types import CimEgo, CimWorld, SeenObject
-from ssti_plan.mlr import MultiLaneRoute
-from ssti_plan.perception.fusion import BoxLike
+from ssti_plan.mlr import MlrLane, MultiLaneRoute
+from ssti_plan.perception.types import BoxLike
 
-# what the CIM needs from a tracked object (``TrackedObject`` or ``ObstacleBox``): the same
-# protocol as the map fusion's
+#: what the CIM needs from a tracked object (``TrackedObject`` or ``ObstacleBox``)
 TrackLike = BoxLike
+
+#: an object whose rear is further than this past the point where the route leaves the road
+#: (abreast on each lane) is not on the way [m]
+EXIT_SLACK_M = 1.0
+#: how far after the entry of the road the route turns into objects are seen [m]
+ENTRY_VIEW_M = 30.0
+
+#: one object on one lane: its centre's station from the reference in the route direction
+#: [m], half its extent along the lane [m], its speed along the route direction [m/s], and
+#: whether it is a mover; None where it is not in the lane
+_Placed = tuple[float, float, float, bool] | None
 
 
 def locate_ego(mlr: MultiLaneRoute, x_m: float, y_m: float, v_mps: float, t_s: float,
@@ -38,7 +61,10 @@ def observe(mlr: MultiLaneRoute, ego: CimEgo, tracks: Iterable[TrackLike],
     seen across the lane, overlaps the lane (its half width plus ``lateral_slack_m`` around
     the centreline). Stations are route coordinates from the ego's rear axle projected on
     each lane; objects further than ``range_m`` are dropped. ``moving_mps``: a track at least
-    this fast is a mover (when the track has no ``is_moving`` of its own)."""
+    this fast is a mover (when the track has no ``is_moving`` of its own). On a same-direction
+    lane an object whose rear lies more than ``EXIT_SLACK_M`` past where the route leaves the
+    road is dropped (it is not on the way). The result lists the objects track by track, each
+    on its lanes in the group's order."""
     poly0 = mlr[ego.lane].polyline
     s0 = min(max(ego.s_m, 0.0), poly0.length_m)
     x0, y0 = poly0.point_at(s0)
@@ -49,11 +75,12 @@ def observe(mlr: MultiLaneRoute, ego: CimEgo, tracks: Iterable[TrackLike],
     ego_s = {j: mlr[j].polyline.project(x0, y0).s_m + extra * mlr[j].heading_sign
              for j in lanes}
     tracks = list(tracks)
+    placed = {j: _place(mlr[j], tracks, ego_s[j], lateral_slack_m, moving_mps) for j in lanes}
     out: list[SeenObject] = []
-    for tr in tracks:
+    for i, tr in enumerate(tracks):
         for j in lanes:
             ml = mlr[j]
-            seen = _on_lane(ml, tr, ego_s[j], lateral_slack_m, moving_mps)
+            seen = placed[j][i]
             if seen is None or abs(seen[0]) > range_m:
                 continue
             along, half_len, v_along, moving = seen
@@ -67,29 +94,31 @@ def observe(mlr: MultiLaneRoute, ego: CimEgo, tracks: Iterable[TrackLike],
                     next_entry=_next_entry(mlr, ego, tracks, lateral_slack_m, moving_mps))
 
 
-#: an object whose rear is further than this past the point where the route leaves the road
-#: (abreast on each lane) is not on the way [m]
-EXIT_SLACK_M = 1.0
-#: how far after the entry of the road the route turns into objects are seen [m]
-ENTRY_VIEW_M = 30.0
-
-
-def _on_lane(ml, tr: TrackLike, s_ref_m: float, lateral_slack_m: float, moving_mps: float
-             ) -> tuple[float, float, float, bool] | None:
-    """A track on MLR lane ``ml`` (None: not in it): its centre's station from ``s_ref_m`` in
-    the lane's driving direction, half its length along the lane, its speed along the lane,
-    and whether it is a mover."""
-    pr = ml.polyline.project(tr.x_m, tr.y_m)
+def _place(ml: MlrLane, tracks: Sequence[TrackLike], s_ref_m: float, lateral_slack_m: float,
+           moving_mps: float) -> list[_Placed]:
+    """Every track on MLR lane ``ml`` (see ``_Placed``), stations from ``s_ref_m``: the
+    centres projected onto the lane in one call, then each box's extents across and along
+    the lane at its foot point's heading."""
+    if not tracks:
+        return []
+    xy = np.array([(tr.x_m, tr.y_m) for tr in tracks], dtype=float)
+    s_all, lat_all, *_ = ml.polyline.project_many(xy)
     sign = ml.heading_sign
-    h = ml.heading_at(pr.s_m)
-    dyaw = tr.yaw_rad - h
-    half_len = 0.5 * (abs(tr.length_m * math.cos(dyaw)) + abs(tr.width_m * math.sin(dyaw)))
-    half_wid = 0.5 * (abs(tr.length_m * math.sin(dyaw)) + abs(tr.width_m * math.cos(dyaw)))
-    if abs(pr.lateral_m) - half_wid > 0.5 * ml.width_m - lateral_slack_m:
-        return None
-    v_along = sign * (tr.vx_mps * math.cos(h) + tr.vy_mps * math.sin(h))
-    moving = bool(getattr(tr, "is_moving", math.hypot(tr.vx_mps, tr.vy_mps) >= moving_mps))
-    return sign * (pr.s_m - s_ref_m), half_len, v_along, moving
+    half_lane = 0.5 * ml.width_m - lateral_slack_m
+    out: list[_Placed] = []
+    for tr, s_c, lat_c in zip(tracks, s_all.tolist(), lat_all.tolist(), strict=True):
+        h = ml.heading_at(s_c)
+        dyaw = tr.yaw_rad - h
+        c, s = math.cos(dyaw), math.sin(dyaw)
+        half_len = 0.5 * (abs(tr.length_m * c) + abs(tr.width_m * s))
+        half_wid = 0.5 * (abs(tr.length_m * s) + abs(tr.width_m * c))
+        if abs(lat_c) - half_wid > half_lane:
+            out.append(None)
+            continue
+        v_along = sign * (tr.vx_mps * math.cos(h) + tr.vy_mps * math.sin(h))
+        moving = bool(getattr(tr, "is_moving", math.hypot(tr.vx_mps, tr.vy_mps) >= moving_mps))
+        out.append((sign * (s_c - s_ref_m), half_len, v_along, moving))
+    return out
 
 
 def _next_entry(mlr: MultiLaneRoute, ego: CimEgo, tracks: list[TrackLike],
@@ -106,8 +135,8 @@ def _next_entry(mlr: MultiLaneRoute, ego: CimEgo, tracks: list[TrackLike],
     out = []
     for j in mlr.same_direction(nxt):
         ml = mlr[j]
-        for tr in tracks:
-            seen = _on_lane(ml, tr, ml.s_start_m, lateral_slack_m, moving_mps)
+        for tr, seen in zip(tracks, _place(ml, tracks, ml.s_start_m, lateral_slack_m,
+                                           moving_mps), strict=True):
             if seen is None:
                 continue
             along, half_len, v_along, moving = seen

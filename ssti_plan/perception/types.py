@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -41,6 +42,30 @@ def box_corners_xy(
     x = np.asarray(x_m)[..., None] + c * hl - s * hw
     y = np.asarray(y_m)[..., None] + s * hl + c * hw
     return np.stack((x, y), axis=-1)
+
+
+class BoxLike(Protocol):
+    """What the placement on the lanes (``ssti_plan.cim.observe``) reads of an object: an id,
+    an oriented box (centre [m], yaw [rad], full length and width [m]) and a world-frame
+    velocity [m/s]. ``TrackedObject`` and ``ObstacleBox`` both are; an ``is_moving``
+    attribute, when the object has one, is its static/moving class."""
+
+    @property
+    def id(self) -> int | str: ...
+    @property
+    def x_m(self) -> float: ...
+    @property
+    def y_m(self) -> float: ...
+    @property
+    def yaw_rad(self) -> float: ...
+    @property
+    def length_m(self) -> float: ...
+    @property
+    def width_m(self) -> float: ...
+    @property
+    def vx_mps(self) -> float: ...
+    @property
+    def vy_mps(self) -> float: ...
 
 
 @dataclass(frozen=True)
