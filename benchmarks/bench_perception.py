@@ -1,10 +1,20 @@
-"""Benchmarks of perception and collision checking.
+"""Benchmarks of perception, the placement of objects on lanes and collision checking.
 
-``lidar_frame``: one perception frame on the DARPA sample map: ray cast (1,440 beams, 20
-obstacles: 12 parked, 8 driving along lanes), segmentation + box fit, tracking, map association
-(``LaneMap.world_view``). One sample = one frame of a continuous drive (the ego at 10 m/s along
-lane 3.1), so the tracker carries its tracks from frame to frame. Goal <= 5 ms. ``extra`` reports
-the median of each stage.
+``lidar_frame``: one perception frame on the DARPA sample map, as the closed loop runs it: ray
+cast (1,440 beams, 20 obstacles: 12 parked, 8 driving along lanes), segmentation + box fit,
+tracking, and the placement of the tracks on the Multi-Lane Route's lanes (``locate_ego`` +
+``cim.observe``, the MLR of a route along lane 3.1 with the opposing lane 3.2 in its group).
+One sample = one frame of a continuous drive (the ego at 10 m/s along lane 3.1), so the tracker
+carries its tracks from frame to frame. Goal <= 5 ms. ``extra`` reports the median of each
+stage.
+
+``observe_tracks_{5,20,50}``: ``cim.observe`` alone, N objects placed on the MLR of the route
+1.1.1 -> 13.1.5 (20 lane segments in 12 groups) with the ego in group 2 (lane 3.1, opposing
+3.2): half the objects in the group's lanes, the rest on the other roads within 150 m.
+Baseline: ``project_point_by_point_20``, only the projections ``observe_tracks_20`` needs (20
+centres onto the group's two lanes and the next group's lane) made one ``LanePolyline.project``
+call per point, as ``observe`` made them before its one bulk projection per lane; the ratio is
+the whole placement against that part of its former cost.
 
 ``collision_trajectory``: ``CollisionChecker.check`` of a 50-pose trajectory (0.1 s steps, a gentle
 curve at 10 m/s) against 20 obstacles (15 static boxes, 5 moving with constant-velocity
@@ -20,12 +30,15 @@ import math
 import statistics
 import time
 from dataclasses import dataclass, field
+from functools import cache
 from typing import Any
 
 import numpy as np
 
 import rndf
 from benchmarks.harness import Case
+from rndf import LaneId, WaypointId
+from ssti_plan.cim import CimEgo, CimParams, CimWorld, locate_ego, observe
 from ssti_plan.collision import (
     CollisionChecker,
     PredictedObstacle,
@@ -33,20 +46,37 @@ from ssti_plan.collision import (
     Trajectory,
     VehicleDims,
 )
+from ssti_plan.mlr import MultiLaneRoute
 from ssti_plan.perception import (
-    EgoState,
-    LaneMap,
     LidarModel,
     ObstacleBox,
     Pose2D,
     Tracker,
     fit_boxes,
-    lane_map_from_network,
     segment,
 )
+from ssti_plan.routing import RoutePlanner
+from ssti_plan.routing.lanes import LanePolyline
 
 EGO_SPEED_MPS = 10.0
-EGO_LANE = "3.1"
+EGO_LANE = LaneId(3, 1)
+OPP_LANE = LaneId(3, 2)
+CIM = CimParams()
+
+
+@cache
+def _mlr(a: str, b: str) -> MultiLaneRoute:
+    """The MLR of the route from ``a`` to ``b`` on the DARPA sample map (built once)."""
+    planner = RoutePlanner(rndf.load_builtin("darpa_sample"))
+    route = planner.route(WaypointId.parse(a), WaypointId.parse(b))
+    return MultiLaneRoute.build(planner.graph, route)
+
+
+def _on(poly: LanePolyline, s_m: float, offset_m: float = 0.0) -> tuple[float, float, float]:
+    """(x, y, heading) at station ``s_m`` of a lane, ``offset_m`` to its left [m]."""
+    x, y = poly.point_at(s_m)
+    h = poly.heading_at(s_m)
+    return x - offset_m * math.sin(h), y + offset_m * math.cos(h), h
 
 
 @dataclass
@@ -54,14 +84,14 @@ class _Mover:
     """A scripted obstacle driving along a lane centreline at constant speed."""
 
     box: ObstacleBox
-    lane: str
+    lane: LaneId
     s0_m: float
     speed_mps: float
 
 
 @dataclass
 class _Scene:
-    lane_map: LaneMap
+    mlr: MultiLaneRoute
     lidar: LidarModel
     parked: list[ObstacleBox]
     movers: list[_Mover]
@@ -71,21 +101,22 @@ class _Scene:
     frame: int = 0
     stages: dict[str, list[float]] = field(default_factory=dict)
 
+    def poly(self, lane: LaneId) -> LanePolyline:
+        return next(ml.polyline for ml in self.mlr.lanes if ml.lane == lane)
+
     def ego_pose(self, t_s: float) -> Pose2D:
-        x, y, h = self.lane_map.lane(EGO_LANE).point_at(self.ego_s0_m + EGO_SPEED_MPS * t_s)
-        return Pose2D(x, y, h)
+        return Pose2D(*_on(self.poly(EGO_LANE), self.ego_s0_m + EGO_SPEED_MPS * t_s))
 
     def obstacles(self, t_s: float) -> list[ObstacleBox]:
         out = list(self.parked)
         for m in self.movers:
-            lane = self.lane_map.lane(m.lane)
-            x, y, h = lane.point_at(m.s0_m + m.speed_mps * t_s)
+            x, y, h = _on(self.poly(m.lane), m.s0_m + m.speed_mps * t_s)
             out.append(ObstacleBox(m.box.id, x, y, h, m.box.length_m, m.box.width_m,
                                    m.speed_mps * math.cos(h), m.speed_mps * math.sin(h)))
         return out
 
-    def step(self) -> tuple[float, Any, list[ObstacleBox]]:
-        """One frame: returns (time, world view, ground-truth obstacles)."""
+    def step(self) -> tuple[float, CimEgo, CimWorld, list[ObstacleBox]]:
+        """One frame: returns (time, the ego and the world on the MLR, ground truth)."""
         t = self.frame * self.lidar.period_s
         self.frame += 1
         ego = self.ego_pose(t)
@@ -97,13 +128,13 @@ class _Scene:
         t2 = time.perf_counter()
         tracks = self.tracker.update(fits, t)
         t3 = time.perf_counter()
-        view = self.lane_map.world_view(EgoState(ego, EGO_SPEED_MPS), tracks, t_s=t,
-                                        ego_lane_id=EGO_LANE)
+        cim_ego = locate_ego(self.mlr, ego.x_m, ego.y_m, EGO_SPEED_MPS, t, group_hint=0)
+        world = observe(self.mlr, cim_ego, tracks, CIM, EGO_SPEED_MPS)
         t4 = time.perf_counter()
         for name, dt in (("raycast", t1 - t0), ("segment_fit", t2 - t1), ("track", t3 - t2),
-                         ("fusion", t4 - t3), ("frame", t4 - t0)):
+                         ("placement", t4 - t3), ("frame", t4 - t0)):
             self.stages.setdefault(name, []).append(dt)
-        return t, view, truth
+        return t, cim_ego, world, truth
 
 
 _scene_cache: dict[str, _Scene] = {}
@@ -112,52 +143,48 @@ _scene_cache: dict[str, _Scene] = {}
 def _scene() -> _Scene:
     if "s" in _scene_cache:
         return _scene_cache["s"]
-    net = rndf.load_builtin("darpa_sample")
-    lane_map = lane_map_from_network(net)
+    mlr = _mlr("3.1.1", "3.1.6")
     rng = np.random.default_rng(42)
     ego_s0 = 150.0
+    own = next(ml.polyline for ml in mlr.lanes if ml.lane == EGO_LANE)
+    opp = next(ml.polyline for ml in mlr.lanes if ml.lane == OPP_LANE)
+    ego_x, ego_y = own.point_at(ego_s0)
+    s_ego_on_opp = opp.project(ego_x, ego_y).s_m
     parked = []
     # 12 cars parked on the kerb (right of the lane direction) of both lanes of segment 3, from
     # 40 m behind to 130 m ahead of the ego's start; the lanes themselves stay free for movers
-    ego_xy = np.array([lane_map.lane(EGO_LANE).point_at(ego_s0)[:2]])
     for k in range(12):
-        lane = lane_map.lane("3.1" if k % 2 else "3.2")
-        s_ego = float(lane.project(ego_xy)[0][0])
-        direction = 1.0 if lane.lane_id == EGO_LANE else -1.0
+        poly, s_ego, direction = (own, ego_s0, 1.0) if k % 2 else (opp, s_ego_on_opp, -1.0)
         s = s_ego + direction * (-40.0 + 14.0 * k + float(rng.uniform(-2.0, 2.0)))
-        x, y, h = lane.point_at(s)
-        off = -2.7  # to the right of the lane centre
-        parked.append(ObstacleBox(f"parked{k}", x - off * math.sin(h), y + off * math.cos(h),
-                                  h + float(rng.uniform(-0.05, 0.05)),
+        x, y, h = _on(poly, s, -2.7)  # to the right of the lane centre
+        parked.append(ObstacleBox(f"parked{k}", x, y, h + float(rng.uniform(-0.05, 0.05)),
                                   float(rng.uniform(4.0, 5.0)), float(rng.uniform(1.7, 1.9))))
     movers = []
-    opp = lane_map.lane("3.2")
-    s_ego_on_opp = float(opp.project(np.array([[*lane_map.lane(EGO_LANE).point_at(ego_s0)[:2]]]))
-                         [0][0])
     for k in range(8):
         if k < 5:
-            lane_id, s0 = "3.2", s_ego_on_opp - 30.0 - 18.0 * k  # oncoming, ahead of the ego
+            lane, s0 = OPP_LANE, s_ego_on_opp - 30.0 - 18.0 * k  # oncoming, ahead of the ego
             speed = 8.0 + k
         else:
-            lane_id, s0, speed = "3.1", ego_s0 - 25.0 - 12.0 * (k - 5), 9.0  # behind the ego
-        movers.append(_Mover(ObstacleBox(f"mover{k}", 0, 0, 0, 4.5, 1.8), lane_id, s0, speed))
-    scene = _Scene(lane_map, LidarModel(), parked, movers, ego_s0)
+            lane, s0, speed = EGO_LANE, ego_s0 - 25.0 - 12.0 * (k - 5), 9.0  # behind the ego
+        movers.append(_Mover(ObstacleBox(f"mover{k}", 0, 0, 0, 4.5, 1.8), lane, s0, speed))
+    scene = _Scene(mlr, LidarModel(), parked, movers, ego_s0)
     _scene_cache["s"] = scene
     return scene
 
 
 def _frame_check() -> None:
-    scene = _Scene(_scene().lane_map, LidarModel(), _scene().parked, _scene().movers,
-                   _scene().ego_s0_m)
+    base = _scene()
+    scene = _Scene(base.mlr, LidarModel(), base.parked, base.movers, base.ego_s0_m)
     for _ in range(15):
-        t, view, truth = scene.step()
-    lidar = scene.lidar
-    scan = lidar.scan(scene.ego_pose(t), truth, t_s=t)
+        t, cim_ego, world, truth = scene.step()
+    assert scene.mlr[cim_ego.lane].lane == EGO_LANE
+    scan = scene.lidar.scan(scene.ego_pose(t), truth, t_s=t)
     seen = np.bincount(scan.hit_ids[scan.hit_ids >= 0], minlength=len(truth))
-    objs = {o.object_id: o for o in view.objects}
+    # the ground truth placed on the same lanes by the same function
+    true_world = observe(scene.mlr, cim_ego, truth, CIM, EGO_SPEED_MPS)
     tracks = scene.tracker.tracks()
     assert len(truth) == 20
-    matched = 0
+    matched = in_lane = 0
     for k, ob in enumerate(truth):
         if seen[k] < 15:
             continue
@@ -166,12 +193,17 @@ def _frame_check() -> None:
         tr = near[0]
         if ob.vx_mps or ob.vy_mps:
             assert abs(tr.speed_mps - ob.speed_mps) < 1.0, (ob.id, tr.speed_mps, ob.speed_mps)
-        truth_lanes = scene.lane_map.locate([ob])[0].lane_ids
-        assert objs[tr.id].lane_ids[:1] == truth_lanes[:1], (ob.id, truth_lanes,
-                                                           objs[tr.id].lane_ids)
+        want = {o.lane: o for o in true_world.objects if o.id == ob.id}
+        got = {o.lane: o for o in world.objects if o.id == str(tr.id)}
+        assert set(got) == set(want), (ob.id, sorted(want), sorted(got))
+        for j, o in got.items():
+            mid, true_mid = 0.5 * (o.s_back_m + o.s_front_m), 0.5 * (
+                want[j].s_back_m + want[j].s_front_m)
+            assert abs(mid - true_mid) < 1.0, (ob.id, j, mid, true_mid)
+        in_lane += bool(got)
         matched += 1
     assert matched >= 6, matched  # the rest are occluded or far
-    assert view.ego_lane_id == EGO_LANE
+    assert in_lane >= 3, in_lane  # the movers (the parked cars stand beside the lanes)
 
 
 def _frame_measure(n: int) -> list[float]:
@@ -192,6 +224,88 @@ def _frame_extra() -> dict[str, Any]:
         "n_obstacles": 20,
         "n_tracks_last": len(_scene().tracker.tracks()),
     }
+
+
+# -- the placement on the MLR's lanes alone ---------------------------------------------------
+
+#: the ego in group 2 of the long route's MLR (lane 3.1), this far along its stretch [m]
+EGO_GROUP = 2
+EGO_ALONG_M = 100.0
+
+
+@dataclass(frozen=True)
+class _Placement:
+    """N objects around the ego on a realistic MLR, with where each was put."""
+
+    mlr: MultiLaneRoute
+    ego: CimEgo
+    boxes: tuple[ObstacleBox, ...]
+    #: per object put in the ego's group: its MLR lane and its centre's station from the ego
+    #: in the route direction [m]; None for the objects put on other roads
+    truth: tuple[tuple[int, float] | None, ...]
+
+
+@cache
+def _placement(n: int) -> _Placement:
+    mlr = _mlr("1.1.1", "13.1.5")
+    route = next(ml.index for ml in mlr.lanes if ml.group == EGO_GROUP and ml.role == "route")
+    ego_s = mlr[route].s_start_m + EGO_ALONG_M
+    ego = CimEgo(route, ego_s, EGO_SPEED_MPS)
+    ex, ey = mlr[route].polyline.point_at(ego_s)
+    rng = np.random.default_rng(n)
+    group = mlr.group(route)
+    others = [ml for ml in mlr.lanes if ml.group != EGO_GROUP and ml.lane is not None]
+    boxes, truth = [], []
+    for k in range(n):
+        if k % 2 == 0:  # in the ego's group: ahead or behind, in the lane's middle
+            ml = mlr[group[(k // 2) % len(group)]]
+            along = float(rng.uniform(-60.0, 110.0))
+            s_ego = ml.polyline.project(ex, ey).s_m
+            x, y, h = _on(ml.polyline, s_ego + ml.heading_sign * along)
+            truth.append((ml.index, along))
+        else:  # on another road near the ego
+            ml = others[int(rng.integers(len(others)))]
+            s_near = ml.polyline.project(ex, ey).s_m
+            x, y, h = _on(ml.polyline, s_near + float(rng.uniform(-150.0, 150.0)))
+            truth.append(None)
+        v = float(rng.choice([0.0, rng.uniform(3.0, 12.0)]))
+        boxes.append(ObstacleBox(f"o{k}", x, y, h + float(rng.uniform(-0.05, 0.05)), 4.5, 1.8,
+                                 v * math.cos(h), v * math.sin(h)))
+    return _Placement(mlr, ego, tuple(boxes), tuple(truth))
+
+
+def _observe(n: int) -> CimWorld:
+    p = _placement(n)
+    return observe(p.mlr, p.ego, p.boxes, CIM, EGO_SPEED_MPS)
+
+
+def _observe_one_by_one(n: int) -> list[CimWorld]:
+    p = _placement(n)
+    return [observe(p.mlr, p.ego, (b,), CIM, EGO_SPEED_MPS) for b in p.boxes]
+
+
+def _project_point_by_point(n: int) -> list[Any]:
+    """Each object's centre projected onto each lane ``observe`` projects it onto (the ego's
+    group and the same-direction lanes of the route's next group), one call per point."""
+    p = _placement(n)
+    nxt = p.mlr[p.mlr.route_lane(p.ego.lane)].next
+    lanes = p.mlr.group(p.ego.lane) + (p.mlr.same_direction(nxt) if nxt is not None else ())
+    return [p.mlr[j].polyline.project(b.x_m, b.y_m) for b in p.boxes for j in lanes]
+
+
+def _observe_check(n: int) -> None:
+    p = _placement(n)
+    world = _observe(n)
+    for box, where in zip(p.boxes, p.truth, strict=True):
+        if where is None:
+            continue
+        lane, along = where
+        (o,) = [o for o in world.objects if o.id == box.id and o.lane == lane]
+        assert abs(0.5 * (o.s_back_m + o.s_front_m) - along) < 0.05, (box.id, o, along)
+    # placing them one at a time gives the same answer, object by object
+    alone = [o for w in _observe_one_by_one(n) for o in w.objects]
+    assert alone == list(world.objects)
+    assert len(world.objects) >= n // 2
 
 
 # -- collision --------------------------------------------------------------------------------
@@ -268,6 +382,26 @@ def _set_obstacles_fn() -> None:
 def cases(quick: bool) -> list[Case]:
     fcl_chk = lambda: _checker("fcl", False)  # noqa: E731
     shp_chk = lambda: _checker("shapely", False)  # noqa: E731
+    placement = [
+        Case(
+            name=f"observe_tracks_{n}",
+            fn=lambda n=n: _observe(n),
+            baseline="project_point_by_point_20" if n == 20 else None,
+            repeats=300,
+            quick_repeats=10,
+            check=lambda n=n: _observe_check(n),
+            description=f"cim.observe: {n} objects on the MLR of 1.1.1 -> 13.1.5 (ego in 3.1)",
+        )
+        for n in (5, 20, 50)
+    ]
+    placement.append(Case(
+        name="project_point_by_point_20",
+        fn=lambda: _project_point_by_point(20),
+        repeats=300,
+        quick_repeats=10,
+        check=lambda: _observe_check(20),
+        description="the 60 centre projections of observe_tracks_20, one call per point",
+    ))
     return [
         Case(
             name="lidar_frame",
@@ -277,8 +411,10 @@ def cases(quick: bool) -> list[Case]:
             check=_frame_check,
             extra=_frame_extra,
             goal_s=5e-3,
-            description="ray cast 1,440 beams x 20 obstacles + segment/fit + track + fusion",
+            description="ray cast 1,440 beams x 20 obstacles + segment/fit + track + "
+                        "placement on the MLR",
         ),
+        *placement,
         Case(
             name="collision_trajectory",
             fn=lambda: fcl_chk()[0].check(fcl_chk()[1]),
