@@ -1,5 +1,6 @@
-"""End to end: scan -> segment -> fit -> track -> fuse with the DARPA sample map, and tracked
-objects -> predicted obstacles -> collision check."""
+"""End to end: scan -> segment -> fit -> track -> placed on the Multi-Lane Route's lanes by
+``cim.observe`` on the DARPA sample map, and tracked objects -> predicted obstacles ->
+collision check."""
 
 from __future__ import annotations
 
@@ -9,42 +10,43 @@ import numpy as np
 import pytest
 
 import rndf
-from rndf import network_geometry
+from rndf import WaypointId
+from ssti_plan.cim import CimParams, locate_ego, observe
 from ssti_plan.collision import CollisionChecker, PredictedObstacle, Trajectory, VehicleDims
-from ssti_plan.perception import (
-    EgoState,
-    LidarModel,
-    ObstacleBox,
-    Pose2D,
-    Tracker,
-    lane_map_from_network,
-)
+from ssti_plan.mlr import MultiLaneRoute
+from ssti_plan.perception import LidarModel, ObstacleBox, Pose2D, Tracker
+from ssti_plan.routing import RoutePlanner
 
 
 @pytest.fixture(scope="module")
-def sample():
+def sample() -> tuple[rndf.RoadNetwork, MultiLaneRoute]:
+    """The sample map and the MLR of a route along lane 3.1 (opposing lane 3.2 beside it)."""
     net = rndf.load_builtin("darpa_sample")
-    return net, lane_map_from_network(net)
+    planner = RoutePlanner(net)
+    route = planner.route(WaypointId.parse("3.1.1"), WaypointId.parse("3.1.6"))
+    return net, MultiLaneRoute.build(planner.graph, route)
 
 
 def test_scanned_cars_at_waypoints_are_tracked_in_their_lanes(sample) -> None:
     """Cars stopped at waypoints of segment 3 (both directions) around the ego at 3.1.3: every
-    car the scanner sees well is tracked and its track is placed in the waypoint's lane."""
-    net, lane_map = sample
-    geo = network_geometry(net)
+    car the scanner sees well is tracked and its track is placed on the MLR lane of the
+    waypoint's lane, at the waypoint's distance from the ego."""
+    net, mlr = sample
+    mlr_lane = {ml.lane: ml.index for ml in mlr.lanes}
     ego_lane = rndf.LaneId(3, 1)
+    poly = mlr[mlr_lane[ego_lane]].polyline
     ego_w = net.lane(ego_lane).waypoints[2]
-    ego = Pose2D(ego_w.x_m, ego_w.y_m, float(geo.lane(ego_lane).headings_rad[2]))
+    ego = Pose2D(ego_w.x_m, ego_w.y_m, poly.heading_out(2))
     cars = []
-    truth_lane = {}
+    truth = {}
     # 3.1.4 is 21 m ahead in the ego lane, 3.2.10 and 3.2.11 are 22 m and 4 m away in the
-    # opposing lane, 3.1.5 is 160 m ahead (few beams)
+    # opposing lane, 3.1.5 is 160 m ahead (few beams, and beyond observe's 120 m range)
     for lane_id, idx in ((rndf.LaneId(3, 1), 3), (rndf.LaneId(3, 2), 9), (rndf.LaneId(3, 2), 10),
                          (rndf.LaneId(3, 1), 4)):
         w = net.lane(lane_id).waypoints[idx]
-        h = float(geo.lane(lane_id).headings_rad[idx])
-        cars.append(ObstacleBox(str(w.id), w.x_m, w.y_m, h, 4.5, 1.8))
-        truth_lane[str(w.id)] = str(lane_id)
+        lane_poly = mlr[mlr_lane[lane_id]].polyline
+        cars.append(ObstacleBox(str(w.id), w.x_m, w.y_m, lane_poly.heading_out(idx), 4.5, 1.8))
+        truth[str(w.id)] = mlr_lane[lane_id]
     lidar = LidarModel()
     tracker = Tracker()
     rng = np.random.default_rng(4)
@@ -53,9 +55,9 @@ def test_scanned_cars_at_waypoints_are_tracked_in_their_lanes(sample) -> None:
         tracks = tracker.update(lidar.scan(ego, cars, t_s=t, rng=rng), t)
     scan = lidar.scan(ego, cars)
     seen = np.bincount(scan.hit_ids[scan.hit_ids >= 0], minlength=len(cars))
-    view = lane_map.world_view(EgoState(ego), tracks, path_lane_ids=["3.1"])
-    assert view.ego_lane_id == "3.1"
-    placed = {o.object_id: o for o in view.objects}
+    cim_ego = locate_ego(mlr, ego.x_m, ego.y_m, 0.0, t, group_hint=0)
+    assert mlr[cim_ego.lane].lane == ego_lane
+    world = observe(mlr, cim_ego, tracks, CimParams(), 10.0)
     checked = 0
     for car, n_beams in zip(cars, seen, strict=True):
         if n_beams < 10:
@@ -63,14 +65,18 @@ def test_scanned_cars_at_waypoints_are_tracked_in_their_lanes(sample) -> None:
         tr = min(tracks, key=lambda o: math.hypot(o.x_m - car.x_m, o.y_m - car.y_m))
         assert math.hypot(tr.x_m - car.x_m, tr.y_m - car.y_m) < 0.5, car.id
         assert not tr.is_moving
-        assert placed[tr.id].lane_ids[0] == truth_lane[car.id], (car.id, placed[tr.id].lane_ids)
+        on = {o.lane: o for o in world.objects if o.id == str(tr.id)}
+        assert set(on) == {truth[car.id]}, (car.id, sorted(on))
         checked += 1
     assert checked >= 3
-    # the car at the next waypoint of the ego lane is the lead
-    lead = view.lead("3.1")
-    assert lead is not None
-    lead_track = next(o for o in tracks if o.id == lead.object_id)
-    assert math.hypot(lead_track.x_m - cars[0].x_m, lead_track.y_m - cars[0].y_m) < 0.5
+    # the car at the next waypoint of the ego lane is the nearest ahead in it, about the
+    # waypoints' distance less half its length away
+    ahead = sorted((o for o in world.in_lane(cim_ego.lane) if o.s_front_m > 0),
+                   key=lambda o: o.s_back_m)
+    lead = next(tr for tr in tracks if str(tr.id) == ahead[0].id)
+    assert math.hypot(lead.x_m - cars[0].x_m, lead.y_m - cars[0].y_m) < 0.5
+    gap = float(poly.stations[3] - poly.stations[2]) - 2.25
+    assert ahead[0].s_back_m == pytest.approx(gap, abs=0.5)
 
 
 def test_tracked_mover_predicted_into_the_collision_checker() -> None:
