@@ -130,7 +130,11 @@ def _next_entry(mlr: MultiLaneRoute, ego: CimEgo, tracks: list[TrackLike],
     except StopIteration:
         return ()
     nxt = mlr[route].next
-    if nxt is None or mlr[nxt].group == mlr[route].group or mlr[nxt].lane is None:
+    if nxt is None or mlr[nxt].group == mlr[route].group or mlr[nxt].lane is None \
+            or mlr[nxt].visit == mlr[route].visit:
+        # the next group of the same road (a lane split where the lanes beside it change, a
+        # route lane change) is no road after an exit: what stands there is on the ego's
+        # lanes already
         return ()
     out = []
     for j in mlr.same_direction(nxt):

@@ -78,3 +78,21 @@ def test_the_road_the_route_turns_into_is_seen_from_its_entry(darpa_mlr):
     assert (o.s_back_m, o.s_front_m) == pytest.approx((7.75, 12.25), abs=1e-6)
     assert o.speed_mps == pytest.approx(3.0) and o.moving
     assert w.objects == ()
+
+
+def test_the_next_stretch_of_the_same_road_is_no_road_after_an_exit(darpa_mlr):
+    # 6.2.5 -> 6.1.6 is a route lane change inside segment 6: the next group (6.1 from the
+    # change on) is the same visit of the same road. Debris at its start stands on the ego's
+    # lanes, not at the entry of a road the route turns into (taken for that, it made the
+    # car stop "before the exit" and wait, surprise seed 9012)
+    mlr = darpa_mlr("6.2.1", "6.1.7")
+    first = mlr.route_order[0]
+    nxt = mlr[first].next
+    assert nxt is not None and mlr[nxt].visit == mlr[first].visit
+    poly = mlr[nxt].polyline
+    x, y = poly.point_at(mlr[nxt].s_start_m + 3.0)
+    debris = ObstacleBox("debris", x, y, poly.heading_at(mlr[nxt].s_start_m + 3.0), 1.0, 1.5)
+    w = observe(mlr, CimEgo(first, mlr[first].s_start_m + 5.0, 5.0), [debris], P, 10.0,
+                range_m=1e4)
+    assert w.next_entry == ()
+    assert any(o.id == "debris" for o in w.objects)
