@@ -239,6 +239,73 @@ def map_info_out(net: Any) -> MapInfoOut:
                       warnings=[WarningOut(**w.to_json()) for w in net.warnings])
 
 
+class NeighbourOut(Out):
+    """A lane beside an imported lane: its id, its lanelet, whether a lane change onto it is
+    allowed (the source format's rules)."""
+
+    lane: str
+    lanelet: str
+    change: bool
+
+
+class ImportedStopOut(Out):
+    """A stop of an imported lane: the waypoint and why (``stop_line``, ``traffic_light``,
+    ``yield``, ``stop_sign``)."""
+
+    waypoint: str
+    reason: str
+
+
+class ImportedLaneOut(Out):
+    """One lane of an imported map: its lanelet (``ID``, ``ID~`` for the inverted direction of
+    a two-way Lanelet2 lanelet), waypoints, mean width [m], neighbours, opposing lanes,
+    successors and stops."""
+
+    lane: str
+    lanelet: str
+    waypoints: int
+    width_m: float | None
+    left: NeighbourOut | None
+    right: NeighbourOut | None
+    opposing: list[str]
+    successors: list[str]
+    stops: list[ImportedStopOut]
+
+
+class ImportedMapInfoOut(Out):
+    """A Lanelet2 or CommonRoad map as ``ssti-plan map info --json FILE`` prints it (and the
+    service's ``MapOut.imported``): the source format, the projection, the counts of the road
+    network built from it, its lane changes, opposing pairs, stops by reason, the distinct
+    speed limits [m/s], the load time [s], the source's own element counts, every lane."""
+
+    format: str = Field(..., description="Lanelet2 or CommonRoad")
+    name: str
+    projection: str
+    lanelets: int
+    lanes: int
+    segments: int
+    waypoints: int
+    exits: int
+    lane_changes: int
+    opposing_pairs: int
+    stops: int
+    stops_by_reason: dict[str, int]
+    speed_limits_distinct_mps: list[float]
+    zones: int
+    checkpoints: int
+    load_s: float
+    source_counts: dict[str, int]
+    lane_list: list[ImportedLaneOut]
+    warnings: list[WarningOut] = Field(default_factory=list)
+
+
+def imported_map_info_out(summary: dict[str, Any]) -> ImportedMapInfoOut:
+    """The answer for ``ssti_plan.interop.summary.summary_of(imported)`` (its ``load_ms`` as
+    ``load_s``, as the command line prints it)."""
+    doc = {k: v for k, v in summary.items() if k != "load_ms"}
+    return ImportedMapInfoOut(**doc, load_s=round(summary.get("load_ms", 0) / 1e3, 6))
+
+
 # ---- maneuvers -----------------------------------------------------------------------------
 TRAJECTORY_ROWS = "rows t [s], x [m], y [m], yaw [rad], v [m/s], steer [rad]"
 

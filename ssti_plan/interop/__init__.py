@@ -10,10 +10,12 @@ of them. See docs/interop.md.
 from ssti_plan.interop.errors import EXTRA, ImportFileError, MissingExtraError
 from ssti_plan.interop.formats import (
     MapFormat,
+    content_format,
     imported_of,
     load_imported,
     load_network,
     map_format,
+    xml_root,
 )
 from ssti_plan.interop.lanelets import (
     AreaSpec,
@@ -35,8 +37,10 @@ __all__ = [
     "MapFormat",
     "MissingExtraError",
     "build_network",
+    "content_format",
     "imported_of",
     "load_imported",
     "load_network",
     "map_format",
+    "xml_root",
 ]

@@ -2,7 +2,9 @@
 
 A file is a Lanelet2 map when it ends in ``.osm`` or its XML root is ``<osm``, a CommonRoad
 scenario when it ends in ``.xml`` and its root is ``<commonRoad`` (or the root says so under
-another name); anything else is left to the RNDF/MDF parser.
+another name); anything else is left to the RNDF/MDF parser. :func:`content_format` is the one
+detector: :func:`map_format` applies it to a file's first bytes and suffix, the HTTP service to
+an uploaded document's text.
 """
 
 from __future__ import annotations
@@ -25,10 +27,35 @@ SNIFF_BYTES = 4096
 _ROOT = re.compile(rb"<(?!\?|!)([A-Za-z][\w.-]*)")
 
 
+def xml_root(head: bytes | str) -> str | None:
+    """The name of the root element of an XML document from its first bytes (lower case; None
+    when the document does not start with ``<`` after white space, or names no element)."""
+    if isinstance(head, str):
+        head = head[:SNIFF_BYTES].encode("utf-8", "replace")
+    m = _ROOT.search(head) if head.lstrip()[:1] == b"<" else None
+    return m.group(1).decode("ascii", "replace").lower() if m else None
+
+
+def content_format(head: bytes | str, suffix: str = "") -> MapFormat | None:
+    """The format of a document from its first bytes (or text) and its file suffix: the XML
+    root decides (``<osm``, ``<commonRoad``), else the suffix (``.osm``; an ``.xml`` that is not
+    XML goes to the CommonRoad reader, which names the problem); None otherwise."""
+    root = xml_root(head)
+    if root == "osm":
+        return "lanelet2"
+    if root == "commonroad":
+        return "commonroad"
+    suffix = suffix.lower()
+    if suffix == ".osm":
+        return "lanelet2"
+    if suffix == ".xml" and root is None:
+        return "commonroad"   # unreadable or not XML: the CommonRoad reader names the problem
+    return None
+
+
 def map_format(path: str | Path) -> MapFormat | None:
     """``"lanelet2"``, ``"commonroad"`` or None (not one of these: RNDF, MDF or unknown)."""
     p = Path(path)
-    suffix = p.suffix.lower()
     head = b""
     try:
         if p.is_file():   # never open a FIFO or a device (opening one may block)
@@ -36,17 +63,7 @@ def map_format(path: str | Path) -> MapFormat | None:
                 head = fh.read(SNIFF_BYTES)
     except OSError:
         head = b""
-    m = _ROOT.search(head) if head.lstrip()[:1] == b"<" else None
-    root = m.group(1).decode("ascii", "replace").lower() if m else None
-    if root == "osm":
-        return "lanelet2"
-    if root == "commonroad":
-        return "commonroad"
-    if suffix == ".osm":
-        return "lanelet2"
-    if suffix == ".xml" and root is None:
-        return "commonroad"   # unreadable or not XML: the CommonRoad reader names the problem
-    return None
+    return content_format(head, p.suffix)
 
 
 #: the imported maps of the networks loaded here, so that a consumer holding only the network

@@ -2,10 +2,12 @@
 health, and the web page at ``/`` (see docs/api.md for every endpoint).
 
 Errors, all ``{"detail": [{"loc", "msg", "type"}]}``: 400 for a body that is not UTF-8 JSON,
-422 with the field and the reason (an RNDF/MDF ParseError with its line), 404 for unknown ids,
-405 with ``Allow``, 409 for a session owned by another worker, 413 for an oversize body, 429
-for too many simulations, 503 when a solver runs past ``service.solver_time_limit_s``, and a
-500 only with a message. An infeasible maneuver or a missing route is a 200 with
+422 with the field and the reason (an RNDF/MDF ParseError with its line, a Lanelet2 or
+CommonRoad document's with its line), 404 for unknown ids, 405 with ``Allow``, 409 for a
+session owned by another worker, 413 for an oversize body, 429 for too many simulations, 501
+when a map's format needs an optional package that is not installed (``missing_dependency``,
+naming the ``interop`` extra), 503 when a solver runs past ``service.solver_time_limit_s``,
+and a 500 only with a message. An infeasible maneuver or a missing route is a 200 with
 ``feasible``/``ok`` false and the reason.
 
 Text fields are text: RNDF/MDF/scenario text is parsed as text, built-in names are names, and
@@ -37,6 +39,7 @@ from rndf import ParseError
 from ssti_plan import __version__
 from ssti_plan.api import LaneChangeQuery, PlannerError, TurnaroundQuery
 from ssti_plan.config import Config, ConfigError, default_config
+from ssti_plan.interop import MissingExtraError
 from ssti_plan.service import maps_api, simulations_api, vehicles_api
 from ssti_plan.service import models as M
 from ssti_plan.service.common import err
@@ -125,6 +128,11 @@ def create_app(config: Config | None = None, state_dir: str | Path | None = None
     @app.exception_handler(PlannerError)
     async def _planner(_: Request, exc: PlannerError) -> JSONResponse:
         return err(422, ["body", exc.field or "body"], str(exc), "value_error")
+
+    @app.exception_handler(MissingExtraError)
+    async def _extra(_: Request, exc: MissingExtraError) -> JSONResponse:
+        # the server lacks an optional package (Lanelet2, commonroad-io): not the client's fault
+        return err(501, ["body"], str(exc), "missing_dependency")
 
     @app.exception_handler(ConfigError)
     async def _config(_: Request, exc: ConfigError) -> JSONResponse:

@@ -46,16 +46,26 @@ def route_out(planner: Planner, out: RouteOutcome) -> M.RouteOut:
     return S.route_out(planner.routes.graph, out.route, **names)
 
 
-def geometry_out(mid: str, p: Planner) -> M.MapGeometryOut:
+def map_format_of(slot: PlannerSlot) -> str:
+    """``rndf``, ``lanelet2`` or ``commonroad``: what the slot's map was read from."""
+    return "rndf" if slot.imported is None else str(slot.imported.source_format)
+
+
+def geometry_out(mid: str, slot: PlannerSlot) -> M.MapGeometryOut:
+    p = slot.planner
     net = p.network
     assert net is not None
     info = p.map_info()
     lanes, stops, cps, zones = [], [], [], []
     default_w = p.config.map.default_lane_width_m
+    bounds = {} if slot.imported is None else slot.imported.bounds
     for lane in net.lanes():
+        b = bounds.get(lane.id)
         lanes.append(M.LaneGeom(id=str(lane.id), width_m=lane.width_m or default_w,
                                 xy=[(r3(w.x_m), r3(w.y_m)) for w in lane.waypoints],
-                                waypoints=[str(w.id) for w in lane.waypoints]))
+                                waypoints=[str(w.id) for w in lane.waypoints],
+                                left_bound_m=None if b is None else _xy(b.left_m),
+                                right_bound_m=None if b is None else _xy(b.right_m)))
     for cp in net.checkpoints():
         w = net.waypoint(cp.waypoint_id)
         cps.append(M.CheckpointGeom(id=str(cp.waypoint_id), checkpoint=int(cp.checkpoint_id),
@@ -71,8 +81,13 @@ def geometry_out(mid: str, p: Planner) -> M.MapGeometryOut:
     g = p.routes.graph
     nodes = [M.PointGeom(id=str(n), x_m=r3(x), y_m=r3(y))
              for n, (x, y) in zip(g.ids, g.xy.tolist(), strict=True)]
-    return M.MapGeometryOut(id=mid, bounds_m=info.bounds_m, lanes=lanes, stops=stops,
+    return M.MapGeometryOut(id=mid, format=map_format_of(slot), bounds_m=info.bounds_m,
+                            lanes=lanes, stops=stops,
                             checkpoints=cps, zones=zones, nodes=nodes)
+
+
+def _xy(points: np.ndarray) -> list[tuple[float, float]]:
+    return [(r3(x), r3(y)) for x, y in np.asarray(points, dtype=float).tolist()]
 
 
 def stretch_xy(xy: np.ndarray, stations: np.ndarray, s0_m: float, s1_m: float
@@ -103,6 +118,8 @@ DESCRIPTIONS = {
     413: "the body is larger than service.max_body_bytes",
     422: "bad input: loc names the field, msg the reason",
     429: "service.max_simulations already queued or running",
+    501: "reading the map's format needs an optional package that is not installed (the "
+         "message names the 'interop' extra; type missing_dependency)",
     503: "a solver ran past service.solver_time_limit_s, or waited too long for its turn",
 }
 

@@ -101,7 +101,8 @@ def with_checkpoint(net: RoadNetwork, wid: WaypointId) -> tuple[RoadNetwork, int
 @dataclass(frozen=True)
 class Drive:
     """A checked drive: where it starts and ends, its route, the scenario to simulate and, when
-    the goal is no checkpoint of the map, the RNDF text of the run's map."""
+    the goal is no checkpoint of the map, the RNDF text of the run's map (and for a Lanelet2 or
+    CommonRoad map the MDF text of the mission, which carries the map's speed limits)."""
 
     start: Snapped
     goal: Snapped
@@ -109,11 +110,13 @@ class Drive:
     time_limit_s: float
     scenario: dict[str, Any]
     rndf_text: str | None
+    mdf_text: str | None = None
 
 
-def plan_drive(planner: Planner, map_ref: str, body: M.DriveIn) -> Drive:
+def plan_drive(planner: Planner, map_ref: str, body: M.DriveIn, imported: Any = None) -> Drive:
     """Check a drive request on the map loaded in ``planner`` (call under its lock):
-    ``map_ref`` is what the scenario names as its map when the goal is a checkpoint."""
+    ``map_ref`` is what the scenario names as its map when the goal is a checkpoint;
+    ``imported``: the Lanelet2 / CommonRoad map the network came from (None for an RNDF)."""
     net = planner.network
     assert net is not None
     start = snap(net, body.start, "start")
@@ -131,19 +134,24 @@ def plan_drive(planner: Planner, map_ref: str, body: M.DriveIn) -> Drive:
         limit_s = float(body.time_limit_s)
     else:  # twice the router's travel time and a minute to start, stop and turn
         limit_s = min(2.0 * float(route.travel_time_s) + 60.0, L.MAX_DRIVE_TIME_S)
-    text = None
+    text = mdf = None
     number = goal.checkpoint
     map_name = map_ref
+    mission: Any = [number]
     if number is None:
         derived, number = with_checkpoint(net, goal.id)
         text = rndf.write_rndf(derived)
         map_name = "map.rndf"
         goal = replace(goal, checkpoint=number)
+        mission = [number]
+        if imported is not None:  # the map's own speed limits, as an MDF would give them
+            mdf = rndf.write_mdf(imported.mission((number,), name="drive"))
+            mission = "mission.mdf"
     scenario = {"name": f"drive {start.id} to {goal.id}",
                 "description": "a start and a goal from the web map or POST .../drives",
-                "map": map_name, "mission": [number], "start": {"waypoint": str(start.id)},
+                "map": map_name, "mission": mission, "start": {"waypoint": str(start.id)},
                 "end": {"time_limit_s": round(limit_s, 3)}}
-    return Drive(start, goal, out, limit_s, scenario, text)
+    return Drive(start, goal, out, limit_s, scenario, text, mdf)
 
 
 class NoRoute(PlannerError):

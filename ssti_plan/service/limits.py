@@ -35,6 +35,10 @@ Send = Callable[[dict[str, Any]], Awaitable[None]]
 # ---- what one request may upload or ask for ---------------------------------------------
 MAX_RNDF_CHARS = 1_000_000
 """RNDF text of one uploaded map [characters] (the DARPA UCFE map is 57 kB)."""
+MAX_MAP_DOCUMENT_CHARS = 3_000_000
+"""A Lanelet2 OSM or CommonRoad XML document of one uploaded map [characters] (XML is verbose:
+Lanelet2's ``mapping_example.osm`` is 595 kB for 388 lanes, CommonRoad's ARG_Carcarana 792 kB;
+the request body cap ``service.max_body_bytes``, 4 MB by default, applies first)."""
 MAX_MDF_CHARS = 200_000
 """MDF text of one uploaded mission [characters]."""
 MAX_SCENARIO_CHARS = 200_000

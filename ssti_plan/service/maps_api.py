@@ -10,22 +10,24 @@ from fastapi import FastAPI
 from fastapi.responses import Response
 
 import rndf
-from ssti_plan.api import Planner
+from rndf import ParseError
 from ssti_plan.routing import Pose
-from ssti_plan.schemas import map_info_out
+from ssti_plan.schemas import imported_map_info_out, map_info_out
 from ssti_plan.service import models as M
 from ssti_plan.service.common import (
     BODY_ERRORS,
     check_id,
+    err,
     fast,
     geometry_out,
+    map_format_of,
     r3,
     responses,
     route_out,
     route_slot,
     stretch_xy,
 )
-from ssti_plan.service.sessions import Store
+from ssti_plan.service.sessions import PlannerSlot, Store
 
 
 def register(app: FastAPI, store: Store) -> None:
@@ -35,37 +37,54 @@ def register(app: FastAPI, store: Store) -> None:
     async def builtin_maps() -> list[str]:
         return [n for n in rndf.builtin_names() if "mdf" not in n]
 
-    def _map_out(mid: str, p: Planner) -> M.MapOut:
-        """``ssti-plan map info --json``'s document with the map's id."""
-        return M.MapOut(id=mid, **dict(map_info_out(p.network)))
+    def _map_out(mid: str, slot: PlannerSlot) -> M.MapOut:
+        """``ssti-plan map info --json``'s document with the map's id; for a Lanelet2 or
+        CommonRoad map also what ``map info --json FILE`` prints for the file."""
+        imported = None
+        if slot.imported is not None:
+            from ssti_plan.interop.summary import summary_of
 
-    async def _on_map(map_id: str, view: Callable[[Planner], M.Out]) -> Response:
-        """``view`` of the map's Planner, computed in a worker thread under its lock."""
+            imported = imported_map_info_out(summary_of(slot.imported))
+        return M.MapOut(id=mid, **dict(map_info_out(slot.planner.network)),
+                        format=map_format_of(slot), imported=imported)
+
+    async def _on_map(map_id: str, view: Callable[[PlannerSlot], M.Out]) -> Response:
+        """``view`` of the map's slot, computed in a worker thread under its lock."""
         def work() -> Response:
             slot = store.map_slot(check_id("map", map_id))
             with slot.lock:
-                return fast(view(slot.planner))
+                return fast(view(slot))
 
         return await asyncio.to_thread(work)
 
     @app.post("/api/maps", response_model=M.MapOut, status_code=201, tags=["maps"],
-              responses=responses(*BODY_ERRORS))
+              responses=responses(501, *BODY_ERRORS))
     async def add_map(body: M.MapIn) -> M.MapOut:
         def work() -> Response:
-            mid, p = store.add_map(body.builtin, body.rndf, body.name)
-            return fast(_map_out(mid, p), 201)
+            field = "text" if body.text is not None else "rndf"
+            text = body.text if body.text is not None else body.rndf
+            fmt = body.format if body.text is not None else "rndf"
+            try:
+                mid, slot = store.add_map(body.builtin, text, body.name, fmt, field)
+            except ParseError as exc:
+                if field == "rndf":
+                    raise  # the RNDF answer as it always was (loc ["body"])
+                return err(422, ["body", field], exc.message, "parse_error", line=exc.line,
+                           file=exc.file)
+            with slot.lock:
+                return fast(_map_out(mid, slot), 201)
 
         return await asyncio.to_thread(work)
 
     @app.get("/api/maps/{map_id}", response_model=M.MapOut, tags=["maps"],
              responses=responses(404))
     async def get_map(map_id: str) -> M.MapOut:
-        return await _on_map(map_id, lambda p: _map_out(map_id, p))
+        return await _on_map(map_id, lambda slot: _map_out(map_id, slot))
 
     @app.get("/api/maps/{map_id}/geometry", response_model=M.MapGeometryOut, tags=["maps"],
              responses=responses(404))
     async def map_geometry(map_id: str) -> M.MapGeometryOut:
-        return await _on_map(map_id, lambda p: geometry_out(map_id, p))
+        return await _on_map(map_id, lambda slot: geometry_out(map_id, slot))
 
     # ---- missions --------------------------------------------------------------------------
     @app.post("/api/maps/{map_id}/missions", response_model=M.MissionOut, status_code=201,

@@ -21,6 +21,7 @@ import rndf
 from ssti_plan.schemas import (
     Bounds,
     EventOut,
+    ImportedMapInfoOut,
     LaneChangeOut,
     LegOut,
     ManeuverOut,
@@ -53,6 +54,9 @@ BUILTIN_SCENARIOS = tuple(sorted(
 BuiltinMap = Literal[BUILTIN_MAPS]  # type: ignore[valid-type]
 BuiltinMdf = Literal[BUILTIN_MDFS]  # type: ignore[valid-type]
 BuiltinScenario = Literal[BUILTIN_SCENARIOS]  # type: ignore[valid-type]
+
+DocumentFormat = Literal["rndf", "lanelet2", "commonroad"]
+"""The map formats the service reads (``POST /api/maps``'s ``format``, ``MapOut.format``)."""
 
 Pose3 = Annotated[list[float], Field(min_length=3, max_length=3,
                                      description="x [m], y [m], yaw [rad]")]
@@ -116,29 +120,46 @@ class HealthOut(Out):
 
 # ---- maps and missions ---------------------------------------------------------------------
 class MapIn(Body):
-    """A map: exactly one of ``builtin`` (a built-in name) or ``rndf`` (RNDF text). The
-    service never reads a server-side path."""
+    """A map: exactly one of ``builtin`` (a built-in name), ``rndf`` (RNDF text) or ``text``
+    (an RNDF, a Lanelet2 OSM map or a CommonRoad XML scenario, detected by its content unless
+    ``format`` names it). The service never reads a server-side path."""
 
-    model_config = ConfigDict(json_schema_extra=_groups("oneOf", ("builtin",), ("rndf",)))
+    model_config = ConfigDict(json_schema_extra=_groups("oneOf", ("builtin",), ("rndf",),
+                                                        ("text",)))
 
     builtin: BuiltinMap | None = None
     rndf: str | None = Field(None, min_length=1, max_length=L.MAX_RNDF_CHARS,
                              description="RNDF text (never a path)")
-    name: str = Field("upload.rndf", min_length=1, max_length=128,
-                      description="file name used in parse errors")
+    text: str | None = Field(
+        None, min_length=1, max_length=L.MAX_MAP_DOCUMENT_CHARS,
+        description="a map document (never a path): RNDF text (at most "
+                    f"{L.MAX_RNDF_CHARS} characters), a Lanelet2 OSM map or a CommonRoad XML "
+                    "scenario; the format is detected by its content (the XML root element: "
+                    "<osm>, <commonRoad>; RNDF otherwise) unless `format` names it")
+    format: DocumentFormat | None = Field(
+        None, description="the format of `text` (default: detected by its content)")
+    name: str | None = Field(None, min_length=1, max_length=128,
+                             description="file name used in parse errors (default "
+                                         "upload.rndf, upload.osm or upload.xml)")
 
     @model_validator(mode="after")
     def _one(self) -> MapIn:
-        if (self.builtin is None) == (self.rndf is None):
-            raise ValueError("give exactly one of builtin or rndf")
+        if sum(x is not None for x in (self.builtin, self.rndf, self.text)) != 1:
+            raise ValueError("give exactly one of builtin, rndf or text")
+        if self.format is not None and self.text is None:
+            raise ValueError("format goes with text (rndf is RNDF text, builtin a name)")
         return self
 
 
 class MapOut(MapInfoOut):
-    """An uploaded map: its id and :class:`~ssti_plan.schemas.MapInfoOut` (what
-    ``ssti-plan map info --json`` prints)."""
+    """An uploaded map: its id, its source format and :class:`~ssti_plan.schemas.MapInfoOut`
+    (what ``ssti-plan map info --json`` prints for an RNDF: the counts of the road network);
+    for a Lanelet2 or CommonRoad map also ``imported``, what ``ssti-plan map info --json FILE``
+    prints for that file."""
 
     id: str
+    format: DocumentFormat = "rndf"
+    imported: ImportedMapInfoOut | None = None
 
 
 class LaneGeom(Out):
@@ -147,6 +168,10 @@ class LaneGeom(Out):
     xy: list[Point]
     waypoints: list[str] = Field(default_factory=list,
                                  description="the waypoint id of each point of ``xy``")
+    left_bound_m: list[Point] | None = Field(
+        None, description="the lane's real left bound in its direction of travel (Lanelet2 and "
+                          "CommonRoad maps; null for an RNDF lane: draw it at ``width_m``)")
+    right_bound_m: list[Point] | None = Field(None, description="the real right bound")
 
 
 class PointGeom(Out):
@@ -166,10 +191,12 @@ class ZoneGeom(Out):
 
 
 class MapGeometryOut(Out):
-    """What the web page draws: lanes (waypoint polylines), stop signs, checkpoints, zones,
-    and every routable node (for picking a destination)."""
+    """What the web page draws: lanes (waypoint polylines; the real bounds where the map has
+    them), stop signs, checkpoints, zones, and every routable node (for picking a
+    destination)."""
 
     id: str
+    format: DocumentFormat = "rndf"
     bounds_m: Bounds
     lanes: list[LaneGeom]
     stops: list[PointGeom]

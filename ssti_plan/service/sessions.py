@@ -13,8 +13,9 @@ Planner, as the API requires); the maneuver solvers are shared per process and g
 one lock; each session has its own Planner and lock, so no state is shared between sessions.
 
 Text is text: an uploaded map or mission is parsed here with ``rndf.parse_rndf`` /
-``rndf.parse_mdf`` and the Planner gets the parsed object; a built-in is loaded by its name.
-Nothing a client sends is ever opened as a path.
+``rndf.parse_mdf`` (a Lanelet2 or CommonRoad document by ``map_documents``, from a temporary
+file the service writes) and the Planner gets the parsed object; a built-in is loaded by its
+name. Nothing a client sends is ever opened as a path.
 
 Memory: besides the count caps (``service.max_maps`` each for maps and missions,
 ``service.max_sessions``), the kept maps and missions are weighed by their source size and
@@ -42,6 +43,7 @@ from rndf.builtin import builtin_text
 from ssti_plan.api import Planner, PlannerError
 from ssti_plan.config import Config
 from ssti_plan.service import limits as L
+from ssti_plan.service import map_documents as D
 
 
 class NotFound(KeyError):
@@ -70,10 +72,12 @@ def _digest(*parts: str) -> str:
 
 @dataclass
 class PlannerSlot:
-    """A Planner and the lock that makes it one-thread-at-a-time."""
+    """A Planner and the lock that makes it one-thread-at-a-time; ``imported``: the Lanelet2 or
+    CommonRoad map the Planner's network was built from (None for an RNDF)."""
 
     planner: Planner
     lock: threading.Lock = field(default_factory=threading.Lock)
+    imported: Any = None
 
 
 @dataclass
@@ -109,35 +113,53 @@ class Store:
         self.pid = os.getpid()
 
     # ---- maps ------------------------------------------------------------------------------
-    def add_map(self, builtin: str | None, text: str | None, name: str) -> tuple[str, Planner]:
-        """Parse and register a map; returns its id and a Planner with it loaded. Raises
-        ParseError / PlannerError for bad input."""
-        spec = {"builtin": builtin} if builtin is not None else {"rndf": text, "name": name}
+    def add_map(self, builtin: str | None, text: str | None, name: str | None,
+                fmt: str | None = None, field: str = "rndf") -> tuple[str, PlannerSlot]:
+        """Parse and register a map: a built-in name, or ``text`` of format ``fmt`` (None:
+        detected by its content, see ``map_documents``) from request field ``field``; returns
+        its id and its slot. Raises ParseError / PlannerError for bad input,
+        MissingExtraError when the format's optional package is missing."""
+        if builtin is not None:
+            spec: dict[str, Any] = {"builtin": builtin}
+        else:
+            assert text is not None
+            fmt = D.document_format(text, fmt, name or "upload", field)
+            D.check_size(text, fmt, field)
+            name = name or D.default_name(fmt)
+            # an RNDF keeps the spec (and so the id) it always had
+            spec = ({"rndf": text, "name": name} if fmt == "rndf" else
+                    {"format": fmt, "text": text, "name": name})
         mid = "m" + _digest(json.dumps(spec, sort_keys=True))
         with self._lock:
             slot = self._maps.get(mid)
         if slot is None:
-            slot = PlannerSlot(self._planner_from_spec(spec))
+            slot = self._slot_from_spec(spec)
             self._write(self.dir / "maps" / f"{mid}.json", spec)
             slot = self._remember(self._maps, mid, slot, self.limits.max_maps,
                                   _map_weight(spec))
-        return mid, slot.planner
+        return mid, slot
 
-    def _planner_from_spec(self, spec: dict[str, Any]) -> Planner:
-        """A Planner with the map of ``spec`` loaded: a built-in by its name, text parsed as
-        RNDF text (never opened as a path)."""
+    def _slot_from_spec(self, spec: dict[str, Any]) -> PlannerSlot:
+        """A Planner with the map of ``spec`` loaded: a built-in by its name, RNDF text parsed
+        as text, a Lanelet2 or CommonRoad document read by ``map_documents`` (never a path the
+        client gave)."""
         p = Planner(self.config)
+        imported = None
         if spec.get("builtin") is not None:
             name = spec["builtin"]
             if name not in rndf.builtin_names() or "mdf" in name:
                 raise PlannerError(f"unknown built-in map {name!r}", "builtin")
             net = rndf.load_builtin(name, strict=self.config.map.strict)
+        elif spec.get("format") is not None:
+            imported = D.load_document(spec["text"], spec["format"], spec["name"])
+            net = imported.network
+            _check_extent(net, "text")
         else:
             net = rndf.parse_rndf(spec["rndf"], filename=spec.get("name", "upload.rndf"),
                                   strict=self.config.map.strict)
             _check_extent(net)
         p.load_map(net)
-        return p
+        return PlannerSlot(p, imported=imported)
 
     def map_slot(self, mid: str) -> PlannerSlot:
         with self._lock:
@@ -146,7 +168,7 @@ class Store:
                 self.touch(self._maps, mid)
                 return slot
         spec = self._read(self.dir / "maps" / f"{mid}.json", "map", mid)
-        slot = PlannerSlot(self._planner_from_spec(spec))
+        slot = self._slot_from_spec(spec)
         return self._remember(self._maps, mid, slot, self.limits.max_maps, _map_weight(spec))
 
     def map_spec(self, mid: str) -> dict[str, Any]:
@@ -427,16 +449,16 @@ class _DaemonPool:
 
 
 def _map_weight(spec: dict[str, Any]) -> int:
-    """A map's weight in the memory budget: its RNDF source size [bytes]."""
+    """A map's weight in the memory budget: its source size [bytes] (RNDF, OSM or XML)."""
     if spec.get("builtin") is not None:
         try:
             return len(builtin_text(spec["builtin"]).encode("utf-8"))
         except rndf.ParseError:
             return 0
-    return len(spec.get("rndf", "").encode("utf-8"))
+    return len((spec.get("rndf") or spec.get("text") or "").encode("utf-8"))
 
 
-def _check_extent(net: rndf.RoadNetwork) -> None:
+def _check_extent(net: rndf.RoadNetwork, field: str = "rndf") -> None:
     """Refuse a map whose waypoints spread over more than ``limits.MAX_MAP_EXTENT_M``."""
     xs = [w.x_m for w in net.waypoints()]
     ys = [w.y_m for w in net.waypoints()]
@@ -446,4 +468,4 @@ def _check_extent(net: rndf.RoadNetwork) -> None:
     if not (w <= L.MAX_MAP_EXTENT_M and h <= L.MAX_MAP_EXTENT_M):
         raise PlannerError(f"the map spans {w:.0f} m x {h:.0f} m; at most "
                            f"{L.MAX_MAP_EXTENT_M:.0f} m each way (far outlying waypoints?)",
-                           "rndf")
+                           field)

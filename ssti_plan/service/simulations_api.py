@@ -34,6 +34,7 @@ from ssti_plan.service.common import (
     route_out,
 )
 from ssti_plan.service.drives import NoRoute, plan_drive, replay_doc
+from ssti_plan.service.map_documents import SUFFIX
 from ssti_plan.service.sessions import NotFound, Store
 
 log = logging.getLogger("ssti_plan.service")
@@ -134,6 +135,10 @@ def register(app: FastAPI, store: Store) -> None:
                                    "scenario.map")
             if spec.get("builtin"):
                 upd["map"] = spec["builtin"]
+            elif spec.get("format"):  # Lanelet2 / CommonRoad: read with its real lane bounds
+                name = "map" + SUFFIX[spec["format"]]
+                (d / name).write_text(spec["text"], "utf-8")
+                upd["map"] = name
             else:
                 (d / "map.rndf").write_text(spec["rndf"], "utf-8")
                 upd["map"] = "map.rndf"
@@ -248,7 +253,7 @@ def register(app: FastAPI, store: Store) -> None:
         slot = store.map_slot(check_id("map", map_id))
         with slot.lock:
             try:
-                drive = plan_drive(slot.planner, map_id, body)
+                drive = plan_drive(slot.planner, map_id, body, slot.imported)
             except NoRoute as exc:
                 return err(422, ["body", "goal"], str(exc), "no_route")
             ro = route_out(slot.planner, drive.outcome)
@@ -256,6 +261,8 @@ def register(app: FastAPI, store: Store) -> None:
         sc = Scenario.model_validate(drive.scenario)
         if drive.rndf_text is not None:  # the goal is no checkpoint: the map with one there
             (d / "map.rndf").write_text(drive.rndf_text, "utf-8")
+            if drive.mdf_text is not None:
+                (d / "mission.mdf").write_text(drive.mdf_text, "utf-8")
         else:
             sc = _resolve_sources(sc, d)
         run_in_background(store, sim_id, d, sc, body.images)

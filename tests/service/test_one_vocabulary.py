@@ -21,6 +21,9 @@ from ssti_plan.service import create_app
 
 CLI_ENVELOPE = {"error", "plot"}
 SERVICE_ENVELOPE = {"id"}
+MAP_ENVELOPE = {"id", "format", "imported"}
+"""A map's answer also says its source format and, for a Lanelet2 or CommonRoad map, holds
+the CLI's ``map info --json FILE`` document of it (compared in test_imported_map_info)."""
 
 RUN_SCENARIO = ("name: vocab\nmap: darpa_sample\nmission: [2]\nstart: {waypoint: 4.1.4}\n"
                 "end: {time_limit_s: 20}\n")
@@ -44,18 +47,19 @@ def cli(capsys: pytest.CaptureFixture[str], *argv: str) -> Any:
     return json.loads(capsys.readouterr().out)  # exactly one JSON document
 
 
-def same_schema(model: type[S.Out], cli_doc: dict, service_doc: dict) -> None:
+def same_schema(model: type[S.Out], cli_doc: dict, service_doc: dict,
+                service_envelope: set[str] = SERVICE_ENVELOPE) -> None:
     """Both documents validate against ``model``'s JSON schema and have its keys."""
     schema = model.model_json_schema()
     fields = set(model.model_fields)
     for who, doc, envelope in (("cli", cli_doc, CLI_ENVELOPE),
-                               ("service", service_doc, SERVICE_ENVELOPE)):
+                               ("service", service_doc, service_envelope)):
         assert set(doc) - envelope == fields, (
             f"{model.__name__}: {who} keys differ from the model's: "
             f"extra {sorted(set(doc) - envelope - fields)}, "
             f"missing {sorted(fields - set(doc))}")
         jsonschema.validate({k: v for k, v in doc.items() if k not in envelope}, schema)
-    assert set(cli_doc) - CLI_ENVELOPE == set(service_doc) - SERVICE_ENVELOPE
+    assert set(cli_doc) - CLI_ENVELOPE == set(service_doc) - service_envelope
 
 
 def both_routes(capsys, client: TestClient, map_id: str, exclude: str) -> tuple[dict, dict]:
@@ -114,8 +118,9 @@ def test_shared_models_need_no_fastapi() -> None:
 def test_map_info(capsys, client: TestClient, map_id: str) -> None:
     c = cli(capsys, "map", "info", "darpa_sample", "--json")
     s = client.get(f"/api/maps/{map_id}").json()
-    same_schema(S.MapInfoOut, c, s)
-    assert {k: v for k, v in s.items() if k != "id"} == c
+    same_schema(S.MapInfoOut, c, s, MAP_ENVELOPE)
+    assert {k: v for k, v in s.items() if k not in MAP_ENVELOPE} == c
+    assert s["format"] == "rndf" and s["imported"] is None
 
 
 @pytest.mark.parametrize("argv, path, body, model", [
@@ -179,3 +184,38 @@ def test_events(cli_run: dict, service_run: dict, client: TestClient, map_id: st
     for e in service_events:
         same_schema(S.EventOut, cli_run["events"][0], e)
     assert cli_run["events"] == service_run["result"]["events"]
+
+
+def _imported_files() -> list:
+    from tests.interop.data import COMMONROAD_FILES, LANELET2_MAPS
+
+    return [*LANELET2_MAPS, *[f for f in COMMONROAD_FILES if f.stem == "USA_US101-3_3_T-1"]]
+
+
+@pytest.mark.parametrize("path", _imported_files() or [None],
+                         ids=lambda p: getattr(p, "name", "none"))
+def test_imported_map_info(capsys, client: TestClient, path) -> None:
+    """A Lanelet2 or CommonRoad file: ``ssti-plan map info --json FILE`` and the ``imported``
+    document of the service's answer for the same file's text are the same
+    ``ImportedMapInfoOut`` (but for the load time)."""
+    from tests.interop.data import HAVE_COMMONROAD, HAVE_LANELET2, LANELET2_DIR
+
+    if path is None:
+        pytest.skip(f"the shared Lanelet2/CommonRoad data is not beside {LANELET2_DIR}")
+    if not (HAVE_LANELET2 if path.suffix == ".osm" else HAVE_COMMONROAD):
+        pytest.skip('needs the optional packages of the "interop" extra')
+    c = cli(capsys, "map", "info", str(path), "--json")
+    s = client.post("/api/maps", json={"text": path.read_text("utf-8"), "name": path.name})
+    assert s.status_code == 201, s.text
+    doc = s.json()
+    assert doc["format"] == ("lanelet2" if path.suffix == ".osm" else "commonroad")
+    same_schema(S.ImportedMapInfoOut, c, doc["imported"])
+
+    def timeless(d: dict) -> dict:
+        return {k: ({kk: vv for kk, vv in v.items() if kk != "load_ms"}
+                    if k == "source_counts" else v) for k, v in d.items() if k != "load_s"}
+
+    assert timeless(doc["imported"]) == timeless(c)
+    # the RNDF-model part of the answer counts the same network
+    assert (doc["lanes"], doc["segments"], doc["exits"]) == (c["lanes"], c["segments"],
+                                                             c["exits"])
