@@ -76,7 +76,7 @@ def snap(net: RoadNetwork, where: str | M.PointIn, field: str) -> Snapped:
         raise PlannerError(f"{field}: the map has no lane waypoints", field)
     xy = np.array([(net.waypoint(w).x_m, net.waypoint(w).y_m) for w in allowed])
     d = np.hypot(xy[:, 0] - where.x_m, xy[:, 1] - where.y_m)
-    k = int(np.argmin(d))
+    k = _best_of_ties(net, allowed, d, field)
     if d[k] > L.MAX_SNAP_M:
         raise PlannerError(
             f"{field}: the point ({where.x_m:.1f}, {where.y_m:.1f}) m is {d[k]:.1f} m from the "
@@ -84,6 +84,32 @@ def snap(net: RoadNetwork, where: str | M.PointIn, field: str) -> Snapped:
             "(off the map?)", field)
     wid = allowed[k]
     return Snapped(wid, float(xy[k, 0]), float(xy[k, 1]), float(d[k]), cps.get(wid))
+
+
+TIE_M = 1e-3
+"""Waypoints this close to the nearest one are as near [m] (lanelet maps join lanes at one
+point: a lane's last waypoint is its successor's first)."""
+
+
+def _best_of_ties(net: RoadNetwork, ids: list[WaypointId], d: np.ndarray, field: str) -> int:
+    """The index of the nearest waypoint; among waypoints at the same place, for a start one
+    that is not its lane's last (a drive starts where a lane goes on), for a goal one that is
+    not its lane's first (it arrives along a lane)."""
+    end = -1 if field == "start" else 0
+
+    def at_end(i: int) -> bool | None:  # None: not a lane waypoint
+        wid = ids[i]
+        if not net.has_lane(wid.lane_id):
+            return None
+        return net.lane(wid.lane_id).waypoints[end].id == wid
+
+    k = int(np.argmin(d))
+    if at_end(k) is not True:
+        return k
+    for i in np.flatnonzero(d <= d[k] + TIE_M).tolist():
+        if at_end(i) is False:
+            return int(i)
+    return k
 
 
 def with_checkpoint(net: RoadNetwork, wid: WaypointId) -> tuple[RoadNetwork, int]:

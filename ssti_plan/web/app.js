@@ -108,8 +108,12 @@ function draw(geom) {
     for (const sp of z.spots) el("polyline", { class: "spot", points: pts(sp) }, $("zones"));
   }
   for (const l of geom.lanes) {
-    const p = el("polyline", { class: "lane", points: pts(l.xy), "stroke-width": l.width_m,
-                               "data-lane": l.id }, $("lanes"));
+    // a Lanelet2 / CommonRoad lane between its real bounds, an RNDF lane at its width
+    const p = l.left_bound_m && l.right_bound_m
+      ? el("polygon", { class: "lane-area", points: pts([...l.left_bound_m, ...[...l.right_bound_m].reverse()]),
+                        "data-lane": l.id }, $("lanes"))
+      : el("polyline", { class: "lane", points: pts(l.xy), "stroke-width": l.width_m,
+                         "data-lane": l.id }, $("lanes"));
     el("title", {}, p).textContent = `lane ${l.id}`;
   }
   for (const p of geom.stops) el("circle", { class: "stop", cx: p.x_m, cy: -p.y_m, r: 1 }, $("marks"));
@@ -128,7 +132,8 @@ function draw(geom) {
     l.xy.forEach(([x, y], i) => {
       const id = l.waypoints[i];
       onLane.add(id);
-      state.points.push({ id, x_m: x, y_m: y, lane: true });
+      state.points.push({ id, x_m: x, y_m: y, lane: true, first: i === 0,
+                          last: i === l.xy.length - 1 });
     });
   }
   for (const c of geom.checkpoints) {
@@ -137,14 +142,22 @@ function draw(geom) {
   fitView();
 }
 
-function nearest(x, y, laneOnly) {
+// the nearest lane waypoint (a goal: or checkpoint); among waypoints at the same place (a
+// lanelet map joins lanes at one point) a start that is not its lane's last, a goal that is
+// not its lane's first: as the service snaps a drive's points
+function nearest(x, y, isStart) {
   let best = null, bd = Infinity;
   for (const n of state.points) {
-    if (laneOnly && !n.lane) continue;
-    const d = (n.x_m - x) ** 2 + (n.y_m - y) ** 2;
+    if (isStart && !n.lane) continue;
+    const d = Math.hypot(n.x_m - x, n.y_m - y);
     if (d < bd) { bd = d; best = n; }
   }
-  return best;
+  if (!best) return best;
+  const end = (n) => (isStart ? n.last : n.first);
+  if (!best.lane || !end(best)) return best;
+  const tie = state.points.find((n) => n.lane && !end(n) &&
+    Math.hypot(n.x_m - x, n.y_m - y) <= bd + 1e-3);
+  return tie || best;
 }
 
 function setPickMode(mode) {
@@ -253,10 +266,13 @@ async function loadMap(body) {
   draw(state.geom); setPickMode("start"); drawPicks(); resetSim();
   $("route-info").textContent = "";
   $("map").dataset.mapId = m.id;
-  status(`map ${m.name}: ${m.lanes} lanes, ${m.checkpoints} checkpoints`);
+  const fmt = { rndf: "RNDF", lanelet2: "Lanelet2", commonroad: "CommonRoad" }[m.format] || m.format;
+  status(`map ${m.name}: ${m.lanes} lanes, ${m.checkpoints} checkpoints (${fmt})`);
   if (!$("scenario").value || $("scenario").dataset.auto === "1") {
     const cp = state.geom.checkpoints.length ? state.geom.checkpoints[0].checkpoint : 1;
-    $("scenario").value = `name: web\nmap: ${m.id}\nmission: [${cp}, ${cp === 1 ? 2 : 1}]\n` +
+    const none = state.geom.checkpoints.length ? "" :
+      "# this map has no checkpoints: click a start and a goal, then 'drive this route'\n";
+    $("scenario").value = `${none}name: web\nmap: ${m.id}\nmission: [${cp}, ${cp === 1 ? 2 : 1}]\n` +
       "end: {time_limit_s: 300}\n";
     $("scenario").dataset.auto = "1";
   }
@@ -460,7 +476,13 @@ async function init() {
   const names = await api("GET", "/api/maps/builtin");
   for (const n of names) { const o = document.createElement("option"); o.value = n; o.textContent = n; $("builtin").appendChild(o); }
   $("load").onclick = () => loadMap({ builtin: $("builtin").value }).catch((e) => status(e.message));
-  $("upload").onclick = () => loadMap({ rndf: $("rndf").value }).catch((e) => status(e.message));
+  // a file or pasted text: RNDF, Lanelet2 OSM or CommonRoad XML, the service tells them apart
+  $("upload").onclick = () => loadMap({ text: $("rndf").value }).catch((e) => status(e.message));
+  $("map-file").onchange = async () => {
+    const f = $("map-file").files[0];
+    if (!f) return;
+    try { await loadMap({ text: await f.text(), name: f.name.slice(-128) }); } catch (e) { status(e.message); }
+  };
   $("simulate").onclick = simulate;
   $("drive").onclick = drive;
   $("play").onclick = play;

@@ -9,6 +9,7 @@ Skips with the reason when chromium or playwright is missing; install with
 
 from __future__ import annotations
 
+import contextlib
 import math
 import shutil
 from collections.abc import Iterator
@@ -34,20 +35,22 @@ FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-ne
          "--disable-component-update", "--disable-sync", "--no-first-run"]
 
 
-@pytest.fixture
-def page(server, tmp_path: Path) -> Iterator[Page]:
+@contextlib.contextmanager
+def open_page(url: str, profile: Path) -> Iterator[Page]:
+    """The web map at ``url`` in headless Chromium, once its first map is drawn; on leaving,
+    no script error and no request off the server."""
     external: list[str] = []
     errors: list[str] = []
     with sync_playwright() as pw:
         ctx = pw.chromium.launch_persistent_context(
-            str(tmp_path / "profile"), executable_path=CHROMIUM, headless=True, args=FLAGS,
+            str(profile), executable_path=CHROMIUM, headless=True, args=FLAGS,
             viewport={"width": 1200, "height": 800})
         try:
             pg = ctx.new_page()
             pg.on("request", lambda req: external.append(req.url)
-                  if not req.url.startswith((server.url, "data:")) else None)
+                  if not req.url.startswith((url, "data:")) else None)
             pg.on("pageerror", lambda exc: errors.append(str(exc)))
-            pg.goto(server.url + "/")
+            pg.goto(url + "/")
             pg.wait_for_function("document.getElementById('status').textContent"
                                  ".startsWith('map ')", timeout=30_000)
             yield pg
@@ -55,6 +58,12 @@ def page(server, tmp_path: Path) -> Iterator[Page]:
             ctx.close()
     assert not external, f"the page fetched external resources: {external[:3]}"
     assert not errors, f"script errors on the page: {errors[:3]}"
+
+
+@pytest.fixture
+def page(server, tmp_path: Path) -> Iterator[Page]:
+    with open_page(server.url, tmp_path / "profile") as pg:
+        yield pg
 
 
 def _view_box(page: Page) -> list[float]:
@@ -199,3 +208,81 @@ def test_scenario_with_an_obstacle_is_replayed_with_it(page: Page) -> None:
         ob = page.locator("#obstacles polygon[data-id='parked']")
         assert ob.count() == 1
         assert len((ob.get_attribute("points") or "").split()) == 4
+
+
+@pytest.fixture(scope="module")
+def big_server(tmp_path_factory: pytest.TempPathFactory):
+    """A server taking bodies up to 4 MB (the session's takes 200 kB): Lanelet2 and CommonRoad
+    files are hundreds of kB of XML."""
+    from tests.service.conftest import start_server, stop_server
+
+    proc, srv = start_server(tmp_path_factory.mktemp("serve-big"), "--set",
+                             "service.max_body_bytes=4000000")
+    yield srv
+    stop_server(proc)
+
+
+def _screen_xy(page: Page, x_m: float, y_m: float) -> tuple[float, float]:
+    """Where the map point (x_m, y_m) is on the screen (the SVG's current transform)."""
+    return tuple(page.evaluate(
+        "([x, y]) => { const svg = document.getElementById('map'); const p = "
+        "svg.createSVGPoint(); p.x = x; p.y = -y; const q = p.matrixTransform("
+        "svg.getScreenCTM()); return [q.x, q.y]; }", [x_m, y_m]))  # type: ignore[return-value]
+
+
+def test_lanelet2_file_is_drawn_with_its_bounds_routed_and_driven(big_server,
+                                                                   tmp_path: Path) -> None:
+    """``mapping_example.osm`` chosen in the upload control: every lane drawn between its real
+    bounds, a start and a goal clicked on it, the route drawn and driven to completion."""
+    from ssti_plan import Planner
+    from ssti_plan.service import models as M
+    from ssti_plan.service.drives import snap
+    from tests.interop.data import HAVE_LANELET2, LANELET2_DIR
+    from tests.service.test_imported_maps import pair
+
+    path = LANELET2_DIR / "mapping_example.osm"
+    if not path.is_file():
+        pytest.skip(f"{path} is missing (the shared Lanelet2 data)")
+    if not HAVE_LANELET2:
+        pytest.skip('needs the optional package lanelet2 of the "interop" extra')
+    with open_page(big_server.url, tmp_path / "profile") as pg, big_server.client() as c:
+        pg.click("#upload-box summary")
+        pg.set_input_files("#map-file", str(path))
+        pg.wait_for_function("document.getElementById('status').textContent"
+                             ".startsWith('map mapping_example')", timeout=60_000)
+        assert "(Lanelet2)" in (pg.text_content("#status") or "")
+        mid = pg.get_attribute("#map", "data-map-id")
+        geom = c.get(f"/api/maps/{mid}/geometry").json()
+        assert pg.locator("#lanes polygon.lane-area").count() == len(geom["lanes"]) == 388
+        assert pg.locator("#lanes polyline").count() == 0
+        for lane in geom["lanes"][:: 50]:   # each polygon: the left bound, the right reversed
+            drawn = [tuple(map(float, p.split(","))) for p in (pg.get_attribute(
+                f"#lanes polygon[data-lane='{lane['id']}']", "points") or "").split()]
+            ring = [*lane["left_bound_m"], *lane["right_bound_m"][::-1]]
+            assert drawn == [(x, -y) for x, y in ring]
+        where = {w: xy for ln in geom["lanes"] for w, xy in zip(ln["waypoints"], ln["xy"],
+                                                                 strict=True)}
+        net = Planner(map=str(path)).network
+
+        def clickable(start: str, goal: str) -> bool:
+            """A click there snaps to that waypoint (not to the twin of a two-way lanelet at
+            the same place, which a click cannot tell apart)."""
+            return all(str(snap(net, M.PointIn(x_m=where[w][0], y_m=where[w][1]), f).id) == w
+                       for w, f in ((start, "start"), (goal, "goal")))
+
+        start, goal, route = pair(c, mid, keep=clickable)
+        (x0, y0), (x1, y1) = where[start], where[goal]
+        w = max(2.5 * math.dist((x0, y0), (x1, y1)), 150.0)
+        pg.evaluate(f"setView({{x: {(x0 + x1) / 2 - w / 2}, y: {-(y0 + y1) / 2 - w / 3}, "
+                    f"w: {w}}})")
+        for x, y in ((x0, y0), (x1, y1)):
+            pg.mouse.click(*_screen_xy(pg, x, y))
+        pg.wait_for_selector("#route-line", timeout=30_000)
+        assert (pg.text_content("#start"), pg.text_content("#goal")) == (start, goal)
+        assert int(pg.get_attribute("#route-line", "data-nodes") or 0) == len(route["nodes"])
+        pg.wait_for_function("!document.getElementById('drive').disabled")
+        pg.click("#drive")
+        pg.wait_for_function("document.getElementById('sim-info').dataset.outcome",
+                             timeout=240_000)
+        assert pg.get_attribute("#sim-info", "data-outcome") == "completed"
+        assert pg.locator("#replay-box").is_visible()
