@@ -94,7 +94,9 @@ def ego_trajectory(result: Any, dt_s: float, start: tuple[float, float, float, f
     n = int(math.floor(t[-1] / dt_s + 1e-9)) + 1
     ts = np.arange(n) * dt_s
     yaw = np.unwrap(tr[:, 3])
-    gear = np.where(tr[:, 7] < 0, -1.0, 1.0)
+    # the trace's speed is signed already (negative in reverse); in reverse gear it is
+    # never positive (multiplying by the gear exported every back-up forwards)
+    speed = np.where(tr[:, 7] < 0, -np.abs(tr[:, 4]), tr[:, 4])
     params = vehicle_parameters(vehicle_type)
     l_cr = float(params.a + params.b)
     curvature = np.tan(tr[:, 5]) / wheelbase_m
@@ -104,7 +106,7 @@ def ego_trajectory(result: Any, dt_s: float, start: tuple[float, float, float, f
     return EgoTrajectory(
         time_step=initial_time_step + np.arange(n),
         x_m=np.interp(ts, t, x), y_m=np.interp(ts, t, y),
-        yaw_rad=np.interp(ts, t, yaw), v_mps=np.interp(ts, t, tr[:, 4] * gear),
+        yaw_rad=np.interp(ts, t, yaw), v_mps=np.interp(ts, t, speed),
         steer_rad=np.interp(ts, t, steer), wheelbase_m=l_cr)
 
 

@@ -5,12 +5,12 @@ plus the steering angles, which its feasibility check does not look at."""
 
 from __future__ import annotations
 
-import importlib
 from pathlib import Path
 
 import pytest
 
 from tests.interop.data import requires_commonroad
+from tests.interop.judge import judge
 
 pytestmark = requires_commonroad
 
@@ -22,15 +22,6 @@ EXPECTED = {
     "USA_US101-3_3_T-1": ("completed", 0),
     "USA_Peach-4_8_T-1": ("completed", 1),
 }
-
-
-def _checker():
-    """commonroad_dc's solution checker, or a skip saying why it cannot import."""
-    try:
-        return importlib.import_module("commonroad_dc.feasibility.solution_checker")
-    except ImportError as exc:
-        pytest.skip(f"the CommonRoad drivability checker cannot be imported ({exc}): it needs "
-                    'commonroad-io < 2026 (pip install -e ".[interop]" pins it)')
 
 
 @pytest.fixture(scope="module")
@@ -85,27 +76,15 @@ def test_solution_file_loads_in_commonroad_io(stem: str, runs) -> None:
 
 @pytest.mark.parametrize("stem", EXPECTED)
 def test_drivability_checker_agrees(stem: str, runs) -> None:
-    sc = _checker()
-    from commonroad_dc.boundary.boundary import create_road_boundary_obstacle
-
     imp, result, cr, problems, _, sol, _ = runs[stem]
-    assert sc.starts_at_correct_state(sol, problems)
-    feasible = sc.solution_feasible(sol, cr.dt, problems)
-    assert all(ok for ok, *_ in feasible.values())        # KS kinematics
-    # the road boundary (the default oriented rectangles: triangulation needs the non-free
-    # `triangle` package) never touched
-    _, road = create_road_boundary_obstacle(cr, method="obb_rectangles")
-    ego = sc._create_pp_solution_collision_object(problems, sol.planning_problem_solutions[0],
-                                                  cr.dt)
-    assert not road.collide(ego)
+    v = judge(cr, problems, sol)
+    assert v.starts_at_initial_state
+    assert v.feasible                                       # KS kinematics
+    assert not v.road_boundary_hit                          # the road boundary never touched
     # collisions with the recorded obstacles: CommonRoad says what our simulator says
-    try:
-        hit = sc.obstacle_collision(cr, problems, sol)
-    except sc.CollisionException:
-        hit = True
-    assert hit == (EXPECTED[stem][1] > 0)
-    if not hit:
-        assert sc.goal_reached(cr, problems, sol)
+    assert v.obstacle_hit == (EXPECTED[stem][1] > 0)
+    if not v.obstacle_hit:
+        assert v.goal_reached
 
 
 @pytest.mark.parametrize("stem", ("USA_Lanker-1_1_T-1", "USA_US101-3_3_T-1"))
@@ -128,3 +107,27 @@ def test_steering_check_catches_a_bad_angle(runs) -> None:
     assert any("outside" in p for p in problems)
     assert any("rate" in p for p in problems)
     assert any("curvature" in p for p in problems)
+
+
+def test_regression_a_back_up_is_exported_backwards() -> None:
+    """The trace's speed is signed (negative in reverse); the export multiplied it by the gear
+    and so wrote every back-up as forward motion, which the drivability checker found
+    kinematically infeasible (the external scenarios that back up behind a parked car)."""
+    from types import SimpleNamespace
+
+    import numpy as np
+
+    from ssti_plan.interop.commonroad_export import ego_trajectory
+
+    t = np.arange(0.0, 2.0001, 0.02)
+    back = t > 1.0
+    v = np.where(back, -1.0, 1.0)
+    x = np.where(back, 1.0 - (t - 1.0), t)
+    tr = np.zeros((len(t), 10))
+    tr[:, 0], tr[:, 1], tr[:, 4], tr[:, 7] = t, x, v, np.where(back, -1.0, 1.0)
+    ego = ego_trajectory(SimpleNamespace(trace=tr), 0.1, (0.0, 0.0, 0.0, 1.0))
+    step = np.diff(ego.x_m) / 0.1
+    mid = 0.5 * (ego.v_mps[1:] + ego.v_mps[:-1])
+    assert np.all(ego.v_mps[ego.time_step > 11] < 0)
+    steady = np.arange(len(step)) != 10                  # but the instant of the reversal
+    np.testing.assert_allclose(step[steady], mid[steady], atol=0.11)  # moves as it went
