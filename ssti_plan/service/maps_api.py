@@ -40,13 +40,12 @@ def register(app: FastAPI, store: Store) -> None:
     def _map_out(mid: str, slot: PlannerSlot) -> M.MapOut:
         """``ssti-plan map info --json``'s document with the map's id; for a Lanelet2 or
         CommonRoad map also what ``map info --json FILE`` prints for the file."""
-        imported = None
-        if slot.imported is not None:
+        if slot.imported is not None and slot.imported_info is None:  # under slot.lock
             from ssti_plan.interop.summary import summary_of
 
-            imported = imported_map_info_out(summary_of(slot.imported))
+            slot.imported_info = imported_map_info_out(summary_of(slot.imported))
         return M.MapOut(id=mid, **dict(map_info_out(slot.planner.network)),
-                        format=map_format_of(slot), imported=imported)
+                        format=map_format_of(slot), imported=slot.imported_info)
 
     async def _on_map(map_id: str, view: Callable[[PlannerSlot], M.Out]) -> Response:
         """``view`` of the map's slot, computed in a worker thread under its lock."""

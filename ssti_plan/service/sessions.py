@@ -73,11 +73,13 @@ def _digest(*parts: str) -> str:
 @dataclass
 class PlannerSlot:
     """A Planner and the lock that makes it one-thread-at-a-time; ``imported``: the Lanelet2 or
-    CommonRoad map the Planner's network was built from (None for an RNDF)."""
+    CommonRoad map the Planner's network was built from (None for an RNDF), ``imported_info``
+    its ``map info`` document once made."""
 
     planner: Planner
     lock: threading.Lock = field(default_factory=threading.Lock)
     imported: Any = None
+    imported_info: Any = None
 
 
 @dataclass
