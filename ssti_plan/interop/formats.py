@@ -29,9 +29,11 @@ _ROOT = re.compile(rb"<(?!\?|!)([A-Za-z][\w.-]*)")
 
 def xml_root(head: bytes | str) -> str | None:
     """The name of the root element of an XML document from its first bytes (lower case; None
-    when the document does not start with ``<`` after white space, or names no element)."""
+    when the document does not start with ``<`` after a byte-order mark and white space, or
+    names no element)."""
     if isinstance(head, str):
         head = head[:SNIFF_BYTES].encode("utf-8", "replace")
+    head = head.removeprefix(b"\xef\xbb\xbf")   # a UTF-8 byte-order mark
     m = _ROOT.search(head) if head.lstrip()[:1] == b"<" else None
     return m.group(1).decode("ascii", "replace").lower() if m else None
 

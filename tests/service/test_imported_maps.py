@@ -318,12 +318,13 @@ def test_limits_apply_to_the_new_formats(client: TestClient) -> None:
         assert e["loc"] == ["body", "text"] and "at most 50000 m" in e["msg"], e
 
 
-def test_a_small_osm_lanelet_loads(client: TestClient) -> None:
+@pytest.mark.parametrize("bom", ["", "\ufeff"], ids=["plain", "byte-order-mark"])
+def test_a_small_osm_lanelet_loads(client: TestClient, bom: str) -> None:
     """The synthetic lanelet of the limit test is a valid map when short (so the limit test
-    fails on the extent, not on the document)."""
+    fails on the extent, not on the document), with or without a byte-order mark."""
     if not HAVE_LANELET2:
         pytest.skip(EXTRA.format(pkg="lanelet2"))
-    r = client.post("/api/maps", json={"text": osm_lanelet(0.001), "name": "short.osm"})
+    r = client.post("/api/maps", json={"text": bom + osm_lanelet(0.001)})
     assert r.status_code == 201, r.text
     assert r.json()["lanes"] == 1 and r.json()["format"] == "lanelet2"
 
