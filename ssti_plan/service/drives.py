@@ -76,7 +76,7 @@ def snap(net: RoadNetwork, where: str | M.PointIn, field: str) -> Snapped:
         raise PlannerError(f"{field}: the map has no lane waypoints", field)
     xy = np.array([(net.waypoint(w).x_m, net.waypoint(w).y_m) for w in allowed])
     d = np.hypot(xy[:, 0] - where.x_m, xy[:, 1] - where.y_m)
-    k = int(np.argmin(d))
+    k = _best_of_ties(net, allowed, d, field)
     if d[k] > L.MAX_SNAP_M:
         raise PlannerError(
             f"{field}: the point ({where.x_m:.1f}, {where.y_m:.1f}) m is {d[k]:.1f} m from the "
@@ -84,6 +84,32 @@ def snap(net: RoadNetwork, where: str | M.PointIn, field: str) -> Snapped:
             "(off the map?)", field)
     wid = allowed[k]
     return Snapped(wid, float(xy[k, 0]), float(xy[k, 1]), float(d[k]), cps.get(wid))
+
+
+TIE_M = 1e-3
+"""Waypoints this close to the nearest one are as near [m] (lanelet maps join lanes at one
+point: a lane's last waypoint is its successor's first)."""
+
+
+def _best_of_ties(net: RoadNetwork, ids: list[WaypointId], d: np.ndarray, field: str) -> int:
+    """The index of the nearest waypoint; among waypoints at the same place, for a start one
+    that is not its lane's last (a drive starts where a lane goes on), for a goal one that is
+    not its lane's first (it arrives along a lane)."""
+    end = -1 if field == "start" else 0
+
+    def at_end(i: int) -> bool | None:  # None: not a lane waypoint
+        wid = ids[i]
+        if not net.has_lane(wid.lane_id):
+            return None
+        return net.lane(wid.lane_id).waypoints[end].id == wid
+
+    k = int(np.argmin(d))
+    if at_end(k) is not True:
+        return k
+    for i in np.flatnonzero(d <= d[k] + TIE_M).tolist():
+        if at_end(i) is False:
+            return int(i)
+    return k
 
 
 def with_checkpoint(net: RoadNetwork, wid: WaypointId) -> tuple[RoadNetwork, int]:
@@ -101,7 +127,8 @@ def with_checkpoint(net: RoadNetwork, wid: WaypointId) -> tuple[RoadNetwork, int
 @dataclass(frozen=True)
 class Drive:
     """A checked drive: where it starts and ends, its route, the scenario to simulate and, when
-    the goal is no checkpoint of the map, the RNDF text of the run's map."""
+    the goal is no checkpoint of the map, the RNDF text of the run's map (and for a Lanelet2 or
+    CommonRoad map the MDF text of the mission, which carries the map's speed limits)."""
 
     start: Snapped
     goal: Snapped
@@ -109,11 +136,13 @@ class Drive:
     time_limit_s: float
     scenario: dict[str, Any]
     rndf_text: str | None
+    mdf_text: str | None = None
 
 
-def plan_drive(planner: Planner, map_ref: str, body: M.DriveIn) -> Drive:
+def plan_drive(planner: Planner, map_ref: str, body: M.DriveIn, imported: Any = None) -> Drive:
     """Check a drive request on the map loaded in ``planner`` (call under its lock):
-    ``map_ref`` is what the scenario names as its map when the goal is a checkpoint."""
+    ``map_ref`` is what the scenario names as its map when the goal is a checkpoint;
+    ``imported``: the Lanelet2 / CommonRoad map the network came from (None for an RNDF)."""
     net = planner.network
     assert net is not None
     start = snap(net, body.start, "start")
@@ -131,19 +160,24 @@ def plan_drive(planner: Planner, map_ref: str, body: M.DriveIn) -> Drive:
         limit_s = float(body.time_limit_s)
     else:  # twice the router's travel time and a minute to start, stop and turn
         limit_s = min(2.0 * float(route.travel_time_s) + 60.0, L.MAX_DRIVE_TIME_S)
-    text = None
+    text = mdf = None
     number = goal.checkpoint
     map_name = map_ref
+    mission: Any = [number]
     if number is None:
         derived, number = with_checkpoint(net, goal.id)
         text = rndf.write_rndf(derived)
         map_name = "map.rndf"
         goal = replace(goal, checkpoint=number)
+        mission = [number]
+        if imported is not None:  # the map's own speed limits, as an MDF would give them
+            mdf = rndf.write_mdf(imported.mission((number,), name="drive"))
+            mission = "mission.mdf"
     scenario = {"name": f"drive {start.id} to {goal.id}",
                 "description": "a start and a goal from the web map or POST .../drives",
-                "map": map_name, "mission": [number], "start": {"waypoint": str(start.id)},
+                "map": map_name, "mission": mission, "start": {"waypoint": str(start.id)},
                 "end": {"time_limit_s": round(limit_s, 3)}}
-    return Drive(start, goal, out, limit_s, scenario, text)
+    return Drive(start, goal, out, limit_s, scenario, text, mdf)
 
 
 class NoRoute(PlannerError):
