@@ -603,6 +603,9 @@ def _blocked(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, st: CimState,
                     f"{p.blocked_timeout_s:.0f} s)")
     else:
         why_wait = ""
+    if abs(ego.v_mps) > p.stopped_mps:
+        return Decision(BehaviorKind.STOP, f"all lanes blocked at {blocker.id} ({why}): stop",
+                        base, lead_id=blocker.id, speed_cap_mps=0.0)
     behind = [o for o in world.in_lane(ego.lane) if o.s_front_m <= 0.0]
     free_behind = min((-o.s_front_m - p.rear_m for o in behind), default=math.inf)
     # back up at least backup_distance_m, and enough for a lane change to fit in front
@@ -642,15 +645,16 @@ def _blocked(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, st: CimState,
                         f"all lanes blocked at {blocker.id} ({why}); the road has an opposing "
                         "lane nearer the blockage: approach it", base, lead_id=blocker.id)
     if not cands and (opp.furthest is None or opp.lateral_m is None):
-        # one lane and nowhere to turn: backing up gains nothing; only another route can, and
-        # at once, still moving: an exit between the car and the blockage is still ahead
-        # (Victorville 2.1.32, 54 m before a car parked on 2.1.37: the car drove up to it
-        # and stood past the exit, campaign seed 3138)
+        # one lane and nowhere to turn: backing up gains nothing; only another route can,
+        # once the blockage has stood for stopped_lead_timeout_s (a car stopped ahead in
+        # traffic is no reason to end the mission: rerouting at once took a stop-and-go car
+        # for a blockage, campaign seed 3189)
+        if ego.t_s - since < p.stopped_lead_timeout_s:
+            return Decision(BehaviorKind.STOP, f"the only lane is blocked at {blocker.id}: "
+                            f"waiting {p.stopped_lead_timeout_s:.0f} s to see it stay",
+                            base, lead_id=blocker.id, speed_cap_mps=0.0)
         return _reroute_now(mlr, base, ego, "the only lane is blocked at "
                             f"{blocker.id} and there is no opposing lane to turn into")
-    if abs(ego.v_mps) > p.stopped_mps:
-        return Decision(BehaviorKind.STOP, f"all lanes blocked at {blocker.id} ({why}): stop",
-                        base, lead_id=blocker.id, speed_cap_mps=0.0)
     if not st.backed_up and dist >= p.backup_distance_m:
         return Decision(BehaviorKind.BACK_UP,
                         f"all lanes blocked at {blocker.id} ({why}): back up {dist:.1f} m "

@@ -102,8 +102,9 @@ WAITING: dict[str, tuple[str, str]] = {
         "blocked_timeout_s (and stopped_lead_timeout_s: the stalled lead is a blockage)"),
     "ROUTE, stopped before an exit": ("the road after it clears, else a reroute",
                                       "entry_wait_s"),
-    "ROUTE, stopped for a blockage": ("back up, turn around or reroute on the next ticks",
-                                      "none needed: it is decided at once once at rest"),
+    "ROUTE, stopped for a blockage": ("back up, turn around or reroute (one lane and no "
+                                      "opposing lane: once it has stood that long)",
+                                      "stopped_lead_timeout_s"),
     "BACK_UP": ("the back-up's run ends, then the blockage is evaluated afresh",
                 "maneuver_timeout_s"),
     "WAIT": ("the turn area clears: turn around; else a reroute", "blocked_timeout_s"),

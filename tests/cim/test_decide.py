@@ -442,3 +442,21 @@ def test_a_return_that_stands_behind_a_stationary_object_is_given_up(road):
     out = decide(road(2), ego, stalled, st)
     assert out.state.mode is not CimMode.RETURN
     assert not (out.kind is BehaviorKind.CHANGE_LANE and out.target_lane == 0)
+
+
+def test_a_stalled_lead_on_no_mlr_lane_is_a_blocker_on_the_car_s_lane(road):
+    """The car has stood behind an object on its path for stopped_lead_timeout_s, but the
+    object lies on no MLR lane (past the exit, in the turn into a zone: UCFE 1.1.4 -> 61.0.8
+    runs through a car parked after 1.1.4): without its gap the CIM saw the lane ahead clear
+    for ever; with it the car's lane is blocked there (one lane: stop, then a reroute once it
+    has stood stopped_lead_timeout_s)."""
+    ego = CimEgo(0, 100.0, 0.0, t_s=30.0)
+    blind = replace(world(), stalled_id="parked")
+    assert decide(road(1), ego, blind, CimState()).kind is BehaviorKind.DRIVE_LANE
+    seen = replace(world(), stalled_id="parked", stalled_gap_m=2.0)
+    d = decide(road(1), ego, seen, CimState())
+    assert d.kind is BehaviorKind.STOP and d.lead_id == "parked", d.reason
+    assert d.state.blocked_s_m == pytest.approx(100.0 + P.front_m + 2.0)
+    later = decide(road(1), replace(ego, t_s=30.0 + P.stopped_lead_timeout_s + 0.1), seen,
+                   d.state)
+    assert later.reroute is not None, later.reason

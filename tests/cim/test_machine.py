@@ -54,8 +54,7 @@ def test_every_waiting_state_names_a_parameter_that_bounds_it() -> None:
     for state, (way_out, bound) in machine.WAITING.items():
         assert way_out, state
         params = re.findall(r"[a-z_]+_(?:s|failures)\b", bound)
-        if state != "ROUTE, stopped for a blockage":
-            assert params and all(p in names for p in params), (state, bound)
+        assert params and all(p in names for p in params), (state, bound)
 
 
 def test_the_diagram_in_docs_is_the_table() -> None:
