@@ -39,7 +39,7 @@ import math
 from dataclasses import dataclass, replace
 
 from ssti_plan.cim import machine
-from ssti_plan.cim.gap import GapCheck, check_gap
+from ssti_plan.cim.gap import lane_change_gap, wait_for_gap
 from ssti_plan.cim.lanes import (
     home_entry,
     lane_behind_m,
@@ -49,6 +49,7 @@ from ssti_plan.cim.lanes import (
     same_lane,
     side_of,
     station_on,
+    turn_signal,
 )
 from ssti_plan.cim.params import DEFAULT_PARAMS, CimParams
 from ssti_plan.cim.turn import turnaround_progress
@@ -140,7 +141,7 @@ def _decide(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, current: CimState
             home = home_entry(mlr, ego, st.target_lane)
             if home is not None and not world.changing:
                 # not being driven yet (its plan failed, or it waits): re-check the gap
-                wait = _wait_for_gap(mlr, ego, world, home, st, p)
+                wait = wait_for_gap(mlr, ego, world, home, st, p)
                 if wait is not None:
                     return wait
             return _change(mlr, ego, st.target_lane, st, "changing back into the home lane",
@@ -238,7 +239,7 @@ def _evaluate(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, st: CimState,
     gap_since = ego.t_s if st.gap_since_s is None else st.gap_since_s
     if gap_lane is None:
         gap_since = None
-    signal = TurnSignal.OFF if gap_lane is None else _signal(gap_lane.side)
+    signal = TurnSignal.OFF if gap_lane is None else turn_signal(gap_lane.side)
     if not static:
         return Decision(BehaviorKind.FOLLOW,
                         f"slower mover {blocker.id} at {blocker.speed_mps:.1f} m/s, no room to "
@@ -502,8 +503,8 @@ def _avoiding(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, st: CimState,
     if hit is not None and hit.id != st.obstacle_id:
         return Decision(BehaviorKind.DRIVE_LANE,
                         f"past {st.obstacle_id}, home lane not clear ({hit.id}): stay", st,
-                        target_lane=ego.lane, signal=_signal(side_of(mlr, ego.lane, home)))
-    wait = _wait_for_gap(mlr, ego, world, home, st, p)
+                        target_lane=ego.lane, signal=turn_signal(side_of(mlr, ego.lane, home)))
+    wait = wait_for_gap(mlr, ego, world, home, st, p)
     if wait is not None:
         return wait
     return _change(mlr, ego, home, CimState(CimMode.RETURN, target_lane=home, since_s=ego.t_s),
@@ -527,7 +528,7 @@ def _passing(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, st: CimState,
     if rel <= 0:
         lc = p.lane_change_m(ego.v_mps)
         hit = _first_in(world.in_lane(home), -p.rear_m - p.return_gap_m + 0.01, p.front_m + lc)
-        back_wait = _wait_for_gap(mlr, ego, world, home, st, p)
+        back_wait = wait_for_gap(mlr, ego, world, home, st, p)
         if (hit is None or hit.id == obj.id) and back_wait is None:
             return _change(mlr, ego, home, CimState(CimMode.RETURN, target_lane=home,
                                                     since_s=ego.t_s),
@@ -553,7 +554,7 @@ def _passing(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, st: CimState,
         return Decision(BehaviorKind.PASS, f"passed {obj.id}; {back_wait.reason}", st,
                         target_lane=lane, signal=back_wait.signal, pass_plan=plan)
     return Decision(BehaviorKind.PASS, f"passing {obj.id}", st, target_lane=lane,
-                    signal=_signal(side), pass_plan=plan,
+                    signal=turn_signal(side), pass_plan=plan,
                     lane_change=None if same_lane(mlr, ego.lane, lane) else _order(mlr, ego, lane,
                                                                                     p))
 
@@ -567,7 +568,7 @@ def _aborting(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, st: CimState,
     if same_lane(mlr, ego.lane, home):
         return Decision(BehaviorKind.DRIVE_LANE, "back in the home lane", CimState(
             since_s=ego.t_s))
-    wait = _wait_for_gap(mlr, ego, world, home, st, p)
+    wait = wait_for_gap(mlr, ego, world, home, st, p)
     if (obj is None or obj.s_back_m >= p.front_m + p.merge_gap_m) and wait is None:
         return _change(mlr, ego, home, CimState(CimMode.RETURN, target_lane=home,
                                                 since_s=ego.t_s),
@@ -741,33 +742,6 @@ GAP = "gap: "
 NO_ROOM = "not enough room: "
 
 
-def lane_change_gap(ego: CimEgo, world: CimWorld, lane: int, p: CimParams = DEFAULT_PARAMS,
-                    count: int = 1) -> GapCheck:
-    """Gap acceptance of a change from the ego's lane into MLR lane ``lane`` (``count`` lanes
-    over): the movers in it, ahead and behind, at constant speed over the change, driven at
-    the ego's speed (at least ``lane_change_min_speed_mps``, or the desired speed when that
-    is lower) over ``count`` lane-change lengths (:func:`ssti_plan.cim.gap.check_gap`)."""
-    v = max(abs(ego.v_mps), min(world.desired_speed_mps, p.lane_change_min_speed_mps), 0.5)
-    movers = [o for o in world.in_lane(lane)
-              if o.moving and abs(o.speed_mps) >= p.static_speed_mps]
-    return check_gap(movers, count * p.lane_change_m(v), v, p.front_m, p.rear_m, p.merge_gap_m,
-                     p.max_cut_in_decel_mps2)
-
-
-def _wait_for_gap(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, lane: int, st: CimState,
-                  p: CimParams) -> Decision | None:
-    """None when the change into ``lane`` has an acceptable gap; else stay in the current lane
-    with the signal on (the state kept: re-checked next tick)."""
-    if lane == ego.lane or lane not in mlr.same_direction(ego.lane):
-        return None
-    gap = lane_change_gap(ego, world, lane, p)
-    if gap.accepted:
-        return None
-    return Decision(BehaviorKind.DRIVE_LANE,
-                    f"waiting for a gap to change into lane {mlr[lane].lane}: {gap.reason}", st,
-                    target_lane=ego.lane, signal=_signal(side_of(mlr, ego.lane, lane)))
-
-
 # ---- helpers ---------------------------------------------------------------------------------
 def _find(mlr: MultiLaneRoute, world: CimWorld, lane: int, obj_id: str | None
           ) -> SeenObject | None:
@@ -784,10 +758,6 @@ def _nearest_ahead(objs: tuple[SeenObject, ...], p: CimParams) -> SeenObject | N
 def _first_in(objs: tuple[SeenObject, ...], lo_m: float, hi_m: float) -> SeenObject | None:
     hits = [o for o in objs if o.s_front_m > lo_m and o.s_back_m < hi_m]
     return min(hits, key=lambda o: o.s_back_m, default=None)
-
-
-def _signal(side: Side) -> TurnSignal:
-    return TurnSignal.LEFT if side == "left" else TurnSignal.RIGHT
 
 
 def _order(mlr: MultiLaneRoute, ego: CimEgo, to_lane: int, p: CimParams) -> LaneChangeOrder:
@@ -809,5 +779,5 @@ def _change(mlr: MultiLaneRoute, ego: CimEgo, to_lane: int | None, state: CimSta
     if to_lane == ego.lane:
         return Decision(BehaviorKind.DRIVE_LANE, reason, state, target_lane=to_lane)
     order = _order(mlr, ego, to_lane, p)
-    return Decision(kind, reason, state, target_lane=to_lane, signal=_signal(order.side),
+    return Decision(kind, reason, state, target_lane=to_lane, signal=turn_signal(order.side),
                     lane_change=order)

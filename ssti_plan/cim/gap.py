@@ -22,7 +22,11 @@ import math
 from collections.abc import Iterable
 from dataclasses import dataclass
 
-from ssti_plan.cim.types import SeenObject
+from ssti_plan.cim.lanes import side_of, turn_signal
+from ssti_plan.cim.params import DEFAULT_PARAMS, CimParams
+from ssti_plan.cim.types import CimEgo, CimState, CimWorld, Decision, SeenObject
+from ssti_plan.messages import BehaviorKind
+from ssti_plan.mlr import MultiLaneRoute
 
 
 @dataclass(frozen=True)
@@ -88,3 +92,30 @@ def check_gap(objects: Iterable[SeenObject], length_m: float, speed_mps: float,
         if decel > worst.required_decel_mps2:
             worst = GapCheck(True, "", o.id, decel, t_end, g_end)
     return worst
+
+
+def lane_change_gap(ego: CimEgo, world: CimWorld, lane: int, p: CimParams = DEFAULT_PARAMS,
+                    count: int = 1) -> GapCheck:
+    """Gap acceptance of a change from the ego's lane into MLR lane ``lane`` (``count`` lanes
+    over): the movers in it, ahead and behind, at constant speed over the change, driven at
+    the ego's speed (at least ``lane_change_min_speed_mps``, or the desired speed when that
+    is lower) over ``count`` lane-change lengths (:func:`ssti_plan.cim.gap.check_gap`)."""
+    v = max(abs(ego.v_mps), min(world.desired_speed_mps, p.lane_change_min_speed_mps), 0.5)
+    movers = [o for o in world.in_lane(lane)
+              if o.moving and abs(o.speed_mps) >= p.static_speed_mps]
+    return check_gap(movers, count * p.lane_change_m(v), v, p.front_m, p.rear_m, p.merge_gap_m,
+                     p.max_cut_in_decel_mps2)
+
+
+def wait_for_gap(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, lane: int, st: CimState,
+                  p: CimParams) -> Decision | None:
+    """None when the change into ``lane`` has an acceptable gap; else stay in the current lane
+    with the signal on (the state kept: re-checked next tick)."""
+    if lane == ego.lane or lane not in mlr.same_direction(ego.lane):
+        return None
+    gap = lane_change_gap(ego, world, lane, p)
+    if gap.accepted:
+        return None
+    return Decision(BehaviorKind.DRIVE_LANE,
+                    f"waiting for a gap to change into lane {mlr[lane].lane}: {gap.reason}", st,
+                    target_lane=ego.lane, signal=turn_signal(side_of(mlr, ego.lane, lane)))

@@ -5,6 +5,7 @@ whether two entries are one RNDF lane, and the blocked points of a reroute (deci
 from __future__ import annotations
 
 from ssti_plan.cim.types import CimEgo, CimState, RerouteRequest, Side
+from ssti_plan.messages import TurnSignal
 from ssti_plan.mlr import MultiLaneRoute
 
 
@@ -108,3 +109,8 @@ def reroute_request(mlr: MultiLaneRoute, st: CimState, beyond_m: float = 0.0) ->
         if mlr[j].lane is not None:
             lanes.append(mlr[j].lane)
     return RerouteRequest(tuple(dict.fromkeys(wps)), tuple(lanes))
+
+
+def turn_signal(side: Side) -> TurnSignal:
+    """The turn signal toward ``side``."""
+    return TurnSignal.LEFT if side == "left" else TurnSignal.RIGHT

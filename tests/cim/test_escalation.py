@@ -18,10 +18,18 @@ def box(id_: str, lane: int, s_back: float, speed: float = 0.0, moving: bool | N
                       speed != 0.0 if moving is None else moving)
 
 
-def test_one_lane_no_opposing_lane_asks_for_a_route_at_once(road):
-    # nowhere to change, nowhere to turn: no back-up, no endless STOP; the reroute request
-    # names the blocked point (the first waypoint past the blockage at 50 + 15 m)
-    d = decide(road(1), CimEgo(0, 50.0, 0.0), CimWorld((box("b", 0, 15.0),), V), CimState())
+def test_one_lane_no_opposing_lane_asks_for_a_route_once_the_blockage_has_stood(road):
+    # nowhere to change, nowhere to turn: no back-up, no endless STOP; once the blockage has
+    # stood stopped_lead_timeout_s (a car stopped in traffic goes on: campaign seed 3189) the
+    # reroute request names the blocked point (the first waypoint past it at 50 + 15 m)
+    objs = CimWorld((box("b", 0, 15.0),), V)
+    first = decide(road(1), CimEgo(0, 50.0, 0.0), objs, CimState())
+    assert first.kind is BehaviorKind.STOP and first.reroute is None, first.reason
+    assert first.state.mode is CimMode.ROUTE and first.state.blocked_since_s == 0.0
+    early = decide(road(1), CimEgo(0, 50.0, 0.0, t_s=P.stopped_lead_timeout_s - 0.1), objs,
+                   first.state)
+    assert early.reroute is None
+    d = decide(road(1), CimEgo(0, 50.0, 0.0, t_s=P.stopped_lead_timeout_s), objs, early.state)
     assert d.kind is BehaviorKind.STOP and d.state.mode is CimMode.REROUTE
     assert d.reroute is not None and [str(w) for w in d.reroute.waypoints] == ["1.1.3"]
     assert "no opposing lane" in d.reason

@@ -21,7 +21,7 @@ STILL_OVER: dict[str, int] = {
     "ssti_plan/behaviors/navigator.py": 1399,
     "ssti_plan/behaviors/turnaround.py": 1295,
     "ssti_plan/drive_plan.py": 1046,
-    "ssti_plan/cim/decide.py": 809,
+    "ssti_plan/cim/decide.py": 783,
 }
 
 
