@@ -63,7 +63,10 @@ def _scenario(args: argparse.Namespace):
 
     builtins = builtin_scenarios()
     name = "default" if args.scenario is None else path_text(args.scenario, "SCENARIO")
-    if name in builtins and not os.path.lexists(name):
+    # a file named like a built-in overrides it when named; no argument is always the
+    # built-in default (a folder called "default" in the working directory made the README's
+    # first command fail: "default: is a directory")
+    if name in builtins and (args.scenario is None or not os.path.lexists(name)):
         return parse_scenario(builtins[name], f"<builtin {name}>"), None
     if not os.path.lexists(name):
         raise CliError(f"{name}: no such scenario file or built-in scenario (see --list)",
