@@ -5,6 +5,7 @@ test_traffic_circle."""
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -46,3 +47,16 @@ def run_scenario(path: Path | str, shift_m: float = 0.0, seed: int | None = None
     scenario = scenario.model_copy(update=update)
     cfg = load_config(None, dict(scenario.config) or None).config
     return scenario, Simulation(scenario, cfg, base).run()
+
+
+def assert_rerouted_around(res: RunResult, point: str) -> Any:
+    """``res`` (a simulation result) was not reported unreachable, had no collision and no
+    road violation, and asked for a new route whose detail names ``point`` (the excluded
+    waypoint); returns that reroute event."""
+    kinds = [e.kind for e in res.events]
+    assert res.outcome != "unreachable", res.events
+    assert res.collisions == 0 and res.road_violations == 0, res.events
+    assert "reroute" in kinds, kinds
+    reroute = next(e for e in res.events if e.kind == "reroute")
+    assert point in reroute.detail, reroute
+    return reroute

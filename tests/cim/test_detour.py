@@ -19,6 +19,7 @@ import pytest
 from ssti_plan.config import load_config
 from ssti_plan.sim.scenario import parse_scenario
 from ssti_plan.sim.simulator import Simulation
+from tests.cim.scenario_runs import assert_rerouted_around
 
 SCENARIO = """\
 name: detour-past-the-exit
@@ -39,12 +40,8 @@ def test_no_room_before_the_exit_makes_a_detour_not_an_unreachable(seed: int, be
                                                                    ) -> None:
     sc = parse_scenario(SCENARIO.format(seed=seed, before=before))
     res = Simulation(sc, load_config().config).run()
-    kinds = [e.kind for e in res.events]
-    assert res.outcome != "unreachable", res.events
-    assert res.collisions == 0 and res.road_violations == 0, res.events
-    assert "reroute" in kinds, kinds
-    reroute = next(e for e in res.events if e.kind == "reroute")
-    assert "new route" in reroute.detail and "1.2.4" in reroute.detail, reroute
+    reroute = assert_rerouted_around(res, "1.2.4")
+    assert "new route" in reroute.detail, reroute
     # the car went on past the debris and the exit it could not take (1.2.4 at x = 97 m)
     x_end = float(res.trace[-1][1])
     assert x_end > 97.2 or math.hypot(x_end - 97.2, float(res.trace[-1][2]) - 513.9) > 30.0

@@ -13,6 +13,7 @@ reroutes through 6.1.13 -> 8.1.1 to the checkpoint."""
 from __future__ import annotations
 
 import pytest
+import yaml
 
 from rndf import LaneId
 from ssti_plan.config import load_config
@@ -20,19 +21,19 @@ from ssti_plan.mlr import MultiLaneRoute
 from ssti_plan.routing import RoutePlanner
 from ssti_plan.sim.scenario import parse_scenario
 from ssti_plan.sim.simulator import Simulation
+from tests.cim.scenario_runs import assert_rerouted_around
 
-SCENARIO = """\
-name: debris-before-the-lane-end
-description: debris on 6.2 {before} m before its last waypoint 6.2.13
-map: darpa_sample
-seed: {seed}
-start: {{waypoint: 6.2.9}}
-mission: [9]
-end: {{time_limit_s: 90}}
-traffic:
-  - {{kind: static, id: debris, waypoint: 6.2.13, offset_m: -{before}, lateral_m: {lat},
-     length_m: 1.0, width_m: 1.5, appear_within_m: {appear}}}
-"""
+
+def _scenario(seed: int, before: float, lat: float, appear: float):
+    """The closed-loop case: from 6.2.9 to checkpoint 9, debris ``before`` m before 6.2.13,
+    ``lat`` m left of the lane centre, appearing within ``appear`` m."""
+    debris = {"kind": "static", "id": "debris", "waypoint": "6.2.13", "offset_m": -before,
+              "lateral_m": lat, "length_m": 1.0, "width_m": 1.5, "appear_within_m": appear}
+    doc = {"name": "debris-before-the-lane-end", "map": "darpa_sample", "seed": seed,
+           "description": f"debris on 6.2 {before} m before its last waypoint 6.2.13",
+           "start": {"waypoint": "6.2.9"}, "mission": [9], "end": {"time_limit_s": 90},
+           "traffic": [debris]}
+    return parse_scenario(yaml.safe_dump(doc))
 
 
 def test_a_lane_s_last_waypoint_is_no_stretch_of_its_own() -> None:
@@ -51,13 +52,9 @@ def test_a_lane_s_last_waypoint_is_no_stretch_of_its_own() -> None:
                                                     (2, 3.5, 0.0, 30.0)])
 def test_debris_before_the_lane_end_is_rerouted_around(seed: int, before: float, lat: float,
                                                        appear: float) -> None:
-    sc = parse_scenario(SCENARIO.format(seed=seed, before=before, lat=lat, appear=appear))
+    sc = _scenario(seed, before, lat, appear)
     res = Simulation(sc, load_config().config).run()
-    kinds = [e.kind for e in res.events]
-    assert res.outcome != "unreachable", res.events
-    assert res.collisions == 0 and res.road_violations == 0, res.events
-    assert "reroute" in kinds, kinds
-    reroute = next(e for e in res.events if e.kind == "reroute")
-    assert "6.2.13" in reroute.detail, reroute
+    assert_rerouted_around(res, "6.2.13")
     # the car left segment 6 through 6.1's end, not past the debris
-    assert any(e.kind == "turn" and e.where.startswith("6.1.13") for e in res.events), kinds
+    assert any(e.kind == "turn" and e.where.startswith("6.1.13") for e in res.events), \
+        [e.kind for e in res.events]
