@@ -358,9 +358,10 @@ async function runSimulation(start, expectedS) {
   $("sim-info").textContent = `outcome ${r.outcome}: completed ${r.completed}, ` +
     `${r.checkpoints_reached.length} checkpoints, ${r.sim_time_s} s simulated ` +
     `(${r.wall_time_s} s wall), ${r.collisions} collisions, ${r.road_violations} road violations`;
-  $("sim-info").dataset.outcome = r.outcome;
   status(`simulation done: ${r.outcome}`);
-  setupReplay(await api("GET", `/api/simulations/${sim.id}/replay`));
+  // the outcome mark comes last: whoever waits for it finds the replay ready too
+  try { setupReplay(await api("GET", `/api/simulations/${sim.id}/replay`)); }
+  finally { $("sim-info").dataset.outcome = r.outcome; }
 }
 
 async function drive() {
