@@ -7,11 +7,13 @@ continuous :class:`~ssti_plan.path.ReferencePath` driven in one gear:
   lane) between the stations of consecutive route waypoints;
 * through an intersection (an RNDF exit): a cubic Hermite curve from the exit waypoint, heading
   along its lane, to the entry waypoint, heading along the next lane;
-* a lane change: a quintic-smoothstep blend of the two lane centrelines, ending at the route's
-  lane-change target and starting ``comfortable length`` earlier where the route was already on
-  the old lane (the paper: longer, smoother changes at speed); where that room is not there,
-  the speed over the change is capped to the speed at which the available length is still a
-  comfortable change ("slow down when too short");
+* a lane change (:mod:`ssti_plan.drive_plan_changes`): a quintic-smoothstep blend of the two
+  lane centrelines, its comfortable length at the speed limit (the paper: longer, smoother
+  changes at speed), ending at the route's lane-change target and starting that much earlier
+  where the route was already on the old lane, or ending further along the new lane where the
+  route goes on along it; where that room is not there, the speed over the change is capped
+  to the speed at which the available length is still a comfortable change ("slow down when
+  too short");
 * in a zone: Hermite curves between perimeter points and spot waypoints; a parking spot is
   entered forward and left in reverse (a reverse run out of the spot and a backward arc that
   turns the car toward its next target), so a spot visit adds two gear changes.
@@ -26,7 +28,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 import shapely
@@ -34,8 +36,17 @@ from numpy.typing import NDArray
 from scipy.ndimage import gaussian_filter1d
 
 from controllers import wrap_angle_rad
-from maneuvers import LaneChangeComfort, VehicleParams, lane_change_length
+from maneuvers import LaneChangeComfort, VehicleParams
 from rndf import LaneId, Mission, RoadNetwork, WaypointId
+from ssti_plan.drive_plan_build import (
+    DEFAULT_DRIVE_PLAN_PARAMS,
+    MPH_TO_MPS,
+    DrivePlanParams,
+    PlanError,
+    _Point,
+    _RunBuilder,
+)
+from ssti_plan.drive_plan_changes import LaneChangeSteps
 from ssti_plan.dubins import DubinsPath, dubins_path, dubins_paths
 from ssti_plan.messages import Gear
 from ssti_plan.path import ReferencePath, fillet, hermite_turn, max_curvature, smoothstep5
@@ -43,12 +54,8 @@ from ssti_plan.path_join import join_path
 from ssti_plan.routing import EdgeKind, Route
 
 FloatArray = NDArray[np.float64]
-MPH_TO_MPS = 0.44704
 
 LOOP_SLACK_RAD = math.pi / 3
-#: a route lane change followed by a turn ends this much before where the turn's corner fillet
-#: would start on the target lane [m]
-TURN_RESERVE_SLACK_M = 1.0
 #: a zone exit's or entry's path may leave the zone's polygon and the lanes by this much
 #: [m2] (the footprint's corner over the perimeter line where the car crosses it)
 LINK_TOLERANCE_M2 = 0.5
@@ -62,42 +69,6 @@ SHORT_HOP_RAD = math.radians(15.0)
 ZONE_CHECKPOINT_SLACK_M = 5.0
 """A Dubins turn path may turn by at most this much more than the exit's heading change
 (more is a loop around, off the intersection) [rad]."""
-
-
-@dataclass(frozen=True)
-class DrivePlanParams:
-    """How routes become paths.
-
-    ds_m: path sample spacing [m]; default_speed_mps: where the MDF gives no limit [m/s];
-    zone_speed_mps: cap inside zones [m/s]; spot_speed_mps: cap in and out of parking spots;
-    reverse_arc_radius_factor: radius of the backward arc out of a spot / R_min;
-    max_reverse_arc_rad: the most that arc turns; lat_accel_mps2: curve speed limit;
-    max_lane_length_m / max_route_length_m: the longest lane and route a plan is built for
-    (a plan holds a sample every ``ds_m``: beyond these a mistyped waypoint thousands of
-    kilometres away would exhaust the memory); a longer one is a PlanError naming it;
-    lead_in_max_m / lead_in_max_offset_m: a plan from the car's pose starts with the lane
-    from the car to the route's first waypoint when the car stands on that lane at most this
-    far behind it and this far beside it [m] (as far as RNDF waypoints lie apart on a
-    straight road: the DARPA sample's 1.1.3 and 1.1.4 are 100 m apart, and a plan from a car
-    between them had no lead-in, so its lane change had no room).
-    """
-
-    ds_m: float = 0.5
-    default_speed_mps: float = 10.0 * MPH_TO_MPS
-    zone_speed_mps: float = 4.0
-    spot_speed_mps: float = 1.5
-    reverse_arc_radius_factor: float = 1.4
-    max_reverse_arc_rad: float = math.radians(150.0)
-    lat_accel_mps2: float = 2.0
-    turn_speed_mps: float = 6.0
-    turn_radius_factor: float = 1.15
-    smooth_sigma_m: float = 1.5
-    zone_radius_factor: float = 1.3
-    zone_edge_margin_m: float = 1.0
-    max_lane_length_m: float = 100_000.0
-    max_route_length_m: float = 300_000.0
-    lead_in_max_m: float = 250.0
-    lead_in_max_offset_m: float = 4.0
 
 
 @dataclass(frozen=True)
@@ -170,39 +141,6 @@ def _joined(run: DriveRun, start: tuple[float, float, float]) -> DriveRun:
         lanes=tuple((at(a), at(b), lane) for a, b, lane in run.lanes))
 
 
-class PlanError(ValueError):
-    """The route cannot be turned into a path (a map inconsistency); names the step."""
-
-
-@dataclass
-class _Point:
-    x: float
-    y: float
-    lane: LaneId | None
-    lane_s: float | None  # station on the lane's own centreline
-    area: int
-    cap: float
-
-
-@dataclass
-class _RunBuilder:
-    gear: Gear
-    pts: list[_Point] = field(default_factory=list)
-    node_idx: list[tuple[WaypointId, int]] = field(default_factory=list)
-    marks: list[tuple[int, str, str, int | None, str | None, float | None]] = field(
-        default_factory=list)  # (point index, kind, label, end index, side, value)
-    at: dict[int, tuple[float, float]] = field(default_factory=dict)  # mark -> map point
-
-    def add(self, p: _Point) -> None:
-        if self.pts and math.hypot(p.x - self.pts[-1].x, p.y - self.pts[-1].y) < 1e-6:
-            return
-        self.pts.append(p)
-
-    @property
-    def last(self) -> int:
-        return len(self.pts) - 1
-
-
 def _short_hop(p0: tuple[float, float], h0: float, p1: tuple[float, float], h1: float
                ) -> bool:
     """Two points closer than ``SHORT_HOP_M`` along about the same heading (both headings
@@ -218,11 +156,11 @@ def _short_hop(p0: tuple[float, float], h0: float, p1: tuple[float, float], h1: 
     return all(abs(wrap_angle_rad(h - c)) < SHORT_HOP_RAD for h in (h0, h1))
 
 
-class DrivePlanner:
+class DrivePlanner(LaneChangeSteps):
     """Builds drive plans for routes on one map (lane splines cached)."""
 
     def __init__(self, network: RoadNetwork, mission: Mission | None, vehicle: VehicleParams,
-                 params: DrivePlanParams = DrivePlanParams(),
+                 params: DrivePlanParams = DEFAULT_DRIVE_PLAN_PARAMS,
                  comfort: LaneChangeComfort | None = None,
                  default_lane_width_m: float = 3.66) -> None:
         self.net = network
@@ -235,6 +173,8 @@ class DrivePlanner:
         self._segment_ids = frozenset(seg.id for seg in self.net.segments)
         self._skip: dict[LaneId, float] = {}  # lane -> station the next along step starts at
         self._end_yaw = 0.0  # the car's heading at the end of the last reverse-out
+        # (lane, station): the plan's first lane change from that lane starts past it
+        self._change_floor: tuple[LaneId, float] | None = None
         self._zones: dict[int, shapely.Geometry | None] = {}
         self.limits: dict[int, float] = {}
         if mission is not None:
@@ -300,8 +240,14 @@ class DrivePlanner:
                    self.vehicle.max_speed_mps)
 
     # ---- the plan ------------------------------------------------------------------------
-    def plan(self, route: Route, start_xy_yaw: tuple[float, float, float] | None = None
-             ) -> DrivePlan:
+    def plan(self, route: Route, start_xy_yaw: tuple[float, float, float] | None = None,
+             change_after_m: float = 0.0) -> DrivePlan:
+        """The drive plan of ``route`` (from the car's pose ``start_xy_yaw`` when given: the
+        lane from the car to the route's first waypoint leads in). ``change_after_m``: the
+        route's first lane change, from the lane the car is on, starts at least this far
+        ahead of the car (a plan made while the car moves: the change it would start at
+        once could not be held for its gap, behaviors/route_change.py); a PlanError when the
+        change has no room beyond that."""
         nodes, kinds = route.nodes, route.kinds
         if len(nodes) < 2 and not (len(nodes) == 1 and start_xy_yaw is not None
                                    and self.is_lane_waypoint(nodes[0])):
@@ -321,6 +267,10 @@ class DrivePlanner:
         runs: list[_RunBuilder] = [_RunBuilder(Gear.DRIVE)]
         cur = runs[-1]
         self._start_node(cur, nodes[0], start_xy_yaw)
+        first = cur.pts[0]
+        self._change_floor = (first.lane, first.lane_s + change_after_m) \
+            if change_after_m > 0.0 and first.lane is not None and first.lane_s is not None \
+            else None
         if len(nodes) == 1:  # the car stands on the lane before the route's only node
             if 0 in leg_end_positions:
                 cur.marks.append((cur.last, "checkpoint", leg_end_positions[0], None, None,
@@ -334,6 +284,8 @@ class DrivePlanner:
         for i, kind in enumerate(kinds):
             u, v = nodes[i], nodes[i + 1]
             nxt = nodes[i + 2] if i + 2 < len(nodes) else None
+            if kind is not EdgeKind.ALONG:
+                self._skip.pop(u.lane_id, None)  # (the car leaves that lane here)
             if kind is EdgeKind.ALONG:
                 self._along(cur, u, v)
             elif kind is EdgeKind.EXIT or kind is EdgeKind.U_TURN:
@@ -341,7 +293,8 @@ class DrivePlanner:
                            nxt)
             elif kind is EdgeKind.LANE_CHANGE:
                 turn_next = i + 1 < len(kinds) and kinds[i + 1] is EdgeKind.EXIT
-                self._lane_change(cur, u, v, nxt if turn_next else None)
+                self._lane_change(cur, u, v, nxt if turn_next else None,
+                                  self._room_on_b(nodes, kinds, i, leg_end_positions))
             elif kind is EdgeKind.ZONE:
                 if u.b != 0 and v.b == u.b and v.c < u.c:
                     # out of a parking spot: reverse run, then forward again
@@ -436,9 +389,13 @@ class DrivePlanner:
         if sv < su - 1e-9:
             raise PlanError(f"along-lane step {u}->{v} goes backwards on lane {u.lane_id}")
         cap = self.speed_limit(u.a)
-        su = max(su, self._skip.pop(u.lane_id, su)) if u.lane_id in self._skip else su
+        skip = self._skip.get(u.lane_id)
+        if skip is not None and skip >= sv - 1e-6:
+            return  # a step already driven (a turn or a lane change ended past ``v``)
+        if skip is not None:
+            su = max(su, self._skip.pop(u.lane_id))
         if su >= sv - 1e-6:
-            return  # an empty step (a repeated waypoint) or one already driven
+            return  # an empty step (a repeated waypoint)
         # the path's own samples strictly inside (su, sv), then sv itself (interpolated)
         i0 = int(np.searchsorted(path.s_m, su + 1e-6, side="right"))
         i1 = int(np.searchsorted(path.s_m, sv - 1e-6, side="left"))
@@ -800,111 +757,6 @@ class DrivePlanner:
             run.add(_Point(x, y, lane, s_keep, run.pts[-1].area, run.pts[-1].cap))
         run.node_idx = [(w, min(i, run.last)) for w, i in run.node_idx]
         run.marks = [(min(m[0], run.last),) + m[1:] for m in run.marks]
-
-    def _lane_change(self, run: _RunBuilder, u: WaypointId, v: WaypointId,
-                     turn_to: WaypointId | None = None) -> None:
-        """The change from lane waypoint ``u`` onto ``v`` of the lane beside. ``turn_to``: the
-        route turns at ``v`` into that waypoint; the change then ends early enough on ``v``'s
-        lane for the turn's corner fillet to start on that lane (with the change ending at
-        ``v`` itself the turn had no room behind and came out tighter than the car can
-        steer: DARPA sample 1.1.4 -> 1.2.6 -> 4.1.1 at 1.11 x the curvature limit)."""
-        pa, _ = self.lane_path(u.lane_id)
-        pb, sv = self.waypoint_station(v)
-        xb, yb, _, _ = pb.sample(sv)
-        end_on_a = pa.project(xb, yb).s_m
-        lateral = abs(pa.project(xb, yb).lateral_m)
-        side = "left" if pa.project(xb, yb).lateral_m > 0 else "right"
-        cap = self.speed_limit(u.a)
-        lengths = lane_change_length(cap, max(lateral, 0.5), self.vehicle, self.comfort)
-        # how far back on lane A may the change start? to where this run joined lane A
-        k = run.last
-        while k > 0 and run.pts[k - 1].lane == u.lane_id and run.pts[k - 1].lane_s is not None \
-                and not any(m[0] == k - 1 or (m[3] is not None and m[3] >= k - 1)
-                            for m in run.marks if m[1] in ("turn", "lane_change", "u_turn")):
-            k -= 1
-        earliest = run.pts[k].lane_s if run.pts[k].lane_s is not None else end_on_a
-        sv_end = sv
-        # lane A ends before v is abreast (a change from A's last waypoint to a far one of
-        # B): the change is made beside A, then B is followed to v (blended past A's end,
-        # the path cut across where only B is: DARPA sample 1.1.4 -> 1.2.6, 47 m on)
-        # (a change that starts at A's last waypoint is a merge where A tapers into B: it has
-        # no room beside A, and keeps the blend past A's end, Victorville 2.1.13 -> 2.2.14)
-        xa1, ya1, _, _ = pa.sample(pa.length_m)
-        at_a_end = pb.project(xa1, ya1)
-        beside_a = pa.length_m - earliest
-        slowest = lane_change_length(0.5, max(lateral, 0.5), self.vehicle,
-                                     self.comfort).minimal_m
-        inside_b = 1e-6 < at_a_end.s_m < pb.length_m - 1e-6
-        if end_on_a >= pa.length_m - 1e-6 and inside_b and at_a_end.s_m < sv - 1.0 \
-                and beside_a >= slowest:
-            sv_end = max(at_a_end.s_m, float(pb.s_m[0]))
-        reserve = self._turn_reserve_m(pb, sv, turn_to)
-        if reserve > 0.0:
-            # the car slows for the turn anyway: the change keeps at least the length that
-            # is comfortable at the turn's speed (a shorter one is driven slower, below)
-            slow = lane_change_length(min(cap, self.params.turn_speed_mps), max(lateral, 0.5),
-                                      self.vehicle, self.comfort).comfortable_m
-            xb, yb, _, _ = pb.sample(sv - reserve)
-            spare = pa.project(xb, yb).s_m - earliest - slow
-            if spare < 0.0:  # only room the change at the turn's speed does not need
-                reserve = max(reserve + spare, 0.0)
-            sv_end = min(sv_end, max(sv - reserve, float(pb.s_m[0])))
-        if sv_end < sv:
-            xb, yb, _, _ = pb.sample(sv_end)
-            end_on_a = pa.project(xb, yb).s_m
-        start_on_a = max(earliest, end_on_a - lengths.comfortable_m)
-        avail = end_on_a - start_on_a
-        if avail < 1.0:
-            raise PlanError(f"lane change {u}->{v}: no room on lane {u.lane_id}")
-        if avail < lengths.comfortable_m:
-            # the speed at which ``avail`` is a comfortable change (bisection on the speed)
-            lo, hi = 0.5, cap
-            for _ in range(30):
-                mid = 0.5 * (lo + hi)
-                if lane_change_length(mid, max(lateral, 0.5), self.vehicle,
-                                      self.comfort).comfortable_m <= avail:
-                    lo = mid
-                else:
-                    hi = mid
-            cap = lo
-        # drop the points already emitted past the change's start, then blend the lanes
-        while len(run.pts) > 1 and run.pts[-1].lane == u.lane_id and \
-                (run.pts[-1].lane_s or 0.0) > start_on_a + 1e-6:
-            run.pts.pop()
-        run.node_idx = [(w, min(i, run.last)) for w, i in run.node_idx]
-        run.marks = [(min(m[0], run.last),) + m[1:] for m in run.marks]
-        xa0, ya0, _, _ = pa.sample(start_on_a)
-        start_on_b = pb.project(xa0, ya0).s_m
-        n = max(int(avail / self.params.ds_m), 8)
-        i0 = run.last
-        for uu in np.linspace(0.0, 1.0, n + 1):
-            w = float(smoothstep5(np.array(uu)))
-            ax, ay, _, _ = pa.sample(start_on_a + uu * (end_on_a - start_on_a))
-            sb = start_on_b + uu * (sv_end - start_on_b)
-            bx, by, _, _ = pb.sample(sb)
-            on_b = uu >= 1.0
-            run.add(_Point((1 - w) * ax + w * bx, (1 - w) * ay + w * by,
-                           v.lane_id if on_b else None, sb if on_b else None, u.a, cap))
-        run.marks.append((i0, "lane_change", f"{u}->{v}", run.last, side, avail))
-        if sv_end < sv - 1e-6:  # on along lane B to v, where the turn can start earlier
-            ss = pb.s_m[(pb.s_m > sv_end + 1e-6) & (pb.s_m < sv - 1e-6)].tolist() + [sv]
-            for st in ss:
-                x, y, _, _ = pb.sample(float(st))
-                run.add(_Point(x, y, v.lane_id, float(st), v.a, self.speed_limit(v.a)))
-
-    def _turn_reserve_m(self, pb: ReferencePath, sv: float, turn_to: WaypointId | None
-                        ) -> float:
-        """How far before the exit waypoint at station ``sv`` of lane path ``pb`` the corner
-        fillet of the turn into ``turn_to`` starts (0: no turn, or none needed) [m]."""
-        if turn_to is None:
-            return 0.0
-        h1 = self.node_heading_rad(turn_to)
-        if h1 is None:
-            return 0.0
-        x, y, h0, _ = pb.sample(sv)
-        r_turn = self.vehicle.min_turn_radius_m * self.params.turn_radius_factor
-        f = fillet((x, y), float(h0), self.node_xy(turn_to), h1, r_turn)
-        return 0.0 if f is None else f[0] + TURN_RESERVE_SLACK_M
 
     def _zone_step(self, run: _RunBuilder, u: WaypointId, v: WaypointId, heading: float,
                    nxt: WaypointId | None) -> None:

@@ -42,7 +42,7 @@ from ssti_plan.behaviors.lane_change import LaneChangeBehavior, LaneChangeTarget
 from ssti_plan.behaviors.receding import RecedingStats, Refinement
 from ssti_plan.behaviors.reroute import reroute
 from ssti_plan.behaviors.result import BehaviorPlan
-from ssti_plan.behaviors.route_change import route_change_abort, route_change_hold
+from ssti_plan.behaviors.route_change import GateHold, GateReplan, RouteChangeGate
 from ssti_plan.behaviors.route_turn import RouteTurn, cut_before_u_turn
 from ssti_plan.behaviors.runs import splice
 from ssti_plan.behaviors.turnaround import TurnaroundBehavior, lane_paths_region
@@ -152,11 +152,6 @@ ROUTE_START_SLACK_M = 10.0
 #: 22.1 turns 72 degrees at 22.1.2 and the car stood 6.8 m inside the corner, in no lane,
 #: stopping for ever, campaign seed 3195)
 BLOCKED_LOCATE_LANES = 2.0
-#: the braking assumed when looking ahead for the route's next lane change [m/s^2]
-GAP_HOLD_BRAKE_MPS2 = 2.5
-#: a route lane change at the mission's start waits this long beyond the tracks'
-#: confirmation age (the tracker's first scans) [s]
-GAP_SETTLE_S = 0.5
 #: a lane no change could be planned into counts as blocked until the car is this far away [m]
 UNPLANNABLE_M = 5.0
 #: how many MLR groups ahead of the car's the lane of a stalled lead is looked for
@@ -253,8 +248,8 @@ class Navigator:
         self._hold_run: int | None = None       # holding at the start of this move
         self._turn_failure: str | None = None   # why the last turnaround found no turn
         self._run_index = 0
-        self._gap_hold: str | None = None       # the route lane change held for its gap
-        self._t_first: float | None = None      # the first tick checking a route change
+        self._gap_hold: str | None = None       # what a route U-turn waits for
+        self.route_gate = RouteChangeGate(min_track_age_s)  # the route's own lane changes
         # a route U-turn too tight to drive: the plan ends before it, the car turns around
         self._route_turn: RouteTurn | None = None
         self._route_turning = False             # the route U-turn's moves are being driven
@@ -433,7 +428,7 @@ class Navigator:
             out = self._route_change_gap(out, run, s_run_m, cim_ego, world, ego, events, where,
                                          checkpoints_done)
         else:
-            self._gap_hold = None
+            self.route_gate.reset()
         out = self._with_route_turn(out)
         dt = time.perf_counter() - t0
         own = 0 if out.plan is None or self.active.key in (("rerouted",), ("replanned",)) \
@@ -445,30 +440,27 @@ class Navigator:
     def _route_change_gap(self, out: NavOutput, run: DriveRun, s_run_m: float,
                           cim_ego: CimEgo, world: Any, ego: EgoState, events: list[Event],
                           where: str, done_cps: int) -> NavOutput:
-        """Hold before the route's next lane change while its gap is refused
-        (:mod:`ssti_plan.behaviors.route_change`): a stop at the change's start, the signal
-        on, a ``gap_wait`` event when the hold begins. A change under way whose gap is now
-        refused while the car is still in the lane it leaves is given up: the rest of the
-        mission is planned from the car's pose (a ``lane_change_abort`` event), so that its
-        change is held until the gap opens."""
-        abort = route_change_abort(run, s_run_m, self.mlr, cim_ego, world, self.params,
-                                   ego.x_m, ego.y_m)
-        if abort is not None:
-            why = f"lane change {abort.mark.label} given up: {abort.reason}"
-            fresh = self._replan_from_pose(ego, done_cps, events, where, why)
+        """The gate before the route's next lane change (:class:`RouteChangeGate`): a replan
+        from the car's pose (a change given up: a ``lane_change_abort`` event; a change too
+        near to hold), or a stop at the change's start with the signal on (a ``gap_wait``
+        event when the hold begins)."""
+        verdict = self.route_gate.step(run, s_run_m, self.mlr, cim_ego, world, self.params,
+                                       ego.t_s, ego.x_m, ego.y_m, self.exclusion)
+        if isinstance(verdict, GateReplan):
+            fresh = self._replan_from_pose(ego, done_cps, events, where, verdict.why,
+                                           change_after_m=verdict.change_after_m)
             if fresh is not None:
-                events.insert(len(events) - 1, Event(ego.t_s, "lane_change_abort", where, why))
+                if verdict.abort is not None:
+                    events.insert(len(events) - 1,
+                                  Event(ego.t_s, "lane_change_abort", where, verdict.why))
                 return fresh
-        if self._t_first is None:
-            self._t_first = ego.t_s
-        settled = ego.t_s - self._t_first >= self.min_track_age_s + GAP_SETTLE_S
-        hold = route_change_hold(run, s_run_m, self.mlr, cim_ego, world, self.params,
-                                 GAP_HOLD_BRAKE_MPS2, settled)
-        if hold is None:
-            self._gap_hold = None
+            verdict = None if verdict.abort is not None else self.route_gate.step(
+                run, s_run_m, self.mlr, cim_ego, world, self.params, ego.t_s, ego.x_m,
+                ego.y_m, self.exclusion)
+        if not isinstance(verdict, GateHold):
             return out
-        if self._gap_hold != hold.mark.label:
-            self._gap_hold = hold.mark.label
+        hold = verdict.hold
+        if verdict.new:
             events.append(Event(ego.t_s, "gap_wait", where,
                                 f"lane change {hold.mark.label}: {hold.reason}"))
         stop = hold.stop_ahead_m if out.stop_ahead_m is None \
@@ -1108,14 +1100,16 @@ class Navigator:
         return NavOutput(failed=True, signal=None if d.signal is TurnSignal.OFF else d.signal)
 
     def _replan_from_pose(self, ego: EgoState, done_cps: int, events: list[Event],
-                          where: str, why: str, poses: Sequence[Pose] = ()
-                          ) -> NavOutput | None:
+                          where: str, why: str, poses: Sequence[Pose] = (),
+                          change_after_m: float = 0.0) -> NavOutput | None:
         """The rest of the mission from the car's pose (or the first of ``poses`` that has a
-        route), with a new MLR; the CIM starts afresh (None: no plan from here)."""
+        route), with a new MLR; the CIM starts afresh (None: no plan from here).
+        ``change_after_m``: its first lane change starts at least this far ahead."""
         fwd = None
         start = Pose(ego.x_m, ego.y_m, ego.yaw_rad)
         for pose in poses or (start,):
-            fwd = self._route_from((pose.x_m, pose.y_m, pose.yaw_rad), done_cps)
+            fwd = self._route_from((pose.x_m, pose.y_m, pose.yaw_rad), done_cps,
+                                   change_after_m)
             if fwd is not None and fwd.route is not None:
                 start = pose
                 break
@@ -1334,15 +1328,16 @@ class Navigator:
             self._hold_run = None
         return out
 
-    def _route_from(self, pose: tuple[float, float, float], done_cps: int) -> DrivePlan | None:
+    def _route_from(self, pose: tuple[float, float, float], done_cps: int,
+                    change_after_m: float = 0.0) -> DrivePlan | None:
         """The drive plan of the rest of the mission from a pose (None when nothing is left
-        or there is no route)."""
+        or there is no route); its first lane change at least ``change_after_m`` ahead."""
         if done_cps >= len(self.checkpoints):
             return None
         try:
             route = self.routes.mission(list(self.checkpoints), start=Pose(*pose),
                                         exclude=self.exclusion, first_checkpoint=done_cps)
-            return self.paths.plan(route, start_xy_yaw=pose)
+            return self.paths.plan(route, start_xy_yaw=pose, change_after_m=change_after_m)
         except (NoRoute, LocateError, PlanError, ValueError):
             return None
 

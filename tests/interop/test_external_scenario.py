@@ -22,14 +22,10 @@ from tests.interop.judge import judge
 
 pytestmark = requires_commonroad
 
-SEED_1_FAILS = (
-    "planner defect (behaviors/route_change.py): the goal lies in the middle of 3 lanes, so "
-    "the mission route changes lanes from the start waypoint on; the gap hold waits for the "
-    "first tracks (0.3 s) while the car drives at 8 m/s, and once they settle the change is "
-    "already 'under way' (> 0.5 m past its start), so its gap is never checked: the car merges "
-    "into the recorded car alongside in the target lane (collision at 1.4 s, then a back-up "
-    "0.01 m2 over the road edge); both judges see it")
-SEEDS = [0, pytest.param(1, marks=pytest.mark.xfail(strict=True, reason=SEED_1_FAILS)), 2]
+#: seed 1 collided until the route's lane changes were held where a moving car can still stop
+#: (behaviors/route_change.py, too_late_to_hold): the goal lies in the middle of 3 lanes and
+#: the mission's change began at the start waypoint at 8 m/s, beside the recorded car
+SEEDS = [0, 1, 2]
 
 
 @pytest.fixture(scope="module")
