@@ -8,7 +8,8 @@ from ssti_plan.behaviors.lane_change import LaneChangeBehavior, LaneChangeTarget
 from ssti_plan.behaviors.reroute import Reroute, reroute
 from ssti_plan.behaviors.result import BehaviorPlan, BehaviorStatus, failed
 from ssti_plan.behaviors.runs import join_runs, make_run, smooth_path, splice
-from ssti_plan.behaviors.turnaround import RoadFrame, TurnaroundBehavior, road_for, split_moves
+from ssti_plan.behaviors.turnaround import TurnaroundBehavior
+from ssti_plan.behaviors.turnaround_moves import RoadFrame, road_for, split_moves
 
 __all__ = [
     "BehaviorPlan",

@@ -28,7 +28,7 @@ from rndf import LaneId
 from ssti_plan.behaviors.receding import RecedingContext, RecedingLaneChange
 from ssti_plan.behaviors.result import BehaviorPlan, BehaviorStatus, failed
 from ssti_plan.behaviors.runs import lane_points, make_run
-from ssti_plan.behaviors.turnaround import move_path
+from ssti_plan.behaviors.turnaround_moves import move_path
 from ssti_plan.collision import (
     CollisionChecker,
     PredictedObstacle,

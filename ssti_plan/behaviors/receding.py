@@ -42,7 +42,7 @@ from maneuvers import ReferencePath as FrenetReference
 from maneuvers.lane_change_plan import planner_for
 from maneuvers.trajectory import Trajectory as ManeuverTrajectory
 from ssti_plan.behaviors.runs import patch_run
-from ssti_plan.behaviors.turnaround import move_path
+from ssti_plan.behaviors.turnaround_moves import move_path
 from ssti_plan.drive_plan import DriveRun
 from ssti_plan.messages import EgoState
 from ssti_plan.perception import ObstacleBox

@@ -22,11 +22,9 @@ import shapely
 
 from maneuvers import VehicleParams
 from ssti_plan.behaviors.result import BehaviorStatus
-from ssti_plan.behaviors.turnaround import (
-    TurnaroundBehavior,
-    approach_path,
-    lane_paths_region,
-)
+from ssti_plan.behaviors.turnaround import TurnaroundBehavior
+from ssti_plan.behaviors.turnaround_region import lane_paths_region
+from ssti_plan.behaviors.turnaround_stations import approach_path
 from ssti_plan.cim import TurnaroundRequest
 from ssti_plan.messages import BehaviorKind, EgoState, Gear
 from ssti_plan.path import ReferencePath

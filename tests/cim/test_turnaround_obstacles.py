@@ -16,7 +16,7 @@ import shapely
 from maneuvers import VehicleParams
 from ssti_plan.behaviors import TurnaroundBehavior, road_for
 from ssti_plan.behaviors.result import BehaviorStatus
-from ssti_plan.behaviors.turnaround import merge_boxes, turn_area_boxes
+from ssti_plan.behaviors.turnaround_options import merge_boxes, turn_area_boxes
 from ssti_plan.cim import TurnaroundRequest
 from ssti_plan.messages import BehaviorKind, EgoState, Gear
 from ssti_plan.perception import ObstacleBox

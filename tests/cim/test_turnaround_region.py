@@ -20,9 +20,9 @@ import rndf
 from maneuvers import VehicleParams
 from rndf import network_geometry
 from ssti_plan.behaviors.result import BehaviorStatus
-from ssti_plan.behaviors.turnaround import (
+from ssti_plan.behaviors.turnaround import TurnaroundBehavior
+from ssti_plan.behaviors.turnaround_region import (
     TURN_REGION_MARGIN_M,
-    TurnaroundBehavior,
     lanes_region,
     turn_region,
 )

@@ -19,7 +19,6 @@ STILL_OVER: dict[str, int] = {
     # path: its size in lines, a cap it may not grow beyond (2026-12-24, after this stop's
     # changes to them); none of them was split then because other work was editing them
     "ssti_plan/behaviors/navigator.py": 1399,
-    "ssti_plan/behaviors/turnaround.py": 1295,
     "ssti_plan/drive_plan.py": 1046,
     "ssti_plan/cim/decide.py": 783,
 }
