@@ -45,7 +45,8 @@ from ssti_plan.behaviors.result import BehaviorPlan
 from ssti_plan.behaviors.route_change import GateHold, GateReplan, RouteChangeGate
 from ssti_plan.behaviors.route_turn import RouteTurn, cut_before_u_turn
 from ssti_plan.behaviors.runs import splice
-from ssti_plan.behaviors.turnaround import TurnaroundBehavior, lane_paths_region
+from ssti_plan.behaviors.turnaround import TurnaroundBehavior
+from ssti_plan.behaviors.turnaround_region import lane_paths_region
 from ssti_plan.cim import (
     CimEgo,
     CimMode,
