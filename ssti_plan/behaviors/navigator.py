@@ -43,7 +43,7 @@ from ssti_plan.behaviors.receding import RecedingStats, Refinement
 from ssti_plan.behaviors.reroute import reroute
 from ssti_plan.behaviors.result import BehaviorPlan
 from ssti_plan.behaviors.route_change import GateHold, GateReplan, RouteChangeGate
-from ssti_plan.behaviors.route_turn import RouteTurn, cut_before_u_turn
+from ssti_plan.behaviors.route_turn import RouteTurn, closing_mover, cut_before_u_turn
 from ssti_plan.behaviors.runs import splice
 from ssti_plan.behaviors.turnaround import TurnaroundBehavior
 from ssti_plan.behaviors.turnaround_region import lane_paths_region
@@ -62,6 +62,7 @@ from ssti_plan.cim import (
     station_on,
     turn_area_mover,
 )
+from ssti_plan.cim.lanes import checkpoint_room_behind_m
 from ssti_plan.collision import VehicleDims
 from ssti_plan.drive_plan import DrivePlan, DrivePlanner, DriveRun, PlanError
 from ssti_plan.messages import BehaviorKind, EgoState, Event, Gear, TurnSignal
@@ -162,12 +163,6 @@ STALL_GROUPS_AHEAD = 5
 LOCATE_GROUPS_AHEAD = 10
 #: a route U-turn is made as a turnaround at most this many times in a mission
 MAX_SAME_ROUTE_TURNS = 2
-#: a route U-turn waits for a mover that comes within CLOSING_WITHIN_M [m] of the car within
-#: CLOSING_HORIZON_S [s] at constant velocity
-CLOSING_HORIZON_S = 15.0
-CLOSING_WITHIN_M = 7.0
-#: ... and for a mover in no lane (a zone, an intersection) within this of the car [m]
-UNLANED_NEAR_M = 40.0
 #: after a turnaround, the car counts as turned into the opposing lane when its heading is
 #: within this of that lane's (after a K-turn's last move it can be 80 deg off) [rad]
 TURNED_MAX_RAD = math.radians(120.0)
@@ -211,6 +206,7 @@ class Navigator:
         self.paths = paths
         self.plan = plan
         self.checkpoints = tuple(checkpoints)
+        self._checkpoint_xy = {c: paths.node_xy(w) for w, c in paths.checkpoint_of.items()}
         self.vehicle = vehicle
         self._checker: Any = None  # the python-fcl checker of new plans, built when needed
         self._verify_region: Any = None  # the road polygon the last turnaround was planned in
@@ -392,6 +388,11 @@ class Navigator:
                              if math.hypot(ego.x_m - xy[0], ego.y_m - xy[1]) < UNPLANNABLE_M}
         if self._unplannable:
             world = replace(world, unplannable=tuple(self._unplannable))
+        cp_xy = self._checkpoint_xy.get(int(self.checkpoints[checkpoints_done])) \
+            if checkpoints_done < len(self.checkpoints) else None
+        if cp_xy is not None:  # (not backed up or turned past the next checkpoint behind)
+            world = replace(world, room_behind_m=checkpoint_room_behind_m(
+                self.mlr, cim_ego, cp_xy, self.params.rear_m))
         d = decide(self.mlr, cim_ego, world, self.state, self.params)
         prev = self.last
         self.state = d.state
@@ -1212,7 +1213,7 @@ class Navigator:
             o, t_in = mover
             why = (o.id, f"{o.id} approaching (in the turn area in {t_in:.1f} s)")
         else:
-            near = _closing_mover(tracks, ego, p.static_speed_mps,
+            near = closing_mover(tracks, ego, p.static_speed_mps,
                                   in_lane=self._in_a_lane)
             if near is not None:
                 why = (near[0], f"{near[0]} closing in (within {near[1]:.1f} m in "
@@ -1350,34 +1351,6 @@ def _moves_time_s(runs: Sequence[Any]) -> float:
         v = max(MOVE_SPEED_SHARE * float(np.max(r.v_cap_mps)), 0.3)
         t += r.path.length_m / v + CUSP_STAND_S
     return t
-
-
-def _closing_mover(tracks: Sequence[Any], ego: EgoState, static_mps: float,
-                   horizon_s: float = CLOSING_HORIZON_S, within_m: float = CLOSING_WITHIN_M,
-                   in_lane: Any = None, unlaned_m: float = UNLANED_NEAR_M
-                   ) -> tuple[str, float, float] | None:
-    """A moving track (faster than ``static_mps``, classified moving) that comes within
-    ``within_m`` of the car within ``horizon_s`` at constant velocity, wherever it drives,
-    or that moves in no lane (``in_lane(x, y)`` False: a zone, an intersection, where
-    neither the MLR nor a straight line tells where it goes) within ``unlaned_m``: (id,
-    closest distance [m], when [s]); the soonest. UT Austin: a slow car looping in zone 7
-    came out of it into the route U-turn's moves and drove into the car (seed 2116)."""
-    best: tuple[str, float, float] | None = None
-    for tr in tracks:
-        vx, vy = float(getattr(tr, "vx_mps", 0.0)), float(getattr(tr, "vy_mps", 0.0))
-        v2 = vx * vx + vy * vy
-        if not getattr(tr, "is_moving", True) or v2 < static_mps * static_mps:
-            continue
-        rx, ry = ego.x_m - tr.x_m, ego.y_m - tr.y_m
-        if in_lane is not None and math.hypot(rx, ry) < unlaned_m \
-                and not in_lane(tr.x_m, tr.y_m):
-            best = (str(tr.id), math.hypot(rx, ry), 0.0)
-            continue
-        t = min(max((rx * vx + ry * vy) / v2, 0.0), horizon_s)
-        d = math.hypot(rx - vx * t, ry - vy * t)
-        if d < within_m and (best is None or t < best[2]):
-            best = (str(tr.id), d, t)
-    return best
 
 
 def _boxes(tracks: Sequence[Any], ego: EgoState, range_m: float) -> list[ObstacleBox]:

@@ -15,17 +15,27 @@ Such a U-turn becomes a turnaround: the plan is cut before it, the car stops wit
 bumper ``stop_short_m`` before the exit's first waypoint (the end of the lane), and the
 Navigator plans the multi-point turn there with the same planner, region and turn-area
 checks as the turnaround of a blockage; the rest of the mission is planned from the lane
-the car turned into.
+the car turned into. Before turning it waits for a mover closing in (``closing_mover``).
 """
 
 from __future__ import annotations
 
+import math
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from ssti_plan.drive_plan import DrivePlan, DriveRun, Mark
-from ssti_plan.messages import Gear
+from ssti_plan.messages import EgoState, Gear
+
+#: a route U-turn waits for a mover that comes within CLOSING_WITHIN_M [m] of the car within
+#: CLOSING_HORIZON_S [s] at constant velocity
+CLOSING_HORIZON_S = 15.0
+CLOSING_WITHIN_M = 7.0
+#: ... and for a mover in no lane (a zone, an intersection) within this of the car [m]
+UNLANED_NEAR_M = 40.0
 
 #: a U-turn curve is driven as planned up to this multiple of the car's curvature limit
 #: (the drive plan's smoothing leaves a few per cent on curves the car can drive)
@@ -117,3 +127,31 @@ def cut_before_u_turn(plan: DrivePlan, min_turn_radius_m: float, front_m: float,
     a, _, b = m.label.partition("->")
     turn = RouteTurn(m.label, a.rsplit(".", 1)[0], b.rsplit(".", 1)[0], why)
     return DrivePlan(plan.runs[:i] + (cut,), plan.route), turn
+
+
+def closing_mover(tracks: Sequence[Any], ego: EgoState, static_mps: float,
+                   horizon_s: float = CLOSING_HORIZON_S, within_m: float = CLOSING_WITHIN_M,
+                   in_lane: Any = None, unlaned_m: float = UNLANED_NEAR_M
+                   ) -> tuple[str, float, float] | None:
+    """A moving track (faster than ``static_mps``, classified moving) that comes within
+    ``within_m`` of the car within ``horizon_s`` at constant velocity, wherever it drives,
+    or that moves in no lane (``in_lane(x, y)`` False: a zone, an intersection, where
+    neither the MLR nor a straight line tells where it goes) within ``unlaned_m``: (id,
+    closest distance [m], when [s]); the soonest. UT Austin: a slow car looping in zone 7
+    came out of it into the route U-turn's moves and drove into the car (seed 2116)."""
+    best: tuple[str, float, float] | None = None
+    for tr in tracks:
+        vx, vy = float(getattr(tr, "vx_mps", 0.0)), float(getattr(tr, "vy_mps", 0.0))
+        v2 = vx * vx + vy * vy
+        if not getattr(tr, "is_moving", True) or v2 < static_mps * static_mps:
+            continue
+        rx, ry = ego.x_m - tr.x_m, ego.y_m - tr.y_m
+        if in_lane is not None and math.hypot(rx, ry) < unlaned_m \
+                and not in_lane(tr.x_m, tr.y_m):
+            best = (str(tr.id), math.hypot(rx, ry), 0.0)
+            continue
+        t = min(max((rx * vx + ry * vy) / v2, 0.0), horizon_s)
+        d = math.hypot(rx - vx * t, ry - vy * t)
+        if d < within_m and (best is None or t < best[2]):
+            best = (str(tr.id), d, t)
+    return best

@@ -608,7 +608,7 @@ def _blocked(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, st: CimState,
         return Decision(BehaviorKind.STOP, f"all lanes blocked at {blocker.id} ({why}): stop",
                         base, lead_id=blocker.id, speed_cap_mps=0.0)
     behind = [o for o in world.in_lane(ego.lane) if o.s_front_m <= 0.0]
-    free_behind = min((-o.s_front_m - p.rear_m for o in behind), default=math.inf)
+    free_behind = min([-o.s_front_m - p.rear_m for o in behind] + [world.room_behind_m])
     # back up at least backup_distance_m, and enough for a lane change to fit in front
     gap = blocker.s_back_m - p.front_m
     want = max(p.backup_distance_m,

@@ -1,8 +1,11 @@
 """The MLR geometry the CIM's decisions read: stations abreast on another lane, the room
-along a lane before the exit or its end, the lane behind the car, which side a lane lies on,
-whether two entries are one RNDF lane, and the blocked points of a reroute (decision 7)."""
+along a lane before the exit or its end, the lane behind the car (and the room behind it
+before a checkpoint on an opposing lane), which side a lane lies on, whether two entries are
+one RNDF lane, and the blocked points of a reroute (decision 7)."""
 
 from __future__ import annotations
+
+import math
 
 from ssti_plan.cim.types import CimEgo, CimState, RerouteRequest, Side
 from ssti_plan.messages import TurnSignal
@@ -75,6 +78,34 @@ def lane_behind_m(mlr: MultiLaneRoute, ego: CimEgo) -> float:
         return max(ego.s_m, 0.0)
     return max(ml.polyline.length_m - ego.s_m, 0.0)
 
+
+
+#: a back-up or a turnaround stops this far short of the checkpoint behind the car [m]
+CHECKPOINT_ROOM_MARGIN_M = 1.0
+
+
+def checkpoint_room_behind_m(mlr: MultiLaneRoute, ego: CimEgo, xy_m: tuple[float, float],
+                             rear_m: float) -> float:
+    """How far behind the ego's rear bumper the CIM may move the car (a back-up, a
+    turnaround's moves) before it passes the point ``xy_m`` (the mission's next checkpoint)
+    when that lies on one of the ego lane's opposing lanes, behind the car: turned around
+    there, the car must still reach it. NQE 1.1.5 lies on the opposing lane 18 m before a
+    closure at the corner; the car backed up 11 m past it, turned around beyond it and the
+    mission ended unreachable (campaign seed 3146). Unbounded otherwise [m]."""
+    ml = mlr[ego.lane]
+    on_opposing = False
+    for j in ml.opposing:
+        o = mlr[j]
+        pr = o.polyline.project(*xy_m)
+        lo, hi = sorted((o.s_start_m, o.s_end_m))
+        if not pr.clamped and lo - 1e-6 <= pr.s_m <= hi + 1e-6 \
+                and abs(pr.lateral_m) <= o.width_m / 2.0:
+            on_opposing = True
+            break
+    if not on_opposing:
+        return math.inf
+    behind = ml.heading_sign * (ego.s_m - ml.polyline.project(*xy_m).s_m) - rear_m
+    return max(behind - CHECKPOINT_ROOM_MARGIN_M, 0.0) if behind > -rear_m else math.inf
 
 
 def side_of(mlr: MultiLaneRoute, a: int, b: int) -> Side:

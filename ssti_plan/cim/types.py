@@ -76,7 +76,10 @@ class CimWorld:
     change into from where the car stands (they count as blocked). ``next_entry``: objects on
     the same-direction lanes of the route's next group (the road the route turns into), with
     stations from that lane's entry [m] (``s_back_m`` 0 = at the entry), up to
-    ``ENTRY_VIEW_M`` after it: a barrier just after the exit is seen before turning in."""
+    ``ENTRY_VIEW_M`` after it: a barrier just after the exit is seen before turning in.
+    ``room_behind_m``: how far behind its rear bumper the car may be moved (backing up,
+    turning around) before it passes the mission's next checkpoint on an opposing lane
+    (:func:`~ssti_plan.cim.lanes.checkpoint_room_behind_m`) [m]."""
 
     objects: tuple[SeenObject, ...] = ()
     desired_speed_mps: float = 10.0
@@ -88,6 +91,7 @@ class CimWorld:
     turn_remaining_s: float | None = None
     unplannable: tuple[LaneId, ...] = ()
     next_entry: tuple[SeenObject, ...] = ()
+    room_behind_m: float = math.inf
 
     def in_lane(self, mlr_lane: int) -> tuple[SeenObject, ...]:
         return tuple(o for o in self.objects if o.lane == mlr_lane)

@@ -206,7 +206,7 @@ def test_the_same_route_turn_is_made_at_most_twice():
 def test_a_route_turn_waits_for_a_mover_closing_in_or_moving_where_no_lane_is():
     from types import SimpleNamespace as T
 
-    from ssti_plan.behaviors.navigator import UNLANED_NEAR_M, _closing_mover
+    from ssti_plan.behaviors.route_turn import UNLANED_NEAR_M, closing_mover
     from ssti_plan.messages import EgoState
 
     ego = EgoState(0.0, 0.0, 0.0, 0.0, 0.0)
@@ -216,18 +216,18 @@ def test_a_route_turn_waits_for_a_mover_closing_in_or_moving_where_no_lane_is():
 
     lanes = lambda x, y: True  # noqa: E731 - every point on a lane
     # heading for the car from 30 m at 5 m/s: closest 0 m in 6 s
-    hit = _closing_mover([track(30.0, 0.0, -5.0, 0.0)], ego, 0.5, in_lane=lanes)
+    hit = closing_mover([track(30.0, 0.0, -5.0, 0.0)], ego, 0.5, in_lane=lanes)
     assert hit is not None and hit[1] == pytest.approx(0.0, abs=1e-9) \
         and hit[2] == pytest.approx(6.0)
     # passing 10 m to the side, driving away, standing, or classified static: not waited for
-    assert _closing_mover([track(30.0, 10.0, -5.0, 0.0)], ego, 0.5, in_lane=lanes) is None
-    assert _closing_mover([track(30.0, 0.0, 5.0, 0.0)], ego, 0.5, in_lane=lanes) is None
-    assert _closing_mover([track(30.0, 0.0, -0.2, 0.0)], ego, 0.5, in_lane=lanes) is None
-    assert _closing_mover([track(30.0, 0.0, -5.0, 0.0, moving=False)], ego, 0.5,
+    assert closing_mover([track(30.0, 10.0, -5.0, 0.0)], ego, 0.5, in_lane=lanes) is None
+    assert closing_mover([track(30.0, 0.0, 5.0, 0.0)], ego, 0.5, in_lane=lanes) is None
+    assert closing_mover([track(30.0, 0.0, -0.2, 0.0)], ego, 0.5, in_lane=lanes) is None
+    assert closing_mover([track(30.0, 0.0, -5.0, 0.0, moving=False)], ego, 0.5,
                           in_lane=lanes) is None
     # moving in no lane (a zone) near the car, whichever way: waited for; far away: not
     nowhere = lambda x, y: False  # noqa: E731
     away = track(20.0, 20.0, 2.0, 2.0)
-    assert _closing_mover([away], ego, 0.5, in_lane=nowhere) is not None
+    assert closing_mover([away], ego, 0.5, in_lane=nowhere) is not None
     far = track(UNLANED_NEAR_M + 5.0, 0.0, 2.0, 2.0)
-    assert _closing_mover([far], ego, 0.5, in_lane=nowhere) is None
+    assert closing_mover([far], ego, 0.5, in_lane=nowhere) is None
