@@ -128,7 +128,9 @@ class _Scene:
         t2 = time.perf_counter()
         tracks = self.tracker.update(fits, t)
         t3 = time.perf_counter()
-        cim_ego = locate_ego(self.mlr, ego.x_m, ego.y_m, EGO_SPEED_MPS, t, group_hint=0)
+        found = locate_ego(self.mlr, ego.x_m, ego.y_m, ego.yaw_rad, EGO_SPEED_MPS, t, group=0)
+        assert found is not None, "the benchmark's ego is on its lane"
+        cim_ego = found.ego
         world = observe(self.mlr, cim_ego, tracks, CIM, EGO_SPEED_MPS)
         t4 = time.perf_counter()
         for name, dt in (("raycast", t1 - t0), ("segment_fit", t2 - t1), ("track", t3 - t2),

@@ -63,6 +63,7 @@ from ssti_plan.cim import (
     turn_area_mover,
 )
 from ssti_plan.cim.lanes import checkpoint_room_behind_m
+from ssti_plan.cim.locate import locate_ego
 from ssti_plan.collision import VehicleDims
 from ssti_plan.drive_plan import DrivePlan, DrivePlanner, DriveRun, PlanError
 from ssti_plan.messages import BehaviorKind, EgoState, Event, Gear, TurnSignal
@@ -147,20 +148,10 @@ TURNAROUND_PENALTY_M = 100.0
 #: standing this long at the end of a non-final plan with nothing to do ends in a new plan of
 #: the rest of the mission from the car's pose [s]
 RESUME_AFTER_S = 3.0
-#: the car this far before the start of a route planned from its pose is on its first lane [m]
-ROUTE_START_SLACK_M = 10.0
-#: while a blockage is handled, the car this many lane widths off a same-direction lane's
-#: centreline (inside its stretch) is on it (the filleted path cuts a bend's corner: UCFE
-#: 22.1 turns 72 degrees at 22.1.2 and the car stood 6.8 m inside the corner, in no lane,
-#: stopping for ever, campaign seed 3195)
-BLOCKED_LOCATE_LANES = 2.0
 #: a lane no change could be planned into counts as blocked until the car is this far away [m]
 UNPLANNABLE_M = 5.0
 #: how many MLR groups ahead of the car's the lane of a stalled lead is looked for
 STALL_GROUPS_AHEAD = 5
-#: how many MLR groups ahead of its last one the CIM looks for the car when it is in none
-#: of the next two
-LOCATE_GROUPS_AHEAD = 10
 #: a route U-turn is made as a turnaround at most this many times in a mission
 MAX_SAME_ROUTE_TURNS = 2
 #: after a turnaround, the car counts as turned into the opposing lane when its heading is
@@ -525,114 +516,25 @@ class Navigator:
         return lead_id
 
     def _locate(self, ego: EgoState) -> CimEgo | None:
-        """The ego on the MLR near the last group; None when it is in no lane of the groups
-        around it (in an intersection). While a blockage found by the stopped-lead timeout
-        is being handled, the ego is placed on the group of that blockage's lane."""
-        if self._stall_group is not None:
-            if self.state.blocked_since_s is None and self.state.mode is CimMode.ROUTE \
-                    and self._stall_since is None:
-                self._stall_group = None
-            else:
-                return self._locate_in(ego, self._stall_group)
-        groups = sorted({ml.group for ml in self.mlr.lanes})
-        for g in (self.group, self.group + 1, self.group + 2):
-            if g not in groups:
-                continue
-            loc = self.mlr.locate(ego.x_m, ego.y_m, group=g)
-            # (not into a later group by its opposing lane: backing up along the lane the
-            # route turned into, the car stood in that lane's part the route drives the
-            # other way later, and the CIM took it for the route's opposing lane there)
-            if loc.inside and (g == self.group or self.mlr[loc.index].role != "opposing"):
-                self.group = g
-                return CimEgo(loc.index, loc.s_m, ego.v_mps, ego.t_s)
-        for g in groups:
-            # the car passed more than two groups while in none of them (short lane-change
-            # stretches, then a turn): the next group ahead it is inside, heading along it
-            # (Victorville: the CIM stayed on group 1 while the car drove on to group 7 and
-            # stood behind a barrier for 480 s); at most LOCATE_GROUPS_AHEAD ahead (this runs
-            # every tick the car is in no lane: a long mission has hundreds of groups)
-            if g <= self.group + 2 or g > self.group + LOCATE_GROUPS_AHEAD:
-                continue
-            loc = self.mlr.locate(ego.x_m, ego.y_m, group=g)
-            ml = self.mlr[loc.index]
-            if loc.inside and ml.role != "opposing" \
-                    and abs(wrap_angle_rad(ego.yaw_rad - self._lane_yaw(loc.index, loc.s_m))) \
-                    < math.pi / 3:
-                self.group = g
-                return CimEgo(loc.index, loc.s_m, ego.v_mps, ego.t_s)
-        if self.state.mode in (CimMode.TURNAROUND, CimMode.REROUTE, CimMode.BACK_UP):
-            loc = self.mlr.locate(ego.x_m, ego.y_m, group=self.group)
-            return CimEgo(loc.index, loc.s_m, ego.v_mps, ego.t_s)
-        if self.state.blocked_lane is not None:
-            # stopping for (or handling) a blockage: the car drives the corner-filleted path,
-            # which cuts a bend's inner corner beyond the raw lane's half width (NQE Carolina
-            # Ave: 2.5 m off 11.1's polyline, so the car was in no lane and kept stopping for
-            # ever); within BLOCKED_LOCATE_LANES lane widths of a same-direction lane of its
-            # group, inside that lane's stretch, it is on that lane
-            for g in (self.group, self.group + 1, self.group + 2):
-                if g not in groups:
-                    continue
-                loc = self.mlr.locate(ego.x_m, ego.y_m, group=g)
-                ml = self.mlr[loc.index]
-                lo, hi = sorted((ml.s_start_m, ml.s_end_m))
-                if ml.role != "opposing" and lo <= loc.s_m <= hi \
-                        and abs(loc.lateral_m) <= BLOCKED_LOCATE_LANES * ml.width_m:
-                    self.group = g
-                    return CimEgo(loc.index, loc.s_m, ego.v_mps, ego.t_s)
-        if self.group in groups:
-            # a route planned from the car's pose starts at the lane point ahead of it, and a
-            # back-up after a turn into the middle of a lane ends on the part of the lane
-            # before the route's stretch (UT Austin 4.2 entered at 4.2.8: the car stood 540 s
-            # after backing up, in no stretch, the CIM blind, seed 3073): the car, in that
-            # lane a few metres before its stretch, is on it
-            slack = ROUTE_START_SLACK_M if self.group == 0 \
-                else ROUTE_START_SLACK_M + self.params.max_space_behind_m
-            loc = self.mlr.locate(ego.x_m, ego.y_m, group=self.group)
-            ml = self.mlr[loc.index]
-            lo = min(ml.s_start_m, ml.s_end_m) if ml.heading_sign > 0 else \
-                max(ml.s_start_m, ml.s_end_m)
-            before_m = ml.heading_sign * (lo - loc.s_m)
-            if ml.role != "opposing" and abs(loc.lateral_m) <= 0.5 * ml.width_m \
-                    and 0.0 <= before_m <= slack and (self.group == 0 or self.state.backed_up
-                                                     or self.state.mode is CimMode.BACK_UP):
-                return CimEgo(loc.index, loc.s_m, ego.v_mps, ego.t_s)
-        return None
+        """The ego on the MLR near the last group (:func:`ssti_plan.cim.locate.locate_ego`);
+        None when it is in no lane of the groups around it (in an intersection). While a
+        blockage found by the stopped-lead timeout is being handled, the ego is placed on the
+        group of that blockage's lane."""
+        if self._stall_group is not None and self.state.blocked_since_s is None \
+                and self.state.mode is CimMode.ROUTE and self._stall_since is None:
+            self._stall_group = None
+        found = locate_ego(self.mlr, ego.x_m, ego.y_m, ego.yaw_rad, ego.v_mps, ego.t_s,
+                           self.group, self.state, self._stall_group,
+                           self.params.max_space_behind_m)
+        if found is None:
+            return None
+        self.group = found.group
+        return found.ego
 
     def _in_a_lane(self, x_m: float, y_m: float) -> bool:
         """Whether a point lies in one of the MLR's lanes (not its zone crossings)."""
         loc = self.mlr.locate(x_m, y_m)
         return loc.inside and self.mlr[loc.index].lane is not None
-
-    def _lane_yaw(self, index: int, s_m: float) -> float:
-        """The direction of travel of MLR lane ``index`` at station ``s_m`` [rad]."""
-        ml = self.mlr[index]
-        poly = ml.polyline
-        s0, s1 = (s_m, s_m + 1.0) if s_m + 1.0 <= poly.length_m else (s_m - 1.0, s_m)
-        (x0, y0), (x1, y1) = poly.point_at(s0), poly.point_at(s1)
-        yaw = math.atan2(y1 - y0, x1 - x0)
-        return yaw if ml.heading_sign > 0 else wrap_angle_rad(yaw + math.pi)
-
-    def _locate_in(self, ego: EgoState, group: int) -> CimEgo:
-        """The ego on the nearest same-direction lane of ``group`` (even when outside it)."""
-        loc = self.mlr.locate(ego.x_m, ego.y_m, group=group)
-        i = loc.index
-        if self.mlr[i].role == "opposing" and self.state.mode is not CimMode.TURNAROUND \
-                and self.state.mode is not CimMode.REROUTE:
-            i = self.mlr.route_lane(i)
-        return CimEgo(i, self._station_before(i, ego), ego.v_mps, ego.t_s)
-
-    def _station_before(self, i: int, ego: EgoState) -> float:
-        """The ego's station on MLR lane ``i``; before the lane's first point (the car stands
-        in the intersection before it) continued backwards along the lane, so that what
-        stands at the lane's start is ahead of the car, not abreast it (a closure at the
-        start of Stanford's 5.1 was seen "abreast" and the lane ahead clear for ever,
-        campaign seed 3195)."""
-        poly = self.mlr[i].polyline
-        pr = poly.project(ego.x_m, ego.y_m)
-        if pr.clamped and pr.s_m <= 1e-6 and self.mlr[i].heading_sign > 0:
-            x0, y0 = poly.point_at(0.0)
-            return -math.hypot(ego.x_m - float(x0), ego.y_m - float(y0))
-        return pr.s_m
 
     def _maneuver_done(self, run_index: int, at_run_end: bool) -> bool:
         if self.state.mode is CimMode.BACK_UP:

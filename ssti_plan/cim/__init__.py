@@ -7,7 +7,8 @@ LIDAR objects placed on the MLR's lanes (its view of the world). See docs/cim.md
 from ssti_plan.cim.decide import Candidate, candidates, decide
 from ssti_plan.cim.gap import GapCheck, braking_needed_mps2, check_gap, lane_change_gap
 from ssti_plan.cim.lanes import lane_room_m, reroute_request, room_to_exit, same_lane, station_on
-from ssti_plan.cim.observe import locate_ego, observe
+from ssti_plan.cim.locate import Located, locate_ego
+from ssti_plan.cim.observe import observe
 from ssti_plan.cim.params import CimParams
 from ssti_plan.cim.turn import turn_area_mover
 from ssti_plan.cim.types import (
@@ -45,6 +46,7 @@ __all__ = [
     "decide",
     "lane_change_gap",
     "lane_room_m",
+    "Located",
     "locate_ego",
     "observe",
     "reroute_request",

@@ -39,20 +39,6 @@ ENTRY_VIEW_M = 30.0
 _Placed = tuple[float, float, float, bool] | None
 
 
-def locate_ego(mlr: MultiLaneRoute, x_m: float, y_m: float, v_mps: float, t_s: float,
-               group_hint: int | None = None) -> CimEgo:
-    """The ego on the MLR: in the hinted group (and the next one) when it is inside one of
-    their lanes, else anywhere (the nearest lane)."""
-    if group_hint is not None:
-        for g in (group_hint, group_hint + 1):
-            if g in {ml.group for ml in mlr.lanes}:
-                loc = mlr.locate(x_m, y_m, group=g)
-                if loc.inside and mlr[loc.index].role != "opposing":
-                    return CimEgo(loc.index, loc.s_m, v_mps, t_s)
-    loc = mlr.locate(x_m, y_m)
-    return CimEgo(loc.index, loc.s_m, v_mps, t_s)
-
-
 def observe(mlr: MultiLaneRoute, ego: CimEgo, tracks: Iterable[TrackLike],
             params: CimParams, desired_speed_mps: float, maneuver_done: bool = False,
             moving_mps: float = 0.5, range_m: float = 120.0, lateral_slack_m: float = 0.3

@@ -54,7 +54,9 @@ def test_observe_opposing_mover_speed_is_negative_in_route_coordinates(road):
 
 def test_locate_ego_in_the_passing_lane(road):
     mlr = road(2)
-    e = locate_ego(mlr, 50.0, 3.5, 4.0, 1.0, group_hint=0)
+    found = locate_ego(mlr, 50.0, 3.5, 0.0, 4.0, 1.0, group=0)
+    assert found is not None and found.group == 0
+    e = found.ego
     assert e.lane == 1 and e.s_m == pytest.approx(50.0)
 
 

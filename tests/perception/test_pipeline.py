@@ -55,7 +55,9 @@ def test_scanned_cars_at_waypoints_are_tracked_in_their_lanes(sample) -> None:
         tracks = tracker.update(lidar.scan(ego, cars, t_s=t, rng=rng), t)
     scan = lidar.scan(ego, cars)
     seen = np.bincount(scan.hit_ids[scan.hit_ids >= 0], minlength=len(cars))
-    cim_ego = locate_ego(mlr, ego.x_m, ego.y_m, 0.0, t, group_hint=0)
+    found = locate_ego(mlr, ego.x_m, ego.y_m, ego.yaw_rad, 0.0, t, group=0)
+    assert found is not None
+    cim_ego = found.ego
     assert mlr[cim_ego.lane].lane == ego_lane
     world = observe(mlr, cim_ego, tracks, CimParams(), 10.0)
     checked = 0
