@@ -232,12 +232,23 @@ class Planner:
             raise PlannerError("no map loaded (Planner(map=...) or load_map)", "map")
         return self.network
 
+    def _speed_mission(self) -> Mission | None:
+        """Where the speed limits come from: the loaded MDF; on a Lanelet2 / CommonRoad map
+        without one, the map's own limits (as the simulator and the service's drives take
+        them); None: the defaults."""
+        if self.mission_spec is not None or self.network is None:
+            return self.mission_spec
+        from ssti_plan.interop import imported_of
+
+        imported = imported_of(self.network)
+        return None if imported is None else imported.mission(self.checkpoints)
+
     @property
     def routes(self) -> RoutePlanner:
         """The route planner (lane graph and search structures), built once per map/mission."""
         if self._routes is None:
             self._routes = RoutePlanner(self._net(), cfgmap.routing_params(self.config),
-                                        mission=self.mission_spec,
+                                        mission=self._speed_mission(),
                                         engine=self.config.routing.engine)
         return self._routes
 
@@ -481,7 +492,7 @@ class Planner:
         assert r is not None
         if self._drive_planner is None:
             self._drive_planner = DrivePlanner(
-                self._net(), self.mission_spec, self.vehicle,
+                self._net(), self._speed_mission(), self.vehicle,
                 comfort=cfgmap.lane_change_comfort(self.config),
                 default_lane_width_m=self.config.map.default_lane_width_m)
         try:

@@ -96,3 +96,26 @@ def test_both_judges_agree(seed: int, solved) -> None:
     assert v.obstacle_hit == (run["collisions"] > 0), (v.describe(), run)
     assert v.road_boundary_hit == (run["road_violations"] > 0), (v.describe(), run)
     assert v.starts_at_initial_state and v.feasible, v.describe()
+
+
+def test_a_planner_on_the_imported_map_drives_at_its_speed_limit(tmp_path: Path) -> None:
+    """The Planner API on a CommonRoad map with no MDF takes the map's own speed limit (50
+    km/h) for its routes and drive plans, as the simulator and the service's drives do; it
+    used the 10 mph default."""
+    import numpy as np
+
+    from ssti_plan import Planner
+
+    xml = X.write(X.layout(2), tmp_path / "s.xml")
+    p = Planner(map=str(xml))
+    p.load_mission([1, 2])
+    out = p.mission()
+    assert out.ok and out.route is not None
+    r = out.route
+    assert r.length_m / r.travel_time_s == pytest.approx(X.SPEED_LIMIT_MPS, rel=0.15)
+    p.start_drive()
+    session = p._drive  # noqa: SLF001 (the drive session's plan, which step() drives)
+    assert session is not None
+    plan = session.plan
+    caps = np.concatenate([np.asarray(run.v_cap_mps) for run in plan.runs])
+    assert float(np.max(caps)) == pytest.approx(X.SPEED_LIMIT_MPS, abs=0.05)
