@@ -4,7 +4,8 @@ A pure decision function over the Multi-Lane Route (its only view of the roads) 
 LIDAR objects placed on the MLR's lanes (its view of the world). See docs/cim.md.
 """
 
-from ssti_plan.cim.decide import Candidate, candidates, decide
+from ssti_plan.cim.candidate import Candidate, candidates
+from ssti_plan.cim.decide import decide
 from ssti_plan.cim.gap import GapCheck, braking_needed_mps2, check_gap, lane_change_gap
 from ssti_plan.cim.lanes import lane_room_m, reroute_request, room_to_exit, same_lane, station_on
 from ssti_plan.cim.observe import locate_ego, observe

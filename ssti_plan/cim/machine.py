@@ -33,7 +33,8 @@ STRICT = os.environ.get("SSTI_CIM_STRICT", "") not in ("", "0")
 @dataclass(frozen=True)
 class Transition:
     """One change of mode: from ``source`` to ``target`` when ``event`` happens (``where``:
-    the function of decide.py that makes it)."""
+    the function that makes it: a name alone for one of decide.py, else ``module.function``
+    of its sibling module in ``ssti_plan.cim``)."""
 
     source: CimMode
     target: CimMode
@@ -59,27 +60,30 @@ _EVALUATION = (
      "_evaluate"),
     (M.PASS, "slower mover, room to pass and get back before the exit", "_evaluate"),
     (M.FOLLOW, "slower mover without room to pass, or waiting for a gap", "_evaluate"),
-    (M.BACK_UP, "all lanes blocked, clear behind, not backed up yet", "_blocked"),
-    (M.WAIT, "all lanes blocked: the turn area is not clear yet", "_blocked"),
-    (M.TURNAROUND, "all lanes blocked, turn area clear: U-turn or K-turn", "_blocked"),
+    (M.BACK_UP, "all lanes blocked, clear behind, not backed up yet", "blockage._blocked"),
+    (M.WAIT, "all lanes blocked: the turn area is not clear yet", "blockage._blocked"),
+    (M.TURNAROUND, "all lanes blocked, turn area clear: U-turn or K-turn",
+     "blockage._blocked"),
     (M.REROUTE, "nowhere to turn / waited blocked_timeout_s / the road after the exit "
-                "stayed blocked for entry_wait_s", "_reroute_now"),
+                "stayed blocked for entry_wait_s", "blockage._reroute_now"),
 )
 
 TRANSITIONS: tuple[Transition, ...] = (
     *(_t(s, t, e, w) for s in _EVALUATED for t, e, w in _EVALUATION if s is not t),
     # manoeuvres in progress
     _t(M.AVOID, M.REROUTE, "the detour has passed the obstacle: a new route from there",
-       "_avoiding"),
-    _t(M.PASS, M.ABORT, "the mover sped up: no room to get back in front", "_passing"),
-    _t(M.PASS, M.RETURN, "past the mover: change back", "_passing"),
-    _t(M.ABORT, M.RETURN, "behind the mover again: change back", "_aborting"),
-    _t(M.AVOID, M.RETURN, "past the obstacle: change back into the home lane", "_avoiding"),
+       "avoid._avoiding"),
+    _t(M.PASS, M.ABORT, "the mover sped up: no room to get back in front",
+       "passing._passing"),
+    _t(M.PASS, M.RETURN, "past the mover: change back", "passing._passing"),
+    _t(M.ABORT, M.RETURN, "behind the mover again: change back", "passing._aborting"),
+    _t(M.AVOID, M.RETURN, "past the obstacle: change back into the home lane",
+       "avoid._avoiding"),
     _t(M.RETURN, M.ROUTE, "in the home lane / stood behind a stalled object mid-change",
        "decide"),
     _t(M.BACK_UP, M.ROUTE, "the back-up ended (done or maneuver_timeout_s)", "decide"),
     _t(M.TURNAROUND, M.REROUTE, "the turnaround ended (done or maneuver_timeout_s)",
-       "_turnaround_progress"),
+       "turn.turnaround_progress"),
     # in a zone or an opposing lane only the route is followed
     *(_t(s, M.ROUTE, "the car is in a zone or an opposing lane", "decide")
       for s in (M.AVOID, M.PASS, M.ABORT, M.RETURN, M.FOLLOW, M.BACK_UP, M.WAIT)),
@@ -144,8 +148,8 @@ def mermaid() -> str:
     events: dict[tuple[CimMode, CimMode], list[str]] = {}
     general = {(s, t) for s in _EVALUATED for t, _, _ in _EVALUATION}
     for t in TRANSITIONS:
-        if t.where in ("_evaluate", "_blocked", "_reroute_now") and (t.source, t.target) \
-                in general:
+        if t.where in ("_evaluate", "blockage._blocked", "blockage._reroute_now") \
+                and (t.source, t.target) in general:
             continue
         if t.event.startswith("the car is in a zone"):
             continue

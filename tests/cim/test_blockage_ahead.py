@@ -9,7 +9,7 @@ from dataclasses import replace
 
 from rndf import LaneId, WaypointId
 from ssti_plan.cim import CimEgo, CimParams, CimState, decide, observe
-from ssti_plan.cim.decide import ENTRY_CLEAR_S
+from ssti_plan.cim.entry import ENTRY_CLEAR_S
 from ssti_plan.messages import BehaviorKind
 from ssti_plan.perception import ObstacleBox
 

@@ -20,7 +20,6 @@ STILL_OVER: dict[str, int] = {
     # changes to them); each cap only comes down
     "ssti_plan/behaviors/navigator.py": 1395,
     "ssti_plan/drive_plan.py": 898,
-    "ssti_plan/cim/decide.py": 783,
 }
 
 

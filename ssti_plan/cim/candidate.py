@@ -1,0 +1,143 @@
+"""The lanes the ego could use to get around an obstacle (decisions 2 and 4): every other
+same-direction lane (the adjacent ones, and the lanes beyond when both are blocked) evaluated
+as a :class:`Candidate` - the lanes crossed, the change's gap, the target lane over the
+manoeuvre (statics, and movers over a pass), the change before the obstacle, the room to come
+back before the exit - with the reason it is refused ("" when usable)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from ssti_plan.cim.gap import lane_change_gap
+from ssti_plan.cim.lanes import lane_room_m, room_to_exit, station_on
+from ssti_plan.cim.objects import _first_in
+from ssti_plan.cim.params import DEFAULT_PARAMS, CimParams
+from ssti_plan.cim.types import CimEgo, CimWorld, PassPlan, SeenObject, Side
+from ssti_plan.mlr import MultiLaneRoute
+
+# ---- gap acceptance (issue 15.4) ---------------------------------------------------------------
+#: the reason prefix of a lane refused only for its gap (a mover in it): waited for, not a block
+GAP = "gap: "
+#: the reason prefix of a lane refused only for the room to come back before the exit
+NO_ROOM = "not enough room: "
+
+
+@dataclass(frozen=True)
+class Candidate:
+    """A lane the ego could use to get around an obstacle (decisions 2 and 4).
+
+    lane: MLR index; side / count: the change from the ego lane; room_m: free distance along
+    it before the exit (or its end) [m]; need_m: distance the manoeuvre needs [m];
+    cost_m: distance to the exit including the lane changes [m]; reason: why it was
+    rejected ("" when usable: free, the change fits before the obstacle, room to come back);
+    pass_plan: the pass's numbers for a mover (decision 4).
+    """
+
+    lane: int
+    side: Side
+    count: int
+    room_m: float
+    need_m: float
+    cost_m: float
+    reason: str
+    pass_plan: PassPlan | None = None
+
+    @property
+    def usable(self) -> bool:
+        return not self.reason
+
+
+def candidates(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, blocker: SeenObject,
+               params: CimParams = DEFAULT_PARAMS, passing: bool = False) -> list[Candidate]:
+    """Every other same-direction lane, evaluated for getting around ``blocker`` (the
+    adjacent ones first; lanes further away only when both adjacent lanes are blocked)."""
+    same = mlr.same_direction(ego.lane)
+    me = same.index(ego.lane)
+    adjacent = [j for j in same if abs(same.index(j) - me) == 1]
+    out = [_candidate(mlr, ego, world, blocker, j, params, passing=passing) for j in adjacent]
+    if all(c.reason.startswith("blocked") for c in out):
+        far = [j for j in same if abs(same.index(j) - me) > 1]
+        out += [_candidate(mlr, ego, world, blocker, j, params, passing=passing) for j in far]
+    return out
+
+
+def _candidate(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, blocker: SeenObject, lane: int,
+               p: CimParams, passing: bool = False, toward_exit: bool = False) -> Candidate:
+    same = mlr.same_direction(ego.lane)
+    k = same.index(lane) - same.index(ego.lane)
+    side: Side = "right" if k > 0 else "left"
+    count = abs(k)
+    v_pass = max(world.desired_speed_mps, abs(ego.v_mps))
+    lc = p.lane_change_m(v_pass)
+    lc_min = p.min_lane_change_m
+    s_c = station_on(mlr, ego.lane, ego.s_m, lane)
+    room = lane_room_m(mlr, lane, s_c)
+    back = mlr.lane_changes_to_exit(lane).count
+    gap = blocker.s_back_m - p.front_m
+    plan: PassPlan | None = None
+    if toward_exit:
+        need = count * lc
+    elif passing:
+        dv = v_pass - blocker.speed_mps
+        rel = blocker.s_front_m + p.rear_m + p.return_gap_m
+        t_pass = rel / dv if dv > 0 else math.inf
+        need = v_pass * t_pass + back * lc
+        plan = PassPlan(blocker.id, blocker.speed_mps, v_pass, t_pass, need, room)
+    else:
+        need = blocker.s_front_m + p.rear_m + p.return_gap_m + back * lc
+    cost = room_to_exit(mlr, lane, s_c) + (count + back) * lc
+    reason = ""
+    # the lanes crossed on the way (a multi-lane change crosses them before the obstacle)
+    i0 = same.index(ego.lane)
+    crossed = [same[i0 + (j if k > 0 else -j)] for j in range(1, count)]
+    for j, mid in enumerate(crossed, start=1):
+        hit = _first_in(world.in_lane(mid), -p.rear_m - p.back_clear_m, p.front_m + j * lc)
+        if hit is not None:
+            reason = f"blocked: lane {mlr[mid].lane} on the way has {hit.id}"
+            break
+    if not reason and mlr[lane].lane in world.unplannable:
+        reason = f"blocked: no lane change into {mlr[lane].lane} could be planned from here"
+    if not reason:  # the change itself: gap acceptance against the lane's movers
+        verdict = lane_change_gap(ego, world, lane, p, count)
+        if not verdict.accepted:
+            reason = f"{GAP}{verdict.reason}"
+    if not reason:  # the lane over the manoeuvre: statics, and movers over a pass
+        hit = _lane_conflict(world.in_lane(lane), need if passing else
+                             max(need, blocker.s_front_m + p.return_gap_m), v_pass, p,
+                             need / v_pass if plan else None)
+        if hit is not None:
+            reason = f"blocked by {hit.id}"
+    if not reason and count * lc_min > gap - p.obstacle_margin_m and not passing:
+        reason = (f"too close: {count} change(s) need {count * lc_min:.1f} m, "
+                  f"{gap - p.obstacle_margin_m:.1f} m left")
+    if not reason and not math.isfinite(need):
+        reason = "not faster than the mover"
+    if not reason and need > room - p.exit_margin_m:
+        reason = f"{NO_ROOM}need {need:.1f} m, {room - p.exit_margin_m:.1f} m before the exit"
+    return Candidate(lane, side, count, room, need, cost, reason, plan)
+
+
+def _lane_conflict(objs: tuple[SeenObject, ...], reach_m: float, v_mps: float, p: CimParams,
+                   horizon_s: float | None) -> SeenObject | None:
+    """The first object in a target lane that is in the way: a static one overlapping
+    [behind the rear bumper - back_clear, reach + front], or a mover whose constant-speed
+    position meets the ego's (driving at ``v_mps`` from now) within the pass horizon."""
+    lo = -p.rear_m - p.back_clear_m
+    hi = reach_m + p.front_m
+    for o in sorted(objs, key=lambda o: o.s_back_m):
+        if not o.moving or abs(o.speed_mps) < p.static_speed_mps:
+            if o.s_front_m > lo and o.s_back_m < hi:
+                return o
+            continue
+        if o.s_front_m > lo and o.s_back_m < p.front_m + p.back_clear_m:
+            return o  # alongside or close behind
+        t_end = horizon_s if horizon_s is not None and math.isfinite(horizon_s) else \
+            reach_m / max(v_mps, 0.1)
+        n = max(int(math.ceil(t_end / p.pass_horizon_step_s)), 1)
+        for i in range(n + 1):
+            t = i * t_end / n
+            e_lo, e_hi = v_mps * t - p.rear_m - 1.0, v_mps * t + p.front_m + 1.0
+            if o.s_back_m + o.speed_mps * t < e_hi and o.s_front_m + o.speed_mps * t > e_lo:
+                return o
+    return None
