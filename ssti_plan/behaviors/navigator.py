@@ -516,10 +516,9 @@ class Navigator:
         return lead_id
 
     def _locate(self, ego: EgoState) -> CimEgo | None:
-        """The ego on the MLR near the last group (:func:`ssti_plan.cim.locate.locate_ego`);
-        None when it is in no lane of the groups around it (in an intersection). While a
-        blockage found by the stopped-lead timeout is being handled, the ego is placed on the
-        group of that blockage's lane."""
+        """The ego on the MLR near the last group (:func:`ssti_plan.cim.locate.locate_ego`:
+        None in no lane of the groups around it); the group of a blockage found by the
+        stopped-lead timeout while it is handled."""
         if self._stall_group is not None and self.state.blocked_since_s is None \
                 and self.state.mode is CimMode.ROUTE and self._stall_since is None:
             self._stall_group = None
@@ -657,8 +656,9 @@ class Navigator:
         if d.kind in (BehaviorKind.U_TURN, BehaviorKind.K_TURN):
             return NavOutput(signal=TurnSignal.LEFT)
         self.active.key = (d.kind, None, d.state.mode)
-        # e.g. waiting for a gap: the signal toward the lane it will change into
-        return NavOutput(signal=None if d.signal is TurnSignal.OFF else d.signal)
+        # e.g. waiting for a gap: the signal toward the target lane, and where to stop
+        return NavOutput(signal=None if d.signal is TurnSignal.OFF else d.signal,
+                         stop_ahead_m=d.stop_ahead_m)
 
     def _turn_hold(self, d: Decision, ego: EgoState, tracks: Sequence[Any],
                    events: list[Event], where: str) -> NavOutput:

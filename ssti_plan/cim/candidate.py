@@ -94,7 +94,9 @@ def _candidate(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, blocker: SeenO
     for j, mid in enumerate(crossed, start=1):
         hit = _first_in(world.in_lane(mid), -p.rear_m - p.back_clear_m, p.front_m + j * lc)
         if hit is not None:
-            reason = f"blocked: lane {mlr[mid].lane} on the way has {hit.id}"
+            reason = (f"{GAP}lane {mlr[mid].lane} on the way has the mover {hit.id}"
+                      if _driving(hit, p) and not passing
+                      else f"blocked: lane {mlr[mid].lane} on the way has {hit.id}")
             break
     if not reason and mlr[lane].lane in world.unplannable:
         reason = f"blocked: no lane change into {mlr[lane].lane} could be planned from here"
@@ -107,7 +109,11 @@ def _candidate(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, blocker: SeenO
                              max(need, blocker.s_front_m + p.return_gap_m), v_pass, p,
                              need / v_pass if plan else None)
         if hit is not None:
-            reason = f"blocked by {hit.id}"
+            # (a car driving in the lane beside the obstacle is no blockage of that lane: it
+            # goes by, and the change waits for it; counted as one, every lane read blocked
+            # and the car backed up 6-13 m for a car going past, external CommonRoad seeds)
+            reason = f"{GAP}the mover {hit.id} is in the way" \
+                if _driving(hit, p) and not passing else f"blocked by {hit.id}"
     if not reason and count * lc_min > gap - p.obstacle_margin_m and not passing:
         reason = (f"too close: {count} change(s) need {count * lc_min:.1f} m, "
                   f"{gap - p.obstacle_margin_m:.1f} m left")
@@ -116,6 +122,12 @@ def _candidate(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, blocker: SeenO
     if not reason and need > room - p.exit_margin_m:
         reason = f"{NO_ROOM}need {need:.1f} m, {room - p.exit_margin_m:.1f} m before the exit"
     return Candidate(lane, side, count, room, need, cost, reason, plan)
+
+
+def _driving(o: SeenObject, p: CimParams) -> bool:
+    """A mover going the lane's way (not a stationary object, not one coming towards the
+    car)."""
+    return o.moving and o.speed_mps >= p.static_speed_mps
 
 
 def _lane_conflict(objs: tuple[SeenObject, ...], reach_m: float, v_mps: float, p: CimParams,

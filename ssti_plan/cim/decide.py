@@ -59,6 +59,10 @@ from ssti_plan.cim.types import CimEgo, CimMode, CimState, CimWorld, Decision, S
 from ssti_plan.messages import BehaviorKind, TurnSignal
 from ssti_plan.mlr import MultiLaneRoute
 
+#: waiting for a gap behind a stationary obstacle, the car stops this much further back than
+#: the shortest change needs [m]
+GAP_WAIT_SLACK_M = 1.0
+
 
 def decide(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, current: CimState,
            params: CimParams = DEFAULT_PARAMS) -> Decision:
@@ -213,11 +217,16 @@ def _evaluate(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, st: CimState,
                                                             gap_since_s=gap_since),
                         lead_id=blocker.id, signal=signal)
     if gap_since is not None and ego.t_s - gap_since <= p.blocked_timeout_s:
+        # stop where the change still fits in front of the obstacle (driving up to it, the
+        # car stood too close to change once the gap opened, and backed up: external
+        # CommonRoad seed 2)
+        room = gap_lane.count * p.min_lane_change_m + p.obstacle_margin_m + GAP_WAIT_SLACK_M
         return Decision(BehaviorKind.FOLLOW,
                         f"stationary obstacle {blocker.id} ahead, waiting for a gap ({why}): "
                         "stay behind it", replace(keep, mode=CimMode.FOLLOW,
                                                   obstacle_id=blocker.id, gap_since_s=gap_since),
-                        lead_id=blocker.id, signal=signal)
+                        lead_id=blocker.id, signal=signal,
+                        stop_ahead_m=max(blocker.s_back_m - p.front_m - room, 0.0))
     detour = _detour(mlr, ego, blocker, cands, p)
     if detour is not None:
         return _change(mlr, ego, detour.lane, CimState(

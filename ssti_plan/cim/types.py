@@ -237,7 +237,9 @@ class Decision:
     kind: the behaviour; reason: why (for the log and the tests); target_lane: the MLR lane
     to drive in (None: stay); signal: the turn signal; lead_id: the object to follow with ACC;
     speed_cap_mps: a speed cap [m/s] (None: the route's); stop_ahead_m: for a STOP, where to
-    stop, from the front bumper [m] (None: behind ``lead_id``, or at once); lane_change /
+    stop, from the front bumper [m] (None: behind ``lead_id``, or at once); for a FOLLOW
+    waiting for a gap behind a stationary obstacle, where to stop so that the change still
+    fits in front of it (None: the ACC's own gap); lane_change /
     pass_plan / backup / turnaround / reroute: what the lower nodes need for this behaviour
     (None when not relevant); state: the CIM's state for the next tick.
     """

@@ -5,7 +5,10 @@ road (stations = x)."""
 
 from __future__ import annotations
 
+import pytest
+
 from ssti_plan.cim import CimEgo, CimMode, CimParams, CimState, CimWorld, SeenObject, decide
+from ssti_plan.cim.decide import GAP_WAIT_SLACK_M
 from ssti_plan.messages import BehaviorKind
 
 P = CimParams()
@@ -94,3 +97,34 @@ def test_a_stalled_lead_is_a_blockage(road):
     d = decide(road(1, n_opp=1), CimEgo(0, 30.0, 0.0), stalled, CimState())
     assert d.kind in (BehaviorKind.BACK_UP, BehaviorKind.K_TURN, BehaviorKind.U_TURN), d.reason
     assert d.state.blocked_since_s == 0.0
+
+
+def _alongside(id_: str, lane: int, speed: float, s_back: float = 9.0) -> SeenObject:
+    """A car in the next lane just ahead of the ego's front bumper (its rear ``s_back`` from
+    the ego's rear axle): pulling away, its gap is accepted, but it stands in the stretch the
+    change would use."""
+    return SeenObject(id_, lane, s_back, s_back + 4.5, speed, speed != 0.0)
+
+
+def test_a_car_driving_beside_the_obstacle_is_waited_for_not_a_blockage(road):
+    """External CommonRoad seeds: a parked car ahead, a car driving by in the next lane. The
+    lane was read "blocked by" that car, every lane blocked, and the car backed up 6-13 m for
+    a car going past; now its lane waits for the gap (the lane crossed to a further one too)."""
+    for n, ahead in ((2, 15.0), (3, 15.0), (2, 30.0)):
+        objs = (box("parked", 0, ahead), _alongside("by", 1, 7.0))
+        d = decide(road(n), CimEgo(0, 50.0, 0.0), CimWorld(objs, V), CimState())
+        assert d.kind is BehaviorKind.FOLLOW and "waiting for a gap" in d.reason, d.reason
+        assert d.backup is None and d.reroute is None
+        assert "blocked by by" not in d.reason and "has by" not in d.reason.replace(
+            "has the mover by", ""), d.reason
+        # it waits where the change still fits in front of the parked car (driving up to
+        # it, the car stood too close to change and backed up, external seed 2)
+        room = P.min_lane_change_m + P.obstacle_margin_m + GAP_WAIT_SLACK_M
+        assert d.stop_ahead_m == pytest.approx(max(ahead - P.front_m - room, 0.0))
+
+
+def test_a_stopped_car_beside_the_obstacle_still_blocks_its_lane(road):
+    objs = CimWorld((box("parked", 0, 15.0), _alongside("stopped", 1, 0.0)), V)
+    d = decide(road(2), CimEgo(0, 50.0, 0.0), objs, CimState())
+    assert d.kind in (BehaviorKind.STOP, BehaviorKind.BACK_UP), d.reason
+    assert "all lanes blocked" in d.reason and "blocked by stopped" in d.reason, d.reason
