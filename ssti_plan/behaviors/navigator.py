@@ -197,7 +197,8 @@ class Navigator:
         self.paths = paths
         self.plan = plan
         self.checkpoints = tuple(checkpoints)
-        self._checkpoint_xy = {c: paths.node_xy(w) for w, c in paths.checkpoint_of.items()}
+        self._checkpoint_xy = {int(c.checkpoint_id): (w.x_m, w.y_m) for c in paths.net.checkpoints()
+                               for w in (paths.net.waypoint(c.waypoint_id),)}  # (raw: no PlanError)
         self.vehicle = vehicle
         self._checker: Any = None  # the python-fcl checker of new plans, built when needed
         self._verify_region: Any = None  # the road polygon the last turnaround was planned in
