@@ -435,9 +435,8 @@ class Navigator:
                           cim_ego: CimEgo, world: Any, ego: EgoState, events: list[Event],
                           where: str, done_cps: int) -> NavOutput:
         """The gate before the route's next lane change (:class:`RouteChangeGate`): a replan
-        from the car's pose (a change given up: a ``lane_change_abort`` event; a change too
-        near to hold), or a stop at the change's start with the signal on (a ``gap_wait``
-        event when the hold begins)."""
+        from the car's pose (a change given up: ``lane_change_abort``; one too near to hold),
+        or a stop at the change's start, the signal on (``gap_wait`` when the hold begins)."""
         verdict = self.route_gate.step(run, s_run_m, self.mlr, cim_ego, world, self.params,
                                        ego.t_s, ego.x_m, ego.y_m, self.exclusion)
         if isinstance(verdict, GateReplan):
