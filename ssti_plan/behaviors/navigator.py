@@ -36,17 +36,11 @@ import numpy as np
 
 from controllers import wrap_angle_rad
 from maneuvers import LaneChangeConfig, TurnaroundConfig, VehicleParams
-from rndf import WaypointId, network_geometry
+from rndf import WaypointId
 from ssti_plan.behaviors.backup import backup_run
 from ssti_plan.behaviors.lane_change import LaneChangeBehavior, LaneChangeTarget
-from ssti_plan.behaviors.navigator_types import (
-    EVENT_OF,
-    NavigatorParts,
-    NavOutput,
-    Unreachable,
-    _Active,
-    _boxes,
-)
+from ssti_plan.behaviors.navigator_turnaround import Turnarounds, _moves_time_s
+from ssti_plan.behaviors.navigator_types import EVENT_OF, NavOutput, Unreachable, _Active, _boxes
 from ssti_plan.behaviors.receding import RecedingStats, Refinement
 from ssti_plan.behaviors.reroute import reroute
 from ssti_plan.behaviors.result import BehaviorPlan
@@ -54,7 +48,6 @@ from ssti_plan.behaviors.route_change import GateHold, GateReplan, RouteChangeGa
 from ssti_plan.behaviors.route_turn import RouteTurn, closing_mover, cut_before_u_turn
 from ssti_plan.behaviors.runs import splice
 from ssti_plan.behaviors.turnaround import TurnaroundBehavior
-from ssti_plan.behaviors.turnaround_region import lane_paths_region
 from ssti_plan.cim import (
     CimEgo,
     CimMode,
@@ -96,16 +89,9 @@ MAX_SAME_ROUTE_TURNS = 2
 #: after a turnaround, the car counts as turned into the opposing lane when its heading is
 #: within this of that lane's (after a K-turn's last move it can be 80 deg off) [rad]
 TURNED_MAX_RAD = math.radians(120.0)
-#: a turnaround holds for an oncoming mover at a cusp where the car leaves this much room
-#: beside the mover's path [m]
-HOLD_CLEAR_M = 0.3
-#: the average speed of a turnaround move as a share of its speed cap, and the stand at each
-#: cusp [s] (the remaining time of a turnaround)
-MOVE_SPEED_SHARE = 0.5
-CUSP_STAND_S = 1.5
 
 
-class Navigator(NavigatorParts):
+class Navigator(Turnarounds):
     """The CIM in the loop (see the module docstring)."""
 
     def __init__(self, mlr: MultiLaneRoute, routes: RoutePlanner, paths: DrivePlanner,
@@ -180,12 +166,6 @@ class Navigator(NavigatorParts):
                                                    self._lane_change_config,
                                                    receding=self._receding_config)
         return self._lane_change
-
-    @property
-    def turnaround(self) -> TurnaroundBehavior:
-        if self._turnaround is None:
-            self._turnaround = TurnaroundBehavior(self.vehicle, self._turnaround_config)
-        return self._turnaround
 
     # ------------------------------------------------------------------------------------
     def tick(self, ego: EgoState, tracks: Sequence[Any], run_index: int, at_run_end: bool,
@@ -586,61 +566,6 @@ class Navigator(NavigatorParts):
         return NavOutput(signal=None if d.signal is TurnSignal.OFF else d.signal,
                          stop_ahead_m=d.stop_ahead_m)
 
-    def _turn_hold(self, d: Decision, ego: EgoState, tracks: Sequence[Any],
-                   events: list[Event], where: str) -> NavOutput:
-        """Hold the turnaround at a cusp for an approaching mover (issue 15.5). The cusp is
-        chosen once, when the hold begins: where the car stands when it is at rest (at a
-        cusp), else the end of the current move, or of the next one when the car there
-        leaves the mover's lane free and at the first it does not (a K-turn's forward moves
-        end across the opposing lane, its reverse moves back in the ego's lane). The car
-        drives to that cusp and stands there (speed 0) until the CIM releases the hold."""
-        k = self._run_index
-        if self._hold_run is None:
-            at_rest = abs(ego.v_mps) <= self.params.stopped_mps
-            options = ([k] if at_rest else []) + [k + 1, k + 2]
-            options = [j for j in options if j <= len(self._turn_runs)]
-            tr = next((t for t in tracks if str(t.id) == d.lead_id), None)
-            half = 0.5 * (tr.width_m if tr is not None else self.vehicle.width_m)
-            clear = [self._cusp_clearance_m(j, ego, d.target_lane, half) for j in options]
-            pick = next((j for j, c in zip(options, clear, strict=True)
-                         if c >= HOLD_CLEAR_M), None)
-            if pick is None:
-                pick = options[max(range(len(options)), key=lambda i: (clear[i], -i))]
-            self._hold_run = pick
-            c = clear[options.index(pick)]
-            events.append(Event(ego.t_s, "turn_hold", where,
-                                f"{d.reason}: at the cusp before move {pick + 1} "
-                                f"({c:.1f} m clear of its path)"))
-        if k >= self._hold_run:
-            return NavOutput(stop_ahead_m=0.0, speed_cap_mps=0.0, signal=TurnSignal.LEFT)
-        return NavOutput(signal=TurnSignal.LEFT)
-
-    def _cusp_clearance_m(self, j: int, ego: EgoState, lane: int | None,
-                          half_width_m: float) -> float:
-        """How far the car's footprint at the start of move ``j`` (where it stands now when
-        ``j`` is the current move; ``j`` = the number of moves: the end) stays from the
-        centreline of MLR lane ``lane`` (the mover's path), less the mover's half width [m];
-        negative when it reaches across; inf without a lane."""
-        if lane is None or not 0 <= lane < len(self.mlr):
-            return math.inf
-        if j == 0 or j == self._run_index and abs(ego.v_mps) <= self.params.stopped_mps:
-            x, y, heading = ego.x_m, ego.y_m, ego.yaw_rad
-        else:
-            run = self._turn_runs[j - 1]
-            x, y = float(run.path.x_m[-1]), float(run.path.y_m[-1])
-            heading = float(run.path.yaw_rad[-1]) + (math.pi if run.gear is Gear.REVERSE
-                                                     else 0.0)
-        poly = self.mlr[lane].polyline
-        v = self.vehicle
-        c, s = math.cos(heading), math.sin(heading)
-        lats = []
-        for a in (-v.rear_overhang_m, v.length_m - v.rear_overhang_m):
-            for b in (-0.5 * v.width_m, 0.5 * v.width_m):
-                lats.append(poly.project(x + a * c - b * s, y + a * s + b * c).lateral_m)
-        if min(lats) < 0.0 < max(lats):
-            return -half_width_m - min(-min(lats), max(lats))  # across its path
-        return min(abs(q) for q in lats) - half_width_m
-
     def _adopt(self, out: Any, ego: EgoState, events: list[Event], where: str,
                message: str) -> NavOutput:
         """Drive the new route of a successful reroute (its MLR and plan; the CIM afresh)."""
@@ -681,27 +606,6 @@ class Navigator(NavigatorParts):
                                           for a, b in ((hl, hw), (-hl, hw), (-hl, -hw),
                                                        (hl, -hw))]))
         return shapely.union_all(polys) if polys else None
-
-    def _turn_region(self, cim_ego: CimEgo) -> tuple[Any, Any]:
-        """(region, lane path): the real road a turnaround must stay on and the ego lane's
-        centreline (the turn may start elsewhere along it). The region: the ego's lane and
-        the opposing lanes of its segment, as the corner-filleted paths the car drives
-        (``DrivePlanner.lane_path``, the simulator's road) buffered by half their width, the
-        ground between them, 0.5 m around (``lane_paths_region``; the straight rectangle's
-        corners leave it where the road bends). (None, None) outside a lane."""
-        lane = self.mlr[cim_ego.lane].lane
-        if lane is None:
-            return None, None
-        geo = network_geometry(self.paths.net, self.paths.default_lane_width_m)
-        try:
-            ids = [lane, *geo.neighbors(lane).opposing]
-            paths = [self.paths.lane_path(i)[0] for i in ids]
-            widths = [self.paths.net.lane(i).width_m or self.paths.default_lane_width_m
-                      for i in ids]
-            return lane_paths_region([(q.xy, w) for q, w in zip(paths, widths, strict=True)]
-                                     ), paths[0]
-        except (KeyError, ValueError, PlanError):
-            return None, None
 
     def _path_clear(self, plan: DrivePlan, tracks: Sequence[Any], ego: EgoState,
                     check_m: float = 60.0, margin_m: float = 0.3) -> bool:
@@ -1161,12 +1065,3 @@ class Navigator(NavigatorParts):
             return self.paths.plan(route, start_xy_yaw=pose, change_after_m=change_after_m)
         except (NoRoute, LocateError, PlanError, ValueError):
             return None
-
-
-def _moves_time_s(runs: Sequence[Any]) -> float:
-    """About how long the turnaround moves ``runs`` take [s]."""
-    t = 0.0
-    for r in runs:
-        v = max(MOVE_SPEED_SHARE * float(np.max(r.v_cap_mps)), 0.3)
-        t += r.path.length_m / v + CUSP_STAND_S
-    return t

@@ -240,7 +240,7 @@ def test_no_turn_anywhere_ends_the_run_unreachable_naming_the_turnaround(monkeyp
     import yaml
 
     from benchmarks import blockages as B
-    from ssti_plan.behaviors import navigator as nav
+    from ssti_plan.behaviors import navigator_turnaround
     from ssti_plan.behaviors.turnaround import DEFAULT_TURNAROUND_CONFIG
     from ssti_plan.config import default_config
     from ssti_plan.sim.scenario import parse_scenario
@@ -250,7 +250,7 @@ def test_no_turn_anywhere_ends_the_run_unreachable_naming_the_turnaround(monkeyp
         return TurnaroundBehavior(vehicle, dc_replace(config or DEFAULT_TURNAROUND_CONFIG,
                                                       max_phases=1, phase_limit=1))
 
-    monkeypatch.setattr(nav, "TurnaroundBehavior", no_k_turn)
+    monkeypatch.setattr(navigator_turnaround, "TurnaroundBehavior", no_k_turn)
     case = next(c for c in B.CASES if c.name == "darpa_closure_4_kturn")
     prep = B.prepare(case, 3)
     assert prep is not None
