@@ -36,16 +36,13 @@ from controllers import wrap_angle_rad
 from maneuvers import LaneChangeConfig, TurnaroundConfig, VehicleParams
 from rndf import WaypointId
 from ssti_plan.behaviors.backup import backup_run
-from ssti_plan.behaviors.lane_change import LaneChangeBehavior, LaneChangeTarget
-from ssti_plan.behaviors.navigator_replan import Replans
+from ssti_plan.behaviors.lane_change import LaneChangeBehavior
+from ssti_plan.behaviors.navigator_lane_change import LaneChanges
 from ssti_plan.behaviors.navigator_turnaround import Turnarounds, _moves_time_s
 from ssti_plan.behaviors.navigator_types import EVENT_OF, NavOutput, Unreachable, _Active, _boxes
-from ssti_plan.behaviors.receding import RecedingStats, Refinement
 from ssti_plan.behaviors.reroute import reroute
-from ssti_plan.behaviors.result import BehaviorPlan
 from ssti_plan.behaviors.route_change import GateHold, GateReplan, RouteChangeGate
 from ssti_plan.behaviors.route_turn import RouteTurn, closing_mover, cut_before_u_turn
-from ssti_plan.behaviors.runs import splice
 from ssti_plan.behaviors.turnaround import TurnaroundBehavior
 from ssti_plan.cim import (
     CimEgo,
@@ -56,9 +53,7 @@ from ssti_plan.cim import (
     RerouteRequest,
     TurnaroundRequest,
     decide,
-    lane_room_m,
     observe,
-    station_on,
     turn_area_mover,
 )
 from ssti_plan.cim.lanes import checkpoint_room_behind_m
@@ -78,7 +73,7 @@ STALL_GROUPS_AHEAD = 5
 MAX_SAME_ROUTE_TURNS = 2
 
 
-class Navigator(Replans, Turnarounds):
+class Navigator(LaneChanges, Turnarounds):
     """The CIM in the loop (see the module docstring)."""
 
     def __init__(self, mlr: MultiLaneRoute, routes: RoutePlanner, paths: DrivePlanner,
@@ -145,14 +140,6 @@ class Navigator(Replans, Turnarounds):
         self._route_wait_since: float | None = None  # waiting to start a route U-turn since
         self._first_tick = True
         self._t0_s = 0.0                        # the first tick's time
-
-    @property
-    def lane_change(self) -> LaneChangeBehavior:
-        if self._lane_change is None:  # built on first use: most missions never need it
-            self._lane_change = LaneChangeBehavior(self.vehicle, self.paths,
-                                                   self._lane_change_config,
-                                                   receding=self._receding_config)
-        return self._lane_change
 
     # ------------------------------------------------------------------------------------
     def tick(self, ego: EgoState, tracks: Sequence[Any], run_index: int, at_run_end: bool,
@@ -552,123 +539,6 @@ class Navigator(Replans, Turnarounds):
         # e.g. waiting for a gap: the signal toward the target lane, and where to stop
         return NavOutput(signal=None if d.signal is TurnSignal.OFF else d.signal,
                          stop_ahead_m=d.stop_ahead_m)
-
-    def _lane_change_plan(self, d: Decision, ego: EgoState, cim_ego: CimEgo,
-                          tracks: Sequence[Any], done_cps: int, events: list[Event],
-                          where: str) -> NavOutput:
-        order = d.lane_change
-        assert order is not None and d.target_lane is not None
-        a, b = self.mlr[cim_ego.lane].lane, self.mlr[d.target_lane].lane
-        if a is None or b is None:
-            return self._fail(ego, "lane change outside a lane", events, where)
-        v = abs(ego.v_mps)
-        cap = self.paths.speed_limit(a.segment)
-        length = max(order.end_s_m - station_on(self.mlr, order.from_lane, order.start_s_m,
-                                                order.to_lane), self.params.min_lane_change_m)
-        into_passing = d.state.mode in (CimMode.AVOID, CimMode.PASS)
-        boxes = _boxes(tracks, ego, 90.0)
-        s_b = station_on(self.mlr, cim_ego.lane, cim_ego.s_m, d.target_lane)
-        if into_passing:
-            room = lane_room_m(self.mlr, d.target_lane, s_b)
-            target = LaneChangeTarget(a, b, order.side, length, max(v, min(cap, 4.0)), cap,
-                                      continue_m=max(room - length, 20.0),
-                                      label="pass" if d.kind is BehaviorKind.PASS
-                                      else "obstacle")
-            res = self.lane_change.plan(target, ego, boxes)
-            if not res.success:
-                return self._lane_change_failed(d, ego, res.message, events, where, done_cps,
-                                                returning=False)
-            self._started(d, res, final=False)
-            return NavOutput(plan=DrivePlan(res.runs, self.plan.route), final=False,
-                             signal=d.signal)
-        # back into the home lane / toward the exit lane: splice the route from the end pose
-        path_b, _ = self.paths.lane_path(b)
-        s_end = path_b.project(*self.mlr[d.target_lane].polyline.point_at(s_b)).s_m + length
-        x, y, yaw, _ = path_b.sample(s_end + 3.0)
-        fwd = self._route_from((x, y, yaw), done_cps)
-        cont_to = None
-        if fwd is not None:
-            cont_to = path_b.project(float(fwd.runs[0].path.x_m[0]),
-                                     float(fwd.runs[0].path.y_m[0])).s_m
-        target = LaneChangeTarget(a, b, order.side, length, max(v, min(cap, 4.0)), cap,
-                                  continue_m=20.0, continue_to_s_m=cont_to, label="return")
-        res = self.lane_change.plan(target, ego, boxes)
-        if not res.success:
-            return self._lane_change_failed(d, ego, res.message, events, where, done_cps,
-                                            returning=True)
-        if fwd is None:
-            self._started(d, res, final=True)
-            return NavOutput(plan=DrivePlan(res.runs, self.plan.route), final=True,
-                             signal=d.signal)
-        plan = splice(res.runs, fwd, self.paths, cap, self.paths.params.lat_accel_mps2)
-        self._started(d, res, final=True)
-        return NavOutput(plan=plan, final=True, signal=d.signal)
-
-    def refine(self, ego: EgoState, tracks: Sequence[Any], run: Any,
-               s_run_m: float) -> Refinement | None:
-        """The receding tick of the lane change being driven (``behaviors.receding``): the
-        run to hand to the controller, or None (no lane change in progress, or it keeps its
-        run)."""
-        lc = self._lane_change
-        if lc is None or lc.receding is None:
-            return None
-        return lc.receding.refine(ego, _boxes(tracks, ego, 90.0), run, s_run_m)
-
-    @property
-    def receding_stats(self) -> RecedingStats | None:
-        lc = self._lane_change
-        return None if lc is None or lc.receding is None else lc.receding.stats
-
-    def _started(self, d: Decision, res: BehaviorPlan, final: bool) -> None:
-        key = (d.kind, None if d.target_lane is None else self.mlr[d.target_lane].lane,
-               d.state.mode)
-        self.active = _Active(key=key, runs=len(res.runs), final=final)
-        self.active.timings.append((res.detail, res.solve_time_s))
-        self.lane_change_failures = 0
-
-    def _changing(self) -> bool:
-        """Whether the lower nodes drive a lane change the CIM ordered (its plan was made)."""
-        k = self.active.key
-        return (bool(k) and k[0] in (BehaviorKind.CHANGE_LANE, BehaviorKind.PASS)
-                and self.active.failed_at_s is None and self.active.runs > 0)
-
-    def _lane_change_failed(self, d: Decision, ego: EgoState, message: str,
-                            events: list[Event], where: str, done_cps: int,
-                            returning: bool) -> NavOutput:
-        """A lane change that could not be planned never leaves the car standing in a live
-        lane (issue 15.4, the Stanford traffic-circle livelock: the same change back was
-        solved from the same standing pose, and failed, hundreds of times). At rest before an
-        obstacle (not a change back) it is the safe stop, retried after ``retry_s``;
-        otherwise the car drives on with its current plan (stays in the passing lane, follows
-        its lead) and the change is re-checked (gap) and retried after ``retry_s``, further
-        along; after ``max_lane_change_failures`` failures in a row the change is given up:
-        the rest of the mission is planned from the car's pose (new route and MLR, the CIM
-        starts afresh), so the car carries on in the lane it is in."""
-        key = (d.kind, None if d.target_lane is None else self.mlr[d.target_lane].lane,
-               d.state.mode)
-        self.lane_change_failures = (self.lane_change_failures + 1
-                                     if key == self._failed_change else 1)
-        self._failed_change = key
-        given_up = self.lane_change_failures >= self.max_lane_change_failures
-        if abs(ego.v_mps) <= self.params.stopped_mps and not returning:
-            if given_up and key[1] is not None:
-                # the same problem from the same pose fails the same way: the lane counts
-                # as blocked from here (the CIM escalates: back up, turn around, reroute)
-                self._unplannable[key[1]] = (ego.x_m, ego.y_m)
-                self.lane_change_failures = 0
-                message += f"; lane {key[1]} counts as blocked from here"
-            return self._fail(ego, message, events, where)
-        if given_up:
-            out = self._replan_from_pose(ego, done_cps, events, where,
-                                         f"lane change given up after "
-                                         f"{self.lane_change_failures} failed plans "
-                                         f"({message}): the mission goes on from this lane")
-            if out is not None:
-                return out
-        self.active = _Active(key=key, failed_at_s=ego.t_s, soft=True)
-        events.append(Event(ego.t_s, "lane_change_failed", where,
-                            f"{message}: driving on, retry in {self.retry_s:.1f} s"))
-        return NavOutput(failed=True, signal=None if d.signal is TurnSignal.OFF else d.signal)
 
     # ---- route U-turns too tight to drive (behaviors/route_turn.py) -----------------------
     def _cut_route_turn(self, plan: DrivePlan) -> DrivePlan | None:
