@@ -152,7 +152,7 @@ def test_a_reroute_that_keeps_failing_ends_as_unreachable_not_a_wait(monkeypatch
     # stood 316 s to the time limit. Now the request is re-issued, retried after retry_s,
     # and the mission ends as unreachable after max_reroute_failures.
     from ssti_plan.behaviors import navigator as nav_mod
-    from ssti_plan.behaviors import navigator_replan
+    from ssti_plan.behaviors import navigator_replan, navigator_route_turn
     from ssti_plan.behaviors.reroute import Reroute
     from ssti_plan.cim import CimMode, CimState
     from ssti_plan.routing import NO_EXCLUSION
@@ -163,7 +163,7 @@ def test_a_reroute_that_keeps_failing_ends_as_unreachable_not_a_wait(monkeypatch
         calls.append(1)
         return Reroute(False, None, None, None, NO_EXCLUSION, "injected: plan failed")
 
-    for mod in (nav_mod, navigator_replan):  # every reroute fails
+    for mod in (nav_mod, navigator_replan, navigator_route_turn):  # every reroute fails
         monkeypatch.setattr(mod, "reroute", failing)
     routes, paths, plan, mlr = _darpa(13, WaypointId(4, 1, 5))
     nav = Navigator(mlr, routes, paths, plan, [13], V, min_track_age_s=0.0)

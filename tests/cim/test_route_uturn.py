@@ -192,6 +192,7 @@ def test_a_checkpoint_just_after_the_zone_keeps_the_drive_through_it():
 def test_the_same_route_turn_is_made_at_most_twice():
     from maneuvers import VehicleParams
     from ssti_plan.behaviors import navigator as nav_mod
+    from ssti_plan.behaviors.navigator_route_turn import MAX_SAME_ROUTE_TURNS
 
     nav = object.__new__(nav_mod.Navigator)
     nav.vehicle = VehicleParams()
@@ -199,7 +200,7 @@ def test_the_same_route_turn_is_made_at_most_twice():
     nav._route_turn = None
     plan = _plan(_u_run(2.5))
     assert nav._cut_route_turn(plan) is not None
-    nav._turns_made["1.1.3->1.2.1"] = nav_mod.MAX_SAME_ROUTE_TURNS
+    nav._turns_made["1.1.3->1.2.1"] = MAX_SAME_ROUTE_TURNS
     assert nav._cut_route_turn(plan) is None
 
 
