@@ -4,7 +4,7 @@ A route (ordered graph nodes with edge kinds) becomes a sequence of :class:`Driv
 continuous :class:`~ssti_plan.path.ReferencePath` driven in one gear:
 
 * along a lane: the lane's smooth centreline (a spline through its RNDF waypoints, cached per
-  lane) between the stations of consecutive route waypoints;
+  lane, :mod:`ssti_plan.drive_plan_map`) between the stations of consecutive route waypoints;
 * through an intersection (an RNDF exit): a cubic Hermite curve from the exit waypoint, heading
   along its lane, to the entry waypoint, heading along the next lane;
 * a lane change (:mod:`ssti_plan.drive_plan_changes`): a quintic-smoothstep blend of the two
@@ -32,7 +32,6 @@ from dataclasses import dataclass
 
 import numpy as np
 import shapely
-from numpy.typing import NDArray
 from scipy.ndimage import gaussian_filter1d
 
 from controllers import wrap_angle_rad
@@ -47,13 +46,12 @@ from ssti_plan.drive_plan_build import (
     _RunBuilder,
 )
 from ssti_plan.drive_plan_changes import LaneChangeSteps
+from ssti_plan.drive_plan_map import FloatArray
 from ssti_plan.dubins import DubinsPath, dubins_path, dubins_paths
 from ssti_plan.messages import Gear
 from ssti_plan.path import ReferencePath, fillet, hermite_turn, max_curvature, smoothstep5
 from ssti_plan.path_join import join_path
 from ssti_plan.routing import EdgeKind, Route
-
-FloatArray = NDArray[np.float64]
 
 LOOP_SLACK_RAD = math.pi / 3
 #: a zone exit's or entry's path may leave the zone's polygon and the lanes by this much
@@ -189,55 +187,6 @@ class DrivePlanner(LaneChangeSteps):
         for spot in network.spots():
             for c in spot.checkpoints:
                 self.checkpoint_of[c.waypoint_id] = int(c.checkpoint_id)
-
-    # ---- map geometry --------------------------------------------------------------------
-    def lane_path(self, lid: LaneId) -> tuple[ReferencePath, FloatArray]:
-        """The lane's smooth centreline and the station of each of its waypoints."""
-        if lid not in self._lanes:
-            lane = self.net.lane(lid)
-            xy = np.array([(w.x_m, w.y_m) for w in lane.waypoints])
-            if len(xy) < 2:
-                raise PlanError(f"lane {lid} has fewer than two waypoints")
-            length = float(np.hypot(*np.diff(xy, axis=0).T).sum())
-            if not length <= self.params.max_lane_length_m:
-                raise PlanError(f"lane {lid} is {length / 1000:.1f} km long; drive plans are "
-                                f"built for lanes of at most "
-                                f"{self.params.max_lane_length_m / 1000:g} km (is a waypoint of "
-                                "it mistyped? see the map's outlier_coordinate warnings)")
-            self._lanes[lid] = ReferencePath.filleted(xy, ds_m=self.params.ds_m)
-        return self._lanes[lid]
-
-    def is_lane_waypoint(self, w: WaypointId) -> bool:
-        """Whether ``w`` is a waypoint of a lane of this map (not a zone's perimeter point or
-        spot)."""
-        return w.b != 0 and w.a in self._segment_ids and self.net.has_lane(w.lane_id)
-
-    def waypoint_station(self, w: WaypointId) -> tuple[ReferencePath, float]:
-        """The lane path through lane waypoint ``w`` and ``w``'s station on it [m];
-        :class:`PlanError` when ``w`` is not on its lane."""
-        path, knots = self.lane_path(w.lane_id)
-        pos = self._lane_pos.get(w.lane_id)
-        if pos is None:
-            lane = self.net.lane(w.lane_id)
-            pos = self._lane_pos[w.lane_id] = {p.id: i for i, p in enumerate(lane.waypoints)}
-        idx = pos.get(w)
-        if idx is None:
-            raise PlanError(f"waypoint {w} is not on lane {w.lane_id}")
-        return path, float(knots[idx])
-
-    def node_xy(self, w: WaypointId) -> tuple[float, float]:
-        """Where the path passes a node: on a lane, the point of the lane's (corner-rounded)
-        centreline at the waypoint's station; elsewhere the waypoint itself."""
-        if self.is_lane_waypoint(w):
-            path, s = self.waypoint_station(w)
-            x, y, _, _ = path.sample(s)
-            return x, y
-        p = self.net.waypoint(w)
-        return p.x_m, p.y_m
-
-    def speed_limit(self, area: int) -> float:
-        return min(self.limits.get(area, self.params.default_speed_mps),
-                   self.vehicle.max_speed_mps)
 
     # ---- the plan ------------------------------------------------------------------------
     def plan(self, route: Route, start_xy_yaw: tuple[float, float, float] | None = None,
@@ -406,13 +355,6 @@ class DrivePlanner(LaneChangeSteps):
         lane, area, add = u.lane_id, u.a, run.add
         for x, y, st in zip(xs, ys, ss, strict=True):
             add(_Point(x, y, lane, st, area, cap))
-
-    def node_heading_rad(self, w: WaypointId) -> float | None:
-        """The lane path's heading at lane waypoint ``w`` [rad]; None off the lanes."""
-        if self.is_lane_waypoint(w):
-            path, s = self.waypoint_station(w)
-            return float(path.sample(s)[2])
-        return None
 
     def _exit(self, run: _RunBuilder, u: WaypointId, v: WaypointId, heading: float,
               kind: str, nxt: WaypointId | None = None) -> None:

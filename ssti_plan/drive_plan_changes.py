@@ -6,18 +6,18 @@ plan made while the car moves, not before a given distance ahead (so its gap can
 held, :mod:`ssti_plan.behaviors.route_change`).
 
 :class:`LaneChangeSteps` is a part of :class:`~ssti_plan.drive_plan.DrivePlanner`: it uses the
-planner's lane paths, stations, speed limits and vehicle.
+planner's lane paths, stations, speed limits and vehicle
+(:class:`~ssti_plan.drive_plan_map.PlanMap`).
 """
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 import numpy as np
 
-from maneuvers import LaneChangeComfort, VehicleParams, lane_change_length
+from maneuvers import LaneChangeComfort, lane_change_length
 from rndf import LaneId, WaypointId
-from ssti_plan.drive_plan_build import DrivePlanParams, PlanError, _Point, _RunBuilder
+from ssti_plan.drive_plan_build import PlanError, _Point, _RunBuilder
+from ssti_plan.drive_plan_map import PlanMap
 from ssti_plan.path import ReferencePath, fillet, smoothstep5
 from ssti_plan.routing import EdgeKind
 
@@ -29,25 +29,14 @@ TURN_RESERVE_SLACK_M = 1.0
 LANE_END_SLACK_M = 1.0
 
 
-class LaneChangeSteps:
+class LaneChangeSteps(PlanMap):
     """The lane-change step of the drive planner (its state: ``_skip``, the stations where
     the next along-lane steps start; ``_change_floor``, where the plan's first change may
     start)."""
 
-    vehicle: VehicleParams
     comfort: LaneChangeComfort
-    params: DrivePlanParams
-    stops: set[WaypointId]
     _skip: dict[LaneId, float]
     _change_floor: tuple[LaneId, float] | None
-
-    if TYPE_CHECKING:
-        def lane_path(self, lid: LaneId) -> tuple[ReferencePath, np.ndarray]: ...
-        def waypoint_station(self, w: WaypointId) -> tuple[ReferencePath, float]: ...
-        def node_xy(self, w: WaypointId) -> tuple[float, float]: ...
-        def node_heading_rad(self, w: WaypointId) -> float | None: ...
-        def speed_limit(self, area: int) -> float: ...
-        def is_lane_waypoint(self, w: WaypointId) -> bool: ...
 
     def _room_on_b(self, nodes: tuple[WaypointId, ...], kinds: tuple[EdgeKind, ...], i: int,
                    checkpoints_at: dict[int, str]) -> float | None:
