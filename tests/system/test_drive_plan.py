@@ -9,8 +9,9 @@ import pytest
 
 import rndf
 from maneuvers import LaneChangeComfort, VehicleParams, lane_change_length
-from ssti_plan.drive_plan import DrivePlanner, fillet
+from ssti_plan.drive_plan import DrivePlanner
 from ssti_plan.messages import Gear
+from ssti_plan.path import fillet
 from ssti_plan.routing import RoutePlanner
 
 VEH = VehicleParams()

@@ -19,7 +19,6 @@ STILL_OVER: dict[str, int] = {
     # path: its size in lines, a cap it may not grow beyond (2026-12-25, after this stop's
     # changes to them); each cap only comes down
     "ssti_plan/behaviors/navigator.py": 1270,
-    "ssti_plan/drive_plan.py": 898,
 }
 
 
