@@ -250,16 +250,20 @@ def test_the_nodes_never_import_the_simulator_or_the_front_ends(graph) -> None:
 
 def test_no_module_calls_the_drive_planners_private_methods() -> None:
     """DrivePlanner's private methods are its own: the simulator, traffic, metrics and the
-    generator use its public ``waypoint_station`` / ``node_xy`` / ``node_heading_rad``."""
-    src = REPO / "ssti_plan" / "drive_plan.py"
-    cls = next(n for n in ast.parse(src.read_text(encoding="utf-8")).body
-               if isinstance(n, ast.ClassDef) and n.name == "DrivePlanner")
-    private = {n.name for n in cls.body if isinstance(n, ast.FunctionDef)
-               and n.name.startswith("_") and not n.name.startswith("__")}
-    assert private  # the class was found and has some
+    generator use its public ``waypoint_station`` / ``node_xy`` / ``node_heading_rad``.
+    (DrivePlanner is made of its steps' classes in ``drive_plan_*.py``: their private
+    methods are its own too.)"""
+    srcs = sorted((REPO / "ssti_plan").glob("drive_plan*.py"))
+    private: set[str] = set()
+    for src in srcs:
+        for cls in ast.parse(src.read_text(encoding="utf-8")).body:
+            if isinstance(cls, ast.ClassDef) and not cls.name.startswith("_"):
+                private |= {n.name for n in cls.body if isinstance(n, ast.FunctionDef)
+                            and n.name.startswith("_") and not n.name.startswith("__")}
+    assert {"_exit", "_zone_link", "_lane_change", "_along"} <= private  # the classes were read
     bad = []
     for f in sorted((REPO / "ssti_plan").rglob("*.py")):
-        if f == src:
+        if f in srcs:
             continue
         for node in ast.walk(ast.parse(f.read_text(encoding="utf-8"))):
             if (isinstance(node, ast.Attribute) and node.attr in private
