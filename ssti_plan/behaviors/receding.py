@@ -45,6 +45,7 @@ from ssti_plan.behaviors.runs import patch_run
 from ssti_plan.behaviors.turnaround_moves import move_path
 from ssti_plan.drive_plan import DriveRun
 from ssti_plan.messages import EgoState
+from ssti_plan.path_join import JoinParams
 from ssti_plan.perception import ObstacleBox
 
 RECEDING_NMPC_CONFIG = LaneChangeConfig(horizon_steps=50, dt_s=0.1, max_obstacles=2,
@@ -70,6 +71,13 @@ corridor (offset beyond it by this [m], or heading this far off the reference's 
 there the route turns off the lanes of the change, while the NMPC runs on along its
 reference. Joined back only beyond, a plan 0.24 rad off the run's heading swung 1.8 m wide
 of a right turn and the car left the road."""
+
+TURN_JOIN_ROOM_M = JoinParams().min_length_m + 1.0
+"""...and this far before that point [m]: the join back onto the run (at least
+``JoinParams.min_length_m`` long) then merges before the turn begins. Joined inside the turn,
+the join's curvature came on top of the turn's (R 4.8 m against R_min 6 m at a right turn
+just after changing back round debris, DARPA sample 1.2.4 -> 3.1.1): the steering saturated
+and the car ran wide, its whole footprint off the road for 5 s."""
 
 SETTLED_OFFSET_M = 0.15
 SETTLED_HEADING_RAD = 0.03
@@ -268,7 +276,7 @@ class RecedingLaneChange:
         # and only while the released run stays in the change's corridor: where the route
         # turns off the lanes of the change, the NMPC runs on along its reference
         s_exit = _corridor_end(ctx, run, s_run_m, float(_arc(traj)[-1]) + 5.0)
-        keep = min(keep, int(np.searchsorted(z[:, 0], s_exit - 1.0)))
+        keep = min(keep, int(np.searchsorted(z[:, 0], s_exit - 1.0 - TURN_JOIN_ROOM_M)))
         if keep < 3:
             self.stats.not_applied += 1
             return Refinement(None, "not_applied", "the run leaves the lanes of the change here",
