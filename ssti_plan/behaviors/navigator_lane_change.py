@@ -16,8 +16,9 @@ from ssti_plan.behaviors.navigator_replan import Replans
 from ssti_plan.behaviors.navigator_types import NavOutput, _Active, _boxes
 from ssti_plan.behaviors.receding import RecedingStats, Refinement
 from ssti_plan.behaviors.result import BehaviorPlan
-from ssti_plan.behaviors.runs import splice
+from ssti_plan.behaviors.runs import splice, trim_head
 from ssti_plan.cim import CimEgo, CimMode, Decision, lane_room_m, station_on
+from ssti_plan.cim.lanes import room_to_exit
 from ssti_plan.drive_plan import DrivePlan
 from ssti_plan.messages import BehaviorKind, EgoState, Event, TurnSignal
 
@@ -51,6 +52,8 @@ class LaneChanges(Replans):
             return self._fail(ego, "lane change outside a lane", events, where)
         v = abs(ego.v_mps)
         cap = self.paths.speed_limit(a.segment)
+        if d.speed_cap_mps is not None:  # a slow return: driven at its speed
+            cap = v = min(cap, d.speed_cap_mps)
         length = max(order.end_s_m - station_on(self.mlr, order.from_lane, order.start_s_m,
                                                 order.to_lane), self.params.min_lane_change_m)
         into_passing = d.state.mode in (CimMode.AVOID, CimMode.PASS)
@@ -72,12 +75,22 @@ class LaneChanges(Replans):
         # back into the home lane / toward the exit lane: splice the route from the end pose
         path_b, _ = self.paths.lane_path(b)
         s_end = path_b.project(*self.mlr[d.target_lane].polyline.point_at(s_b)).s_m + length
-        x, y, yaw, _ = path_b.sample(s_end + 3.0)
+        # the route joins 3 m on, or before the exit when that is nearer (a slow return just
+        # before it: joined past it, the route went round the block and back). Near the exit
+        # (the join within three smoothing widths of it) the route is planned from further
+        # back and driven from the join on: a plan starts pinned to its raw points over three
+        # smoothing widths, and one from a pose 0.5 m before a right turn bent it to R 4.8 m
+        # (R_min 6 m; DARPA sample 1.2.4 -> 3.1.1)
+        to_exit = room_to_exit(self.mlr, d.target_lane, s_b) - length
+        on = min(3.0, max(to_exit - 0.5, 0.0))
+        pin = 3.0 * self.paths.params.smooth_sigma_m + 0.5
+        lead = pin if to_exit - on < pin else 0.0
+        x, y, yaw, _ = path_b.sample(s_end + on - lead)
         fwd = self._route_from((x, y, yaw), done_cps)
         cont_to = None
         if fwd is not None:
             cont_to = path_b.project(float(fwd.runs[0].path.x_m[0]),
-                                     float(fwd.runs[0].path.y_m[0])).s_m
+                                     float(fwd.runs[0].path.y_m[0])).s_m + lead
         target = LaneChangeTarget(a, b, order.side, length, max(v, min(cap, 4.0)), cap,
                                   continue_m=20.0, continue_to_s_m=cont_to, label="return")
         res = self.lane_change.plan(target, ego, boxes)
@@ -88,6 +101,11 @@ class LaneChanges(Replans):
             self._started(d, res, final=True)
             return NavOutput(plan=DrivePlan(res.runs, self.plan.route), final=True,
                              signal=d.signal)
+        if lead > 0.0:  # driven from where the change's run ends
+            first = fwd.runs[0]
+            xe, ye = float(res.runs[-1].path.x_m[-1]), float(res.runs[-1].path.y_m[-1])
+            fwd = DrivePlan((trim_head(first, first.path.project(xe, ye).s_m),)
+                            + fwd.runs[1:], fwd.route)
         plan = splice(res.runs, fwd, self.paths, cap, self.paths.params.lat_accel_mps2)
         self._started(d, res, final=True)
         return NavOutput(plan=plan, final=True, signal=d.signal)

@@ -93,6 +93,24 @@ def join_runs(a: DriveRun, b: DriveRun) -> DriveRun:
     return DriveRun(path, a.gear, v_cap, marks, nodes, lanes)
 
 
+def trim_head(run: DriveRun, s0_m: float) -> DriveRun:
+    """``run`` from its station ``s0_m`` on, re-based to start at 0: the marks that end
+    after it (one spanning it starts there), its nodes and lanes from there."""
+    s0 = float(min(max(s0_m, 0.0), run.path.length_m - 0.05))
+    if s0 <= 1e-6:
+        return run
+    path = run.path.slice(s0, run.path.length_m)
+    v_cap = np.interp(path.s_m + s0, run.path.s_m, run.v_cap_mps)
+    marks = tuple(Mark(max(m.s_m - s0, 0.0), m.kind, m.label,
+                       None if m.end_s_m is None else m.end_s_m - s0, m.side, m.value)
+                  for m in run.marks
+                  if (m.s_m if m.end_s_m is None else m.end_s_m) >= s0 - 1e-6)
+    nodes = tuple((w, s - s0) for w, s in run.nodes if s >= s0 - 1e-6)
+    lanes = tuple((max(a - s0, 0.0), b - s0, ln) for a, b, ln in run.lanes if b >= s0 - 1e-6)
+    return dataclasses.replace(run, path=path, v_cap_mps=v_cap, marks=marks, nodes=nodes,
+                               lanes=lanes)
+
+
 def splice(prefix: Sequence[DriveRun], plan: DrivePlan, paths: DrivePlanner,
            cap_mps: float, lat_accel_mps2: float) -> DrivePlan:
     """A drive plan that drives ``prefix`` then ``plan``: the last prefix run is joined to the
