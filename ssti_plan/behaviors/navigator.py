@@ -468,7 +468,7 @@ class Navigator(LaneChanges, RouteTurns):
             return NavOutput(speed_cap_mps=d.speed_cap_mps)
         if d.kind in (BehaviorKind.CHANGE_LANE, BehaviorKind.PASS) and d.lane_change is not None:
             if not new:
-                return NavOutput(signal=d.signal)
+                return NavOutput(signal=d.signal, speed_cap_mps=d.speed_cap_mps)
             return self._lane_change_plan(d, ego, cim_ego, tracks, done_cps, events, where)
         if d.kind is BehaviorKind.BACK_UP and d.backup is not None:
             if not new:
@@ -526,4 +526,4 @@ class Navigator(LaneChanges, RouteTurns):
         self.active.key = (d.kind, None, d.state.mode)
         # e.g. waiting for a gap: the signal toward the target lane, and where to stop
         return NavOutput(signal=None if d.signal is TurnSignal.OFF else d.signal,
-                         stop_ahead_m=d.stop_ahead_m)
+                         stop_ahead_m=d.stop_ahead_m, speed_cap_mps=d.speed_cap_mps)

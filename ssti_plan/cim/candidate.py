@@ -31,7 +31,9 @@ class Candidate:
     it before the exit (or its end) [m]; need_m: distance the manoeuvre needs [m];
     cost_m: distance to the exit including the lane changes [m]; reason: why it was
     rejected ("" when usable: free, the change fits before the obstacle, room to come back);
-    pass_plan: the pass's numbers for a mover (decision 4).
+    pass_plan: the pass's numbers for a mover (decision 4); return_speed_mps: for a
+    stationary obstacle whose change back fits before the exit only when driven slowly, the
+    speed of that slow return (None: at speed) [m/s].
     """
 
     lane: int
@@ -42,6 +44,7 @@ class Candidate:
     cost_m: float
     reason: str
     pass_plan: PassPlan | None = None
+    return_speed_mps: float | None = None
 
     @property
     def usable(self) -> bool:
@@ -76,6 +79,8 @@ def _candidate(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, blocker: SeenO
     back = mlr.lane_changes_to_exit(lane).count
     gap = blocker.s_back_m - p.front_m
     plan: PassPlan | None = None
+    v_return: float | None = None
+    exit_margin = p.exit_margin_m
     if toward_exit:
         need = count * lc
     elif passing:
@@ -86,6 +91,11 @@ def _candidate(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, blocker: SeenO
         plan = PassPlan(blocker.id, blocker.speed_mps, v_pass, t_pass, need, room)
     else:
         need = blocker.s_front_m + p.rear_m + p.return_gap_m + back * lc
+        if back and need > room - exit_margin:
+            slow = slow_return(blocker, back, room, v_pass, p)
+            if slow is not None:
+                need, v_return = slow
+                exit_margin = p.slow_exit_margin_m
     cost = room_to_exit(mlr, lane, s_c) + (count + back) * lc
     reason = ""
     # the lanes crossed on the way (a multi-lane change crosses them before the obstacle)
@@ -119,9 +129,38 @@ def _candidate(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, blocker: SeenO
                   f"{gap - p.obstacle_margin_m:.1f} m left")
     if not reason and not math.isfinite(need):
         reason = "not faster than the mover"
-    if not reason and need > room - p.exit_margin_m:
-        reason = f"{NO_ROOM}need {need:.1f} m, {room - p.exit_margin_m:.1f} m before the exit"
-    return Candidate(lane, side, count, room, need, cost, reason, plan)
+    if not reason and need > room - exit_margin:
+        reason = f"{NO_ROOM}need {need:.1f} m, {room - exit_margin:.1f} m before the exit"
+    return Candidate(lane, side, count, room, need, cost, reason, plan, v_return)
+
+
+def slow_return(blocker: SeenObject, back: int, room_m: float, v_max_mps: float,
+                p: CimParams) -> tuple[float, float] | None:
+    """The slow return past the stationary ``blocker`` (see :class:`CimParams`,
+    ``static_return_gap_m``): ``(need_m, speed_mps)``, the distance it needs from the ego's
+    rear axle and the highest speed (at most ``v_max_mps``, at least ``slow_return_min_mps``,
+    0.1 m/s steps down) whose ``back`` lane changes fit between the rear bumper
+    ``static_return_gap_m`` past the obstacle and ``slow_exit_margin_m`` before the exit
+    ``room_m`` ahead, plus the distance driven while the wheels swing from one lock to the
+    other (the change ends counter-steering, the turn at the exit begins at once: at 3.4 m/s
+    and 2 m before a right turn the steering saturated for 2 s and the car ran 0.6 m off the
+    road, DARPA sample 1.2.4 -> 3.1.1); None when even the slowest does not fit."""
+    past = blocker.s_front_m + p.rear_m + p.static_return_gap_m
+    free = room_m - p.slow_exit_margin_m - past
+    swing_s = 2.0 * math.atan(p.wheelbase_m / p.min_turn_radius_m) / p.max_steer_rate_radps
+
+    def fits(v: float) -> bool:
+        return back * p.lane_change_m(v) + v * swing_s <= free
+
+    lo, hi = p.slow_return_min_mps, max(v_max_mps, p.slow_return_min_mps)
+    if not fits(lo):
+        return None
+    if not fits(hi):
+        for _ in range(30):  # the change's length grows with the speed: bisect
+            mid = 0.5 * (lo + hi)
+            lo, hi = (mid, hi) if fits(mid) else (lo, mid)
+        hi = max(math.floor(lo * 10.0) / 10.0, p.slow_return_min_mps)
+    return past + back * p.lane_change_m(hi) + hi * swing_s, hi
 
 
 def _driving(o: SeenObject, p: CimParams) -> bool:

@@ -1,7 +1,7 @@
 """A lane change decided: its :class:`~ssti_plan.cim.types.LaneChangeOrder` (from the ego's
 lane and station to the target lane, over the lanes crossed) and the
 :class:`~ssti_plan.cim.types.Decision` that carries it, with the turn signal (or the lane kept
-when the target lane is not beside)."""
+when the target lane is not beside), and the slow return's speed cap where the state has one."""
 
 from __future__ import annotations
 
@@ -32,4 +32,4 @@ def _change(mlr: MultiLaneRoute, ego: CimEgo, to_lane: int | None, state: CimSta
         return Decision(BehaviorKind.DRIVE_LANE, reason, state, target_lane=to_lane)
     order = _order(mlr, ego, to_lane, p)
     return Decision(kind, reason, state, target_lane=to_lane, signal=turn_signal(order.side),
-                    lane_change=order)
+                    lane_change=order, speed_cap_mps=state.return_speed_mps)

@@ -186,10 +186,13 @@ def _evaluate(mlr: MultiLaneRoute, ego: CimEgo, world: CimWorld, st: CimState,
         best = min(usable, key=lambda c: (round(c.cost_m, 6), c.side != "left", c.count))
         if static:
             nxt = CimState(CimMode.AVOID, home_lane=ego.lane, target_lane=best.lane,
-                           obstacle_id=blocker.id, backed_up=st.backed_up, since_s=ego.t_s)
+                           obstacle_id=blocker.id, backed_up=st.backed_up, since_s=ego.t_s,
+                           return_speed_mps=best.return_speed_mps)
             why = (f"stationary obstacle {blocker.id} {blocker.s_back_m - p.front_m:.1f} m "
                    f"ahead: lane {mlr[best.lane].lane} free with room "
                    f"({best.need_m:.0f} of {best.room_m:.0f} m)")
+            if best.return_speed_mps is not None:
+                why += f", coming back slowly at {best.return_speed_mps:.1f} m/s"
             if st.backed_up:
                 why += " (found after backing up)"
             return _change(mlr, ego, best.lane, nxt, why, BehaviorKind.CHANGE_LANE, p)

@@ -29,6 +29,13 @@ class CimParams:
         rear must be this far ahead of the ego's front bumper [m].
     back_clear_m: a target lane must be free this far behind the ego's rear bumper [m].
     exit_margin_m: the last lane change must end this far before the exit [m].
+    static_return_gap_m / slow_exit_margin_m / slow_return_min_mps: a slow return around a
+        stationary obstacle, when the change back at speed does not fit before the exit
+        (decision 2, "slow down when too short"): the car drives past and changes back at the
+        highest speed, at least ``slow_return_min_mps``, whose lane change fits between the
+        rear bumper ``static_return_gap_m`` past the obstacle's front and
+        ``slow_exit_margin_m`` before the exit [m], [m], [m/s] (the quintic's first third
+        moves the car less than a fifth of a lane over: the rear clears the obstacle's side).
     abort_speed_margin_mps: while aborting a pass, the ego stays this much slower than the
         mover [m/s].
     stopped_mps: standstill threshold [m/s].
@@ -82,6 +89,9 @@ class CimParams:
     merge_gap_m: float = 4.0
     back_clear_m: float = 8.0
     exit_margin_m: float = 5.0
+    static_return_gap_m: float = 1.0
+    slow_exit_margin_m: float = 2.0
+    slow_return_min_mps: float = 1.0
     abort_speed_margin_mps: float = 1.0
     stopped_mps: float = 0.1
     backup_distance_m: float = 6.0

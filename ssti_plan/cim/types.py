@@ -134,7 +134,10 @@ class CimState:
     when that road has looked clear (the wait ends after ``ENTRY_CLEAR_S`` of it) [s];
     detour: an obstacle lane change (AVOID) with no room to come back before the exit: once
     past the obstacle the car asks for a route from the lane it is in, with the blocked
-    point (``blocked_lane`` at ``blocked_s_m``) excluded.
+    point (``blocked_lane`` at ``blocked_s_m``) excluded; return_speed_mps: a slow return
+    around a stationary obstacle (AVOID, then RETURN): the speed cap over the changes and
+    past the obstacle, whose change back fits before the exit only at that speed [m/s]
+    (None: at speed; ``CimParams.static_return_gap_m``).
     """
 
     mode: CimMode = CimMode.ROUTE
@@ -154,6 +157,7 @@ class CimState:
     entry_wait_since_s: float | None = None
     entry_clear_since_s: float | None = None
     detour: bool = False
+    return_speed_mps: float | None = None
 
 
 @dataclass(frozen=True)

@@ -116,6 +116,9 @@ cim:
   merge_gap_m: 4.0
   back_clear_m: 8.0
   exit_margin_m: 5.0
+  static_return_gap_m: 1.0
+  slow_exit_margin_m: 2.0
+  slow_return_min_mps: 1.0
   abort_speed_margin_mps: 1.0
   stopped_mps: 0.1
   backup_distance_m: 6.0

@@ -287,6 +287,13 @@ class CimConfig(Section):
         8.0, ge=0.0, le=100.0, description="target lane free this far behind the rear [m]")
     exit_margin_m: float = Field(
         5.0, ge=0.0, le=100.0, description="last lane change ends this far before the exit [m]")
+    static_return_gap_m: float = Field(
+        1.0, ge=0.0, le=100.0,
+        description="slow return: rear bumper past a stationary obstacle before returning [m]")
+    slow_exit_margin_m: float = Field(
+        2.0, ge=0.0, le=100.0, description="slow return: the change ends this far before the exit [m]")
+    slow_return_min_mps: float = Field(
+        1.0, gt=0.0, le=20.0, description="slow return: the lowest speed it is driven at [m/s]")
     abort_speed_margin_mps: float = Field(
         1.0, ge=0.0, le=20.0, description="aborting a pass: stay this much slower [m/s]")
     stopped_mps: float = Field(0.1, ge=0.0, le=2.0, description="standstill threshold [m/s]")
