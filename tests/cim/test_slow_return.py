@@ -154,5 +154,5 @@ def test_slow_return_of_a_short_box_before_the_exit() -> None:
     # as it looked from behind (4.5 m long), no slow return fits
     assert slow_return(box("o", 0, 0.0, length=4.5), 1, 1.0 + 20.0, 4.47, P) is None
     # seed 9015's place, 16.3 m from its front to the exit: no room even at 1 m/s (11.3 m of
-    # change, 1.25 m of swing, 2 + 2 m of margins)
+    # change, 1.25 m of swing, 1 m overhang, 1 m gap and 2 m margin: 16.5 m)
     assert slow_return(obj, 1, 1.0 + 16.3, 4.47, P) is None
